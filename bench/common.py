@@ -1,0 +1,67 @@
+"""Shared helpers of the benchmarks: timing, a printed table, a JSON record.
+
+Every benchmark script in bench/ is run by hand (``make bench``), never as a
+timed test. Each prints a table and writes ``bench/results/<name>.json`` with
+the machine, the version and the figures, so a closing note can cite them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+import polarplane as pp
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def best_of(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
+    """The fastest of ``repeat`` wall-clock timings of ``fn()`` [s], after ``warmup`` calls."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def machine() -> dict[str, Any]:
+    """What the figures were measured on."""
+    return {
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "polarplane": pp.__version__,
+    }
+
+
+def report(name: str, title: str, columns: list[str], rows: list[list[Any]], **extra: Any) -> Path:
+    """Prints ``rows`` as a table and writes them, with ``extra``, to results/<name>.json."""
+    table = Table(title=title)
+    for col in columns:
+        table.add_column(col)
+    for row in rows:
+        table.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row])
+    Console().print(table)
+    RESULTS.mkdir(exist_ok=True)
+    path = RESULTS / f"{name}.json"
+    record = {
+        "name": name,
+        "title": title,
+        "machine": machine(),
+        "columns": columns,
+        "rows": rows,
+        **extra,
+    }
+    path.write_text(json.dumps(record, indent=2, default=float))
+    return path

@@ -1,0 +1,55 @@
+"""The ``polarplane`` command line.
+
+Each subcommand lives in its own module under ``polarplane.commands`` with two
+functions: ``add_parser(subparsers)`` that declares its options (every option's
+help names its unit) and ``run(args)`` that does the work. This file only
+collects them, so adding a command touches one new file and the list below.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import PolarPlaneError
+
+#: The subcommand modules, in the order ``--help`` lists them.
+COMMANDS: tuple[str, ...] = ()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="polarplane",
+        description="Natural illumination of plants and trees with the polar-plane method.",
+    )
+    parser.add_argument("--version", action="version", version=f"polarplane {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        module = importlib.import_module(f"polarplane.commands.{name}")
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``polarplane`` script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except PolarPlaneError as err:
+        print(f"polarplane {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of the ``polarplane`` command line, one module each (see ``polarplane.cli``)."""
