@@ -6,6 +6,7 @@
 //! crate `polarplane-py` converts arrays and errors and nothing else.
 
 pub mod error;
+pub mod geometry;
 
 pub use error::{Error, Result};
 
