@@ -7,8 +7,14 @@ and its measured accuracy.
 
 from __future__ import annotations
 
-from . import errors
+from . import colour, errors, sky
 from ._core import __version__
+from .colour import (
+    daylight_spectrum,
+    illuminance_to_par_umol,
+    illuminance_to_w_m2,
+    xyz_to_srgb,
+)
 from .errors import (
     GeometryError,
     LimitError,
@@ -16,13 +22,38 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .sky import (
+    CalibratedSky,
+    PreethamSky,
+    SkyModel,
+    calibrate,
+    clearsky_illuminance,
+    diffuse_horizontal_illuminance,
+)
+from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
+    "CalibratedSky",
     "GeometryError",
     "LSystemSyntaxError",
     "LimitError",
     "ParameterError",
     "PolarPlaneError",
+    "PreethamSky",
+    "Site",
+    "SkyModel",
+    "Sun",
     "__version__",
+    "calibrate",
+    "clearsky_illuminance",
+    "colour",
+    "daylight_spectrum",
+    "diffuse_horizontal_illuminance",
     "errors",
+    "illuminance_to_par_umol",
+    "illuminance_to_w_m2",
+    "sky",
+    "sun_position",
+    "sun_position_at",
+    "xyz_to_srgb",
 ]

@@ -1,0 +1,285 @@
+"""The site and the sun's position (paper §2.1: the sky "at any place, day and hour").
+
+The sun's position comes from pvlib's implementation of the NREL Solar Position
+Algorithm (Reda & Andreas 2004, *Solar Energy* 76, 577-589; pvlib's
+``solarposition.spa_python``): topocentric apparent zenith (refraction included,
+from the site's pressure and temperature) and azimuth, good to about 0.0003 deg.
+
+Times are given either as the day of the year and the *local apparent solar
+time* [h] (the paper's convention: 12 h is the sun's transit) or as timezone-aware
+timestamps. Apparent solar time is converted to UTC with the SPA's own equation
+of time, by a fixed-point iteration (see :func:`sun_position`).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+import pvlib
+
+from .errors import ParameterError
+
+__all__ = ["Site", "Sun", "sun_position", "sun_position_at"]
+
+#: Default calendar year for day-of-year inputs (a common, non-leap year).
+DEFAULT_YEAR = 2025
+
+
+def _check_range(name: str, value: float, low: float, high: float, unit: str) -> float:
+    """Return ``value`` as a float, or raise ParameterError naming it and the range."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number [{unit}], got {value!r}") from None
+    if not (low <= v <= high):  # also refuses NaN
+        raise ParameterError(f"{name} = {value!r} {unit} is outside [{low}, {high}] {unit}")
+    return v
+
+
+@dataclass(frozen=True)
+class Site:
+    """A place on the earth.
+
+    Parameters
+    ----------
+    latitude : float
+        Geographic latitude [deg], north positive, in [-90, 90].
+    longitude : float
+        Geographic longitude [deg], east positive, in [-180, 180].
+    elevation : float, default 0
+        Height above mean sea level [m], in [-500, 9000]. Sets the default
+        atmospheric pressure (pvlib ``atmosphere.alt2pres``).
+    """
+
+    latitude: float
+    longitude: float
+    elevation: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "latitude", _check_range("latitude", self.latitude, -90.0, 90.0, "deg")
+        )
+        object.__setattr__(
+            self, "longitude", _check_range("longitude", self.longitude, -180.0, 180.0, "deg")
+        )
+        object.__setattr__(
+            self, "elevation", _check_range("elevation", self.elevation, -500.0, 9000.0, "m")
+        )
+
+    @property
+    def pressure(self) -> float:
+        """Standard atmospheric pressure at the site's elevation [Pa]."""
+        return float(pvlib.atmosphere.alt2pres(self.elevation))
+
+
+@dataclass(frozen=True)
+class Sun:
+    """The sun's position seen from a site at one or many times.
+
+    Attributes
+    ----------
+    zenith_deg : float or ndarray
+        Topocentric apparent zenith angle [deg] (refraction included).
+    azimuth_deg : float or ndarray
+        Azimuth [deg] from north, clockwise (east = 90).
+    times_utc : pandas.DatetimeIndex or None
+        The instants [UTC] of the positions, when known (used for the
+        extraterrestrial irradiance of the calibration).
+    """
+
+    zenith_deg: float | np.ndarray
+    azimuth_deg: float | np.ndarray
+    times_utc: pd.DatetimeIndex | None = field(default=None, compare=False)
+
+    @property
+    def direction(self) -> np.ndarray:
+        """Unit vector(s) towards the sun, x east, y north, z up: (3,) or (N,3)."""
+        theta = np.radians(self.zenith_deg)
+        phi = np.radians(self.azimuth_deg)
+        s = np.sin(theta)
+        return np.stack([s * np.sin(phi), s * np.cos(phi), np.cos(theta)], axis=-1)
+
+    @property
+    def elevation_deg(self) -> float | np.ndarray:
+        """Apparent elevation above the horizon [deg] (90 - zenith)."""
+        return 90.0 - self.zenith_deg
+
+    @property
+    def is_up(self) -> bool | np.ndarray:
+        """Whether the sun's centre is above the horizon (zenith < 90 deg)."""
+        if np.ndim(self.zenith_deg):
+            return np.asarray(self.zenith_deg) < 90.0
+        return float(self.zenith_deg) < 90.0
+
+    @property
+    def day_of_year(self) -> float | np.ndarray | None:
+        """Day of the year [1..366] of each instant (UTC), or None if unknown."""
+        if self.times_utc is None:
+            return None
+        doy = np.asarray(self.times_utc.dayofyear, dtype=float)
+        return float(doy[0]) if np.ndim(self.zenith_deg) == 0 else doy
+
+    def __len__(self) -> int:
+        return int(np.size(self.zenith_deg)) if np.ndim(self.zenith_deg) else 1
+
+    def __getitem__(self, i: int) -> Sun:
+        """The position at one time (index ``i`` of a vectorised Sun)."""
+        if np.ndim(self.zenith_deg) == 0:
+            if i in (0, -1):
+                return self
+            raise IndexError(i)
+        times = None if self.times_utc is None else self.times_utc[[i]]
+        return Sun(
+            float(np.asarray(self.zenith_deg)[i]), float(np.asarray(self.azimuth_deg)[i]), times
+        )
+
+    def __iter__(self):  # type: ignore[no-untyped-def]
+        for i in range(len(self)):
+            yield self[i]
+
+
+def _spa(
+    site: Site,
+    times: pd.DatetimeIndex,
+    pressure: float | None,
+    temperature: float,
+    delta_t: float | None,
+) -> pd.DataFrame:
+    """pvlib's SPA at ``times`` (tz-aware) for the site."""
+    return pvlib.solarposition.spa_python(
+        times,
+        site.latitude,
+        site.longitude,
+        altitude=site.elevation,
+        pressure=site.pressure if pressure is None else float(pressure),
+        temperature=float(temperature),
+        delta_t=delta_t,
+    )
+
+
+def _as_sun(frame: pd.DataFrame, scalar: bool) -> Sun:
+    zen = frame["apparent_zenith"].to_numpy(dtype=float)
+    az = frame["azimuth"].to_numpy(dtype=float)
+    times = pd.DatetimeIndex(frame.index).tz_convert("UTC")
+    if scalar:
+        return Sun(float(zen[0]), float(az[0]), times)
+    return Sun(zen, az, times)
+
+
+def sun_position(
+    site: Site,
+    day_of_year: int | float | Iterable[float] | np.ndarray,
+    solar_time: float | Iterable[float] | np.ndarray,
+    *,
+    year: int = DEFAULT_YEAR,
+    pressure: float | None = None,
+    temperature: float = 12.0,
+    delta_t: float | None = None,
+) -> Sun:
+    """The sun's position at a day of the year and local apparent solar time.
+
+    Parameters
+    ----------
+    site : Site
+    day_of_year : int or array
+        Day of the year [1..365/366] of the calendar ``year``; broadcast against
+        ``solar_time``.
+    solar_time : float or array
+        Local apparent (true) solar time [h], in [0, 24]: 12 h is the sun's
+        transit across the local meridian.
+    year : int
+        Calendar year [-] (for the SPA's ephemeris), default 2025.
+    pressure : float, optional
+        Atmospheric pressure [Pa] for refraction; default from the elevation.
+    temperature : float
+        Air temperature [degC] for refraction, default 12.
+    delta_t : float, optional
+        TT - UT1 [s]; default: pvlib's estimate for the year.
+
+    Returns
+    -------
+    Sun
+        Scalar fields for scalar inputs, arrays of the broadcast shape (flattened)
+        otherwise.
+
+    Notes
+    -----
+    Apparent solar time is mean solar time plus the equation of time E:
+    ``UTC = AST - longitude/15 - E/60`` [h, E in min]. E itself depends on the
+    instant, so the conversion iterates: start with E = 0, compute the UTC
+    instant, take E from the SPA at that instant (pvlib returns it as
+    ``equation_of_time``), and repeat. E changes by less than 0.01 min per hour,
+    so the iteration converges to below a millisecond in three steps; it runs
+    until the instants move by less than 1 ms (at most 6 steps).
+    """
+    scalar = np.ndim(day_of_year) == 0 and np.ndim(solar_time) == 0
+    doy, ast = np.broadcast_arrays(
+        np.atleast_1d(np.asarray(day_of_year, dtype=float)),
+        np.atleast_1d(np.asarray(solar_time, dtype=float)),
+    )
+    doy = doy.ravel()
+    ast = ast.ravel()
+    days_in_year = 366 if pd.Timestamp(year=int(year), month=1, day=1).is_leap_year else 365
+    for d in doy:
+        _check_range("day_of_year", d, 1, days_in_year, "day")
+    for t in ast:
+        _check_range("solar_time", t, 0.0, 24.0, "h")
+    if pressure is not None:
+        _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
+    _check_range("temperature", temperature, -90.0, 60.0, "degC")
+
+    # Apparent solar time -> UTC, iterating on the SPA's equation of time.
+    start = pd.Timestamp(year=int(year), month=1, day=1, tz="UTC")
+    hours_local_mean = (doy - 1.0) * 24.0 + ast - site.longitude / 15.0
+    eot_min = np.zeros_like(ast)
+    for _ in range(6):
+        offset = pd.to_timedelta(hours_local_mean - eot_min / 60.0, unit="h")
+        times = pd.DatetimeIndex(start + offset)
+        frame = _spa(site, times, pressure, temperature, delta_t)
+        new_eot = frame["equation_of_time"].to_numpy(dtype=float)
+        converged = np.max(np.abs(new_eot - eot_min)) * 60.0 < 1e-3
+        eot_min = new_eot
+        if converged:
+            break
+    return _as_sun(frame, scalar)
+
+
+def sun_position_at(
+    site: Site,
+    times: _dt.datetime | pd.Timestamp | pd.DatetimeIndex | Iterable[_dt.datetime],
+    *,
+    pressure: float | None = None,
+    temperature: float = 12.0,
+    delta_t: float | None = None,
+) -> Sun:
+    """The sun's position at timezone-aware instants.
+
+    Parameters
+    ----------
+    site : Site
+    times : datetime, pandas.Timestamp, DatetimeIndex or list of datetimes
+        Timezone-aware instants; naive ones raise ParameterError.
+    pressure : float, optional
+        Atmospheric pressure [Pa]; default from the site's elevation.
+    temperature : float
+        Air temperature [degC], default 12.
+    delta_t : float, optional
+        TT - UT1 [s]; default pvlib's estimate for the year.
+    """
+    scalar = isinstance(times, _dt.datetime)
+    if isinstance(times, pd.DatetimeIndex):
+        index = times
+    else:
+        index = pd.DatetimeIndex([times] if scalar else list(times))
+    if index.tz is None:
+        raise ParameterError(
+            "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"
+        )
+    if pressure is not None:
+        _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
+    _check_range("temperature", temperature, -90.0, 60.0, "degC")
+    return _as_sun(_spa(site, index, pressure, temperature, delta_t), scalar)
