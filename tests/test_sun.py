@@ -1,0 +1,100 @@
+"""The sun's position: the SPA paper's worked example, solar noon, input checks."""
+
+import datetime as dt
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import polarplane as pp
+from polarplane.errors import ParameterError
+
+VALENCIA = pp.Site(latitude=39.28583, longitude=-0.26917)
+
+
+def test_reda_andreas_2004_worked_example():
+    # Reda & Andreas (2004), Solar Energy 76, Table A5.1/A5.2: 2003-10-17 12:30:30
+    # local time (UTC-7), 39.742476 N, 105.1786 W, 1830.14 m, 820 mbar, 11 C, dT 67 s.
+    site = pp.Site(39.742476, -105.1786, elevation=1830.14)
+    t = pd.Timestamp("2003-10-17 12:30:30", tz=dt.timezone(dt.timedelta(hours=-7)))
+    sun = pp.sun_position_at(site, t, pressure=82000.0, temperature=11.0, delta_t=67.0)
+    assert sun.zenith_deg == pytest.approx(50.11162, abs=1e-4)
+    assert sun.azimuth_deg == pytest.approx(194.34024, abs=1e-4)
+    assert sun.direction.shape == (3,)
+
+
+def test_direction_is_a_unit_vector_in_east_north_up():
+    sun = pp.Sun(zenith_deg=60.0, azimuth_deg=90.0)  # low in the east
+    np.testing.assert_allclose(sun.direction, [np.sqrt(3) / 2, 0.0, 0.5], atol=1e-12)
+    sun = pp.Sun(zenith_deg=np.array([0.0, 90.0]), azimuth_deg=np.array([0.0, 180.0]))
+    np.testing.assert_allclose(sun.direction, [[0, 0, 1], [0, -1, 0]], atol=1e-12)
+
+
+def test_solar_noon_is_due_south_and_highest_in_the_north():
+    noon = pp.sun_position(VALENCIA, 175, 12.0)
+    assert noon.azimuth_deg == pytest.approx(180.0, abs=0.01)
+    around = pp.sun_position(VALENCIA, 175, [11.9, 11.99, 12.01, 12.1])
+    assert np.all(around.elevation_deg < noon.elevation_deg)
+    # Noon elevation from the declination (about +23.4 deg on day 175) to 0.1 deg,
+    # plus about 0.005 deg of refraction at 74 deg elevation.
+    assert noon.elevation_deg == pytest.approx(90.0 - 39.28583 + 23.42, abs=0.1)
+
+
+def test_solar_noon_is_due_north_in_the_south():
+    noon = pp.sun_position(pp.Site(-33.9, 18.4), 175, 12.0)
+    az = noon.azimuth_deg % 360.0
+    assert min(az, 360.0 - az) < 0.01
+
+
+def test_apparent_solar_time_matches_the_spa_transit():
+    # The UTC instant of solar_time = 12 is the SPA's own sun transit.
+    import pvlib
+
+    noon = pp.sun_position(VALENCIA, 175, 12.0)
+    day = pd.DatetimeIndex([pd.Timestamp("2025-06-24", tz="UTC")])
+    transit = pvlib.solarposition.sun_rise_set_transit_spa(
+        day, VALENCIA.latitude, VALENCIA.longitude
+    )["transit"].iloc[0]
+    assert abs((noon.times_utc[0] - transit).total_seconds()) < 2.0
+
+
+def test_vectorised_matches_scalar_and_morning_mirrors_afternoon():
+    hours = np.arange(6, 20)
+    many = pp.sun_position(VALENCIA, 175, hours)
+    assert many.zenith_deg.shape == (14,) and many.direction.shape == (14, 3)
+    one = pp.sun_position(VALENCIA, 175, 9.0)
+    assert many[3].zenith_deg == pytest.approx(one.zenith_deg, abs=1e-9)
+    # Symmetry about noon (to the day's declination drift, < 0.02 deg).
+    np.testing.assert_allclose(many.zenith_deg[:6], many.zenith_deg[-2:-8:-1], atol=0.02)
+    np.testing.assert_allclose(many.azimuth_deg[:6], 360.0 - many.azimuth_deg[-2:-8:-1], atol=0.02)
+    assert len([s for s in many]) == 14 and bool(np.all(many.is_up))
+
+
+def test_datetime_index_input():
+    times = pd.date_range("2025-06-24 04:00", periods=3, freq="6h", tz="UTC")
+    sun = pp.sun_position_at(VALENCIA, times)
+    assert sun.zenith_deg.shape == (3,)
+    assert not sun[0].is_up  # 04:00 UTC is before sunrise in Valencia
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"latitude": 91.0, "longitude": 0.0}, "latitude"),
+        ({"latitude": 0.0, "longitude": -181.0}, "longitude"),
+        ({"latitude": 0.0, "longitude": 0.0, "elevation": 1e5}, "elevation"),
+        ({"latitude": float("nan"), "longitude": 0.0}, "latitude"),
+    ],
+)
+def test_bad_site_names_the_field(kwargs, name):
+    with pytest.raises(ParameterError, match=name):
+        pp.Site(**kwargs)
+
+
+def test_bad_times():
+    with pytest.raises(ParameterError, match="solar_time"):
+        pp.sun_position(VALENCIA, 175, 25.0)
+    with pytest.raises(ParameterError, match="day_of_year"):
+        pp.sun_position(VALENCIA, 0, 12.0)
+    with pytest.raises(ParameterError, match="timezone-aware"):
+        pp.sun_position_at(VALENCIA, dt.datetime(2025, 6, 24, 12))
