@@ -158,7 +158,7 @@ def test_quadrature_of_a_uniform_sky_is_pi_l():
             return np.where(d[..., 2] > 0, 1000.0, 0.0)
 
         def chromaticity(self, directions):
-            return np.broadcast_to([0.3127, 0.329], np.shape(directions)[:-1] + (2,))
+            return np.broadcast_to([0.3127, 0.329], (*np.shape(directions)[:-1], 2))
 
     assert diffuse_horizontal_illuminance(Uniform(), n=8) == pytest.approx(1000.0 * np.pi)
 

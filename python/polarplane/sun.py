@@ -120,7 +120,7 @@ class Sun:
         """Day of the year [1..366] of each instant (UTC), or None if unknown."""
         if self.times_utc is None:
             return None
-        doy = np.asarray(self.times_utc.dayofyear, dtype=float)
+        doy = np.asarray(self.times_utc.day_of_year, dtype=float)
         return float(doy[0]) if np.ndim(self.zenith_deg) == 0 else doy
 
     def __len__(self) -> int:

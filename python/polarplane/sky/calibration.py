@@ -163,7 +163,8 @@ def clearsky_illuminance(
     am_rel = pvlib.atmosphere.get_relative_airmass(zen_up)
     am_abs = pvlib.atmosphere.get_absolute_airmass(am_rel, pressure=site.pressure)
     if sun.times_utc is not None:
-        e0 = np.asarray(pvlib.irradiance.get_extra_radiation(sun.times_utc), dtype=float)
+        doy = np.asarray(sun.times_utc.day_of_year, dtype=float)
+        e0 = np.asarray(pvlib.irradiance.get_extra_radiation(doy), dtype=float)
     else:
         e0 = np.full(zen.shape, SOLAR_CONSTANT)
     cs = pvlib.clearsky.ineichen(

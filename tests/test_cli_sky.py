@@ -1,0 +1,78 @@
+"""``polarplane sky`` and ``polarplane demo`` at a small size, in a temporary folder."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from polarplane.cli import build_parser, main
+from polarplane.commands.sky import fisheye_directions, fisheye_position, parse_hours
+from polarplane.errors import ParameterError
+
+
+def _rows(path):
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_parse_hours():
+    assert parse_hours("6-19") == [float(h) for h in range(6, 20)]
+    assert parse_hours("7,12,18") == [7.0, 12.0, 18.0]
+    assert parse_hours("12, 6-8,7.5") == [6.0, 7.0, 7.5, 8.0, 12.0]
+    for bad in ("19-6", "noon", "25", "6-"):
+        with pytest.raises(ParameterError, match="hours"):
+            parse_hours(bad)
+
+
+def test_fisheye_orientation():
+    d, inside = fisheye_directions(64)
+    assert inside[32, 32] and not inside[0, 0]
+    np.testing.assert_allclose(d[32, 32], [0, 0, 1], atol=0.05)
+    assert d[1, 32, 1] > 0.9  # top of the image: north
+    assert d[32, 1, 0] > 0.9  # left of the image: east (seen from below)
+    assert fisheye_position(90.0, 90.0) == pytest.approx((-1.0, 0.0))
+
+
+def test_help_gives_units(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["sky", "--help"])
+    text = capsys.readouterr().out
+    for unit in ("[deg]", "[h]", "[px]", "[m]", "[lux]", "[-]"):
+        assert unit in text
+
+
+def test_sky_command_writes_images_plot_and_table(tmp_path):
+    out = tmp_path / "sky"
+    argv = ["sky", "--lat", "39.28583", "--lon", "-0.26917", "--day", "175"]
+    code = main([*argv, "--hours", "6,12", "--size", "48", "--out", str(out)])
+    assert code == 0
+    names = sorted(p.name for p in out.iterdir())
+    for h in ("0600", "1200"):
+        assert f"day175_{h}_rgb.png" in names and f"day175_{h}_luminance.png" in names
+    assert "day175_sky_over_day.png" in names
+    rows = _rows(out / "day175_sky_hours.csv")
+    assert [float(r["solar_time_h"]) for r in rows] == [6.0, 12.0]
+    noon = rows[1]
+    assert float(noon["sun_azimuth_deg"]) == pytest.approx(180.0, abs=0.05)
+    assert float(noon["dhi_target_lux"]) < float(noon["dhi_model_lux"])
+    info = json.loads((out / "sky_info.json").read_text())
+    assert info["calibration"] == "clearsky" and info["solar_hours"] == [6.0, 12.0]
+    # Dawn is darker than noon in the true-colour images (one exposure for the day).
+    dawn = np.asarray(Image.open(out / "day175_0600_rgb.png").convert("L"), dtype=float)
+    noon_img = np.asarray(Image.open(out / "day175_1200_rgb.png").convert("L"), dtype=float)
+    assert dawn.mean() < noon_img.mean()
+
+
+def test_sky_command_rejects_bad_turbidity(tmp_path, capsys):
+    argv = ["sky", "--lat", "39", "--lon", "0", "--day", "175", "--hours", "12"]
+    code = main([*argv, "--turbidity", "1.0", "--size", "32", "--out", str(tmp_path)])
+    assert code == 2
+    assert "turbidity" in capsys.readouterr().err
+
+
+def test_demo_writes_the_default_sky(tmp_path):
+    assert main(["demo", "--out", str(tmp_path), "--size", "32"]) == 0
+    rows = _rows(tmp_path / "sky" / "day175_sky_hours.csv")
+    assert [float(r["solar_time_h"]) for r in rows] == [float(h) for h in range(6, 20)]
