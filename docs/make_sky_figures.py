@@ -1,4 +1,4 @@
-"""Make the sky figures of docs/sky.md and README.md (run: .venv/bin/python docs/make_sky_figures.py).
+"""Make the sky figures of docs/sky.md and README.md (python docs/make_sky_figures.py).
 
 - docs/figures/sky_strip.png: fisheye skies of the default scene at 7, 12, 18 h
   (true colour, one exposure for the three), seen from below, north up, east left.
@@ -31,9 +31,9 @@ FIGURES = Path(__file__).resolve().parent / "figures"
 
 def main() -> None:
     FIGURES.mkdir(exist_ok=True)
-    site = Site(float(DEFAULT_SCENE["latitude"]), float(DEFAULT_SCENE["longitude"]))
-    day_of_year = int(DEFAULT_SCENE["day_of_year"])
-    turbidity = float(DEFAULT_SCENE["turbidity"])
+    site = Site(DEFAULT_SCENE.latitude, DEFAULT_SCENE.longitude)
+    day_of_year = DEFAULT_SCENE.day_of_year
+    turbidity = DEFAULT_SCENE.turbidity
     strip = compute_sky_day(site, day_of_year, [7.0, 12.0, 18.0], turbidity, "clearsky")
     exposure = day_exposure(strip)
     fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.9), dpi=110)
@@ -55,7 +55,7 @@ def main() -> None:
     plt.close(fig)
 
     day = compute_sky_day(
-        site, day_of_year, parse_hours(str(DEFAULT_SCENE["hours"])), turbidity, "clearsky"
+        site, day_of_year, parse_hours(DEFAULT_SCENE.hours), turbidity, "clearsky"
     )
     path = _plot_day(day, FIGURES, plt)
     path.replace(FIGURES / "sky_day.png")

@@ -15,10 +15,11 @@ PAR = int_400^700 E(l) l / (h c N_A) dl [umol m^-2 s^-1] with E in W m^-2 nm^-1.
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from ._tables import read_table
 from .errors import ParameterError
 
 __all__ = [
@@ -47,8 +48,6 @@ def _trapezoid(y: np.ndarray, x: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.sum(0.5 * (y[..., 1:] + y[..., :-1]) * np.diff(x), axis=-1)
 
 
-_DATA = Path(__file__).resolve().parent / "sky" / "data"
-
 #: sRGB (IEC 61966-2-1) matrix from CIE XYZ (D65 white, Y = 1) to linear RGB.
 _XYZ_TO_SRGB = np.array(
     [
@@ -57,11 +56,6 @@ _XYZ_TO_SRGB = np.array(
         [0.0557, -0.2040, 1.0570],
     ]
 )
-
-
-def _read_csv(name: str) -> np.ndarray:
-    lines = [ln for ln in (_DATA / name).read_text().splitlines() if not ln.startswith("#")]
-    return np.array([[float(v) for v in ln.split(",")] for ln in lines[1:] if ln.strip()])
 
 
 @lru_cache(maxsize=1)
@@ -75,13 +69,13 @@ def cie_cmfs() -> tuple[np.ndarray, np.ndarray]:
     cmfs : ndarray (K, 3)
         xbar, ybar, zbar [dimensionless] (CIE 15:2004).
     """
-    t = _read_csv("cie1931_2deg_cmf.csv")
+    t = read_table("cie1931_2deg_cmf.csv")
     return t[:, 0], t[:, 1:4]
 
 
 @lru_cache(maxsize=1)
 def _daylight_basis() -> tuple[np.ndarray, np.ndarray]:
-    t = _read_csv("cie_daylight_basis.csv")
+    t = read_table("cie_daylight_basis.csv")
     return t[:, 0], t[:, 1:4]
 
 
@@ -167,7 +161,7 @@ def xyz_to_chromaticity(xyz: np.ndarray) -> np.ndarray:
     return np.where(ok[..., None], xy, np.array([0.3127, 0.3290]))
 
 
-def xyY_to_xyz(chromaticity: np.ndarray, luminance: np.ndarray) -> np.ndarray:
+def xyY_to_xyz(chromaticity: ArrayLike, luminance: ArrayLike) -> np.ndarray:
     """CIE XYZ (..., 3) from chromaticity (..., 2) and Y (...), in Y's unit
     ([cd/m^2] or [lux]): X = x Y / y, Z = (1 - x - y) Y / y."""
     xy = np.asarray(chromaticity, dtype=float)

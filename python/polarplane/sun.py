@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 import pvlib
+from numpy.typing import ArrayLike
 
 from .errors import ParameterError
 
@@ -172,8 +173,8 @@ def _as_sun(frame: pd.DataFrame, scalar: bool) -> Sun:
 
 def sun_position(
     site: Site,
-    day_of_year: int | float | Iterable[float] | np.ndarray,
-    solar_time: float | Iterable[float] | np.ndarray,
+    day_of_year: ArrayLike,
+    solar_time: ArrayLike,
     *,
     year: int = DEFAULT_YEAR,
     pressure: float | None = None,
@@ -274,7 +275,7 @@ def sun_position_at(
     if isinstance(times, pd.DatetimeIndex):
         index = times
     else:
-        index = pd.DatetimeIndex([times] if scalar else list(times))
+        index = pd.DatetimeIndex([times] if scalar else list(times))  # type: ignore[arg-type]
     if index.tz is None:
         raise ParameterError(
             "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"

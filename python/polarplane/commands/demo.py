@@ -9,22 +9,28 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..sun import Site
 from .sky import parse_hours, run_sky_job
 
-__all__ = ["DEFAULT_SCENE", "add_parser", "run"]
+__all__ = ["DEFAULT_SCENE", "DefaultScene", "add_parser", "run"]
 
-#: The paper's default scene (Valencia, summer).
-DEFAULT_SCENE = {
-    "latitude": 39.28583,
-    "longitude": -0.26917,
-    "day_of_year": 175,
-    "hours": "6-19",
-    "turbidity": 3.0,
-    "calibration": "clearsky",
-}
+
+@dataclass(frozen=True)
+class DefaultScene:
+    """The default scene of the project (Valencia in summer)."""
+
+    latitude: float = 39.28583  # [deg] north
+    longitude: float = -0.26917  # [deg] east (i.e. 0.26917 W)
+    day_of_year: int = 175
+    hours: str = "6-19"  # local apparent solar time [h]
+    turbidity: float = 3.0  # Preetham T [-]
+    calibration: str = "clearsky"
+
+
+DEFAULT_SCENE = DefaultScene()
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -43,11 +49,11 @@ def run(args: argparse.Namespace) -> int:
     """Run the default scene's sky job into ``args.out / "sky"``."""
     scene = DEFAULT_SCENE
     run_sky_job(
-        Site(float(scene["latitude"]), float(scene["longitude"])),  # type: ignore[arg-type]
-        int(scene["day_of_year"]),  # type: ignore[call-overload]
-        parse_hours(str(scene["hours"])),
-        float(scene["turbidity"]),  # type: ignore[arg-type]
-        str(scene["calibration"]),
+        Site(scene.latitude, scene.longitude),
+        scene.day_of_year,
+        parse_hours(scene.hours),
+        scene.turbidity,
+        scene.calibration,
         args.size,
         Path(args.out) / "sky",
         command=" ".join(["polarplane", *sys.argv[1:]]),

@@ -19,8 +19,11 @@ import csv
 import json
 import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +32,9 @@ from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
 from ..sun import Site, sun_position
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 __all__ = [
     "SkyDay",
@@ -116,7 +122,7 @@ def compute_sky_day(
     hours: list[float],
     turbidity: float,
     calibration: str,
-    progress: object | None = None,
+    progress: Callable[[], None] | None = None,
 ) -> SkyDay:
     """The calibrated skies at ``hours`` and the day's series (every 0.25 h):
     sun zenith [deg], zenith luminance [cd/m^2], diffuse horizontal and direct
@@ -126,14 +132,15 @@ def compute_sky_day(
     for sun in suns:
         skies.append(_calibrated(PreethamSky(sun, turbidity), site, calibration))
         if progress is not None:
-            progress()  # type: ignore[operator]
+            progress()
     lo, hi = min(hours), max(hours)
     fine = np.unique(np.concatenate([np.arange(lo, hi + 1e-9, 0.25), np.asarray(hours)]))
-    keys = ("sun_zenith_deg", "zenith_luminance", "dhi", "dni")
-    series: dict[str, np.ndarray] = {
-        f"{k}_{w}": np.zeros(fine.size) for k in keys[1:] for w in ("model", "calibrated")
-    }
-    series["sun_zenith_deg"] = np.zeros(fine.size)
+    names = ["sun_zenith_deg"] + [
+        f"{quantity}_{which}"
+        for quantity in ("zenith_luminance", "dhi", "dni")
+        for which in ("model", "calibrated")
+    ]
+    series = {name: np.zeros(fine.size) for name in names}
     clear = "clearsky" if calibration == "none" else calibration
     for i, sun in enumerate(sun_position(site, day_of_year, fine)):
         model = PreethamSky(sun, turbidity)
@@ -153,28 +160,28 @@ def _hour_label(h: float) -> str:
     return f"{minutes // 60:02d}{minutes % 60:02d}"
 
 
-def _label_compass(ax: object, colour: str) -> None:
+def _label_compass(ax: Axes, colour: str) -> None:
     for text, (x, y) in (("N", (0, 1.08)), ("S", (0, -1.08)), ("E", (-1.08, 0)), ("W", (1.08, 0))):
-        ax.text(x, y, text, ha="center", va="center", color=colour, fontsize=9)  # type: ignore[attr-defined]
+        ax.text(x, y, text, ha="center", va="center", color=colour, fontsize=9)
 
 
-def render_true_colour(ax: object, sky: CalibratedSky, size: int, exposure: float) -> None:
+def render_true_colour(ax: Axes, sky: CalibratedSky, size: int, exposure: float) -> None:
     """Draw the sky's fisheye in display sRGB on a matplotlib axis (extent [-1, 1]^2)."""
     d, inside = fisheye_directions(size)
     rgb = xyz_to_srgb(sky.xyz(d.reshape(-1, 3)).reshape(size, size, 3), exposure)
     rgba = np.concatenate([rgb, inside[..., None].astype(float)], axis=-1)  # clear outside
-    ax.imshow(rgba, extent=(-1, 1, -1, 1), interpolation="nearest")  # type: ignore[attr-defined]
+    ax.imshow(rgba, extent=(-1, 1, -1, 1), interpolation="nearest")
     if sky.sun.is_up:
         u, v = fisheye_position(float(sky.sun.zenith_deg), float(sky.sun.azimuth_deg))
-        ax.plot(u, v, "o", color="white", markersize=6, markeredgecolor="#ffd27f")  # type: ignore[attr-defined]
+        ax.plot(u, v, "o", color="white", markersize=6, markeredgecolor="#ffd27f")
 
 
-def _decorate(ax: object, title: str) -> None:
-    ax.set_xlim(-1.18, 1.18)  # type: ignore[attr-defined]
-    ax.set_ylim(-1.18, 1.18)  # type: ignore[attr-defined]
-    ax.set_aspect("equal")  # type: ignore[attr-defined]
-    ax.axis("off")  # type: ignore[attr-defined]
-    ax.set_title(title, fontsize=9)  # type: ignore[attr-defined]
+def _decorate(ax: Axes, title: str) -> None:
+    ax.set_xlim(-1.18, 1.18)
+    ax.set_ylim(-1.18, 1.18)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(title, fontsize=9)
     _label_compass(ax, "black")
 
 
@@ -189,7 +196,7 @@ def day_exposure(day: SkyDay, size: int = 64) -> float:
 
 
 def write_sky_day(
-    day: SkyDay, out: Path, size: int, command: str = "", progress: object | None = None
+    day: SkyDay, out: Path, size: int, command: str = "", progress: Callable[[], None] | None = None
 ) -> list[Path]:
     """Write the day's images, plot, CSV and JSON into ``out``; returns the paths."""
     import matplotlib
@@ -253,7 +260,7 @@ def write_sky_day(
         plt.close(fig)
         written.append(path)
         if progress is not None:
-            progress()  # type: ignore[operator]
+            progress()
 
     written.append(_plot_day(day, out, plt))
     written.append(_write_table(day, out))
@@ -280,10 +287,10 @@ def write_sky_day(
     return written
 
 
-def _plot_day(day: SkyDay, out: Path, plt: object) -> Path:
+def _plot_day(day: SkyDay, out: Path, plt: ModuleType) -> Path:
     t = day.series_hours
     s = day.series
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True, dpi=100)  # type: ignore[attr-defined]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True, dpi=100)
     a1.plot(t, s["zenith_luminance_model"] / 1000, label="Preetham model", color="C0")
     a1.plot(
         t,
@@ -310,7 +317,7 @@ def _plot_day(day: SkyDay, out: Path, plt: object) -> Path:
     fig.tight_layout()
     path = out / f"day{day.day_of_year:03d}_sky_over_day.png"
     fig.savefig(path, bbox_inches="tight", pad_inches=0.05)
-    plt.close(fig)  # type: ignore[attr-defined]
+    plt.close(fig)
     return path
 
 

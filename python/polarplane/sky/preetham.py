@@ -26,11 +26,11 @@ sun at or below the horizon gives a dark sky (zero luminance, zero sun).
 from __future__ import annotations
 
 from functools import cached_property, lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from .. import colour
+from .._tables import read_table
 from ..errors import ParameterError
 from ..sun import Sun
 from .base import SkyModel, as_directions
@@ -38,8 +38,6 @@ from .base import SkyModel, as_directions
 __all__ = ["PreethamSky", "sun_spectral_transmittance"]
 
 TURBIDITY_RANGE = (1.7, 10.0)
-
-_DATA = Path(__file__).resolve().parent / "data"
 
 # Perez distribution coefficients, linear in T: rows A..E, columns (slope, intercept)
 # (Preetham et al. 1999, Appendix A.2).
@@ -108,11 +106,6 @@ def zenith_chromaticity(turbidity: float, sun_zenith_rad: float) -> tuple[float,
     return float(t @ _ZENITH_X @ th), float(t @ _ZENITH_Y @ th)
 
 
-def _read_csv(path: Path) -> np.ndarray:
-    lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-    return np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-
-
 @lru_cache(maxsize=1)
 def _spectral_tables() -> dict[str, np.ndarray]:
     """Wavelength grid [nm] (1 nm, 360-830), extraterrestrial irradiance
@@ -124,9 +117,9 @@ def _spectral_tables() -> dict[str, np.ndarray]:
     e0 = np.interp(wl, ref.index.to_numpy(dtype=float), ref.to_numpy(dtype=float))
     out = {"wavelength": wl, "extraterrestrial": e0}
     for key, name in (("k_o", "iqbal_ozone.csv"), ("k_g", "iqbal_mixed_gases.csv")):
-        t = _read_csv(_DATA / name)
+        t = read_table(name)
         out[key] = np.interp(wl, t[:, 0], t[:, 1], left=0.0, right=0.0)
-    t = _read_csv(_DATA / "iqbal_water_vapour.csv")
+    t = read_table("iqbal_water_vapour.csv")
     out["k_wa"] = np.interp(wl, t[:, 0], t[:, 1], left=0.0, right=0.0)
     return out
 
