@@ -116,7 +116,7 @@ def test_extraterrestrial_illuminance():
     assert lux == pytest.approx(133.8e3, rel=0.01)
 
 
-def test_rayleigh_transmittance_closed_form():
+def test_transmittance_closed_form_at_550_nm():
     # T = 1.7 gives beta ~ 0.032; at 550 nm and zenith 0 (m ~ 1) the product of the
     # Rayleigh and aerosol terms, with ozone k_o(550) = 0.085/cm * 0.35 cm.
     m = 1.0 / (1.0 + 0.15 * 93.885**-1.253)

@@ -406,7 +406,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "sky",
         help="fisheye images of the sky and its illuminance over a day",
-        description=__doc__.split("\n\n")[1] if __doc__ else None,
+        description="\n\n".join(__doc__.split("\n\n")[1:3]) if __doc__ else None,
     )
     p.add_argument("--lat", type=float, required=True, help="latitude [deg], north positive")
     p.add_argument("--lon", type=float, required=True, help="longitude [deg], east positive")

@@ -228,37 +228,25 @@ class PreethamSky(SkyModel):
         """CIE 1931 (x, y) at the zenith."""
         return zenith_chromaticity(self.turbidity, self._theta_s)
 
-    def _distribution(
-        self, directions: object
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _angles(self, directions: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(above the horizon, cos theta (1 where below), gamma [rad]) of directions."""
         d = as_directions(directions)
         cos_theta = d[..., 2]
         above = cos_theta > 0.0
         cos_t = np.where(above, cos_theta, 1.0)
-        s = self._sun.direction
-        # cos(gamma) of the sun's true (unclamped) direction; only the model's
-        # zenith values use the clamped zenith angle.
-        cos_gamma = np.clip(d @ s, -1.0, 1.0)
-        gamma = np.arccos(cos_gamma)
-        return d, above, cos_t, gamma
+        # gamma from the sun's true direction; only the zenith values and the
+        # normalisation F(0, theta_s) use the zenith angle clamped to the horizon.
+        gamma = np.arccos(np.clip(d @ self._sun.direction, -1.0, 1.0))
+        return above, cos_t, gamma
 
-    def luminance(self, directions: object) -> np.ndarray:
-        """Sky luminance [cd/m^2] in the given directions (..., 3) -> (...);
-        0 below the horizon and when the sun is down."""
-        _, above, cos_t, gamma = self._distribution(directions)
+    def _luminance_at(self, above: np.ndarray, cos_t: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         if not self._up:
             return np.zeros(above.shape)
         c = self._coeffs["Y"]
         f0 = _perez(c, np.array(1.0), np.array(self._theta_s))
-        y = self.zenith_luminance * _perez(c, cos_t, gamma) / f0
-        return np.where(above, y, 0.0)
+        return np.where(above, self.zenith_luminance * _perez(c, cos_t, gamma) / f0, 0.0)
 
-    def chromaticity(self, directions: object) -> np.ndarray:
-        """CIE 1931 (x, y) of the sky in the given directions (..., 3) -> (..., 2).
-
-        Finite everywhere; below the horizon (where the luminance is 0) the
-        value is the model's at the horizon and has no meaning."""
-        _, _, cos_t, gamma = self._distribution(directions)
+    def _chromaticity_at(self, cos_t: np.ndarray, gamma: np.ndarray) -> np.ndarray:
         xz, yz = self.zenith_chromaticity
         out = []
         for key, z in (("x", xz), ("y", yz)):
@@ -267,9 +255,25 @@ class PreethamSky(SkyModel):
             out.append(z * _perez(c, cos_t, gamma) / f0)
         return np.stack(out, axis=-1)
 
+    def luminance(self, directions: object) -> np.ndarray:
+        """Sky luminance [cd/m^2] in the given directions (..., 3) -> (...);
+        0 below the horizon and when the sun is down."""
+        return self._luminance_at(*self._angles(directions))
+
+    def chromaticity(self, directions: object) -> np.ndarray:
+        """CIE 1931 (x, y) of the sky in the given directions (..., 3) -> (..., 2).
+
+        Finite everywhere; below the horizon, where the luminance is 0, the
+        value is a placeholder (the model evaluated as if at the zenith)."""
+        _, cos_t, gamma = self._angles(directions)
+        return self._chromaticity_at(cos_t, gamma)
+
     def xyz(self, directions: object) -> np.ndarray:
         """CIE XYZ [cd/m^2] (photometric: Y = luminance) in the directions (..., 3) -> (..., 3)."""
-        return colour.xyY_to_xyz(self.chromaticity(directions), self.luminance(directions))
+        above, cos_t, gamma = self._angles(directions)
+        return colour.xyY_to_xyz(
+            self._chromaticity_at(cos_t, gamma), self._luminance_at(above, cos_t, gamma)
+        )
 
     @cached_property
     def _sun_xyz(self) -> np.ndarray:
