@@ -98,3 +98,12 @@ def test_bad_times():
         pp.sun_position(VALENCIA, 0, 12.0)
     with pytest.raises(ParameterError, match="timezone-aware"):
         pp.sun_position_at(VALENCIA, dt.datetime(2025, 6, 24, 12))
+
+
+def test_bad_sun():
+    with pytest.raises(ParameterError, match="zenith_deg"):
+        pp.Sun(190.0, 0.0)
+    with pytest.raises(ParameterError, match="azimuth_deg"):
+        pp.Sun(10.0, float("nan"))
+    with pytest.raises(ParameterError, match="shape"):
+        pp.Sun(np.array([10.0, 20.0]), 0.0)

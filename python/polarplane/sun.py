@@ -14,7 +14,7 @@ of time, by a fixed-point iteration (see :func:`sun_position`).
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -39,6 +39,14 @@ def _check_range(name: str, value: float, low: float, high: float, unit: str) ->
     if not (low <= v <= high):  # also refuses NaN
         raise ParameterError(f"{name} = {value!r} {unit} is outside [{low}, {high}] {unit}")
     return v
+
+
+def _check_all(name: str, values: np.ndarray, low: float, high: float, unit: str) -> None:
+    """Raise ParameterError naming the first value of ``values`` outside [low, high] (or NaN)."""
+    bad = ~((values >= low) & (values <= high))
+    if np.any(bad):
+        first = float(values[np.argmax(bad)])
+        raise ParameterError(f"{name} = {first!r} {unit} is outside [{low}, {high}] {unit}")
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,19 @@ class Sun:
     azimuth_deg: float | np.ndarray
     times_utc: pd.DatetimeIndex | None = field(default=None, compare=False)
 
+    def __post_init__(self) -> None:
+        for name in ("zenith_deg", "azimuth_deg"):
+            value = getattr(self, name)
+            if np.ndim(value):
+                value = np.asarray(value, dtype=float)
+                object.__setattr__(self, name, value)
+            if not np.all(np.isfinite(value)):
+                raise ParameterError(f"{name} must be finite [deg], got {value!r}")
+        if np.shape(self.zenith_deg) != np.shape(self.azimuth_deg):
+            raise ParameterError("zenith_deg and azimuth_deg must have the same shape")
+        if np.any(np.asarray(self.zenith_deg) < 0) or np.any(np.asarray(self.zenith_deg) > 180):
+            raise ParameterError(f"zenith_deg = {self.zenith_deg!r} is outside [0, 180] deg")
+
     @property
     def direction(self) -> np.ndarray:
         """Unit vector(s) towards the sun, x east, y north, z up: (3,) or (N,3)."""
@@ -138,7 +159,7 @@ class Sun:
             float(np.asarray(self.zenith_deg)[i]), float(np.asarray(self.azimuth_deg)[i]), times
         )
 
-    def __iter__(self):  # type: ignore[no-untyped-def]
+    def __iter__(self) -> Iterator[Sun]:
         for i in range(len(self)):
             yield self[i]
 
@@ -225,10 +246,8 @@ def sun_position(
     doy = doy.ravel()
     ast = ast.ravel()
     days_in_year = 366 if pd.Timestamp(year=int(year), month=1, day=1).is_leap_year else 365
-    for d in doy:
-        _check_range("day_of_year", d, 1, days_in_year, "day")
-    for t in ast:
-        _check_range("solar_time", t, 0.0, 24.0, "h")
+    _check_all("day_of_year", doy, 1, days_in_year, "day")
+    _check_all("solar_time", ast, 0.0, 24.0, "h")
     if pressure is not None:
         _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
     _check_range("temperature", temperature, -90.0, 60.0, "degC")
