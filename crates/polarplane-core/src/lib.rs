@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod geometry;
+pub mod raycast;
 
 pub use error::{Error, Result};
 
