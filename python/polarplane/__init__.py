@@ -7,7 +7,7 @@ and its measured accuracy.
 
 from __future__ import annotations
 
-from . import errors
+from . import errors, raycast
 from ._core import __version__
 from .errors import (
     GeometryError,
@@ -16,6 +16,7 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .raycast import RayHits, RayScene
 
 __all__ = [
     "GeometryError",
@@ -23,6 +24,9 @@ __all__ = [
     "LimitError",
     "ParameterError",
     "PolarPlaneError",
+    "RayHits",
+    "RayScene",
     "__version__",
     "errors",
+    "raycast",
 ]

@@ -1,0 +1,409 @@
+"""Ray casting against a plant's geometry: the reference integrator and the renderer's core.
+
+A :class:`RayScene` holds leaves (quads or convex polygons, split into
+triangles), branches (truncated cones) and ground triangles over a bounding
+volume hierarchy (the ``obvhs`` crate's CWBVH; see ``docs/raycast.md``). Its
+queries run in the Rust core, in parallel over rays, with the GIL released:
+
+- :meth:`RayScene.occluded`: any-hit test per ray (shadow and visibility rays);
+- :meth:`RayScene.closest_hit`: nearest hit per ray (the renderer);
+- :meth:`RayScene.sun_visibility`: shadow rays towards the sun;
+- :meth:`RayScene.sector_occlusion`: rays through given local directions of
+  each receiver (the polar plane's sector centres), as an occlusion mask;
+- :meth:`RayScene.hemisphere_visibility`: stratified cosine-weighted sample
+  directions over each receiver's hemisphere and which of them see the sky,
+  from which :meth:`RayScene.sky_view_factor` and
+  :meth:`RayScene.sky_illuminance` integrate any sky model (a Python callable).
+
+Units: lengths and positions [m]; directions are unit vectors in the world
+frame (x east, y north, z up) unless named local. Every primitive carries a
+kind (``"leaf"``, ``"branch"``, ``"ground"``) and an integer id (its leaf,
+branch or ground-triangle index); a ray can skip the primitives of one id
+(``ignore_id``), so a leaf's own rays never hit that leaf.
+
+Precision: the BVH is f32 with padded boxes (it only culls); hit distances,
+points and normals are computed in f64. Rays leaving a receiver start
+:data:`RECEIVER_OFFSET` [m] along its normal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .errors import ParameterError
+
+__all__ = [
+    "KINDS",
+    "RECEIVER_OFFSET",
+    "RayHits",
+    "RayScene",
+]
+
+#: Distance [m] a ray leaving a receiver is moved along the receiver's normal.
+RECEIVER_OFFSET: float = _core.RAY_RECEIVER_OFFSET
+
+#: Primitive kinds and their codes in :attr:`RayHits.kind`.
+KINDS: dict[str, int] = {"leaf": 0, "branch": 1, "ground": 2}
+
+
+def _kind_codes(name: str, kind: str | ArrayLike, n: int) -> NDArray[np.uint8]:
+    if isinstance(kind, str):
+        if kind not in KINDS:
+            raise ParameterError(f"{name}: must be one of {sorted(KINDS)}, got {kind!r}")
+        return np.full(n, KINDS[kind], dtype=np.uint8)
+    codes = np.asarray(kind)
+    if codes.shape != (n,):
+        raise ParameterError(f"{name}: must be a kind name or ({n},) codes, got {codes.shape}")
+    return codes.astype(np.uint8)
+
+
+def _ids(name: str, ids: ArrayLike | None, n: int) -> NDArray[np.int64] | None:
+    if ids is None:
+        return None
+    a = np.asarray(ids)
+    if a.shape != (n,) or not np.issubdtype(a.dtype, np.integer):
+        raise ParameterError(f"{name}: must be ({n},) integers, got {a.shape} {a.dtype}")
+    return a.astype(np.int64)
+
+
+def _vec3(name: str, a: ArrayLike) -> NDArray[np.float64]:
+    arr = np.ascontiguousarray(a, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ParameterError(f"{name}: must have shape (N, 3) [m], got {arr.shape}")
+    return arr
+
+
+def _ignore(ignore_id: ArrayLike | None, n: int) -> NDArray[np.int64] | None:
+    if ignore_id is None:
+        return None
+    a = np.asarray(ignore_id)
+    if a.ndim == 0:
+        a = np.full(n, int(a), dtype=np.int64)
+    return _ids("ignore_id", a, n)
+
+
+@dataclass(frozen=True)
+class RayHits:
+    """Nearest hits of N rays; misses have ``t = inf``, ``kind = id = -1``, NaN vectors."""
+
+    #: Distance along each ray [m].
+    t: NDArray[np.float64]
+    #: Kind code of the hit primitive (see :data:`KINDS`), -1 for a miss.
+    kind: NDArray[np.int8]
+    #: User id of the hit primitive (leaf, branch or ground index), -1 for a miss.
+    id: NDArray[np.int64]
+    #: Index of the hit triangle (fan triangles of polygons counted after the
+    #: plain triangles) or cone in its input list, -1 for a miss.
+    source: NDArray[np.int64]
+    #: Whether a cone (else a triangle) was hit.
+    is_cone: NDArray[np.bool_]
+    #: Triangles: barycentrics (u, v); cones: (height fraction, azimuth fraction).
+    uv: NDArray[np.float64]
+    #: Hit points [m], (N, 3).
+    point: NDArray[np.float64]
+    #: Unit geometric normals, (N, 3): a triangle's front normal (vertex
+    #: order, not flipped towards the ray), a cone's outward normal.
+    normal: NDArray[np.float64]
+
+    @property
+    def hit(self) -> NDArray[np.bool_]:
+        """Whether each ray hit anything."""
+        return np.isfinite(self.t)
+
+
+class RayScene:
+    """Triangles, convex polygons and truncated cones over a BVH, for ray casting.
+
+    Parameters
+    ----------
+    triangles:
+        (T, 3, 3) vertices [m], counter-clockwise seen from the front.
+    triangle_ids, triangle_kind:
+        (T,) user ids (default ``0..T-1``) and a kind name or (T,) kind codes
+        (default ``"leaf"``; use ``"ground"`` for a ground mesh).
+    polygons:
+        (P, K, 3) planar convex polygons [m] (leaves: K = 4), each split into
+        K - 2 triangles sharing its id.
+    polygon_ids, polygon_kind:
+        As for triangles (default ids ``0..P-1``, kind ``"leaf"``).
+    cones:
+        (C, 9) truncated cones (branches): base centre (3) [m], axis direction
+        (3, normalised here), length [m], base radius [m], top radius [m].
+        Equal radii make a cylinder, a top radius of 0 a cone. Kind ``"branch"``.
+    cone_ids:
+        (C,) user ids (default ``0..C-1``).
+    caps:
+        Whether the cones have end discs: a bool or (C,) bools (default False).
+    bvh:
+        ``"cwbvh"`` (default, the faster) or ``"bvh2"``.
+    """
+
+    def __init__(
+        self,
+        triangles: ArrayLike | None = None,
+        triangle_ids: ArrayLike | None = None,
+        triangle_kind: str | ArrayLike = "leaf",
+        polygons: ArrayLike | None = None,
+        polygon_ids: ArrayLike | None = None,
+        polygon_kind: str | ArrayLike = "leaf",
+        cones: ArrayLike | None = None,
+        cone_ids: ArrayLike | None = None,
+        caps: bool | ArrayLike = False,
+        bvh: str = "cwbvh",
+    ) -> None:
+        tri = poly = cone = None
+        tri_k = poly_k = None
+        tri_id = poly_id = cone_id = cone_caps = None
+        if triangles is not None:
+            tri = np.ascontiguousarray(triangles, dtype=np.float64)
+            if tri.ndim != 3 or tri.shape[1:] != (3, 3):
+                raise ParameterError(f"triangles: must have shape (T, 3, 3) [m], got {tri.shape}")
+            tri_k = _kind_codes("triangle_kind", triangle_kind, len(tri))
+            tri_id = _ids("triangle_ids", triangle_ids, len(tri))
+        if polygons is not None:
+            poly = np.ascontiguousarray(polygons, dtype=np.float64)
+            if poly.ndim != 3 or poly.shape[1] < 3 or poly.shape[2] != 3:
+                raise ParameterError(
+                    f"polygons: must have shape (P, K, 3) with K >= 3 [m], got {poly.shape}"
+                )
+            poly_k = _kind_codes("polygon_kind", polygon_kind, len(poly))
+            poly_id = _ids("polygon_ids", polygon_ids, len(poly))
+        if cones is not None:
+            cone = np.ascontiguousarray(cones, dtype=np.float64)
+            if cone.ndim != 2 or cone.shape[1] != 9:
+                raise ParameterError(f"cones: must have shape (C, 9), got {cone.shape}")
+            cone_id = _ids("cone_ids", cone_ids, len(cone))
+            cone_caps = np.broadcast_to(np.asarray(caps, dtype=bool), (len(cone),)).copy()
+        if bvh not in ("cwbvh", "bvh2"):
+            raise ParameterError(f"bvh: must be 'cwbvh' or 'bvh2', got {bvh!r}")
+        self._scene = _core.RayScene(
+            triangles=tri,
+            triangle_kinds=tri_k,
+            triangle_ids=tri_id,
+            polygons=poly,
+            polygon_kinds=poly_k,
+            polygon_ids=poly_id,
+            cones=cone,
+            cone_ids=cone_id,
+            cone_caps=cone_caps,
+            layout=bvh,
+        )
+
+    def __len__(self) -> int:
+        """Number of primitives (a quad counts as two triangles)."""
+        return len(self._scene)
+
+    @property
+    def build_seconds(self) -> float:
+        """Wall-clock time the BVH build took [s]."""
+        return self._scene.build_seconds
+
+    def occluded(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: float = 0.0,
+        t_max: float = np.inf,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> NDArray[np.bool_]:
+        """Whether anything lies on each ray ``origins + t directions``, ``t_min < t < t_max`` [m].
+
+        Any-hit, stopping at the first hit. ``directions`` (N, 3) are
+        normalised, so ``t`` is a distance [m]. ``ignore_id`` (an id or (N,)
+        ids, -1 for none) names, with ``ignore_kind``, the object each ray skips.
+        """
+        o, d = _vec3("origins", origins), _vec3("directions", directions)
+        return self._scene.occluded(
+            o, d, float(t_min), float(t_max), _ignore(ignore_id, len(o)), KINDS[ignore_kind]
+        )
+
+    def closest_hit(
+        self,
+        origins: ArrayLike,
+        directions: ArrayLike,
+        t_min: float = 0.0,
+        t_max: float = np.inf,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> RayHits:
+        """The nearest hit of each ray with ``t_min < t < t_max`` [m] (see :class:`RayHits`)."""
+        o, d = _vec3("origins", origins), _vec3("directions", directions)
+        out = self._scene.closest_hit(
+            o, d, float(t_min), float(t_max), _ignore(ignore_id, len(o)), KINDS[ignore_kind]
+        )
+        return RayHits(*out)
+
+    def sun_visibility(
+        self,
+        points: ArrayLike,
+        sun_direction: ArrayLike,
+        normals: ArrayLike | None = None,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> NDArray[np.bool_]:
+        """Whether each point [m] sees the sun (``sun_direction``: (3,), towards the sun).
+
+        With ``normals`` (N, 3) each shadow ray starts :data:`RECEIVER_OFFSET`
+        along the normal on the sun's side (a leaf lit from behind too). For
+        several points per leaf, repeat the leaf's id in ``ignore_id``; the
+        mean of their visibility is the leaf's sunlit fraction.
+        """
+        p = _vec3("points", points)
+        s = np.asarray(sun_direction, dtype=np.float64).reshape(-1)
+        n = None if normals is None else _vec3("normals", normals)
+        return self._scene.sun_visibility(p, s, n, _ignore(ignore_id, len(p)), KINDS[ignore_kind])
+
+    def sector_occlusion(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        directions: ArrayLike,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> NDArray[np.bool_]:
+        """Occlusion mask (R, S) of local directions cast from each receiver.
+
+        ``directions`` are (S, 3), shared by every receiver, or (R, S, 3), in
+        the receiver's frame ``(t, b, n)`` with ``(t, b) =
+        polarplane_core::geometry::tangent_frame(n)`` (the polar plane's sector
+        frame: z along the normal). ``True`` where something hides the
+        direction. ``points`` [m] and ``normals`` are (R, 3).
+        """
+        p, n = _vec3("points", points), _vec3("normals", normals)
+        d = np.ascontiguousarray(directions, dtype=np.float64)
+        ig = _ignore(ignore_id, len(p))
+        k = KINDS[ignore_kind]
+        if d.ndim == 2:
+            return self._scene.sector_occlusion(p, n, _vec3("directions", d), ig, k)
+        if d.ndim == 3 and d.shape[0] == len(p) and d.shape[2] == 3:
+            return self._scene.sector_occlusion_per_receiver(p, n, d, ig, k)
+        raise ParameterError(f"directions: must be (S, 3) or (R={len(p)}, S, 3), got {d.shape}")
+
+    def hemisphere_visibility(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        n_theta: int = 32,
+        n_phi: int = 64,
+        seed: int = 0,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+        keys: ArrayLike | None = None,
+    ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]:
+        """Stratified cosine-weighted sample directions and their visibility.
+
+        For each receiver (``points`` [m] and ``normals``, (R, 3)) one sample
+        in each of ``n_theta × n_phi`` strata of equal cosine-weighted solid
+        angle (``sin²θ`` and ``φ`` uniform), jittered by a random stream keyed
+        by ``(seed, key)`` (``keys`` default ``0..R-1``), so results do not
+        depend on threads or chunking. Returns ``directions`` (R, S, 3)
+        float32 world unit vectors and ``visible`` (R, S) bool.
+        Cosine-weighted means: ``∫ L cos θ dω ≈ π mean(L · visible)``.
+        """
+        p, n = _vec3("points", points), _vec3("normals", normals)
+        k = None if keys is None else np.ascontiguousarray(keys, dtype=np.uint64)
+        if k is not None and k.shape != (len(p),):
+            raise ParameterError(f"keys: must have shape ({len(p)},), got {k.shape}")
+        return self._scene.hemisphere_visibility(
+            p,
+            n,
+            int(n_theta),
+            int(n_phi),
+            int(seed),
+            k,
+            _ignore(ignore_id, len(p)),
+            KINDS[ignore_kind],
+        )
+
+    def iter_hemisphere_visibility(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        n_theta: int = 32,
+        n_phi: int = 64,
+        seed: int = 0,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+        chunk: int = 1024,
+    ) -> Iterator[tuple[slice, NDArray[np.float32], NDArray[np.bool_]]]:
+        """:meth:`hemisphere_visibility` in chunks of ``chunk`` receivers, to bound memory.
+
+        Yields ``(receivers, directions, visible)`` with ``receivers`` the
+        slice of receivers covered; keys are the global receiver indices, so
+        the result equals one unchunked call.
+        """
+        p, n = _vec3("points", points), _vec3("normals", normals)
+        ig = _ignore(ignore_id, len(p))
+        for start in range(0, len(p), max(int(chunk), 1)):
+            sl = slice(start, min(start + int(chunk), len(p)))
+            keys = np.arange(sl.start, sl.stop, dtype=np.uint64)
+            d, v = self.hemisphere_visibility(
+                p[sl],
+                n[sl],
+                n_theta,
+                n_phi,
+                seed,
+                None if ig is None else ig[sl],
+                ignore_kind,
+                keys,
+            )
+            yield sl, d, v
+
+    def sky_view_factor(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        n_theta: int = 32,
+        n_phi: int = 64,
+        seed: int = 0,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> NDArray[np.float64]:
+        """Form factor (R,) from each receiver's front face to what no primitive hides.
+
+        The cosine-weighted fraction of visible samples: 1 for an open
+        horizontal receiver, 1 - F under an occluder of form factor F. Its
+        own noise is below 0.5 % (1σ) of the open-sky value at the default
+        32 × 64 samples (docs/raycast.md).
+        """
+        out = np.empty(len(np.asarray(points)), dtype=np.float64)
+        for sl, _, vis in self.iter_hemisphere_visibility(
+            points, normals, n_theta, n_phi, seed, ignore_id, ignore_kind
+        ):
+            out[sl] = vis.mean(axis=1)
+        return out
+
+    def sky_illuminance(
+        self,
+        points: ArrayLike,
+        normals: ArrayLike,
+        radiance: Callable[[NDArray[np.float64]], ArrayLike],
+        n_theta: int = 32,
+        n_phi: int = 64,
+        seed: int = 0,
+        ignore_id: ArrayLike | None = None,
+        ignore_kind: str = "leaf",
+    ) -> NDArray[np.float64]:
+        """Illuminance (R,) [lux] on each receiver from the unoccluded sky.
+
+        ``radiance`` maps (N, 3) world unit directions to (N,) luminance
+        [cd/m^2] (a sky model's ``luminance``; 0 below the horizon). The
+        stratified estimate ``E = ∫ L cos θ dω ≈ (π / S) Σ_visible L(ω_s)``
+        evaluates the sky only on visible directions.
+        """
+        out = np.empty(len(np.asarray(points)), dtype=np.float64)
+        for sl, dirs, vis in self.iter_hemisphere_visibility(
+            points, normals, n_theta, n_phi, seed, ignore_id, ignore_kind
+        ):
+            r, s = vis.shape
+            lum = np.zeros((r, s), dtype=np.float64)
+            if vis.any():
+                lum[vis] = np.asarray(radiance(dirs[vis].astype(np.float64)), dtype=np.float64)
+            out[sl] = np.pi * lum.mean(axis=1)
+        return out
