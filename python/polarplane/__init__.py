@@ -7,7 +7,7 @@ and its measured accuracy.
 
 from __future__ import annotations
 
-from . import colour, errors, sky
+from . import colour, errors, raycast, sky
 from ._core import __version__
 from .colour import (
     daylight_spectrum,
@@ -22,6 +22,7 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .raycast import RayHits, RayScene
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -40,6 +41,8 @@ __all__ = [
     "ParameterError",
     "PolarPlaneError",
     "PreethamSky",
+    "RayHits",
+    "RayScene",
     "Site",
     "SkyModel",
     "Sun",
@@ -52,6 +55,7 @@ __all__ = [
     "errors",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
+    "raycast",
     "sky",
     "sun_position",
     "sun_position_at",
