@@ -8,6 +8,7 @@
 pub mod error;
 pub mod geometry;
 pub mod raycast;
+pub mod render;
 
 pub use error::{Error, Result};
 
