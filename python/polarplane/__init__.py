@@ -23,6 +23,17 @@ from .errors import (
     PolarPlaneError,
 )
 from .raycast import RayHits, RayScene
+from .render import (
+    Camera,
+    RenderGeometry,
+    Rendering,
+    RenderLight,
+    SkyTable,
+    exposure_for,
+    render,
+    save_png,
+    tone_map,
+)
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -34,6 +45,15 @@ from .sky import (
 from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
+    "tone_map",
+    "save_png",
+    "render",
+    "exposure_for",
+    "SkyTable",
+    "Rendering",
+    "RenderLight",
+    "RenderGeometry",
+    "Camera",
     "CalibratedSky",
     "GeometryError",
     "LSystemSyntaxError",

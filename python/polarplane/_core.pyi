@@ -92,3 +92,43 @@ class RayScene:
         ignore_id: NDArray[np.int64] | None = None,
         ignore_kind: int = 0,
     ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]: ...
+
+# --- render ---
+SUN_ANGULAR_RADIUS: float
+
+def camera_directions(
+    position: NDArray[np.float64],
+    target: NDArray[np.float64],
+    up: NDArray[np.float64],
+    fov_deg: float,
+    width: int,
+    height: int,
+    xy: NDArray[np.float64],
+) -> NDArray[np.float64]: ...
+def render_frame(
+    scene: RayScene,
+    ground_triangles: NDArray[np.int64],
+    ground_vertex_count: int,
+    leaf_front: NDArray[np.float64],
+    leaf_back: NDArray[np.float64],
+    leaf_normals: NDArray[np.float64] | None,
+    ground_sky: NDArray[np.float64],
+    ambient: NDArray[np.float64],
+    sun_direction: NDArray[np.float64],
+    sun_illuminance: NDArray[np.float64],
+    sky_table: NDArray[np.float64],
+    sun_disc: bool,
+    ground_plane: bool,
+    leaf_albedo: NDArray[np.float64],
+    bark_albedo: NDArray[np.float64],
+    ground_albedo: NDArray[np.float64],
+    position: NDArray[np.float64],
+    target: NDArray[np.float64],
+    up: NDArray[np.float64],
+    fov_deg: float,
+    width: int,
+    height: int,
+    spp: int,
+    seed: int,
+    jitter: bool,
+) -> tuple[NDArray[np.float32], NDArray[np.int8]]: ...

@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod errors;
 mod raycast;
+mod render;
 
 use errors::PyResultExt;
 
@@ -36,5 +37,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     raycast::register(m)?;
+    render::register(m)?;
     Ok(())
 }

@@ -121,7 +121,7 @@ fn to_f64x3(v: &[DVec3]) -> Array2<f64> {
 /// A ray-casting scene of triangles, convex polygons and truncated cones over a BVH.
 #[pyclass(frozen, module = "polarplane._core", name = "RayScene")]
 pub struct PyRayScene {
-    inner: CoreScene,
+    pub(crate) inner: CoreScene,
 }
 
 #[pymethods]

@@ -1,0 +1,220 @@
+//! Binding of `polarplane_core::render`: camera rays and one rendered frame.
+//!
+//! Converts numpy arrays to the core's vectors and back, maps errors, and
+//! releases the GIL while the frame renders. No logic lives here.
+
+use numpy::ndarray::{Array2, Array3};
+use numpy::{
+    IntoPyArray, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    PyUntypedArrayMethods,
+};
+use polarplane_core::geometry::DVec3;
+use polarplane_core::render::{
+    render as core_render, Albedo, Camera, GroundMesh, Lighting, Materials, Sampling, SkyTable,
+};
+use polarplane_core::Error;
+use pyo3::prelude::*;
+
+use crate::errors::PyResultExt;
+use crate::raycast::PyRayScene;
+
+fn param<T>(name: &str, message: String) -> PyResult<T> {
+    polarplane_core::Result::<T>::Err(Error::parameter(name, message)).py_err()
+}
+
+fn rows3(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<DVec3>> {
+    let v = a.as_array();
+    if v.ncols() != 3 {
+        return param(name, format!("must have shape (N, 3), got {:?}", a.shape()));
+    }
+    Ok(v.rows()
+        .into_iter()
+        .map(|r| DVec3::new(r[0], r[1], r[2]))
+        .collect())
+}
+
+fn vec3(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<DVec3> {
+    let v = a.as_array();
+    if v.len() != 3 {
+        return param(name, format!("must have shape (3,), got {:?}", a.shape()));
+    }
+    Ok(DVec3::new(v[0], v[1], v[2]))
+}
+
+/// (1, 3) -> one colour for all, (N, 3) -> one per item.
+fn albedo(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Albedo> {
+    let v = rows3(name, a)?;
+    Ok(if v.len() == 1 {
+        Albedo::Uniform(v[0])
+    } else {
+        Albedo::PerItem(v)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn camera(
+    position: PyReadonlyArray1<'_, f64>,
+    target: PyReadonlyArray1<'_, f64>,
+    up: PyReadonlyArray1<'_, f64>,
+    fov_deg: f64,
+    width: usize,
+    height: usize,
+) -> PyResult<Camera> {
+    Camera::new(
+        vec3("position", &position)?,
+        vec3("target", &target)?,
+        vec3("up", &up)?,
+        fov_deg,
+        width,
+        height,
+    )
+    .py_err()
+}
+
+/// Unit directions (N, 3) of the camera rays through image points `xy` (N, 2) [px].
+#[pyfunction]
+#[pyo3(signature = (position, target, up, fov_deg, width, height, xy))]
+#[allow(clippy::too_many_arguments)]
+fn camera_directions<'py>(
+    py: Python<'py>,
+    position: PyReadonlyArray1<'py, f64>,
+    target: PyReadonlyArray1<'py, f64>,
+    up: PyReadonlyArray1<'py, f64>,
+    fov_deg: f64,
+    width: usize,
+    height: usize,
+    xy: PyReadonlyArray2<'py, f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let c = camera(position, target, up, fov_deg, width, height)?;
+    let a = xy.as_array();
+    if a.ncols() != 2 {
+        return param("xy", format!("must have shape (N, 2), got {:?}", xy.shape()));
+    }
+    let out = Array2::from_shape_fn((a.nrows(), 3), |(i, j)| c.direction(a[[i, 0]], a[[i, 1]])[j]);
+    Ok(out.into_pyarray(py))
+}
+
+/// Renders one frame; returns (image (H, W, 3) float32, kinds (H, W) int8).
+#[pyfunction]
+#[pyo3(signature = (
+    scene, ground_triangles, ground_vertex_count,
+    leaf_front, leaf_back, leaf_normals, ground_sky, ambient, sun_direction, sun_illuminance,
+    sky_table, sun_disc, ground_plane,
+    leaf_albedo, bark_albedo, ground_albedo,
+    position, target, up, fov_deg, width, height,
+    spp, seed, jitter
+))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn render_frame<'py>(
+    py: Python<'py>,
+    scene: &PyRayScene,
+    ground_triangles: PyReadonlyArray2<'py, i64>,
+    ground_vertex_count: usize,
+    leaf_front: PyReadonlyArray2<'py, f64>,
+    leaf_back: PyReadonlyArray2<'py, f64>,
+    leaf_normals: Option<PyReadonlyArray2<'py, f64>>,
+    ground_sky: PyReadonlyArray2<'py, f64>,
+    ambient: PyReadonlyArray1<'py, f64>,
+    sun_direction: PyReadonlyArray1<'py, f64>,
+    sun_illuminance: PyReadonlyArray1<'py, f64>,
+    sky_table: PyReadonlyArray3<'py, f64>,
+    sun_disc: bool,
+    ground_plane: bool,
+    leaf_albedo: PyReadonlyArray2<'py, f64>,
+    bark_albedo: PyReadonlyArray1<'py, f64>,
+    ground_albedo: PyReadonlyArray2<'py, f64>,
+    position: PyReadonlyArray1<'py, f64>,
+    target: PyReadonlyArray1<'py, f64>,
+    up: PyReadonlyArray1<'py, f64>,
+    fov_deg: f64,
+    width: usize,
+    height: usize,
+    spp: usize,
+    seed: u64,
+    jitter: bool,
+) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<i8>>)> {
+    let cam = camera(position, target, up, fov_deg, width, height)?;
+    let gt = ground_triangles.as_array();
+    if gt.ncols() != 3 {
+        return param(
+            "ground_triangles",
+            format!("must have shape (T, 3), got {:?}", ground_triangles.shape()),
+        );
+    }
+    let mut tris = Vec::with_capacity(gt.nrows());
+    for (i, r) in gt.rows().into_iter().enumerate() {
+        let mut t = [0u32; 3];
+        for k in 0..3 {
+            t[k] = u32::try_from(r[k]).map_err(|_| {
+                crate::errors::to_py(Error::geometry(
+                    "ground triangle",
+                    i,
+                    format!("has a negative or too large vertex index {}", r[k]),
+                ))
+            })?;
+        }
+        tris.push(t);
+    }
+    let ground = GroundMesh {
+        triangles: tris,
+        vertex_count: ground_vertex_count,
+    };
+    let st = sky_table.as_array();
+    if st.shape()[2] != 3 {
+        return param(
+            "sky_table",
+            format!("must have shape (E, A, 3), got {:?}", sky_table.shape()),
+        );
+    }
+    let (ne, na) = (st.shape()[0], st.shape()[1]);
+    let values: Vec<DVec3> = (0..ne * na)
+        .map(|k| {
+            let (i, j) = (k / na, k % na);
+            DVec3::new(st[[i, j, 0]], st[[i, j, 1]], st[[i, j, 2]])
+        })
+        .collect();
+    let lighting = Lighting {
+        leaf_front: rows3("leaf_front", &leaf_front)?,
+        leaf_back: rows3("leaf_back", &leaf_back)?,
+        leaf_normals: match &leaf_normals {
+            Some(n) => rows3("leaf_normals", n)?,
+            None => Vec::new(),
+        },
+        ground_sky: rows3("ground_sky", &ground_sky)?,
+        ambient: vec3("ambient", &ambient)?,
+        sun_direction: vec3("sun_direction", &sun_direction)?,
+        sun_illuminance: vec3("sun_illuminance", &sun_illuminance)?,
+        sky: SkyTable::new(ne, na, values).py_err()?,
+        sun_disc,
+        ground_plane,
+    };
+    let materials = Materials {
+        leaf: albedo("leaf_albedo", &leaf_albedo)?,
+        bark: vec3("bark_albedo", &bark_albedo)?,
+        ground: albedo("ground_albedo", &ground_albedo)?,
+    };
+    let sampling = Sampling { spp, seed, jitter };
+    let core = &scene.inner;
+    let img = py
+        .detach(|| core_render(core, &ground, &lighting, &materials, &cam, sampling))
+        .py_err()?;
+    let flat: Vec<f32> = img.pixels.iter().flatten().copied().collect();
+    let image = Array3::from_shape_vec((img.height, img.width, 3), flat).expect("H x W x 3 image");
+    let kinds = Array2::from_shape_vec(
+        (img.height, img.width),
+        img.kinds.iter().map(|&k| k as i8).collect(),
+    )
+    .expect("H x W kinds");
+    Ok((image.into_pyarray(py), kinds.into_pyarray(py)))
+}
+
+/// Adds `camera_directions`, `render_frame` and `SUN_ANGULAR_RADIUS` [rad] to `_core`.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(camera_directions, m)?)?;
+    m.add_function(wrap_pyfunction!(render_frame, m)?)?;
+    m.add(
+        "SUN_ANGULAR_RADIUS",
+        polarplane_core::render::SUN_ANGULAR_RADIUS,
+    )?;
+    Ok(())
+}

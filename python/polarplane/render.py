@@ -1,0 +1,514 @@
+"""The renderer: a ray-cast camera image of a lit plant on its ground, and its tone mapping.
+
+The renderer lights nothing itself beyond what a frame needs on top of the
+illumination pipeline's output (docs/render.md has the formulas):
+
+- :class:`RenderGeometry` holds the leaves, branches (truncated cones) and
+  ground mesh once, in a :class:`~polarplane.raycast.RayScene` (the BVH of the
+  ray-casting core), to render every hour of a day;
+- :class:`RenderLight` holds one hour's PRECOMPUTED illumination: per-leaf
+  front and back illuminance, per-ground-vertex sky illuminance, the open-sky
+  illuminance, the sun (direction and beam) and a :class:`SkyTable` of the sky
+  model's radiance;
+- :func:`render` casts ``spp`` stratified rays per pixel through a
+  :class:`Camera` in the Rust core (parallel, GIL released) and returns linear
+  CIE XYZ (or linear sRGB) radiance [cd/m^2] per pixel;
+- :func:`exposure_for`, :func:`tone_map` and :func:`save_png` turn frames into
+  display sRGB with ONE exposure for all the hours of a day (so dawn is darker
+  than noon) and write them through Pillow.
+
+Shading (Lambertian, ``L = rho E / pi``): a leaf shows the face the camera
+sees (front when ``dot(ray, normal) < 0``); a branch gets
+``E_sky (1 + n_z) / 2 + E_sun max(0, n.s) V_sun`` with a shadow ray; the ground
+its vertices' sky illuminance interpolated barycentrically plus
+``E_sun max(0, n.s) V_sun`` with one shadow ray per sample, so the tree's
+shadow is crisp; beyond the ground mesh the plane z = 0 continues as open
+ground; rays that miss everything see the sky table (and the sun's disc).
+
+Colour: inputs are CIE XYZ (Y in [lux] or [cd/m^2]); albedos are linear sRGB
+reflectances. The core multiplies channel by channel, so every XYZ input is
+converted to linear sRGB (IEC 61966-2-1 matrix, :mod:`polarplane.colour`)
+before the core sees it; a grey albedo rho gives exactly ``Y = rho E_Y / pi``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core, colour
+from .errors import ParameterError
+from .raycast import RayScene
+from .sky.base import SkyModel
+
+__all__ = [
+    "BARK_ALBEDO",
+    "GROUND_ALBEDO",
+    "LEAF_ALBEDO",
+    "Camera",
+    "RenderGeometry",
+    "RenderLight",
+    "Rendering",
+    "SkyTable",
+    "branch_cones",
+    "exposure_for",
+    "filmic",
+    "render",
+    "save_png",
+    "tone_map",
+]
+
+#: Default leaf reflectance, linear sRGB [-]: a mid green (luminance factor 0.10).
+LEAF_ALBEDO = (0.06, 0.12, 0.03)
+#: Default bark reflectance, linear sRGB [-]: a grey brown (luminance factor 0.12).
+BARK_ALBEDO = (0.17, 0.11, 0.07)
+#: Default ground reflectance, linear sRGB [-]: dry soil (luminance factor 0.20).
+GROUND_ALBEDO = (0.25, 0.19, 0.13)
+
+#: Angular radius of the sun's disc [deg] (16 arc minutes), drawn when ``sun_disc``.
+SUN_ANGULAR_RADIUS_DEG = float(np.degrees(_core.SUN_ANGULAR_RADIUS))
+
+#: Kind codes of :attr:`Rendering.kind`.
+PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3}
+
+# XYZ -> linear sRGB as a right-multiplied matrix, and its inverse.
+_XYZ_TO_RGB_T = colour.xyz_to_linear_srgb(np.eye(3))
+_RGB_TO_XYZ_T = np.linalg.inv(_XYZ_TO_RGB_T)
+
+
+def _to_rgb(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.ascontiguousarray(xyz @ _XYZ_TO_RGB_T)
+
+
+def _vec(name: str, a: ArrayLike, unit: str) -> NDArray[np.float64]:
+    v = np.asarray(a, dtype=np.float64)
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise ParameterError(f"{name}: must be 3 finite numbers {unit}, got {a!r}")
+    return v
+
+
+def _rows(name: str, a: ArrayLike, n: int | None, unit: str) -> NDArray[np.float64]:
+    v = np.ascontiguousarray(a, dtype=np.float64)
+    if v.ndim != 2 or v.shape[1] != 3 or (n is not None and v.shape[0] != n):
+        want = f"({n}, 3)" if n is not None else "(N, 3)"
+        raise ParameterError(f"{name}: must have shape {want} {unit}, got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ParameterError(f"{name}: must be finite {unit}")
+    return v
+
+
+def _albedo(name: str, a: ArrayLike, n: int) -> NDArray[np.float64]:
+    v = np.asarray(a, dtype=np.float64)
+    if v.shape == (3,):
+        v = v[None, :]
+    if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] not in (1, n):
+        raise ParameterError(f"{name}: must be (3,) or ({n}, 3) linear sRGB [-], got {v.shape}")
+    if not np.all(np.isfinite(v)) or v.min() < 0 or v.max() > 1:
+        raise ParameterError(f"{name}: reflectances must lie in [0, 1], got {a!r}")
+    return np.ascontiguousarray(v)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole perspective camera.
+
+    Parameters
+    ----------
+    position, target:
+        (3,) [m]: where the camera is and the point at the image centre.
+    up:
+        (3,) world direction that appears upwards in the image (default +z).
+    fov_deg:
+        Vertical field of view [deg], in (0, 179].
+    width, height:
+        Image size [px].
+
+    Notes
+    -----
+    Image point ``(x, y)`` [px] (from the top-left corner, y down) maps to the
+    ray ``f + (2x/W - 1) tan(fov/2) (W/H) r + (1 - 2y/H) tan(fov/2) u`` with
+    ``f`` towards the target, ``r = f x up`` and ``u = r x f`` (normalised).
+    """
+
+    position: tuple[float, float, float]
+    target: tuple[float, float, float]
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    fov_deg: float = 50.0
+    width: int = 1024
+    height: int = 768
+
+    def _args(self) -> tuple[Any, ...]:
+        return (
+            _vec("position", self.position, "[m]"),
+            _vec("target", self.target, "[m]"),
+            _vec("up", self.up, "[-]"),
+            float(self.fov_deg),
+            int(self.width),
+            int(self.height),
+        )
+
+    def directions(self, xy: ArrayLike) -> NDArray[np.float64]:
+        """Unit world directions (N, 3) of the rays through image points ``xy`` (N, 2) [px]."""
+        p = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=np.float64)))
+        if p.ndim != 2 or p.shape[1] != 2:
+            raise ParameterError(f"xy: must have shape (N, 2) [px], got {p.shape}")
+        return _core.camera_directions(*self._args(), p)
+
+    def pixel_directions(self) -> NDArray[np.float64]:
+        """Directions (H, W, 3) of the rays through the pixel centres."""
+        j, i = np.meshgrid(np.arange(self.width) + 0.5, np.arange(self.height) + 0.5)
+        return self.directions(np.stack([j.ravel(), i.ravel()], axis=1)).reshape(
+            self.height, self.width, 3
+        )
+
+
+def _grid_directions(n_elevation: int, n_azimuth: int) -> NDArray[np.float64]:
+    el = np.radians((np.arange(n_elevation) + 0.5) * 90.0 / n_elevation)
+    az = np.radians((np.arange(n_azimuth) + 0.5) * 360.0 / n_azimuth)
+    e, a = np.meshgrid(el, az, indexing="ij")
+    return np.stack([np.sin(a) * np.cos(e), np.cos(a) * np.cos(e), np.sin(e)], axis=-1)
+
+
+@dataclass(frozen=True)
+class SkyTable:
+    """The sky's CIE XYZ radiance [cd/m^2] on a latitude-longitude grid, for sky pixels.
+
+    ``xyz[i, j]`` is the radiance towards elevation ``(i + 0.5) 90 / E`` [deg]
+    and azimuth ``(j + 0.5) 360 / A`` [deg] (from north, clockwise). The core
+    interpolates it bilinearly, wrapping in azimuth and clamping in elevation
+    (below the horizon: the horizon row). The core never sees the sky model:
+    Python evaluates the model here, once per hour.
+    """
+
+    xyz: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        v = np.ascontiguousarray(self.xyz, dtype=np.float64)
+        if v.ndim != 3 or v.shape[2] != 3 or v.shape[0] < 1 or v.shape[1] < 1:
+            raise ParameterError(f"xyz: must have shape (E, A, 3) [cd/m^2], got {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ParameterError("xyz: must be finite [cd/m^2]")
+        object.__setattr__(self, "xyz", v)
+
+    @staticmethod
+    def directions(n_elevation: int = 128, n_azimuth: int = 512) -> NDArray[np.float64]:
+        """Unit directions (E, A, 3) of the table's entries."""
+        if not (1 <= n_elevation <= 8192 and 1 <= n_azimuth <= 8192):
+            raise ParameterError(
+                f"n_elevation, n_azimuth: must lie in [1, 8192], got {n_elevation}, {n_azimuth}"
+            )
+        return _grid_directions(int(n_elevation), int(n_azimuth))
+
+    @classmethod
+    def from_sky(cls, sky: SkyModel, n_elevation: int = 128, n_azimuth: int = 512) -> SkyTable:
+        """The table of a sky model (calibrated or not): ``sky.xyz`` at every entry."""
+        d = cls.directions(n_elevation, n_azimuth)
+        return cls(np.asarray(sky.xyz(d.reshape(-1, 3)), dtype=np.float64).reshape(d.shape))
+
+
+def branch_cones(
+    base: ArrayLike,
+    axis: ArrayLike,
+    length: ArrayLike,
+    base_radius: ArrayLike,
+    top_radius: ArrayLike,
+) -> NDArray[np.float64]:
+    """Branches as the (C, 9) cone rows of :class:`RenderGeometry`: base centre (C, 3) [m],
+    axis direction (C, 3), length (C,) [m], base and top radius (C,) [m]."""
+    b, a = np.asarray(base, dtype=float), np.asarray(axis, dtype=float)
+    n = len(b)
+    cols = [np.asarray(x, dtype=float).reshape(n, 1) for x in (length, base_radius, top_radius)]
+    return np.concatenate([b.reshape(n, 3), a.reshape(n, 3), *cols], axis=1)
+
+
+class RenderGeometry:
+    """What the camera sees, built once for all the hours: leaves, branches and ground.
+
+    Parameters
+    ----------
+    leaves:
+        (L, K, 3) leaf polygons [m], planar and convex, counter-clockwise from
+        the front; leaf ``i`` takes row ``i`` of the illumination arrays.
+    leaf_normals:
+        (L, 3) front normals deciding which face the camera sees (default:
+        from the vertex order).
+    branches:
+        (C, 9) truncated cones (see :func:`branch_cones`), or None.
+    ground_vertices, ground_triangles:
+        (V, 3) [m] and (T, 3) vertex indices (counter-clockwise from above),
+        or None for no ground mesh.
+    caps:
+        Whether the branch cones are closed by discs (default True).
+    """
+
+    def __init__(
+        self,
+        leaves: ArrayLike | None = None,
+        leaf_normals: ArrayLike | None = None,
+        branches: ArrayLike | None = None,
+        ground_vertices: ArrayLike | None = None,
+        ground_triangles: ArrayLike | None = None,
+        caps: bool = True,
+    ) -> None:
+        poly = None if leaves is None else np.ascontiguousarray(leaves, dtype=np.float64)
+        if poly is not None and (poly.ndim != 3 or poly.shape[1] < 3 or poly.shape[2] != 3):
+            raise ParameterError(f"leaves: must have shape (L, K, 3) [m], got {poly.shape}")
+        self.n_leaves = 0 if poly is None else len(poly)
+        #: (L, K, 3) leaf polygons [m].
+        self.leaves = np.zeros((0, 3, 3)) if poly is None else poly
+        self.leaf_normals = (
+            None if leaf_normals is None else _rows("leaf_normals", leaf_normals, self.n_leaves, "")
+        )
+        if (ground_vertices is None) != (ground_triangles is None):
+            raise ParameterError("ground_vertices, ground_triangles: give both or neither")
+        if ground_vertices is not None:
+            self.ground_vertices = _rows("ground_vertices", ground_vertices, None, "[m]")
+            tri = np.asarray(ground_triangles)
+            if tri.ndim != 2 or tri.shape[1] != 3 or not np.issubdtype(tri.dtype, np.integer):
+                raise ParameterError(f"ground_triangles: must be (T, 3) integers, got {tri.shape}")
+            if tri.size and (tri.min() < 0 or tri.max() >= len(self.ground_vertices)):
+                raise ParameterError(
+                    f"ground_triangles: indices must lie in [0, {len(self.ground_vertices)})"
+                )
+            self.ground_triangles = np.ascontiguousarray(tri, dtype=np.int64)
+        else:
+            self.ground_vertices = np.zeros((0, 3))
+            self.ground_triangles = np.zeros((0, 3), dtype=np.int64)
+        ground = self.ground_vertices[self.ground_triangles] if len(self.ground_triangles) else None
+        self.scene = RayScene(
+            triangles=ground,
+            triangle_kind="ground",
+            polygons=poly if self.n_leaves else None,
+            cones=branches,
+            caps=caps,
+        )
+
+    @property
+    def n_ground_vertices(self) -> int:
+        """Number of ground vertices V (rows of :attr:`RenderLight.ground_sky_xyz`)."""
+        return len(self.ground_vertices)
+
+    @classmethod
+    def from_plant(cls, plant: Any, ground: Any = None) -> RenderGeometry:
+        """The geometry of a :class:`polarplane.Plant` and, optionally, a :class:`Ground`."""
+        m = np.asarray(plant.branch_transforms)
+        cones = None
+        if len(m):
+            cones = branch_cones(
+                m[:, :3, 3],
+                m[:, :3, 2],
+                plant.branch_lengths,
+                plant.branch_base_radii,
+                plant.branch_top_radii,
+            )
+        return cls(
+            leaves=plant.leaf_vertices if len(plant.leaf_vertices) else None,
+            leaf_normals=plant.leaf_normals if len(plant.leaf_vertices) else None,
+            branches=cones,
+            ground_vertices=None if ground is None else ground.vertices,
+            ground_triangles=None if ground is None else ground.triangles,
+        )
+
+
+@dataclass(frozen=True)
+class RenderLight:
+    """One hour's illumination, computed beforehand by the illumination pipeline.
+
+    Attributes
+    ----------
+    leaf_front_xyz, leaf_back_xyz:
+        (L, 3) CIE XYZ illuminance [lux] on each leaf's front and back face
+        (sky, sun with shadows, ground-reflected: whatever the pipeline counts).
+    ground_sky_xyz:
+        (V, 3) XYZ sky illuminance [lux] at each ground vertex, with the tree's
+        occlusion (the sun is added per pixel, with a shadow ray).
+    sky_illuminance_xyz:
+        (3,) XYZ illuminance [lux] of the open sky on a horizontal plane (the
+        branches' ambient term, and the open ground beyond the mesh).
+    sun_direction:
+        (3,) towards the sun; at or below the horizon there is no sunlight.
+    sun_normal_xyz:
+        (3,) XYZ direct beam illuminance [lux] on a plane facing the sun.
+    sky:
+        The sky's radiance table (:meth:`SkyTable.from_sky`).
+    """
+
+    leaf_front_xyz: NDArray[np.float64]
+    leaf_back_xyz: NDArray[np.float64]
+    ground_sky_xyz: NDArray[np.float64]
+    sky_illuminance_xyz: NDArray[np.float64]
+    sun_direction: NDArray[np.float64]
+    sun_normal_xyz: NDArray[np.float64]
+    sky: SkyTable
+
+
+@dataclass(frozen=True)
+class Rendering:
+    """A rendered frame."""
+
+    #: (H, W, 3) float32 linear radiance [cd/m^2]: CIE XYZ or linear sRGB (see :attr:`space`).
+    image: NDArray[np.float32]
+    #: (H, W) int8 what most of each pixel's samples hit (:data:`PIXEL_KINDS`).
+    kind: NDArray[np.int8]
+    #: ``"xyz"`` or ``"rgb"`` (linear sRGB).
+    space: str
+    #: Wall-clock time of the core's render [s].
+    seconds: float = field(default=0.0)
+
+    @property
+    def luminance(self) -> NDArray[np.float64]:
+        """(H, W) luminance Y [cd/m^2]."""
+        img = self.image.astype(np.float64)
+        return img[..., 1] if self.space == "xyz" else (img @ _RGB_TO_XYZ_T)[..., 1]
+
+    @property
+    def xyz(self) -> NDArray[np.float64]:
+        """(H, W, 3) CIE XYZ [cd/m^2]."""
+        img = self.image.astype(np.float64)
+        return img if self.space == "xyz" else img @ _RGB_TO_XYZ_T
+
+
+def render(
+    geometry: RenderGeometry,
+    light: RenderLight,
+    camera: Camera,
+    spp: int = 4,
+    seed: int = 0,
+    leaf_albedo: ArrayLike = LEAF_ALBEDO,
+    bark_albedo: ArrayLike = BARK_ALBEDO,
+    ground_albedo: ArrayLike = GROUND_ALBEDO,
+    output: str = "xyz",
+    sun_disc: bool = True,
+    ground_plane: bool = True,
+    jitter: bool = True,
+) -> Rendering:
+    """Renders one frame of ``geometry`` lit by ``light``, seen by ``camera``.
+
+    Parameters
+    ----------
+    spp:
+        Samples per pixel, in [1, 4096]: an n x n jittered grid when spp = n^2,
+        else N-rooks (one per row and column of an spp x spp grid).
+    seed:
+        Seed of the jitter; pixel p uses the stream keyed by (seed, p), so the
+        image does not depend on the number of threads.
+    leaf_albedo, ground_albedo:
+        Linear sRGB reflectance [-]: (3,) for all, or (L, 3) per leaf / (V, 3)
+        per ground vertex (interpolated).
+    bark_albedo:
+        (3,) linear sRGB reflectance of the branches [-].
+    output:
+        ``"xyz"`` (CIE XYZ [cd/m^2]) or ``"rgb"`` (linear sRGB, same scale).
+    sun_disc:
+        Draw the sun's disc (radiance ``E_sun / Omega_sun``) where rays reach it.
+    ground_plane:
+        Rays going down that miss the scene hit the plane z = 0, lit as open
+        ground (``sky_illuminance_xyz`` + sun with shadow ray).
+    jitter:
+        Random sample positions in their strata (False: strata centres; with
+        spp = 1 the pixel centres, for tests).
+    """
+    if output not in ("xyz", "rgb"):
+        raise ParameterError(f"output: must be 'xyz' or 'rgb', got {output!r}")
+    if isinstance(spp, bool) or int(spp) != spp or not 1 <= spp <= 4096:
+        raise ParameterError(f"spp: must be a whole number in [1, 4096], got {spp!r}")
+    if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < 2**64:
+        raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
+    n, v = geometry.n_leaves, geometry.n_ground_vertices
+    front = _rows("leaf_front_xyz", light.leaf_front_xyz, n, "[lux]")
+    back = _rows("leaf_back_xyz", light.leaf_back_xyz, n, "[lux]")
+    ground_sky = _rows("ground_sky_xyz", light.ground_sky_xyz, v, "[lux]")
+    ambient = _vec("sky_illuminance_xyz", light.sky_illuminance_xyz, "[lux]")
+    sun_e = _vec("sun_normal_xyz", light.sun_normal_xyz, "[lux]")
+    sun_d = _vec("sun_direction", light.sun_direction, "[-]")
+    if not np.any(sun_d):
+        raise ParameterError("sun_direction: must be a non-zero vector")
+    t0 = time.perf_counter()
+    image, kind = _core.render_frame(
+        geometry.scene._scene,
+        geometry.ground_triangles,
+        v,
+        _to_rgb(front),
+        _to_rgb(back),
+        geometry.leaf_normals,
+        _to_rgb(ground_sky),
+        _to_rgb(ambient),
+        sun_d,
+        _to_rgb(sun_e),
+        _to_rgb(light.sky.xyz),
+        bool(sun_disc),
+        bool(ground_plane),
+        _albedo("leaf_albedo", leaf_albedo, n),
+        _albedo("bark_albedo", bark_albedo, 1)[0],
+        _albedo("ground_albedo", ground_albedo, v),
+        *camera._args(),
+        int(spp),
+        int(seed),
+        bool(jitter),
+    )
+    seconds = time.perf_counter() - t0
+    if output == "xyz":
+        image = (image.astype(np.float64) @ _RGB_TO_XYZ_T).astype(np.float32)
+    return Rendering(image=image, kind=kind, space=output, seconds=seconds)
+
+
+def filmic(x: ArrayLike) -> NDArray[np.float64]:
+    """The filmic tone curve of Narkowicz's fit to the ACES reference rendering transform,
+    ``f(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14)`` clipped to [0, 1] (x >= 0
+    exposed linear value, f linear display value): a toe, near-linear mid-tones
+    (f(0.18) = 0.27) and a soft shoulder (f(1) = 0.80, f(4) = 0.97)."""
+    x = np.maximum(np.asarray(x, dtype=np.float64), 0.0)
+    return np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
+
+
+def exposure_for(frame: Rendering | ArrayLike, percentile: float = 90.0, white: float = 1.0) -> float:
+    """One exposure [m^2/cd] for all the frames of a day, chosen on its brightest (noon) frame.
+
+    The ``percentile`` of the frame's pixel luminance Y [cd/m^2] is mapped to
+    the exposed value ``white`` (``white = 1`` shows as 80 % linear, 91 %
+    sRGB after :func:`filmic`): ``exposure = white / Y_p``. ``frame`` is a
+    :class:`Rendering` or an (H, W) luminance array [cd/m^2].
+    """
+    lum = frame.luminance if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
+    if not 0.0 < percentile <= 100.0:
+        raise ParameterError(f"percentile: must lie in (0, 100], got {percentile!r}")
+    if not (np.isfinite(white) and white > 0):
+        raise ParameterError(f"white: must be > 0, got {white!r}")
+    y = float(np.percentile(lum, percentile))
+    if not (np.isfinite(y) and y > 0):
+        raise ParameterError(f"frame: its {percentile} % luminance is {y} cd/m^2; need > 0")
+    return white / y
+
+
+def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]:
+    """Display sRGB (H, W, 3) uint8 of a frame: ``XYZ * exposure`` -> linear sRGB ->
+    :func:`filmic` per channel -> sRGB transfer function (IEC 61966-2-1) -> 8 bits.
+
+    ``frame`` is a :class:`Rendering` or (H, W, 3) CIE XYZ [cd/m^2];
+    ``exposure`` [m^2/cd] from :func:`exposure_for` (the same for every hour).
+    """
+    if not (np.isfinite(exposure) and exposure > 0):
+        raise ParameterError(f"exposure: must be finite and > 0 m^2/cd, got {exposure!r}")
+    xyz = frame.xyz if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
+    if xyz.ndim != 3 or xyz.shape[2] != 3:
+        raise ParameterError(f"frame: must have shape (H, W, 3) XYZ [cd/m^2], got {xyz.shape}")
+    rgb = filmic(colour.xyz_to_linear_srgb(xyz * exposure))
+    return np.round(colour.linear_srgb_to_srgb(rgb) * 255.0).astype(np.uint8)
+
+
+def save_png(path: str | Path, image: ArrayLike) -> Path:
+    """Writes an (H, W, 3) uint8 display-sRGB image as PNG through Pillow; returns the path."""
+    from PIL import Image
+
+    a = np.asarray(image)
+    if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
+        raise ParameterError(f"image: must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(a).save(p)
+    return p
