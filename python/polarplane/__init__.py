@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from . import errors
 from ._core import __version__
+from .dome import SkyDome
 from .errors import (
     GeometryError,
     LimitError,
@@ -16,13 +17,17 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .polar_plane import PolarPlane, polygon_form_factor
 
 __all__ = [
     "GeometryError",
     "LSystemSyntaxError",
     "LimitError",
     "ParameterError",
+    "PolarPlane",
     "PolarPlaneError",
+    "SkyDome",
     "__version__",
     "errors",
+    "polygon_form_factor",
 ]

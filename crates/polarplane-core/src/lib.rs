@@ -5,8 +5,10 @@
 //! each section's code by its name. No module knows about Python: the binding
 //! crate `polarplane-py` converts arrays and errors and nothing else.
 
+pub mod dome;
 pub mod error;
 pub mod geometry;
+pub mod polar_plane;
 
 pub use error::{Error, Result};
 

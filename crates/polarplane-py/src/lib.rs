@@ -5,7 +5,9 @@
 
 use pyo3::prelude::*;
 
+mod dome;
 mod errors;
+mod polar_plane;
 
 use errors::PyResultExt;
 
@@ -34,5 +36,7 @@ fn _raise_core_error(kind: &str) -> PyResult<()> {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
+    dome::register(m)?;
+    polar_plane::register(m)?;
     Ok(())
 }

@@ -1,0 +1,455 @@
+//! The sky dome: the paper's triangulated hemisphere (§2.1).
+//!
+//! "We triangulate the hemisphere one level at a time. Triangle vertices at the
+//! finest level are the point samples we use to compute the radiance."
+//!
+//! Level 0 is the upper half of an octahedron: the zenith and four horizon
+//! points (+x, +y, -x, -y), four triangles. Each further level splits every
+//! triangle into four at its edge midpoints, pushed out to the unit sphere.
+//! Midpoints of horizon edges stay on the horizon, so every level covers the
+//! upper hemisphere exactly, and the four children of a triangle tile its cone
+//! of directions exactly (their outer edges lie on the parent's great circles).
+//!
+//! Vertices are stored once: the vertices of level `l` are the first
+//! `vertex_count(l)` entries of [`SkyDome::vertices`], each level appending the
+//! midpoints it creates. Triangle `t` of level `l` has children `4t .. 4t+3`
+//! in level `l + 1`.
+//!
+//! The dome never knows the sky model. It holds positions; an hour's sky is a
+//! slice of XYZ values, one per vertex of the finest level, passed in by the
+//! caller ([`interpolate`]).
+//!
+//! Point location ([`SkyDome::locate`]) starts at the level-0 triangles and
+//! descends to the finest level, as the paper does for each sector centre.
+//! A direction `d` lies in the cone of triangle `(a, b, c)` when its
+//! coefficients in the basis `(a, b, c)` are all non-negative; the barycentric
+//! weights are those coefficients normalised to sum 1, i.e. the barycentric
+//! coordinates of the point where the ray `d` meets the flat triangle.
+//!
+//! Directions below the horizon (`z < 0`) are clamped to the horizon point of
+//! the same azimuth (straight down, which has none, goes to azimuth 0, +x)
+//! and flagged with [`DomeLocation::below_horizon`]: the dome has no values
+//! there, and callers that must treat the ground (the orientation table) test
+//! the flag or the sign of `z` themselves.
+
+use std::collections::HashMap;
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::geometry::DVec3;
+
+/// The finest level a dome may have: level 9 has 4 * 4^9 = 1 048 576 triangles.
+pub const MAX_LEVEL: usize = 9;
+
+/// Where a direction falls on the finest level of the dome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DomeLocation {
+    /// Index of the triangle in the finest level.
+    pub triangle: u32,
+    /// Its three vertex indices (into [`SkyDome::vertices`]).
+    pub vertices: [u32; 3],
+    /// Barycentric weights of the direction in that triangle; they sum to 1.
+    pub weights: [f64; 3],
+    /// The direction was below the horizon and was clamped to it.
+    pub below_horizon: bool,
+}
+
+/// The hierarchical triangulation of the upper hemisphere.
+#[derive(Debug, Clone)]
+pub struct SkyDome {
+    vertices: Vec<DVec3>,
+    /// `vertex_counts[l]`: vertices used by level `l` (a prefix of `vertices`).
+    vertex_counts: Vec<usize>,
+    /// `triangles[l]`: the triangles of level `l`, counter-clockwise seen from outside.
+    triangles: Vec<Vec<[u32; 3]>>,
+}
+
+impl SkyDome {
+    /// The dome subdivided down to `level` (0 ..= [`MAX_LEVEL`]).
+    pub fn new(level: usize) -> Result<Self> {
+        if level > MAX_LEVEL {
+            return Err(Error::parameter(
+                "level",
+                format!("must lie in [0, {MAX_LEVEL}], got {level}"),
+            ));
+        }
+        // Level 0: the upper half of the octahedron.
+        let mut vertices = vec![DVec3::Z, DVec3::X, DVec3::Y, -DVec3::X, -DVec3::Y];
+        let mut triangles = vec![vec![[1, 2, 0], [2, 3, 0], [3, 4, 0], [4, 1, 0]]];
+        let mut vertex_counts = vec![vertices.len()];
+        for _ in 0..level {
+            let parent = triangles.last().expect("level 0 exists");
+            let mut midpoints: HashMap<(u32, u32), u32> = HashMap::new();
+            let mut children = Vec::with_capacity(parent.len() * 4);
+            let mut midpoint = |i: u32, j: u32, vertices: &mut Vec<DVec3>| -> u32 {
+                let key = (i.min(j), i.max(j));
+                *midpoints.entry(key).or_insert_with(|| {
+                    let m = (vertices[i as usize] + vertices[j as usize]).normalize();
+                    vertices.push(m);
+                    (vertices.len() - 1) as u32
+                })
+            };
+            for &[a, b, c] in parent {
+                let ab = midpoint(a, b, &mut vertices);
+                let bc = midpoint(b, c, &mut vertices);
+                let ca = midpoint(c, a, &mut vertices);
+                // Children 4t .. 4t+3: three corners, then the middle.
+                children.push([a, ab, ca]);
+                children.push([ab, b, bc]);
+                children.push([ca, bc, c]);
+                children.push([ab, bc, ca]);
+            }
+            triangles.push(children);
+            vertex_counts.push(vertices.len());
+        }
+        Ok(SkyDome {
+            vertices,
+            vertex_counts,
+            triangles,
+        })
+    }
+
+    /// The finest level.
+    pub fn level(&self) -> usize {
+        self.triangles.len() - 1
+    }
+
+    /// All vertex positions (unit vectors, z >= 0); the finest level uses them all.
+    pub fn vertices(&self) -> &[DVec3] {
+        &self.vertices
+    }
+
+    /// Number of vertices used by `level` (a prefix of [`SkyDome::vertices`]).
+    pub fn vertex_count(&self, level: usize) -> usize {
+        self.vertex_counts[level]
+    }
+
+    /// The triangles of `level`, as vertex indices, counter-clockwise seen from outside.
+    pub fn triangles(&self, level: usize) -> &[[u32; 3]] {
+        &self.triangles[level]
+    }
+
+    /// Coefficients of `d` in the basis of triangle `tri`'s vertices
+    /// (d = a * c0 + b * c1 + c * c2): all non-negative iff d is in its cone.
+    #[inline]
+    fn coefficients(&self, tri: [u32; 3], d: DVec3) -> [f64; 3] {
+        let a = self.vertices[tri[0] as usize];
+        let b = self.vertices[tri[1] as usize];
+        let c = self.vertices[tri[2] as usize];
+        [d.dot(b.cross(c)), d.dot(c.cross(a)), d.dot(a.cross(b))]
+    }
+
+    /// The finest-level triangle of direction `direction` and its barycentric weights.
+    ///
+    /// `direction` need not be normalised but must be finite and non-zero
+    /// (a zero vector is located at the zenith). Below the horizon it is
+    /// clamped to the horizon (see the module notes) and flagged.
+    pub fn locate(&self, direction: DVec3) -> DomeLocation {
+        let (d, below_horizon) = clamp_to_horizon(direction);
+        // Descend from level 0, at each level choosing the child in whose cone
+        // the direction lies deepest (the largest smallest coefficient): on a
+        // shared edge either child is right, and rounding cannot lose the point.
+        let mut best = 0usize;
+        let mut best_c = [0.0; 3];
+        let mut candidates = 0..self.triangles[0].len();
+        for level in 0..self.triangles.len() {
+            let tris = &self.triangles[level];
+            let mut best_min = f64::NEG_INFINITY;
+            for t in candidates.clone() {
+                let c = self.coefficients(tris[t], d);
+                let m = c[0].min(c[1]).min(c[2]);
+                if m > best_min {
+                    best_min = m;
+                    best = t;
+                    best_c = c;
+                }
+            }
+            candidates = 4 * best..4 * best + 4;
+        }
+        let tri = self.triangles[self.level()][best];
+        let sum = best_c[0] + best_c[1] + best_c[2];
+        let weights = if sum > 0.0 {
+            [best_c[0] / sum, best_c[1] / sum, best_c[2] / sum]
+        } else {
+            [1.0 / 3.0; 3]
+        };
+        DomeLocation {
+            triangle: best as u32,
+            vertices: tri,
+            weights,
+            below_horizon,
+        }
+    }
+}
+
+impl SkyDome {
+    /// [`SkyDome::locate`] for many directions, in parallel; refuses
+    /// non-finite or zero directions, naming the row.
+    pub fn locate_many(&self, directions: &[DVec3]) -> Result<Vec<DomeLocation>> {
+        check_directions(directions)?;
+        Ok(directions.par_iter().map(|&d| self.locate(d)).collect())
+    }
+
+    /// The values at many directions, interpolated from `values` (one XYZ
+    /// triple per vertex, all vertices of the finest level).
+    pub fn interpolate_many(
+        &self,
+        directions: &[DVec3],
+        values: &[[f64; 3]],
+    ) -> Result<Vec<[f64; 3]>> {
+        self.check_values(values)?;
+        check_directions(directions)?;
+        Ok(directions
+            .par_iter()
+            .map(|&d| interpolate(&self.locate(d), values))
+            .collect())
+    }
+
+    /// Refuses a values table with the wrong number of rows or a non-finite entry.
+    pub fn check_values(&self, values: &[[f64; 3]]) -> Result<()> {
+        if values.len() != self.vertices.len() {
+            return Err(Error::parameter(
+                "values",
+                format!(
+                    "must have one row per dome vertex ({}), got {}",
+                    self.vertices.len(),
+                    values.len()
+                ),
+            ));
+        }
+        if let Some(i) = values.iter().position(|v| !v.iter().all(|x| x.is_finite())) {
+            return Err(Error::parameter(
+                "values",
+                format!("row {i} is not finite: {:?}", values[i]),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Refuses directions that are not finite or are zero, naming the row.
+pub fn check_directions(directions: &[DVec3]) -> Result<()> {
+    if let Some(i) = directions
+        .iter()
+        .position(|d| !d.is_finite() || d.length_squared() == 0.0)
+    {
+        return Err(Error::parameter(
+            "directions",
+            format!(
+                "row {i} must be a finite non-zero vector, got {:?}",
+                directions[i].to_array()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// `direction` normalised, or clamped to the horizon point of its azimuth when
+/// `z < 0` (straight down goes to +x); the flag says whether it was clamped.
+/// A zero or non-finite vector maps to the zenith.
+pub fn clamp_to_horizon(direction: DVec3) -> (DVec3, bool) {
+    if direction.z >= 0.0 {
+        let len = direction.length();
+        if len > 0.0 && len.is_finite() {
+            return (direction / len, false);
+        }
+        return (DVec3::Z, false);
+    }
+    let h = DVec3::new(direction.x, direction.y, 0.0);
+    let len = h.length();
+    if len > 0.0 && len.is_finite() {
+        (h / len, true)
+    } else {
+        (DVec3::X, true)
+    }
+}
+
+/// Barycentric interpolation of per-vertex values at a located direction.
+///
+/// `values[v]` is the value (an XYZ triple) at vertex `v`; `values` must hold
+/// at least one entry per vertex of the finest level.
+#[inline]
+pub fn interpolate(location: &DomeLocation, values: &[[f64; 3]]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let v = &values[location.vertices[k] as usize];
+        let w = location.weights[k];
+        out[0] += w * v[0];
+        out[1] += w * v[1];
+        out[2] += w * v[2];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic stream of directions over the upper hemisphere (and a
+    /// few below), from a small linear congruential generator.
+    fn directions(count: usize, seed: u64) -> Vec<DVec3> {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..count)
+            .map(|_| {
+                // Uniform on the sphere.
+                let z = 2.0 * next() - 1.0;
+                let phi = 2.0 * std::f64::consts::PI * next();
+                let s = (1.0 - z * z).sqrt();
+                DVec3::new(s * phi.cos(), s * phi.sin(), z.abs())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn counts_per_level() {
+        let dome = SkyDome::new(4).unwrap();
+        for l in 0..=4 {
+            let f = 4usize.pow(l as u32);
+            assert_eq!(dome.triangles(l).len(), 4 * f);
+            // Euler on a hemisphere (a disk): V - E + F = 1, with E = (3F + H) / 2
+            // where H = 4 * 2^l horizon edges.
+            let h = 4 * 2usize.pow(l as u32);
+            let e = (3 * 4 * f + h) / 2;
+            assert_eq!(dome.vertex_count(l) + 4 * f, 1 + e);
+        }
+        assert!(SkyDome::new(MAX_LEVEL + 1).is_err());
+    }
+
+    #[test]
+    fn vertices_are_unit_distinct_and_above_the_horizon() {
+        let dome = SkyDome::new(5).unwrap();
+        let v = dome.vertices();
+        for p in v {
+            assert!((p.length() - 1.0).abs() < 1e-14 && p.z >= 0.0);
+        }
+        let mut keys: Vec<(i64, i64, i64)> = v
+            .iter()
+            .map(|p| {
+                (
+                    (p.x * 1e9).round() as i64,
+                    (p.y * 1e9).round() as i64,
+                    (p.z * 1e9).round() as i64,
+                )
+            })
+            .collect();
+        keys.sort_unstable();
+        keys.dedup();
+        assert_eq!(keys.len(), v.len(), "duplicate vertices");
+    }
+
+    #[test]
+    fn children_tile_their_parent() {
+        let dome = SkyDome::new(3).unwrap();
+        // Every child's vertices lie in the parent's cone.
+        for l in 0..3 {
+            for (t, &parent) in dome.triangles(l).iter().enumerate() {
+                for child in &dome.triangles(l + 1)[4 * t..4 * t + 4] {
+                    for &v in child {
+                        let c = dome.coefficients(parent, dome.vertices()[v as usize]);
+                        assert!(c.iter().all(|&x| x >= -1e-12));
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn location_matches_brute_force_over_the_finest_level() {
+        let dome = SkyDome::new(5).unwrap();
+        let finest = dome.triangles(5);
+        for d in directions(20_000, 7) {
+            let loc = dome.locate(d);
+            // Brute force: every finest triangle whose cone holds d.
+            let holders: Vec<usize> = (0..finest.len())
+                .filter(|&t| {
+                    let c = dome.coefficients(finest[t], d);
+                    c.iter().all(|&x| x >= -1e-12)
+                })
+                .collect();
+            assert!(
+                holders.contains(&(loc.triangle as usize)),
+                "{d:?}: located {} not among {holders:?}",
+                loc.triangle
+            );
+            assert_eq!(loc.vertices, finest[loc.triangle as usize]);
+            // Weights: non-negative, sum 1, and they reproduce the direction.
+            let w = loc.weights;
+            assert!(w.iter().all(|&x| x >= -1e-12));
+            assert!((w[0] + w[1] + w[2] - 1.0).abs() < 1e-12);
+            let p: DVec3 = (0..3)
+                .map(|k| dome.vertices()[loc.vertices[k] as usize] * w[k])
+                .sum();
+            assert!((p.normalize() - d.normalize()).length() < 1e-12);
+            assert!(!loc.below_horizon);
+        }
+    }
+
+    #[test]
+    fn interpolation_is_exact_for_linear_functions() {
+        // f(p) = g . p + h at the vertices, interpolated at the direction, equals
+        // f at the point where the ray meets the flat triangle.
+        let dome = SkyDome::new(4).unwrap();
+        let g = [
+            DVec3::new(0.3, -1.2, 2.0),
+            DVec3::new(-0.7, 0.1, 0.4),
+            DVec3::new(5.0, 2.0, -1.0),
+        ];
+        let h = [1.0, -2.0, 0.5];
+        let values: Vec<[f64; 3]> = dome
+            .vertices()
+            .iter()
+            .map(|p| {
+                [
+                    g[0].dot(*p) + h[0],
+                    g[1].dot(*p) + h[1],
+                    g[2].dot(*p) + h[2],
+                ]
+            })
+            .collect();
+        for d in directions(2_000, 11) {
+            let loc = dome.locate(d);
+            let p: DVec3 = (0..3)
+                .map(|k| dome.vertices()[loc.vertices[k] as usize] * loc.weights[k])
+                .sum();
+            let got = interpolate(&loc, &values);
+            for c in 0..3 {
+                assert!((got[c] - (g[c].dot(p) + h[c])).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn vertices_interpolate_to_their_own_values() {
+        let dome = SkyDome::new(3).unwrap();
+        let values: Vec<[f64; 3]> = (0..dome.vertices().len())
+            .map(|i| [i as f64, 2.0 * i as f64, 1.0])
+            .collect();
+        for (i, &v) in dome.vertices().iter().enumerate() {
+            let got = interpolate(&dome.locate(v), &values);
+            assert!((got[0] - i as f64).abs() < 1e-9, "vertex {i}: {got:?}");
+        }
+    }
+
+    #[test]
+    fn below_horizon_is_clamped_and_flagged() {
+        let dome = SkyDome::new(3).unwrap();
+        let loc = dome.locate(DVec3::new(1.0, 1.0, -0.5));
+        assert!(loc.below_horizon);
+        let p: DVec3 = (0..3)
+            .map(|k| dome.vertices()[loc.vertices[k] as usize] * loc.weights[k])
+            .sum();
+        let want = DVec3::new(1.0, 1.0, 0.0).normalize();
+        assert!((p.normalize() - want).length() < 1e-12);
+        let down = dome.locate(-DVec3::Z);
+        assert!(down.below_horizon);
+        // The horizon itself is not below.
+        assert!(!dome.locate(DVec3::new(0.0, -1.0, 0.0)).below_horizon);
+    }
+}

@@ -1,0 +1,147 @@
+"""The sky dome: the paper's triangulated hemisphere (Vicent et al. §2.1).
+
+Level 0 is the upper half of an octahedron (the zenith and four horizon
+points, four triangles); each level splits every triangle in four at its edge
+midpoints pushed to the unit sphere, keeping the hierarchy. A direction is
+located by descending from the level-0 triangles to the finest level, and a
+value there is the barycentric interpolation of its triangle's vertex values.
+
+The dome never knows the sky model: it holds vertex positions, and an hour's
+sky is an ``(V, 3)`` array of XYZ values at its vertices, computed by any sky
+model and passed in. See ``docs/sky-dome.md`` for the accuracy by level.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from .errors import ParameterError
+
+__all__ = ["DEFAULT_DOME_LEVEL", "MAX_DOME_LEVEL", "SkyDome"]
+
+#: The finest level a dome may have (4 * 4**9 triangles).
+MAX_DOME_LEVEL = 9
+
+#: The default level, chosen from the interpolation error against the exact
+#: Preetham model in docs/sky-dome.md.
+DEFAULT_DOME_LEVEL = 5
+
+
+def as_directions(directions: ArrayLike, name: str = "directions") -> NDArray[np.float64]:
+    """``directions`` as a C-contiguous ``(N, 3)`` float array (one (3,) vector is accepted)."""
+    arr = np.asarray(directions, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape == (3,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ParameterError(f"{name}: must have shape (N, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name}: must be finite")
+    return np.ascontiguousarray(arr)
+
+
+class SkyDome:
+    """The hierarchical triangulation of the upper hemisphere.
+
+    Parameters
+    ----------
+    level:
+        The finest subdivision level, 0 to 9. Level ``l`` has ``4 * 4**l``
+        triangles and ``2 * 4**l + 2**(l + 1) + 1`` vertices.
+
+    Notes
+    -----
+    Directions below the horizon (z < 0) are clamped to the horizon point of
+    the same azimuth (straight down goes to +x) and flagged by
+    :meth:`locate_full`; the dome holds no values below the horizon.
+    """
+
+    def __init__(self, level: int = DEFAULT_DOME_LEVEL) -> None:
+        if isinstance(level, bool) or not isinstance(level, int | np.integer):
+            raise ParameterError(f"level: must be an integer, got {level!r}")
+        if not 0 <= int(level) <= MAX_DOME_LEVEL:
+            raise ParameterError(f"level: must lie in [0, {MAX_DOME_LEVEL}], got {level}")
+        self._core = _core.SkyDome(int(level))
+        self._vertices = self._core.vertices()
+        self._vertices.setflags(write=False)
+
+    @property
+    def level(self) -> int:
+        """The finest level."""
+        return self._core.level
+
+    @property
+    def vertices(self) -> NDArray[np.float64]:
+        """Vertex positions, (V, 3) unit vectors [-] (x east, y north, z up), all levels.
+
+        Level ``l`` uses the first :meth:`vertex_count` ``(l)`` of them.
+        """
+        return self._vertices
+
+    def vertex_count(self, level: int | None = None) -> int:
+        """Number of vertices used by ``level`` (default: the finest)."""
+        return self._core.vertex_count(self.level if level is None else self._level(level))
+
+    def triangles(self, level: int | None = None) -> NDArray[np.uint32]:
+        """Triangles of ``level`` (default: the finest) as (T, 3) vertex indices.
+
+        Counter-clockwise seen from outside; triangle ``t`` of level ``l`` has
+        children ``4t .. 4t+3`` in level ``l + 1``.
+        """
+        return self._core.triangles(self.level if level is None else self._level(level))
+
+    def _level(self, level: int) -> int:
+        if not 0 <= int(level) <= self.level:
+            raise ParameterError(f"level: must lie in [0, {self.level}], got {level}")
+        return int(level)
+
+    def locate(self, directions: ArrayLike) -> tuple[NDArray[np.uint32], NDArray[np.float64]]:
+        """The finest-level triangle of each direction and its barycentric weights.
+
+        Parameters
+        ----------
+        directions:
+            (N, 3) direction vectors [-] (need not be unit; not zero).
+
+        Returns
+        -------
+        (triangles (N,), weights (N, 3)); the weights sum to 1 and belong to
+        the vertices ``self.triangles()[triangles]``.
+        """
+        tri, _, weights, _ = self._core.locate(as_directions(directions))
+        return tri, weights
+
+    def locate_full(
+        self, directions: ArrayLike
+    ) -> tuple[NDArray[np.uint32], NDArray[np.uint32], NDArray[np.float64], NDArray[np.bool_]]:
+        """As :meth:`locate`, plus vertex indices (N, 3) and the below-horizon flag (N,).
+
+        Returns (triangles, vertices, weights, below_horizon).
+        """
+        return self._core.locate(as_directions(directions))
+
+    def interpolate(self, directions: ArrayLike, values: ArrayLike) -> NDArray[np.float64]:
+        """Barycentric interpolation of per-vertex values at ``directions``.
+
+        Parameters
+        ----------
+        directions:
+            (N, 3) direction vectors [-].
+        values:
+            (V, 3) values at every vertex, e.g. CIE XYZ luminance [cd/m^2].
+
+        Returns
+        -------
+        (N, 3) interpolated values, in the unit of ``values``.
+        """
+        vals = as_directions(values, "values")
+        if vals.shape[0] != self._vertices.shape[0]:
+            raise ParameterError(
+                f"values: must have one row per vertex ({self._vertices.shape[0]}), "
+                f"got {vals.shape[0]}"
+            )
+        return self._core.interpolate(as_directions(directions), vals)
+
+    def __repr__(self) -> str:
+        return f"SkyDome(level={self.level})"

@@ -1,0 +1,82 @@
+"""The sky dome: structure, point location against brute force, interpolation."""
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+
+
+def _hemisphere(n, seed):
+    rng = np.random.default_rng(seed)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d[:, 2] = np.abs(d[:, 2])
+    return d
+
+
+def test_counts_and_unit_vertices():
+    dome = pp.SkyDome(4)
+    for level in range(5):
+        assert dome.triangles(level).shape == (4 * 4**level, 3)
+        assert dome.vertex_count(level) == 2 * 4**level + 2 ** (level + 1) + 1
+    v = dome.vertices
+    assert v.shape == (dome.vertex_count(), 3)
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    assert np.all(v[:, 2] >= 0.0)
+    assert len(np.unique(np.round(v, 9), axis=0)) == len(v)
+
+
+def test_locate_agrees_with_brute_force():
+    dome = pp.SkyDome(4)
+    tris = dome.triangles()
+    a, b, c = (dome.vertices[tris[:, k]] for k in range(3))
+    d = _hemisphere(3000, 1)
+    tri, w = dome.locate(d)
+    # Brute force: coefficients of d in every finest triangle's basis.
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    for i in range(len(d)):
+        coef = (
+            np.stack([np.cross(b, c) @ d[i], np.cross(c, a) @ d[i], np.cross(a, b) @ d[i]], axis=1)
+            / det[:, None]
+        )
+        inside = np.flatnonzero(np.all(coef >= -1e-12, axis=1))
+        assert tri[i] in inside
+    assert np.allclose(w.sum(axis=1), 1.0)
+    p = np.einsum("nk,nkj->nj", w, dome.vertices[tris[tri]])
+    assert np.allclose(p / np.linalg.norm(p, axis=1, keepdims=True), d, atol=1e-12)
+
+
+def test_interpolation_exact_for_linear_functions():
+    dome = pp.SkyDome(3)
+    g = np.array([[0.3, -1.2, 2.0], [-0.7, 0.1, 0.4], [5.0, 2.0, -1.0]])
+    values = dome.vertices @ g.T + np.array([1.0, -2.0, 0.5])
+    d = _hemisphere(500, 2)
+    tri, w = dome.locate(d)
+    p = np.einsum("nk,nkj->nj", w, dome.vertices[dome.triangles()[tri]])
+    got = dome.interpolate(d, values)
+    assert np.allclose(got, p @ g.T + np.array([1.0, -2.0, 0.5]), atol=1e-12)
+
+
+def test_below_horizon_clamped_and_flagged():
+    dome = pp.SkyDome(2)
+    _, _, w, below = dome.locate_full([[1.0, 0.0, -0.3], [0.0, 1.0, 0.2]])
+    assert below.tolist() == [True, False]
+    assert np.allclose(w.sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("level", [-1, 10, 2.5, True])
+def test_bad_level(level):
+    with pytest.raises(pp.ParameterError, match="level"):
+        pp.SkyDome(level)
+
+
+def test_bad_inputs():
+    dome = pp.SkyDome(1)
+    with pytest.raises(pp.ParameterError, match="directions"):
+        dome.locate(np.zeros((2, 2)))
+    with pytest.raises(pp.ParameterError, match="directions"):
+        dome.locate([[np.nan, 0.0, 1.0]])
+    with pytest.raises(pp.ParameterError, match="directions"):
+        dome.locate([[0.0, 0.0, 0.0]])
+    with pytest.raises(pp.ParameterError, match="values"):
+        dome.interpolate([[0.0, 0.0, 1.0]], np.zeros((3, 3)))
