@@ -63,6 +63,9 @@ pub struct SkyDome {
     vertex_counts: Vec<usize>,
     /// `triangles[l]`: the triangles of level `l`, counter-clockwise seen from outside.
     triangles: Vec<Vec<[u32; 3]>>,
+    /// `edge_normals[l][t]`: `[b x c, c x a, a x b]` of triangle `t = (a, b, c)`,
+    /// so that locating a direction costs three dot products per triangle.
+    edge_normals: Vec<Vec<[DVec3; 3]>>,
 }
 
 impl SkyDome {
@@ -103,10 +106,27 @@ impl SkyDome {
             triangles.push(children);
             vertex_counts.push(vertices.len());
         }
+        let edge_normals = triangles
+            .iter()
+            .map(|level| {
+                level
+                    .iter()
+                    .map(|&[a, b, c]| {
+                        let (a, b, c) = (
+                            vertices[a as usize],
+                            vertices[b as usize],
+                            vertices[c as usize],
+                        );
+                        [b.cross(c), c.cross(a), a.cross(b)]
+                    })
+                    .collect()
+            })
+            .collect();
         Ok(SkyDome {
             vertices,
             vertex_counts,
             triangles,
+            edge_normals,
         })
     }
 
@@ -132,7 +152,7 @@ impl SkyDome {
 
     /// Coefficients of `d` in the basis of triangle `tri`'s vertices
     /// (d = a * c0 + b * c1 + c * c2): all non-negative iff d is in its cone.
-    #[inline]
+    #[cfg(test)]
     fn coefficients(&self, tri: [u32; 3], d: DVec3) -> [f64; 3] {
         let a = self.vertices[tri[0] as usize];
         let b = self.vertices[tri[1] as usize];
@@ -153,11 +173,11 @@ impl SkyDome {
         let mut best = 0usize;
         let mut best_c = [0.0; 3];
         let mut candidates = 0..self.triangles[0].len();
-        for level in 0..self.triangles.len() {
-            let tris = &self.triangles[level];
+        for normals in &self.edge_normals {
             let mut best_min = f64::NEG_INFINITY;
             for t in candidates.clone() {
-                let c = self.coefficients(tris[t], d);
+                let e = &normals[t];
+                let c = [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])];
                 let m = c[0].min(c[1]).min(c[2]);
                 if m > best_min {
                     best_min = m;

@@ -8,6 +8,7 @@
 pub mod dome;
 pub mod error;
 pub mod geometry;
+pub mod orientation;
 pub mod polar_plane;
 
 pub use error::{Error, Result};

@@ -1,0 +1,1050 @@
+//! The orientation table: polar planes precomputed for a grid of normals
+//! (paper §2.3 and §2.4).
+//!
+//! Orientations `(theta_i, phi_j)` cover the whole sphere of normals (leaves
+//! face downwards too): `theta_i = i * pi / (2 stacks)` for `i = 0 ..= 2 stacks`
+//! (the paper's step, continued past the horizon to the nadir), and
+//! `phi_j = 2 pi j / slices` for `j = 0 .. slices`. The normal is
+//! `(sin theta cos phi, sin theta sin phi, cos theta)` (theta from the zenith,
+//! phi from east towards north), and each orientation's plane measures its
+//! sector angles in [`crate::geometry::tangent_frame`] of that normal.
+//!
+//! For every orientation and sector, the sector centre's world direction
+//! either points above the horizon, and then the dome triangle it projects
+//! onto and its barycentric weights are stored ("daylight coefficients": they
+//! do not depend on the hour), or below it, and then the sector sees the open
+//! ground, whose luminance is `albedo * E_h / pi` with `E_h` the hour's
+//! horizontal illuminance (sky and sun) on the open ground.
+//!
+//! The hour's values enter only through a product: a sector's XYZ luminance
+//! is `sum_k w_k V_h[v_k]` (or the ground's), and an orientation's unoccluded
+//! illuminance is `E = pi / (n m) * sum_s L_s`, computed as a product of the
+//! orientation's per-vertex coefficients (the sum of its sectors' weights on
+//! each vertex, plus its count of ground sectors) with the hour's vertex
+//! values. The sun is not spread into sectors: it is a separate directional
+//! source.
+
+use std::f64::consts::{PI, TAU};
+use std::io::{Read, Write};
+use std::path::Path;
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::dome::SkyDome;
+use crate::error::{Error, Result};
+use crate::geometry::{tangent_frame, to_world, DVec3};
+use crate::polar_plane::PolarPlane;
+
+/// Default number of stacks: theta steps of pi / (2 * 9) = 10 deg (see docs/orientation-table.md).
+pub const DEFAULT_STACKS: usize = 9;
+/// Default number of slices: phi steps of 10 deg.
+pub const DEFAULT_SLICES: usize = 36;
+/// Largest number of stored sector samples (orientations * sectors), about 800 MB.
+pub const MAX_SAMPLES: usize = 1 << 25;
+
+/// Vertex index that marks a sector seeing the ground.
+pub const GROUND: u32 = u32::MAX;
+
+/// The grid of orientations over the whole sphere of normals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OrientationGrid {
+    stacks: usize,
+    slices: usize,
+}
+
+impl OrientationGrid {
+    /// `stacks` (1 ..= 180) theta steps per quarter turn and `slices` (1 ..= 720) phi steps.
+    pub fn new(stacks: usize, slices: usize) -> Result<Self> {
+        if !(1..=180).contains(&stacks) {
+            return Err(Error::parameter(
+                "stacks",
+                format!("must lie in [1, 180], got {stacks}"),
+            ));
+        }
+        if !(1..=720).contains(&slices) {
+            return Err(Error::parameter(
+                "slices",
+                format!("must lie in [1, 720], got {slices}"),
+            ));
+        }
+        Ok(OrientationGrid { stacks, slices })
+    }
+
+    /// Theta steps per quarter turn.
+    pub fn stacks(&self) -> usize {
+        self.stacks
+    }
+
+    /// Phi steps per turn.
+    pub fn slices(&self) -> usize {
+        self.slices
+    }
+
+    /// Number of theta rows, `2 stacks + 1` (zenith to nadir).
+    pub fn rows(&self) -> usize {
+        2 * self.stacks + 1
+    }
+
+    /// Number of orientations, rows * slices (each pole repeated for every phi).
+    pub fn len(&self) -> usize {
+        self.rows() * self.slices
+    }
+
+    /// Never empty.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// The theta step pi / (2 stacks) [rad].
+    pub fn delta_theta(&self) -> f64 {
+        PI / (2.0 * self.stacks as f64)
+    }
+
+    /// The phi step 2 pi / slices [rad].
+    pub fn delta_phi(&self) -> f64 {
+        TAU / self.slices as f64
+    }
+
+    /// Index of orientation (i, j): `i * slices + j`.
+    pub fn index(&self, i: usize, j: usize) -> usize {
+        i * self.slices + j
+    }
+
+    /// (theta, phi) [rad] of orientation `index`.
+    pub fn angles(&self, index: usize) -> (f64, f64) {
+        let (i, j) = (index / self.slices, index % self.slices);
+        (i as f64 * self.delta_theta(), j as f64 * self.delta_phi())
+    }
+
+    /// The unit normal of orientation `index`.
+    pub fn normal(&self, index: usize) -> DVec3 {
+        let (theta, phi) = self.angles(index);
+        // The last row is the nadir exactly (sin pi is not quite 0 in floating point).
+        if index / self.slices == self.rows() - 1 {
+            return -DVec3::Z;
+        }
+        DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        )
+    }
+
+    /// The four orientations around unit normal `n` and their bilinear weights
+    /// (paper §2.4): (i, j), (i, j+1), (i+1, j), (i+1, j+1) with the wrap of
+    /// phi; at the poles every phi of the polar row is the same normal.
+    pub fn neighbours(&self, n: DVec3) -> [(usize, f64); 4] {
+        let theta = n.z.clamp(-1.0, 1.0).acos();
+        let phi = n.y.atan2(n.x).rem_euclid(TAU);
+        let u = theta / self.delta_theta();
+        let i = (u.floor() as usize).min(self.rows() - 2);
+        let fu = (u - i as f64).clamp(0.0, 1.0);
+        let v = phi / self.delta_phi();
+        let j0 = v.floor();
+        let fv = (v - j0).clamp(0.0, 1.0);
+        let j = (j0 as usize) % self.slices;
+        let j1 = (j + 1) % self.slices;
+        [
+            (self.index(i, j), (1.0 - fu) * (1.0 - fv)),
+            (self.index(i, j1), (1.0 - fu) * fv),
+            (self.index(i + 1, j), fu * (1.0 - fv)),
+            (self.index(i + 1, j1), fu * fv),
+        ]
+    }
+}
+
+/// Where one sector centre projects: a dome triangle's vertices and weights,
+/// or the ground (`vertices[0] == GROUND`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SectorSample {
+    /// Dome vertex indices, or `[GROUND; 3]`.
+    pub vertices: [u32; 3],
+    /// The first two barycentric weights; the third is `1 - w0 - w1` (so the
+    /// three sum to 1 exactly). Unused for the ground.
+    pub weights: [f32; 2],
+}
+
+impl SectorSample {
+    /// The ground sample.
+    pub const GROUND: SectorSample = SectorSample {
+        vertices: [GROUND; 3],
+        weights: [0.0; 2],
+    };
+
+    /// The three barycentric weights.
+    #[inline]
+    pub fn weights(&self) -> [f64; 3] {
+        let (a, b) = (self.weights[0] as f64, self.weights[1] as f64);
+        [a, b, 1.0 - a - b]
+    }
+
+    /// Does this sector see the ground?
+    #[inline]
+    pub fn is_ground(&self) -> bool {
+        self.vertices[0] == GROUND
+    }
+
+    /// The sector's XYZ luminance for an hour's vertex values and ground luminance.
+    #[inline]
+    pub fn value(&self, vertex_xyz: &[[f64; 3]], ground: [f64; 3]) -> [f64; 3] {
+        if self.is_ground() {
+            return ground;
+        }
+        let mut out = [0.0; 3];
+        let weights = self.weights();
+        for (k, &w) in weights.iter().enumerate() {
+            let v = &vertex_xyz[self.vertices[k] as usize];
+            out[0] += w * v[0];
+            out[1] += w * v[1];
+            out[2] += w * v[2];
+        }
+        out
+    }
+}
+
+/// The sector samples of the polar plane of unit normal `normal`, computed
+/// directly from the dome (one hierarchical lookup per sector centre).
+pub fn plane_samples(dome: &SkyDome, plane: &PolarPlane, normal: DVec3) -> Vec<SectorSample> {
+    let local = plane.sector_directions();
+    let mut out = vec![SectorSample::GROUND; local.len()];
+    fill_samples(dome, &local, normal, &mut out);
+    out
+}
+
+fn fill_samples(dome: &SkyDome, local: &[DVec3], normal: DVec3, out: &mut [SectorSample]) {
+    let (t, b) = tangent_frame(normal);
+    for (sample, &d) in out.iter_mut().zip(local) {
+        let w = to_world(d, t, b, normal);
+        *sample = if w.z > 0.0 {
+            let loc = dome.locate(w);
+            SectorSample {
+                vertices: loc.vertices,
+                weights: [loc.weights[0] as f32, loc.weights[1] as f32],
+            }
+        } else {
+            SectorSample::GROUND
+        };
+    }
+}
+
+/// The sky of a set of hours, as the table needs it: XYZ at every dome vertex
+/// per hour, and the open ground's luminance per hour.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HourlySky {
+    hours: usize,
+    vertices: usize,
+    /// `vertex_xyz[h * V + v]` [cd/m^2].
+    vertex_xyz: Vec<[f64; 3]>,
+    /// Horizontal illuminance on the open ground per hour, sky plus sun [lux].
+    ground_illuminance: Vec<[f64; 3]>,
+    albedo: f64,
+    hash: u64,
+}
+
+impl HourlySky {
+    /// `vertex_xyz` holds `hours * dome vertices` XYZ luminances [cd/m^2], hour-major;
+    /// `ground_illuminance` the open ground's horizontal XYZ illuminance per hour [lux];
+    /// `albedo` the ground's reflectance (0 ..= 1).
+    pub fn new(
+        dome: &SkyDome,
+        vertex_xyz: Vec<[f64; 3]>,
+        ground_illuminance: Vec<[f64; 3]>,
+        albedo: f64,
+    ) -> Result<Self> {
+        crate::error::check_range("albedo", albedo, 0.0, 1.0, "")?;
+        let hours = ground_illuminance.len();
+        if hours == 0 {
+            return Err(Error::parameter(
+                "ground_illuminance",
+                "needs at least one hour",
+            ));
+        }
+        let v = dome.vertices().len();
+        if vertex_xyz.len() != hours * v {
+            return Err(Error::parameter(
+                "vertex_xyz",
+                format!(
+                    "must hold hours * vertices = {hours} * {v} rows, got {}",
+                    vertex_xyz.len()
+                ),
+            ));
+        }
+        if let Some(i) = vertex_xyz
+            .iter()
+            .position(|x| !x.iter().all(|c| c.is_finite()))
+        {
+            return Err(Error::parameter(
+                "vertex_xyz",
+                format!("hour {}, vertex {} is not finite", i / v, i % v),
+            ));
+        }
+        if let Some(h) = ground_illuminance
+            .iter()
+            .position(|x| !x.iter().all(|c| c.is_finite()))
+        {
+            return Err(Error::parameter(
+                "ground_illuminance",
+                format!("hour {h} is not finite"),
+            ));
+        }
+        let hash = sky_hash(dome.level(), &vertex_xyz, &ground_illuminance, albedo);
+        Ok(HourlySky {
+            hours,
+            vertices: v,
+            vertex_xyz,
+            ground_illuminance,
+            albedo,
+            hash,
+        })
+    }
+
+    /// Number of hours.
+    pub fn hours(&self) -> usize {
+        self.hours
+    }
+
+    /// The XYZ values at every dome vertex for hour `h` [cd/m^2].
+    pub fn vertex_xyz(&self, h: usize) -> &[[f64; 3]] {
+        &self.vertex_xyz[h * self.vertices..(h + 1) * self.vertices]
+    }
+
+    /// The open ground's luminance for hour `h`: `albedo * E_h / pi` [cd/m^2].
+    pub fn ground_luminance(&self, h: usize) -> [f64; 3] {
+        self.ground_illuminance[h].map(|e| self.albedo * e / PI)
+    }
+
+    /// The open ground's horizontal illuminance per hour [lux].
+    pub fn ground_illuminance(&self) -> &[[f64; 3]] {
+        &self.ground_illuminance
+    }
+
+    /// The ground's albedo.
+    pub fn albedo(&self) -> f64 {
+        self.albedo
+    }
+
+    /// The hash of the sky inputs (dome level, vertex values, ground, albedo).
+    pub fn hash(&self) -> u64 {
+        self.hash
+    }
+}
+
+/// FNV-1a (64 bit) over the inputs' bit patterns: identifies a sky in a table file.
+pub fn sky_hash(level: usize, vertex_xyz: &[[f64; 3]], ground: &[[f64; 3]], albedo: f64) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    let mut feed = |x: u64| {
+        for byte in x.to_le_bytes() {
+            h ^= byte as u64;
+            h = h.wrapping_mul(0x100000001b3);
+        }
+    };
+    feed(level as u64);
+    feed(vertex_xyz.len() as u64);
+    feed(ground.len() as u64);
+    for v in vertex_xyz.iter().chain(ground) {
+        for c in v {
+            feed(c.to_bits());
+        }
+    }
+    feed(albedo.to_bits());
+    h
+}
+
+/// The hour-independent part of a table: which dome vertices (with which
+/// weights) or the ground each sector of each orientation sees.
+#[derive(Debug, Clone)]
+pub struct OrientationGeometry {
+    dome: SkyDome,
+    plane: PolarPlane,
+    grid: OrientationGrid,
+    /// `samples[o * nm + s]`.
+    samples: Vec<SectorSample>,
+    /// `coefficients[o * (V + 1) + v]`: the sum of orientation o's sector
+    /// weights on vertex v; entry V counts its ground sectors.
+    coefficients: Vec<f64>,
+}
+
+impl OrientationGeometry {
+    /// Locates every sector centre of every orientation in the dome (in parallel).
+    pub fn build(dome: SkyDome, plane: PolarPlane, grid: OrientationGrid) -> Result<Self> {
+        let nm = plane.len();
+        let count = grid.len().saturating_mul(nm);
+        if count > MAX_SAMPLES {
+            return Err(Error::Limit {
+                message: format!(
+                    "orientation table: {} orientations * {nm} sectors = {count} samples exceeds {MAX_SAMPLES}",
+                    grid.len()
+                ),
+            });
+        }
+        let local = plane.sector_directions();
+        let mut samples = vec![SectorSample::GROUND; count];
+        samples
+            .par_chunks_mut(nm)
+            .enumerate()
+            .for_each(|(o, chunk)| fill_samples(&dome, &local, grid.normal(o), chunk));
+        let stride = dome.vertices().len() + 1;
+        let mut coefficients = vec![0.0; grid.len() * stride];
+        coefficients
+            .par_chunks_mut(stride)
+            .zip(samples.par_chunks(nm))
+            .for_each(|(c, s)| accumulate(c, s, None));
+        Ok(OrientationGeometry {
+            dome,
+            plane,
+            grid,
+            samples,
+            coefficients,
+        })
+    }
+
+    /// The dome.
+    pub fn dome(&self) -> &SkyDome {
+        &self.dome
+    }
+
+    /// The polar plane.
+    pub fn plane(&self) -> &PolarPlane {
+        &self.plane
+    }
+
+    /// The grid of orientations.
+    pub fn grid(&self) -> &OrientationGrid {
+        &self.grid
+    }
+
+    /// The sector samples of orientation `o`.
+    pub fn samples(&self, o: usize) -> &[SectorSample] {
+        let nm = self.plane.len();
+        &self.samples[o * nm..(o + 1) * nm]
+    }
+
+    /// Bytes held by the geometry (samples and coefficients).
+    pub fn memory_bytes(&self) -> usize {
+        self.samples.len() * std::mem::size_of::<SectorSample>()
+            + self.coefficients.len() * std::mem::size_of::<f64>()
+    }
+}
+
+/// Adds each sample's weights onto its vertices' coefficients (the last entry
+/// counts ground sectors), skipping sectors that `mask` marks as occluded.
+fn accumulate(coefficients: &mut [f64], samples: &[SectorSample], mask: Option<&[bool]>) {
+    let ground = coefficients.len() - 1;
+    for (s, sample) in samples.iter().enumerate() {
+        if mask.is_some_and(|m| m[s]) {
+            continue;
+        }
+        if sample.is_ground() {
+            coefficients[ground] += 1.0;
+        } else {
+            for (k, w) in sample.weights().into_iter().enumerate() {
+                coefficients[sample.vertices[k] as usize] += w;
+            }
+        }
+    }
+}
+
+/// Illuminance per hour from per-vertex coefficients:
+/// `E_h = pi / (n m) * (sum_v c_v V_h[v] + c_ground L_ground,h)` [lux].
+fn illuminance_from(coefficients: &[f64], sky: &HourlySky, cells: usize) -> Vec<[f64; 3]> {
+    let v = coefficients.len() - 1;
+    let scale = PI / cells as f64;
+    (0..sky.hours())
+        .map(|h| {
+            let values = sky.vertex_xyz(h);
+            let mut e = [0.0; 3];
+            for (c, x) in coefficients[..v].iter().zip(values) {
+                if *c != 0.0 {
+                    e[0] += c * x[0];
+                    e[1] += c * x[1];
+                    e[2] += c * x[2];
+                }
+            }
+            let g = sky.ground_luminance(h);
+            for k in 0..3 {
+                e[k] = scale * (e[k] + coefficients[v] * g[k]);
+            }
+            e
+        })
+        .collect()
+}
+
+/// The orientation table: geometry (shared, hour-independent) and the
+/// hourly sky, with the unoccluded illuminance of every orientation and hour.
+#[derive(Debug, Clone)]
+pub struct OrientationTable {
+    geometry: Arc<OrientationGeometry>,
+    sky: HourlySky,
+    /// `illuminance[o * H + h]`, XYZ [lux].
+    illuminance: Vec<[f64; 3]>,
+}
+
+impl OrientationTable {
+    /// Builds the geometry and applies `sky` to it.
+    pub fn build(
+        dome: SkyDome,
+        plane: PolarPlane,
+        grid: OrientationGrid,
+        sky: HourlySky,
+    ) -> Result<Self> {
+        let geometry = Arc::new(OrientationGeometry::build(dome, plane, grid)?);
+        Self::from_geometry(geometry, sky)
+    }
+
+    /// Applies `sky` to an existing geometry: only a product per hour.
+    pub fn from_geometry(geometry: Arc<OrientationGeometry>, sky: HourlySky) -> Result<Self> {
+        if sky.vertices != geometry.dome.vertices().len() {
+            return Err(Error::parameter(
+                "vertex_xyz",
+                format!(
+                    "sky has {} vertices per hour, the dome {}",
+                    sky.vertices,
+                    geometry.dome.vertices().len()
+                ),
+            ));
+        }
+        let stride = geometry.dome.vertices().len() + 1;
+        let cells = geometry.plane.len();
+        let illuminance: Vec<[f64; 3]> = geometry
+            .coefficients
+            .par_chunks(stride)
+            .flat_map_iter(|c| illuminance_from(c, &sky, cells))
+            .collect();
+        Ok(OrientationTable {
+            geometry,
+            sky,
+            illuminance,
+        })
+    }
+
+    /// The hour-independent geometry (share it with [`OrientationTable::from_geometry`]).
+    pub fn geometry(&self) -> &Arc<OrientationGeometry> {
+        &self.geometry
+    }
+
+    /// The hourly sky.
+    pub fn sky(&self) -> &HourlySky {
+        &self.sky
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &OrientationGrid {
+        &self.geometry.grid
+    }
+
+    /// The polar plane.
+    pub fn plane(&self) -> &PolarPlane {
+        &self.geometry.plane
+    }
+
+    /// The dome.
+    pub fn dome(&self) -> &SkyDome {
+        &self.geometry.dome
+    }
+
+    /// Number of hours.
+    pub fn hours(&self) -> usize {
+        self.sky.hours()
+    }
+
+    /// Unoccluded XYZ illuminance of orientation `o` at hour `h` [lux].
+    pub fn illuminance(&self, o: usize, h: usize) -> [f64; 3] {
+        self.illuminance[o * self.hours() + h]
+    }
+
+    /// All illuminances, `[o * H + h]` [lux].
+    pub fn illuminances(&self) -> &[[f64; 3]] {
+        &self.illuminance
+    }
+
+    /// Per-sector XYZ luminance of orientation `o` at hour `h` [cd/m^2], ring-major.
+    pub fn sector_luminance(&self, o: usize, h: usize) -> Vec<[f64; 3]> {
+        self.luminance_of(self.geometry.samples(o), h)
+    }
+
+    /// Per-sector XYZ luminance of any set of samples (one plane) at hour `h` [cd/m^2].
+    pub fn luminance_of(&self, samples: &[SectorSample], h: usize) -> Vec<[f64; 3]> {
+        let values = self.sky.vertex_xyz(h);
+        let ground = self.sky.ground_luminance(h);
+        samples.iter().map(|s| s.value(values, ground)).collect()
+    }
+
+    /// Unoccluded illuminance per hour of unit normal `n`, bilinear between its
+    /// four neighbouring orientations (paper §2.4) [lux].
+    pub fn interpolate_illuminance(&self, n: DVec3) -> Vec<[f64; 3]> {
+        let hours = self.hours();
+        let mut out = vec![[0.0; 3]; hours];
+        for (o, w) in self.grid().neighbours(n) {
+            if w == 0.0 {
+                continue;
+            }
+            for (h, e) in out.iter_mut().enumerate() {
+                let x = self.illuminance(o, h);
+                for k in 0..3 {
+                    e[k] += w * x[k];
+                }
+            }
+        }
+        out
+    }
+
+    /// The paper's interpolated polar plane of unit normal `n` at hour `h`:
+    /// each sector's XYZ luminance is the bilinear blend of the same sector
+    /// index in the four neighbouring orientations [cd/m^2].
+    ///
+    /// Sector `s` means nearly the same direction in close orientations only
+    /// where [`tangent_frame`] is continuous; it flips across the horizontal
+    /// normals (n.z = 0), see docs/orientation-table.md. [`Self::leaf_samples`]
+    /// computes a leaf's own plane instead.
+    pub fn interpolate_plane(&self, n: DVec3, h: usize) -> Vec<[f64; 3]> {
+        let nm = self.plane().len();
+        let mut out = vec![[0.0; 3]; nm];
+        let values = self.sky.vertex_xyz(h);
+        let ground = self.sky.ground_luminance(h);
+        for (o, w) in self.grid().neighbours(n) {
+            if w == 0.0 {
+                continue;
+            }
+            for (x, s) in out.iter_mut().zip(self.geometry.samples(o)) {
+                let v = s.value(values, ground);
+                for k in 0..3 {
+                    x[k] += w * v[k];
+                }
+            }
+        }
+        out
+    }
+
+    /// The leaf's own polar plane for unit normal `n`, located directly in the
+    /// dome (hour-independent; apply an hour with [`Self::luminance_of`]).
+    pub fn leaf_samples(&self, n: DVec3) -> Vec<SectorSample> {
+        plane_samples(self.dome(), self.plane(), n)
+    }
+
+    /// Illuminance per hour [lux] that a plane's samples receive through the
+    /// sectors that `mask` does not mark (all sectors when `mask` is None):
+    /// `E_h = pi / (n m) * sum_(s visible) L_s,h`.
+    pub fn illuminance_through(
+        &self,
+        samples: &[SectorSample],
+        mask: Option<&[bool]>,
+    ) -> Result<Vec<[f64; 3]>> {
+        let nm = self.plane().len();
+        if samples.len() != nm {
+            return Err(Error::parameter(
+                "samples",
+                format!("must have {nm} entries, got {}", samples.len()),
+            ));
+        }
+        if let Some(m) = mask {
+            if m.len() != nm {
+                return Err(Error::parameter(
+                    "mask",
+                    format!("must have {nm} entries, got {}", m.len()),
+                ));
+            }
+        }
+        let mut c = vec![0.0; self.dome().vertices().len() + 1];
+        accumulate(&mut c, samples, mask);
+        Ok(illuminance_from(&c, &self.sky, nm))
+    }
+
+    /// Bytes held by the table (geometry, sky and illuminances).
+    pub fn memory_bytes(&self) -> usize {
+        self.geometry.memory_bytes()
+            + (self.sky.vertex_xyz.len()
+                + self.sky.ground_illuminance.len()
+                + self.illuminance.len())
+                * 24
+    }
+
+    /// The header line that identifies this table in a file.
+    pub fn header(&self) -> String {
+        format!(
+            "{MAGIC} version=1 rings={} sectors={} stacks={} slices={} dome_level={} hours={} sky_hash={:016x}",
+            self.plane().rings(),
+            self.plane().sectors(),
+            self.grid().stacks(),
+            self.grid().slices(),
+            self.dome().level(),
+            self.hours(),
+            self.sky.hash()
+        )
+    }
+
+    /// Writes the table: a text header line (parameters and sky hash), then the
+    /// sky inputs and illuminances as little-endian f64. The geometry is not
+    /// stored: it is rebuilt from the parameters on load (it is cheap and
+    /// deterministic).
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let io = |e: std::io::Error| Error::parameter("path", format!("{}: {e}", path.display()));
+        let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
+        writeln!(f, "{}", self.header()).map_err(io)?;
+        let mut put = |x: f64| f.write_all(&x.to_le_bytes());
+        put(self.sky.albedo).map_err(io)?;
+        for v in self
+            .sky
+            .ground_illuminance
+            .iter()
+            .chain(&self.sky.vertex_xyz)
+            .chain(&self.illuminance)
+        {
+            for c in v {
+                put(*c).map_err(io)?;
+            }
+        }
+        f.flush().map_err(io)
+    }
+
+    /// Reads a table written by [`Self::save`]. When `expect` is given, refuses
+    /// a file whose parameters or sky hash differ from it, saying which.
+    pub fn load(path: &Path, expect: Option<&TableKey>) -> Result<Self> {
+        let io = |e: std::io::Error| Error::parameter("path", format!("{}: {e}", path.display()));
+        let bad = |m: String| Error::parameter("path", format!("{}: {m}", path.display()));
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .map_err(io)?
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        let end = bytes
+            .iter()
+            .position(|&b| b == b'\n')
+            .ok_or_else(|| bad("no header line".into()))?;
+        let header =
+            std::str::from_utf8(&bytes[..end]).map_err(|_| bad("header is not text".into()))?;
+        let key = TableKey::parse(header).map_err(bad)?;
+        if let Some(want) = expect {
+            let diff = key.differences(want);
+            if !diff.is_empty() {
+                return Err(bad(format!(
+                    "table does not match the requested one: {}",
+                    diff.join(", ")
+                )));
+            }
+        }
+        let dome = SkyDome::new(key.dome_level)?;
+        let plane = PolarPlane::new(key.rings, key.sectors)?;
+        let grid = OrientationGrid::new(key.stacks, key.slices)?;
+        let v = dome.vertices().len();
+        let data = &bytes[end + 1..];
+        let floats = 1 + 3 * (key.hours + key.hours * v + grid.len() * key.hours);
+        if data.len() != 8 * floats {
+            return Err(bad(format!(
+                "expected {} bytes of data after the header, found {}",
+                8 * floats,
+                data.len()
+            )));
+        }
+        let mut xs = data
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")));
+        let albedo = xs.next().expect("length checked");
+        let mut triples = |count: usize| -> Vec<[f64; 3]> {
+            (0..count)
+                .map(|_| {
+                    [
+                        xs.next().expect("length checked"),
+                        xs.next().expect("length checked"),
+                        xs.next().expect("length checked"),
+                    ]
+                })
+                .collect()
+        };
+        let ground = triples(key.hours);
+        let vertex_xyz = triples(key.hours * v);
+        let stored = triples(grid.len() * key.hours);
+        let sky = HourlySky::new(&dome, vertex_xyz, ground, albedo)?;
+        if sky.hash() != key.sky_hash {
+            return Err(bad(format!(
+                "sky inputs hash to {:016x}, the header says {:016x}: the file is damaged",
+                sky.hash(),
+                key.sky_hash
+            )));
+        }
+        let table = Self::build(dome, plane, grid, sky)?;
+        let worst = table
+            .illuminance
+            .iter()
+            .zip(&stored)
+            .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        let scale = stored
+            .iter()
+            .map(|x| x[1].abs())
+            .fold(0.0, f64::max)
+            .max(1e-300);
+        if worst > 1e-9 * scale {
+            return Err(bad(format!(
+                "stored illuminances differ from the rebuilt ones by up to {worst} lux: \
+                 the file was written by a different build of the method"
+            )));
+        }
+        Ok(table)
+    }
+
+    /// The key (parameters and sky hash) of this table.
+    pub fn key(&self) -> TableKey {
+        TableKey {
+            rings: self.plane().rings(),
+            sectors: self.plane().sectors(),
+            stacks: self.grid().stacks(),
+            slices: self.grid().slices(),
+            dome_level: self.dome().level(),
+            hours: self.hours(),
+            sky_hash: self.sky.hash(),
+        }
+    }
+}
+
+const MAGIC: &str = "polarplane-orientation-table";
+
+/// What identifies a table: its parameters and the hash of its sky inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TableKey {
+    pub rings: usize,
+    pub sectors: usize,
+    pub stacks: usize,
+    pub slices: usize,
+    pub dome_level: usize,
+    pub hours: usize,
+    pub sky_hash: u64,
+}
+
+impl TableKey {
+    fn parse(header: &str) -> std::result::Result<Self, String> {
+        let mut words = header.split_whitespace();
+        if words.next() != Some(MAGIC) {
+            return Err("not an orientation table file".into());
+        }
+        let mut get = |name: &str| -> std::result::Result<String, String> {
+            let w = words.next().ok_or_else(|| format!("header lacks {name}"))?;
+            w.strip_prefix(&format!("{name}="))
+                .map(str::to_string)
+                .ok_or_else(|| format!("header has {w}, expected {name}=..."))
+        };
+        let num = |s: String, name: &str| {
+            s.parse::<usize>()
+                .map_err(|_| format!("header {name}={s} is not a count"))
+        };
+        if get("version")? != "1" {
+            return Err("unsupported table version".into());
+        }
+        Ok(TableKey {
+            rings: num(get("rings")?, "rings")?,
+            sectors: num(get("sectors")?, "sectors")?,
+            stacks: num(get("stacks")?, "stacks")?,
+            slices: num(get("slices")?, "slices")?,
+            dome_level: num(get("dome_level")?, "dome_level")?,
+            hours: num(get("hours")?, "hours")?,
+            sky_hash: u64::from_str_radix(&get("sky_hash")?, 16)
+                .map_err(|_| "header sky_hash is not hexadecimal".to_string())?,
+        })
+    }
+
+    /// The fields in which `self` (the file) differs from `want`, as "name file != want".
+    pub fn differences(&self, want: &TableKey) -> Vec<String> {
+        let mut out = Vec::new();
+        let pairs = [
+            ("rings", self.rings, want.rings),
+            ("sectors", self.sectors, want.sectors),
+            ("stacks", self.stacks, want.stacks),
+            ("slices", self.slices, want.slices),
+            ("dome_level", self.dome_level, want.dome_level),
+            ("hours", self.hours, want.hours),
+        ];
+        for (name, a, b) in pairs {
+            if a != b {
+                out.push(format!("{name} {a} in the file, {b} requested"));
+            }
+        }
+        if self.sky_hash != want.sky_hash {
+            out.push(format!(
+                "sky_hash {:016x} in the file, {:016x} requested (a different sky)",
+                self.sky_hash, want.sky_hash
+            ));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn uniform_sky(dome: &SkyDome, l: f64, ground: f64, albedo: f64, hours: usize) -> HourlySky {
+        let v = dome.vertices().len();
+        HourlySky::new(
+            dome,
+            vec![[l, l, l]; v * hours],
+            vec![[ground; 3]; hours],
+            albedo,
+        )
+        .unwrap()
+    }
+
+    fn table(
+        stacks: usize,
+        slices: usize,
+        sky: impl Fn(&SkyDome) -> HourlySky,
+    ) -> OrientationTable {
+        let dome = SkyDome::new(4).unwrap();
+        let s = sky(&dome);
+        OrientationTable::build(
+            dome,
+            PolarPlane::new(32, 64).unwrap(),
+            OrientationGrid::new(stacks, slices).unwrap(),
+            s,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn grid_normals_and_neighbours() {
+        let g = OrientationGrid::new(3, 8).unwrap();
+        assert_eq!(g.rows(), 7);
+        assert!((g.normal(0) - DVec3::Z).length() < 1e-15);
+        assert_eq!(g.normal(g.index(6, 5)), -DVec3::Z);
+        assert!((g.normal(g.index(3, 2)) - DVec3::Y).length() < 1e-15);
+        // A grid normal is its own only neighbour.
+        let nb = g.neighbours(g.normal(g.index(2, 3)));
+        let w: f64 = nb
+            .iter()
+            .filter(|(o, _)| *o == g.index(2, 3))
+            .map(|x| x.1)
+            .sum();
+        assert!((w - 1.0).abs() < 1e-12);
+        // Wrap of phi: just below 2 pi blends slice 7 and slice 0.
+        let phi = TAU - 0.01;
+        let n = DVec3::new(phi.cos(), phi.sin(), 0.0);
+        let nb = g.neighbours(n);
+        assert!(nb.iter().any(|&(o, w)| o % 8 == 0 && w > 0.0));
+        assert!((nb.iter().map(|x| x.1).sum::<f64>() - 1.0).abs() < 1e-12);
+        // The nadir.
+        let nb = g.neighbours(-DVec3::Z);
+        let w: f64 = nb.iter().filter(|(o, _)| *o / 8 == 6).map(|x| x.1).sum();
+        assert!((w - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn uniform_sky_upward_normal_gives_pi_l() {
+        let t = table(3, 8, |d| uniform_sky(d, 1000.0, 0.0, 0.0, 2));
+        for h in 0..2 {
+            let e = t.illuminance(0, h);
+            assert!((e[1] - PI * 1000.0).abs() < 1e-9 * PI * 1000.0, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn vertical_normal_uniform_sky_black_ground_gives_half() {
+        let t = table(3, 8, |d| uniform_sky(d, 1000.0, 5e4, 0.0, 1));
+        for j in 0..8 {
+            let e = t.illuminance(t.grid().index(3, j), 0);
+            assert!(
+                (e[1] - PI * 500.0).abs() < 1e-9 * PI * 500.0,
+                "slice {j}: {e:?}"
+            );
+        }
+        // The nadir sees only the ground: albedo * E / pi * pi = albedo * E.
+        let t = table(3, 8, |d| uniform_sky(d, 1000.0, 5e4, 0.2, 1));
+        let e = t.illuminance(t.grid().index(6, 0), 0);
+        assert!((e[1] - 0.2 * 5e4).abs() < 1e-6, "{e:?}");
+    }
+
+    #[test]
+    fn linear_sky_upward_normal_matches_the_integral() {
+        // L(theta) = 1 + 2 cos(theta) at the vertices: E_up = pi + 4 pi / 3.
+        let dome = SkyDome::new(5).unwrap();
+        let vals: Vec<[f64; 3]> = dome
+            .vertices()
+            .iter()
+            .map(|p| [1.0 + 2.0 * p.z; 3])
+            .collect();
+        let sky = HourlySky::new(&dome, vals, vec![[0.0; 3]], 0.0).unwrap();
+        let t = OrientationTable::build(
+            dome,
+            PolarPlane::new(32, 64).unwrap(),
+            OrientationGrid::new(2, 4).unwrap(),
+            sky,
+        )
+        .unwrap();
+        let e = t.illuminance(0, 0)[1];
+        let exact = PI + 4.0 * PI / 3.0;
+        assert!((e - exact).abs() < 2e-3 * exact, "{e} vs {exact}");
+    }
+
+    #[test]
+    fn interpolation_reproduces_grid_values_and_stays_between() {
+        let dome = SkyDome::new(4).unwrap();
+        let vals: Vec<[f64; 3]> = dome
+            .vertices()
+            .iter()
+            .map(|p| [1.0 + p.x.max(0.0) * 3.0 + p.z; 3])
+            .collect();
+        let sky = HourlySky::new(&dome, vals, vec![[2000.0; 3]], 0.3).unwrap();
+        let t = OrientationTable::build(
+            dome,
+            PolarPlane::new(16, 32).unwrap(),
+            OrientationGrid::new(4, 12).unwrap(),
+            sky,
+        )
+        .unwrap();
+        for o in [0, 5, 30, 61, t.grid().len() - 1] {
+            let e = t.interpolate_illuminance(t.grid().normal(o));
+            assert!((e[0][1] - t.illuminance(o, 0)[1]).abs() < 1e-9 * e[0][1].abs().max(1.0));
+        }
+    }
+
+    #[test]
+    fn direct_leaf_plane_equals_the_table_at_grid_normals() {
+        let t = table(3, 8, |d| uniform_sky(d, 1.0, 1.0, 0.5, 1));
+        for o in [0, 9, 27, 50] {
+            assert_eq!(t.leaf_samples(t.grid().normal(o)), t.geometry().samples(o));
+            let e = t
+                .illuminance_through(t.geometry().samples(o), None)
+                .unwrap();
+            assert!((e[0][1] - t.illuminance(o, 0)[1]).abs() < 1e-12);
+        }
+        // A mask hiding every sector leaves no light.
+        let nm = t.plane().len();
+        let all = vec![true; nm];
+        let e = t
+            .illuminance_through(t.geometry().samples(0), Some(&all))
+            .unwrap();
+        assert_eq!(e[0], [0.0; 3]);
+    }
+
+    #[test]
+    fn save_and_load_round_trip_and_refuse_mismatch() {
+        let t = table(2, 6, |d| uniform_sky(d, 700.0, 3e4, 0.2, 3));
+        let dir = std::env::temp_dir().join(format!("pp-orient-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.ppot");
+        t.save(&path).unwrap();
+        let back = OrientationTable::load(&path, Some(&t.key())).unwrap();
+        assert_eq!(back.illuminances(), t.illuminances());
+        let other = table(2, 6, |d| uniform_sky(d, 701.0, 3e4, 0.2, 3));
+        let err = OrientationTable::load(&path, Some(&other.key())).unwrap_err();
+        assert!(err.to_string().contains("sky_hash"), "{err}");
+        let mut key = t.key();
+        key.rings = 8;
+        let err = OrientationTable::load(&path, Some(&key)).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("rings 32 in the file, 8 requested"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_parameters_are_refused() {
+        assert!(OrientationGrid::new(0, 8).is_err());
+        assert!(OrientationGrid::new(4, 0).is_err());
+        let dome = SkyDome::new(1).unwrap();
+        assert!(HourlySky::new(&dome, vec![[1.0; 3]; 3], vec![[0.0; 3]], 0.2).is_err());
+        assert!(HourlySky::new(&dome, vec![], vec![], 0.2).is_err());
+        let v = dome.vertices().len();
+        assert!(HourlySky::new(&dome, vec![[1.0; 3]; v], vec![[0.0; 3]], 1.5).is_err());
+    }
+}
