@@ -17,12 +17,14 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .orientation import OrientationTable
 from .polar_plane import PolarPlane, polygon_form_factor
 
 __all__ = [
     "GeometryError",
     "LSystemSyntaxError",
     "LimitError",
+    "OrientationTable",
     "ParameterError",
     "PolarPlane",
     "PolarPlaneError",

@@ -166,27 +166,45 @@ impl SkyDome {
     /// (a zero vector is located at the zenith). Below the horizon it is
     /// clamped to the horizon (see the module notes) and flagged.
     pub fn locate(&self, direction: DVec3) -> DomeLocation {
-        let (d, below_horizon) = clamp_to_horizon(direction);
-        // Descend from level 0, at each level choosing the child in whose cone
-        // the direction lies deepest (the largest smallest coefficient): on a
-        // shared edge either child is right, and rounding cannot lose the point.
-        let mut best = 0usize;
-        let mut best_c = [0.0; 3];
-        let mut candidates = 0..self.triangles[0].len();
-        for normals in &self.edge_normals {
-            let mut best_min = f64::NEG_INFINITY;
-            for t in candidates.clone() {
-                let e = &normals[t];
-                let c = [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])];
-                let m = c[0].min(c[1]).min(c[2]);
-                if m > best_min {
-                    best_min = m;
-                    best = t;
-                    best_c = c;
-                }
-            }
-            candidates = 4 * best..4 * best + 4;
+        // The weights are normalised at the end, so the length of the
+        // direction does not matter: only directions below the horizon change.
+        let (d, below_horizon) = if direction.z >= 0.0 && direction.is_finite() {
+            (direction, false)
+        } else {
+            clamp_to_horizon(direction)
+        };
+        let coef = |level: usize, t: usize| {
+            let e = &self.edge_normals[level][t];
+            [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
+        };
+        // Level 0: the quadrant, from the signs of x and y (triangles 0..3 are
+        // the cones x,y >= 0; x <= 0 <= y; x,y <= 0; y <= 0 <= x).
+        let mut best = match (d.x >= 0.0, d.y >= 0.0) {
+            (true, true) => 0,
+            (false, true) => 1,
+            (false, false) => 2,
+            (true, false) => 3,
+        };
+        // Each finer level: one test against the middle child (ab, bc, ca).
+        // Its three edges separate it from the three corner children, so the
+        // sign of each coefficient says on which side the direction lies: a
+        // negative coefficient opposite vertex ab (edge bc-ca) means corner c,
+        // opposite bc (edge ca-ab) corner a, opposite ca (edge ab-bc) corner b.
+        for level in 1..self.edge_normals.len() {
+            let middle = 4 * best + 3;
+            let c = coef(level, middle);
+            let lowest = c[0].min(c[1]).min(c[2]);
+            best = if lowest >= 0.0 {
+                middle
+            } else if c[1] == lowest {
+                4 * best // corner a: [a, ab, ca]
+            } else if c[2] == lowest {
+                4 * best + 1 // corner b: [ab, b, bc]
+            } else {
+                4 * best + 2 // corner c: [ca, bc, c]
+            };
         }
+        let best_c = coef(self.level(), best);
         let tri = self.triangles[self.level()][best];
         let sum = best_c[0] + best_c[1] + best_c[2];
         let weights = if sum > 0.0 {

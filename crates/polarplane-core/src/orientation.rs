@@ -236,6 +236,8 @@ pub struct HourlySky {
     vertices: usize,
     /// `vertex_xyz[h * V + v]` [cd/m^2].
     vertex_xyz: Vec<[f64; 3]>,
+    /// The same, vertex-major and flat: `by_vertex[(v * H + h) * 3 + k]`, for the product.
+    by_vertex: Vec<f64>,
     /// Horizontal illuminance on the open ground per hour, sky plus sun [lux].
     ground_illuminance: Vec<[f64; 3]>,
     albedo: f64,
@@ -289,10 +291,18 @@ impl HourlySky {
             ));
         }
         let hash = sky_hash(dome.level(), &vertex_xyz, &ground_illuminance, albedo);
+        let mut by_vertex = vec![0.0; vertex_xyz.len() * 3];
+        for h in 0..hours {
+            for i in 0..v {
+                let x = vertex_xyz[h * v + i];
+                by_vertex[(i * hours + h) * 3..(i * hours + h) * 3 + 3].copy_from_slice(&x);
+            }
+        }
         Ok(HourlySky {
             hours,
             vertices: v,
             vertex_xyz,
+            by_vertex,
             ground_illuminance,
             albedo,
             hash,
@@ -380,10 +390,23 @@ impl OrientationGeometry {
         }
         let local = plane.sector_directions();
         let mut samples = vec![SectorSample::GROUND; count];
+        // The poles repeat one normal for every phi: locate it once per pole.
+        let is_repeat = |o: usize| {
+            let (i, j) = (o / grid.slices(), o % grid.slices());
+            j > 0 && (i == 0 || i == grid.rows() - 1)
+        };
         samples
             .par_chunks_mut(nm)
             .enumerate()
+            .filter(|(o, _)| !is_repeat(*o))
             .for_each(|(o, chunk)| fill_samples(&dome, &local, grid.normal(o), chunk));
+        for i in [0, grid.rows() - 1] {
+            let first = grid.index(i, 0) * nm;
+            for j in 1..grid.slices() {
+                let o = grid.index(i, j);
+                samples.copy_within(first..first + nm, o * nm);
+            }
+        }
         let stride = dome.vertices().len() + 1;
         let mut coefficients = vec![0.0; grid.len() * stride];
         coefficients
@@ -449,23 +472,22 @@ fn accumulate(coefficients: &mut [f64], samples: &[SectorSample], mask: Option<&
 /// `E_h = pi / (n m) * (sum_v c_v V_h[v] + c_ground L_ground,h)` [lux].
 fn illuminance_from(coefficients: &[f64], sky: &HourlySky, cells: usize) -> Vec<[f64; 3]> {
     let v = coefficients.len() - 1;
+    let hours = sky.hours();
+    let stride = 3 * hours;
+    let mut acc = vec![0.0; stride];
+    for (i, &c) in coefficients[..v].iter().enumerate() {
+        if c != 0.0 {
+            let x = &sky.by_vertex[i * stride..(i + 1) * stride];
+            for (a, b) in acc.iter_mut().zip(x) {
+                *a += c * b;
+            }
+        }
+    }
     let scale = PI / cells as f64;
-    (0..sky.hours())
+    (0..hours)
         .map(|h| {
-            let values = sky.vertex_xyz(h);
-            let mut e = [0.0; 3];
-            for (c, x) in coefficients[..v].iter().zip(values) {
-                if *c != 0.0 {
-                    e[0] += c * x[0];
-                    e[1] += c * x[1];
-                    e[2] += c * x[2];
-                }
-            }
             let g = sky.ground_luminance(h);
-            for k in 0..3 {
-                e[k] = scale * (e[k] + coefficients[v] * g[k]);
-            }
-            e
+            [0, 1, 2].map(|k| scale * (acc[3 * h + k] + coefficients[v] * g[k]))
         })
         .collect()
 }
@@ -653,7 +675,7 @@ impl OrientationTable {
     /// Bytes held by the table (geometry, sky and illuminances).
     pub fn memory_bytes(&self) -> usize {
         self.geometry.memory_bytes()
-            + (self.sky.vertex_xyz.len()
+            + (2 * self.sky.vertex_xyz.len()
                 + self.sky.ground_illuminance.len()
                 + self.illuminance.len())
                 * 24
@@ -795,6 +817,75 @@ impl OrientationTable {
             sky_hash: self.sky.hash(),
         }
     }
+}
+
+/// How a leaf's per-sector plane is obtained from the table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlaneMode {
+    /// The paper's: sector by sector, bilinear between the four neighbouring orientations.
+    Neighbours,
+    /// The leaf's own plane, its sector centres located in the dome directly.
+    Direct,
+}
+
+impl OrientationTable {
+    /// Per-sector XYZ luminances of many leaves' planes, in parallel:
+    /// `out[((l * nm) + s) * H + h]` [cd/m^2].
+    pub fn planes(&self, normals: &[DVec3], mode: PlaneMode) -> Result<Vec<[f64; 3]>> {
+        let normals = unit_normals(normals)?;
+        let nm = self.plane().len();
+        let hours = self.hours();
+        let mut out = vec![[0.0; 3]; normals.len() * nm * hours];
+        if out.is_empty() {
+            return Ok(out);
+        }
+        out.par_chunks_mut(nm * hours)
+            .zip(normals.par_iter())
+            .for_each(|(chunk, &n)| {
+                let own = (mode == PlaneMode::Direct).then(|| self.leaf_samples(n));
+                for h in 0..hours {
+                    let lum = match &own {
+                        Some(samples) => self.luminance_of(samples, h),
+                        None => self.interpolate_plane(n, h),
+                    };
+                    for (s, x) in lum.into_iter().enumerate() {
+                        chunk[s * hours + h] = x;
+                    }
+                }
+            });
+        Ok(out)
+    }
+
+    /// Interpolated unoccluded illuminance of many normals, `out[l * H + h]` [lux].
+    pub fn interpolate_illuminances(&self, normals: &[DVec3]) -> Result<Vec<[f64; 3]>> {
+        let normals = unit_normals(normals)?;
+        Ok(normals
+            .par_iter()
+            .flat_map_iter(|&n| self.interpolate_illuminance(n))
+            .collect())
+    }
+}
+
+/// `normals` normalised; refuses zero or non-finite vectors, naming the row.
+pub fn unit_normals(normals: &[DVec3]) -> Result<Vec<DVec3>> {
+    normals
+        .iter()
+        .enumerate()
+        .map(|(i, n)| {
+            let len = n.length();
+            if len.is_finite() && len > 0.0 {
+                Ok(*n / len)
+            } else {
+                Err(Error::parameter(
+                    "normals",
+                    format!(
+                        "row {i} must be a finite non-zero vector, got {:?}",
+                        n.to_array()
+                    ),
+                ))
+            }
+        })
+        .collect()
 }
 
 const MAGIC: &str = "polarplane-orientation-table";

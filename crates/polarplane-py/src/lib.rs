@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 
 mod dome;
 mod errors;
+mod orientation;
 mod polar_plane;
 
 use errors::PyResultExt;
@@ -38,5 +39,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     dome::register(m)?;
     polar_plane::register(m)?;
+    orientation::register(m)?;
     Ok(())
 }
