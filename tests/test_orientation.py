@@ -1,0 +1,131 @@
+"""The orientation table against closed forms (issue 3)."""
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+
+
+def _uniform(dome, lum, hours=2):
+    return np.full((hours, dome.vertices.shape[0], 3), lum)
+
+
+@pytest.fixture(scope="module")
+def dome():
+    return pp.SkyDome(4)
+
+
+def test_grid_and_shapes(dome):
+    t = pp.OrientationTable(dome, _uniform(dome, 1.0), np.zeros(2), 0.2, stacks=3, slices=8)
+    assert t.normals.shape == (7 * 8, 3)
+    assert np.allclose(np.linalg.norm(t.normals, axis=1), 1.0)
+    assert np.allclose(t.normals[0], [0, 0, 1]) and np.allclose(t.normals[-1], [0, 0, -1])
+    theta, phi = t.angles_deg[t.index(2, 3)]
+    assert theta == pytest.approx(60.0) and phi == pytest.approx(135.0)
+    assert t.illuminance.shape == (56, 2)
+    assert t.sector_luminance(0).shape == (32 * 64, 2, 3)
+
+
+def test_uniform_sky_upward_normal_is_pi_l(dome):
+    t = pp.OrientationTable(dome, _uniform(dome, 1234.0), [1e5, 1e5], 0.3, stacks=3, slices=8)
+    assert t.illuminance[0] == pytest.approx(np.pi * 1234.0, rel=1e-12)
+
+
+def test_vertical_normal_black_ground_is_half(dome):
+    t = pp.OrientationTable(dome, _uniform(dome, 1000.0), [5e4, 5e4], 0.0, stacks=3, slices=8)
+    for j in range(8):
+        assert t.illuminance[t.index(3, j)] == pytest.approx(np.pi * 500.0, rel=1e-12)
+    # Interpolated at an arbitrary horizontal normal: still half.
+    e = t.interpolate_illuminance([[np.cos(0.3), np.sin(0.3), 0.0]])
+    assert e[0] == pytest.approx(np.pi * 500.0, rel=1e-12)
+
+
+def test_ground_only_for_the_nadir(dome):
+    t = pp.OrientationTable(dome, _uniform(dome, 1000.0), [4e4, 6e4], 0.25, stacks=3, slices=8)
+    # A leaf facing straight down sees albedo * E / pi over the whole plane: albedo * E.
+    assert t.illuminance[-1] == pytest.approx([1e4, 1.5e4], rel=1e-12)
+
+
+def test_interpolated_illuminance_reproduces_grid_and_blends(dome):
+    vals = np.repeat((1000.0 + 4000.0 * np.clip(dome.vertices[:, :1], 0, None))[None], 1, 0)
+    vals = np.repeat(vals, 3, axis=2)
+    t = pp.OrientationTable(dome, vals, [3e4], 0.2, stacks=6, slices=12)
+    assert np.allclose(t.interpolate_illuminance(t.normals), t.illuminance, rtol=1e-12)
+    # Halfway between two orientations of one row: the mean of the two.
+    a, b = t.index(2, 4), t.index(2, 5)
+    theta, phi = np.radians(30.0), np.radians(4.5 * 30.0)
+    n = [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
+    assert t.interpolate_illuminance([n])[0] == pytest.approx(
+        0.5 * (t.illuminance[a] + t.illuminance[b]), rel=1e-12
+    )
+
+
+def test_direct_plane_equals_table_at_grid_normals(dome):
+    vals = np.repeat((500.0 + 800.0 * dome.vertices[:, 2:]) * np.ones(3), 1, 0)[None]
+    t = pp.OrientationTable(dome, vals, [2e4], 0.2, stacks=3, slices=8)
+    idx = [0, 13, 30, 47]
+    direct = t.interpolate_plane(t.normals[idx], mode="direct")
+    neigh = t.interpolate_plane(t.normals[idx], mode="neighbours")
+    for k, o in enumerate(idx):
+        assert np.allclose(direct[k], t.sector_luminance(o)[:, :, 1])
+        assert np.allclose(neigh[k], t.sector_luminance(o)[:, :, 1])
+    # Their sum gives the illuminance.
+    e = np.pi * direct.sum(axis=1) / (t.rings * t.sectors)
+    assert np.allclose(e, t.illuminance[idx])
+    mask = np.zeros(t.rings * t.sectors, dtype=bool)
+    assert t.illuminance_through(t.normals[13], mask) == pytest.approx(t.illuminance[13])
+    mask[:] = True
+    assert t.illuminance_through(t.normals[13], mask) == pytest.approx([0.0])
+
+
+def test_with_sky_reuses_geometry(dome):
+    t = pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0], 0.0, stacks=3, slices=8)
+    t2 = t.with_sky(_uniform(dome, 2.0, hours=3), [0.0, 0.0, 0.0], 0.0)
+    assert t2.hours == 3
+    assert np.allclose(t2.illuminance, 2.0 * t.illuminance[:, :1])
+
+
+def test_save_load_and_refuse_mismatch(dome, tmp_path):
+    t = pp.OrientationTable(dome, _uniform(dome, 900.0), [3e4, 2e4], 0.2, stacks=2, slices=6)
+    path = tmp_path / "table.ppot"
+    t.save(path)
+    back = pp.OrientationTable.load(path, expect=t)
+    assert np.array_equal(back.illuminance, t.illuminance)
+    assert back.key == t.key
+    other = pp.OrientationTable(dome, _uniform(dome, 901.0), [3e4, 2e4], 0.2, stacks=2, slices=6)
+    with pytest.raises(pp.ParameterError, match="sky_hash"):
+        pp.OrientationTable.load(path, expect=other)
+    with pytest.raises(pp.ParameterError, match="stacks 2 in the file, 9 requested"):
+        pp.OrientationTable.load(path, expect={**t.key, "stacks": 9})
+    damaged = tmp_path / "damaged.ppot"
+    data = path.read_bytes()
+    damaged.write_bytes(data[:-8])
+    with pytest.raises(pp.ParameterError, match="bytes"):
+        pp.OrientationTable.load(damaged)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"stacks": 0}, "stacks"),
+        ({"slices": 1000}, "slices"),
+        ({"rings": 0}, "rings"),
+        ({"albedo": 1.5}, "albedo"),
+    ],
+)
+def test_bad_parameters(dome, kwargs, name):
+    albedo = kwargs.pop("albedo", 0.2)
+    with pytest.raises(pp.ParameterError, match=name):
+        pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0], albedo, **kwargs)
+
+
+def test_bad_arrays(dome):
+    with pytest.raises(pp.ParameterError, match="vertex_xyz"):
+        pp.OrientationTable(dome, np.ones((2, 5, 3)), [0.0, 0.0])
+    with pytest.raises(pp.ParameterError, match="ground_illuminance"):
+        pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0, 0.0])
+    t = pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0], stacks=2, slices=4)
+    with pytest.raises(pp.ParameterError, match="normals"):
+        t.interpolate_illuminance([[0.0, 0.0, 0.0]])
+    with pytest.raises(pp.ParameterError, match="mode"):
+        t.interpolate_plane([[0.0, 0.0, 1.0]], mode="bogus")
