@@ -1,0 +1,53 @@
+"""Orientation table build time and memory (issue 3: n=32, m=64, defaults, 14 hours < 0.2 s)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from common import best_of, report
+
+import polarplane as pp
+from polarplane.orientation import DEFAULT_SLICES, DEFAULT_STACKS
+
+
+def main() -> None:
+    dome = pp.SkyDome()
+    v = dome.vertices.shape[0]
+    hours = 14
+    # A smooth anisotropic sky (the build cost does not depend on the values).
+    base = 2000.0 + 6000.0 * dome.vertices[:, 2] ** 2 + 3000.0 * np.clip(dome.vertices[:, 0], 0, 1)
+    values = np.ascontiguousarray(np.repeat((base[:, None] * np.ones(3))[None], hours, axis=0))
+    ground = np.full((hours, 3), 6e4)
+    rows = []
+    table = None
+    for stacks, slices in [(DEFAULT_STACKS, DEFAULT_SLICES), (18, 72)]:
+        def build(stacks=stacks, slices=slices):
+            return pp.OrientationTable(dome, values, ground, 0.2, stacks=stacks, slices=slices)
+
+        t = best_of(build, repeat=5)
+        table = build()
+        t_sky = best_of(lambda table=table: table.with_sky(values, ground, 0.2), repeat=5)
+        rows.append([f"build {stacks}x{slices} ({table.normals.shape[0]} orientations)",
+                     t, table.memory_bytes / 1e6])
+        rows.append([f"with_sky {stacks}x{slices} (hourly product only)", t_sky, "-"])
+    table = pp.OrientationTable(dome, values, ground, 0.2)
+    normals = np.random.default_rng(1).normal(size=(3000, 3))
+    t = best_of(lambda: table.interpolate_illuminance(normals), repeat=5)
+    rows.append(["interpolate_illuminance, 3000 normals", t, "-"])
+    t = best_of(lambda: table.interpolate_plane(normals[:300], mode="direct"), repeat=3)
+    rows.append(["interpolate_plane direct, 300 normals x 14 h", t, "-"])
+    t = best_of(lambda: table.interpolate_plane(normals[:300], mode="neighbours"), repeat=3)
+    rows.append(["interpolate_plane neighbours, 300 normals x 14 h", t, "-"])
+    report(
+        "orientation",
+        f"Orientation table, n=32 m=64, dome level {dome.level}, {hours} hours "
+        f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)",
+        ["what", "seconds", "memory MB"],
+        rows,
+        load_average=os.getloadavg()[0],
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,239 @@
+"""``polarplane polar-plane``: one orientation's polar plane, and the table's illuminance map.
+
+Builds the orientation table (paper §2.3) for a place, day and hours, then
+draws (1) the polar plane of one orientation at one hour like the paper's
+Fig. 1: its rings and sectors, each coloured by the sky (or ground) luminance
+its centre projects onto, and (2) for chosen hours, a map of the unoccluded
+illuminance of every orientation, theta (from the zenith) by phi (from east
+towards north). The normal of orientation (theta, phi) is
+(sin theta cos phi, sin theta sin phi, cos theta), x east, y north, z up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..dome import DEFAULT_DOME_LEVEL, SkyDome
+from ..errors import ParameterError
+from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
+
+__all__ = ["add_parser", "run"]
+
+_DEFAULTS = {"lat": 39.28583, "lon": -0.26917, "day": 175, "turbidity": 3.0}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``polarplane polar-plane``."""
+    p = subparsers.add_parser(
+        "polar-plane",
+        help="draw one orientation's polar plane and the unoccluded illuminance map",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
+    p.add_argument("--lat", type=float, default=_DEFAULTS["lat"],
+                   help="latitude [deg], north positive (default Valencia 39.28583)")
+    p.add_argument("--lon", type=float, default=_DEFAULTS["lon"],
+                   help="longitude [deg], east positive (default -0.26917)")
+    p.add_argument("--day", type=int, default=_DEFAULTS["day"],
+                   help="day of the year [1-366] (default 175)")
+    p.add_argument("--hours", default="6-19",
+                   help="solar hours of the table [h], e.g. 6-19 or 8,12,16 (default 6-19)")
+    p.add_argument("--hour", type=float, default=12.0,
+                   help="solar hour [h] of the drawn polar plane (one of --hours; default 12)")
+    p.add_argument("--map-hours", default="8,12,16",
+                   help="solar hours [h] of the illuminance maps (default 8,12,16)")
+    p.add_argument("--turbidity", type=float, default=_DEFAULTS["turbidity"],
+                   help="Preetham turbidity T [-], 1.7 to 10 (default 3)")
+    p.add_argument("--calibration", default="clearsky", choices=["clearsky", "none"],
+                   help="scale the sky to pvlib's clear-sky illuminances, or keep the "
+                        "model's own [-] (default clearsky)")
+    p.add_argument("--albedo", type=float, default=0.2, help="ground albedo [-] (default 0.2)")
+    p.add_argument("--stacks", type=int, default=DEFAULT_STACKS,
+                   help=f"theta steps per 90 deg [-] (default {DEFAULT_STACKS})")
+    p.add_argument("--slices", type=int, default=DEFAULT_SLICES,
+                   help=f"phi steps per 360 deg [-] (default {DEFAULT_SLICES})")
+    p.add_argument("--rings", type=int, default=32, help="rings n of the polar plane [-] (default 32)")
+    p.add_argument("--sectors", type=int, default=64,
+                   help="sectors m per ring [-] (default 64)")
+    p.add_argument("--dome-level", type=int, default=DEFAULT_DOME_LEVEL,
+                   help=f"sky dome subdivision level [-] (default {DEFAULT_DOME_LEVEL})")
+    p.add_argument("--theta-deg", type=float, default=45.0,
+                   help="drawn orientation: angle of the normal from the zenith [deg] "
+                        "(snapped to the grid; default 45)")
+    p.add_argument("--phi-deg", type=float, default=270.0,
+                   help="drawn orientation: azimuth of the normal from east towards north "
+                        "[deg] (snapped to the grid; default 270 = facing south)")
+    p.add_argument("--out", type=Path, default=Path("out/polar-plane"),
+                   help="output folder (default out/polar-plane)")
+    p.set_defaults(run=run)
+
+
+def _skies(args: argparse.Namespace, hours: list[float]) -> list:
+    from ..sky import PreethamSky, calibrate
+    from ..sun import Site, sun_position
+
+    site = Site(args.lat, args.lon)
+    return [
+        calibrate(PreethamSky(sun, args.turbidity), site, args.calibration)
+        for sun in sun_position(site, args.day, hours)
+    ]
+
+
+def _parse_hours(text: str) -> list[float]:
+    from .sky import parse_hours
+
+    return parse_hours(text)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Build the table, write the two figures and a JSON record into ``args.out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rich.progress import Progress
+
+    hours = _parse_hours(args.hours)
+    map_hours = _parse_hours(args.map_hours)
+    for h in [args.hour, *map_hours]:
+        if not any(abs(h - x) < 1e-9 for x in hours):
+            raise ParameterError(f"--hour/--map-hours: {h} is not one of --hours {hours}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with Progress(transient=True) as progress:
+        task = progress.add_task("skies", total=len(hours) + 3)
+        skies = []
+        for h in hours:
+            skies.extend(_skies(args, [h]))
+            progress.advance(task)
+        progress.update(task, description="orientation table")
+        table = OrientationTable.from_skies(
+            skies,
+            dome=SkyDome(args.dome_level),
+            albedo=args.albedo,
+            rings=args.rings,
+            sectors=args.sectors,
+            stacks=args.stacks,
+            slices=args.slices,
+        )
+        progress.advance(task)
+        i = round(args.theta_deg / (90.0 / table.stacks))
+        j = round((args.phi_deg % 360.0) / (360.0 / table.slices)) % table.slices
+        if not 0 <= i <= 2 * table.stacks:
+            raise ParameterError(f"--theta-deg: must lie in [0, 180], got {args.theta_deg}")
+        index = table.index(i, j)
+        hour_index = next(k for k, x in enumerate(hours) if abs(x - args.hour) < 1e-9)
+        progress.update(task, description="figures")
+        plane_png = out / "polar_plane.png"
+        _draw_plane(table, index, hour_index, args.hour, plane_png)
+        progress.advance(task)
+        map_png = out / "illuminance_map.png"
+        _draw_maps(table, hours, map_hours, map_png)
+        progress.advance(task)
+    theta, phi = table.angles_deg[index]
+    record = {
+        "command": " ".join(["polarplane", *sys.argv[1:]]),
+        "version": __version__,
+        "table": table.key,
+        "hours": hours,
+        "orientation": {"index": index, "theta_deg": theta, "phi_deg": phi},
+        "illuminance_lux": {
+            str(h): float(table.illuminance[index, k]) for k, h in enumerate(hours)
+        },
+        "figures": [plane_png.name, map_png.name],
+    }
+    (out / "polar_plane.json").write_text(json.dumps(record, indent=2))
+    print(f"wrote {plane_png}, {map_png}")
+    return 0
+
+
+def _draw_plane(table: OrientationTable, index: int, h: int, hour: float, path: Path) -> None:
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Wedge
+
+    n, m = table.rings, table.sectors
+    lum = table.sector_luminance(index)[:, h, 1].reshape(n, m)
+    ground = (table.sector_samples(index)[0][:, 0] < 0).reshape(n, m)
+    theta, phi = table.angles_deg[index]
+    positive = lum[lum > 0]
+    lo = max(positive.min(), positive.max() * 1e-3) if positive.size else 1.0
+    norm = LogNorm(vmin=lo, vmax=max(lo * 10, lum.max()))
+    cmap = plt.get_cmap("inferno")
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6.2))
+    # Left: the plane at unit height, true radii, inner part; right: the whole
+    # plane with radius sqrt(F) (each ring of form factor 1/n has equal area).
+    inner_radius = 3.0
+    outer_true = np.append(table_radii := _ring_radii(n), np.inf)[1:]
+    for ax, radial, title in (
+        (axes[0], lambda k: (table_radii[k], min(outer_true[k], 1e9)),
+         f"on the plane z = 1 (true radii, |r| <= {inner_radius:g})"),
+        (axes[1], lambda k: (np.sqrt(k / n), np.sqrt((k + 1) / n)),
+         "whole plane, radius sqrt(form factor)"),
+    ):
+        for k in range(n):
+            r0, r1 = radial(k)
+            if ax is axes[0] and r0 > inner_radius:
+                continue
+            r1 = min(r1, inner_radius * 1.02) if ax is axes[0] else r1
+            for s in range(m):
+                a0, a1 = 360.0 * s / m, 360.0 * (s + 1) / m
+                colour = "#6b5a3a" if ground[k, s] else cmap(norm(max(lum[k, s], lo)))
+                ax.add_patch(Wedge((0, 0), r1, a0, a1, width=r1 - r0, facecolor=colour,
+                                   edgecolor="white", linewidth=0.15))
+        lim = inner_radius if ax is axes[0] else 1.0
+        ax.set_xlim(-lim * 1.05, lim * 1.05)
+        ax.set_ylim(-lim * 1.05, lim * 1.05)
+        ax.set_aspect("equal")
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("local x = t (sector angle 0)")
+        ax.set_ylabel("local y = b")
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=axes, shrink=0.8, label="luminance of the sector [cd/m^2] (brown: ground)")
+    e = table.illuminance[index, h]
+    fig.suptitle(
+        f"Polar plane {n} x {m} of orientation theta = {theta:.0f} deg, phi = {phi:.0f} deg, "
+        f"solar hour {hour:g}: unoccluded illuminance {e:,.0f} lux",
+        fontsize=11,
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _ring_radii(n: int) -> np.ndarray:
+    """Inner radius of each ring on the unit plane."""
+    k = np.arange(n, dtype=float)
+    return np.sqrt(k / (n - k))
+
+
+def _draw_maps(table: OrientationTable, hours: list[float], map_hours: list[float],
+               path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    rows, cols = 2 * table.stacks + 1, table.slices
+    fig, axes = plt.subplots(1, len(map_hours), figsize=(4.2 * len(map_hours) + 1, 4.2),
+                             squeeze=False)
+    ks = [next(k for k, x in enumerate(hours) if abs(x - h) < 1e-9) for h in map_hours]
+    vmax = float(table.illuminance[:, ks].max())
+    dt, dp = 90.0 / table.stacks, 360.0 / table.slices
+    for ax, k, h in zip(axes[0], ks, map_hours, strict=True):
+        grid = table.illuminance[:, k].reshape(rows, cols)
+        im = ax.imshow(grid / 1000.0, origin="upper", aspect="auto", cmap="viridis",
+                       vmin=0, vmax=vmax / 1000.0,
+                       extent=(-dp / 2, 360 - dp / 2, 180 + dt / 2, -dt / 2))
+        ax.set_title(f"solar hour {h:g}")
+        ax.set_xlabel("phi [deg] (0 east, 90 north, 180 west, 270 south)")
+        ax.set_ylabel("theta [deg] from the zenith")
+        ax.axhline(90, color="white", lw=0.6, ls="--")
+    fig.colorbar(im, ax=axes[0].tolist(), label="unoccluded illuminance [klx]")
+    fig.suptitle(
+        f"Orientation table {rows} x {cols} orientations, plane {table.rings} x {table.sectors}: "
+        "sky + ground-reflected light, sun excluded",
+        fontsize=10,
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
