@@ -5,15 +5,14 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from common import best_of, report
 
 import polarplane as pp
+from common import best_of, report
 from polarplane.orientation import DEFAULT_SLICES, DEFAULT_STACKS
 
 
 def main() -> None:
     dome = pp.SkyDome()
-    v = dome.vertices.shape[0]
     hours = 14
     # A smooth anisotropic sky (the build cost does not depend on the values).
     base = 2000.0 + 6000.0 * dome.vertices[:, 2] ** 2 + 3000.0 * np.clip(dome.vertices[:, 0], 0, 1)
@@ -22,14 +21,20 @@ def main() -> None:
     rows = []
     table = None
     for stacks, slices in [(DEFAULT_STACKS, DEFAULT_SLICES), (18, 72)]:
+
         def build(stacks=stacks, slices=slices):
             return pp.OrientationTable(dome, values, ground, 0.2, stacks=stacks, slices=slices)
 
         t = best_of(build, repeat=5)
         table = build()
         t_sky = best_of(lambda table=table: table.with_sky(values, ground, 0.2), repeat=5)
-        rows.append([f"build {stacks}x{slices} ({table.normals.shape[0]} orientations)",
-                     t, table.memory_bytes / 1e6])
+        rows.append(
+            [
+                f"build {stacks}x{slices} ({table.normals.shape[0]} orientations)",
+                t,
+                table.memory_bytes / 1e6,
+            ]
+        )
         rows.append([f"with_sky {stacks}x{slices} (hourly product only)", t_sky, "-"])
     table = pp.OrientationTable(dome, values, ground, 0.2)
     normals = np.random.default_rng(1).normal(size=(3000, 3))

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from common import best_of, report
 
 import polarplane as pp
+from common import best_of, report
 
 
 def _quads(half: float, count: int, seed: int) -> list[np.ndarray]:
@@ -18,8 +18,11 @@ def _quads(half: float, count: int, seed: int) -> list[np.ndarray]:
         u = np.cross(c, rng.normal(size=3))
         u /= np.linalg.norm(u)
         v = np.cross(c, u)
-        out.append(np.array([c - half * (u + v), c + half * (u - v), c + half * (u + v),
-                             c - half * (u - v)]))
+        out.append(
+            np.array(
+                [c - half * (u + v), c + half * (u - v), c + half * (u + v), c - half * (u - v)]
+            )
+        )
     return out
 
 
@@ -31,10 +34,9 @@ def main() -> None:
             polys = _quads(half, 200, 1)
             t = best_of(lambda plane=plane, polys=polys: [plane.form_factor(p) for p in polys])
             rows.append([f"form_factor {n}x{m}", name, 1e6 * t / len(polys)])
-    for n, m in [(32, 64)]:
-        polys = _quads(0.25, 200, 2)
-        t = best_of(lambda polys=polys: [pp.polygon_form_factor(p) for p in polys])
-        rows.append(["polygon_form_factor (Lambert)", "medium", 1e6 * t / len(polys)])
+    polys = _quads(0.25, 200, 2)
+    t = best_of(lambda: [pp.polygon_form_factor(p) for p in polys])
+    rows.append(["polygon_form_factor (Lambert)", "medium", 1e6 * t / len(polys)])
     d = np.random.default_rng(3).normal(size=(1_000_000, 3))
     d[:, 2] = np.abs(d[:, 2])
     for level in (3, 5, 7):

@@ -35,41 +35,93 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="draw one orientation's polar plane and the unoccluded illuminance map",
         description=__doc__.split("\n\n")[1] if __doc__ else None,
     )
-    p.add_argument("--lat", type=float, default=_DEFAULTS["lat"],
-                   help="latitude [deg], north positive (default Valencia 39.28583)")
-    p.add_argument("--lon", type=float, default=_DEFAULTS["lon"],
-                   help="longitude [deg], east positive (default -0.26917)")
-    p.add_argument("--day", type=int, default=_DEFAULTS["day"],
-                   help="day of the year [1-366] (default 175)")
-    p.add_argument("--hours", default="6-19",
-                   help="solar hours of the table [h], e.g. 6-19 or 8,12,16 (default 6-19)")
-    p.add_argument("--hour", type=float, default=12.0,
-                   help="solar hour [h] of the drawn polar plane (one of --hours; default 12)")
-    p.add_argument("--map-hours", default="8,12,16",
-                   help="solar hours [h] of the illuminance maps (default 8,12,16)")
-    p.add_argument("--turbidity", type=float, default=_DEFAULTS["turbidity"],
-                   help="Preetham turbidity T [-], 1.7 to 10 (default 3)")
-    p.add_argument("--calibration", default="clearsky", choices=["clearsky", "none"],
-                   help="scale the sky to pvlib's clear-sky illuminances, or keep the "
-                        "model's own [-] (default clearsky)")
+    p.add_argument(
+        "--lat",
+        type=float,
+        default=_DEFAULTS["lat"],
+        help="latitude [deg], north positive (default Valencia 39.28583)",
+    )
+    p.add_argument(
+        "--lon",
+        type=float,
+        default=_DEFAULTS["lon"],
+        help="longitude [deg], east positive (default -0.26917)",
+    )
+    p.add_argument(
+        "--day", type=int, default=_DEFAULTS["day"], help="day of the year [1-366] (default 175)"
+    )
+    p.add_argument(
+        "--hours",
+        default="6-19",
+        help="solar hours of the table [h], e.g. 6-19 or 8,12,16 (default 6-19)",
+    )
+    p.add_argument(
+        "--hour",
+        type=float,
+        default=12.0,
+        help="solar hour [h] of the drawn polar plane (one of --hours; default 12)",
+    )
+    p.add_argument(
+        "--map-hours",
+        default="8,12,16",
+        help="solar hours [h] of the illuminance maps (default 8,12,16)",
+    )
+    p.add_argument(
+        "--turbidity",
+        type=float,
+        default=_DEFAULTS["turbidity"],
+        help="Preetham turbidity T [-], 1.7 to 10 (default 3)",
+    )
+    p.add_argument(
+        "--calibration",
+        default="clearsky",
+        choices=["clearsky", "none"],
+        help="scale the sky to pvlib's clear-sky illuminances, or keep the "
+        "model's own [-] (default clearsky)",
+    )
     p.add_argument("--albedo", type=float, default=0.2, help="ground albedo [-] (default 0.2)")
-    p.add_argument("--stacks", type=int, default=DEFAULT_STACKS,
-                   help=f"theta steps per 90 deg [-] (default {DEFAULT_STACKS})")
-    p.add_argument("--slices", type=int, default=DEFAULT_SLICES,
-                   help=f"phi steps per 360 deg [-] (default {DEFAULT_SLICES})")
-    p.add_argument("--rings", type=int, default=32, help="rings n of the polar plane [-] (default 32)")
-    p.add_argument("--sectors", type=int, default=64,
-                   help="sectors m per ring [-] (default 64)")
-    p.add_argument("--dome-level", type=int, default=DEFAULT_DOME_LEVEL,
-                   help=f"sky dome subdivision level [-] (default {DEFAULT_DOME_LEVEL})")
-    p.add_argument("--theta-deg", type=float, default=45.0,
-                   help="drawn orientation: angle of the normal from the zenith [deg] "
-                        "(snapped to the grid; default 45)")
-    p.add_argument("--phi-deg", type=float, default=270.0,
-                   help="drawn orientation: azimuth of the normal from east towards north "
-                        "[deg] (snapped to the grid; default 270 = facing south)")
-    p.add_argument("--out", type=Path, default=Path("out/polar-plane"),
-                   help="output folder (default out/polar-plane)")
+    p.add_argument(
+        "--stacks",
+        type=int,
+        default=DEFAULT_STACKS,
+        help=f"theta steps per 90 deg [-] (default {DEFAULT_STACKS})",
+    )
+    p.add_argument(
+        "--slices",
+        type=int,
+        default=DEFAULT_SLICES,
+        help=f"phi steps per 360 deg [-] (default {DEFAULT_SLICES})",
+    )
+    p.add_argument(
+        "--rings", type=int, default=32, help="rings n of the polar plane [-] (default 32)"
+    )
+    p.add_argument("--sectors", type=int, default=64, help="sectors m per ring [-] (default 64)")
+    p.add_argument(
+        "--dome-level",
+        type=int,
+        default=DEFAULT_DOME_LEVEL,
+        help=f"sky dome subdivision level [-] (default {DEFAULT_DOME_LEVEL})",
+    )
+    p.add_argument(
+        "--theta-deg",
+        type=float,
+        default=45.0,
+        help="drawn orientation: angle of the normal from the zenith [deg] "
+        "(snapped to the grid; default 45)",
+    )
+    p.add_argument(
+        "--phi-deg",
+        type=float,
+        default=270.0,
+        help="drawn orientation: azimuth of the normal from east towards north "
+        "[deg] (snapped to the grid; default 270 = facing south)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("out/polar-plane"),
+        help="output folder (default out/polar-plane)",
+    )
     p.set_defaults(run=run)
 
 
@@ -170,10 +222,16 @@ def _draw_plane(table: OrientationTable, index: int, h: int, hour: float, path: 
     inner_radius = 3.0
     outer_true = np.append(table_radii := _ring_radii(n), np.inf)[1:]
     for ax, radial, title in (
-        (axes[0], lambda k: (table_radii[k], min(outer_true[k], 1e9)),
-         f"on the plane z = 1 (true radii, |r| <= {inner_radius:g})"),
-        (axes[1], lambda k: (np.sqrt(k / n), np.sqrt((k + 1) / n)),
-         "whole plane, radius sqrt(form factor)"),
+        (
+            axes[0],
+            lambda k: (table_radii[k], min(outer_true[k], 1e9)),
+            f"on the plane z = 1 (true radii, |r| <= {inner_radius:g})",
+        ),
+        (
+            axes[1],
+            lambda k: (np.sqrt(k / n), np.sqrt((k + 1) / n)),
+            "whole plane, radius sqrt(form factor)",
+        ),
     ):
         for k in range(n):
             r0, r1 = radial(k)
@@ -183,8 +241,18 @@ def _draw_plane(table: OrientationTable, index: int, h: int, hour: float, path: 
             for s in range(m):
                 a0, a1 = 360.0 * s / m, 360.0 * (s + 1) / m
                 colour = "#6b5a3a" if ground[k, s] else cmap(norm(max(lum[k, s], lo)))
-                ax.add_patch(Wedge((0, 0), r1, a0, a1, width=r1 - r0, facecolor=colour,
-                                   edgecolor="white", linewidth=0.15))
+                ax.add_patch(
+                    Wedge(
+                        (0, 0),
+                        r1,
+                        a0,
+                        a1,
+                        width=r1 - r0,
+                        facecolor=colour,
+                        edgecolor="white",
+                        linewidth=0.15,
+                    )
+                )
         lim = inner_radius if ax is axes[0] else 1.0
         ax.set_xlim(-lim * 1.05, lim * 1.05)
         ax.set_ylim(-lim * 1.05, lim * 1.05)
@@ -210,21 +278,29 @@ def _ring_radii(n: int) -> np.ndarray:
     return np.sqrt(k / (n - k))
 
 
-def _draw_maps(table: OrientationTable, hours: list[float], map_hours: list[float],
-               path: Path) -> None:
+def _draw_maps(
+    table: OrientationTable, hours: list[float], map_hours: list[float], path: Path
+) -> None:
     import matplotlib.pyplot as plt
 
     rows, cols = 2 * table.stacks + 1, table.slices
-    fig, axes = plt.subplots(1, len(map_hours), figsize=(4.2 * len(map_hours) + 1, 4.2),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(map_hours), figsize=(4.2 * len(map_hours) + 1, 4.2), squeeze=False
+    )
     ks = [next(k for k, x in enumerate(hours) if abs(x - h) < 1e-9) for h in map_hours]
     vmax = float(table.illuminance[:, ks].max())
     dt, dp = 90.0 / table.stacks, 360.0 / table.slices
     for ax, k, h in zip(axes[0], ks, map_hours, strict=True):
         grid = table.illuminance[:, k].reshape(rows, cols)
-        im = ax.imshow(grid / 1000.0, origin="upper", aspect="auto", cmap="viridis",
-                       vmin=0, vmax=vmax / 1000.0,
-                       extent=(-dp / 2, 360 - dp / 2, 180 + dt / 2, -dt / 2))
+        im = ax.imshow(
+            grid / 1000.0,
+            origin="upper",
+            aspect="auto",
+            cmap="viridis",
+            vmin=0,
+            vmax=vmax / 1000.0,
+            extent=(-dp / 2, 360 - dp / 2, 180 + dt / 2, -dt / 2),
+        )
         ax.set_title(f"solar hour {h:g}")
         ax.set_xlabel("phi [deg] (0 east, 90 north, 180 west, 270 south)")
         ax.set_ylabel("theta [deg] from the zenith")
