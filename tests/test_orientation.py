@@ -90,6 +90,11 @@ def test_save_load_and_refuse_mismatch(dome, tmp_path):
     path = tmp_path / "table.ppot"
     t.save(path)
     back = pp.OrientationTable.load(path, expect=t)
+    key = pp.OrientationTable.key_for(
+        dome, _uniform(dome, 900.0), [3e4, 2e4], 0.2, stacks=2, slices=6
+    )
+    assert key == t.key
+    assert pp.OrientationTable.load(path, expect=key).hours == 2
     assert np.array_equal(back.illuminance, t.illuminance)
     assert back.key == t.key
     other = pp.OrientationTable(dome, _uniform(dome, 901.0), [3e4, 2e4], 0.2, stacks=2, slices=6)

@@ -224,6 +224,34 @@ class OrientationTable:
             "sky_hash": self._core.sky_hash,
         }
 
+    @staticmethod
+    def key_for(
+        dome: SkyDome | int,
+        vertex_xyz: ArrayLike,
+        ground_illuminance: ArrayLike,
+        albedo: float = 0.2,
+        *,
+        rings: int = 32,
+        sectors: int = 64,
+        stacks: int = DEFAULT_STACKS,
+        slices: int = DEFAULT_SLICES,
+    ) -> dict[str, int]:
+        """The :attr:`key` a table of these inputs would have, without building it:
+        pass it to :meth:`load` as ``expect`` to refuse a file made for another sky."""
+        dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
+        values = _vertex_xyz(vertex_xyz, dome.vertices.shape[0])
+        ground = _ground(ground_illuminance, values.shape[0])
+        albedo = OrientationTable._albedo(albedo)
+        return {
+            "rings": rings,
+            "sectors": sectors,
+            "stacks": stacks,
+            "slices": slices,
+            "dome_level": dome.level,
+            "hours": values.shape[0],
+            "sky_hash": _core.orientation_sky_hash(dome.level, values, ground, albedo),
+        }
+
     def index(self, i: int, j: int) -> int:
         """Flat index of orientation (theta row i, phi column j)."""
         if not 0 <= i <= 2 * self.stacks or not 0 <= j < self.slices:
