@@ -134,3 +134,34 @@ def test_bad_arrays(dome):
         t.interpolate_illuminance([[0.0, 0.0, 0.0]])
     with pytest.raises(pp.ParameterError, match="mode"):
         t.interpolate_plane([[0.0, 0.0, 1.0]], mode="bogus")
+
+
+def _quadrature_horizontal(sky, n_mu, n_phi):
+    """E = int_0^2pi int_0^1 L(mu, phi) mu dmu dphi: Gauss-Legendre in mu = cos(theta),
+    periodic trapezoid in phi. Independent of the dome and of the polar plane."""
+    x, w = np.polynomial.legendre.leggauss(n_mu)
+    mu, wmu = 0.5 * (x + 1.0), 0.5 * w
+    phi = (np.arange(n_phi) + 0.25) * 2 * np.pi / n_phi
+    s = np.sqrt(1.0 - mu**2)
+    d = np.stack(
+        [
+            s[:, None] * np.cos(phi)[None, :],
+            s[:, None] * np.sin(phi)[None, :],
+            np.broadcast_to(mu[:, None], (n_mu, n_phi)),
+        ],
+        axis=-1,
+    )
+    lum = sky.luminance(d.reshape(-1, 3)).reshape(n_mu, n_phi)
+    return float(((lum * (mu * wmu)[:, None]).sum(axis=0)).sum() * 2 * np.pi / n_phi)
+
+
+def test_upward_normal_under_preetham_matches_fine_quadrature():
+    site = pp.Site(39.28583, -0.26917)
+    hours = [7.0, 12.0, 17.0]
+    skies = [pp.PreethamSky(s, 3.0) for s in pp.sun_position(site, 175, hours)]
+    table = pp.OrientationTable.from_skies(skies, ground_illuminance=np.zeros((3, 3)))
+    for k, sky in enumerate(skies):
+        exact = _quadrature_horizontal(sky, 128, 512)
+        # The quadrature itself has converged.
+        assert _quadrature_horizontal(sky, 64, 256) == pytest.approx(exact, rel=2e-4)
+        assert table.illuminance[0, k] == pytest.approx(exact, rel=5e-3)

@@ -49,7 +49,7 @@ def main() -> None:
                                         ("p50", "p99", "max", "p99_far", "e_rel", "ms")}
         for level in LEVELS:
             dome = pp.SkyDome(level)
-            values = np.asarray(sky.xyz(dome.vertices))
+            values = dome.sample(sky)
             got = dome.interpolate(d, values)[:, 1]
             rel = np.abs(got / exact - 1.0)
             t0 = time.perf_counter()

@@ -13,6 +13,8 @@ model and passed in. See ``docs/sky-dome.md`` for the accuracy by level.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -120,6 +122,19 @@ class SkyDome:
         Returns (triangles, vertices, weights, below_horizon).
         """
         return self._core.locate(as_directions(directions))
+
+    def sample(self, sky: Any) -> NDArray[np.float64]:
+        """The sky's CIE XYZ at every vertex, (V, 3) [cd/m^2], ready for :meth:`interpolate`.
+
+        ``sky`` is any sky model with ``xyz(directions)`` (e.g. :class:`PreethamSky`).
+        Sky models return 0 at and below the horizon, so the horizon vertices
+        (z = 0) are evaluated at the limit from above (z = 1e-9); otherwise the
+        lowest row of triangles would fade to black.
+        """
+        d = self._vertices.copy()
+        d[d[:, 2] <= 0.0, 2] = 1e-9
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return np.ascontiguousarray(np.asarray(sky.xyz(d), dtype=np.float64))
 
     def interpolate(self, directions: ArrayLike, values: ArrayLike) -> NDArray[np.float64]:
         """Barycentric interpolation of per-vertex values at ``directions``.

@@ -147,7 +147,7 @@ class OrientationTable:
     ) -> OrientationTable:
         """A table from sky models (one per hour, e.g. :class:`PreethamSky`).
 
-        Each sky is sampled at the dome's vertices with ``sky.xyz``. Unless
+        Each sky is sampled at the dome's vertices (:meth:`SkyDome.sample`). Unless
         ``ground_illuminance`` [lux] is given, the open ground's horizontal
         illuminance is the sky's diffuse part (a 128 x 256 polar-plane
         quadrature of the model itself) plus the sun's beam,
@@ -156,7 +156,7 @@ class OrientationTable:
         dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
         if len(skies) == 0:
             raise ParameterError("skies: needs at least one sky")
-        values = np.stack([np.asarray(s.xyz(dome.vertices), dtype=float) for s in skies])
+        values = np.stack([dome.sample(s) for s in skies])
         if ground_illuminance is None:
             ground_illuminance = np.stack([horizontal_illuminance(s) for s in skies])
         return cls(
