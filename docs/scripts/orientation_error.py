@@ -44,7 +44,7 @@ def main() -> None:
     direct = np.stack([base.illuminance_through(n) for n in normals])  # (L, H), grid-free
     res: dict[str, object] = {}
     bands = np.arange(0, 181, 10)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig, axes = plt.subplots(1, 4, figsize=(20, 4.6))
     for stacks, slices in GRIDS:
         t = base if (stacks, slices) == GRIDS[0] else pp.OrientationTable.from_skies(
             skies, stacks=stacks, slices=slices)
@@ -85,14 +85,46 @@ def main() -> None:
         else None for a in bands[:-1]
     ]
     res["plane_rms_max"] = float(rms.max())
-    # (c) the default grid's illuminance map error at noon against theta, all normals.
+    # (c) both against an independent quadrature of the whole sphere (sky above,
+    # open ground below): E(n) = 4 pi / N sum_i L_i max(0, n . w_i) over a
+    # Fibonacci sphere of N points; 400 normals.
     t9 = pp.OrientationTable.from_skies(skies)
-    rel = np.abs(t9.interpolate_illuminance(normals) / direct - 1.0)
-    axes[2].semilogy(theta, rel[:, k], ".", ms=2, label="12 h")
-    axes[2].semilogy(theta, rel[:, HOURS.index(8.0)], ".", ms=2, label="8 h")
-    axes[2].set_title("(c) default grid, every normal (interpolated illuminance)")
+    n_q = 400_000
+    i = np.arange(n_q) + 0.5
+    z = 1.0 - 2.0 * i / n_q
+    a = np.pi * (1.0 + 5**0.5) * i
+    w = np.stack([np.sqrt(1 - z * z) * np.cos(a), np.sqrt(1 - z * z) * np.sin(a), z], axis=1)
+    lum = np.empty((n_q, len(HOURS)))
+    sky_dirs = w[:, 2] > 0
+    albedo = 0.2
+    from polarplane.orientation import horizontal_illuminance
+
+    for k, sky in enumerate(skies):
+        lum[sky_dirs, k] = sky.luminance(w[sky_dirs])
+        lum[~sky_dirs, k] = albedo * horizontal_illuminance(sky)[1] / np.pi
+    sub = normals[:400]
+    cos = np.clip(sub @ w.T, 0.0, None)  # (400, N)
+    exact = 4 * np.pi / n_q * cos @ lum  # (400, H)
+    rel_direct = np.abs(direct[:400] / exact - 1.0).max(axis=1)
+    rel_interp = np.abs(t9.interpolate_illuminance(sub) / exact - 1.0).max(axis=1)
+    axes[2].semilogy(theta[:400], rel_direct, ".", ms=3, label="leaf's own plane (direct)")
+    axes[2].semilogy(theta[:400], rel_interp, "x", ms=3, label="interpolated, default grid")
+    axes[2].set_title("(c) both against a quadrature of the sphere\n"
+                      "(400 000 points), worst hour")
     axes[2].set_xlabel("theta of the normal [deg]")
     axes[2].legend(fontsize=7)
+    res["vs_quadrature"] = {
+        "direct_mean": float(rel_direct.mean()), "direct_p95": float(np.percentile(rel_direct, 95)),
+        "direct_max": float(rel_direct.max()),
+        "interp_mean": float(rel_interp.mean()), "interp_p95": float(np.percentile(rel_interp, 95)),
+        "interp_max": float(rel_interp.max()),
+    }
+    # (d) the quadrature's own convergence: half the points.
+    half = 4 * np.pi / (n_q // 2) * cos[:, ::2] @ lum[::2]
+    res["quadrature_self_check_max"] = float(np.abs(half / exact - 1.0).max())
+    axes[3].semilogy(theta[:400], np.abs(half / exact - 1.0).max(axis=1), ".", ms=3)
+    axes[3].set_title("(d) the quadrature with half the points\nvs all of them, worst hour")
+    axes[3].set_xlabel("theta of the normal [deg]")
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()

@@ -105,9 +105,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--theta-deg",
         type=float,
-        default=45.0,
+        default=40.0,
         help="drawn orientation: angle of the normal from the zenith [deg] "
-        "(snapped to the grid; default 45)",
+        "(snapped to the grid; default 40)",
     )
     p.add_argument(
         "--phi-deg",
@@ -173,8 +173,8 @@ def run(args: argparse.Namespace) -> int:
             slices=args.slices,
         )
         progress.advance(task)
-        i = round(args.theta_deg / (90.0 / table.stacks))
-        j = round((args.phi_deg % 360.0) / (360.0 / table.slices)) % table.slices
+        i = int(np.floor(args.theta_deg / (90.0 / table.stacks) + 0.5))
+        j = int(np.floor((args.phi_deg % 360.0) / (360.0 / table.slices) + 0.5)) % table.slices
         if not 0 <= i <= 2 * table.stacks:
             raise ParameterError(f"--theta-deg: must lie in [0, 180], got {args.theta_deg}")
         index = table.index(i, j)
@@ -216,11 +216,12 @@ def _draw_plane(table: OrientationTable, index: int, h: int, hour: float, path: 
     lo = max(positive.min(), positive.max() * 1e-3) if positive.size else 1.0
     norm = LogNorm(vmin=lo, vmax=max(lo * 10, lum.max()))
     cmap = plt.get_cmap("inferno")
-    fig, axes = plt.subplots(1, 2, figsize=(12, 6.2))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.6), layout="constrained")
     # Left: the plane at unit height, true radii, inner part; right: the whole
     # plane with radius sqrt(F) (each ring of form factor 1/n has equal area).
     inner_radius = 3.0
-    outer_true = np.append(table_radii := _ring_radii(n), np.inf)[1:]
+    table_radii = _ring_radii(n)
+    outer_true = np.append(table_radii, np.inf)[1:]
     for ax, radial, title in (
         (
             axes[0],
@@ -302,8 +303,10 @@ def _draw_maps(
             extent=(-dp / 2, 360 - dp / 2, 180 + dt / 2, -dt / 2),
         )
         ax.set_title(f"solar hour {h:g}")
-        ax.set_xlabel("phi [deg] (0 east, 90 north, 180 west, 270 south)")
-        ax.set_ylabel("theta [deg] from the zenith")
+        ax.set_xticks([0, 90, 180, 270], ["0 E", "90 N", "180 W", "270 S"])
+        ax.set_xlabel("phi of the normal [deg]")
+        if ax is axes[0][0]:
+            ax.set_ylabel("theta of the normal from the zenith [deg]")
         ax.axhline(90, color="white", lw=0.6, ls="--")
     fig.colorbar(im, ax=axes[0].tolist(), label="unoccluded illuminance [klx]")
     fig.suptitle(

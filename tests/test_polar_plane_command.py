@@ -1,0 +1,50 @@
+"""``polarplane polar-plane`` end to end, on a small grid."""
+
+import json
+
+import pytest
+
+from polarplane.cli import main
+
+
+def test_polar_plane_command_writes_figures(tmp_path):
+    out = tmp_path / "pp"
+    argv = [
+        "polar-plane",
+        "--stacks",
+        "3",
+        "--slices",
+        "8",
+        "--rings",
+        "8",
+        "--sectors",
+        "16",
+        "--hours",
+        "9,12",
+        "--hour",
+        "12",
+        "--map-hours",
+        "9,12",
+        "--out",
+        str(out),
+    ]
+    assert main(argv) == 0
+    assert (out / "polar_plane.png").stat().st_size > 10_000
+    assert (out / "illuminance_map.png").stat().st_size > 10_000
+    record = json.loads((out / "polar_plane.json").read_text())
+    assert record["table"]["rings"] == 8 and record["orientation"]["theta_deg"] == pytest.approx(30)
+    assert record["illuminance_lux"]["12.0"] > 1000.0
+
+
+def test_polar_plane_command_refuses_unknown_hour(tmp_path, capsys):
+    argv = ["polar-plane", "--hours", "9,12", "--hour", "10", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "--hour" in capsys.readouterr().err
+
+
+def test_polar_plane_help_names_units(capsys):
+    with pytest.raises(SystemExit):
+        main(["polar-plane", "--help"])
+    text = capsys.readouterr().out
+    for unit in ("[deg]", "[h]", "[-]"):
+        assert unit in text
