@@ -80,3 +80,19 @@ def test_bad_inputs():
         dome.locate([[0.0, 0.0, 0.0]])
     with pytest.raises(pp.ParameterError, match="values"):
         dome.interpolate([[0.0, 0.0, 1.0]], np.zeros((3, 3)))
+
+
+def test_default_level_reproduces_preetham():
+    # docs/sky-dome.md: at the default level the interpolated luminance of 99 %
+    # of the sky is within 0.3 % of the model (here with margin: 0.5 %).
+    site = pp.Site(39.28583, -0.26917)
+    sky = pp.PreethamSky(pp.sun_position(site, 175, 10.0), 3.0)
+    dome = pp.SkyDome()
+    assert dome.level == 5
+    values = dome.sample(sky)
+    horizon = dome.vertices[:, 2] == 0.0
+    assert horizon.sum() == 4 * 2**5 and np.all(values[horizon, 1] > 0.0)
+    d = _hemisphere(20000, 5)
+    rel = np.abs(dome.interpolate(d, values)[:, 1] / sky.luminance(d) - 1.0)
+    assert np.percentile(rel, 99) < 5e-3
+    assert np.median(rel) < 1e-3

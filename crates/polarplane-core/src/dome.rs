@@ -162,9 +162,11 @@ impl SkyDome {
 
     /// The finest-level triangle of direction `direction` and its barycentric weights.
     ///
-    /// `direction` need not be normalised but must be finite and non-zero
-    /// (a zero vector is located at the zenith). Below the horizon it is
-    /// clamped to the horizon (see the module notes) and flagged.
+    /// `direction` need not be normalised but should be finite and non-zero
+    /// ([`SkyDome::locate_many`] refuses others; here a zero vector gets equal
+    /// weights in a level-0 triangle and a non-finite one is treated as below
+    /// the horizon). Below the horizon it is clamped to the horizon (see the
+    /// module notes) and flagged.
     pub fn locate(&self, direction: DVec3) -> DomeLocation {
         // The weights are normalised at the end, so the length of the
         // direction does not matter: only directions below the horizon change.
@@ -285,7 +287,7 @@ pub fn check_directions(directions: &[DVec3]) -> Result<()> {
 
 /// `direction` normalised, or clamped to the horizon point of its azimuth when
 /// `z < 0` (straight down goes to +x); the flag says whether it was clamped.
-/// A zero or non-finite vector maps to the zenith.
+/// A zero vector maps to the zenith, a non-finite one to +x (flagged).
 pub fn clamp_to_horizon(direction: DVec3) -> (DVec3, bool) {
     if direction.z >= 0.0 {
         let len = direction.length();
