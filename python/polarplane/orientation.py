@@ -109,12 +109,8 @@ class OrientationTable:
         sectors: int = 64,
         stacks: int = DEFAULT_STACKS,
         slices: int = DEFAULT_SLICES,
-        _core_table: Any = None,
     ) -> None:
         self.dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
-        if _core_table is not None:
-            self._core = _core_table
-            return
         PolarPlane(rings, sectors)  # validates rings and sectors with the Python messages
         stacks = _count("stacks", stacks, 180)
         slices = _count("slices", slices, 720)
@@ -124,6 +120,14 @@ class OrientationTable:
         self._core = _core.OrientationTable(
             self.dome.level, rings, sectors, stacks, slices, values, ground, albedo
         )
+
+    @classmethod
+    def _wrap(cls, dome: SkyDome, core: Any) -> OrientationTable:
+        """A table around an already built core table."""
+        table = cls.__new__(cls)
+        table.dome = dome
+        table._core = core
+        return table
 
     @staticmethod
     def _albedo(albedo: float) -> float:
@@ -177,7 +181,7 @@ class OrientationTable:
         values = _vertex_xyz(vertex_xyz, self.dome.vertices.shape[0])
         ground = _ground(ground_illuminance, values.shape[0])
         core = self._core.with_sky(values, ground, self._albedo(albedo))
-        return OrientationTable(self.dome, [], [], _core_table=core)
+        return OrientationTable._wrap(self.dome, core)
 
     # --- parameters --------------------------------------------------------
 
@@ -349,7 +353,7 @@ class OrientationTable:
         """
         key = expect.key if isinstance(expect, OrientationTable) else expect
         core = _core.OrientationTable.load(os.fspath(path), key)
-        return cls(core.dome_level, [], [], _core_table=core)
+        return cls._wrap(SkyDome(core.dome_level), core)
 
     def __repr__(self) -> str:
         return (
