@@ -165,3 +165,28 @@ def test_upward_normal_under_preetham_matches_fine_quadrature():
         # The quadrature itself has converged.
         assert _quadrature_horizontal(sky, 64, 256) == pytest.approx(exact, rel=2e-4)
         assert table.illuminance[0, k] == pytest.approx(exact, rel=5e-3)
+
+
+def test_any_normal_against_a_quadrature_of_the_sphere():
+    # E(n) = int L(w) max(0, n.w) dw over the whole sphere (the model's sky above,
+    # the open ground of luminance albedo * E_h / pi below), by a 200 000-point
+    # Fibonacci quadrature; against the table interpolated at random normals.
+    from polarplane.orientation import horizontal_illuminance
+
+    site = pp.Site(39.28583, -0.26917)
+    sky = pp.PreethamSky(pp.sun_position(site, 175, 9.0), 3.0)
+    table = pp.OrientationTable.from_skies([sky], albedo=0.2)
+    n_q = 200_000
+    i = np.arange(n_q) + 0.5
+    z = 1.0 - 2.0 * i / n_q
+    a = np.pi * (1.0 + 5**0.5) * i
+    w = np.stack([np.sqrt(1 - z * z) * np.cos(a), np.sqrt(1 - z * z) * np.sin(a), z], axis=1)
+    lum = np.full(n_q, 0.2 * horizontal_illuminance(sky)[1] / np.pi)
+    lum[z > 0] = sky.luminance(w[z > 0])
+    rng = np.random.default_rng(9)
+    normals = rng.normal(size=(60, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    exact = 4 * np.pi / n_q * np.clip(normals @ w.T, 0.0, None) @ lum
+    rel = np.abs(table.interpolate_illuminance(normals)[:, 0] / exact - 1.0)
+    assert rel.mean() < 5e-3
+    assert rel.max() < 3e-2
