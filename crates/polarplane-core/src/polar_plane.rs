@@ -192,6 +192,17 @@ impl PolarPlane {
     /// tangent plane. Returns how many cells were newly marked. The polygon
     /// may be given in either vertex order and need not be convex.
     pub fn cover(&self, polygon: &[DVec3], mask: &mut [bool]) -> Result<usize> {
+        self.cover_with(polygon, mask, &mut CoverScratch::default())
+    }
+
+    /// [`PolarPlane::cover`] reusing `scratch`'s buffers: no allocation per
+    /// polygon once they have grown (for the many occluders of many leaves).
+    pub fn cover_with(
+        &self,
+        polygon: &[DVec3],
+        mask: &mut [bool],
+        scratch: &mut CoverScratch,
+    ) -> Result<usize> {
         check_polygon(polygon)?;
         if mask.len() != self.len() {
             return Err(Error::parameter(
@@ -203,12 +214,17 @@ impl PolarPlane {
                 ),
             ));
         }
-        let clipped = clip_to_front(polygon);
-        if clipped.len() < 3 {
+        clip_into(polygon, &mut scratch.clipped);
+        if scratch.clipped.len() < 3 {
             return Ok(0);
         }
-        let edges = Edges::new(&clipped);
-        let r = self.ranges(&clipped, &edges);
+        let clipped = &scratch.clipped;
+        edge_normals_into(clipped, &mut scratch.normals);
+        let edges = Edges {
+            vertices: clipped,
+            normals: &scratch.normals,
+        };
+        let r = self.ranges(clipped, &edges);
         let m = self.sectors as i64;
         let mut marked = 0;
         for ring in r.ring_lo..=r.ring_hi {
@@ -320,7 +336,12 @@ impl PolarPlane {
         if clipped.len() < 3 {
             return vec![false; self.len()];
         }
-        let edges = Edges::new(&clipped);
+        let mut normals = Vec::new();
+        edge_normals_into(&clipped, &mut normals);
+        let edges = Edges {
+            vertices: &clipped,
+            normals: &normals,
+        };
         self.centers
             .iter()
             .map(|&c| edges.winding(c) != 0)
@@ -334,18 +355,24 @@ struct Edges<'a> {
     vertices: &'a [DVec3],
     /// `a x b` for each edge a -> b: the sign of `c . (a x b)` is the side of the
     /// projected point c relative to the projected edge.
+    normals: &'a [DVec3],
+}
+
+/// Reusable buffers of [`PolarPlane::cover_with`].
+#[derive(Debug, Clone, Default)]
+pub struct CoverScratch {
+    clipped: Vec<DVec3>,
     normals: Vec<DVec3>,
 }
 
-impl<'a> Edges<'a> {
-    fn new(vertices: &'a [DVec3]) -> Self {
-        let k = vertices.len();
-        let normals = (0..k)
-            .map(|i| vertices[i].cross(vertices[(i + 1) % k]))
-            .collect();
-        Edges { vertices, normals }
-    }
+/// `a x b` of every edge a -> b of `vertices` into `out`.
+fn edge_normals_into(vertices: &[DVec3], out: &mut Vec<DVec3>) {
+    let k = vertices.len();
+    out.clear();
+    out.extend((0..k).map(|i| vertices[i].cross(vertices[(i + 1) % k])));
+}
 
+impl Edges<'_> {
     /// Winding number of the projection around the projection of point `c` (c.z > 0).
     ///
     /// The crossing rule on the plane z = 1 (a' = a / a.z), written without
@@ -395,13 +422,20 @@ pub fn check_polygon(polygon: &[DVec3]) -> Result<()> {
 /// Sutherland-Hodgman clipping against `z >= eps`, with `eps` a tiny fraction
 /// (1e-9) of the polygon's size, so every kept vertex projects to a finite point.
 pub fn clip_to_front(polygon: &[DVec3]) -> Vec<DVec3> {
+    let mut out = Vec::with_capacity(polygon.len() + 2);
+    clip_into(polygon, &mut out);
+    out
+}
+
+/// [`clip_to_front`] into a reused buffer.
+fn clip_into(polygon: &[DVec3], out: &mut Vec<DVec3>) {
+    out.clear();
     let scale = polygon
         .iter()
         .map(|v| v.abs().max_element())
         .fold(0.0, f64::max);
     let eps = 1e-9 * scale;
     let k = polygon.len();
-    let mut out = Vec::with_capacity(k + 2);
     for i in 0..k {
         let a = polygon[i];
         let b = polygon[(i + 1) % k];
@@ -417,7 +451,6 @@ pub fn clip_to_front(polygon: &[DVec3]) -> Vec<DVec3> {
             out.push(p);
         }
     }
-    out
 }
 
 /// The exact point-to-polygon form factor (Lambert's formula) of `polygon`
@@ -726,6 +759,22 @@ mod tests {
             }
         }
         assert!(straddling >= 2, "too few tests across angle 0");
+    }
+
+    #[test]
+    fn cover_with_a_reused_scratch_equals_cover() {
+        let plane = PolarPlane::new(16, 32).unwrap();
+        let mut rng = Lcg(13);
+        let mut scratch = CoverScratch::default();
+        let mut reused = vec![false; plane.len()];
+        let mut fresh = vec![false; plane.len()];
+        for i in 0..100 {
+            let q = random_quad(&mut rng, [0.1, 0.5, 1.2][i % 3]);
+            let a = plane.cover_with(&q, &mut reused, &mut scratch).unwrap();
+            let b = plane.cover(&q, &mut fresh).unwrap();
+            assert_eq!(a, b);
+        }
+        assert_eq!(reused, fresh);
     }
 
     #[test]
