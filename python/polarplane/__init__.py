@@ -15,6 +15,7 @@ from .colour import (
     illuminance_to_w_m2,
     xyz_to_srgb,
 )
+from .dome import SkyDome
 from .errors import (
     GeometryError,
     LimitError,
@@ -22,6 +23,8 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .orientation import OrientationTable
+from .polar_plane import PolarPlane, polygon_form_factor
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -37,10 +40,13 @@ __all__ = [
     "GeometryError",
     "LSystemSyntaxError",
     "LimitError",
+    "OrientationTable",
     "ParameterError",
+    "PolarPlane",
     "PolarPlaneError",
     "PreethamSky",
     "Site",
+    "SkyDome",
     "SkyModel",
     "Sun",
     "__version__",
@@ -52,6 +58,7 @@ __all__ = [
     "errors",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
+    "polygon_form_factor",
     "sky",
     "sun_position",
     "sun_position_at",
