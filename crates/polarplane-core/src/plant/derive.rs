@@ -1,0 +1,280 @@
+//! Stochastic, parametric derivation (ABOP §1.7 and §1.10).
+//!
+//! Each step rewrites every module of the string in parallel (in the L-system
+//! sense): the first production whose symbol, number of parameters and
+//! condition match replaces it; a module that no production matches is copied.
+//!
+//! Random numbers, for the choice between stochastic alternatives and for
+//! `rand()` in conditions and arguments, come from a ChaCha8 stream keyed by
+//! (seed, derivation step, module index): stream = step, word position =
+//! module index << 16. A module's draws therefore do not depend on any other
+//! module nor on the order of evaluation, and the same grammar and seed give
+//! the same string bit for bit.
+
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+
+use super::grammar::{Grammar, ModuleTemplate, Uniform};
+use crate::error::{Error, Result};
+
+/// A string of modules, stored flat: the symbols, and the parameters of
+/// module i in `params[param_start[i]..param_start[i + 1]]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ModuleString {
+    pub symbols: Vec<u8>,
+    pub param_start: Vec<u32>,
+    pub params: Vec<f64>,
+}
+
+impl ModuleString {
+    fn new() -> Self {
+        ModuleString {
+            symbols: Vec::new(),
+            param_start: vec![0],
+            params: Vec::new(),
+        }
+    }
+
+    /// The number of modules.
+    pub fn len(&self) -> usize {
+        self.symbols.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.symbols.is_empty()
+    }
+
+    /// The parameters of module `i`.
+    #[inline]
+    pub fn params_of(&self, i: usize) -> &[f64] {
+        &self.params[self.param_start[i] as usize..self.param_start[i + 1] as usize]
+    }
+
+    fn push(&mut self, symbol: u8) {
+        self.symbols.push(symbol);
+        self.param_start.push(self.params.len() as u32);
+    }
+
+    /// The string as text, e.g. `F(1)[+A(0.5)]`, with `{}` formatting of numbers.
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        for i in 0..self.len() {
+            s.push(self.symbols[i] as char);
+            let p = self.params_of(i);
+            if !p.is_empty() {
+                let args: Vec<String> = p.iter().map(|v| format!("{v}")).collect();
+                s.push('(');
+                s.push_str(&args.join(","));
+                s.push(')');
+            }
+        }
+        s
+    }
+}
+
+/// The random stream of one module in one step, created only when drawn from.
+struct ModuleStream<'a> {
+    base: &'a ChaCha8Rng,
+    index: usize,
+    rng: Option<ChaCha8Rng>,
+}
+
+impl Uniform for ModuleStream<'_> {
+    fn uniform(&mut self) -> f64 {
+        let rng = self.rng.get_or_insert_with(|| {
+            let mut r = self.base.clone();
+            r.set_word_pos((self.index as u128) << 16);
+            r
+        });
+        // 53 random bits into [0, 1).
+        (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+}
+
+/// The stream keyed by (seed, step).
+fn step_stream(seed: u64, step: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(step);
+    r
+}
+
+/// Appends `templates`, evaluated with `params`, to `out`.
+fn emit(
+    out: &mut ModuleString,
+    templates: &[ModuleTemplate],
+    params: &[f64],
+    rng: &mut dyn Uniform,
+    line: usize,
+) -> Result<()> {
+    for m in templates {
+        for a in &m.args {
+            let v = a.eval(params, rng);
+            if !v.is_finite() {
+                return Err(Error::parameter(
+                    "grammar",
+                    format!(
+                        "the production at line {line} gives module '{}' a non-finite argument ({v})",
+                        m.symbol as char
+                    ),
+                ));
+            }
+            out.params.push(v);
+        }
+        out.push(m.symbol);
+    }
+    Ok(())
+}
+
+fn limit_error(step: usize, max_modules: usize, before: usize) -> Error {
+    Error::Limit {
+        message: format!(
+            "derivation step {step} would exceed max_modules = {max_modules} modules \
+             (the string had {before} modules before it); lower the depth or raise max_modules"
+        ),
+    }
+}
+
+/// The axiom rewritten `steps` times (the grammar's depth if `None`), with the
+/// grammar's module limit unless `max_modules` is given.
+pub fn derive(
+    grammar: &Grammar,
+    seed: u64,
+    steps: Option<usize>,
+    max_modules: Option<usize>,
+) -> Result<ModuleString> {
+    let steps = steps.unwrap_or(grammar.depth);
+    let max_modules = max_modules.unwrap_or(grammar.max_modules);
+    // The axiom's own random numbers use step 0; derivation steps are 1, 2, ...
+    let base = step_stream(seed, 0);
+    let mut current = ModuleString::new();
+    let mut rng = ModuleStream {
+        base: &base,
+        index: 0,
+        rng: None,
+    };
+    emit(&mut current, &grammar.axiom, &[], &mut rng, 0)?;
+    if current.len() > max_modules {
+        return Err(limit_error(0, max_modules, 0));
+    }
+    for step in 1..=steps {
+        let base = step_stream(seed, step as u64);
+        let mut next = ModuleString::new();
+        next.symbols.reserve(current.len() * 2);
+        for i in 0..current.len() {
+            let symbol = current.symbols[i];
+            let params = current.params_of(i);
+            let mut rng = ModuleStream {
+                base: &base,
+                index: i,
+                rng: None,
+            };
+            let mut applied = false;
+            for &pi in grammar.productions_for(symbol) {
+                let p = &grammar.productions[pi];
+                if p.arity != params.len() {
+                    continue;
+                }
+                if let Some(c) = &p.condition {
+                    if c.eval(params, &mut rng) == 0.0 {
+                        continue;
+                    }
+                }
+                // Choose an alternative: the first whose cumulative probability exceeds u.
+                let mut alt = &p.alternatives[0];
+                if p.alternatives.len() > 1 {
+                    let u = rng.uniform();
+                    let mut acc = 0.0;
+                    for a in &p.alternatives {
+                        acc += a.probability;
+                        alt = a;
+                        if u < acc {
+                            break;
+                        }
+                    }
+                }
+                emit(&mut next, &alt.successor, params, &mut rng, p.line)?;
+                applied = true;
+                break;
+            }
+            if !applied {
+                next.params.extend_from_slice(params);
+                next.push(symbol);
+            }
+            if next.len() > max_modules {
+                return Err(limit_error(step, max_modules, current.len()));
+            }
+        }
+        current = next;
+    }
+    Ok(current)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn derive_text(text: &str, seed: u64) -> String {
+        let g = Grammar::parse(text).unwrap();
+        derive(&g, seed, None, None).unwrap().to_text()
+    }
+
+    #[test]
+    fn algae_gives_fibonacci_lengths() {
+        // ABOP §1.2: Lindenmayer's algae, a -> ab, b -> a; lengths are Fibonacci numbers.
+        let g = Grammar::parse("axiom: a\na -> ab\nb -> a\n").unwrap();
+        let lengths: Vec<usize> = (0..8)
+            .map(|n| derive(&g, 1, Some(n), None).unwrap().len())
+            .collect();
+        assert_eq!(lengths, vec![1, 2, 3, 5, 8, 13, 21, 34]);
+        assert_eq!(derive(&g, 1, Some(4), None).unwrap().to_text(), "abaababa");
+    }
+
+    #[test]
+    fn parametric_productions_follow_conditions() {
+        // ABOP §1.10.1 style: A(t) grows until t reaches 3.
+        let s = derive_text(
+            "depth: 5\naxiom: A(0)\nA(t) : t < 3 -> F(t) A(t + 1)\nA(t) : t >= 3 -> B\n",
+            1,
+        );
+        assert_eq!(s, "F(0)F(1)F(2)B");
+        // A module with another number of parameters does not match.
+        assert_eq!(derive_text("depth: 1\naxiom: A A(1)\nA(t) -> B\n", 1), "AB");
+    }
+
+    #[test]
+    fn derivation_is_deterministic_and_seeded() {
+        let g =
+            "depth: 6\naxiom: A\nA -> (0.5) AB -> (0.5) BA\nB -> (0.3) F(rand(0, 1)) -> (0.7) B\n";
+        assert_eq!(derive_text(g, 7), derive_text(g, 7));
+        assert_ne!(derive_text(g, 7), derive_text(g, 8));
+    }
+
+    #[test]
+    fn stochastic_choice_frequencies_match_probabilities() {
+        // 20000 independent choices; chi-square with 2 degrees of freedom: the 0.1 %
+        // critical value is 13.82 (fixed seed, so the test is repeatable).
+        let text = format!(
+            "depth: 1\naxiom: {}\nA -> (0.2) a -> (0.3) b -> (0.5) c\n",
+            "A".repeat(20000)
+        );
+        let s = derive_text(&text, 3);
+        let counts = [b'a', b'b', b'c'].map(|c| s.bytes().filter(|&x| x == c).count());
+        assert_eq!(counts.iter().sum::<usize>(), 20000);
+        let expected = [4000.0, 6000.0, 10000.0];
+        let chi2: f64 = counts
+            .iter()
+            .zip(expected)
+            .map(|(&o, e)| (o as f64 - e).powi(2) / e)
+            .sum();
+        assert!(chi2 < 13.82, "chi2 = {chi2}, counts {counts:?}");
+    }
+
+    #[test]
+    fn exceeding_the_module_limit_is_an_error() {
+        let g = Grammar::parse("depth: 40\naxiom: F\nF -> FF\n").unwrap();
+        match derive(&g, 1, None, Some(1000)) {
+            Err(Error::Limit { message }) => assert!(message.contains("step 10"), "{message}"),
+            other => panic!("expected a limit error, got {other:?}"),
+        }
+    }
+}

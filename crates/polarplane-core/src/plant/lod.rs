@@ -1,0 +1,182 @@
+//! Levels of detail: coarser plants that keep the total leaf area.
+//!
+//! The paper's model is multiresolution (§1, §4, after Lluch, Camahort and
+//! Vivó 2003): distant trees and fast previews use fewer leaves. Level k of a
+//! plant is made in two steps.
+//!
+//! 1. Leaves are grouped by the branch k segments up the branch tree from the
+//!    one bearing them (leaves without a branch: by cluster). Within each
+//!    group of n leaves, m = ceil(n / 2^k) evenly spaced ones are kept and each
+//!    is scaled about its centroid by sqrt(A_group / A_kept), so every group,
+//!    and so the plant, keeps its leaf area exactly (up to rounding).
+//! 2. Branches thinner than r_min 2^k (r_min the thinnest base radius of the
+//!    plant) are dropped with everything they carry; a kept leaf whose branch
+//!    was dropped moves to its nearest kept ancestor, and clusters are formed
+//!    anew by branch.
+//!
+//! Level 0 is the plant itself.
+
+use std::collections::HashMap;
+
+use super::Plant;
+use crate::error::{Error, Result};
+
+/// The largest level accepted.
+pub const MAX_LEVEL: usize = 16;
+
+/// Level `k` of `plant` (see the module documentation).
+pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
+    if k > MAX_LEVEL {
+        return Err(Error::parameter(
+            "level",
+            format!("must lie in [0, {MAX_LEVEL}], got {k}"),
+        ));
+    }
+    if k == 0 {
+        return Ok(plant.clone());
+    }
+    let index: HashMap<usize, usize> = plant
+        .branches
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.id, i))
+        .collect();
+    let parent = |id: usize| index.get(&id).and_then(|&i| plant.branches[i].parent);
+
+    // Step 1: group leaves by their k-th ancestor branch (or cluster).
+    #[derive(Hash, PartialEq, Eq, Clone, Copy)]
+    enum Key {
+        Branch(usize),
+        Cluster(usize),
+    }
+    let mut groups: HashMap<Key, Vec<usize>> = HashMap::new();
+    let mut order: Vec<Key> = Vec::new();
+    for (i, leaf) in plant.leaves.iter().enumerate() {
+        let key = match leaf.branch {
+            Some(mut b) => {
+                for _ in 0..k {
+                    match parent(b) {
+                        Some(p) => b = p,
+                        None => break,
+                    }
+                }
+                Key::Branch(b)
+            }
+            None => Key::Cluster(leaf.cluster),
+        };
+        groups
+            .entry(key)
+            .or_insert_with(|| {
+                order.push(key);
+                Vec::new()
+            })
+            .push(i);
+    }
+    let keep_fraction = 0.5_f64.powi(k as i32);
+    let mut kept: Vec<(usize, f64)> = Vec::new(); // (leaf, scale)
+    for key in &order {
+        let members = &groups[key];
+        let n = members.len();
+        let m = ((n as f64 * keep_fraction).ceil() as usize).clamp(1, n);
+        let chosen: Vec<usize> = (0..m)
+            .map(|j| members[((2 * j + 1) * n) / (2 * m)])
+            .collect();
+        let total: f64 = members.iter().map(|&i| plant.leaves[i].area).sum();
+        let kept_area: f64 = chosen.iter().map(|&i| plant.leaves[i].area).sum();
+        let scale = (total / kept_area).sqrt();
+        kept.extend(chosen.into_iter().map(|i| (i, scale)));
+    }
+    kept.sort_unstable_by_key(|&(i, _)| i);
+
+    // Step 2: drop thin branches (and all they carry).
+    let r_min = plant
+        .branches
+        .iter()
+        .map(|b| b.base_radius)
+        .fold(f64::INFINITY, f64::min);
+    let threshold = r_min * 2f64.powi(k as i32);
+    let mut alive: Vec<bool> = Vec::with_capacity(plant.branches.len());
+    for b in &plant.branches {
+        // Parents precede children in turtle order; fall back to a lookup otherwise.
+        let parent_alive = match b.parent.and_then(|p| index.get(&p)) {
+            Some(&pi) if pi < alive.len() => alive[pi],
+            _ => true,
+        };
+        alive.push(parent_alive && b.base_radius >= threshold);
+    }
+    let nearest_alive = |mut b: Option<usize>| {
+        while let Some(id) = b {
+            match index.get(&id) {
+                Some(&i) if alive[i] => return Some(id),
+                Some(&i) => b = plant.branches[i].parent,
+                None => return None,
+            }
+        }
+        None
+    };
+
+    let kpl = plant.vertices_per_leaf;
+    let mut out = Plant {
+        branches: plant
+            .branches
+            .iter()
+            .zip(&alive)
+            .filter(|(_, &a)| a)
+            .map(|(b, _)| b.clone())
+            .collect(),
+        leaves: Vec::with_capacity(kept.len()),
+        vertices_per_leaf: kpl,
+        leaf_vertices: Vec::with_capacity(kept.len() * kpl),
+    };
+    for (i, scale) in kept {
+        let mut leaf = plant.leaves[i].clone();
+        let c = leaf.center;
+        out.leaf_vertices
+            .extend(plant.leaf_polygon(i).iter().map(|&v| c + (v - c) * scale));
+        leaf.area *= scale * scale;
+        if leaf.branch.is_some() {
+            leaf.branch = nearest_alive(leaf.branch);
+        }
+        out.leaves.push(leaf);
+    }
+    if plant.branches.is_empty() {
+        return Ok(out);
+    }
+    out.cluster_by_branch();
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::Plant;
+
+    const TREE: &str = "depth: 6\nangle: 35\nradius: 0.2\nradius_ratio: 0.75\n\
+        axiom: A\nA -> ! F [ & L A ] [ ^ / L A ] L L\n";
+
+    #[test]
+    fn levels_keep_leaf_area_and_reduce_leaves() {
+        let p = Plant::from_lsystem(TREE, 1, None).unwrap();
+        let a0 = p.leaf_area();
+        let mut previous = p.leaves.len();
+        for k in 1..=4 {
+            let q = level(&p, k).unwrap();
+            let rel = (q.leaf_area() - a0).abs() / a0;
+            assert!(rel < 1e-12, "level {k}: area off by {rel}");
+            let direct: f64 = (0..q.leaves.len())
+                .map(|i| {
+                    crate::plant::polygon_area_centroid(q.leaf_polygon(i))
+                        .0
+                        .length()
+                })
+                .sum();
+            assert!((direct - a0).abs() / a0 < 1e-12);
+            assert!(q.leaves.len() < previous, "level {k}");
+            assert!(q.branches.len() <= p.branches.len());
+            previous = q.leaves.len();
+        }
+        assert!(level(&p, 2).unwrap().branches.len() < p.branches.len());
+        assert_eq!(level(&p, 0).unwrap(), p);
+        assert!(level(&p, 17).is_err());
+    }
+}

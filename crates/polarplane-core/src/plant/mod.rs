@@ -1,0 +1,336 @@
+//! Plants: random L-systems, their 3D turtle interpretation, clusters of
+//! leaves and levels of detail (paper §4; Prusinkiewicz & Lindenmayer, "The
+//! Algorithmic Beauty of Plants", 1990, "ABOP").
+//!
+//! - [`grammar`]: the `.lsys` text format (parser, expressions).
+//! - [`derive`]: the stochastic parametric derivation, seeded and deterministic.
+//! - [`turtle`]: the 3D turtle that turns a module string into branches and leaves.
+//! - [`lod`]: clusters of leaves and coarser levels of detail.
+//!
+//! A [`Plant`] holds what the paper stores (§4): for each branch an
+//! identifier, a truncated cone (length, base and top radius), the transform
+//! placing it in the tree and whether it bears leaves; for each leaf its
+//! polygon, position, normal and area, its branch and its cluster.
+
+pub mod derive;
+pub mod grammar;
+pub mod lod;
+pub mod turtle;
+
+use crate::error::{Error, Result};
+use crate::geometry::{DMat4, DVec3};
+
+pub use grammar::Grammar;
+
+/// One branch segment: a truncated cone along its local +z axis, from z = 0
+/// (base) to z = `length` (top), placed in the tree by `transform`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Branch {
+    /// The identifier (unique within the plant; kept across levels of detail).
+    pub id: usize,
+    /// The branch it grows from, if any (by id).
+    pub parent: Option<usize>,
+    /// [m]
+    pub length: f64,
+    /// [m]
+    pub base_radius: f64,
+    /// [m]
+    pub top_radius: f64,
+    /// Local to world: columns are the turtle's left L, up U, heading H and
+    /// the base point, so local +z is the branch axis.
+    pub transform: DMat4,
+    pub bears_leaves: bool,
+}
+
+/// One leaf: a planar polygon whose normal follows its vertex order
+/// (counter-clockwise seen from the front).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Leaf {
+    /// Area-weighted centroid [m].
+    pub center: DVec3,
+    /// Unit normal of the front face.
+    pub normal: DVec3,
+    /// [m^2]
+    pub area: f64,
+    /// The branch (id) bearing the leaf, if known.
+    pub branch: Option<usize>,
+    /// Index into the plant's clusters.
+    pub cluster: usize,
+}
+
+/// Branches and leaves; all leaves have the same number of vertices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    pub branches: Vec<Branch>,
+    pub leaves: Vec<Leaf>,
+    /// Vertices per leaf (4 for the turtle's quads).
+    pub vertices_per_leaf: usize,
+    /// Leaf i's vertices are `leaf_vertices[i * k..(i + 1) * k]`.
+    pub leaf_vertices: Vec<DVec3>,
+}
+
+/// A cluster of leaves (the paper stores a bounding box for each).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cluster {
+    /// The branch whose leaves these are, if the plant has branches.
+    pub branch: Option<usize>,
+    /// Number of leaves.
+    pub leaves: usize,
+    /// Axis-aligned bounding box of the leaves' vertices [m].
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+/// Area vector (Newell's method; half the sum of cross products), area-weighted
+/// centroid of a polygon (fan from vertex 0).
+pub fn polygon_area_centroid(v: &[DVec3]) -> (DVec3, DVec3) {
+    let mut area2 = DVec3::ZERO;
+    let mut weighted = DVec3::ZERO;
+    let mut total = 0.0;
+    for i in 1..v.len().saturating_sub(1) {
+        let c = (v[i] - v[0]).cross(v[i + 1] - v[0]);
+        area2 += c;
+        let w = c.length();
+        weighted += (v[0] + v[i] + v[i + 1]) * (w / 3.0);
+        total += w;
+    }
+    let centroid = if total > 0.0 {
+        weighted / total
+    } else {
+        v.iter().copied().sum::<DVec3>() / v.len().max(1) as f64
+    };
+    (area2 * 0.5, centroid)
+}
+
+/// Smallest leaf area accepted [m^2] (below it a leaf counts as degenerate).
+pub const MIN_LEAF_AREA: f64 = 1e-12;
+
+/// The [`Leaf`] record of a polygon, refusing non-finite or zero-area ones.
+pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Result<Leaf> {
+    if v.len() < 3 {
+        return Err(Error::geometry("leaf", index, "has fewer than 3 vertices"));
+    }
+    if let Some(j) = v.iter().position(|p| !p.is_finite()) {
+        return Err(Error::geometry(
+            "leaf",
+            index,
+            format!(
+                "vertex {j} is not finite ({}, {}, {})",
+                v[j].x, v[j].y, v[j].z
+            ),
+        ));
+    }
+    let (a, center) = polygon_area_centroid(v);
+    let area = a.length();
+    if area <= MIN_LEAF_AREA {
+        return Err(Error::geometry(
+            "leaf",
+            index,
+            format!("has zero area ({area:e} m^2)"),
+        ));
+    }
+    Ok(Leaf {
+        center,
+        normal: a / area,
+        area,
+        branch,
+        cluster: 0,
+    })
+}
+
+impl Plant {
+    /// A plant of leaves only (no branches), from `vertices` (k per leaf) and
+    /// an optional cluster label per leaf (any integers; renumbered densely in
+    /// order of first appearance). Without labels all leaves form one cluster.
+    pub fn from_leaves(
+        vertices: Vec<DVec3>,
+        vertices_per_leaf: usize,
+        labels: Option<&[i64]>,
+    ) -> Result<Plant> {
+        if vertices_per_leaf < 3 {
+            return Err(Error::parameter(
+                "leaves",
+                format!("each leaf needs at least 3 vertices, got {vertices_per_leaf}"),
+            ));
+        }
+        if vertices.len() % vertices_per_leaf != 0 {
+            return Err(Error::parameter(
+                "leaves",
+                "the number of vertices is not a multiple of the vertices per leaf",
+            ));
+        }
+        let n = vertices.len() / vertices_per_leaf;
+        if let Some(l) = labels {
+            if l.len() != n {
+                return Err(Error::parameter(
+                    "clusters",
+                    format!("needs one label per leaf ({n}), got {}", l.len()),
+                ));
+            }
+        }
+        let mut leaves = Vec::with_capacity(n);
+        let mut dense: std::collections::HashMap<i64, usize> = Default::default();
+        for i in 0..n {
+            let mut leaf = leaf_from_polygon(
+                i,
+                &vertices[i * vertices_per_leaf..(i + 1) * vertices_per_leaf],
+                None,
+            )?;
+            if let Some(l) = labels {
+                let next = dense.len();
+                leaf.cluster = *dense.entry(l[i]).or_insert(next);
+            }
+            leaves.push(leaf);
+        }
+        Ok(Plant {
+            branches: Vec::new(),
+            leaves,
+            vertices_per_leaf,
+            leaf_vertices: vertices,
+        })
+    }
+
+    /// Derives `grammar` with `seed` and interprets the string with the turtle.
+    pub fn from_grammar(grammar: &Grammar, seed: u64, max_modules: Option<usize>) -> Result<Plant> {
+        let string = derive::derive(grammar, seed, None, max_modules)?;
+        turtle::interpret(&string, &grammar.turtle)
+    }
+
+    /// Parses `.lsys` text, derives it with `seed` and interprets it.
+    pub fn from_lsystem(text: &str, seed: u64, max_modules: Option<usize>) -> Result<Plant> {
+        Plant::from_grammar(&Grammar::parse(text)?, seed, max_modules)
+    }
+
+    /// The vertices of leaf `i`.
+    pub fn leaf_polygon(&self, i: usize) -> &[DVec3] {
+        let k = self.vertices_per_leaf;
+        &self.leaf_vertices[i * k..(i + 1) * k]
+    }
+
+    /// The clusters, indexed by `Leaf::cluster`.
+    pub fn clusters(&self) -> Vec<Cluster> {
+        let n = self.leaves.iter().map(|l| l.cluster + 1).max().unwrap_or(0);
+        let mut out = vec![
+            Cluster {
+                branch: None,
+                leaves: 0,
+                min: DVec3::splat(f64::INFINITY),
+                max: DVec3::splat(f64::NEG_INFINITY),
+            };
+            n
+        ];
+        for (i, leaf) in self.leaves.iter().enumerate() {
+            let c = &mut out[leaf.cluster];
+            c.branch = leaf.branch;
+            c.leaves += 1;
+            for v in self.leaf_polygon(i) {
+                c.min = c.min.min(*v);
+                c.max = c.max.max(*v);
+            }
+        }
+        out
+    }
+
+    /// Total one-sided leaf area [m^2].
+    pub fn leaf_area(&self) -> f64 {
+        self.leaves.iter().map(|l| l.area).sum()
+    }
+
+    /// Groups leaves into clusters by branch: cluster ids dense in order of
+    /// first appearance; leaves with no branch form one more cluster, last.
+    /// Also sets each branch's `bears_leaves`.
+    pub(crate) fn cluster_by_branch(&mut self) {
+        let mut dense: std::collections::HashMap<usize, usize> = Default::default();
+        let index: std::collections::HashMap<usize, usize> = self
+            .branches
+            .iter()
+            .enumerate()
+            .map(|(i, b)| (b.id, i))
+            .collect();
+        for b in &mut self.branches {
+            b.bears_leaves = false;
+        }
+        for leaf in &mut self.leaves {
+            if let Some(b) = leaf.branch {
+                let next = dense.len();
+                leaf.cluster = *dense.entry(b).or_insert(next);
+                if let Some(&i) = index.get(&b) {
+                    self.branches[i].bears_leaves = true;
+                }
+            }
+        }
+        let offset = dense.len();
+        for leaf in &mut self.leaves {
+            if leaf.branch.is_none() {
+                leaf.cluster = offset;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn polygon_area_normal_and_centroid() {
+        // A 2 x 1 rectangle, counter-clockwise seen from +z.
+        let v = [
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(2.0, 0.0, 1.0),
+            DVec3::new(2.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let leaf = leaf_from_polygon(0, &v, None).unwrap();
+        assert!((leaf.area - 2.0).abs() < 1e-12);
+        assert!((leaf.normal - DVec3::Z).length() < 1e-12);
+        assert!((leaf.center - DVec3::new(1.0, 0.5, 1.0)).length() < 1e-12);
+        // Clockwise order flips the normal.
+        let mut r = v;
+        r.reverse();
+        assert!((leaf_from_polygon(0, &r, None).unwrap().normal + DVec3::Z).length() < 1e-12);
+    }
+
+    #[test]
+    fn degenerate_leaves_are_refused_with_their_index() {
+        let p = DVec3::new(1.0, 2.0, 3.0);
+        let mut v = vec![DVec3::ZERO, DVec3::X, DVec3::Y, DVec3::ZERO];
+        v.extend([p, p, p, p]);
+        match Plant::from_leaves(v, 4, None) {
+            Err(Error::Geometry { index, message, .. }) => {
+                assert_eq!(index, 1);
+                assert!(message.contains("zero area"));
+            }
+            other => panic!("{other:?}"),
+        }
+        let v = vec![DVec3::ZERO, DVec3::X, DVec3::new(0.0, f64::NAN, 0.0)];
+        assert!(matches!(
+            Plant::from_leaves(v, 3, None),
+            Err(Error::Geometry { index: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn labels_become_dense_clusters_with_bounding_boxes() {
+        let quad = |x: f64| {
+            [
+                DVec3::new(x, 0.0, 0.0),
+                DVec3::new(x + 1.0, 0.0, 0.0),
+                DVec3::new(x + 1.0, 1.0, 0.5),
+                DVec3::new(x, 1.0, 0.5),
+            ]
+        };
+        let mut v = Vec::new();
+        for x in [0.0, 5.0, 2.0] {
+            v.extend(quad(x));
+        }
+        let p = Plant::from_leaves(v, 4, Some(&[7, 3, 7])).unwrap();
+        let c: Vec<usize> = p.leaves.iter().map(|l| l.cluster).collect();
+        assert_eq!(c, vec![0, 1, 0]);
+        let cl = p.clusters();
+        assert_eq!(cl.len(), 2);
+        assert_eq!(cl[0].leaves, 2);
+        assert_eq!(cl[0].min, DVec3::new(0.0, 0.0, 0.0));
+        assert_eq!(cl[0].max, DVec3::new(3.0, 1.0, 0.5));
+    }
+}
