@@ -16,13 +16,19 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .ground import Ground
+from .plant import Plant, presets, tree
 
 __all__ = [
     "GeometryError",
+    "Ground",
     "LSystemSyntaxError",
     "LimitError",
     "ParameterError",
+    "Plant",
     "PolarPlaneError",
     "__version__",
     "errors",
+    "presets",
+    "tree",
 ]

@@ -1,0 +1,217 @@
+//! Bindings of `polarplane_core::plant`: L-system plants, leaves, levels of detail.
+//!
+//! `PlantCore` holds a core `Plant`; `arrays()` copies it out as numpy arrays
+//! for `polarplane.plant.Plant`, which owns the public API.
+
+use std::collections::HashMap;
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray3};
+use polarplane_core::geometry::DVec3;
+use polarplane_core::plant::{derive, lod, Grammar, Plant};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::PyResultExt;
+
+/// A plant of the core: branches, leaves and clusters.
+#[pyclass(module = "polarplane._core", frozen)]
+pub struct PlantCore {
+    plant: Plant,
+}
+
+fn reshape<'py>(
+    py: Python<'py>,
+    v: Vec<f64>,
+    shape: Vec<usize>,
+) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
+    PyArray1::from_vec(py, v).reshape(shape)
+}
+
+#[pymethods]
+impl PlantCore {
+    /// Derives `.lsys` text with `seed` and interprets it with the turtle.
+    #[staticmethod]
+    #[pyo3(signature = (text, seed, max_modules=None))]
+    fn from_lsystem(
+        py: Python<'_>,
+        text: &str,
+        seed: u64,
+        max_modules: Option<usize>,
+    ) -> PyResult<Self> {
+        let plant = py
+            .detach(|| Plant::from_lsystem(text, seed, max_modules))
+            .py_err()?;
+        Ok(PlantCore { plant })
+    }
+
+    /// Leaves only, from (L, K, 3) polygons [m] and optional (L,) cluster labels.
+    #[staticmethod]
+    #[pyo3(signature = (vertices, clusters=None))]
+    fn from_leaves(
+        vertices: PyReadonlyArray3<'_, f64>,
+        clusters: Option<PyReadonlyArray1<'_, i64>>,
+    ) -> PyResult<Self> {
+        let a = vertices.as_array();
+        let (_, k, d) = a.dim();
+        if d != 3 {
+            return polarplane_core::Result::Err(polarplane_core::Error::parameter(
+                "leaves",
+                format!("must have shape (L, K, 3), got last axis {d}"),
+            ))
+            .py_err();
+        }
+        let v: Vec<DVec3> = a
+            .outer_iter()
+            .flat_map(|leaf| {
+                leaf.outer_iter()
+                    .map(|p| DVec3::new(p[0], p[1], p[2]))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let labels: Option<Vec<i64>> = clusters.map(|c| c.as_array().to_vec());
+        let plant = Plant::from_leaves(v, k, labels.as_deref()).py_err()?;
+        Ok(PlantCore { plant })
+    }
+
+    /// Level of detail `k` (0 = this plant).
+    fn level(&self, py: Python<'_>, k: usize) -> PyResult<Self> {
+        let plant = py.detach(|| lod::level(&self.plant, k)).py_err()?;
+        Ok(PlantCore { plant })
+    }
+
+    /// Every array of the plant, by name (see `polarplane.plant.Plant`).
+    fn arrays<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let p = &self.plant;
+        let d = PyDict::new(py);
+        let l = p.leaves.len();
+        let k = p.vertices_per_leaf;
+        let flat = |vs: &mut dyn Iterator<Item = DVec3>| -> Vec<f64> {
+            vs.flat_map(|v| [v.x, v.y, v.z]).collect()
+        };
+        d.set_item(
+            "leaf_vertices",
+            reshape(py, flat(&mut p.leaf_vertices.iter().copied()), vec![l, k, 3])?,
+        )?;
+        d.set_item(
+            "leaf_normals",
+            reshape(py, flat(&mut p.leaves.iter().map(|x| x.normal)), vec![l, 3])?,
+        )?;
+        d.set_item(
+            "leaf_centers",
+            reshape(py, flat(&mut p.leaves.iter().map(|x| x.center)), vec![l, 3])?,
+        )?;
+        d.set_item(
+            "leaf_areas",
+            PyArray1::from_vec(py, p.leaves.iter().map(|x| x.area).collect()),
+        )?;
+        let opt = |b: Option<usize>| b.map_or(-1, |b| b as i64);
+        d.set_item(
+            "leaf_branch",
+            PyArray1::from_vec(py, p.leaves.iter().map(|x| opt(x.branch)).collect()),
+        )?;
+        d.set_item(
+            "leaf_cluster",
+            PyArray1::from_vec(py, p.leaves.iter().map(|x| x.cluster as i64).collect()),
+        )?;
+        let b = &p.branches;
+        d.set_item(
+            "branch_ids",
+            PyArray1::from_vec(py, b.iter().map(|x| x.id as i64).collect()),
+        )?;
+        d.set_item(
+            "branch_parents",
+            PyArray1::from_vec(py, b.iter().map(|x| opt(x.parent)).collect()),
+        )?;
+        d.set_item(
+            "branch_lengths",
+            PyArray1::from_vec(py, b.iter().map(|x| x.length).collect()),
+        )?;
+        d.set_item(
+            "branch_base_radii",
+            PyArray1::from_vec(py, b.iter().map(|x| x.base_radius).collect()),
+        )?;
+        d.set_item(
+            "branch_top_radii",
+            PyArray1::from_vec(py, b.iter().map(|x| x.top_radius).collect()),
+        )?;
+        // Row-major 4x4: element [r][c] = column c, row r of the glam matrix.
+        let mats: Vec<f64> = b
+            .iter()
+            .flat_map(|x| {
+                let c = x.transform.to_cols_array_2d();
+                (0..4).flat_map(move |r| (0..4).map(move |col| c[col][r]))
+            })
+            .collect();
+        d.set_item("branch_transforms", reshape(py, mats, vec![b.len(), 4, 4])?)?;
+        d.set_item(
+            "branch_bears_leaves",
+            PyArray1::from_vec(py, b.iter().map(|x| x.bears_leaves).collect()),
+        )?;
+        let clusters = p.clusters();
+        let n = clusters.len();
+        d.set_item(
+            "cluster_min",
+            reshape(py, flat(&mut clusters.iter().map(|c| c.min)), vec![n, 3])?,
+        )?;
+        d.set_item(
+            "cluster_max",
+            reshape(py, flat(&mut clusters.iter().map(|c| c.max)), vec![n, 3])?,
+        )?;
+        d.set_item(
+            "cluster_sizes",
+            PyArray1::from_vec(py, clusters.iter().map(|c| c.leaves as i64).collect()),
+        )?;
+        d.set_item(
+            "cluster_branch",
+            PyArray1::from_vec(py, clusters.iter().map(|c| opt(c.branch)).collect()),
+        )?;
+        Ok(d)
+    }
+}
+
+/// The module string of `.lsys` text after `depth` steps (the grammar's own
+/// depth if None), e.g. "F(1)[+A(0.5)]"; for tests and debugging.
+#[pyfunction]
+#[pyo3(signature = (text, seed, depth=None, max_modules=None))]
+fn lsystem_derive(
+    py: Python<'_>,
+    text: &str,
+    seed: u64,
+    depth: Option<usize>,
+    max_modules: Option<usize>,
+) -> PyResult<String> {
+    py.detach(|| {
+        let g = Grammar::parse(text)?;
+        Ok(derive::derive(&g, seed, depth, max_modules)?.to_text())
+    })
+    .py_err()
+}
+
+/// Counts of each module symbol in the derived string, cheaper than the text.
+#[pyfunction]
+#[pyo3(signature = (text, seed, depth=None, max_modules=None))]
+fn lsystem_symbol_counts(
+    py: Python<'_>,
+    text: &str,
+    seed: u64,
+    depth: Option<usize>,
+    max_modules: Option<usize>,
+) -> PyResult<HashMap<String, usize>> {
+    py.detach(|| {
+        let g = Grammar::parse(text)?;
+        let s = derive::derive(&g, seed, depth, max_modules)?;
+        let mut counts: HashMap<String, usize> = HashMap::new();
+        for &c in &s.symbols {
+            *counts.entry((c as char).to_string()).or_default() += 1;
+        }
+        Ok(counts)
+    })
+    .py_err()
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PlantCore>()?;
+    m.add_function(wrap_pyfunction!(lsystem_derive, m)?)?;
+    m.add_function(wrap_pyfunction!(lsystem_symbol_counts, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,138 @@
+"""The ground: a quadrilateral mesh on z = 0 with randomly perturbed vertices.
+
+The paper (§4): "The ground is a quadrilateral mesh defined on the XY plane.
+The vertices have been randomly perturbed, so that we can simulate certain
+reflection conditions that affect both its color and the shadow cast by the
+tree." :class:`Ground` is that mesh: a square of side ``extent`` centred on the
+origin (the tree's foot), cut into square cells of side ``resolution``, whose
+interior vertices move in the plane by up to ``perturbation`` along x and y
+and, optionally, by up to ``height_jitter`` along z. The in-plane moves vary
+the cells' shapes and so how the shadow's edge falls on them; the height
+jitter tilts the quads' normals, which varies the reflected light. Boundary
+vertices stay on the square's edges (and at z = 0), so the extent is exact.
+
+The perturbation is drawn with numpy's PCG64 generator seeded by ``seed``
+(one sequential draw, no threads): the same seed gives the same mesh.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ParameterError
+
+__all__ = ["Ground"]
+
+
+def _positive(name: str, value: float, unit: str) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise ParameterError(f"{name}: must be > 0 {unit}, got {value!r}")
+    return v
+
+
+class Ground:
+    """A perturbed quad mesh on z = 0, centred on the origin.
+
+    Args:
+        extent: side of the square [m], centred on (0, 0).
+        resolution: side of a cell before perturbation [m]; the number of cells
+            per side is ``round(extent / resolution)`` (at least 1).
+        perturbation: largest in-plane move of an interior vertex along x and
+            along y [m], in [0, resolution / 2) so that quads stay simple.
+        height_jitter: largest move along z of an interior vertex [m], >= 0
+            (default 0: the ground is exactly the plane z = 0).
+        seed: seed of the random moves.
+
+    Attributes:
+        vertices: (V, 3) vertex positions [m].
+        quads: (Q, 4) vertex indices per cell, counter-clockwise seen from above.
+        triangles: (2Q, 3) the quads split along their (0, 2) diagonal.
+        normals: (V, 3) unit vertex normals (area-weighted mean of the
+            adjacent triangles' normals).
+        quad_normals: (Q, 3) unit normals of the quads (Newell's method).
+        quad_areas: (Q,) areas [m^2].
+        cells: cells per side.
+    """
+
+    def __init__(
+        self,
+        extent: float = 20.0,
+        resolution: float = 0.5,
+        perturbation: float = 0.1,
+        height_jitter: float = 0.0,
+        seed: int = 1,
+    ):
+        self.extent = _positive("extent", extent, "m")
+        self.resolution = _positive("resolution", resolution, "m")
+        n = max(1, round(self.extent / self.resolution))
+        if n > 4096:
+            raise ParameterError(
+                f"resolution: gives {n} cells per side (extent / resolution); at most 4096"
+            )
+        cell = self.extent / n
+        p = float(perturbation)
+        if not np.isfinite(p) or not 0.0 <= p < 0.5 * cell:
+            raise ParameterError(
+                f"perturbation: must lie in [0, {0.5 * cell:g}) m (half a cell), got {perturbation!r}"
+            )
+        h = float(height_jitter)
+        if not np.isfinite(h) or h < 0:
+            raise ParameterError(f"height_jitter: must be >= 0 m, got {height_jitter!r}")
+        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+            raise ParameterError(f"seed: must be a whole number >= 0, got {seed!r}")
+        self.cells = n
+        self.perturbation = p
+        self.height_jitter = h
+        self.seed = int(seed)
+
+        # The regular grid, then the random moves of interior vertices.
+        t = np.linspace(-0.5 * self.extent, 0.5 * self.extent, n + 1)
+        x, y = np.meshgrid(t, t, indexing="xy")  # row j = y index, column i = x index
+        z = np.zeros_like(x)
+        rng = np.random.default_rng(self.seed)
+        moves = rng.uniform(-1.0, 1.0, size=(3, n + 1, n + 1))
+        interior = np.zeros((n + 1, n + 1), bool)
+        interior[1:-1, 1:-1] = True
+        x = x + np.where(interior, p * moves[0], 0.0)
+        y = y + np.where(interior, p * moves[1], 0.0)
+        z = z + np.where(interior, h * moves[2], 0.0)
+        self.vertices: NDArray[np.float64] = np.stack([x, y, z], axis=-1).reshape(-1, 3)
+
+        # Cell (i, j) has corners (i, j), (i+1, j), (i+1, j+1), (i, j+1): counter-clockwise from +z.
+        j, i = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        v00 = (j * (n + 1) + i).ravel()
+        self.quads: NDArray[np.int64] = np.stack(
+            [v00, v00 + 1, v00 + n + 2, v00 + n + 1], axis=1
+        ).astype(np.int64)
+        q = self.quads
+        self.triangles: NDArray[np.int64] = np.concatenate(
+            [q[:, [0, 1, 2]], q[:, [0, 2, 3]]], axis=0
+        ).reshape(2, -1, 3).transpose(1, 0, 2).reshape(-1, 3)
+
+        corners = self.vertices[q]  # (Q, 4, 3)
+        newell = 0.5 * np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])
+        self.quad_areas: NDArray[np.float64] = np.linalg.norm(newell, axis=1)
+        self.quad_normals: NDArray[np.float64] = newell / self.quad_areas[:, None]
+
+        tri = self.vertices[self.triangles]
+        area_vectors = 0.5 * np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        normals = np.zeros_like(self.vertices)
+        for c in range(3):
+            np.add.at(normals, self.triangles[:, c], area_vectors)
+        self.normals: NDArray[np.float64] = normals / np.linalg.norm(normals, axis=1)[:, None]
+        for a in (self.vertices, self.quads, self.triangles, self.normals, self.quad_normals, self.quad_areas):
+            a.flags.writeable = False
+
+    @property
+    def area(self) -> float:
+        """Total area of the quads [m^2] (extent^2 when height_jitter is 0)."""
+        return float(self.quad_areas.sum())
+
+    def __repr__(self) -> str:
+        return (
+            f"Ground(extent={self.extent:g} m, resolution={self.resolution:g} m, "
+            f"cells={self.cells}x{self.cells}, perturbation={self.perturbation:g} m, "
+            f"height_jitter={self.height_jitter:g} m, seed={self.seed})"
+        )

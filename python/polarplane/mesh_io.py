@@ -1,0 +1,219 @@
+"""Plant meshes in and out: .obj, .ply and .glb through trimesh.
+
+Writing (:func:`save_plant`): every leaf polygon is written as a triangle fan
+with its own vertices (a quad as triangles (0, 1, 2) and (0, 2, 3)), so the
+file keeps each leaf's vertex order and so its front face. Leaves are grouped
+by cluster: objects ``cluster_<i>`` in .obj, scene nodes ``cluster_<i>`` in
+.glb, a per-face integer property ``cluster`` in .ply. Branches are written as
+truncated-cone meshes in one more object or node named ``branches`` (.obj,
+.glb); .ply holds the leaves only. glTF is Y-up by specification, so .glb files
+are written Y-up; .obj and .ply Z-up unless ``up="y"``.
+
+Reading (:func:`load_leaves`): every face of every object except ``branches``
+is a leaf; two consecutive coplanar triangles that share an edge in opposite
+directions (as a quad's fan) are joined back into a quad. If the file has
+both quads and lone triangles, triangles are stored as quads whose last
+vertex repeats (area and normal unchanged). Leaves come back grouped by
+cluster, in cluster order. A file with no faces, a non-finite coordinate or a
+zero-area face raises GeometryError naming the file, the object and the face.
+Coordinates round to float32 in .ply and .glb (about 1e-7 relative).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from .errors import GeometryError, ParameterError
+
+if TYPE_CHECKING:
+    from .plant import Plant
+
+__all__ = ["FORMATS", "load_leaves", "save_plant"]
+
+#: The file extensions read and written.
+FORMATS = (".obj", ".ply", ".glb")
+
+#: The object holding branch cones; skipped when reading leaves.
+BRANCHES = "branches"
+
+# Z-up (ours) to Y-up (x, z, -y), and back.
+_Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+_Y_TO_Z = _Z_TO_Y.T
+
+
+def _format(path: Path) -> str:
+    ext = path.suffix.lower()
+    if ext not in FORMATS:
+        raise ParameterError(f"path: extension {ext!r} is not one of {', '.join(FORMATS)}")
+    return ext
+
+
+def _up(up: str | None, ext: str) -> str:
+    if up is None:
+        return "y" if ext == ".glb" else "z"
+    if up not in ("y", "z"):
+        raise ParameterError(f"up: must be 'z' or 'y', got {up!r}")
+    return up
+
+
+def _fan(polygons: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Vertices (L*K, 3) and fan triangles (L*(K-2), 3) of polygons (L, K, 3)."""
+    n, k, _ = polygons.shape
+    fan = np.stack([np.zeros(k - 2, int), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+    faces = (fan[None, :, :] + (k * np.arange(n))[:, None, None]).reshape(-1, 3)
+    return polygons.reshape(-1, 3), faces.astype(np.int64)
+
+
+def save_plant(plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8) -> Path:
+    """Writes ``plant`` to ``path`` (see the module documentation); returns the path."""
+    path = Path(path)
+    ext = _format(path)
+    rot = _Z_TO_Y if _up(up, ext) == "y" else np.eye(3)
+    if len(plant.leaf_areas) == 0:
+        raise GeometryError(f"{path}: the plant has no leaves to write")
+    k = plant.leaf_vertices.shape[1]
+    if ext == ".ply":
+        vertices, faces = _fan(np.asarray(plant.leaf_vertices))
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, k - 2).astype(np.int64)
+        mesh.export(path)
+        return path
+    scene = trimesh.Scene()
+    order = np.argsort(plant.leaf_cluster, kind="stable")
+    clusters = plant.leaf_cluster[order]
+    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    for s, e in zip(starts, ends, strict=True):
+        vertices, faces = _fan(np.asarray(plant.leaf_vertices[order[s:e]]))
+        name = f"cluster_{int(clusters[s])}"
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        scene.add_geometry(mesh, geom_name=name, node_name=name)
+    if len(plant.branch_ids):
+        vertices, faces = plant.branch_mesh(branch_segments)
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        scene.add_geometry(mesh, geom_name=BRANCHES, node_name=BRANCHES)
+    scene.export(path)
+    return path
+
+
+def _natural_key(name: str) -> tuple[Any, ...]:
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name))
+
+
+def _geometries(path: Path, ext: str) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
+    """(name, world vertices, triangles, cluster labels or None) per object of the file."""
+    try:
+        kwargs: dict[str, Any] = {"process": False}
+        if ext == ".obj":
+            kwargs.update(split_objects=True, split_groups=True, group_material=False, maintain_order=True)
+        scene = trimesh.load(path, force="scene", **kwargs)
+    except (ValueError, IndexError, KeyError, OSError) as err:
+        raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
+    out = []
+    for node in scene.graph.nodes_geometry:
+        transform, geom_name = scene.graph[node]
+        geom = scene.geometry[geom_name]
+        if not isinstance(geom, trimesh.Trimesh) or geom.name == BRANCHES or node == BRANCHES:
+            continue
+        if geom_name == BRANCHES:
+            continue
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        if not np.allclose(transform, np.eye(4)):
+            v = v @ transform[:3, :3].T + transform[:3, 3]
+        labels = None
+        raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
+        if raw is not None and raw.dtype.names and "cluster" in raw.dtype.names:
+            labels = np.asarray(raw["cluster"], dtype=np.int64)
+        out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), labels))
+    out.sort(key=lambda t: _natural_key(t[0]))
+    return out
+
+
+def _join_quads(tri: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+    """Polygons from triangles (T, 3, 3): consecutive coplanar pairs sharing an
+    edge in opposite directions become one quad."""
+    if len(tri) % 2 == 0 and len(tri):
+        a, b = tri[0::2], tri[1::2]
+        # The fans this module writes, (0, 1, 2) (0, 2, 3), and trimesh's OBJ
+        # quads, (0, 1, 2) (2, 3, 0): all pairs at once.
+        for first, second, third in ((0, 1, 2), (2, 0, 1)):
+            if np.array_equal(b[:, first], a[:, 0]) and np.array_equal(b[:, second], a[:, 2]):
+                return list(np.concatenate([a, b[:, third : third + 1]], axis=1))
+    polys: list[NDArray[np.float64]] = []
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    lengths = np.linalg.norm(normals, axis=1)
+    unit = normals / np.maximum(lengths, 1e-300)[:, None]
+    i = 0
+    while i < len(tri):
+        if i + 1 < len(tri) and float(unit[i] @ unit[i + 1]) > 1.0 - 1e-9:
+            a, b = tri[i], tri[i + 1]
+            quad = None
+            for r in range(3):
+                # Rotate triangle a so that the candidate shared edge is a[2] -> a[0].
+                p = np.roll(a, -r, axis=0)
+                for s in range(3):
+                    q = np.roll(b, -s, axis=0)
+                    if np.array_equal(q[0], p[0]) and np.array_equal(q[1], p[2]):
+                        quad = np.stack([p[0], p[1], p[2], q[2]])
+                        break
+                if quad is not None:
+                    break
+            if quad is not None:
+                polys.append(quad)
+                i += 2
+                continue
+        polys.append(tri[i])
+        i += 1
+    return polys
+
+
+def load_leaves(path: str | Path, up: str | None = None) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
+    path = Path(path)
+    ext = _format(path)
+    if not path.is_file():
+        raise ParameterError(f"path: no such file {str(path)!r}")
+    rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
+    polygons: list[NDArray[np.float64]] = []
+    labels: list[int] = []
+    any_faces = False
+    for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
+        if len(faces) == 0:
+            continue
+        any_faces = True
+        tri = v[faces] @ rot.T  # (T, 3, 3)
+        bad = ~np.isfinite(tri).all(axis=(1, 2))
+        if bad.any():
+            f = int(np.flatnonzero(bad)[0])
+            raise GeometryError(f"{path}: face {f} of object {name!r} has a non-finite coordinate")
+        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        scale = np.abs(tri).max(initial=1.0)
+        zero = area <= max(1e-12, 1e-14 * scale**2)
+        if zero.any():
+            f = int(np.flatnonzero(zero)[0])
+            raise GeometryError(f"{path}: face {f} of object {name!r} has zero area")
+        if face_labels is not None:
+            # One cluster per run of equal labels (PLY: a face property).
+            starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
+            ends = np.r_[starts[1:], len(face_labels)]
+            runs = [(int(face_labels[s]), s, e) for s, e in zip(starts, ends, strict=True)]
+        else:
+            runs = [(index, 0, len(tri))]
+        for label, s, e in runs:
+            joined = _join_quads(tri[s:e])
+            polygons.extend(joined)
+            labels.extend([label] * len(joined))
+    if not any_faces:
+        raise GeometryError(f"{path}: the file has no faces (leaves)")
+    k = max(len(p) for p in polygons)
+    out = np.empty((len(polygons), k, 3))
+    for i, p in enumerate(polygons):
+        out[i, : len(p)] = p
+        out[i, len(p) :] = p[-1]
+    return out, np.asarray(labels, dtype=np.int64)

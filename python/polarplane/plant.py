@@ -1,0 +1,319 @@
+"""Plants and trees: random L-systems, leaf meshes, clusters and levels of detail.
+
+The paper (§4) lights "multiresolution plant and tree models based on random
+L-systems": for each branch it stores an identifier, a truncated cone (length
+and cap radii), the transform placing it in the tree and whether it bears
+leaves; for each leaf its position, normal and vertices; leaves are grouped in
+clusters by branch, each with a bounding box. :class:`Plant` holds exactly that
+as plain numpy arrays, so the visibility and rendering code consumes them
+directly.
+
+A plant comes from an L-system in the project's ``.lsys`` format
+(``docs/lsystem.md``; :meth:`Plant.from_lsystem`, :func:`tree` for the presets
+in ``polarplane/presets/``), from leaf polygons (:meth:`Plant.from_leaves`) or
+from a mesh file (:meth:`Plant.load`, ``.obj`` ``.ply`` ``.glb``; see
+:mod:`polarplane.mesh_io`). The derivation and the turtle run in the Rust core
+(``crates/polarplane-core/src/plant/``) and are deterministic: the same grammar
+and seed give the same plant bit for bit.
+
+Frame: x east, y north, z up [m]; an L-system's trunk grows along +z from the
+origin on the ground.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+from .errors import ParameterError
+
+__all__ = ["Clusters", "Plant", "PlantStats", "preset_text", "presets", "tree"]
+
+_PRESET_PACKAGE = "polarplane.presets"
+
+
+def presets() -> list[str]:
+    """The names of the preset plants (``polarplane/presets/<name>.lsys``), sorted."""
+    folder = resources.files(_PRESET_PACKAGE)
+    return sorted(p.name.removesuffix(".lsys") for p in folder.iterdir() if p.name.endswith(".lsys"))
+
+
+def preset_text(name: str) -> str:
+    """The ``.lsys`` text of preset ``name``; unknown names raise ParameterError listing them."""
+    names = presets()
+    if name not in names:
+        raise ParameterError(f"preset: unknown tree {name!r}; the presets are {', '.join(names)}")
+    return (resources.files(_PRESET_PACKAGE) / f"{name}.lsys").read_text(encoding="utf-8")
+
+
+@dataclasses.dataclass(frozen=True)
+class Clusters:
+    """Clusters of leaves (the paper groups leaves by branch), one row each.
+
+    Attributes:
+        bbox_min, bbox_max: (C, 3) corners of each cluster's axis-aligned bounding box [m].
+        sizes: (C,) number of leaves.
+        branch: (C,) id of the branch whose leaves these are (-1 when unknown).
+    """
+
+    bbox_min: NDArray[np.float64]
+    bbox_max: NDArray[np.float64]
+    sizes: NDArray[np.int64]
+    branch: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return len(self.sizes)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantStats:
+    """Summary of a plant.
+
+    Attributes:
+        leaves: number of leaves.
+        branches: number of branch segments.
+        leaf_area_m2: total one-sided leaf area [m^2].
+        height_m: highest point of leaves and branches above the ground [m].
+        crown_min, crown_max: (3,) corners of the leaves' bounding box [m].
+    """
+
+    leaves: int
+    branches: int
+    clusters: int
+    leaf_area_m2: float
+    height_m: float
+    crown_min: NDArray[np.float64]
+    crown_max: NDArray[np.float64]
+
+
+def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+    a.flags.writeable = False
+    return a
+
+
+class Plant:
+    """Branches and leaves of a plant, as numpy arrays in metres (z up).
+
+    Make one with :meth:`from_lsystem`, :func:`tree`, :meth:`from_leaves` or
+    :meth:`load`. Every array is read-only.
+
+    Attributes (L leaves of K vertices, B branches):
+        leaf_vertices: (L, K, 3) polygon vertices [m], counter-clockwise seen
+            from the front (K = 4 for L-system leaves).
+        leaf_normals: (L, 3) unit normals of the front faces (from vertex order).
+        leaf_centers: (L, 3) area-weighted centroids [m].
+        leaf_areas: (L,) one-sided areas [m^2].
+        leaf_branch: (L,) id of the bearing branch (-1 if none, as for meshes).
+        leaf_cluster: (L,) index into :attr:`clusters`.
+        branch_ids: (B,) identifiers (kept across levels of detail).
+        branch_parents: (B,) id of the branch each grows from (-1 for the root).
+        branch_lengths: (B,) cone lengths [m].
+        branch_base_radii, branch_top_radii: (B,) cone cap radii [m].
+        branch_transforms: (B, 4, 4) local-to-world matrices; the cone runs
+            along local +z from z = 0 to z = length.
+        branch_bears_leaves: (B,) whether any leaf hangs on the branch.
+        source: what made the plant (preset name, "lsystem", a file, "leaves").
+        seed: the L-system seed, or None.
+    """
+
+    def __init__(self, core: _core.PlantCore, source: str = "", seed: int | None = None):
+        self._core = core
+        self.source = source
+        self.seed = seed
+        a = core.arrays()
+        self.leaf_vertices: NDArray[np.float64] = _frozen(a["leaf_vertices"])
+        self.leaf_normals: NDArray[np.float64] = _frozen(a["leaf_normals"])
+        self.leaf_centers: NDArray[np.float64] = _frozen(a["leaf_centers"])
+        self.leaf_areas: NDArray[np.float64] = _frozen(a["leaf_areas"])
+        self.leaf_branch: NDArray[np.int64] = _frozen(a["leaf_branch"])
+        self.leaf_cluster: NDArray[np.int64] = _frozen(a["leaf_cluster"])
+        self.branch_ids: NDArray[np.int64] = _frozen(a["branch_ids"])
+        self.branch_parents: NDArray[np.int64] = _frozen(a["branch_parents"])
+        self.branch_lengths: NDArray[np.float64] = _frozen(a["branch_lengths"])
+        self.branch_base_radii: NDArray[np.float64] = _frozen(a["branch_base_radii"])
+        self.branch_top_radii: NDArray[np.float64] = _frozen(a["branch_top_radii"])
+        self.branch_transforms: NDArray[np.float64] = _frozen(a["branch_transforms"])
+        self.branch_bears_leaves: NDArray[np.bool_] = _frozen(a["branch_bears_leaves"])
+        self.clusters = Clusters(
+            bbox_min=_frozen(a["cluster_min"]),
+            bbox_max=_frozen(a["cluster_max"]),
+            sizes=_frozen(a["cluster_sizes"]),
+            branch=_frozen(a["cluster_branch"]),
+        )
+
+    # --- making plants ---
+
+    @classmethod
+    def from_lsystem(cls, text: str, seed: int = 1, max_modules: int | None = None) -> Plant:
+        """Derives the ``.lsys`` grammar ``text`` with ``seed`` and interprets it in 3D.
+
+        ``max_modules`` overrides the grammar's limit on the derived string
+        (default 5,000,000 modules); a derivation that would exceed it raises
+        LimitError. A grammar that does not parse raises LSystemSyntaxError
+        with line and column.
+        """
+        seed = _check_seed(seed)
+        if max_modules is not None and (int(max_modules) != max_modules or max_modules < 1):
+            raise ParameterError(f"max_modules: must be a whole number >= 1, got {max_modules!r}")
+        core = _core.PlantCore.from_lsystem(str(text), seed, max_modules)
+        return cls(core, source="lsystem", seed=seed)
+
+    @classmethod
+    def from_leaves(
+        cls, leaves: Any, clusters: Any = None, source: str = "leaves"
+    ) -> Plant:
+        """A plant of leaves only, from polygons ``leaves`` (L, K, 3) [m], K >= 3.
+
+        Each polygon's normal follows its vertex order (counter-clockwise seen
+        from the front). ``clusters`` gives an integer label per leaf (L,);
+        labels are renumbered 0, 1, ... in order of first appearance. Without
+        it all leaves form one cluster. A non-finite vertex or a zero-area leaf
+        raises GeometryError naming the leaf.
+        """
+        v = np.asarray(leaves, dtype=np.float64)
+        if v.ndim != 3 or v.shape[2] != 3 or v.shape[1] < 3:
+            raise ParameterError(f"leaves: must have shape (L, K, 3) with K >= 3, got {v.shape}")
+        labels = None
+        if clusters is not None:
+            labels = np.asarray(clusters)
+            if labels.shape != (v.shape[0],) or not np.issubdtype(labels.dtype, np.integer):
+                raise ParameterError(
+                    f"clusters: must be {v.shape[0]} integer labels, got shape {labels.shape}"
+                    f" of {labels.dtype}"
+                )
+            labels = labels.astype(np.int64)
+        core = _core.PlantCore.from_leaves(np.ascontiguousarray(v), labels)
+        return cls(core, source=source)
+
+    @classmethod
+    def load(cls, path: str | Path, up: str | None = None) -> Plant:
+        """Reads leaves from a mesh file (.obj, .ply, .glb, by extension).
+
+        Every face is a leaf; objects, groups or nodes become clusters. The
+        ``branches`` object that :meth:`save` writes is skipped, so a saved
+        plant loads back as its leaves. ``up`` is the file's up axis, "z" or
+        "y" (default "y" for .glb, as glTF prescribes, else "z"). See
+        :func:`polarplane.mesh_io.load_leaves`.
+        """
+        from .mesh_io import load_leaves
+
+        leaves, labels = load_leaves(path, up=up)
+        return cls.from_leaves(leaves, labels, source=str(path))
+
+    def save(self, path: str | Path, up: str | None = None, branch_segments: int = 8) -> Path:
+        """Writes the plant to ``path`` (.obj, .ply, .glb by extension) and returns it.
+
+        Leaves are faces grouped by cluster (objects ``cluster_<i>`` in .obj
+        and nodes in .glb; a face property ``cluster`` in .ply); branches are
+        cone meshes of ``branch_segments`` sides in a separate ``branches``
+        object (.obj, .glb; .ply holds leaves only). See
+        :func:`polarplane.mesh_io.save_plant`.
+        """
+        from .mesh_io import save_plant
+
+        return save_plant(self, path, up=up, branch_segments=branch_segments)
+
+    # --- derived plants and quantities ---
+
+    def level(self, k: int) -> Plant:
+        """Level of detail ``k`` (0 = this plant): about 2^-k of the leaves per
+        group, scaled to keep the total leaf area, and branches thinner than
+        2^k times the thinnest dropped (``docs/lsystem.md``, levels of detail)."""
+        if isinstance(k, bool) or int(k) != k or not 0 <= k <= 16:
+            raise ParameterError(f"level: must be a whole number in [0, 16], got {k!r}")
+        return Plant(self._core.level(int(k)), source=f"{self.source} level {int(k)}", seed=self.seed)
+
+    def stats(self) -> PlantStats:
+        """Counts, leaf area [m^2], height [m] and crown bounding box [m]."""
+        lo, hi = self.crown_bounds()
+        tops = self.branch_tops()
+        height = max(
+            float(self.leaf_vertices[..., 2].max(initial=0.0)),
+            float(tops[:, 2].max(initial=0.0)),
+        )
+        return PlantStats(
+            leaves=len(self.leaf_areas),
+            branches=len(self.branch_ids),
+            clusters=len(self.clusters),
+            leaf_area_m2=float(self.leaf_areas.sum()),
+            height_m=height,
+            crown_min=lo,
+            crown_max=hi,
+        )
+
+    def crown_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(min, max) corners of the leaves' bounding box [m]; of the branches if leafless."""
+        if len(self.leaf_areas):
+            pts = self.leaf_vertices.reshape(-1, 3)
+        else:
+            pts = np.concatenate([self.branch_transforms[:, :3, 3], self.branch_tops()])
+        if len(pts) == 0:
+            return np.zeros(3), np.zeros(3)
+        return pts.min(axis=0), pts.max(axis=0)
+
+    @property
+    def center(self) -> NDArray[np.float64]:
+        """The tree's centre [m]: the centre of the crown's bounding box (3,)."""
+        lo, hi = self.crown_bounds()
+        return 0.5 * (lo + hi)
+
+    def branch_tops(self) -> NDArray[np.float64]:
+        """(B, 3) centre of each branch's top cap [m]."""
+        m = self.branch_transforms
+        return m[:, :3, 3] + m[:, :3, 2] * self.branch_lengths[:, None]
+
+    def branch_mesh(self, segments: int = 8) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The branches as open truncated-cone meshes: vertices (V, 3) [m] and
+        triangles (T, 3), ``segments`` sides each, outward-facing."""
+        if int(segments) != segments or segments < 3:
+            raise ParameterError(f"segments: must be a whole number >= 3, got {segments!r}")
+        n = len(self.branch_ids)
+        phi = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+        ring = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (S, 2)
+        local = np.zeros((n, 2, segments, 4))
+        local[:, 0, :, :2] = ring * self.branch_base_radii[:, None, None]
+        local[:, 1, :, :2] = ring * self.branch_top_radii[:, None, None]
+        local[:, 1, :, 2] = self.branch_lengths[:, None]
+        local[..., 3] = 1.0
+        world = np.einsum("bij,bksj->bksi", self.branch_transforms, local)[..., :3]
+        vertices = world.reshape(-1, 3)
+        s = np.arange(segments)
+        s1 = (s + 1) % segments
+        quad = np.stack(
+            [
+                np.stack([s, s1, segments + s1], axis=1),
+                np.stack([s, segments + s1, segments + s], axis=1),
+            ],
+            axis=1,
+        ).reshape(-1, 3)
+        triangles = (quad[None, :, :] + (2 * segments * np.arange(n))[:, None, None]).reshape(-1, 3)
+        return vertices, triangles.astype(np.int64)
+
+    def __len__(self) -> int:
+        return len(self.leaf_areas)
+
+    def __repr__(self) -> str:
+        return (
+            f"Plant({self.source!r}, seed={self.seed}, leaves={len(self.leaf_areas)}, "
+            f"branches={len(self.branch_ids)}, clusters={len(self.clusters)})"
+        )
+
+
+def _check_seed(seed: int) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**64:
+        raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
+    return int(seed)
+
+
+def tree(name: str, seed: int = 1) -> Plant:
+    """The preset tree ``name`` (see :func:`presets`: "paper", "conifer",
+    "shrub", "big") grown with ``seed``; unknown names raise ParameterError."""
+    plant = Plant.from_lsystem(preset_text(name), seed=seed)
+    plant.source = name
+    return plant
