@@ -67,17 +67,10 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5.5), constrained_layout=True)
     base = plant.branch_transforms[:, :3, 3]
     tops = plant.branch_tops()
-    widths = np.clip(plant.branch_base_radii * 60.0, 0.3, 8.0)
+    dpi = 110
     views = [("side view (looking north)", (0, 2), "x east [m]", "z up [m]"),
              ("top view", (0, 1), "x east [m]", "y north [m]")]
     for ax, (name, (a, b), xl, yl) in zip(axes, views, strict=True):
-        segs = np.stack([base[:, [a, b]], tops[:, [a, b]]], axis=1)
-        # Draw thick branches last so they stay visible in the side view.
-        order = np.argsort(widths)
-        if len(segs):
-            ax.add_collection(
-                LineCollection(segs[order], linewidths=widths[order], colors="#6b4423", zorder=1)
-            )
         if len(plant.leaf_areas):
             polys = plant.leaf_vertices[:, :, [a, b]]
             shade = 0.35 + 0.4 * np.abs(plant.leaf_normals[:, 2 if b == 2 else 1])
@@ -95,19 +88,32 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
         if b == 2:
             ax.axhline(0.0, color="#8a7a5a", lw=1.0, zorder=0)
         ax.set_aspect("equal")
+        # Branches as lines as wide as their diameter (points per metre of this view).
+        fig.canvas.draw()
+        points_per_m = ax.bbox.width / np.ptp(ax.get_xlim()) * 72.0 / fig.dpi
+        widths = np.maximum(2.0 * plant.branch_base_radii * points_per_m, 0.3)
+        if b != 2:
+            widths = np.minimum(widths, 1.5)  # vertical trunks seen end-on: no blobs
+        segs = np.stack([base[:, [a, b]], tops[:, [a, b]]], axis=1)
+        order = np.argsort(widths)  # thick branches last, on top
+        if len(segs):
+            ax.add_collection(
+                LineCollection(segs[order], linewidths=widths[order], colors="#6b4423", zorder=1)
+            )
         ax.set_title(name)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.grid(alpha=0.3)
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
 
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     if args.grammar is not None:
@@ -126,10 +132,10 @@ def run(args: argparse.Namespace) -> int:
     table.add_row("leaves", f"{s.leaves}")
     table.add_row("branches", f"{s.branches}")
     table.add_row("clusters", f"{s.clusters}")
-    table.add_row("leaf area [m^2]", f"{s.leaf_area_m2:.2f}")
-    table.add_row("height [m]", f"{s.height_m:.2f}")
+    table.add_row(escape("leaf area [m^2]"), f"{s.leaf_area_m2:.2f}")
+    table.add_row(escape("height [m]"), f"{s.height_m:.2f}")
     box = " .. ".join("(" + ", ".join(f"{v:.2f}" for v in c) + ")" for c in (s.crown_min, s.crown_max))
-    table.add_row("crown bounding box [m]", box)
+    table.add_row(escape("crown bounding box [m]"), box)
     console = Console()
     console.print(table)
     out = plant.save(args.output)
