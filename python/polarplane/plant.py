@@ -35,12 +35,14 @@ from .errors import ParameterError
 
 __all__ = ["Clusters", "Plant", "PlantStats", "preset_text", "presets", "tree"]
 
-_PRESET_PACKAGE = "polarplane.presets"
+def _preset_folder() -> Any:
+    # A data folder, not a subpackage, so that ``pp.presets`` stays the function.
+    return resources.files("polarplane").joinpath("presets")
 
 
 def presets() -> list[str]:
     """The names of the preset plants (``polarplane/presets/<name>.lsys``), sorted."""
-    folder = resources.files(_PRESET_PACKAGE)
+    folder = _preset_folder()
     return sorted(p.name.removesuffix(".lsys") for p in folder.iterdir() if p.name.endswith(".lsys"))
 
 
@@ -49,7 +51,7 @@ def preset_text(name: str) -> str:
     names = presets()
     if name not in names:
         raise ParameterError(f"preset: unknown tree {name!r}; the presets are {', '.join(names)}")
-    return (resources.files(_PRESET_PACKAGE) / f"{name}.lsys").read_text(encoding="utf-8")
+    return _preset_folder().joinpath(f"{name}.lsys").read_text(encoding="utf-8")
 
 
 @dataclasses.dataclass(frozen=True)

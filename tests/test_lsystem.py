@@ -1,0 +1,127 @@
+"""The L-system engine: parsing, derivation, randomness, limits (docs/lsystem.md)."""
+
+import re
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+from polarplane import _core
+
+# Critical values of the chi-square distribution at the 0.1 % significance level
+# (upper tail; standard tables, e.g. NIST/SEMATECH e-Handbook, table 1.3.6.7.4).
+CHI2_999 = {2: 13.816, 9: 27.877}
+
+
+def test_algae_lengths_are_fibonacci_numbers():
+    # ABOP §1.2, Lindenmayer's algae: a -> ab, b -> a.
+    text = "axiom: a\na -> ab\nb -> a\n"
+    assert _core.lsystem_derive(text, 1, depth=5) == "abaababaabaab"
+    lengths = [len(_core.lsystem_derive(text, 1, depth=n)) for n in range(10)]
+    assert lengths == [1, 2, 3, 5, 8, 13, 21, 34, 55, 89]
+
+
+def test_parametric_derivation_matches_abop_figure_1_31():
+    # ABOP §1.10.1, the parametric example and its published derivation.
+    text = """
+axiom: B(2)A(4,4)
+A(x,y) : y <= 3 -> A(x*2, x+y)
+A(x,y) : y > 3 -> B(x)A(x/y, 0)
+B(x) : x < 1 -> C
+B(x) : x >= 1 -> B(x-1)
+"""
+    expected = [
+        "B(2)A(4,4)",
+        "B(1)B(4)A(1,0)",
+        "B(0)B(3)A(2,1)",
+        "CB(2)A(4,3)",
+        "CB(1)A(8,7)",
+    ]
+    for n, s in enumerate(expected):
+        assert _core.lsystem_derive(text, 1, depth=n) == s
+    last = _core.lsystem_derive(text, 1, depth=5)
+    assert last.startswith("CB(0)B(8)A(")
+    assert float(re.findall(r"A\(([^,]+),", last)[0]) == pytest.approx(8 / 7, rel=1e-15)
+
+
+def test_stochastic_alternatives_follow_their_probabilities():
+    # 30000 independent choices in one step, and 2 x 1500 more over 20 steps.
+    # Chi-square goodness of fit, 2 degrees of freedom, 0.1 % significance level.
+    probabilities = np.array([0.2, 0.3, 0.5])
+    text = f"depth: 1\naxiom: {'A' * 30000}\nA -> (0.2) a -> (0.3) b -> (0.5) c\n"
+    counts = _core.lsystem_symbol_counts(text, seed=11)
+    observed = np.array([counts.get(c, 0) for c in "abc"])
+    assert observed.sum() == 30000
+    expected = probabilities * 30000
+    chi2 = float(((observed - expected) ** 2 / expected).sum())
+    assert chi2 < CHI2_999[2], (observed, chi2)
+
+    # A chain: each step one A chooses again; the choices of all steps are pooled.
+    chain = f"depth: 20\naxiom: {'A' * 1500}\nA -> (0.2) aA -> (0.3) bA -> (0.5) cA\n"
+    counts = _core.lsystem_symbol_counts(chain, seed=5)
+    observed = np.array([counts.get(c, 0) for c in "abc"])
+    assert observed.sum() == 20 * 1500
+    expected = probabilities * observed.sum()
+    chi2 = float(((observed - expected) ** 2 / expected).sum())
+    assert chi2 < CHI2_999[2], (observed, chi2)
+
+
+def test_rand_is_uniform():
+    # 20000 draws of rand(2, 5) in 10 equal bins; chi-square, 9 d.o.f., 0.1 % level.
+    text = f"depth: 1\naxiom: {'A' * 20000}\nA -> F(rand(2, 5))\n"
+    s = _core.lsystem_derive(text, seed=3)
+    values = np.array([float(v) for v in re.findall(r"F\(([^)]+)\)", s)])
+    assert len(values) == 20000
+    assert values.min() >= 2.0 and values.max() < 5.0
+    observed, _ = np.histogram(values, bins=10, range=(2.0, 5.0))
+    chi2 = float(((observed - 2000.0) ** 2 / 2000.0).sum())
+    assert chi2 < CHI2_999[9], (observed, chi2)
+
+
+def test_derivation_is_deterministic_per_seed():
+    text = pp.plant.preset_text("paper")
+    a = _core.lsystem_derive(text, 42)
+    assert a == _core.lsystem_derive(text, 42)
+    assert a != _core.lsystem_derive(text, 43)
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "words"),
+    [
+        ("axiom: F\nF -> F(1,\n", 2, 10, "expected a value"),
+        ("axiom: F\n\nA(x) : x > 1 -> F(y)\n", 3, 19, "unknown name 'y'"),
+        ("axiom: F[+F\n", 1, 9, "'[' without a matching ']'"),
+        ("axiom: F]\n", 1, 9, "']' without a matching '['"),
+        ("axiom: F\ndepht: 3\n", 2, 1, "unknown directive 'depht'"),
+        ("axiom: F\nF -> (0.5) FF\n  -> (0.2) F\n", 2, 1, "sum to 0.7"),
+        ("axiom: F\nF -> (0.5) FF\n  -> F\n", 3, 3, "needs a probability"),
+        ("axiom: F\nF -> F % F\n", 2, 8, "'%' cannot name a module"),
+        ("depth: 2\n", 2, 1, "no 'axiom:'"),
+        ("axiom: F\nA < B -> C\n", 2, 3, "context-sensitive"),
+        ("axiom: F(foo(1))\n", 1, 10, "unknown function 'foo'"),
+        ("angle: -3\naxiom: F\n", 1, 1, "angle must be >= 0"),
+    ],
+)
+def test_parse_errors_name_line_and_column(text, line, column, words):
+    with pytest.raises(pp.LSystemSyntaxError) as info:
+        pp.Plant.from_lsystem(text)
+    message = str(info.value)
+    assert message.startswith(f"line {line}, column {column}: "), message
+    assert words in message
+
+
+def test_a_derivation_beyond_the_module_limit_stops():
+    # F -> FF doubles: 2^20 modules after 20 steps, over a limit of 100000.
+    text = "depth: 20\naxiom: F\nF -> FF\n"
+    with pytest.raises(pp.LimitError, match=r"step 17 would exceed max_modules = 100000"):
+        pp.Plant.from_lsystem(text, max_modules=100_000)
+    with pytest.raises(pp.LimitError):
+        pp.Plant.from_lsystem("max_modules: 1000\n" + text)
+    # The default limit (5,000,000) stops an exponential grammar without exhausting memory.
+    with pytest.raises(pp.LimitError, match="5000000"):
+        pp.Plant.from_lsystem("depth: 60\naxiom: F\nF -> FF\n")
+
+
+def test_non_finite_arguments_are_refused():
+    with pytest.raises(pp.ParameterError, match="production at line 3 .* non-finite"):
+        pp.Plant.from_lsystem("depth: 1\naxiom: A(0)\nA(x) -> F(1/x)\n")

@@ -1,0 +1,282 @@
+"""Plants: the turtle's geometry, presets, determinism, clusters, levels of detail, the CLI."""
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+from polarplane.cli import main
+
+S3 = np.sqrt(3.0) / 2.0
+
+
+def tops(plant):
+    return plant.branch_tops()
+
+
+def digest(plant):
+    h = hashlib.sha256()
+    for name in (
+        "leaf_vertices",
+        "leaf_normals",
+        "leaf_centers",
+        "leaf_areas",
+        "leaf_branch",
+        "leaf_cluster",
+        "branch_ids",
+        "branch_parents",
+        "branch_lengths",
+        "branch_base_radii",
+        "branch_top_radii",
+        "branch_transforms",
+        "branch_bears_leaves",
+    ):
+        h.update(np.ascontiguousarray(getattr(plant, name)).tobytes())
+    return h.hexdigest()
+
+
+# --- the turtle, checked against positions computed by hand ---
+
+
+def test_f_plus_f_at_90_degrees():
+    # F: (0,0,0) -> (0,0,1); + turns the heading +z towards L = -x; F: -> (-1,0,1).
+    p = pp.Plant.from_lsystem("angle: 90\naxiom: F + F\n")
+    assert np.allclose(p.branch_transforms[:, :3, 3], [[0, 0, 0], [0, 0, 1]], atol=1e-12)
+    assert np.allclose(tops(p), [[0, 0, 1], [-1, 0, 1]], atol=1e-12)
+    assert list(p.branch_parents) == [-1, 0]
+    assert np.allclose(p.branch_lengths, 1.0)
+
+
+def test_a_branching_string_by_hand():
+    # F(2) [ -(60) F ] &(90) F(0.5): the bracket returns to (0,0,2); - turns towards +x;
+    # & pitches the heading from +z to +y.
+    p = pp.Plant.from_lsystem("axiom: F(2) [ -(60) F ] &(90) F(0.5)\n")
+    expected = [[0, 0, 2], [S3, 0, 2.5], [0, 0.5, 2]]
+    assert np.allclose(tops(p), expected, atol=1e-12)
+    assert list(p.branch_parents) == [-1, 0, 0]
+
+
+def test_leaf_geometry_area_and_normal():
+    # After &(90) the heading is +y and the up vector +z: a rhombus of 0.4 x 0.2 facing the sky.
+    p = pp.Plant.from_lsystem("axiom: F [ &(90) L(0.4, 0.2) ] [ ^(90) L(0.4, 0.2) ]\n")
+    assert p.leaf_vertices.shape == (2, 4, 3)
+    assert np.allclose(p.leaf_vertices[0], [[0, 0, 1], [0.1, 0.2, 1], [0, 0.4, 1], [-0.1, 0.2, 1]])
+    assert np.allclose(p.leaf_areas, 0.04)
+    assert np.allclose(p.leaf_normals, [[0, 0, 1], [0, 0, -1]], atol=1e-12)
+    assert np.allclose(p.leaf_centers, [[0, 0.2, 1], [0, -0.2, 1]], atol=1e-12)
+    assert list(p.leaf_branch) == [0, 0]
+    assert p.branch_bears_leaves.tolist() == [True]
+
+
+def test_leaf_records_agree_with_their_vertices():
+    # Independent check: areas and normals from the vertices with numpy (fan cross products).
+    p = pp.tree("shrub", seed=2)
+    v = p.leaf_vertices
+    vector_area = 0.5 * (np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]))
+    area = np.linalg.norm(vector_area, axis=1)
+    assert np.allclose(p.leaf_areas, area, rtol=1e-12)
+    assert np.allclose(p.leaf_normals, vector_area / area[:, None], atol=1e-12)
+    assert np.allclose(p.leaf_centers, v.mean(axis=1), atol=1e-12)  # rhombi: centroid = mean
+
+
+def test_branch_transforms_are_rigid_and_cones_taper():
+    p = pp.tree("paper", seed=3)
+    r = p.branch_transforms[:, :3, :3]
+    eye = np.broadcast_to(np.eye(3), r.shape)
+    assert np.allclose(np.einsum("bji,bjk->bik", r, r), eye, atol=1e-9)
+    assert np.allclose(np.linalg.det(r), 1.0)
+    assert np.all(p.branch_transforms[:, 3] == [0, 0, 0, 1])
+    assert np.all(p.branch_top_radii <= p.branch_base_radii + 1e-15)
+    assert np.all(p.branch_base_radii > 0) and np.all(p.branch_lengths > 0)
+    # The trunk starts at the origin and grows up.
+    assert np.allclose(p.branch_transforms[0, :3, 3], 0.0)
+    assert np.allclose(p.branch_transforms[0, :3, 2], [0, 0, 1])
+
+
+def test_branch_mesh_lies_on_the_cones():
+    p = pp.Plant.from_lsystem("angle: 30\naxiom: !(0.2) F(2) !(0.1) & F\n")
+    vertices, triangles = p.branch_mesh(segments=12)
+    assert vertices.shape == (2 * 2 * 12, 3) and triangles.shape == (2 * 2 * 12, 3)
+    # Distance of the first cone's base ring from the z axis is its base radius.
+    assert np.allclose(np.hypot(vertices[:12, 0], vertices[:12, 1]), 0.2)
+    assert np.allclose(vertices[:12, 2], 0.0)
+    assert np.allclose(np.hypot(vertices[12:24, 0], vertices[12:24, 1]), 0.1)
+    # Faces point outwards: the normal of each side face points away from the axis.
+    t = vertices[triangles[:24]]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    radial = t.mean(axis=1) * [1, 1, 0]
+    assert np.all(np.einsum("ij,ij->i", n, radial) > 0)
+
+
+# --- presets ---
+
+
+def test_presets_and_unknown_names():
+    assert pp.presets() == ["big", "conifer", "paper", "shrub"]
+    with pytest.raises(pp.ParameterError, match="big, conifer, paper, shrub"):
+        pp.tree("oak")
+
+
+@pytest.mark.parametrize(
+    ("name", "leaves", "height"),
+    [("paper", (2500, 4000), (5.0, 9.0)), ("conifer", (3000, 12000), (7.0, 12.0)),
+     ("shrub", (1500, 6000), (0.8, 2.5))],
+)
+def test_presets_have_their_size(name, leaves, height):
+    s = pp.tree(name, seed=1).stats()
+    assert leaves[0] <= s.leaves <= leaves[1]
+    assert height[0] <= s.height_m <= height[1]
+    assert s.crown_min[2] >= 0.0
+    # Roughly centred on the trunk.
+    centre = 0.5 * (s.crown_min + s.crown_max)
+    assert np.hypot(centre[0], centre[1]) < 0.25 * (s.crown_max[0] - s.crown_min[0])
+
+
+def test_paper_tree_has_a_trunk_and_a_raised_crown():
+    p = pp.tree("paper", seed=1)
+    s = p.stats()
+    assert s.crown_min[2] > 1.5  # no leaves on the lower trunk
+    assert s.crown_max[0] - s.crown_min[0] > 4.0  # a broad crown
+    assert np.allclose(p.center, 0.5 * (s.crown_min + s.crown_max))
+
+
+@pytest.mark.slow
+def test_big_preset_has_about_100000_leaves():
+    s = pp.tree("big", seed=1).stats()
+    assert 80_000 <= s.leaves <= 130_000
+
+
+# --- determinism ---
+
+
+def test_same_seed_gives_the_same_tree_bit_for_bit():
+    a = pp.tree("paper", seed=5)
+    b = pp.tree("paper", seed=5)
+    assert digest(a) == digest(b)
+    assert digest(a) != digest(pp.tree("paper", seed=6))
+
+
+def test_trees_do_not_depend_on_the_thread_count():
+    code = (
+        "import sys; sys.path.insert(0, %r); import polarplane as pp;"
+        "from test_plant import digest; print(digest(pp.tree('paper', seed=5)))"
+    ) % os.path.dirname(__file__)
+    here = digest(pp.tree("paper", seed=5))
+    for threads in ("1", "2"):
+        env = dict(os.environ, RAYON_NUM_THREADS=threads)
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == here
+
+
+def test_seed_is_checked():
+    with pytest.raises(pp.ParameterError, match="seed"):
+        pp.tree("paper", seed=-1)
+    with pytest.raises(pp.ParameterError, match="seed"):
+        pp.tree("paper", seed=1.5)
+
+
+# --- clusters and levels of detail ---
+
+
+def test_clusters_group_leaves_by_branch_with_bounding_boxes():
+    p = pp.tree("paper", seed=2)
+    c = p.clusters
+    assert c.sizes.sum() == len(p)
+    assert np.array_equal(np.bincount(p.leaf_cluster, minlength=len(c)), c.sizes)
+    for k in range(len(c)):
+        members = p.leaf_cluster == k
+        assert np.all(p.leaf_branch[members] == c.branch[k])
+        pts = p.leaf_vertices[members].reshape(-1, 3)
+        assert np.allclose(pts.min(axis=0), c.bbox_min[k]) and np.allclose(pts.max(axis=0), c.bbox_max[k])
+    assert set(np.unique(p.leaf_branch)) == set(p.branch_ids[p.branch_bears_leaves])
+
+
+@pytest.mark.parametrize("name", ["paper", "conifer", "shrub"])
+def test_levels_of_detail_conserve_leaf_area(name):
+    p = pp.tree(name, seed=1)
+    area = p.leaf_areas.sum()
+    previous = p
+    for k in range(1, 5):
+        q = p.level(k)
+        # Area from the new vertices (independent of the stored areas).
+        v = q.leaf_vertices
+        direct = 0.5 * np.linalg.norm(
+            np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]),
+            axis=1,
+        ).sum()
+        assert direct == pytest.approx(area, rel=1e-10)
+        assert q.leaf_areas.sum() == pytest.approx(area, rel=1e-10)
+        assert len(q) < len(previous)
+        assert len(q.branch_ids) <= len(previous.branch_ids)
+        assert set(q.branch_ids) <= set(p.branch_ids)
+        # A leaf whose whole axis was dropped has no branch (-1), e.g. on the shrub's stems.
+        assert set(np.unique(q.leaf_branch)) - {-1} <= set(q.branch_ids)
+        previous = q
+    assert len(p.level(1)) <= 0.75 * len(p)
+    assert len(p.level(3).branch_ids) < len(p.branch_ids)
+    # Leaf normals are kept: the kept leaves are original leaves, scaled.
+    q = p.level(2)
+    assert np.all((q.leaf_normals @ p.leaf_normals.T).max(axis=1) > 1.0 - 1e-12)
+    with pytest.raises(pp.ParameterError, match="level"):
+        p.level(-1)
+
+
+def test_from_leaves_and_its_errors():
+    quads = np.array(
+        [[[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], [[0, 0, 2], [0, 1, 2], [1, 1, 2], [1, 0, 2]]], float
+    )
+    p = pp.Plant.from_leaves(quads, clusters=[5, 9])
+    assert np.allclose(p.leaf_normals, [[0, 0, 1], [0, 0, -1]])
+    assert np.allclose(p.leaf_areas, 1.0)
+    assert list(p.leaf_cluster) == [0, 1] and list(p.leaf_branch) == [-1, -1]
+    assert len(p.branch_ids) == 0
+    assert p.level(1).leaf_areas.sum() == pytest.approx(2.0)
+    bad = quads.copy()
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(pp.GeometryError, match="leaf 1: vertex 2 is not finite"):
+        pp.Plant.from_leaves(bad)
+    flat = quads.copy()
+    flat[0] = [0, 0, 0]
+    with pytest.raises(pp.GeometryError, match="leaf 0: has zero area"):
+        pp.Plant.from_leaves(flat)
+    with pytest.raises(pp.ParameterError, match="shape"):
+        pp.Plant.from_leaves(quads[:, :, :2])
+    with pytest.raises(pp.ParameterError, match="clusters"):
+        pp.Plant.from_leaves(quads, clusters=[1])
+    triangles = pp.Plant.from_leaves(quads[:, :3])
+    assert np.allclose(triangles.leaf_areas, 0.5)
+
+
+def test_arrays_are_read_only():
+    p = pp.tree("shrub")
+    with pytest.raises(ValueError, match="read-only"):
+        p.leaf_vertices[0, 0, 0] = 1.0
+
+
+# --- the command line ---
+
+
+@pytest.mark.slow
+def test_tree_command_prints_statistics_and_writes_mesh_and_preview(tmp_path, capsys):
+    out = tmp_path / "t.obj"
+    assert main(["tree", "--preset", "shrub", "--seed", "2", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "leaves" in text and "leaf area [m^2]" in text and "crown bounding box [m]" in text
+    assert str(len(pp.tree("shrub", seed=2))) in text
+    assert out.is_file() and out.with_suffix(".png").is_file()
+    assert out.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_tree_command_with_a_grammar_and_a_level(tmp_path, capsys):
+    grammar = tmp_path / "g.lsys"
+    grammar.write_text("depth: 4\nangle: 30\naxiom: A\nA -> F [+A L] [-A L]\n")
+    out = tmp_path / "g.ply"
+    assert main(["tree", "--grammar", str(grammar), "--level", "1", "-o", str(out), "--no-preview"]) == 0
+    assert out.is_file() and not out.with_suffix(".png").exists()
+    grammar.write_text("axiom: F(\n")
+    assert main(["tree", "--grammar", str(grammar), "-o", str(out)]) == 2
+    assert "line 1, column 10" in capsys.readouterr().err
