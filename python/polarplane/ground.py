@@ -48,7 +48,8 @@ class Ground:
     Attributes:
         vertices: (V, 3) vertex positions [m].
         quads: (Q, 4) vertex indices per cell, counter-clockwise seen from above.
-        triangles: (2Q, 3) the quads split along their (0, 2) diagonal.
+        triangles: (2Q, 3) each quad split into two counter-clockwise
+            triangles along an inner diagonal, (0, 2) where it is inside.
         normals: (V, 3) unit vertex normals (area-weighted mean of the
             adjacent triangles' normals).
         quad_normals: (Q, 3) unit normals of the quads (Newell's method).
@@ -106,10 +107,19 @@ class Ground:
         self.quads: NDArray[np.int64] = np.stack(
             [v00, v00 + 1, v00 + n + 2, v00 + n + 1], axis=1
         ).astype(np.int64)
+        # Each quad splits along its (0, 2) diagonal unless that diagonal lies
+        # outside it (a non-convex quad): then along (1, 3).
         q = self.quads
-        self.triangles: NDArray[np.int64] = np.concatenate(
-            [q[:, [0, 1, 2]], q[:, [0, 2, 3]]], axis=0
-        ).reshape(2, -1, 3).transpose(1, 0, 2).reshape(-1, 3)
+        p = self.vertices[:, :2]
+
+        def ccw(a: NDArray[np.int64], b: NDArray[np.int64], c: NDArray[np.int64]) -> NDArray[np.bool_]:
+            u, w = p[b] - p[a], p[c] - p[a]
+            return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0] > 0
+
+        first = ccw(q[:, 0], q[:, 1], q[:, 2]) & ccw(q[:, 0], q[:, 2], q[:, 3])
+        t1 = np.where(first[:, None], q[:, [0, 1, 2]], q[:, [0, 1, 3]])
+        t2 = np.where(first[:, None], q[:, [0, 2, 3]], q[:, [1, 2, 3]])
+        self.triangles: NDArray[np.int64] = np.stack([t1, t2], axis=1).reshape(-1, 3)
 
         corners = self.vertices[q]  # (Q, 4, 3)
         newell = 0.5 * np.cross(corners[:, 2] - corners[:, 0], corners[:, 3] - corners[:, 1])

@@ -1,22 +1,29 @@
-"""Plant meshes in and out: .obj, .ply and .glb through trimesh.
+"""Plant meshes in and out: .obj, .ply and .glb.
 
-Writing (:func:`save_plant`): every leaf polygon is written as a triangle fan
-with its own vertices (a quad as triangles (0, 1, 2) and (0, 2, 3)), so the
-file keeps each leaf's vertex order and so its front face. Leaves are grouped
-by cluster: objects ``cluster_<i>`` in .obj, scene nodes ``cluster_<i>`` in
-.glb, a per-face integer property ``cluster`` in .ply. Branches are written as
-truncated-cone meshes in one more object or node named ``branches`` (.obj,
-.glb); .ply holds the leaves only. glTF is Y-up by specification, so .glb files
-are written Y-up; .obj and .ply Z-up unless ``up="y"``.
+Writing (:func:`save_plant`): leaves are grouped by cluster: objects
+``cluster_<i>`` in .obj, scene nodes ``cluster_<i>`` in .glb, a per-face
+integer property ``cluster`` in .ply. Branches are written as truncated-cone
+meshes in one more object or node named ``branches`` (.obj, .glb); .ply holds
+the leaves only. In .obj each leaf is one polygon face (``f`` with K
+vertices) with its own vertices, written with 17 significant digits (exact);
+.ply and .glb, written through trimesh, hold triangles (a quad as (0, 1, 2)
+and (0, 2, 3)) and float32 coordinates (about 1e-7 relative). glTF is Y-up by
+specification, so .glb files are written Y-up; .obj and .ply Z-up unless
+``up="y"``.
 
 Reading (:func:`load_leaves`): every face of every object except ``branches``
-is a leaf; two consecutive coplanar triangles that share an edge in opposite
-directions (as a quad's fan) are joined back into a quad. If the file has
-both quads and lone triangles, triangles are stored as quads whose last
-vertex repeats (area and normal unchanged). Leaves come back grouped by
-cluster, in cluster order. A file with no faces, a non-finite coordinate or a
-zero-area face raises GeometryError naming the file, the object and the face.
-Coordinates round to float32 in .ply and .glb (about 1e-7 relative).
+is a leaf. In .ply and .glb two consecutive coplanar triangles that share an
+edge in opposite directions (a quad's fan) are joined back into a quad. If a
+file mixes polygon sizes, smaller ones are padded by repeating their last
+vertex (area and normal unchanged). Leaves come back grouped by cluster, in
+cluster order. A file with no faces, a non-finite coordinate or a zero-area
+face raises GeometryError naming the file, the object and the face.
+
+.obj is read and written here with numpy (the format is a few line types:
+``v``, ``f`` with ``i``, ``i/j``, ``i//k`` or ``i/j/k`` references, negative
+ones counting back, ``o`` and ``g`` starting objects), because trimesh's
+object-splitting OBJ path takes seconds per thousand clusters; .ply and .glb
+go through trimesh.
 """
 
 from __future__ import annotations
@@ -78,6 +85,9 @@ def save_plant(plant: Plant, path: str | Path, up: str | None = None, branch_seg
     if len(plant.leaf_areas) == 0:
         raise GeometryError(f"{path}: the plant has no leaves to write")
     k = plant.leaf_vertices.shape[1]
+    if ext == ".obj":
+        _write_obj(plant, path, rot, branch_segments)
+        return path
     if ext == ".ply":
         vertices, faces = _fan(np.asarray(plant.leaf_vertices))
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
@@ -102,6 +112,111 @@ def save_plant(plant: Plant, path: str | Path, up: str | None = None, branch_seg
     return path
 
 
+def _vertex_lines(v: NDArray[np.float64], fmt: str = "%r") -> str:
+    """``v x y z`` lines of (N, 3) vertices, formatted in one C-level % operation."""
+    line = f"v {fmt} {fmt} {fmt}\n"
+    return (line * len(v)) % tuple(v.ravel().tolist())
+
+
+def _face_lines(faces: NDArray[np.int64]) -> str:
+    """``f a b ...`` lines of (F, K) 1-based vertex indices."""
+    line = "f" + " %d" * faces.shape[1] + "\n"
+    return (line * len(faces)) % tuple(faces.ravel().tolist())
+
+
+def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segments: int) -> None:
+    """Objects ``cluster_<i>`` of polygon faces (exact coordinates), then ``branches``."""
+    from . import __version__
+
+    parts = [f"# polarplane {__version__}: plant {plant.source!r}, seed {plant.seed}\n"]
+    order = np.argsort(plant.leaf_cluster, kind="stable")
+    clusters = plant.leaf_cluster[order]
+    n, k, _ = plant.leaf_vertices.shape
+    vertices = plant.leaf_vertices[order].reshape(-1, 3) @ rot.T
+    faces = 1 + np.arange(n * k, dtype=np.int64).reshape(n, k)
+    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
+    ends = np.r_[starts[1:], n]
+    for s, e in zip(starts, ends, strict=True):
+        parts.append(f"o cluster_{int(clusters[s])}\n")
+        parts.append(_vertex_lines(vertices[s * k : e * k]))
+        parts.append(_face_lines(faces[s:e]))
+    if len(plant.branch_ids):
+        cone_vertices, cone_faces = plant.branch_mesh(branch_segments)
+        parts.append(f"o {BRANCHES}\n")
+        parts.append(_vertex_lines(cone_vertices @ rot.T, "%.7g"))
+        parts.append(_face_lines(cone_faces + 1 + n * k))
+    path.write_text("".join(parts), encoding="utf-8")
+
+
+_OBJECT = re.compile(r"^[og](?:[ \t]+(.*))?$", re.MULTILINE)
+_VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
+
+
+def _read_obj(
+    path: Path, skip: str = BRANCHES
+) -> tuple[NDArray[np.float64], list[tuple[str, list[NDArray[np.int64]]]]]:
+    """Vertices and, per object but ``skip``, (name, faces as 0-based vertex index arrays)."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as err:
+        raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
+    # Chunks between object (o) and group (g) lines.
+    heads = list(_OBJECT.finditer(text))
+    bounds = [(0, "default")] + [(m.end() + 1, (m.group(1) or "").strip() or "object") for m in heads]
+    ends = [m.start() for m in heads] + [len(text)]
+    blocks: list[NDArray[np.float64]] = []
+    defined = 0
+    objects: list[tuple[str, list[NDArray[np.int64]]]] = []
+    for (begin, name), stop in zip(bounds, ends, strict=True):
+        body = text[begin:stop]
+        if name == skip:
+            # Count its vertices (later objects' indices count them), parse nothing.
+            n = len(_VERTEX.findall(body))
+            blocks.append(np.zeros((n, 3)))
+            defined += n
+            continue
+        lines = body.splitlines()
+        v_rows = [line.split(None, 4)[1:4] for line in lines if line[:2] in ("v ", "v\t")]
+        try:
+            v = np.array(v_rows, dtype=np.float64).reshape(-1, 3)
+        except ValueError:
+            bad = next((r for r in v_rows if len(r) != 3), None)
+            what = f"a vertex needs 3 coordinates, got {bad}" if bad else "a coordinate is not a number"
+            raise GeometryError(f"{path}: object {name!r}: {what}") from None
+        blocks.append(v)
+        f_lines = [(i, line[2:]) for i, line in enumerate(lines) if line[:2] in ("f ", "f\t")]
+        faces: list[NDArray[np.int64]] = []
+        joined = " ".join(f for _, f in f_lines)
+        counts = {len(f.split()) for _, f in f_lines}
+        fast = "/" not in joined and "-" not in joined and len(counts) == 1 and min(counts) >= 3
+        if f_lines and fast:
+            # The common case (and what this module writes): positive plain indices.
+            idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
+            if idx.min() >= 0 and idx.max() < defined + len(v):
+                faces = list(idx)
+            else:
+                fast = False
+        if f_lines and not fast:
+            v_before = np.cumsum([line[:2] in ("v ", "v\t") for line in lines])
+            first_line = text.count("\n", 0, begin) + 1  # only on this slow path
+            for i, f in f_lines:
+                where = f"{path}: line {first_line + i}"
+                try:
+                    face = np.array([int(t.split("/", 1)[0]) for t in f.split()], dtype=np.int64)
+                except ValueError:
+                    raise GeometryError(f"{where}: a face index is not a whole number: 'f {f.strip()}'") from None
+                # Negative indices count back from the last vertex defined so far.
+                face = np.where(face > 0, face - 1, defined + int(v_before[i]) + face)
+                if len(face) < 3 or face.min() < 0 or face.max() >= defined + len(v):
+                    raise GeometryError(f"{where}: a face needs 3 or more defined vertices: 'f {f.strip()}'")
+                faces.append(face)
+        defined += len(v)
+        if faces:
+            objects.append((name, faces))
+    vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
+    return vertices, objects
+
+
 def _natural_key(name: str) -> tuple[Any, ...]:
     return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name))
 
@@ -119,9 +234,7 @@ def _geometries(path: Path, ext: str) -> list[tuple[str, NDArray[np.float64], ND
     for node in scene.graph.nodes_geometry:
         transform, geom_name = scene.graph[node]
         geom = scene.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or geom.name == BRANCHES or node == BRANCHES:
-            continue
-        if geom_name == BRANCHES:
+        if not isinstance(geom, trimesh.Trimesh) or BRANCHES in (node, geom_name):
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
         if not np.allclose(transform, np.eye(4)):
@@ -173,6 +286,29 @@ def _join_quads(tri: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     return polys
 
 
+def _check_faces(path: Path, name: str, polygons: list[NDArray[np.float64]]) -> None:
+    """GeometryError for the first face with a non-finite coordinate or zero area."""
+    if not polygons:
+        return
+    k = max(len(p) for p in polygons)
+    padded = np.empty((len(polygons), k, 3))
+    for i, p in enumerate(polygons):
+        padded[i, : len(p)] = p
+        padded[i, len(p) :] = p[-1]
+    bad = ~np.isfinite(padded).all(axis=(1, 2))
+    if bad.any():
+        f = int(np.flatnonzero(bad)[0])
+        raise GeometryError(f"{path}: face {f} of object {name!r} has a non-finite coordinate")
+    # Vector area (Newell): half the sum of the fan's cross products.
+    d = padded - padded[:, :1]
+    area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
+    scale = float(np.abs(padded).max(initial=1.0))
+    zero = area <= max(1e-12, 1e-14 * scale**2)
+    if zero.any():
+        f = int(np.flatnonzero(zero)[0])
+        raise GeometryError(f"{path}: face {f} of object {name!r} has zero area")
+
+
 def load_leaves(path: str | Path, up: str | None = None) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
     path = Path(path)
@@ -183,32 +319,39 @@ def load_leaves(path: str | Path, up: str | None = None) -> tuple[NDArray[np.flo
     polygons: list[NDArray[np.float64]] = []
     labels: list[int] = []
     any_faces = False
-    for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
-        if len(faces) == 0:
-            continue
-        any_faces = True
-        tri = v[faces] @ rot.T  # (T, 3, 3)
-        bad = ~np.isfinite(tri).all(axis=(1, 2))
-        if bad.any():
-            f = int(np.flatnonzero(bad)[0])
-            raise GeometryError(f"{path}: face {f} of object {name!r} has a non-finite coordinate")
-        area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-        scale = np.abs(tri).max(initial=1.0)
-        zero = area <= max(1e-12, 1e-14 * scale**2)
-        if zero.any():
-            f = int(np.flatnonzero(zero)[0])
-            raise GeometryError(f"{path}: face {f} of object {name!r} has zero area")
-        if face_labels is not None:
-            # One cluster per run of equal labels (PLY: a face property).
-            starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
-            ends = np.r_[starts[1:], len(face_labels)]
-            runs = [(int(face_labels[s]), s, e) for s, e in zip(starts, ends, strict=True)]
-        else:
-            runs = [(index, 0, len(tri))]
-        for label, s, e in runs:
-            joined = _join_quads(tri[s:e])
-            polygons.extend(joined)
-            labels.extend([label] * len(joined))
+    if ext == ".obj":
+        v, objects = _read_obj(path)
+        v = v @ rot.T
+        for index, (name, faces) in enumerate(objects):
+            if name == BRANCHES:
+                continue
+            any_faces = True
+            sizes = {len(f) for f in faces}
+            if len(sizes) == 1:
+                obj_polygons = list(v[np.stack(faces)])
+            else:
+                obj_polygons = [v[f] for f in faces]
+            _check_faces(path, name, obj_polygons)
+            polygons.extend(obj_polygons)
+            labels.extend([index] * len(obj_polygons))
+    else:
+        for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
+            if len(faces) == 0:
+                continue
+            any_faces = True
+            tri = v[faces] @ rot.T  # (T, 3, 3)
+            _check_faces(path, name, list(tri))
+            if face_labels is not None:
+                # One cluster per run of equal labels (PLY: a face property).
+                starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
+                ends = np.r_[starts[1:], len(face_labels)]
+                runs = [(int(face_labels[s]), s, e) for s, e in zip(starts, ends, strict=True)]
+            else:
+                runs = [(index, 0, len(tri))]
+            for label, s, e in runs:
+                joined = _join_quads(tri[s:e])
+                polygons.extend(joined)
+                labels.extend([label] * len(joined))
     if not any_faces:
         raise GeometryError(f"{path}: the file has no faces (leaves)")
     k = max(len(p) for p in polygons)
