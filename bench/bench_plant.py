@@ -11,9 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import best_of, report
-
 import polarplane as pp
+from common import best_of, report
 
 
 def main() -> None:
@@ -34,8 +33,16 @@ def main() -> None:
         rows.append([name, s.leaves, s.branches, grow, lod, save_obj, load_obj])
     report(
         "plant",
-        "Preset trees, seed 1: derivation + turtle (best of 3), level(2), OBJ save and load; times in s",
-        ["preset", "leaves", "branches", "grow (s)", "level(2) (s)", "save .obj (s)", "load .obj (s)"],
+        "Preset trees, seed 1: derivation + turtle (best of 3), level(2), OBJ save, load; in s",
+        [
+            "preset",
+            "leaves",
+            "branches",
+            "grow (s)",
+            "level(2) (s)",
+            "save .obj (s)",
+            "load .obj (s)",
+        ],
         rows,
         requirement="big: grow < 10 s",
     )

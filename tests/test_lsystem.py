@@ -123,5 +123,5 @@ def test_a_derivation_beyond_the_module_limit_stops():
 
 
 def test_non_finite_arguments_are_refused():
-    with pytest.raises(pp.ParameterError, match="production at line 3 .* non-finite"):
+    with pytest.raises(pp.ParameterError, match=r"production at line 3 .* non-finite"):
         pp.Plant.from_lsystem("depth: 1\naxiom: A(0)\nA(x) -> F(1/x)\n")

@@ -30,7 +30,11 @@ def test_round_trip_keeps_leaves_and_clusters(tmp_path, ext):
     # Only the leaves come back (the branch cones are skipped), with their vertex order.
     assert back.leaf_vertices.shape == vertices.shape
     assert np.allclose(back.leaf_vertices, vertices, atol=ATOL)
-    assert np.allclose(back.leaf_normals, plant.leaf_normals[np.argsort(plant.leaf_cluster, kind="stable")], atol=1e-4)
+    assert np.allclose(
+        back.leaf_normals,
+        plant.leaf_normals[np.argsort(plant.leaf_cluster, kind="stable")],
+        atol=1e-4,
+    )
     assert np.allclose(back.leaf_areas.sum(), plant.leaf_areas.sum(), rtol=1e-5)
     assert same_partition(back.leaf_cluster, clusters)
     assert len(back.clusters) == len(plant.clusters)
@@ -96,11 +100,11 @@ def test_files_without_faces_or_with_bad_faces_are_refused(tmp_path):
         pp.Plant.load(empty)
     nan = tmp_path / "nan.obj"
     nan.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 1 2 3\nf 1 2 4\n")
-    with pytest.raises(pp.GeometryError, match="face 1 .* non-finite"):
+    with pytest.raises(pp.GeometryError, match=r"face 1 .* non-finite"):
         pp.Plant.load(nan)
     flat = tmp_path / "flat.obj"
     flat.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\n")
-    with pytest.raises(pp.GeometryError, match="face 1 .* zero area"):
+    with pytest.raises(pp.GeometryError, match=r"face 1 .* zero area"):
         pp.Plant.load(flat)
     with pytest.raises(pp.ParameterError, match="extension"):
         pp.Plant.load(tmp_path / "x.stl")
@@ -134,4 +138,6 @@ def test_other_readers_read_our_obj(tmp_path):
     path = plant.save(tmp_path / "s.obj")
     mesh = trimesh.load(path, force="mesh", process=False)
     assert len(mesh.faces) == 2 * len(plant) + 2 * 8 * len(plant.branch_ids)
-    assert mesh.area == pytest.approx(plant.leaf_areas.sum() + trimesh.Trimesh(*plant.branch_mesh(8)).area, rel=1e-6)
+    assert mesh.area == pytest.approx(
+        plant.leaf_areas.sum() + trimesh.Trimesh(*plant.branch_mesh(8)).area, rel=1e-6
+    )

@@ -76,7 +76,10 @@ def test_leaf_records_agree_with_their_vertices():
     # Independent check: areas and normals from the vertices with numpy (fan cross products).
     p = pp.tree("shrub", seed=2)
     v = p.leaf_vertices
-    vector_area = 0.5 * (np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]))
+    vector_area = 0.5 * (
+        np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+        + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0])
+    )
     area = np.linalg.norm(vector_area, axis=1)
     assert np.allclose(p.leaf_areas, area, rtol=1e-12)
     assert np.allclose(p.leaf_normals, vector_area / area[:, None], atol=1e-12)
@@ -123,8 +126,11 @@ def test_presets_and_unknown_names():
 
 @pytest.mark.parametrize(
     ("name", "leaves", "height"),
-    [("paper", (2500, 4000), (5.0, 9.0)), ("conifer", (3000, 12000), (7.0, 12.0)),
-     ("shrub", (1500, 6000), (0.8, 2.5))],
+    [
+        ("paper", (2500, 4000), (5.0, 9.0)),
+        ("conifer", (3000, 12000), (7.0, 12.0)),
+        ("shrub", (1500, 6000), (0.8, 2.5)),
+    ],
 )
 def test_presets_have_their_size(name, leaves, height):
     s = pp.tree(name, seed=1).stats()
@@ -161,14 +167,17 @@ def test_same_seed_gives_the_same_tree_bit_for_bit():
 
 
 def test_trees_do_not_depend_on_the_thread_count():
+    here_dir = os.path.dirname(__file__)
     code = (
-        "import sys; sys.path.insert(0, %r); import polarplane as pp;"
+        f"import sys; sys.path.insert(0, {here_dir!r}); import polarplane as pp;"
         "from test_plant import digest; print(digest(pp.tree('paper', seed=5)))"
-    ) % os.path.dirname(__file__)
+    )
     here = digest(pp.tree("paper", seed=5))
     for threads in ("1", "2"):
         env = dict(os.environ, RAYON_NUM_THREADS=threads)
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
         assert out.stdout.strip() == here
 
 
@@ -191,7 +200,9 @@ def test_clusters_group_leaves_by_branch_with_bounding_boxes():
         members = p.leaf_cluster == k
         assert np.all(p.leaf_branch[members] == c.branch[k])
         pts = p.leaf_vertices[members].reshape(-1, 3)
-        assert np.allclose(pts.min(axis=0), c.bbox_min[k]) and np.allclose(pts.max(axis=0), c.bbox_max[k])
+        assert np.allclose(pts.min(axis=0), c.bbox_min[k]) and np.allclose(
+            pts.max(axis=0), c.bbox_max[k]
+        )
     assert set(np.unique(p.leaf_branch)) == set(p.branch_ids[p.branch_bears_leaves])
 
 
@@ -204,10 +215,14 @@ def test_levels_of_detail_conserve_leaf_area(name):
         q = p.level(k)
         # Area from the new vertices (independent of the stored areas).
         v = q.leaf_vertices
-        direct = 0.5 * np.linalg.norm(
-            np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]) + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]),
-            axis=1,
-        ).sum()
+        direct = (
+            0.5
+            * np.linalg.norm(
+                np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+                + np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 0]),
+                axis=1,
+            ).sum()
+        )
         assert direct == pytest.approx(area, rel=1e-10)
         assert q.leaf_areas.sum() == pytest.approx(area, rel=1e-10)
         assert len(q) < len(previous)
@@ -227,7 +242,11 @@ def test_levels_of_detail_conserve_leaf_area(name):
 
 def test_from_leaves_and_its_errors():
     quads = np.array(
-        [[[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], [[0, 0, 2], [0, 1, 2], [1, 1, 2], [1, 0, 2]]], float
+        [
+            [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
+            [[0, 0, 2], [0, 1, 2], [1, 1, 2], [1, 0, 2]],
+        ],
+        float,
     )
     p = pp.Plant.from_leaves(quads, clusters=[5, 9])
     assert np.allclose(p.leaf_normals, [[0, 0, 1], [0, 0, -1]])
@@ -275,7 +294,10 @@ def test_tree_command_with_a_grammar_and_a_level(tmp_path, capsys):
     grammar = tmp_path / "g.lsys"
     grammar.write_text("depth: 4\nangle: 30\naxiom: A\nA -> F [+A L] [-A L]\n")
     out = tmp_path / "g.ply"
-    assert main(["tree", "--grammar", str(grammar), "--level", "1", "-o", str(out), "--no-preview"]) == 0
+    assert (
+        main(["tree", "--grammar", str(grammar), "--level", "1", "-o", str(out), "--no-preview"])
+        == 0
+    )
     assert out.is_file() and not out.with_suffix(".png").exists()
     grammar.write_text("axiom: F(\n")
     assert main(["tree", "--grammar", str(grammar), "-o", str(out)]) == 2

@@ -6,11 +6,12 @@ __version__: str
 def _raise_core_error(kind: str) -> None: ...
 
 # --- plant ---
-from typing import Any
+from typing import Any, final  # noqa: E402
 
-import numpy as np
-from numpy.typing import NDArray
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
 
+@final
 class PlantCore:
     @staticmethod
     def from_lsystem(text: str, seed: int, max_modules: int | None = None) -> PlantCore: ...

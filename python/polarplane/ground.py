@@ -76,7 +76,8 @@ class Ground:
         p = float(perturbation)
         if not np.isfinite(p) or not 0.0 <= p < 0.5 * cell:
             raise ParameterError(
-                f"perturbation: must lie in [0, {0.5 * cell:g}) m (half a cell), got {perturbation!r}"
+                f"perturbation: must lie in [0, {0.5 * cell:g}) m (half a cell), "
+                f"got {perturbation!r}"
             )
         h = float(height_jitter)
         if not np.isfinite(h) or h < 0:
@@ -112,7 +113,9 @@ class Ground:
         q = self.quads
         p = self.vertices[:, :2]
 
-        def ccw(a: NDArray[np.int64], b: NDArray[np.int64], c: NDArray[np.int64]) -> NDArray[np.bool_]:
+        def ccw(
+            a: NDArray[np.int64], b: NDArray[np.int64], c: NDArray[np.int64]
+        ) -> NDArray[np.bool_]:
             u, w = p[b] - p[a], p[c] - p[a]
             return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0] > 0
 
@@ -132,7 +135,14 @@ class Ground:
         for c in range(3):
             np.add.at(normals, self.triangles[:, c], area_vectors)
         self.normals: NDArray[np.float64] = normals / np.linalg.norm(normals, axis=1)[:, None]
-        for a in (self.vertices, self.quads, self.triangles, self.normals, self.quad_normals, self.quad_areas):
+        for a in (
+            self.vertices,
+            self.quads,
+            self.triangles,
+            self.normals,
+            self.quad_normals,
+            self.quad_areas,
+        ):
             a.flags.writeable = False
 
     @property

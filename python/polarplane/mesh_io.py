@@ -77,7 +77,9 @@ def _fan(polygons: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np
     return polygons.reshape(-1, 3), faces.astype(np.int64)
 
 
-def save_plant(plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8) -> Path:
+def save_plant(
+    plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8
+) -> Path:
     """Writes ``plant`` to ``path`` (see the module documentation); returns the path."""
     path = Path(path)
     ext = _format(path)
@@ -162,7 +164,9 @@ def _read_obj(
         raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
     # Chunks between object (o) and group (g) lines.
     heads = list(_OBJECT.finditer(text))
-    bounds = [(0, "default")] + [(m.end() + 1, (m.group(1) or "").strip() or "object") for m in heads]
+    bounds = [(0, "default")] + [
+        (m.end() + 1, (m.group(1) or "").strip() or "object") for m in heads
+    ]
     ends = [m.start() for m in heads] + [len(text)]
     blocks: list[NDArray[np.float64]] = []
     defined = 0
@@ -181,7 +185,11 @@ def _read_obj(
             v = np.array(v_rows, dtype=np.float64).reshape(-1, 3)
         except ValueError:
             bad = next((r for r in v_rows if len(r) != 3), None)
-            what = f"a vertex needs 3 coordinates, got {bad}" if bad else "a coordinate is not a number"
+            what = (
+                f"a vertex needs 3 coordinates, got {bad}"
+                if bad
+                else "a coordinate is not a number"
+            )
             raise GeometryError(f"{path}: object {name!r}: {what}") from None
         blocks.append(v)
         f_lines = [(i, line[2:]) for i, line in enumerate(lines) if line[:2] in ("f ", "f\t")]
@@ -204,11 +212,15 @@ def _read_obj(
                 try:
                     face = np.array([int(t.split("/", 1)[0]) for t in f.split()], dtype=np.int64)
                 except ValueError:
-                    raise GeometryError(f"{where}: a face index is not a whole number: 'f {f.strip()}'") from None
+                    raise GeometryError(
+                        f"{where}: a face index is not a whole number: 'f {f.strip()}'"
+                    ) from None
                 # Negative indices count back from the last vertex defined so far.
                 face = np.where(face > 0, face - 1, defined + int(v_before[i]) + face)
                 if len(face) < 3 or face.min() < 0 or face.max() >= defined + len(v):
-                    raise GeometryError(f"{where}: a face needs 3 or more defined vertices: 'f {f.strip()}'")
+                    raise GeometryError(
+                        f"{where}: a face needs 3 or more defined vertices: 'f {f.strip()}'"
+                    )
                 faces.append(face)
         defined += len(v)
         if faces:
@@ -221,12 +233,16 @@ def _natural_key(name: str) -> tuple[Any, ...]:
     return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name))
 
 
-def _geometries(path: Path, ext: str) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
+def _geometries(
+    path: Path, ext: str
+) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
     """(name, world vertices, triangles, cluster labels or None) per object of the file."""
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
-            kwargs.update(split_objects=True, split_groups=True, group_material=False, maintain_order=True)
+            kwargs.update(
+                split_objects=True, split_groups=True, group_material=False, maintain_order=True
+            )
         scene = trimesh.load(path, force="scene", **kwargs)
     except (ValueError, IndexError, KeyError, OSError) as err:
         raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
@@ -309,7 +325,9 @@ def _check_faces(path: Path, name: str, polygons: list[NDArray[np.float64]]) -> 
         raise GeometryError(f"{path}: face {f} of object {name!r} has zero area")
 
 
-def load_leaves(path: str | Path, up: str | None = None) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def load_leaves(
+    path: str | Path, up: str | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
     path = Path(path)
     ext = _format(path)

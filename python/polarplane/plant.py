@@ -35,6 +35,7 @@ from .errors import ParameterError
 
 __all__ = ["Clusters", "Plant", "PlantStats", "preset_text", "presets", "tree"]
 
+
 def _preset_folder() -> Any:
     # A data folder, not a subpackage, so that ``pp.presets`` stays the function.
     return resources.files("polarplane").joinpath("presets")
@@ -43,7 +44,9 @@ def _preset_folder() -> Any:
 def presets() -> list[str]:
     """The names of the preset plants (``polarplane/presets/<name>.lsys``), sorted."""
     folder = _preset_folder()
-    return sorted(p.name.removesuffix(".lsys") for p in folder.iterdir() if p.name.endswith(".lsys"))
+    return sorted(
+        p.name.removesuffix(".lsys") for p in folder.iterdir() if p.name.endswith(".lsys")
+    )
 
 
 def preset_text(name: str) -> str:
@@ -167,9 +170,7 @@ class Plant:
         return cls(core, source="lsystem", seed=seed)
 
     @classmethod
-    def from_leaves(
-        cls, leaves: Any, clusters: Any = None, source: str = "leaves"
-    ) -> Plant:
+    def from_leaves(cls, leaves: Any, clusters: Any = None, source: str = "leaves") -> Plant:
         """A plant of leaves only, from polygons ``leaves`` (L, K, 3) [m], K >= 3.
 
         Each polygon's normal follows its vertex order (counter-clockwise seen
@@ -229,7 +230,9 @@ class Plant:
         2^k times the thinnest dropped (``docs/lsystem.md``, levels of detail)."""
         if isinstance(k, bool) or int(k) != k or not 0 <= k <= 16:
             raise ParameterError(f"level: must be a whole number in [0, 16], got {k!r}")
-        return Plant(self._core.level(int(k)), source=f"{self.source} level {int(k)}", seed=self.seed)
+        return Plant(
+            self._core.level(int(k)), source=f"{self.source} level {int(k)}", seed=self.seed
+        )
 
     def stats(self) -> PlantStats:
         """Counts, leaf area [m^2], height [m] and crown bounding box [m]."""

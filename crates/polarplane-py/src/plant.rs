@@ -90,7 +90,11 @@ impl PlantCore {
         };
         d.set_item(
             "leaf_vertices",
-            reshape(py, flat(&mut p.leaf_vertices.iter().copied()), vec![l, k, 3])?,
+            reshape(
+                py,
+                flat(&mut p.leaf_vertices.iter().copied()),
+                vec![l, k, 3],
+            )?,
         )?;
         d.set_item(
             "leaf_normals",

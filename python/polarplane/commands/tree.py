@@ -68,8 +68,10 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
     base = plant.branch_transforms[:, :3, 3]
     tops = plant.branch_tops()
     dpi = 110
-    views = [("side view (looking north)", (0, 2), "x east [m]", "z up [m]"),
-             ("top view", (0, 1), "x east [m]", "y north [m]")]
+    views = [
+        ("side view (looking north)", (0, 2), "x east [m]", "z up [m]"),
+        ("top view", (0, 1), "x east [m]", "y north [m]"),
+    ]
     for ax, (name, (a, b), xl, yl) in zip(axes, views, strict=True):
         if len(plant.leaf_areas):
             polys = plant.leaf_vertices[:, :, [a, b]]
@@ -134,7 +136,9 @@ def run(args: argparse.Namespace) -> int:
     table.add_row("clusters", f"{s.clusters}")
     table.add_row(escape("leaf area [m^2]"), f"{s.leaf_area_m2:.2f}")
     table.add_row(escape("height [m]"), f"{s.height_m:.2f}")
-    box = " .. ".join("(" + ", ".join(f"{v:.2f}" for v in c) + ")" for c in (s.crown_min, s.crown_max))
+    box = " .. ".join(
+        "(" + ", ".join(f"{v:.2f}" for v in c) + ")" for c in (s.crown_min, s.crown_max)
+    )
     table.add_row(escape("crown bounding box [m]"), box)
     console = Console()
     console.print(table)

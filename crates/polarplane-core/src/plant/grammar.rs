@@ -546,7 +546,7 @@ impl<'a> Parser<'a> {
                     }
                     "depth" => {
                         let v = self.constant_expr()?;
-                        if !(v >= 0.0 && v <= 1000.0 && v.fract() == 0.0) {
+                        if !((0.0..=1000.0).contains(&v) && v.fract() == 0.0) {
                             return Err(self.error_at(
                                 line,
                                 col,
@@ -557,7 +557,7 @@ impl<'a> Parser<'a> {
                     }
                     "max_modules" => {
                         let v = self.constant_expr()?;
-                        if !(v >= 1.0 && v <= 1e9 && v.fract() == 0.0) {
+                        if !((1.0..=1e9).contains(&v) && v.fract() == 0.0) {
                             return Err(self.error_at(
                                 line,
                                 col,
@@ -784,10 +784,8 @@ impl<'a> Parser<'a> {
             }
             match c {
                 '[' => open.push((self.line, self.col)),
-                ']' => {
-                    if open.pop().is_none() {
-                        return self.error("']' without a matching '['");
-                    }
+                ']' if open.pop().is_none() => {
+                    return self.error("']' without a matching '['");
                 }
                 _ => {}
             }
