@@ -125,3 +125,23 @@ def test_a_derivation_beyond_the_module_limit_stops():
 def test_non_finite_arguments_are_refused():
     with pytest.raises(pp.ParameterError, match=r"production at line 3 .* non-finite"):
         pp.Plant.from_lsystem("depth: 1\naxiom: A(0)\nA(x) -> F(1/x)\n")
+
+
+def test_ctrl_c_interrupts_a_long_derivation():
+    import os
+    import signal
+    import threading
+
+    # F -> FF for 26 steps would take seconds and ~1 GB; SIGINT after 0.3 s stops it.
+    text = "depth: 26\nmax_modules: 100000000\naxiom: F\nF -> FF\n"
+    timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    import time
+
+    start = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            _core.lsystem_symbol_counts(text, seed=1)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - start < 2.0

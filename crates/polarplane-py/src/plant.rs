@@ -13,6 +13,11 @@ use pyo3::types::PyDict;
 
 use crate::errors::PyResultExt;
 
+/// Ctrl-C: long derivations ask Python for pending signals now and then.
+fn interrupted() -> bool {
+    Python::attach(|py| py.check_signals().is_err())
+}
+
 /// A plant of the core: branches, leaves and clusters.
 #[pyclass(module = "polarplane._core", frozen)]
 pub struct PlantCore {
@@ -29,7 +34,8 @@ fn reshape<'py>(
 
 #[pymethods]
 impl PlantCore {
-    /// Derives `.lsys` text with `seed` and interprets it with the turtle.
+    /// Derives `.lsys` text with `seed` and interprets it with the turtle;
+    /// Ctrl-C stops a long derivation (KeyboardInterrupt).
     #[staticmethod]
     #[pyo3(signature = (text, seed, max_modules=None))]
     fn from_lsystem(
@@ -39,7 +45,10 @@ impl PlantCore {
         max_modules: Option<usize>,
     ) -> PyResult<Self> {
         let plant = py
-            .detach(|| Plant::from_lsystem(text, seed, max_modules))
+            .detach(|| {
+                let grammar = Grammar::parse(text)?;
+                Plant::from_grammar_interruptible(&grammar, seed, max_modules, &interrupted)
+            })
             .py_err()?;
         Ok(PlantCore { plant })
     }
@@ -186,7 +195,7 @@ fn lsystem_derive(
 ) -> PyResult<String> {
     py.detach(|| {
         let g = Grammar::parse(text)?;
-        Ok(derive::derive(&g, seed, depth, max_modules)?.to_text())
+        Ok(derive::derive_interruptible(&g, seed, depth, max_modules, &interrupted)?.to_text())
     })
     .py_err()
 }
@@ -203,7 +212,7 @@ fn lsystem_symbol_counts(
 ) -> PyResult<HashMap<String, usize>> {
     py.detach(|| {
         let g = Grammar::parse(text)?;
-        let s = derive::derive(&g, seed, depth, max_modules)?;
+        let s = derive::derive_interruptible(&g, seed, depth, max_modules, &interrupted)?;
         let mut counts: HashMap<String, usize> = HashMap::new();
         for &c in &s.symbols {
             *counts.entry((c as char).to_string()).or_default() += 1;

@@ -142,6 +142,21 @@ pub fn derive(
     steps: Option<usize>,
     max_modules: Option<usize>,
 ) -> Result<ModuleString> {
+    derive_interruptible(grammar, seed, steps, max_modules, &|| false)
+}
+
+/// How many modules are rewritten between two calls of `interrupted`.
+const CHECK_EVERY: usize = 1 << 16;
+
+/// [`derive`], asking `interrupted` every 65536 modules whether to stop
+/// (Ctrl-C from Python); stops with [`Error::Interrupted`].
+pub fn derive_interruptible(
+    grammar: &Grammar,
+    seed: u64,
+    steps: Option<usize>,
+    max_modules: Option<usize>,
+    interrupted: &dyn Fn() -> bool,
+) -> Result<ModuleString> {
     let steps = steps.unwrap_or(grammar.depth);
     let max_modules = max_modules.unwrap_or(grammar.max_modules);
     // The axiom's own random numbers use step 0; derivation steps are 1, 2, ...
@@ -161,6 +176,9 @@ pub fn derive(
         let mut next = ModuleString::new();
         next.symbols.reserve(current.len() * 2);
         for i in 0..current.len() {
+            if i % CHECK_EVERY == CHECK_EVERY - 1 && interrupted() {
+                return Err(Error::Interrupted);
+            }
             let symbol = current.symbols[i];
             let params = current.params_of(i);
             let mut rng = ModuleStream {
@@ -267,6 +285,15 @@ mod tests {
             .map(|(&o, e)| (o as f64 - e).powi(2) / e)
             .sum();
         assert!(chi2 < 13.82, "chi2 = {chi2}, counts {counts:?}");
+    }
+
+    #[test]
+    fn an_interrupt_stops_the_derivation() {
+        let g = Grammar::parse("depth: 30\naxiom: F\nF -> FF\n").unwrap();
+        let r = derive_interruptible(&g, 1, None, None, &|| true);
+        assert_eq!(r, Err(Error::Interrupted));
+        // Short strings finish before the first check.
+        assert!(derive_interruptible(&g, 1, Some(10), None, &|| true).is_ok());
     }
 
     #[test]

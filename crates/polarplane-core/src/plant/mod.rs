@@ -192,7 +192,18 @@ impl Plant {
 
     /// Derives `grammar` with `seed` and interprets the string with the turtle.
     pub fn from_grammar(grammar: &Grammar, seed: u64, max_modules: Option<usize>) -> Result<Plant> {
-        let string = derive::derive(grammar, seed, None, max_modules)?;
+        Plant::from_grammar_interruptible(grammar, seed, max_modules, &|| false)
+    }
+
+    /// [`Plant::from_grammar`], stopping with [`Error::Interrupted`] when
+    /// `interrupted` says so (asked every 65536 modules of the derivation).
+    pub fn from_grammar_interruptible(
+        grammar: &Grammar,
+        seed: u64,
+        max_modules: Option<usize>,
+        interrupted: &dyn Fn() -> bool,
+    ) -> Result<Plant> {
+        let string = derive::derive_interruptible(grammar, seed, None, max_modules, interrupted)?;
         turtle::interpret(&string, &grammar.turtle)
     }
 
