@@ -111,12 +111,12 @@ class Ground:
         # Each quad splits along its (0, 2) diagonal unless that diagonal lies
         # outside it (a non-convex quad): then along (1, 3).
         q = self.quads
-        p = self.vertices[:, :2]
+        xy = self.vertices[:, :2]
 
         def ccw(
             a: NDArray[np.int64], b: NDArray[np.int64], c: NDArray[np.int64]
         ) -> NDArray[np.bool_]:
-            u, w = p[b] - p[a], p[c] - p[a]
+            u, w = xy[b] - xy[a], xy[c] - xy[a]
             return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0] > 0
 
         first = ccw(q[:, 0], q[:, 1], q[:, 2]) & ccw(q[:, 0], q[:, 2], q[:, 3])

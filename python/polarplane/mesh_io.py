@@ -243,7 +243,7 @@ def _geometries(
             kwargs.update(
                 split_objects=True, split_groups=True, group_material=False, maintain_order=True
             )
-        scene = trimesh.load(path, force="scene", **kwargs)
+        scene: Any = trimesh.load(path, force="scene", **kwargs)
     except (ValueError, IndexError, KeyError, OSError) as err:
         raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
     out = []
@@ -353,17 +353,19 @@ def load_leaves(
             polygons.extend(obj_polygons)
             labels.extend([index] * len(obj_polygons))
     else:
-        for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
-            if len(faces) == 0:
+        for index, (name, v, triangles, face_labels) in enumerate(_geometries(path, ext)):
+            if len(triangles) == 0:
                 continue
             any_faces = True
-            tri = v[faces] @ rot.T  # (T, 3, 3)
+            tri = v[triangles] @ rot.T  # (T, 3, 3)
             _check_faces(path, name, list(tri))
             if face_labels is not None:
                 # One cluster per run of equal labels (PLY: a face property).
                 starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
                 ends = np.r_[starts[1:], len(face_labels)]
-                runs = [(int(face_labels[s]), s, e) for s, e in zip(starts, ends, strict=True)]
+                runs = [
+                    (int(face_labels[s]), int(s), int(e)) for s, e in zip(starts, ends, strict=True)
+                ]
             else:
                 runs = [(index, 0, len(tri))]
             for label, s, e in runs:

@@ -78,7 +78,9 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
             shade = 0.35 + 0.4 * np.abs(plant.leaf_normals[:, 2 if b == 2 else 1])
             colors = np.stack([0.15 * shade, 0.55 * shade + 0.2, 0.12 * shade], axis=1)
             ax.add_collection(
-                PolyCollection(polys, facecolors=colors, edgecolors="none", alpha=0.85, zorder=2)
+                PolyCollection(
+                    list(polys), facecolors=colors, edgecolors="none", alpha=0.85, zorder=2
+                )
             )
         lo, hi = plant.crown_bounds()
         pts = [lo, hi, np.zeros(3)]
@@ -100,7 +102,9 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
         order = np.argsort(widths)  # thick branches last, on top
         if len(segs):
             ax.add_collection(
-                LineCollection(segs[order], linewidths=widths[order], colors="#6b4423", zorder=1)
+                LineCollection(
+                    list(segs[order]), linewidths=widths[order], colors="#6b4423", zorder=1
+                )
             )
         ax.set_title(name)
         ax.set_xlabel(xl)
