@@ -61,6 +61,9 @@ def test_branches_are_written_as_a_separate_object(tmp_path):
     cones = scene.geometry["branches"]
     assert len(cones.faces) == 2 * 8 * len(plant.branch_ids)
     assert len(scene.geometry) == len(plant.clusters) + 1
+    made = scene.metadata["polarplane"]
+    assert made["source"] == "shrub" and made["seed"] == 1 and made["version"] == pp.__version__
+    assert made["up"] == "y"
 
 
 def test_up_axis(tmp_path):

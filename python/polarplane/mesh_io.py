@@ -96,7 +96,16 @@ def save_plant(
         mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, k - 2).astype(np.int64)
         mesh.export(path)
         return path
+    from . import __version__
+
     scene = trimesh.Scene()
+    # What made the file (glTF "extras").
+    scene.metadata["polarplane"] = {
+        "version": __version__,
+        "source": plant.source,
+        "seed": plant.seed,
+        "up": "y" if rot is _Z_TO_Y else "z",
+    }
     order = np.argsort(plant.leaf_cluster, kind="stable")
     clusters = plant.leaf_cluster[order]
     starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
