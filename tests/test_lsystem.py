@@ -44,6 +44,20 @@ B(x) : x >= 1 -> B(x-1)
     assert float(re.findall(r"A\(([^,]+),", last)[0]) == pytest.approx(8 / 7, rel=1e-15)
 
 
+def test_context_sensitive_signal_propagation():
+    # ABOP §1.8, eq. (1.6): b < a -> b, b -> a propagates the signal b rightwards.
+    text = "axiom: baaaaaaaa\nb < a -> b\nb -> a\n"
+    assert [_core.lsystem_derive(text, 1, depth=n) for n in (0, 1, 2, 8)] == [
+        "baaaaaaaa",
+        "abaaaaaaa",
+        "aabaaaaaa",
+        "aaaaaaaab",
+    ]
+    # In a bracketed string the context skips branches and ignored symbols.
+    text = "depth: 1\nignore: + F\naxiom: A(5) [ + F B ] F C\nA(x) < C -> X(x)\nA(x) < B -> Y(2*x)\n"
+    assert _core.lsystem_derive(text, 1) == "A(5)[+FY(10)]FX(5)"
+
+
 def test_stochastic_alternatives_follow_their_probabilities():
     # 30000 independent choices in one step, and 2 x 1500 more over 20 steps.
     # Chi-square goodness of fit, 2 degrees of freedom, 0.1 % significance level.
@@ -97,7 +111,9 @@ def test_derivation_is_deterministic_per_seed():
         ("axiom: F\nF -> (0.5) FF\n  -> F\n", 3, 3, "needs a probability"),
         ("axiom: F\nF -> F % F\n", 2, 8, "'%' cannot name a module"),
         ("depth: 2\n", 2, 1, "no 'axiom:'"),
-        ("axiom: F\nA < B -> C\n", 2, 3, "context-sensitive"),
+        ("axiom: F\n[ < A -> B\n", 2, 1, "a left context cannot be a bracket"),
+        ("axiom: F\nA > ] -> B\n", 2, 5, "a right context cannot be a bracket"),
+        ("axiom: F\nignore: + (\n", 2, 11, "'(' cannot be ignored"),
         ("axiom: F(foo(1))\n", 1, 10, "unknown function 'foo'"),
         ("angle: -3\naxiom: F\n", 1, 1, "angle must be >= 0"),
     ],

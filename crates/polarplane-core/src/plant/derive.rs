@@ -134,6 +134,62 @@ fn limit_error(step: usize, max_modules: usize, before: usize) -> Error {
     }
 }
 
+/// For each bracket the index of its partner (itself if unmatched); 0 elsewhere.
+fn bracket_partners(symbols: &[u8]) -> Vec<usize> {
+    let mut partner = vec![0; symbols.len()];
+    let mut open = Vec::new();
+    for (i, &s) in symbols.iter().enumerate() {
+        match s {
+            b'[' => {
+                partner[i] = i;
+                open.push(i);
+            }
+            b']' => {
+                partner[i] = i;
+                if let Some(j) = open.pop() {
+                    partner[i] = j;
+                    partner[j] = i;
+                }
+            }
+            _ => {}
+        }
+    }
+    partner
+}
+
+/// The left context of module i in a bracketed string (ABOP §1.8): the
+/// previous module on the path towards the root, skipping whole branches
+/// before it, the `[` that starts its own branch, and ignored symbols.
+fn left_context(symbols: &[u8], partner: &[usize], ignore: &[bool], i: usize) -> Option<usize> {
+    let mut j = i;
+    while j > 0 {
+        j -= 1;
+        match symbols[j] {
+            b']' => j = partner[j],
+            b'[' => {}
+            s if ignore[s as usize] => {}
+            _ => return Some(j),
+        }
+    }
+    None
+}
+
+/// The right context of module i: the next module on the same axis, skipping
+/// branches that start after it and ignored symbols; none at the axis end.
+fn right_context(symbols: &[u8], partner: &[usize], ignore: &[bool], i: usize) -> Option<usize> {
+    let mut j = i + 1;
+    while j < symbols.len() {
+        match symbols[j] {
+            b'[' if partner[j] > j => j = partner[j] + 1,
+            b']' => return None,
+            s if ignore[s as usize] => j += 1,
+            b'[' => j += 1,
+            _ => return Some(j),
+        }
+    }
+    None
+}
+
 /// The axiom rewritten `steps` times (the grammar's depth if `None`), with the
 /// grammar's module limit unless `max_modules` is given.
 pub fn derive(
@@ -171,8 +227,14 @@ pub fn derive_interruptible(
     if current.len() > max_modules {
         return Err(limit_error(0, max_modules, 0));
     }
+    let mut context_params: Vec<f64> = Vec::new();
     for step in 1..=steps {
         let base = step_stream(seed, step as u64);
+        let partner = if grammar.has_context {
+            bracket_partners(&current.symbols)
+        } else {
+            Vec::new()
+        };
         let mut next = ModuleString::new();
         next.symbols.reserve(current.len() * 2);
         for i in 0..current.len() {
@@ -192,8 +254,38 @@ pub fn derive_interruptible(
                 if p.arity != params.len() {
                     continue;
                 }
+                // Contexts (ABOP §1.8): their parameters come before and after the module's own.
+                let bound: &[f64] = if p.left.is_none() && p.right.is_none() {
+                    params
+                } else {
+                    context_params.clear();
+                    if let Some((symbol, arity)) = p.left {
+                        match left_context(&current.symbols, &partner, &grammar.ignore, i) {
+                            Some(j)
+                                if current.symbols[j] == symbol
+                                    && current.params_of(j).len() == arity =>
+                            {
+                                context_params.extend_from_slice(current.params_of(j))
+                            }
+                            _ => continue,
+                        }
+                    }
+                    context_params.extend_from_slice(params);
+                    if let Some((symbol, arity)) = p.right {
+                        match right_context(&current.symbols, &partner, &grammar.ignore, i) {
+                            Some(j)
+                                if current.symbols[j] == symbol
+                                    && current.params_of(j).len() == arity =>
+                            {
+                                context_params.extend_from_slice(current.params_of(j))
+                            }
+                            _ => continue,
+                        }
+                    }
+                    &context_params
+                };
                 if let Some(c) = &p.condition {
-                    if c.eval(params, &mut rng) == 0.0 {
+                    if c.eval(bound, &mut rng) == 0.0 {
                         continue;
                     }
                 }
@@ -210,7 +302,7 @@ pub fn derive_interruptible(
                         }
                     }
                 }
-                emit(&mut next, &alt.successor, params, &mut rng, p.line)?;
+                emit(&mut next, &alt.successor, bound, &mut rng, p.line)?;
                 applied = true;
                 break;
             }
@@ -285,6 +377,34 @@ mod tests {
             .map(|(&o, e)| (o as f64 - e).powi(2) / e)
             .sum();
         assert!(chi2 < 13.82, "chi2 = {chi2}, counts {counts:?}");
+    }
+
+    #[test]
+    fn context_sensitive_signal_propagation() {
+        // ABOP §1.8: b < a -> b, b -> a moves the signal b to the right.
+        let g = "axiom: baaaa\nb < a -> b\nb -> a\n";
+        let steps: Vec<String> = (0..5)
+            .map(|n| {
+                derive(&Grammar::parse(g).unwrap(), 1, Some(n), None)
+                    .unwrap()
+                    .to_text()
+            })
+            .collect();
+        assert_eq!(steps, ["baaaa", "abaaa", "aabaa", "aaaba", "aaaab"]);
+        // And to the left with a right context.
+        let g = "axiom: aaaab\na > b -> b\nb -> a\n";
+        let s = derive(&Grammar::parse(g).unwrap(), 1, Some(2), None).unwrap();
+        assert_eq!(s.to_text(), "aabaa");
+    }
+
+    #[test]
+    fn contexts_in_bracketed_strings_and_ignored_symbols() {
+        // In A[B]C: C's left context is A (the branch [B] is skipped), B's is A
+        // (into its branch), A's right context is C; + is ignored.
+        let g = "depth: 1\nignore: +\naxiom: A(1) [ + B ] + C(2) D\n\
+                 A(x) < C(y) -> X(x + y)\nA(x) < B -> Y(x)\nA(x) > C(y) -> Z(y)\nC(y) > E -> W\n";
+        let s = derive_text(g, 1);
+        assert_eq!(s, "Z(2)[+Y(1)]+X(3)D");
     }
 
     #[test]

@@ -13,6 +13,8 @@
 //! A(l) : l > 0.2                # predecessor(parameters) : condition
 //!     -> (0.6) F(l) [+A(l*R)] [-A(l*R)]    # -> (probability) successor
 //!     -> (0.4) F(l) A(l*R)
+//! ignore: + - F                 # skipped when matching contexts
+//! B(x) < A(l) > C -> A(l + x)   # left and right contexts (ABOP §1.8)
 //! ```
 //!
 //! Module names are single characters: a letter or one of the turtle symbols
@@ -231,16 +233,23 @@ pub struct Alternative {
     pub successor: Vec<ModuleTemplate>,
 }
 
-/// A production `pred(params) : condition -> (p1) succ1 -> (p2) succ2 ...`.
+/// A production `left < pred(params) > right : condition -> (p1) succ1 -> (p2) succ2 ...`.
 ///
 /// It applies to a module with the same symbol and the same number of
-/// parameters whose condition holds (ABOP §1.10); of several such productions
-/// the first written applies. Its alternatives are chosen with their
-/// probabilities (ABOP §1.7), which sum to 1.
+/// parameters whose condition holds (ABOP §1.10), and whose neighbours match
+/// the optional left and right contexts (ABOP §1.8, one module each); of
+/// several such productions the first written applies. Its alternatives are
+/// chosen with their probabilities (ABOP §1.7), which sum to 1. Expressions
+/// see the left context's parameters, then the predecessor's, then the right
+/// context's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Production {
     pub predecessor: u8,
     pub arity: usize,
+    /// Left context: symbol and number of parameters.
+    pub left: Option<(u8, usize)>,
+    /// Right context: symbol and number of parameters.
+    pub right: Option<(u8, usize)>,
     pub condition: Option<Expr>,
     pub alternatives: Vec<Alternative>,
     /// Where the production starts in the text (1-based), for messages.
@@ -295,6 +304,10 @@ pub struct Grammar {
     pub depth: usize,
     pub max_modules: usize,
     pub turtle: TurtleSettings,
+    /// Symbols skipped when looking for contexts (`ignore:`), by ASCII code.
+    pub ignore: Vec<bool>,
+    /// Does any production have a context?
+    pub has_context: bool,
     /// Productions by predecessor symbol (ASCII), in the order written.
     by_symbol: Vec<Vec<usize>>,
 }
@@ -335,6 +348,7 @@ const KEYWORDS: &[&str] = &[
     "leaf",
     "tropism",
     "max_modules",
+    "ignore",
     "define",
 ];
 
@@ -496,6 +510,7 @@ impl<'a> Parser<'a> {
         let mut max_modules = DEFAULT_MAX_MODULES;
         let mut turtle = TurtleSettings::default();
         let mut productions: Vec<Production> = Vec::new();
+        let mut ignore = vec![false; 128];
         loop {
             self.skip_lines();
             if self.peek().is_none() {
@@ -544,6 +559,20 @@ impl<'a> Parser<'a> {
                         }
                         axiom = Some(a);
                     }
+                    "ignore" => loop {
+                        self.skip_blanks();
+                        match self.peek() {
+                            None | Some('\n') => break,
+                            Some(c) if is_module_symbol(c) && c != '[' && c != ']' => {
+                                ignore[c as usize] = true;
+                                self.bump();
+                            }
+                            Some(c) => {
+                                return self
+                                    .error(format!("'{c}' cannot be ignored (not a module)"))
+                            }
+                        }
+                    },
                     "depth" => {
                         let v = self.constant_expr()?;
                         if !((0.0..=1000.0).contains(&v) && v.fract() == 0.0) {
@@ -606,12 +635,17 @@ impl<'a> Parser<'a> {
         for (i, p) in productions.iter().enumerate() {
             by_symbol[p.predecessor as usize].push(i);
         }
+        let has_context = productions
+            .iter()
+            .any(|p| p.left.is_some() || p.right.is_some());
         Ok(Grammar {
             axiom,
             productions,
             depth: depth.unwrap_or(0),
             max_modules,
             turtle,
+            ignore,
+            has_context,
             by_symbol,
         })
     }
@@ -643,17 +677,20 @@ impl<'a> Parser<'a> {
         Ok(v)
     }
 
-    fn production(&mut self) -> PResult<Production> {
-        let (line, col) = (self.line, self.col);
+    /// A module of a predecessor or context with its formal parameters, which
+    /// are appended to `self.params`: (symbol, number of parameters).
+    fn formal_module(&mut self, what: &str) -> PResult<(u8, usize)> {
         let c = self.peek().unwrap_or(' ');
         if !is_module_symbol(c) {
             return self.error(format!(
                 "expected a directive or a production; '{c}' cannot name a module"
             ));
         }
+        if what != "predecessor" && (c == '[' || c == ']') {
+            return self.error(format!("a {what} cannot be a bracket"));
+        }
         self.bump();
-        // The predecessor's formal parameters.
-        self.params.clear();
+        let before = self.params.len();
         if self.peek() == Some('(') {
             self.bump();
             loop {
@@ -673,10 +710,34 @@ impl<'a> Parser<'a> {
                 }
             }
         }
+        Ok((c as u8, self.params.len() - before))
+    }
+
+    fn production(&mut self) -> PResult<Production> {
+        let (line, col) = (self.line, self.col);
+        // [left <] predecessor [> right], with their formal parameters.
+        self.params.clear();
+        let first = self.formal_module("predecessor")?;
         self.skip_blanks();
-        if matches!(self.peek(), Some('<') | Some('>')) {
-            return self.error("context-sensitive productions (< >) are not supported");
+        let (left, (c, arity)) = if self.peek() == Some('<') {
+            self.bump();
+            self.skip_blanks();
+            if first.0 == b'[' || first.0 == b']' {
+                return Err(self.error_at(line, col, "a left context cannot be a bracket"));
+            }
+            (Some(first), self.formal_module("predecessor")?)
+        } else {
+            (None, first)
+        };
+        self.skip_blanks();
+        let mut right = None;
+        if self.peek() == Some('>') {
+            self.bump();
+            self.skip_blanks();
+            right = Some(self.formal_module("right context")?);
+            self.skip_blanks();
         }
+        let c = c as char;
         let mut condition = None;
         if self.peek() == Some(':') {
             self.bump();
@@ -761,7 +822,9 @@ impl<'a> Parser<'a> {
             });
         Ok(Production {
             predecessor: c as u8,
-            arity: self.params.len(),
+            arity,
+            left,
+            right,
             condition,
             alternatives,
             line,
