@@ -55,8 +55,7 @@ def test_context_sensitive_signal_propagation():
     ]
     # In a bracketed string the context skips branches and ignored symbols.
     text = (
-        "depth: 1\nignore: + F\naxiom: A(5) [ + F B ] F C\n"
-        "A(x) < C -> X(x)\nA(x) < B -> Y(2*x)\n"
+        "depth: 1\nignore: + F\naxiom: A(5) [ + F B ] F C\nA(x) < C -> X(x)\nA(x) < B -> Y(2*x)\n"
     )
     assert _core.lsystem_derive(text, 1) == "A(5)[+FY(10)]FX(5)"
 
