@@ -7,8 +7,14 @@ and its measured accuracy.
 
 from __future__ import annotations
 
-from . import errors
+from . import colour, errors, sky
 from ._core import __version__
+from .colour import (
+    daylight_spectrum,
+    illuminance_to_par_umol,
+    illuminance_to_w_m2,
+    xyz_to_srgb,
+)
 from .errors import (
     GeometryError,
     LimitError,
@@ -18,8 +24,18 @@ from .errors import (
 )
 from .ground import Ground
 from .plant import Plant, presets, tree
+from .sky import (
+    CalibratedSky,
+    PreethamSky,
+    SkyModel,
+    calibrate,
+    clearsky_illuminance,
+    diffuse_horizontal_illuminance,
+)
+from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
+    "CalibratedSky",
     "GeometryError",
     "Ground",
     "LSystemSyntaxError",
@@ -27,8 +43,23 @@ __all__ = [
     "ParameterError",
     "Plant",
     "PolarPlaneError",
+    "PreethamSky",
+    "Site",
+    "SkyModel",
+    "Sun",
     "__version__",
+    "calibrate",
+    "clearsky_illuminance",
+    "colour",
+    "daylight_spectrum",
+    "diffuse_horizontal_illuminance",
     "errors",
+    "illuminance_to_par_umol",
+    "illuminance_to_w_m2",
     "presets",
+    "sky",
+    "sun_position",
+    "sun_position_at",
     "tree",
+    "xyz_to_srgb",
 ]
