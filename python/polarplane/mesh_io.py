@@ -165,8 +165,9 @@ _VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
 
 def _read_obj(
     path: Path, skip: str = BRANCHES
-) -> tuple[NDArray[np.float64], list[tuple[str, list[NDArray[np.int64]]]]]:
-    """Vertices and, per object but ``skip``, (name, faces as 0-based vertex index arrays)."""
+) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
+    """Vertices and, per object but ``skip``, (name, faces): faces as an (F, K)
+    array of 0-based vertex indices, or a list of index arrays of any lengths."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
@@ -202,7 +203,7 @@ def _read_obj(
             raise GeometryError(f"{path}: object {name!r}: {what}") from None
         blocks.append(v)
         f_lines = [(i, line[2:]) for i, line in enumerate(lines) if line[:2] in ("f ", "f\t")]
-        faces: list[NDArray[np.int64]] = []
+        faces: Any = []
         joined = " ".join(f for _, f in f_lines)
         counts = {len(f.split()) for _, f in f_lines}
         fast = "/" not in joined and "-" not in joined and len(counts) == 1 and min(counts) >= 3
@@ -210,7 +211,7 @@ def _read_obj(
             # The common case (and what this module writes): positive plain indices.
             idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
             if idx.min() >= 0 and idx.max() < defined + len(v):
-                faces = list(idx)
+                faces = idx
             else:
                 fast = False
         if f_lines and not fast:
@@ -232,7 +233,7 @@ def _read_obj(
                     )
                 faces.append(face)
         defined += len(v)
-        if faces:
+        if len(faces):
             objects.append((name, faces))
     vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
     return vertices, objects
@@ -273,7 +274,7 @@ def _geometries(
     return out
 
 
-def _join_quads(tri: NDArray[np.float64]) -> list[NDArray[np.float64]]:
+def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[np.float64]]:
     """Polygons from triangles (T, 3, 3): consecutive coplanar pairs sharing an
     edge in opposite directions become one quad."""
     if len(tri) % 2 == 0 and len(tri):
@@ -282,7 +283,7 @@ def _join_quads(tri: NDArray[np.float64]) -> list[NDArray[np.float64]]:
         # quads, (0, 1, 2) (2, 3, 0): all pairs at once.
         for first, second, third in ((0, 1, 2), (2, 0, 1)):
             if np.array_equal(b[:, first], a[:, 0]) and np.array_equal(b[:, second], a[:, 2]):
-                return list(np.concatenate([a, b[:, third : third + 1]], axis=1))
+                return np.concatenate([a, b[:, third : third + 1]], axis=1)
     polys: list[NDArray[np.float64]] = []
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     lengths = np.linalg.norm(normals, axis=1)
@@ -311,27 +312,44 @@ def _join_quads(tri: NDArray[np.float64]) -> list[NDArray[np.float64]]:
     return polys
 
 
-def _check_faces(path: Path, name: str, polygons: list[NDArray[np.float64]]) -> None:
-    """GeometryError for the first face with a non-finite coordinate or zero area."""
-    if not polygons:
-        return
-    k = max(len(p) for p in polygons)
-    padded = np.empty((len(polygons), k, 3))
+def _pad(polygons: list[NDArray[np.float64]], k: int | None = None) -> NDArray[np.float64]:
+    """(N, K, 3) from polygons of up to K vertices, repeating each one's last vertex."""
+    k = k or max(len(p) for p in polygons)
+    out = np.empty((len(polygons), k, 3))
     for i, p in enumerate(polygons):
-        padded[i, : len(p)] = p
-        padded[i, len(p) :] = p[-1]
-    bad = ~np.isfinite(padded).all(axis=(1, 2))
+        out[i, : len(p)] = p
+        out[i, len(p) :] = p[-1]
+    return out
+
+
+def _pad_to(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """(N, k, 3) from (N, K <= k, 3), repeating the last vertex."""
+    if a.shape[1] == k:
+        return a
+    return np.concatenate([a, np.repeat(a[:, -1:], k - a.shape[1], axis=1)], axis=1)
+
+
+def _check_faces(path: Path, parts: list[tuple[str, NDArray[np.float64]]]) -> None:
+    """GeometryError for the first face, of (object name, (N, K, 3) faces) parts,
+    with a non-finite coordinate or zero area; the message names object and face."""
+    k = max(a.shape[1] for _, a in parts)
+    faces = np.concatenate([_pad_to(a, k) for _, a in parts])
+    offsets = np.cumsum([0] + [len(a) for _, a in parts])
+
+    def where(g: int) -> str:
+        o = int(np.searchsorted(offsets, g, side="right")) - 1
+        return f"{path}: face {g - int(offsets[o])} of object {parts[o][0]!r}"
+
+    bad = ~np.isfinite(faces).all(axis=(1, 2))
     if bad.any():
-        f = int(np.flatnonzero(bad)[0])
-        raise GeometryError(f"{path}: face {f} of object {name!r} has a non-finite coordinate")
+        raise GeometryError(f"{where(int(np.flatnonzero(bad)[0]))} has a non-finite coordinate")
     # Vector area (Newell): half the sum of the fan's cross products.
-    d = padded - padded[:, :1]
+    d = faces - faces[:, :1]
     area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
-    scale = float(np.abs(padded).max(initial=1.0))
+    scale = float(np.abs(faces).max(initial=1.0))
     zero = area <= max(1e-12, 1e-14 * scale**2)
     if zero.any():
-        f = int(np.flatnonzero(zero)[0])
-        raise GeometryError(f"{path}: face {f} of object {name!r} has zero area")
+        raise GeometryError(f"{where(int(np.flatnonzero(zero)[0]))} has zero area")
 
 
 def load_leaves(
@@ -343,49 +361,41 @@ def load_leaves(
     if not path.is_file():
         raise ParameterError(f"path: no such file {str(path)!r}")
     rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
-    polygons: list[NDArray[np.float64]] = []
-    labels: list[int] = []
-    any_faces = False
+    parts: list[tuple[str, int, NDArray[np.float64]]] = []  # (object, label, polygons)
     if ext == ".obj":
         v, objects = _read_obj(path)
         v = v @ rot.T
         for index, (name, faces) in enumerate(objects):
-            if name == BRANCHES:
-                continue
-            any_faces = True
-            sizes = {len(f) for f in faces}
-            if len(sizes) == 1:
-                obj_polygons = list(v[np.stack(faces)])
+            if isinstance(faces, np.ndarray):
+                parts.append((name, index, v[faces]))
             else:
-                obj_polygons = [v[f] for f in faces]
-            _check_faces(path, name, obj_polygons)
-            polygons.extend(obj_polygons)
-            labels.extend([index] * len(obj_polygons))
+                parts.append((name, index, _pad([v[f] for f in faces])))
+        if parts:
+            _check_faces(path, [(name, a) for name, _, a in parts])
     else:
-        for index, (name, v, triangles, face_labels) in enumerate(_geometries(path, ext)):
-            if len(triangles) == 0:
+        triangles: list[tuple[str, NDArray[np.float64]]] = []
+        runs: list[tuple[str, int, NDArray[np.float64]]] = []
+        for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
+            if len(faces) == 0:
                 continue
-            any_faces = True
-            tri = v[triangles] @ rot.T  # (T, 3, 3)
-            _check_faces(path, name, list(tri))
+            tri = v[faces] @ rot.T  # (T, 3, 3)
+            triangles.append((name, tri))
             if face_labels is not None:
                 # One cluster per run of equal labels (PLY: a face property).
                 starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
                 ends = np.r_[starts[1:], len(face_labels)]
-                runs = [
-                    (int(face_labels[s]), int(s), int(e)) for s, e in zip(starts, ends, strict=True)
-                ]
+                for s, e in zip(starts, ends, strict=True):
+                    runs.append((name, int(face_labels[s]), tri[s:e]))
             else:
-                runs = [(index, 0, len(tri))]
-            for label, s, e in runs:
-                joined = _join_quads(tri[s:e])
-                polygons.extend(joined)
-                labels.extend([label] * len(joined))
-    if not any_faces:
+                runs.append((name, index, tri))
+        if triangles:
+            _check_faces(path, triangles)
+        for name, label, tri in runs:
+            joined = _join_quads(tri)
+            parts.append((name, label, joined if isinstance(joined, np.ndarray) else _pad(joined)))
+    if not parts:
         raise GeometryError(f"{path}: the file has no faces (leaves)")
-    k = max(len(p) for p in polygons)
-    out = np.empty((len(polygons), k, 3))
-    for i, p in enumerate(polygons):
-        out[i, : len(p)] = p
-        out[i, len(p) :] = p[-1]
-    return out, np.asarray(labels, dtype=np.int64)
+    k = max(a.shape[1] for _, _, a in parts)
+    polygons = np.concatenate([_pad_to(a, k) for _, _, a in parts])
+    labels = np.repeat([label for _, label, _ in parts], [len(a) for _, _, a in parts])
+    return polygons, labels.astype(np.int64)
