@@ -25,6 +25,8 @@ from .errors import (
 )
 from .orientation import OrientationTable
 from .polar_plane import PolarPlane, polygon_form_factor
+from .ground import Ground
+from .plant import Plant, presets, tree
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -38,11 +40,13 @@ from .sun import Site, Sun, sun_position, sun_position_at
 __all__ = [
     "CalibratedSky",
     "GeometryError",
+    "Ground",
     "LSystemSyntaxError",
     "LimitError",
     "OrientationTable",
     "ParameterError",
     "PolarPlane",
+    "Plant",
     "PolarPlaneError",
     "PreethamSky",
     "Site",
@@ -59,8 +63,10 @@ __all__ = [
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
     "polygon_form_factor",
+    "presets",
     "sky",
     "sun_position",
     "sun_position_at",
+    "tree",
     "xyz_to_srgb",
 ]

@@ -105,3 +105,26 @@ def orientation_sky_hash(
     ground_illuminance: NDArray[np.float64],
     albedo: float,
 ) -> int: ...
+# --- plant ---
+from typing import Any, final  # noqa: E402
+
+import numpy as np  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+@final
+class PlantCore:
+    @staticmethod
+    def from_lsystem(text: str, seed: int, max_modules: int | None = None) -> PlantCore: ...
+    @staticmethod
+    def from_leaves(
+        vertices: NDArray[np.float64], clusters: NDArray[np.int64] | None = None
+    ) -> PlantCore: ...
+    def level(self, k: int) -> PlantCore: ...
+    def arrays(self) -> dict[str, NDArray[Any]]: ...
+
+def lsystem_derive(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> str: ...
+def lsystem_symbol_counts(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> dict[str, int]: ...

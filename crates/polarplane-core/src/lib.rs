@@ -10,6 +10,7 @@ pub mod error;
 pub mod geometry;
 pub mod orientation;
 pub mod polar_plane;
+pub mod plant;
 
 pub use error::{Error, Result};
 

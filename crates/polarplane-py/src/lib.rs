@@ -9,6 +9,7 @@ mod dome;
 mod errors;
 mod orientation;
 mod polar_plane;
+mod plant;
 
 use errors::PyResultExt;
 
@@ -40,5 +41,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dome::register(m)?;
     polar_plane::register(m)?;
     orientation::register(m)?;
+    plant::register(m)?;
     Ok(())
 }

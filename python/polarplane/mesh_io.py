@@ -1,0 +1,401 @@
+"""Plant meshes in and out: .obj, .ply and .glb.
+
+Writing (:func:`save_plant`): leaves are grouped by cluster: objects
+``cluster_<i>`` in .obj, scene nodes ``cluster_<i>`` in .glb, a per-face
+integer property ``cluster`` in .ply. Branches are written as truncated-cone
+meshes in one more object or node named ``branches`` (.obj, .glb); .ply holds
+the leaves only. In .obj each leaf is one polygon face (``f`` with K
+vertices) with its own vertices, written with 17 significant digits (exact);
+.ply and .glb, written through trimesh, hold triangles (a quad as (0, 1, 2)
+and (0, 2, 3)) and float32 coordinates (about 1e-7 relative). glTF is Y-up by
+specification, so .glb files are written Y-up; .obj and .ply Z-up unless
+``up="y"``.
+
+Reading (:func:`load_leaves`): every face of every object except ``branches``
+is a leaf. In .ply and .glb two consecutive coplanar triangles that share an
+edge in opposite directions (a quad's fan) are joined back into a quad. If a
+file mixes polygon sizes, smaller ones are padded by repeating their last
+vertex (area and normal unchanged). Leaves come back grouped by cluster, in
+cluster order. A file with no faces, a non-finite coordinate or a zero-area
+face raises GeometryError naming the file, the object and the face.
+
+.obj is read and written here with numpy (the format is a few line types:
+``v``, ``f`` with ``i``, ``i/j``, ``i//k`` or ``i/j/k`` references, negative
+ones counting back, ``o`` and ``g`` starting objects), because trimesh's
+object-splitting OBJ path takes seconds per thousand clusters; .ply and .glb
+go through trimesh.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from .errors import GeometryError, ParameterError
+
+if TYPE_CHECKING:
+    from .plant import Plant
+
+__all__ = ["FORMATS", "load_leaves", "save_plant"]
+
+#: The file extensions read and written.
+FORMATS = (".obj", ".ply", ".glb")
+
+#: The object holding branch cones; skipped when reading leaves.
+BRANCHES = "branches"
+
+# Z-up (ours) to Y-up (x, z, -y), and back.
+_Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+_Y_TO_Z = _Z_TO_Y.T
+
+
+def _format(path: Path) -> str:
+    ext = path.suffix.lower()
+    if ext not in FORMATS:
+        raise ParameterError(f"path: extension {ext!r} is not one of {', '.join(FORMATS)}")
+    return ext
+
+
+def _up(up: str | None, ext: str) -> str:
+    if up is None:
+        return "y" if ext == ".glb" else "z"
+    if up not in ("y", "z"):
+        raise ParameterError(f"up: must be 'z' or 'y', got {up!r}")
+    return up
+
+
+def _fan(polygons: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Vertices (L*K, 3) and fan triangles (L*(K-2), 3) of polygons (L, K, 3)."""
+    n, k, _ = polygons.shape
+    fan = np.stack([np.zeros(k - 2, int), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+    faces = (fan[None, :, :] + (k * np.arange(n))[:, None, None]).reshape(-1, 3)
+    return polygons.reshape(-1, 3), faces.astype(np.int64)
+
+
+def save_plant(
+    plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8
+) -> Path:
+    """Writes ``plant`` to ``path`` (see the module documentation); returns the path."""
+    path = Path(path)
+    ext = _format(path)
+    rot = _Z_TO_Y if _up(up, ext) == "y" else np.eye(3)
+    if len(plant.leaf_areas) == 0:
+        raise GeometryError(f"{path}: the plant has no leaves to write")
+    k = plant.leaf_vertices.shape[1]
+    if ext == ".obj":
+        _write_obj(plant, path, rot, branch_segments)
+        return path
+    if ext == ".ply":
+        vertices, faces = _fan(np.asarray(plant.leaf_vertices))
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, k - 2).astype(np.int64)
+        mesh.export(path)
+        return path
+    from . import __version__
+
+    scene = trimesh.Scene()
+    # What made the file (glTF "extras").
+    scene.metadata["polarplane"] = {
+        "version": __version__,
+        "source": plant.source,
+        "seed": plant.seed,
+        "up": "y" if rot is _Z_TO_Y else "z",
+    }
+    order = np.argsort(plant.leaf_cluster, kind="stable")
+    clusters = plant.leaf_cluster[order]
+    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
+    ends = np.r_[starts[1:], len(order)]
+    for s, e in zip(starts, ends, strict=True):
+        vertices, faces = _fan(np.asarray(plant.leaf_vertices[order[s:e]]))
+        name = f"cluster_{int(clusters[s])}"
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        scene.add_geometry(mesh, geom_name=name, node_name=name)
+    if len(plant.branch_ids):
+        vertices, faces = plant.branch_mesh(branch_segments)
+        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        scene.add_geometry(mesh, geom_name=BRANCHES, node_name=BRANCHES)
+    scene.export(path)
+    return path
+
+
+def _vertex_lines(v: NDArray[np.float64], fmt: str = "%r") -> str:
+    """``v x y z`` lines of (N, 3) vertices, formatted in one C-level % operation."""
+    line = f"v {fmt} {fmt} {fmt}\n"
+    return (line * len(v)) % tuple(v.ravel().tolist())
+
+
+def _face_lines(faces: NDArray[np.int64]) -> str:
+    """``f a b ...`` lines of (F, K) 1-based vertex indices."""
+    line = "f" + " %d" * faces.shape[1] + "\n"
+    return (line * len(faces)) % tuple(faces.ravel().tolist())
+
+
+def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segments: int) -> None:
+    """Objects ``cluster_<i>`` of polygon faces (exact coordinates), then ``branches``."""
+    from . import __version__
+
+    parts = [f"# polarplane {__version__}: plant {plant.source!r}, seed {plant.seed}\n"]
+    order = np.argsort(plant.leaf_cluster, kind="stable")
+    clusters = plant.leaf_cluster[order]
+    n, k, _ = plant.leaf_vertices.shape
+    vertices = plant.leaf_vertices[order].reshape(-1, 3) @ rot.T
+    faces = 1 + np.arange(n * k, dtype=np.int64).reshape(n, k)
+    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
+    ends = np.r_[starts[1:], n]
+    for s, e in zip(starts, ends, strict=True):
+        parts.append(f"o cluster_{int(clusters[s])}\n")
+        parts.append(_vertex_lines(vertices[s * k : e * k]))
+        parts.append(_face_lines(faces[s:e]))
+    if len(plant.branch_ids):
+        cone_vertices, cone_faces = plant.branch_mesh(branch_segments)
+        parts.append(f"o {BRANCHES}\n")
+        parts.append(_vertex_lines(cone_vertices @ rot.T, "%.7g"))
+        parts.append(_face_lines(cone_faces + 1 + n * k))
+    path.write_text("".join(parts), encoding="utf-8")
+
+
+_OBJECT = re.compile(r"^[og](?:[ \t]+(.*))?$", re.MULTILINE)
+_VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
+
+
+def _read_obj(
+    path: Path, skip: str = BRANCHES
+) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
+    """Vertices and, per object but ``skip``, (name, faces): faces as an (F, K)
+    array of 0-based vertex indices, or a list of index arrays of any lengths."""
+    try:
+        text = path.read_text(encoding="utf-8", errors="replace")
+    except OSError as err:
+        raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
+    # Chunks between object (o) and group (g) lines.
+    heads = list(_OBJECT.finditer(text))
+    bounds = [(0, "default")] + [
+        (m.end() + 1, (m.group(1) or "").strip() or "object") for m in heads
+    ]
+    ends = [m.start() for m in heads] + [len(text)]
+    blocks: list[NDArray[np.float64]] = []
+    defined = 0
+    objects: list[tuple[str, list[NDArray[np.int64]]]] = []
+    for (begin, name), stop in zip(bounds, ends, strict=True):
+        body = text[begin:stop]
+        if name == skip:
+            # Count its vertices (later objects' indices count them), parse nothing.
+            n = len(_VERTEX.findall(body))
+            blocks.append(np.zeros((n, 3)))
+            defined += n
+            continue
+        lines = body.splitlines()
+        v_rows = [line.split(None, 4)[1:4] for line in lines if line[:2] in ("v ", "v\t")]
+        try:
+            v = np.array(v_rows, dtype=np.float64).reshape(-1, 3)
+        except ValueError:
+            bad = next((r for r in v_rows if len(r) != 3), None)
+            what = (
+                f"a vertex needs 3 coordinates, got {bad}"
+                if bad
+                else "a coordinate is not a number"
+            )
+            raise GeometryError(f"{path}: object {name!r}: {what}") from None
+        blocks.append(v)
+        f_lines = [(i, line[2:]) for i, line in enumerate(lines) if line[:2] in ("f ", "f\t")]
+        faces: Any = []
+        joined = " ".join(f for _, f in f_lines)
+        counts = {len(f.split()) for _, f in f_lines}
+        fast = "/" not in joined and "-" not in joined and len(counts) == 1 and min(counts) >= 3
+        if f_lines and fast:
+            # The common case (and what this module writes): positive plain indices.
+            idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
+            if idx.min() >= 0 and idx.max() < defined + len(v):
+                faces = idx
+            else:
+                fast = False
+        if f_lines and not fast:
+            v_before = np.cumsum([line[:2] in ("v ", "v\t") for line in lines])
+            first_line = text.count("\n", 0, begin) + 1  # only on this slow path
+            for i, f in f_lines:
+                where = f"{path}: line {first_line + i}"
+                try:
+                    face = np.array([int(t.split("/", 1)[0]) for t in f.split()], dtype=np.int64)
+                except ValueError:
+                    raise GeometryError(
+                        f"{where}: a face index is not a whole number: 'f {f.strip()}'"
+                    ) from None
+                # Negative indices count back from the last vertex defined so far.
+                face = np.where(face > 0, face - 1, defined + int(v_before[i]) + face)
+                if len(face) < 3 or face.min() < 0 or face.max() >= defined + len(v):
+                    raise GeometryError(
+                        f"{where}: a face needs 3 or more defined vertices: 'f {f.strip()}'"
+                    )
+                faces.append(face)
+        defined += len(v)
+        if len(faces):
+            objects.append((name, faces))
+    vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
+    return vertices, objects
+
+
+def _natural_key(name: str) -> tuple[Any, ...]:
+    return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name))
+
+
+def _geometries(
+    path: Path, ext: str
+) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
+    """(name, world vertices, triangles, cluster labels or None) per object of the file."""
+    try:
+        kwargs: dict[str, Any] = {"process": False}
+        if ext == ".obj":
+            kwargs.update(
+                split_objects=True, split_groups=True, group_material=False, maintain_order=True
+            )
+        scene: Any = trimesh.load(path, force="scene", **kwargs)
+    except (ValueError, IndexError, KeyError, OSError) as err:
+        raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
+    out = []
+    for node in scene.graph.nodes_geometry:
+        transform, geom_name = scene.graph[node]
+        geom = scene.geometry[geom_name]
+        if not isinstance(geom, trimesh.Trimesh) or BRANCHES in (node, geom_name):
+            continue
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        if not np.allclose(transform, np.eye(4)):
+            v = v @ transform[:3, :3].T + transform[:3, 3]
+        labels = None
+        raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
+        if raw is not None and raw.dtype.names and "cluster" in raw.dtype.names:
+            labels = np.asarray(raw["cluster"], dtype=np.int64)
+        out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), labels))
+    out.sort(key=lambda t: _natural_key(t[0]))
+    return out
+
+
+def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[np.float64]]:
+    """Polygons from triangles (T, 3, 3): consecutive coplanar pairs sharing an
+    edge in opposite directions become one quad."""
+    if len(tri) % 2 == 0 and len(tri):
+        a, b = tri[0::2], tri[1::2]
+        # The fans this module writes, (0, 1, 2) (0, 2, 3), and trimesh's OBJ
+        # quads, (0, 1, 2) (2, 3, 0): all pairs at once.
+        for first, second, third in ((0, 1, 2), (2, 0, 1)):
+            if np.array_equal(b[:, first], a[:, 0]) and np.array_equal(b[:, second], a[:, 2]):
+                return np.concatenate([a, b[:, third : third + 1]], axis=1)
+    polys: list[NDArray[np.float64]] = []
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    lengths = np.linalg.norm(normals, axis=1)
+    unit = normals / np.maximum(lengths, 1e-300)[:, None]
+    i = 0
+    while i < len(tri):
+        if i + 1 < len(tri) and float(unit[i] @ unit[i + 1]) > 1.0 - 1e-9:
+            a, b = tri[i], tri[i + 1]
+            quad = None
+            for r in range(3):
+                # Rotate triangle a so that the candidate shared edge is a[2] -> a[0].
+                p = np.roll(a, -r, axis=0)
+                for s in range(3):
+                    q = np.roll(b, -s, axis=0)
+                    if np.array_equal(q[0], p[0]) and np.array_equal(q[1], p[2]):
+                        quad = np.stack([p[0], p[1], p[2], q[2]])
+                        break
+                if quad is not None:
+                    break
+            if quad is not None:
+                polys.append(quad)
+                i += 2
+                continue
+        polys.append(tri[i])
+        i += 1
+    return polys
+
+
+def _pad(polygons: list[NDArray[np.float64]], k: int | None = None) -> NDArray[np.float64]:
+    """(N, K, 3) from polygons of up to K vertices, repeating each one's last vertex."""
+    k = k or max(len(p) for p in polygons)
+    out = np.empty((len(polygons), k, 3))
+    for i, p in enumerate(polygons):
+        out[i, : len(p)] = p
+        out[i, len(p) :] = p[-1]
+    return out
+
+
+def _pad_to(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+    """(N, k, 3) from (N, K <= k, 3), repeating the last vertex."""
+    if a.shape[1] == k:
+        return a
+    return np.concatenate([a, np.repeat(a[:, -1:], k - a.shape[1], axis=1)], axis=1)
+
+
+def _check_faces(path: Path, parts: list[tuple[str, NDArray[np.float64]]]) -> None:
+    """GeometryError for the first face, of (object name, (N, K, 3) faces) parts,
+    with a non-finite coordinate or zero area; the message names object and face."""
+    k = max(a.shape[1] for _, a in parts)
+    faces = np.concatenate([_pad_to(a, k) for _, a in parts])
+    offsets = np.cumsum([0] + [len(a) for _, a in parts])
+
+    def where(g: int) -> str:
+        o = int(np.searchsorted(offsets, g, side="right")) - 1
+        return f"{path}: face {g - int(offsets[o])} of object {parts[o][0]!r}"
+
+    bad = ~np.isfinite(faces).all(axis=(1, 2))
+    if bad.any():
+        raise GeometryError(f"{where(int(np.flatnonzero(bad)[0]))} has a non-finite coordinate")
+    # Vector area (Newell): half the sum of the fan's cross products.
+    d = faces - faces[:, :1]
+    area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
+    scale = float(np.abs(faces).max(initial=1.0))
+    zero = area <= max(1e-12, 1e-14 * scale**2)
+    if zero.any():
+        raise GeometryError(f"{where(int(np.flatnonzero(zero)[0]))} has zero area")
+
+
+def load_leaves(
+    path: str | Path, up: str | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
+    path = Path(path)
+    ext = _format(path)
+    if not path.is_file():
+        raise ParameterError(f"path: no such file {str(path)!r}")
+    rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
+    parts: list[tuple[str, int, NDArray[np.float64]]] = []  # (object, label, polygons)
+    if ext == ".obj":
+        v, objects = _read_obj(path)
+        v = v @ rot.T
+        for index, (name, faces) in enumerate(objects):
+            if isinstance(faces, np.ndarray):
+                parts.append((name, index, v[faces]))
+            else:
+                parts.append((name, index, _pad([v[f] for f in faces])))
+        if parts:
+            _check_faces(path, [(name, a) for name, _, a in parts])
+    else:
+        triangles: list[tuple[str, NDArray[np.float64]]] = []
+        runs: list[tuple[str, int, NDArray[np.float64]]] = []
+        for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
+            if len(faces) == 0:
+                continue
+            tri = v[faces] @ rot.T  # (T, 3, 3)
+            triangles.append((name, tri))
+            if face_labels is not None:
+                # One cluster per run of equal labels (PLY: a face property).
+                starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
+                ends = np.r_[starts[1:], len(face_labels)]
+                for s, e in zip(starts, ends, strict=True):
+                    runs.append((name, int(face_labels[s]), tri[s:e]))
+            else:
+                runs.append((name, index, tri))
+        if triangles:
+            _check_faces(path, triangles)
+        for name, label, tri in runs:
+            joined = _join_quads(tri)
+            parts.append((name, label, joined if isinstance(joined, np.ndarray) else _pad(joined)))
+    if not parts:
+        raise GeometryError(f"{path}: the file has no faces (leaves)")
+    k = max(a.shape[1] for _, _, a in parts)
+    polygons = np.concatenate([_pad_to(a, k) for _, _, a in parts])
+    labels = np.repeat([label for _, label, _ in parts], [len(a) for _, _, a in parts])
+    return polygons, labels.astype(np.int64)
