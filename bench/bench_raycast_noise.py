@@ -5,8 +5,10 @@ square at unit height, sky view factor 1 - 0.5541264; (b) a horizontal receiver
 beside a long wall (d = 1 m, H = 2 m); (c) 200 leaves inside a 3000-leaf
 crown under the CIE overcast sky L ∝ (1 + 2 cos θ)/3 (Moon and Spencer), where
 the reference is the same integral at 128 x 256 samples. The noise is the
-standard deviation over 64 independent jitter keys, relative to the mean
-value of the integral; the bias is the mean's distance to the analytic value.
+standard deviation over independent jitter keys (64 for (a), (b); 16 per
+leaf for (c)), as a fraction of the receiver's unoccluded value (the sky
+view factor's 1; the overcast sky's 7π/9 on an open horizontal receiver),
+and also relative to the value itself (median over leaves).
 Writes bench/results/raycast_noise.json and docs/figures/raycast_noise.png.
 """
 
@@ -55,65 +57,86 @@ def main() -> int:
         curves[name] = []
         for nt, nphi in STRATA:
             v = scene.sky_view_factor(np.zeros((KEYS, 3)), up, nt, nphi, seed=1)
-            noise = float(v.std(ddof=1) / v.mean())
-            curves[name].append(noise)
+            sigma = float(v.std(ddof=1))
+            curves[name].append(sigma)
             rows.append(
                 [
                     name,
                     nt * nphi,
                     float(v.mean()),
                     exact,
-                    noise,
-                    float(abs(v.mean() - exact) / exact),
+                    sigma,
+                    sigma / float(v.mean()),
+                    float(abs(v.mean() - exact)),
                 ]
             )
-    # A crown under an overcast sky: per-leaf noise over 16 keys, then averaged.
+    # Inside a crown: 200 leaves of a 3000-leaf crown, 16 jitter keys each.
     quads, centres, normals = crown(3000)
     scene = RayScene(polygons=quads)
     leaves = np.arange(0, 3000, 15)
-    ref = scene.sky_illuminance(
-        centres[leaves], normals[leaves], overcast, 128, 256, seed=7, ignore_id=leaves
-    )
-    name = "crown, overcast sky (200 leaves)"
-    curves[name] = []
-    for nt, nphi in STRATA:
-        est = np.stack(
-            [
-                scene.sky_illuminance(
-                    centres[leaves], normals[leaves], overcast, nt, nphi, seed=s, ignore_id=leaves
-                )
-                for s in range(16)
-            ]
-        )
-        rel = est.std(axis=0, ddof=1) / np.maximum(est.mean(axis=0), 1e-12)
-        noise = float(np.sqrt(np.mean(rel**2)))
-        curves[name].append(noise)
-        rows.append(
-            [
-                name,
-                nt * nphi,
-                float(est.mean()),
-                float(ref.mean()),
-                noise,
-                float(abs(est.mean() - ref.mean()) / ref.mean()),
-            ]
-        )
+    p, n = centres[leaves], normals[leaves]
+    ref_svf = scene.sky_view_factor(p, n, 128, 256, seed=7, ignore_id=leaves)
+    ref_e = scene.sky_illuminance(p, n, overcast, 128, 256, seed=7, ignore_id=leaves)
+    # The overcast sky on an open horizontal receiver: π ∫ L cos / π = 7π/9 (zenith units).
+    e_open = 7 * np.pi / 9
+    for label, fn, ref, scale in [
+        (
+            "crown leaves, sky view factor",
+            lambda nt, nphi, s: scene.sky_view_factor(p, n, nt, nphi, seed=s, ignore_id=leaves),
+            ref_svf,
+            1.0,
+        ),
+        (
+            "crown leaves, overcast illuminance / open value",
+            lambda nt, nphi, s: scene.sky_illuminance(
+                p, n, overcast, nt, nphi, seed=s, ignore_id=leaves
+            ),
+            ref_e,
+            e_open,
+        ),
+    ]:
+        curves[label] = []
+        for nt, nphi in STRATA:
+            est = np.stack([fn(nt, nphi, s) for s in range(16)])
+            sd = est.std(axis=0, ddof=1)
+            sigma = float(np.sqrt(np.mean(sd**2)) / scale)
+            rel = float(np.median(sd / np.maximum(est.mean(axis=0), 1e-12)))
+            curves[label].append(sigma)
+            rows.append(
+                [
+                    label,
+                    nt * nphi,
+                    float(est.mean() / scale),
+                    float(ref.mean() / scale),
+                    sigma,
+                    rel,
+                    float(abs(est.mean() - ref.mean()) / scale),
+                ]
+            )
     report(
         "raycast_noise",
-        "Stratified cosine-weighted integrator: relative noise (1σ) vs samples",
-        ["case", "samples", "mean", "reference", "relative noise", "relative bias"],
+        "Stratified cosine-weighted integrator: noise (1σ over jitter keys) vs samples",
+        [
+            "case",
+            "samples",
+            "mean",
+            "reference",
+            "σ (of open value)",
+            "σ / value (median)",
+            "|bias| (of open value)",
+        ],
         rows,
     )
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
     s = [a * b for a, b in STRATA]
     for name, c in curves.items():
         ax.loglog(s, c, "o-", label=name)
-    ax.axhline(0.005, color="k", ls="--", lw=0.8, label="0.5 %")
+    ax.axhline(0.005, color="k", ls="--", lw=0.8, label="0.5 % of the open value")
     ax.set_xlabel("samples per receiver (n_theta x n_phi)")
-    ax.set_ylabel("relative noise (1σ)")
-    ax.set_title("Reference integrator noise")
+    ax.set_ylabel("noise 1σ, fraction of the unoccluded value")
+    ax.set_title("Stratified cosine-weighted reference integrator")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     out = HERE.parent / "docs" / "figures" / "raycast_noise.png"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -6,11 +6,14 @@ __version__: str
 def _raise_core_error(kind: str) -> None: ...
 
 # --- raycast ---
+from typing import final  # noqa: E402
+
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 RAY_RECEIVER_OFFSET: float
 
+@final
 class RayScene:
     def __new__(
         cls,

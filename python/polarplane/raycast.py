@@ -369,8 +369,9 @@ class RayScene:
 
         The cosine-weighted fraction of visible samples: 1 for an open
         horizontal receiver, 1 - F under an occluder of form factor F. Its
-        own noise is below 0.5 % (1σ) of the open-sky value at the default
-        32 × 64 samples (docs/raycast.md).
+        noise (1σ) at the default 32 × 64 samples is about 0.2 % of the
+        open value for one occluder and 0.5 % for a leaf inside a crown;
+        64 × 128 brings the latter to 0.2 % (docs/raycast.md).
         """
         out = np.empty(len(np.asarray(points)), dtype=np.float64)
         for sl, _, vis in self.iter_hemisphere_visibility(

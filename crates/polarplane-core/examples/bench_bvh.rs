@@ -244,29 +244,35 @@ fn main() {
                 })
                 .sum::<usize>()
         });
-        let (wc, cc, hits) = timed(|| {
-            rays.par_iter()
-                .with_min_len(64)
-                .map(|&(o, d, r)| {
-                    let ray = cast(o, d);
-                    bvh.traverse_iterator(&ray, &shapes)
-                        .filter(|s| s.leaf != r)
-                        .filter_map(|s| s.tri.intersect(o, d, 0.0, f64::INFINITY))
-                        .map(|h| h.0)
-                        .fold(f64::INFINITY, f64::min)
-                        .is_finite() as usize
-                })
-                .sum::<usize>()
-        });
-        assert_eq!(occ, hits);
+        // Its iterator yields every box the ray crosses, without pruning by the
+        // nearest hit so far: closest hit is only timed on the small crown.
+        let closest = if leaves <= 3000 {
+            let (wc, cc, hits) = timed(|| {
+                rays.par_iter()
+                    .with_min_len(64)
+                    .map(|&(o, d, r)| {
+                        let ray = cast(o, d);
+                        bvh.traverse_iterator(&ray, &shapes)
+                            .filter(|s| s.leaf != r)
+                            .filter_map(|s| s.tri.intersect(o, d, 0.0, f64::INFINITY))
+                            .map(|h| h.0)
+                            .fold(f64::INFINITY, f64::min)
+                            .is_finite() as usize
+                    })
+                    .sum::<usize>()
+            });
+            assert_eq!(occ, hits);
+            rate(wc, cc)
+        } else {
+            "not run (no pruning)".to_string()
+        };
         println!(
-            "| {leaves} | {} | bvh 0.13 (SAH, iterator) | {:.1} | {} | {} | {:.3} | {} |",
+            "| {leaves} | {} | bvh 0.13 (SAH, iterator) | {:.1} | {} | {} | {:.3} | {closest} |",
             shapes.len(),
             build * 1e3,
             rays.len(),
             rate(wa, ca),
             occ as f64 / nrays,
-            rate(wc, cc)
         );
     }
 }
