@@ -147,6 +147,42 @@ def test_sun_visibility_of_several_points_per_leaf_gives_the_lit_fraction():
     assert vis.all()
 
 
+def test_sunlit_fraction_of_a_half_shaded_leaf():
+    leaf = square(0.5, 1.0)
+    occluder = np.array([[-0.6, -0.6, 2], [0, -0.6, 2], [0, 0.6, 2], [-0.6, 0.6, 2]], float)
+    other = square(0.5, 1.0, cx=3.0)  # an open leaf elsewhere
+    scene = RayScene(polygons=np.stack([leaf, other, occluder]))
+    frac = scene.sunlit_fraction(np.stack([leaf, other]), [0, 0, 1.0], grid=10)
+    np.testing.assert_allclose(frac, [0.5, 1.0])
+    # grid = 5: columns at x = -0.4, -0.2, 0, 0.2, 0.4; the column x = 0 lies on
+    # the occluder's edge, which counts as hit (inclusive edges): 10 of 25 lit.
+    frac = scene.sunlit_fraction(np.stack([leaf, other]), [0, 0, 1.0], grid=5)
+    np.testing.assert_allclose(frac, [10 / 25, 1.0])
+    # Low sun from +x (45°): the occluder's shadow falls beyond the leaf, at x < -1.
+    frac = scene.sunlit_fraction(np.stack([leaf, other]), [1.0, 0, 1.0], grid=4)
+    np.testing.assert_allclose(frac, [1.0, 1.0])
+
+
+def test_chunked_calls_equal_one_call(monkeypatch):
+    rng = np.random.default_rng(3)
+    scene = RayScene(triangles=rng.uniform(-1, 1, (200, 3, 3)))
+    o = rng.uniform(-2, 2, (1000, 3))
+    d = rng.normal(size=(1000, 3))
+    ig = rng.integers(-1, 200, 1000)
+    whole = scene.occluded(o, d, ignore_id=ig, ignore_kind="leaf")
+    hits = scene.closest_hit(o, d, ignore_id=ig)
+    mask = scene.sector_occlusion(o[:50], d[:50], d[:40], ignore_id=ig[:50])
+    monkeypatch.setattr(pp.raycast, "CHUNK_RAYS", 97)
+    np.testing.assert_array_equal(scene.occluded(o, d, ignore_id=ig), whole)
+    chunked = scene.closest_hit(o, d, ignore_id=ig)
+    np.testing.assert_array_equal(chunked.t, hits.t)
+    np.testing.assert_array_equal(chunked.id, hits.id)
+    np.testing.assert_array_equal(
+        scene.sector_occlusion(o[:50], d[:50], d[:40], ignore_id=ig[:50]), mask
+    )
+    assert 0.1 < whole.mean() < 0.9
+
+
 def test_sector_occlusion_equals_casting_the_same_world_rays():
     rng = np.random.default_rng(5)
     centres = rng.uniform(-1, 1, (300, 3)) + np.array([0.0, 0.0, 2.0])
@@ -242,5 +278,11 @@ def test_bad_input_is_refused():
         scene.hemisphere_visibility([[0, 0, 0]], [[0, 0, 1]], n_theta=0)
     with pytest.raises(pp.ParameterError, match="ignore_id"):
         scene.occluded([[0, 0, 0]], [[0, 0, 1]], ignore_id=[1, 2])
+    with pytest.raises(pp.ParameterError, match="directions: must have 1 rows"):
+        scene.occluded([[0, 0, 0]], [[0, 0, 1], [0, 0, 1]])
+    with pytest.raises(pp.ParameterError, match="ignore_kind"):
+        scene.occluded([[0, 0, 0]], [[0, 0, 1]], ignore_id=0, ignore_kind="rock")
+    with pytest.raises(pp.ParameterError, match="leaves"):
+        scene.sunlit_fraction(np.zeros((2, 3, 3)), [0, 0, 1])
     # An empty scene hides nothing.
     assert not RayScene().occluded([[0, 0, 0]], [[0, 0, 1]])[0]

@@ -38,6 +38,7 @@ from . import _core
 from .errors import ParameterError
 
 __all__ = [
+    "CHUNK_RAYS",
     "KINDS",
     "RECEIVER_OFFSET",
     "RayHits",
@@ -46,6 +47,10 @@ __all__ = [
 
 #: Distance [m] a ray leaving a receiver is moved along the receiver's normal.
 RECEIVER_OFFSET: float = _core.RAY_RECEIVER_OFFSET
+
+#: Rays per call into the core: long queries run in chunks of this many rays,
+#: so Ctrl-C (KeyboardInterrupt) is honoured between chunks.
+CHUNK_RAYS: int = 1 << 20
 
 #: Primitive kinds and their codes in :attr:`RayHits.kind`.
 KINDS: dict[str, int] = {"leaf": 0, "branch": 1, "ground": 2}
@@ -76,6 +81,25 @@ def _vec3(name: str, a: ArrayLike) -> NDArray[np.float64]:
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ParameterError(f"{name}: must have shape (N, 3) [m], got {arr.shape}")
     return arr
+
+
+def _rows(name: str, a: ArrayLike, n: int) -> NDArray[np.float64]:
+    arr = _vec3(name, a)
+    if len(arr) != n:
+        raise ParameterError(
+            f"{name}: must have {n} rows (one per ray or receiver), got {len(arr)}"
+        )
+    return arr
+
+
+def _kind_code(kind: str) -> int:
+    if kind not in KINDS:
+        raise ParameterError(f"ignore_kind: must be one of {sorted(KINDS)}, got {kind!r}")
+    return KINDS[kind]
+
+
+def _chunks(n: int, size: int) -> list[slice]:
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
 
 
 def _ignore(ignore_id: ArrayLike | None, n: int) -> NDArray[np.int64] | None:
@@ -218,10 +242,14 @@ class RayScene:
         normalised, so ``t`` is a distance [m]. ``ignore_id`` (an id or (N,)
         ids, -1 for none) names, with ``ignore_kind``, the object each ray skips.
         """
-        o, d = _vec3("origins", origins), _vec3("directions", directions)
-        return self._scene.occluded(
-            o, d, float(t_min), float(t_max), _ignore(ignore_id, len(o)), KINDS[ignore_kind]
-        )
+        o = _vec3("origins", origins)
+        d = _rows("directions", directions, len(o))
+        ig, k = _ignore(ignore_id, len(o)), _kind_code(ignore_kind)
+        out = np.empty(len(o), dtype=bool)
+        for sl in _chunks(len(o), CHUNK_RAYS):
+            igc = None if ig is None else ig[sl]
+            out[sl] = self._scene.occluded(o[sl], d[sl], float(t_min), float(t_max), igc, k)
+        return out
 
     def closest_hit(
         self,
@@ -233,11 +261,16 @@ class RayScene:
         ignore_kind: str = "leaf",
     ) -> RayHits:
         """The nearest hit of each ray with ``t_min < t < t_max`` [m] (see :class:`RayHits`)."""
-        o, d = _vec3("origins", origins), _vec3("directions", directions)
-        out = self._scene.closest_hit(
-            o, d, float(t_min), float(t_max), _ignore(ignore_id, len(o)), KINDS[ignore_kind]
-        )
-        return RayHits(*out)
+        o = _vec3("origins", origins)
+        d = _rows("directions", directions, len(o))
+        ig, k = _ignore(ignore_id, len(o)), _kind_code(ignore_kind)
+        parts = [
+            self._scene.closest_hit(
+                o[sl], d[sl], float(t_min), float(t_max), None if ig is None else ig[sl], k
+            )
+            for sl in _chunks(len(o), CHUNK_RAYS)
+        ] or [self._scene.closest_hit(o, d, float(t_min), float(t_max), None, k)]
+        return RayHits(*(np.concatenate(field) for field in zip(*parts, strict=True)))
 
     def sun_visibility(
         self,
@@ -251,13 +284,51 @@ class RayScene:
 
         With ``normals`` (N, 3) each shadow ray starts :data:`RECEIVER_OFFSET`
         along the normal on the sun's side (a leaf lit from behind too). For
-        several points per leaf, repeat the leaf's id in ``ignore_id``; the
-        mean of their visibility is the leaf's sunlit fraction.
+        several points per leaf, repeat the leaf's id in ``ignore_id`` (or use
+        :meth:`sunlit_fraction`); the mean of their visibility is the leaf's
+        sunlit fraction.
         """
         p = _vec3("points", points)
         s = np.asarray(sun_direction, dtype=np.float64).reshape(-1)
-        n = None if normals is None else _vec3("normals", normals)
-        return self._scene.sun_visibility(p, s, n, _ignore(ignore_id, len(p)), KINDS[ignore_kind])
+        n = None if normals is None else _rows("normals", normals, len(p))
+        ig, k = _ignore(ignore_id, len(p)), _kind_code(ignore_kind)
+        out = np.empty(len(p), dtype=bool)
+        for sl in _chunks(len(p), CHUNK_RAYS):
+            nc = None if n is None else n[sl]
+            out[sl] = self._scene.sun_visibility(p[sl], s, nc, None if ig is None else ig[sl], k)
+        return out
+
+    def sunlit_fraction(
+        self,
+        leaves: ArrayLike,
+        sun_direction: ArrayLike,
+        grid: int = 3,
+        leaf_ids: ArrayLike | None = None,
+    ) -> NDArray[np.float64]:
+        """Sunlit fraction (L,) of each quad leaf, from ``grid × grid`` shadow rays.
+
+        ``leaves`` (L, 4, 3) [m] are quads (counter-clockwise from the front);
+        the points are the centres of the ``grid × grid`` cells of each
+        bilinear patch, and each ray skips its own leaf (``leaf_ids``, default
+        ``0..L-1``: the ids the scene was built with). ``grid = 1`` is the
+        centre alone (0 or 1). Which face the sun lights is the caller's
+        business (the cosine law); this counts unobstructed rays only.
+        """
+        q = np.ascontiguousarray(leaves, dtype=np.float64)
+        if q.ndim != 3 or q.shape[1:] != (4, 3):
+            raise ParameterError(f"leaves: must have shape (L, 4, 3) [m], got {q.shape}")
+        if int(grid) < 1:
+            raise ParameterError(f"grid: must be >= 1, got {grid}")
+        g = (np.arange(int(grid)) + 0.5) / int(grid)
+        u, v = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
+        # Bilinear patch p(u, v) = (1-u)(1-v) p0 + u(1-v) p1 + u v p2 + (1-u) v p3.
+        w = np.stack([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v], axis=1)
+        pts = np.einsum("kc,lcx->lkx", w, q).reshape(-1, 3)
+        nrm = np.repeat(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]), len(u), axis=0)
+        ids = np.arange(len(q)) if leaf_ids is None else _ids("leaf_ids", leaf_ids, len(q))
+        assert ids is not None
+        vis = self.sun_visibility(pts, sun_direction, nrm, np.repeat(ids, len(u)))
+        return vis.reshape(len(q), len(u)).mean(axis=1)
 
     def sector_occlusion(
         self,
@@ -275,15 +346,23 @@ class RayScene:
         frame: z along the normal). ``True`` where something hides the
         direction. ``points`` [m] and ``normals`` are (R, 3).
         """
-        p, n = _vec3("points", points), _vec3("normals", normals)
+        p = _vec3("points", points)
+        n = _rows("normals", normals, len(p))
         d = np.ascontiguousarray(directions, dtype=np.float64)
-        ig = _ignore(ignore_id, len(p))
-        k = KINDS[ignore_kind]
+        ig, k = _ignore(ignore_id, len(p)), _kind_code(ignore_kind)
         if d.ndim == 2:
-            return self._scene.sector_occlusion(p, n, _vec3("directions", d), ig, k)
-        if d.ndim == 3 and d.shape[0] == len(p) and d.shape[2] == 3:
-            return self._scene.sector_occlusion_per_receiver(p, n, d, ig, k)
-        raise ParameterError(f"directions: must be (S, 3) or (R={len(p)}, S, 3), got {d.shape}")
+            d = _vec3("directions", d)
+        elif not (d.ndim == 3 and d.shape[0] == len(p) and d.shape[2] == 3):
+            raise ParameterError(f"directions: must be (S, 3) or (R={len(p)}, S, 3), got {d.shape}")
+        s = d.shape[-2]
+        out = np.empty((len(p), s), dtype=bool)
+        for sl in _chunks(len(p), max(CHUNK_RAYS // max(s, 1), 1)):
+            igc = None if ig is None else ig[sl]
+            if d.ndim == 2:
+                out[sl] = self._scene.sector_occlusion(p[sl], n[sl], d, igc, k)
+            else:
+                out[sl] = self._scene.sector_occlusion_per_receiver(p[sl], n[sl], d[sl], igc, k)
+        return out
 
     def hemisphere_visibility(
         self,
@@ -318,7 +397,7 @@ class RayScene:
             int(seed),
             k,
             _ignore(ignore_id, len(p)),
-            KINDS[ignore_kind],
+            _kind_code(ignore_kind),
         )
 
     def iter_hemisphere_visibility(
