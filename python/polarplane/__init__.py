@@ -7,7 +7,7 @@ and its measured accuracy.
 
 from __future__ import annotations
 
-from . import colour, errors, sky
+from . import colour, errors, raycast, sky
 from ._core import __version__
 from .colour import (
     daylight_spectrum,
@@ -23,10 +23,11 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
-from .orientation import OrientationTable
-from .polar_plane import PolarPlane, polygon_form_factor
 from .ground import Ground
+from .orientation import OrientationTable
 from .plant import Plant, presets, tree
+from .polar_plane import PolarPlane, polygon_form_factor
+from .raycast import RayHits, RayScene
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -45,10 +46,12 @@ __all__ = [
     "LimitError",
     "OrientationTable",
     "ParameterError",
-    "PolarPlane",
     "Plant",
+    "PolarPlane",
     "PolarPlaneError",
     "PreethamSky",
+    "RayHits",
+    "RayScene",
     "Site",
     "SkyDome",
     "SkyModel",
@@ -64,6 +67,7 @@ __all__ = [
     "illuminance_to_w_m2",
     "polygon_form_factor",
     "presets",
+    "raycast",
     "sky",
     "sun_position",
     "sun_position_at",

@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod orientation;
 pub mod polar_plane;
 pub mod plant;
+pub mod raycast;
 
 pub use error::{Error, Result};
 

@@ -10,6 +10,7 @@ mod errors;
 mod orientation;
 mod polar_plane;
 mod plant;
+mod raycast;
 
 use errors::PyResultExt;
 
@@ -42,5 +43,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     polar_plane::register(m)?;
     orientation::register(m)?;
     plant::register(m)?;
+    raycast::register(m)?;
     Ok(())
 }
