@@ -105,13 +105,13 @@ def orientation_sky_hash(
     ground_illuminance: NDArray[np.float64],
     albedo: float,
 ) -> int: ...
-# --- plant ---
-from typing import Any, final  # noqa: E402
-# --- raycast ---
-from typing import final  # noqa: E402
 
-import numpy as np  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+# --- plant ---
+# --- raycast ---
+from typing import (  # noqa: E402
+    Any,
+    final,
+)
 
 @final
 class PlantCore:
@@ -130,6 +130,7 @@ def lsystem_derive(
 def lsystem_symbol_counts(
     text: str, seed: int, depth: int | None = None, max_modules: int | None = None
 ) -> dict[str, int]: ...
+
 RAY_RECEIVER_OFFSET: float
 
 @final

@@ -9,8 +9,8 @@ pub mod dome;
 pub mod error;
 pub mod geometry;
 pub mod orientation;
-pub mod polar_plane;
 pub mod plant;
+pub mod polar_plane;
 pub mod raycast;
 
 pub use error::{Error, Result};

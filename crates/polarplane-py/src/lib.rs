@@ -8,8 +8,8 @@ use pyo3::prelude::*;
 mod dome;
 mod errors;
 mod orientation;
-mod polar_plane;
 mod plant;
+mod polar_plane;
 mod raycast;
 
 use errors::PyResultExt;
