@@ -1,0 +1,1239 @@
+//! Visibility_PolarPlane (paper §3.2): exact occlusion masks on the polar plane.
+//!
+//! For a receiving point `p` with normal `n`, every occluder polygon in front of
+//! the tangent plane is centrally projected onto the receiver's polar plane
+//! (the plane `z = 1` of the local frame `tangent_frame(n)`), and a sector is
+//! occluded when its centre lies inside a projection. This is exactly a ray
+//! cast from `p` through every sector centre, so the mask equals ray casting
+//! through the same directions up to ties on polygon edges.
+//!
+//! Two things make it fast enough to be the everyday method:
+//!
+//! * **Rings as words.** A ring's sectors are the bits of `ceil(m / 64)` words
+//!   (one `u64` at the default m = 64). A projected convex polygon meets the
+//!   circle of a ring's sector centres in a few arcs, found from the circle's
+//!   crossings with the polygon's edges; each arc becomes a run of bits. The
+//!   paper's ring range (only rings between the nearest and farthest projected
+//!   point) and its sector range (only the arcs) follow from this directly.
+//! * **Box-leaf culling.** Occluders sit in a bounding-volume hierarchy of
+//!   boxes (the paper's cluster boxes, and its suggested "box-leaf" approach).
+//!   The hierarchy is walked front to back; a box behind the tangent plane, or
+//!   whose projection covers only sectors already occluded, is skipped whole.
+//!   Inside a dense crown the mask fills quickly and the rest is skipped.
+//!
+//! The mask does not depend on the hour: it is computed once per receiver and
+//! applied to every hour (see [`crate::occlusion::visible_coefficients`]).
+
+use crate::error::{Error, Result};
+use crate::geometry::{tangent_frame, DVec3};
+use rayon::prelude::*;
+use std::f64::consts::{PI, TAU};
+
+/// Points closer than this to the tangent plane [m] are clipped away: they
+/// project beyond any sector centre (the outermost centre is at radius
+/// `sqrt(2n - 1)`, about 8 for n = 32).
+const CLIP_Z: f64 = 1e-9;
+
+/// Occluder polygons per hierarchy leaf.
+const LEAF_SIZE: usize = 4;
+
+/// The ring and sector layout of a polar plane, as the occlusion masks see it.
+///
+/// Ring `k` (0-based) covers `k/n <= r^2/(1+r^2) < (k+1)/n`; its sector centres
+/// lie on the circle `r_c^2/(1+r_c^2) = (k+1/2)/n`, at angles `(j+1/2) 2π/m`
+/// measured in [`tangent_frame`] (angle 0 along `t`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaskLayout {
+    /// Rings `n`.
+    pub rings: usize,
+    /// Sectors per ring `m`.
+    pub sectors: usize,
+    /// `u64` words per ring, `ceil(m / 64)`.
+    pub words: usize,
+    /// Radius of the circle of sector centres of each ring, on the plane at unit height.
+    pub center_radii: Vec<f64>,
+    /// Sector centres on the plane, ring-major: `(x, y)` of sector j of ring k at `k * m + j`.
+    centers: Vec<(f64, f64)>,
+    /// The same as unit directions in the receiver's frame.
+    directions: Vec<DVec3>,
+}
+
+impl MaskLayout {
+    /// The layout for `rings` x `sectors`; both must lie in [1, 4096].
+    pub fn new(rings: usize, sectors: usize) -> Result<Self> {
+        for (name, v) in [("rings", rings), ("sectors", sectors)] {
+            if !(1..=4096).contains(&v) {
+                return Err(Error::parameter(
+                    name,
+                    format!("must lie in [1, 4096], got {v}"),
+                ));
+            }
+        }
+        let n = rings as f64;
+        let center_radii = (0..rings)
+            .map(|k| {
+                let f = (k as f64 + 0.5) / n;
+                (f / (1.0 - f)).sqrt()
+            })
+            .collect::<Vec<f64>>();
+        let step = TAU / sectors as f64;
+        let centers: Vec<(f64, f64)> = center_radii
+            .iter()
+            .flat_map(|&r| {
+                (0..sectors).map(move |j| {
+                    let a = (j as f64 + 0.5) * step;
+                    (r * a.cos(), r * a.sin())
+                })
+            })
+            .collect();
+        let directions = centers
+            .iter()
+            .map(|&(x, y)| DVec3::new(x, y, 1.0).normalize())
+            .collect();
+        Ok(MaskLayout {
+            rings,
+            sectors,
+            words: sectors.div_ceil(64),
+            center_radii,
+            centers,
+            directions,
+        })
+    }
+
+    /// Words of one receiver's mask.
+    pub fn mask_len(&self) -> usize {
+        self.rings * self.words
+    }
+
+    /// Sector centre angle step [rad].
+    fn step(&self) -> f64 {
+        TAU / self.sectors as f64
+    }
+
+    /// The rings whose centre circle lies in `[r_min, r_max]`, given the
+    /// squared radii on the plane.
+    #[inline]
+    fn ring_range(&self, r2_min: f64, r2_max: f64) -> Option<(usize, usize)> {
+        let n = self.rings as f64;
+        let f = |r2: f64| {
+            if r2.is_infinite() {
+                1.0
+            } else {
+                r2 / (1.0 + r2)
+            }
+        };
+        let lo = (n * f(r2_min) - 0.5).ceil().max(0.0);
+        let hi = (n * f(r2_max) - 0.5).floor().min(n - 1.0);
+        (lo <= hi).then_some((lo as usize, hi as usize))
+    }
+
+    /// The local direction (unit, receiver frame) through the centre of sector
+    /// `j` of ring `k`.
+    pub fn center_direction(&self, k: usize, j: usize) -> DVec3 {
+        self.directions[k * self.sectors + j]
+    }
+
+    /// The rings and sector runs whose centre directions may lie within the
+    /// cone of half-angle `asin(sin_a)` around local direction `c / |c|`
+    /// (`c` of length `len`): a conservative window, `None` when it is empty.
+    /// Ring k's centres lie at polar angle θ with sin²θ = (k + 1/2)/n.
+    #[inline]
+    fn cone_window(&self, c: DVec3, len: f64, sin_a: f64) -> Option<Window> {
+        let n = self.rings as f64;
+        let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
+        let cos_c = c.z / len;
+        let rho = (c.x * c.x + c.y * c.y).sqrt();
+        let sin_c = rho / len;
+        // Polar angle range [θc - α, min(θc + α, π/2)], as sin² values.
+        let cos_lo = cos_c * cos_a + sin_c * sin_a; // cos(θc - α)
+        if cos_lo <= 0.0 {
+            return None; // the whole cone lies behind the tangent plane
+        }
+        let around_axis = cos_c >= cos_a; // θc <= α: the cone holds the normal
+        let s2_lo = if around_axis {
+            0.0
+        } else {
+            let s = sin_c * cos_a - cos_c * sin_a;
+            s * s
+        };
+        let s2_hi = if cos_c * cos_a - sin_c * sin_a <= 0.0 {
+            1.0 // reaches the horizon
+        } else {
+            let s = sin_c * cos_a + cos_c * sin_a;
+            s * s
+        };
+        let k0 = ceil_i(n * s2_lo - 0.5).max(0);
+        let k1 = floor_i(n * s2_hi - 0.5).min(self.rings as i64 - 1);
+        if k0 > k1 {
+            return None;
+        }
+        // Azimuth range: half-width asin(sin α / sin θc) <= x / sqrt(1 - x²).
+        let runs = if around_axis || sin_a >= sin_c {
+            [Some((0, self.sectors - 1)), None]
+        } else {
+            let x = sin_a / sin_c;
+            let half = x / (1.0 - x * x).sqrt() + ANGLE_TOL;
+            if half >= PI {
+                [Some((0, self.sectors - 1)), None]
+            } else {
+                let phi = fast_atan2(c.y, c.x);
+                let runs = self.sector_runs(phi - half, phi + half);
+                if runs[0].is_none() {
+                    return None;
+                }
+                runs
+            }
+        };
+        Some(Window {
+            k0: k0 as usize,
+            k1: k1 as usize,
+            runs,
+        })
+    }
+
+    /// The sector index ranges whose centres lie in the angle interval
+    /// `[a0, a1]` [rad], `a1 - a0 < 2π`, as one or two non-wrapping runs.
+    #[inline]
+    fn sector_runs(&self, a0: f64, a1: f64) -> [Option<(usize, usize)>; 2] {
+        let m = self.sectors as i64;
+        let inv = 1.0 / self.step();
+        let j0 = ceil_i(a0 * inv - 0.5);
+        let j1 = floor_i(a1 * inv - 0.5);
+        if j1 < j0 {
+            return [None, None];
+        }
+        if j1 - j0 + 1 >= m {
+            return [Some((0, m as usize - 1)), None];
+        }
+        let s0 = j0.rem_euclid(m);
+        let s1 = j1.rem_euclid(m);
+        if s0 <= s1 {
+            [Some((s0 as usize, s1 as usize)), None]
+        } else {
+            [Some((s0 as usize, m as usize - 1)), Some((0, s1 as usize))]
+        }
+    }
+}
+
+/// A conservative set of sectors: rings `k0..=k1`, and in each the sector runs.
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    k0: usize,
+    k1: usize,
+    runs: [Option<(usize, usize)>; 2],
+}
+
+impl Window {
+    /// Number of sectors in the window.
+    fn count(&self) -> usize {
+        let per_ring: usize = self.runs.iter().flatten().map(|&(a, b)| b - a + 1).sum();
+        per_ring * (self.k1 - self.k0 + 1)
+    }
+}
+
+/// `floor(x)` as an integer, without a libm call.
+#[inline]
+fn floor_i(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) > x {
+        i - 1
+    } else {
+        i
+    }
+}
+
+/// `ceil(x)` as an integer, without a libm call.
+#[inline]
+fn ceil_i(x: f64) -> i64 {
+    let i = x as i64;
+    if (i as f64) < x {
+        i + 1
+    } else {
+        i
+    }
+}
+
+/// Occluders as convex polygons in world coordinates [m], each with an owner
+/// id (the leaf or branch it belongs to) so a receiver can skip its own.
+#[derive(Debug, Clone, Default)]
+pub struct Occluders {
+    verts: Vec<DVec3>,
+    start: Vec<usize>,
+    owner: Vec<u32>,
+}
+
+impl Occluders {
+    /// No occluders.
+    pub fn new() -> Self {
+        Occluders {
+            verts: Vec::new(),
+            start: vec![0],
+            owner: Vec::new(),
+        }
+    }
+
+    /// Number of polygons.
+    pub fn len(&self) -> usize {
+        self.owner.len()
+    }
+
+    /// Whether there are no polygons.
+    pub fn is_empty(&self) -> bool {
+        self.owner.is_empty()
+    }
+
+    /// Vertices of polygon `i`.
+    pub fn polygon(&self, i: usize) -> &[DVec3] {
+        &self.verts[self.start[i]..self.start[i + 1]]
+    }
+
+    /// Owner id of polygon `i`.
+    pub fn owner(&self, i: usize) -> u32 {
+        self.owner[i]
+    }
+
+    /// Adds a planar convex polygon (at least 3 finite vertices) owned by `owner`.
+    pub fn push_polygon(&mut self, vertices: &[DVec3], owner: u32) -> Result<()> {
+        if vertices.len() < 3 {
+            return Err(Error::geometry(
+                "occluder",
+                self.len(),
+                format!("needs at least 3 vertices, got {}", vertices.len()),
+            ));
+        }
+        if vertices.iter().any(|v| !v.is_finite()) {
+            return Err(Error::geometry(
+                "occluder",
+                self.len(),
+                "has a non-finite vertex",
+            ));
+        }
+        self.verts.extend_from_slice(vertices);
+        self.start.push(self.verts.len());
+        self.owner.push(owner);
+        Ok(())
+    }
+
+    /// Adds a truncated cone (a branch) from `base` along `axis` (unit), of
+    /// `length` [m] and radii `base_radius`, `top_radius` [m], as `segments`
+    /// lateral quads and two caps: a convex prism whose projection is the
+    /// cone's up to the polygonisation (relative error of the silhouette
+    /// width about `1 - cos(π/segments)`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_cone(
+        &mut self,
+        base: DVec3,
+        axis: DVec3,
+        length: f64,
+        base_radius: f64,
+        top_radius: f64,
+        segments: usize,
+        owner: u32,
+    ) -> Result<()> {
+        let segments = segments.max(3);
+        let axis = axis.normalize();
+        let (u, v) = tangent_frame(axis);
+        let top = base + axis * length;
+        let ring = |c: DVec3, r: f64| -> Vec<DVec3> {
+            (0..segments)
+                .map(|s| {
+                    let a = TAU * s as f64 / segments as f64;
+                    c + (u * a.cos() + v * a.sin()) * r
+                })
+                .collect()
+        };
+        let lower = ring(base, base_radius);
+        let upper = ring(top, top_radius);
+        for s in 0..segments {
+            let s1 = (s + 1) % segments;
+            self.push_polygon(&[lower[s], lower[s1], upper[s1], upper[s]], owner)?;
+        }
+        if base_radius > 0.0 {
+            self.push_polygon(&lower, owner)?;
+        }
+        if top_radius > 0.0 {
+            self.push_polygon(&upper, owner)?;
+        }
+        Ok(())
+    }
+}
+
+/// An axis-aligned box [m].
+#[derive(Debug, Clone, Copy)]
+struct Aabb {
+    lo: DVec3,
+    hi: DVec3,
+}
+
+impl Aabb {
+    fn empty() -> Self {
+        Aabb {
+            lo: DVec3::splat(f64::INFINITY),
+            hi: DVec3::splat(f64::NEG_INFINITY),
+        }
+    }
+    fn grow(&mut self, p: DVec3) {
+        self.lo = self.lo.min(p);
+        self.hi = self.hi.max(p);
+    }
+    fn merge(&mut self, o: &Aabb) {
+        self.lo = self.lo.min(o.lo);
+        self.hi = self.hi.max(o.hi);
+    }
+    fn center(&self) -> DVec3 {
+        (self.lo + self.hi) * 0.5
+    }
+}
+
+/// A node of the box hierarchy: an inner node has two children, a leaf a run
+/// of `order`.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    bounds: Aabb,
+    /// Inner: index of the first child (the second is `first + 1`). Leaf: first polygon in `order`.
+    first: u32,
+    /// 0 for an inner node, else the number of polygons.
+    count: u32,
+}
+
+/// Occluders with their box hierarchy, ready to compute masks for any receiver.
+#[derive(Debug, Clone)]
+pub struct OcclusionScene {
+    occluders: Occluders,
+    nodes: Vec<Node>,
+    order: Vec<u32>,
+    /// Bounding sphere of each node: centre [m] and radius [m].
+    node_spheres: Vec<(DVec3, f64)>,
+    /// Bounding sphere of each polygon, in `order`'s order.
+    poly_spheres: Vec<(DVec3, f64)>,
+}
+
+impl OcclusionScene {
+    /// Builds the hierarchy over `occluders` by median splits along the
+    /// longest axis of the centroids' box.
+    pub fn new(occluders: Occluders) -> Self {
+        let n = occluders.len();
+        let mut boxes = Vec::with_capacity(n);
+        let mut centers = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut b = Aabb::empty();
+            for &p in occluders.polygon(i) {
+                b.grow(p);
+            }
+            centers.push(b.center());
+            boxes.push(b);
+        }
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut nodes = vec![Node {
+            bounds: Aabb::empty(),
+            first: 0,
+            count: 0,
+        }];
+        if n > 0 {
+            build(&mut nodes, 0, &mut order, 0, &boxes, &centers);
+        }
+        let node_spheres = nodes
+            .iter()
+            .map(|nd| {
+                let c = nd.bounds.center();
+                (c, (nd.bounds.hi - c).length())
+            })
+            .collect();
+        let poly_spheres = order
+            .iter()
+            .map(|&i| {
+                let poly = occluders.polygon(i as usize);
+                let c = poly.iter().copied().sum::<DVec3>() / poly.len() as f64;
+                let r = poly.iter().map(|&v| (v - c).length()).fold(0.0, f64::max);
+                (c, r * (1.0 + 1e-9) + 1e-12)
+            })
+            .collect();
+        OcclusionScene {
+            occluders,
+            nodes,
+            order,
+            node_spheres,
+            poly_spheres,
+        }
+    }
+
+    /// The occluders.
+    pub fn occluders(&self) -> &Occluders {
+        &self.occluders
+    }
+
+    /// The occlusion mask of one receiver at `p` with unit normal `n`, ignoring
+    /// polygons owned by `skip` (its own leaf). Writes `layout.mask_len()` words
+    /// into `mask` (bit j of word `k * words + j / 64` is sector j of ring k;
+    /// set = occluded).
+    pub fn mask_into(
+        &self,
+        layout: &MaskLayout,
+        p: DVec3,
+        n: DVec3,
+        skip: Option<u32>,
+        mask: &mut [u64],
+    ) {
+        mask.fill(0);
+        if self.occluders.is_empty() {
+            return;
+        }
+        let (t, b) = tangent_frame(n);
+        let frame = Frame { p, t, b, n };
+        let mut state = MaskState::new(layout, mask);
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        let mut local: Vec<DVec3> = Vec::with_capacity(16);
+        let mut clipped: Vec<DVec3> = Vec::with_capacity(16);
+        let mut plane: Vec<(f64, f64)> = Vec::with_capacity(16);
+        let mut crossings: Vec<(f64, bool)> = Vec::with_capacity(16);
+        while let Some(ni) = stack.pop() {
+            if state.full() {
+                return;
+            }
+            let node = self.nodes[ni as usize];
+            let (sc, sr) = self.node_spheres[ni as usize];
+            if !state.sphere_may_add(&frame, sc, sr) {
+                continue;
+            }
+            if node.count == 0 {
+                // Front to back: pop the nearer child first.
+                let (c0, c1) = (node.first, node.first + 1);
+                let d0 = (self.node_spheres[c0 as usize].0 - p).length_squared();
+                let d1 = (self.node_spheres[c1 as usize].0 - p).length_squared();
+                if d0 <= d1 {
+                    stack.push(c1);
+                    stack.push(c0);
+                } else {
+                    stack.push(c0);
+                    stack.push(c1);
+                }
+                continue;
+            }
+            let first = node.first as usize;
+            for slot in first..first + node.count as usize {
+                let pi = self.order[slot] as usize;
+                if skip == Some(self.occluders.owner[pi]) {
+                    continue;
+                }
+                // Bounding-sphere window: most occluders end here, unseen or
+                // hidden behind sectors already occluded.
+                let (sc, sr) = self.poly_spheres[slot];
+                let c = frame.local(sc);
+                let len = c.length();
+                let window = if len > sr {
+                    match layout.cone_window(c, len, sr / len) {
+                        Some(w) if !state.window_full(&w) => Some(w),
+                        _ => continue,
+                    }
+                } else {
+                    None // the receiver is inside the sphere
+                };
+                local.clear();
+                local.extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
+                if local.iter().all(|v| v.z <= CLIP_Z) {
+                    continue;
+                }
+                if let Some(w) = window {
+                    if w.count() <= POINT_TEST_MAX {
+                        state.test_candidates(&w, &local);
+                        continue;
+                    }
+                }
+                let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
+                    &local
+                } else {
+                    clip_front(&local, &mut clipped);
+                    &clipped
+                };
+                if poly.len() < 3 {
+                    continue;
+                }
+                plane.clear();
+                plane.extend(poly.iter().map(|v| (v.x / v.z, v.y / v.z)));
+                state.cover(&plane, &mut crossings);
+            }
+        }
+    }
+
+    /// Masks of many receivers, in parallel: `points`, unit `normals` and the
+    /// owner each receiver skips (`u32::MAX` for none). Returns
+    /// `receivers * layout.mask_len()` words, receiver-major.
+    pub fn masks(
+        &self,
+        layout: &MaskLayout,
+        points: &[DVec3],
+        normals: &[DVec3],
+        skip: &[u32],
+    ) -> Result<Vec<u64>> {
+        if points.len() != normals.len() || points.len() != skip.len() {
+            return Err(Error::parameter(
+                "normals",
+                format!(
+                    "needs one normal and one skip id per point: {} points, {} normals, {} ids",
+                    points.len(),
+                    normals.len(),
+                    skip.len()
+                ),
+            ));
+        }
+        for (i, nrm) in normals.iter().enumerate() {
+            if !nrm.is_finite() || (nrm.length() - 1.0).abs() > 1e-6 {
+                return Err(Error::geometry(
+                    "receiver",
+                    i,
+                    "normal is not a unit vector",
+                ));
+            }
+            if !points[i].is_finite() {
+                return Err(Error::geometry("receiver", i, "has a non-finite position"));
+            }
+        }
+        let len = layout.mask_len();
+        let mut out = vec![0u64; points.len() * len];
+        out.par_chunks_mut(len)
+            .enumerate()
+            .with_min_len(8)
+            .for_each(|(i, m)| {
+                let s = (skip[i] != u32::MAX).then_some(skip[i]);
+                self.mask_into(layout, points[i], normals[i], s, m);
+            });
+        Ok(out)
+    }
+}
+
+/// Recursively splits `order[lo..]` under node `ni`.
+fn build(
+    nodes: &mut Vec<Node>,
+    ni: usize,
+    order: &mut [u32],
+    offset: usize,
+    boxes: &[Aabb],
+    centers: &[DVec3],
+) {
+    let mut bounds = Aabb::empty();
+    let mut cb = Aabb::empty();
+    for &i in order.iter() {
+        bounds.merge(&boxes[i as usize]);
+        cb.grow(centers[i as usize]);
+    }
+    if order.len() <= LEAF_SIZE {
+        nodes[ni] = Node {
+            bounds,
+            first: offset as u32,
+            count: order.len() as u32,
+        };
+        return;
+    }
+    let ext = cb.hi - cb.lo;
+    let axis = if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        centers[a as usize][axis].total_cmp(&centers[b as usize][axis])
+    });
+    let first = nodes.len();
+    nodes.push(Node {
+        bounds: Aabb::empty(),
+        first: 0,
+        count: 0,
+    });
+    nodes.push(Node {
+        bounds: Aabb::empty(),
+        first: 0,
+        count: 0,
+    });
+    nodes[ni] = Node {
+        bounds,
+        first: first as u32,
+        count: 0,
+    };
+    let (left, right) = order.split_at_mut(mid);
+    build(nodes, first, left, offset, boxes, centers);
+    build(nodes, first + 1, right, offset + mid, boxes, centers);
+}
+
+/// A receiver's frame: origin and axes.
+struct Frame {
+    p: DVec3,
+    t: DVec3,
+    b: DVec3,
+    n: DVec3,
+}
+
+impl Frame {
+    #[inline]
+    fn local(&self, v: DVec3) -> DVec3 {
+        let d = v - self.p;
+        DVec3::new(d.dot(self.t), d.dot(self.b), d.dot(self.n))
+    }
+}
+
+/// Sutherland–Hodgman clip of a polygon (local frame) to `z > CLIP_Z`.
+fn clip_front(poly: &[DVec3], out: &mut Vec<DVec3>) {
+    out.clear();
+    let k = poly.len();
+    for i in 0..k {
+        let a = poly[i];
+        let b = poly[(i + 1) % k];
+        let ina = a.z > CLIP_Z;
+        let inb = b.z > CLIP_Z;
+        if ina {
+            out.push(a);
+        }
+        if ina != inb {
+            let s = (CLIP_Z - a.z) / (b.z - a.z);
+            let mut q = a + (b - a) * s;
+            q.z = CLIP_Z * (1.0 + 1e-9);
+            out.push(q);
+        }
+    }
+}
+
+/// One receiver's mask while it is being filled.
+struct MaskState<'a> {
+    layout: &'a MaskLayout,
+    mask: &'a mut [u64],
+    /// Occluded sectors so far.
+    set: usize,
+    /// Bits of the last word of a ring.
+    tail: u64,
+}
+
+impl<'a> MaskState<'a> {
+    fn new(layout: &'a MaskLayout, mask: &'a mut [u64]) -> Self {
+        let rem = layout.sectors % 64;
+        let tail = if rem == 0 {
+            u64::MAX
+        } else {
+            (1u64 << rem) - 1
+        };
+        MaskState {
+            layout,
+            mask,
+            set: 0,
+            tail,
+        }
+    }
+
+    fn full(&self) -> bool {
+        self.set == self.layout.rings * self.layout.sectors
+    }
+
+    /// Sets bits `j0..=j1` (no wrap, `j1 < m`) of ring `k`.
+    fn set_run(&mut self, k: usize, j0: usize, j1: usize) {
+        let w = self.layout.words;
+        let base = k * w;
+        let (w0, w1) = (j0 / 64, j1 / 64);
+        for wi in w0..=w1 {
+            let lo = if wi == w0 { j0 % 64 } else { 0 };
+            let hi = if wi == w1 { j1 % 64 } else { 63 };
+            let bits = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+            let old = self.mask[base + wi];
+            let new = old | bits;
+            self.set += (new ^ old).count_ones() as usize;
+            self.mask[base + wi] = new;
+        }
+    }
+
+    /// Whether bits `j0..=j1` (no wrap) of ring `k` are all set.
+    fn run_full(&self, k: usize, j0: usize, j1: usize) -> bool {
+        let w = self.layout.words;
+        let base = k * w;
+        let (w0, w1) = (j0 / 64, j1 / 64);
+        (w0..=w1).all(|wi| {
+            let lo = if wi == w0 { j0 % 64 } else { 0 };
+            let hi = if wi == w1 { j1 % 64 } else { 63 };
+            let bits = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+            self.mask[base + wi] & bits == bits
+        })
+    }
+
+    /// Whether ring `k` is fully occluded.
+    fn ring_full(&self, k: usize) -> bool {
+        let w = self.layout.words;
+        let row = &self.mask[k * w..(k + 1) * w];
+        row[..w - 1].iter().all(|&x| x == u64::MAX) && row[w - 1] & self.tail == self.tail
+    }
+
+    #[inline]
+    fn sector_runs(&self, a0: f64, a1: f64) -> [Option<(usize, usize)>; 2] {
+        self.layout.sector_runs(a0, a1)
+    }
+
+    /// Whether a bounding sphere (world centre, radius [m]) could occlude a
+    /// sector not yet occluded.
+    #[inline]
+    fn sphere_may_add(&self, f: &Frame, center: DVec3, radius: f64) -> bool {
+        let c = f.local(center);
+        if c.z <= -radius {
+            return false; // wholly behind the tangent plane
+        }
+        let len = c.length();
+        if len <= radius {
+            return !self.full(); // the receiver is inside
+        }
+        match self.layout.cone_window(c, len, radius / len) {
+            Some(w) => !self.window_full(&w),
+            None => false,
+        }
+    }
+
+    /// Whether every sector of window `w` is already occluded.
+    #[inline]
+    fn window_full(&self, w: &Window) -> bool {
+        (w.k0..=w.k1).all(|k| {
+            w.runs
+                .iter()
+                .flatten()
+                .all(|&(j0, j1)| self.run_full(k, j0, j1))
+        })
+    }
+
+    /// Tests each not yet occluded sector of window `w` exactly against the
+    /// convex polygon `v` (local frame): the sector's centre direction is
+    /// occluded when it lies on the inner side of every edge plane
+    /// `v_i x v_(i+1)` through the receiver. Rays with z > 0 only, so no
+    /// clipping is needed.
+    fn test_candidates(&mut self, w: &Window, v: &[DVec3]) {
+        let k = v.len();
+        let mut planes = [DVec3::ZERO; 12];
+        let planes = if k <= planes.len() {
+            &mut planes[..k]
+        } else {
+            return self.test_candidates_slow(w, v);
+        };
+        // Orientation: with the polygon's normal pointing away from the
+        // receiver, inside means every v_i x v_(i+1) has d on its positive side.
+        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
+        for i in 0..k {
+            let next = if i + 1 == k { 0 } else { i + 1 };
+            planes[i] = v[i].cross(v[next]) * sign;
+        }
+        let m = self.layout.sectors;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                for j in j0..=j1 {
+                    let wi = ring * self.layout.words + j / 64;
+                    let bit = 1u64 << (j % 64);
+                    if self.mask[wi] & bit != 0 {
+                        continue;
+                    }
+                    let d = self.layout.directions[ring * m + j];
+                    if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
+                        self.mask[wi] |= bit;
+                        self.set += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`Self::test_candidates`] for polygons of many vertices.
+    fn test_candidates_slow(&mut self, w: &Window, v: &[DVec3]) {
+        let k = v.len();
+        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
+        let planes: Vec<DVec3> = (0..k).map(|i| v[i].cross(v[(i + 1) % k]) * sign).collect();
+        let m = self.layout.sectors;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                for j in j0..=j1 {
+                    let d = self.layout.directions[ring * m + j];
+                    if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
+                        let wi = ring * self.layout.words + j / 64;
+                        let bit = 1u64 << (j % 64);
+                        if self.mask[wi] & bit == 0 {
+                            self.mask[wi] |= bit;
+                            self.set += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Marks the sectors whose centres lie inside the convex projected polygon
+    /// `q` (plane coordinates, either orientation).
+    fn cover(&mut self, q: &[(f64, f64)], crossings: &mut Vec<(f64, bool)>) {
+        let k = q.len();
+        let mut area2 = 0.0;
+        for i in 0..k {
+            let (a, b) = (q[i], q[(i + 1) % k]);
+            area2 += a.0 * b.1 - a.1 * b.0;
+        }
+        if area2 == 0.0 || !area2.is_finite() {
+            return;
+        }
+        let ccw = area2 > 0.0;
+        let r2_max = q.iter().fold(0.0f64, |m, p| m.max(p.0 * p.0 + p.1 * p.1));
+        let span = angular_span(q);
+        let r2_min = match span {
+            None => 0.0,
+            Some(_) => (0..k)
+                .map(|i| segment_distance2(q[i], q[(i + 1) % k]))
+                .fold(f64::INFINITY, f64::min),
+        };
+        let Some((k0, k1)) = self.layout.ring_range(r2_min, r2_max) else {
+            return;
+        };
+        // Small projections (most occluders: far leaves) cover few candidate
+        // sectors: test each candidate centre exactly. Large ones: arcs.
+        if let Some((a0, a1)) = span {
+            let runs = self.sector_runs(a0 - ANGLE_TOL, a1 + ANGLE_TOL);
+            let per_ring: usize = runs.iter().flatten().map(|&(j0, j1)| j1 - j0 + 1).sum();
+            if per_ring * (k1 - k0 + 1) <= POINT_TEST_MAX {
+                let m = self.layout.sectors;
+                for ring in k0..=k1 {
+                    for &(j0, j1) in runs.iter().flatten() {
+                        for j in j0..=j1 {
+                            let wi = ring * self.layout.words + j / 64;
+                            let bit = 1u64 << (j % 64);
+                            if self.mask[wi] & bit == 0
+                                && point_in_convex(q, ccw, self.layout.centers[ring * m + j])
+                            {
+                                self.mask[wi] |= bit;
+                                self.set += 1;
+                            }
+                        }
+                    }
+                }
+                return;
+            }
+        }
+        for ring in k0..=k1 {
+            if self.ring_full(ring) {
+                continue;
+            }
+            let c = self.layout.center_radii[ring];
+            let c2 = c * c;
+            crossings.clear();
+            for i in 0..k {
+                let (a, b) = if ccw {
+                    (q[i], q[(i + 1) % k])
+                } else {
+                    (q[(i + 1) % k], q[i])
+                };
+                // The edge's line at distance h from the centre meets the
+                // circle at foot ± w e (e the unit edge direction), computed
+                // from cross products: stable even when clipped vertices
+                // project very far out.
+                let d = (b.0 - a.0, b.1 - a.1);
+                let len = (d.0 * d.0 + d.1 * d.1).sqrt();
+                if len == 0.0 {
+                    continue;
+                }
+                let e = (d.0 / len, d.1 / len);
+                let h = a.1 * e.0 - a.0 * e.1; // a · (-e.y, e.x)
+                let w2 = c2 - h * h;
+                if w2 <= 0.0 {
+                    continue;
+                }
+                let w = w2.sqrt();
+                let foot = (-h * e.1, h * e.0);
+                let ae = a.0 * e.0 + a.1 * e.1;
+                for sgn in [-1.0, 1.0] {
+                    let s = (sgn * w - ae) / len;
+                    if (0.0..1.0).contains(&s) {
+                        let x = (foot.0 + sgn * w * e.0, foot.1 + sgn * w * e.1);
+                        // Moving counter-clockwise on the circle from x, we
+                        // enter the polygon when the circle's tangent points
+                        // to the left of the (counter-clockwise) edge.
+                        let tau = (-x.1, x.0);
+                        let enter = e.0 * tau.1 - e.1 * tau.0 > 0.0;
+                        crossings.push((x.1.atan2(x.0), enter));
+                    }
+                }
+            }
+            if crossings.is_empty() {
+                // The circle is wholly inside or wholly outside.
+                if point_in_convex(q, ccw, (c, 0.0)) {
+                    self.set_run(ring, 0, self.layout.sectors - 1);
+                }
+                continue;
+            }
+            crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // Arcs run from each entering crossing to the next exit.
+            let nc = crossings.len();
+            for i in 0..nc {
+                let (a0, enter) = crossings[i];
+                if !enter {
+                    continue;
+                }
+                let mut jdx = i + 1;
+                while jdx < i + nc && crossings[jdx % nc].1 {
+                    jdx += 1;
+                }
+                let mut a1 = crossings[jdx % nc].0;
+                if a1 <= a0 {
+                    a1 += TAU;
+                }
+                for (j0, j1) in self.sector_runs(a0, a1).into_iter().flatten() {
+                    self.set_run(ring, j0, j1);
+                }
+            }
+        }
+    }
+}
+
+/// Widening of approximate angular ranges [rad]; [`fast_atan2`] errs by
+/// less than 2e-5 rad, and every candidate sector is then tested exactly.
+const ANGLE_TOL: f64 = 1e-4;
+
+/// Above this many candidate sectors a polygon is covered by arcs instead of
+/// point tests.
+const POINT_TEST_MAX: usize = 24;
+
+/// `atan2(y, x)` [rad] to within 2e-5 rad: a degree-11 odd polynomial for
+/// atan on [0, 1] (Abramowitz & Stegun 4.4.49 form) with octant reduction.
+/// Only used to choose candidate sectors, never to decide one.
+#[inline]
+fn fast_atan2(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (mx, mn) = if ax > ay { (ax, ay) } else { (ay, ax) };
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let t = mn / mx;
+    let t2 = t * t;
+    let mut r = t
+        * (0.999_977_26
+            + t2 * (-0.332_623_47
+                + t2 * (0.193_543_46
+                    + t2 * (-0.116_432_87 + t2 * (0.052_653_32 + t2 * -0.011_721_20)))));
+    if ay > ax {
+        r = std::f64::consts::FRAC_PI_2 - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
+
+/// The angular range `[a0, a1]` [rad] of a convex set given by points `q`
+/// (its hull), or `None` when the hull may contain the centre (span near or
+/// above π): then every angle, from radius 0.
+fn angular_span(q: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let a_ref = fast_atan2(q[0].1, q[0].0);
+    let (mut lo, mut hi) = (0.0f64, 0.0f64);
+    for p in &q[1..] {
+        let mut d = fast_atan2(p.1, p.0) - a_ref;
+        if d > PI {
+            d -= TAU;
+        } else if d < -PI {
+            d += TAU;
+        }
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    (hi - lo < PI * 0.99).then_some((a_ref + lo, a_ref + hi))
+}
+
+/// Squared distance from the origin to segment `a`-`b` in the plane.
+#[inline]
+fn segment_distance2(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let d = (b.0 - a.0, b.1 - a.1);
+    let dd = d.0 * d.0 + d.1 * d.1;
+    let s = if dd > 0.0 {
+        (-(a.0 * d.0 + a.1 * d.1) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (x, y) = (a.0 + s * d.0, a.1 + s * d.1);
+    x * x + y * y
+}
+
+/// Whether point `p` lies inside the convex polygon `q`.
+#[inline]
+fn point_in_convex(q: &[(f64, f64)], ccw: bool, p: (f64, f64)) -> bool {
+    let k = q.len();
+    (0..k).all(|i| {
+        let (a, b) = (q[i], q[(i + 1) % k]);
+        let c = (b.0 - a.0) * (p.1 - a.1) - (b.1 - a.1) * (p.0 - a.0);
+        if ccw {
+            c >= 0.0
+        } else {
+            c <= 0.0
+        }
+    })
+}
+
+/// Number of occluded sectors in a mask.
+pub fn occluded_count(mask: &[u64]) -> usize {
+    mask.iter().map(|w| w.count_ones() as usize).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(center: DVec3, half: f64) -> Vec<DVec3> {
+        vec![
+            center + DVec3::new(-half, -half, 0.0),
+            center + DVec3::new(half, -half, 0.0),
+            center + DVec3::new(half, half, 0.0),
+            center + DVec3::new(-half, half, 0.0),
+        ]
+    }
+
+    /// Brute force: a ray through each sector centre against each polygon.
+    fn brute_mask(layout: &MaskLayout, occ: &Occluders, p: DVec3, n: DVec3) -> Vec<u64> {
+        let (t, b) = tangent_frame(n);
+        let mut mask = vec![0u64; layout.mask_len()];
+        for k in 0..layout.rings {
+            for j in 0..layout.sectors {
+                let dl = layout.center_direction(k, j);
+                let d = t * dl.x + b * dl.y + n * dl.z;
+                let hit = (0..occ.len()).any(|i| ray_hits_polygon(p, d, occ.polygon(i)));
+                if hit {
+                    mask[k * layout.words + j / 64] |= 1 << (j % 64);
+                }
+            }
+        }
+        mask
+    }
+
+    fn ray_hits_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
+        let nrm = (poly[1] - poly[0]).cross(poly[2] - poly[0]);
+        let den = nrm.dot(d);
+        if den.abs() < 1e-15 {
+            return false;
+        }
+        let s = nrm.dot(poly[0] - o) / den;
+        if s <= 0.0 {
+            return false;
+        }
+        let x = o + d * s;
+        let k = poly.len();
+        let signs: Vec<f64> = (0..k)
+            .map(|i| (poly[(i + 1) % k] - poly[i]).cross(x - poly[i]).dot(nrm))
+            .collect();
+        signs.iter().all(|&v| v >= 0.0) || signs.iter().all(|&v| v <= 0.0)
+    }
+
+    #[test]
+    fn layout_rings_have_equal_form_factor() {
+        let l = MaskLayout::new(32, 64).unwrap();
+        assert_eq!(l.words, 1);
+        for (k, &r) in l.center_radii.iter().enumerate() {
+            let f = r * r / (1.0 + r * r);
+            assert!((f - (k as f64 + 0.5) / 32.0).abs() < 1e-12);
+        }
+        assert!(MaskLayout::new(0, 64).is_err());
+        assert_eq!(MaskLayout::new(8, 100).unwrap().words, 2);
+    }
+
+    #[test]
+    fn coaxial_square_count_approaches_analytic_form_factor() {
+        // Half-width 1 at unit height: F = 0.5541264 (analytic).
+        let layout = MaskLayout::new(256, 256).unwrap();
+        let mut occ = Occluders::new();
+        occ.push_polygon(&square(DVec3::new(0.0, 0.0, 1.0), 1.0), 0)
+            .unwrap();
+        let scene = OcclusionScene::new(occ);
+        let mut mask = vec![0u64; layout.mask_len()];
+        scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, None, &mut mask);
+        let f = occluded_count(&mask) as f64 / (256.0 * 256.0);
+        assert!((f - 0.5541264).abs() < 2e-3, "F = {f}");
+    }
+
+    #[test]
+    fn masks_equal_sector_centre_ray_casting() {
+        // Random quads around random receivers, several layouts, incl. m > 64.
+        let mut seed = 0x2545F4914F6CDD1Du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for &(n, m) in &[(8usize, 16usize), (32, 64), (12, 100)] {
+            let layout = MaskLayout::new(n, m).unwrap();
+            let mut occ = Occluders::new();
+            for i in 0..60 {
+                let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+                let u = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize() * 0.15;
+                let w =
+                    u.cross(DVec3::new(rnd(), rnd(), rnd())).normalize() * (0.05 + 0.15 * rnd());
+                occ.push_polygon(&[c - u - w, c + u - w, c + u + w, c - u + w], i)
+                    .unwrap();
+            }
+            let scene = OcclusionScene::new(occ.clone());
+            let mut differ = 0usize;
+            for _ in 0..20 {
+                let p = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 1.5;
+                let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                let mut mask = vec![0u64; layout.mask_len()];
+                scene.mask_into(&layout, p, nrm, None, &mut mask);
+                let want = brute_mask(&layout, &occ, p, nrm);
+                differ += mask
+                    .iter()
+                    .zip(&want)
+                    .map(|(a, b)| (a ^ b).count_ones() as usize)
+                    .sum::<usize>();
+            }
+            // Ties on polygon edges only: essentially never for random input.
+            assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
+        }
+    }
+
+    #[test]
+    fn occluder_behind_is_ignored_and_own_leaf_skipped() {
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        occ.push_polygon(&square(DVec3::new(0.0, 0.0, -1.0), 5.0), 0)
+            .unwrap();
+        occ.push_polygon(&square(DVec3::ZERO, 0.1), 1).unwrap();
+        let scene = OcclusionScene::new(occ);
+        let mut mask = vec![0u64; layout.mask_len()];
+        scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, Some(1), &mut mask);
+        assert_eq!(occluded_count(&mask), 0);
+    }
+
+    #[test]
+    fn straddling_occluder_is_clipped() {
+        // A vertical wall through the receiver's tangent plane on the +x side
+        // hides exactly the sectors with centre x > 0.5 (their rays hit x = 0.5).
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        occ.push_polygon(
+            &[
+                DVec3::new(0.5, -1e3, -1.0),
+                DVec3::new(0.5, 1e3, -1.0),
+                DVec3::new(0.5, 1e3, 1e3),
+                DVec3::new(0.5, -1e3, 1e3),
+            ],
+            0,
+        )
+        .unwrap();
+        let scene = OcclusionScene::new(occ.clone());
+        let mut mask = vec![0u64; layout.mask_len()];
+        scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, None, &mut mask);
+        let want = brute_mask(&layout, &occ, DVec3::ZERO, DVec3::Z);
+        assert_eq!(mask, want);
+        assert!(occluded_count(&mask) > 0);
+    }
+
+    #[test]
+    fn cone_occludes_like_its_prism() {
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        occ.push_cone(DVec3::new(-1.0, 0.0, 1.0), DVec3::X, 2.0, 0.3, 0.1, 8, 0)
+            .unwrap();
+        let scene = OcclusionScene::new(occ.clone());
+        let mut mask = vec![0u64; layout.mask_len()];
+        scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, None, &mut mask);
+        assert_eq!(mask, brute_mask(&layout, &occ, DVec3::ZERO, DVec3::Z));
+        assert!(occluded_count(&mask) > 0);
+    }
+}
