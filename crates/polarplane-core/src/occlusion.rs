@@ -35,7 +35,8 @@ use std::f64::consts::{PI, TAU};
 const CLIP_Z: f64 = 1e-9;
 
 /// Occluder polygons per hierarchy leaf.
-const LEAF_SIZE: usize = 4;
+const LEAF_SIZE: usize = LEAF;
+const LEAF: usize = 16;
 
 /// The ring and sector layout of a polar plane, as the occlusion masks see it.
 ///
@@ -56,6 +57,8 @@ pub struct MaskLayout {
     centers: Vec<(f64, f64)>,
     /// The same as unit directions in the receiver's frame.
     directions: Vec<DVec3>,
+    /// Sectors per radian, `m / 2π`.
+    inv_step: f64,
 }
 
 impl MaskLayout {
@@ -97,17 +100,13 @@ impl MaskLayout {
             center_radii,
             centers,
             directions,
+            inv_step: sectors as f64 / TAU,
         })
     }
 
     /// Words of one receiver's mask.
     pub fn mask_len(&self) -> usize {
         self.rings * self.words
-    }
-
-    /// Sector centre angle step [rad].
-    fn step(&self) -> f64 {
-        TAU / self.sectors as f64
     }
 
     /// The rings whose centre circle lies in `[r_min, r_max]`, given the
@@ -178,9 +177,7 @@ impl MaskLayout {
             } else {
                 let phi = fast_atan2(c.y, c.x);
                 let runs = self.sector_runs(phi - half, phi + half);
-                if runs[0].is_none() {
-                    return None;
-                }
+                runs[0]?;
                 runs
             }
         };
@@ -196,17 +193,26 @@ impl MaskLayout {
     #[inline]
     fn sector_runs(&self, a0: f64, a1: f64) -> [Option<(usize, usize)>; 2] {
         let m = self.sectors as i64;
-        let inv = 1.0 / self.step();
-        let j0 = ceil_i(a0 * inv - 0.5);
-        let j1 = floor_i(a1 * inv - 0.5);
+        let j0 = ceil_i(a0 * self.inv_step - 0.5);
+        let j1 = floor_i(a1 * self.inv_step - 0.5);
         if j1 < j0 {
             return [None, None];
         }
         if j1 - j0 + 1 >= m {
             return [Some((0, m as usize - 1)), None];
         }
-        let s0 = j0.rem_euclid(m);
-        let s1 = j1.rem_euclid(m);
+        // Angles come within a few turns of zero: wrap without a division.
+        let wrap = |mut j: i64| {
+            while j < 0 {
+                j += m;
+            }
+            while j >= m {
+                j -= m;
+            }
+            j
+        };
+        let s0 = wrap(j0);
+        let s1 = wrap(j1);
         if s0 <= s1 {
             [Some((s0 as usize, s1 as usize)), None]
         } else {
@@ -481,22 +487,19 @@ impl OcclusionScene {
         let (t, b) = tangent_frame(n);
         let frame = Frame { p, t, b, n };
         let mut state = MaskState::new(layout, mask);
+        let mut scratch = Scratch::default();
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         stack.push(0);
-        let mut local: Vec<DVec3> = Vec::with_capacity(16);
-        let mut clipped: Vec<DVec3> = Vec::with_capacity(16);
-        let mut plane: Vec<(f64, f64)> = Vec::with_capacity(16);
-        let mut crossings: Vec<(f64, bool)> = Vec::with_capacity(16);
         while let Some(ni) = stack.pop() {
             if state.full() {
                 return;
             }
             let node = self.nodes[ni as usize];
             let (sc, sr) = self.node_spheres[ni as usize];
-            if !state.sphere_may_add(&frame, sc, sr) {
-                continue;
-            }
             if node.count == 0 {
+                if !state.sphere_may_add(&frame, sc, sr) {
+                    continue;
+                }
                 // Front to back: pop the nearer child first.
                 let (c0, c1) = (node.first, node.first + 1);
                 let d0 = (self.node_spheres[c0 as usize].0 - p).length_squared();
@@ -510,50 +513,131 @@ impl OcclusionScene {
                 }
                 continue;
             }
-            let first = node.first as usize;
-            for slot in first..first + node.count as usize {
-                let pi = self.order[slot] as usize;
-                if skip == Some(self.occluders.owner[pi]) {
+            let slots = node.first as usize..(node.first + node.count) as usize;
+            // A leaf node seen from outside its sphere: list once the open
+            // sector centres inside its cone, and test its polygons against
+            // those only.
+            let c = frame.local(sc);
+            if c.z <= -sr {
+                continue;
+            }
+            let len = c.length();
+            if len > sr {
+                let Some(w) = layout.cone_window(c, len, sr / len) else {
                     continue;
-                }
-                // Bounding-sphere window: most occluders end here, unseen or
-                // hidden behind sectors already occluded.
-                let (sc, sr) = self.poly_spheres[slot];
-                let c = frame.local(sc);
-                let len = c.length();
-                let window = if len > sr {
-                    match layout.cone_window(c, len, sr / len) {
-                        Some(w) if !state.window_full(&w) => Some(w),
-                        _ => continue,
-                    }
-                } else {
-                    None // the receiver is inside the sphere
                 };
-                local.clear();
-                local.extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
-                if local.iter().all(|v| v.z <= CLIP_Z) {
-                    continue;
-                }
-                if let Some(w) = window {
-                    if w.count() <= POINT_TEST_MAX {
-                        state.test_candidates(&w, &local);
-                        continue;
+                let mut list = std::mem::take(&mut scratch.list);
+                let listed = state.open_in_cone_list(&w, c, len, sr, LIST_MAX, &mut list);
+                if listed {
+                    for slot in slots.clone() {
+                        if list.is_empty() {
+                            break;
+                        }
+                        self.cover_listed(&frame, &mut state, slot, skip, &list, &mut scratch);
                     }
                 }
-                let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
-                    &local
-                } else {
-                    clip_front(&local, &mut clipped);
-                    &clipped
-                };
-                if poly.len() < 3 {
+                scratch.list = list;
+                if listed {
                     continue;
                 }
-                plane.clear();
-                plane.extend(poly.iter().map(|v| (v.x / v.z, v.y / v.z)));
-                state.cover(&plane, &mut crossings);
+            }
+            for slot in slots {
+                self.cover_one(&frame, &mut state, slot, skip, &mut scratch);
             }
         }
+    }
+
+    /// Covers polygon `slot` for the listed open sectors only.
+    fn cover_listed(
+        &self,
+        frame: &Frame,
+        state: &mut MaskState,
+        slot: usize,
+        skip: Option<u32>,
+        list: &[u32],
+        scratch: &mut Scratch,
+    ) {
+        let pi = self.order[slot] as usize;
+        if skip == Some(self.occluders.owner[pi]) {
+            return;
+        }
+        let (pc, pr) = self.poly_spheres[slot];
+        let c = frame.local(pc);
+        let len = c.length();
+        if len <= pr {
+            return self.cover_one(frame, state, slot, skip, scratch);
+        }
+        let threshold = (len * len - pr * pr).sqrt();
+        let (dirs, m) = (&state.layout.directions, state.layout.sectors);
+        if !list
+            .iter()
+            .any(|&v| dirs[(v >> 16) as usize * m + (v & 0xFFFF) as usize].dot(c) >= threshold)
+        {
+            return;
+        }
+        scratch.local.clear();
+        scratch
+            .local
+            .extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
+        state.test_listed(list, &scratch.local);
+    }
+
+    /// Covers polygon `slot` on its own: its bounding-sphere window, then
+    /// exact tests of the candidate sectors, or arcs for large projections.
+    fn cover_one(
+        &self,
+        frame: &Frame,
+        state: &mut MaskState,
+        slot: usize,
+        skip: Option<u32>,
+        scratch: &mut Scratch,
+    ) {
+        let pi = self.order[slot] as usize;
+        if skip == Some(self.occluders.owner[pi]) {
+            return;
+        }
+        let layout = state.layout;
+        let (sc, sr) = self.poly_spheres[slot];
+        let c = frame.local(sc);
+        let len = c.length();
+        let window = if len > sr {
+            match layout.cone_window(c, len, sr / len) {
+                Some(w) if state.open_in_cone(&w, c, len, sr) => Some(w),
+                _ => return,
+            }
+        } else {
+            None // the receiver is inside the sphere
+        };
+        let Scratch {
+            local,
+            clipped,
+            plane,
+            crossings,
+            ..
+        } = scratch;
+        local.clear();
+        local.extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
+        if local.iter().all(|v| v.z <= CLIP_Z) {
+            return;
+        }
+        if let Some(w) = window {
+            if w.count() <= POINT_TEST_MAX {
+                state.test_candidates(&w, local);
+                return;
+            }
+        }
+        let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
+            local
+        } else {
+            clip_front(local, clipped);
+            clipped
+        };
+        if poly.len() < 3 {
+            return;
+        }
+        plane.clear();
+        plane.extend(poly.iter().map(|v| (v.x / v.z, v.y / v.z)));
+        state.cover(plane, crossings);
     }
 
     /// Masks of many receivers, in parallel: `points`, unit `normals` and the
@@ -658,6 +742,16 @@ fn build(
     build(nodes, first + 1, right, offset + mid, boxes, centers);
 }
 
+/// Buffers reused across the polygons of one receiver.
+#[derive(Default)]
+struct Scratch {
+    local: Vec<DVec3>,
+    clipped: Vec<DVec3>,
+    plane: Vec<(f64, f64)>,
+    crossings: Vec<(f64, bool)>,
+    list: Vec<u32>,
+}
+
 /// A receiver's frame: origin and axes.
 struct Frame {
     p: DVec3,
@@ -741,19 +835,6 @@ impl<'a> MaskState<'a> {
         }
     }
 
-    /// Whether bits `j0..=j1` (no wrap) of ring `k` are all set.
-    fn run_full(&self, k: usize, j0: usize, j1: usize) -> bool {
-        let w = self.layout.words;
-        let base = k * w;
-        let (w0, w1) = (j0 / 64, j1 / 64);
-        (w0..=w1).all(|wi| {
-            let lo = if wi == w0 { j0 % 64 } else { 0 };
-            let hi = if wi == w1 { j1 % 64 } else { 63 };
-            let bits = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
-            self.mask[base + wi] & bits == bits
-        })
-    }
-
     /// Whether ring `k` is fully occluded.
     fn ring_full(&self, k: usize) -> bool {
         let w = self.layout.words;
@@ -779,9 +860,217 @@ impl<'a> MaskState<'a> {
             return !self.full(); // the receiver is inside
         }
         match self.layout.cone_window(c, len, radius / len) {
-            Some(w) => !self.window_full(&w),
+            Some(w) => self.open_in_cone(&w, c, len, radius),
             None => false,
         }
+    }
+
+    /// The not yet occluded sectors of window `w` (as `ring << 16 | j`) whose
+    /// centre direction lies inside the cone around the sphere of local
+    /// centre `c` and `radius`; stops (returning false) past `cap` of them.
+    #[inline]
+    fn open_in_cone_list(
+        &self,
+        w: &Window,
+        c: DVec3,
+        len: f64,
+        radius: f64,
+        cap: usize,
+        out: &mut Vec<u32>,
+    ) -> bool {
+        out.clear();
+        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let mut open = !self.mask[ring * words + wi] & run;
+                    while open != 0 {
+                        let j = wi * 64 + open.trailing_zeros() as usize;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
+                            if out.len() == cap {
+                                return false;
+                            }
+                            out.push(((ring as u32) << 16) | j as u32);
+                        }
+                        open &= open - 1;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Tests the listed sectors (`ring << 16 | j`, not yet occluded when
+    /// listed) exactly against the convex polygon `v` (local frame), as
+    /// [`Self::test_candidates`] does.
+    fn test_listed(&mut self, list: &[u32], v: &[DVec3]) {
+        let k = v.len();
+        let mut planes = [DVec3::ZERO; 12];
+        if k > planes.len() {
+            return;
+        }
+        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
+        for i in 0..k {
+            let next = if i + 1 == k { 0 } else { i + 1 };
+            planes[i] = v[i].cross(v[next]) * sign;
+        }
+        let planes = &planes[..k];
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for &packed in list {
+            let (ring, j) = ((packed >> 16) as usize, (packed & 0xFFFF) as usize);
+            let wi = ring * words + j / 64;
+            let bit = 1u64 << (j % 64);
+            if self.mask[wi] & bit != 0 {
+                continue;
+            }
+            let d = self.layout.directions[ring * m + j];
+            if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
+                self.mask[wi] |= bit;
+                self.set += 1;
+            }
+        }
+    }
+
+    /// Whether some not yet occluded sector of window `w` has its centre
+    /// direction inside the cone from the receiver around the sphere of
+    /// local centre `c` (`|c| = len`) and `radius`: exactly whether an open
+    /// sector-centre ray can meet the sphere. Iterates the open bits only.
+    #[inline]
+    fn open_in_cone(&self, w: &Window, c: DVec3, len: f64, radius: f64) -> bool {
+        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let mut open = !self.mask[ring * words + wi] & run;
+                    while open != 0 {
+                        let j = wi * 64 + open.trailing_zeros() as usize;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
+                            return true;
+                        }
+                        open &= open - 1;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// The not yet occluded sectors of window `w` (as `ring << 16 | j`) whose
+    /// centre direction lies inside the cone around the sphere of local
+    /// centre `c` and `radius`; stops (returning false) past `cap` of them.
+    #[inline]
+    fn open_in_cone_list(
+        &self,
+        w: &Window,
+        c: DVec3,
+        len: f64,
+        radius: f64,
+        cap: usize,
+        out: &mut Vec<u32>,
+    ) -> bool {
+        out.clear();
+        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let mut open = !self.mask[ring * words + wi] & run;
+                    while open != 0 {
+                        let j = wi * 64 + open.trailing_zeros() as usize;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
+                            if out.len() == cap {
+                                return false;
+                            }
+                            out.push(((ring as u32) << 16) | j as u32);
+                        }
+                        open &= open - 1;
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Tests the listed sectors (`ring << 16 | j`, not yet occluded when
+    /// listed) exactly against the convex polygon `v` (local frame), as
+    /// [`Self::test_candidates`] does.
+    fn test_listed(&mut self, list: &[u32], v: &[DVec3]) {
+        let k = v.len();
+        let mut planes = [DVec3::ZERO; 12];
+        if k > planes.len() {
+            return;
+        }
+        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
+        for i in 0..k {
+            let next = if i + 1 == k { 0 } else { i + 1 };
+            planes[i] = v[i].cross(v[next]) * sign;
+        }
+        let planes = &planes[..k];
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for &packed in list {
+            let (ring, j) = ((packed >> 16) as usize, (packed & 0xFFFF) as usize);
+            let wi = ring * words + j / 64;
+            let bit = 1u64 << (j % 64);
+            if self.mask[wi] & bit != 0 {
+                continue;
+            }
+            let d = self.layout.directions[ring * m + j];
+            if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
+                self.mask[wi] |= bit;
+                self.set += 1;
+            }
+        }
+    }
+
+    /// Whether some not yet occluded sector of window `w` has its centre
+    /// direction inside the cone from the receiver around the sphere of
+    /// local centre `c` (`|c| = len`) and `radius`: exactly whether an open
+    /// sector-centre ray can meet the sphere. Iterates the open bits only.
+    #[inline]
+    fn open_in_cone(&self, w: &Window, c: DVec3, len: f64, radius: f64) -> bool {
+        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let m = self.layout.sectors;
+        let words = self.layout.words;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let mut open = !self.mask[ring * words + wi] & run;
+                    while open != 0 {
+                        let j = wi * 64 + open.trailing_zeros() as usize;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
+                            return true;
+                        }
+                        open &= open - 1;
+                    }
+                }
+            }
+        }
+        false
     }
 
     /// Whether every sector of window `w` is already occluded.
@@ -989,6 +1278,10 @@ const ANGLE_TOL: f64 = 1e-4;
 /// Above this many candidate sectors a polygon is covered by arcs instead of
 /// point tests.
 const POINT_TEST_MAX: usize = 24;
+
+/// At most this many open candidate sectors are listed for a leaf node;
+/// beyond, its polygons are handled one by one.
+const LIST_MAX: usize = 64;
 
 /// `atan2(y, x)` [rad] to within 2e-5 rad: a degree-11 odd polynomial for
 /// atan on [0, 1] (Abramowitz & Stegun 4.4.49 form) with octant reduction.
