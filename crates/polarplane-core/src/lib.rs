@@ -7,6 +7,7 @@
 
 pub mod error;
 pub mod geometry;
+pub mod heuristics;
 pub mod occlusion;
 
 pub use error::{Error, Result};

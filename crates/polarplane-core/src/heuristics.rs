@@ -1,0 +1,339 @@
+//! The paper's heuristic visibility methods, Visibility_1, _2 and _3 (§3.1).
+//!
+//! The paper names the inputs of each heuristic but not its formula. The
+//! formulas here use exactly those inputs; their reasoning, and the fit of
+//! their free parameters against the exact polar-plane method, are in
+//! docs/visibility.md. Each returns, per leaf, a visibility factor `V` in
+//! [0, 1]: the leaf's occluded sky illuminance is estimated as `V` times its
+//! unoccluded illuminance (from the orientation table).
+//!
+//! All three are far cheaper than the exact method: `v1` is O(L), `v2` and
+//! `v3` visit every ordered pair of leaves once, O(L^2) with a few flops each.
+
+use crate::error::{Error, Result};
+use crate::geometry::DVec3;
+use rayon::prelude::*;
+
+/// Parameters of Visibility_1: `V = v0 + (1 - v0) exp(-k l / R)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V1Params {
+    /// Visibility floor `v0` (sky seen through gaps even deep inside) [-].
+    pub floor: f64,
+    /// Extinction `k` per crown radius of path [-].
+    pub extinction: f64,
+}
+
+impl Default for V1Params {
+    fn default() -> Self {
+        V1Params {
+            floor: 0.1,
+            extinction: 1.0,
+        }
+    }
+}
+
+/// Visibility_1 (paper Fig. 2): from the cosine between the leaf's and the
+/// sun's position vectors (seen from the tree centre) and the leaf's distance
+/// to the centre.
+///
+/// With `cos_psi` that cosine and `r = d / R` the leaf's distance over the
+/// crown radius, the path from the leaf towards the sun inside a spherical
+/// crown is `l / R = -r cos_psi + sqrt(1 - r^2 (1 - cos_psi^2))` (zero for a
+/// leaf on the sunward surface, two radii through the middle from the far
+/// side), and the visibility decays with it like Beer's law.
+///
+/// `centers` (L) [m], `tree_center` [m], `crown_radius` [m] > 0, `sun`
+/// a unit vector towards the sun. Returns V (L).
+pub fn visibility_1(
+    centers: &[DVec3],
+    tree_center: DVec3,
+    crown_radius: f64,
+    sun: DVec3,
+    params: V1Params,
+) -> Result<Vec<f64>> {
+    if !(crown_radius > 0.0 && crown_radius.is_finite()) {
+        return Err(Error::parameter(
+            "crown_radius",
+            format!("must be a positive length [m], got {crown_radius}"),
+        ));
+    }
+    let sun = sun.normalize();
+    Ok(centers
+        .par_iter()
+        .map(|&c| {
+            let d = c - tree_center;
+            let r = (d.length() / crown_radius).min(1.0);
+            let cos_psi = if d.length() > 0.0 {
+                d.normalize().dot(sun)
+            } else {
+                0.0
+            };
+            let path = -r * cos_psi + (1.0 - r * r * (1.0 - cos_psi * cos_psi)).max(0.0).sqrt();
+            params.floor + (1.0 - params.floor) * (-params.extinction * path).exp()
+        })
+        .collect())
+}
+
+/// Parameters of Visibility_2: per occluding pair
+/// `o_ij = A_j (a + b |N_i . N_j|) / (π d_ij^2)`, `V = exp(-γ Σ_j o_ij)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V2Params {
+    /// `a`: occlusion of a leaf seen edge-on relative to its area [-].
+    pub edge_on: f64,
+    /// `b`: the extra occlusion of a leaf parallel to the receiver [-].
+    pub parallel: f64,
+    /// `γ`: dispersion of the occluded sky; below 1 when occluders overlap [-].
+    pub dispersion: f64,
+}
+
+impl Default for V2Params {
+    fn default() -> Self {
+        V2Params {
+            edge_on: 0.3,
+            parallel: 0.7,
+            dispersion: 1.0,
+        }
+    }
+}
+
+/// Visibility_2 (paper Figs. 3, 4): from the leaves outside leaf i (those in
+/// front of its tangent plane), for each such pair the distance between the
+/// two leaves and the cosine of the angle between their normals, and the
+/// dispersion of the occluded sky.
+///
+/// Leaf j hides about its apparent area over the hemisphere seen from i,
+/// `A_j |cos| / (π d^2)`; with only the normals' angle known, the apparent
+/// area is `a + b |N_i . N_j|` times `A_j` (maximal for parallel leaves, Fig.
+/// 4(b); minimal for perpendicular ones, Fig. 4(c)). Independent, randomly
+/// placed occluders overlap, so the sky left visible is `exp(-γ Σ o_ij)`,
+/// where `γ` carries the dispersion of the occluded patches.
+///
+/// `centers`, `normals` (unit) and `areas` [m^2] per leaf. Returns V (L).
+pub fn visibility_2(
+    centers: &[DVec3],
+    normals: &[DVec3],
+    areas: &[f64],
+    params: V2Params,
+) -> Result<Vec<f64>> {
+    check_leaves(centers, normals, areas)?;
+    let min_d2 = min_distance2(areas);
+    Ok((0..centers.len())
+        .into_par_iter()
+        .with_min_len(16)
+        .map(|i| {
+            let (pi, ni) = (centers[i], normals[i]);
+            let mut sum = 0.0;
+            for j in 0..centers.len() {
+                let d = centers[j] - pi;
+                let along = d.dot(ni);
+                if j == i || along <= 0.0 {
+                    continue; // not outside leaf i
+                }
+                let d2 = d.length_squared().max(min_d2);
+                let cos_n = ni.dot(normals[j]).abs();
+                sum += areas[j] * (params.edge_on + params.parallel * cos_n)
+                    / (std::f64::consts::PI * d2);
+            }
+            (-params.dispersion * sum).exp()
+        })
+        .collect())
+}
+
+/// Parameters of Visibility_3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct V3Params {
+    /// `a`: apparent area of an edge-on occluder relative to its area [-].
+    pub edge_on: f64,
+    /// `b`: extra apparent area of an occluder parallel to the receiver [-].
+    pub parallel: f64,
+    /// `γ`: overlap of the occluded sectors [-].
+    pub dispersion: f64,
+    /// `β`: how much brighter the visible sectors are for a leaf facing the sun [-].
+    pub sun_boost: f64,
+}
+
+impl Default for V3Params {
+    fn default() -> Self {
+        V3Params {
+            edge_on: 0.3,
+            parallel: 0.7,
+            dispersion: 1.0,
+            sun_boost: 0.2,
+        }
+    }
+}
+
+/// Visibility_3 (paper Fig. 5): estimates the number of occluded polar-plane
+/// sectors, per occluder from the distance `d_ij`, the angle between the two
+/// normals, and the angle `θ_ij` between `N_i` and leaf j's position vector
+/// relative to leaf i; and raises the visible sectors' luminance for leaves
+/// facing the sun.
+///
+/// Leaf j covers about `F_ij = A_j cos θ_ij (a + b |N_i . N_j|) / (π d^2)`
+/// of i's polar plane (a point-to-patch form factor: cosine at the receiver
+/// from `θ_ij`, apparent area from the normals), so about `n m F_ij` sectors.
+/// Overlapping covers leave `n m exp(-γ Σ F_ij)` sectors visible. The
+/// visible fraction is raised by `1 + β max(0, N_i . s)` for each hour's sun
+/// direction `s`, since for a leaf facing the sun the sectors left open are
+/// more often the bright circumsolar ones, and capped at 1.
+///
+/// `suns` (H) unit vectors (zero vector for a sun below the horizon).
+/// Returns V as (L, H), leaf-major.
+pub fn visibility_3(
+    centers: &[DVec3],
+    normals: &[DVec3],
+    areas: &[f64],
+    suns: &[DVec3],
+    params: V3Params,
+) -> Result<Vec<f64>> {
+    check_leaves(centers, normals, areas)?;
+    let min_d2 = min_distance2(areas);
+    let h = suns.len();
+    let mut out = vec![0.0; centers.len() * h];
+    out.par_chunks_mut(h.max(1))
+        .enumerate()
+        .with_min_len(16)
+        .for_each(|(i, row)| {
+            let (pi, ni) = (centers[i], normals[i]);
+            let mut sum = 0.0;
+            for j in 0..centers.len() {
+                let d = centers[j] - pi;
+                let along = d.dot(ni);
+                if j == i || along <= 0.0 {
+                    continue;
+                }
+                let d2 = d.length_squared().max(min_d2);
+                let cos_theta = along / d2.sqrt();
+                let cos_n = ni.dot(normals[j]).abs();
+                sum += areas[j] * cos_theta * (params.edge_on + params.parallel * cos_n)
+                    / (std::f64::consts::PI * d2);
+            }
+            let visible = (-params.dispersion * sum).exp();
+            for (v, s) in row.iter_mut().zip(suns) {
+                let facing = ni.dot(*s).max(0.0);
+                *v = (visible * (1.0 + params.sun_boost * facing)).min(1.0);
+            }
+        });
+    Ok(out)
+}
+
+/// Refuses leaf arrays of unequal length, non-unit normals or bad areas.
+fn check_leaves(centers: &[DVec3], normals: &[DVec3], areas: &[f64]) -> Result<()> {
+    if centers.len() != normals.len() || centers.len() != areas.len() {
+        return Err(Error::parameter(
+            "normals",
+            format!(
+                "needs one normal and one area per leaf: {} centres, {} normals, {} areas",
+                centers.len(),
+                normals.len(),
+                areas.len()
+            ),
+        ));
+    }
+    for i in 0..centers.len() {
+        if !centers[i].is_finite() {
+            return Err(Error::geometry("leaf", i, "has a non-finite centre"));
+        }
+        if !normals[i].is_finite() || (normals[i].length() - 1.0).abs() > 1e-6 {
+            return Err(Error::geometry("leaf", i, "normal is not a unit vector"));
+        }
+        if !(areas[i] > 0.0 && areas[i].is_finite()) {
+            return Err(Error::geometry("leaf", i, "area must be positive [m^2]"));
+        }
+    }
+    Ok(())
+}
+
+/// A floor for squared distances [m^2]: about a leaf's own area, so that two
+/// leaves at one place do not hide each other's whole sky.
+fn min_distance2(areas: &[f64]) -> f64 {
+    let mean = areas.iter().sum::<f64>() / areas.len().max(1) as f64;
+    mean.max(1e-12)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn v1_is_one_on_the_sunward_surface_and_falls_inward() {
+        let p = V1Params {
+            floor: 0.0,
+            extinction: 1.0,
+        };
+        let sun = DVec3::Z;
+        let c = DVec3::ZERO;
+        let v = visibility_1(
+            &[DVec3::new(0.0, 0.0, 2.0), c, DVec3::new(0.0, 0.0, -2.0)],
+            c,
+            2.0,
+            sun,
+            p,
+        )
+        .unwrap();
+        assert!((v[0] - 1.0).abs() < 1e-12); // no crown between it and the sun
+        assert!((v[1] - (-1.0f64).exp()).abs() < 1e-12); // one radius of path
+        assert!((v[2] - (-2.0f64).exp()).abs() < 1e-12); // the whole diameter
+        assert!(visibility_1(&[c], c, 0.0, sun, p).is_err());
+    }
+
+    #[test]
+    fn v2_single_occluder_matches_its_form_factor_estimate() {
+        // A small leaf of area A straight above, parallel, at distance d:
+        // o = A (a + b) / (π d^2); V = exp(-γ o).
+        let a = 0.01;
+        let d = 1.0;
+        let p = V2Params {
+            edge_on: 0.0,
+            parallel: 1.0,
+            dispersion: 1.0,
+        };
+        let v = visibility_2(
+            &[DVec3::ZERO, DVec3::new(0.0, 0.0, d)],
+            &[DVec3::Z, DVec3::Z],
+            &[a, a],
+            p,
+        )
+        .unwrap();
+        let want = (-a / (std::f64::consts::PI * d * d)).exp();
+        assert!((v[0] - want).abs() < 1e-12);
+        assert_eq!(v[1], 1.0); // leaf 0 is behind leaf 1's tangent plane
+    }
+
+    #[test]
+    fn v3_counts_the_receiver_cosine_and_boosts_towards_the_sun() {
+        let a = 0.01;
+        let p = V3Params {
+            edge_on: 1.0,
+            parallel: 0.0,
+            dispersion: 1.0,
+            sun_boost: 0.5,
+        };
+        // Occluder at 60 deg from the normal: cos θ = 0.5.
+        let j = DVec3::new(3f64.sqrt() / 2.0, 0.0, 0.5);
+        let v = visibility_3(
+            &[DVec3::ZERO, j],
+            &[DVec3::Z, DVec3::Z],
+            &[a, a],
+            &[DVec3::ZERO, DVec3::Z],
+            p,
+        )
+        .unwrap();
+        let visible = (-a * 0.5 / std::f64::consts::PI).exp();
+        assert!((v[0] - visible).abs() < 1e-12); // night: no boost
+        assert!((v[1] - (visible * 1.5).min(1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_leaves_are_refused() {
+        let e = visibility_2(
+            &[DVec3::ZERO],
+            &[DVec3::new(0.0, 0.0, 2.0)],
+            &[1.0],
+            V2Params::default(),
+        );
+        assert!(matches!(e, Err(Error::Geometry { index: 0, .. })));
+        let e = visibility_2(&[DVec3::ZERO], &[DVec3::Z], &[0.0], V2Params::default());
+        assert!(e.is_err());
+    }
+}
