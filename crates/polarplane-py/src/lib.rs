@@ -6,6 +6,7 @@
 use pyo3::prelude::*;
 
 mod errors;
+mod visibility;
 
 use errors::PyResultExt;
 
@@ -34,5 +35,6 @@ fn _raise_core_error(kind: &str) -> PyResult<()> {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
+    visibility::register(m)?;
     Ok(())
 }

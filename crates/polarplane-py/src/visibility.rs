@@ -1,0 +1,205 @@
+//! Bindings of the visibility methods: exact polar-plane occlusion masks and
+//! the three heuristics. Arrays in and out; no logic.
+
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+};
+use polarplane_core::geometry::DVec3;
+use polarplane_core::heuristics::{self, V1Params, V2Params, V3Params};
+use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene};
+use polarplane_core::Error;
+use pyo3::prelude::*;
+
+use crate::errors::PyResultExt;
+
+fn vecs(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<DVec3>> {
+    let a = a.as_array();
+    if a.ncols() != 3 {
+        return Err(Error::parameter(
+            name,
+            format!("must have shape (N, 3), got (N, {})", a.ncols()),
+        ))
+        .py_err();
+    }
+    Ok(a.rows()
+        .into_iter()
+        .map(|r| DVec3::new(r[0], r[1], r[2]))
+        .collect())
+}
+
+/// Occluders from leaf polygons (L, K, 3) and cones (C, 9): base xyz, axis
+/// xyz, length, base radius, top radius [m]; cone owners start at `cone_owner_offset`.
+fn occluders(
+    polygons: &PyReadonlyArray3<f64>,
+    cones: &PyReadonlyArray2<f64>,
+    cone_owner_offset: u32,
+    cone_segments: usize,
+) -> PyResult<Occluders> {
+    let p = polygons.as_array();
+    if p.shape()[2] != 3 || p.shape()[1] < 3 {
+        return Err(Error::parameter(
+            "polygons",
+            format!("must have shape (L, K>=3, 3), got {:?}", p.shape()),
+        ))
+        .py_err();
+    }
+    let mut occ = Occluders::new();
+    let mut verts = Vec::with_capacity(p.shape()[1]);
+    for (i, poly) in p.outer_iter().enumerate() {
+        verts.clear();
+        verts.extend(
+            poly.rows()
+                .into_iter()
+                .map(|r| DVec3::new(r[0], r[1], r[2])),
+        );
+        occ.push_polygon(&verts, i as u32).py_err()?;
+    }
+    let c = cones.as_array();
+    if c.nrows() > 0 && c.ncols() != 9 {
+        return Err(Error::parameter(
+            "cones",
+            format!("must have shape (C, 9), got (C, {})", c.ncols()),
+        ))
+        .py_err();
+    }
+    for (i, r) in c.rows().into_iter().enumerate() {
+        occ.push_cone(
+            DVec3::new(r[0], r[1], r[2]),
+            DVec3::new(r[3], r[4], r[5]),
+            r[6],
+            r[7],
+            r[8],
+            cone_segments,
+            cone_owner_offset + i as u32,
+        )
+        .py_err()?;
+    }
+    Ok(occ)
+}
+
+/// Exact occlusion masks: (R, rings * ceil(sectors / 64)) uint64, bit j of
+/// word `k * words + j // 64` set when sector j of ring k is occluded.
+#[pyfunction]
+#[pyo3(signature = (points, normals, skip, polygons, cones, rings, sectors, cone_owner_offset, cone_segments=6))]
+#[allow(clippy::too_many_arguments)]
+fn occlusion_masks<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<f64>,
+    normals: PyReadonlyArray2<f64>,
+    skip: PyReadonlyArray1<u32>,
+    polygons: PyReadonlyArray3<f64>,
+    cones: PyReadonlyArray2<f64>,
+    rings: usize,
+    sectors: usize,
+    cone_owner_offset: u32,
+    cone_segments: usize,
+) -> PyResult<Bound<'py, PyArray2<u64>>> {
+    let layout = MaskLayout::new(rings, sectors).py_err()?;
+    let pts = vecs(&points, "points")?;
+    let nrm = vecs(&normals, "normals")?;
+    let skip = skip.as_array().to_vec();
+    let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
+    let words = layout.mask_len();
+    let masks = py
+        .detach(|| {
+            let scene = OcclusionScene::new(occ);
+            scene.masks(&layout, &pts, &nrm, &skip)
+        })
+        .py_err()?;
+    let n = pts.len();
+    Ok(numpy::ndarray::Array2::from_shape_vec((n, words), masks)
+        .expect("mask length is receivers * words")
+        .into_pyarray(py))
+}
+
+/// Visibility_1 factors (L,).
+#[pyfunction]
+fn visibility_1<'py>(
+    py: Python<'py>,
+    centers: PyReadonlyArray2<f64>,
+    tree_center: [f64; 3],
+    crown_radius: f64,
+    sun: [f64; 3],
+    floor: f64,
+    extinction: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let c = vecs(&centers, "centers")?;
+    let v = py
+        .detach(|| {
+            heuristics::visibility_1(
+                &c,
+                DVec3::from(tree_center),
+                crown_radius,
+                DVec3::from(sun),
+                V1Params { floor, extinction },
+            )
+        })
+        .py_err()?;
+    Ok(v.into_pyarray(py))
+}
+
+/// Visibility_2 factors (L,).
+#[pyfunction]
+fn visibility_2<'py>(
+    py: Python<'py>,
+    centers: PyReadonlyArray2<f64>,
+    normals: PyReadonlyArray2<f64>,
+    areas: PyReadonlyArray1<f64>,
+    edge_on: f64,
+    parallel: f64,
+    dispersion: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let c = vecs(&centers, "centers")?;
+    let n = vecs(&normals, "normals")?;
+    let a = areas.as_array().to_vec();
+    let p = V2Params {
+        edge_on,
+        parallel,
+        dispersion,
+    };
+    let v = py
+        .detach(|| heuristics::visibility_2(&c, &n, &a, p))
+        .py_err()?;
+    Ok(v.into_pyarray(py))
+}
+
+/// Visibility_3 factors (L, H).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn visibility_3<'py>(
+    py: Python<'py>,
+    centers: PyReadonlyArray2<f64>,
+    normals: PyReadonlyArray2<f64>,
+    areas: PyReadonlyArray1<f64>,
+    suns: PyReadonlyArray2<f64>,
+    edge_on: f64,
+    parallel: f64,
+    dispersion: f64,
+    sun_boost: f64,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let c = vecs(&centers, "centers")?;
+    let n = vecs(&normals, "normals")?;
+    let s = vecs(&suns, "suns")?;
+    let a = areas.as_array().to_vec();
+    let p = V3Params {
+        edge_on,
+        parallel,
+        dispersion,
+        sun_boost,
+    };
+    let h = s.len();
+    let v = py
+        .detach(|| heuristics::visibility_3(&c, &n, &a, &s, p))
+        .py_err()?;
+    Ok(numpy::ndarray::Array2::from_shape_vec((c.len(), h), v)
+        .expect("leaves * hours")
+        .into_pyarray(py))
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(occlusion_masks, m)?)?;
+    m.add_function(wrap_pyfunction!(visibility_1, m)?)?;
+    m.add_function(wrap_pyfunction!(visibility_2, m)?)?;
+    m.add_function(wrap_pyfunction!(visibility_3, m)?)?;
+    Ok(())
+}
