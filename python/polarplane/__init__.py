@@ -15,6 +15,7 @@ from .colour import (
     illuminance_to_w_m2,
     xyz_to_srgb,
 )
+from .dome import SkyDome
 from .errors import (
     GeometryError,
     LimitError,
@@ -31,18 +32,23 @@ from .sky import (
     diffuse_horizontal_illuminance,
 )
 from .sun import Site, Sun, sun_position, sun_position_at
+from .orientation import OrientationTable
+from .polar_plane import PolarPlane, polygon_form_factor
 
 __all__ = [
     "CalibratedSky",
     "GeometryError",
     "LSystemSyntaxError",
     "LimitError",
+    "OrientationTable",
     "ParameterError",
+    "PolarPlane",
     "PolarPlaneError",
     "PreethamSky",
     "Site",
     "SkyModel",
     "Sun",
+    "SkyDome",
     "__version__",
     "calibrate",
     "clearsky_illuminance",
@@ -56,4 +62,5 @@ __all__ = [
     "sun_position",
     "sun_position_at",
     "xyz_to_srgb",
+    "polygon_form_factor",
 ]

@@ -5,7 +5,10 @@
 
 use pyo3::prelude::*;
 
+mod dome;
 mod errors;
+mod orientation;
+mod polar_plane;
 mod visibility;
 
 use errors::PyResultExt;
@@ -36,5 +39,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     visibility::register(m)?;
+    dome::register(m)?;
+    polar_plane::register(m)?;
+    orientation::register(m)?;
     Ok(())
 }
