@@ -34,15 +34,19 @@ from .sky import (
 from .sun import Site, Sun, sun_position, sun_position_at
 from .orientation import OrientationTable
 from .polar_plane import PolarPlane, polygon_form_factor
+from .ground import Ground
+from .plant import Plant, presets, tree
 
 __all__ = [
     "CalibratedSky",
     "GeometryError",
+    "Ground",
     "LSystemSyntaxError",
     "LimitError",
     "OrientationTable",
     "ParameterError",
     "PolarPlane",
+    "Plant",
     "PolarPlaneError",
     "PreethamSky",
     "Site",
@@ -63,4 +67,6 @@ __all__ = [
     "sun_position_at",
     "xyz_to_srgb",
     "polygon_form_factor",
+    "presets",
+    "tree",
 ]

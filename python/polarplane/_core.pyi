@@ -1,6 +1,6 @@
 # Type stubs of the compiled module polarplane._core (crates/polarplane-py).
 # Checked by tests/test_stubs.py against the module itself.
-from typing import final
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -142,3 +142,21 @@ def orientation_sky_hash(
     ground_illuminance: NDArray[np.float64],
     albedo: float,
 ) -> int: ...
+# --- plant ---
+
+class PlantCore:
+    @staticmethod
+    def from_lsystem(text: str, seed: int, max_modules: int | None = None) -> PlantCore: ...
+    @staticmethod
+    def from_leaves(
+        vertices: NDArray[np.float64], clusters: NDArray[np.int64] | None = None
+    ) -> PlantCore: ...
+    def level(self, k: int) -> PlantCore: ...
+    def arrays(self) -> dict[str, NDArray[Any]]: ...
+
+def lsystem_derive(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> str: ...
+def lsystem_symbol_counts(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> dict[str, int]: ...

@@ -11,6 +11,7 @@ pub mod geometry;
 pub mod heuristics;
 pub mod occlusion;
 pub mod orientation;
+pub mod plant;
 pub mod polar_plane;
 
 pub use error::{Error, Result};

@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 mod dome;
 mod errors;
 mod orientation;
+mod plant;
 mod polar_plane;
 mod visibility;
 
@@ -42,5 +43,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     dome::register(m)?;
     polar_plane::register(m)?;
     orientation::register(m)?;
+    plant::register(m)?;
     Ok(())
 }
