@@ -20,7 +20,7 @@ def occlusion_masks(
     sectors: int,
     cone_owner_offset: int,
     cone_segments: int = 6,
-) -> np.ndarray: ...
+) -> tuple[np.ndarray, dict[str, int]]: ...
 def visibility_1(
     centers: np.ndarray,
     tree_center: tuple[float, float, float] | list[float],

@@ -479,15 +479,27 @@ impl OcclusionScene {
         n: DVec3,
         skip: Option<u32>,
         mask: &mut [u64],
-    ) {
+    ) -> MaskStats {
         mask.fill(0);
-        if self.occluders.is_empty() {
-            return;
+        let mut scratch = Scratch::default();
+        if !self.occluders.is_empty() {
+            self.fill_mask(layout, p, n, skip, mask, &mut scratch);
         }
+        scratch.stats
+    }
+
+    fn fill_mask(
+        &self,
+        layout: &MaskLayout,
+        p: DVec3,
+        n: DVec3,
+        skip: Option<u32>,
+        mask: &mut [u64],
+        scratch: &mut Scratch,
+    ) {
         let (t, b) = tangent_frame(n);
         let frame = Frame { p, t, b, n };
         let mut state = MaskState::new(layout, mask);
-        let mut scratch = Scratch::default();
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         stack.push(0);
         while let Some(ni) = stack.pop() {
@@ -495,6 +507,7 @@ impl OcclusionScene {
                 return;
             }
             let node = self.nodes[ni as usize];
+            scratch.stats.nodes += 1;
             let (sc, sr) = self.node_spheres[ni as usize];
             if node.count == 0 {
                 if !state.sphere_may_add(&frame, sc, sr) {
@@ -529,11 +542,13 @@ impl OcclusionScene {
                 let mut list = std::mem::take(&mut scratch.list);
                 let listed = state.open_in_cone_list(&w, c, len, sr, LIST_MAX, &mut list);
                 if listed {
+                    scratch.stats.listed_nodes += 1;
+                    scratch.stats.listed_sectors += list.len() as u64;
                     for slot in slots.clone() {
                         if list.is_empty() {
                             break;
                         }
-                        self.cover_listed(&frame, &mut state, slot, skip, &list, &mut scratch);
+                        self.cover_listed(&frame, &mut state, slot, skip, &list, scratch);
                     }
                 }
                 scratch.list = list;
@@ -542,7 +557,7 @@ impl OcclusionScene {
                 }
             }
             for slot in slots {
-                self.cover_one(&frame, &mut state, slot, skip, &mut scratch);
+                self.cover_one(&frame, &mut state, slot, skip, scratch);
             }
         }
     }
@@ -575,6 +590,7 @@ impl OcclusionScene {
         {
             return;
         }
+        scratch.stats.exact += 1;
         scratch.local.clear();
         scratch
             .local
@@ -613,8 +629,10 @@ impl OcclusionScene {
             clipped,
             plane,
             crossings,
+            stats,
             ..
         } = scratch;
+        stats.exact += 1;
         local.clear();
         local.extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
         if local.iter().all(|v| v.z <= CLIP_Z) {
@@ -635,6 +653,7 @@ impl OcclusionScene {
         if poly.len() < 3 {
             return;
         }
+        stats.arcs += 1;
         plane.clear();
         plane.extend(poly.iter().map(|v| (v.x / v.z, v.y / v.z)));
         state.cover(plane, crossings);
@@ -650,6 +669,18 @@ impl OcclusionScene {
         normals: &[DVec3],
         skip: &[u32],
     ) -> Result<Vec<u64>> {
+        self.masks_with_stats(layout, points, normals, skip)
+            .map(|(m, _)| m)
+    }
+
+    /// [`Self::masks`], with the work done summed over receivers.
+    pub fn masks_with_stats(
+        &self,
+        layout: &MaskLayout,
+        points: &[DVec3],
+        normals: &[DVec3],
+        skip: &[u32],
+    ) -> Result<(Vec<u64>, MaskStats)> {
         if points.len() != normals.len() || points.len() != skip.len() {
             return Err(Error::parameter(
                 "normals",
@@ -675,14 +706,19 @@ impl OcclusionScene {
         }
         let len = layout.mask_len();
         let mut out = vec![0u64; points.len() * len];
-        out.par_chunks_mut(len)
+        let stats = out
+            .par_chunks_mut(len)
             .enumerate()
             .with_min_len(8)
-            .for_each(|(i, m)| {
+            .map(|(i, m)| {
                 let s = (skip[i] != u32::MAX).then_some(skip[i]);
-                self.mask_into(layout, points[i], normals[i], s, m);
+                self.mask_into(layout, points[i], normals[i], s, m)
+            })
+            .reduce(MaskStats::default, |mut a, b| {
+                a.add(&b);
+                a
             });
-        Ok(out)
+        Ok((out, stats))
     }
 }
 
@@ -750,6 +786,33 @@ struct Scratch {
     plane: Vec<(f64, f64)>,
     crossings: Vec<(f64, bool)>,
     list: Vec<u32>,
+    stats: MaskStats,
+}
+
+/// What the mask computation did, summed over receivers: how much of the
+/// tree each receiver had to look at (docs/visibility.md reports these).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MaskStats {
+    /// Hierarchy nodes visited.
+    pub nodes: u64,
+    /// Leaf nodes whose open in-cone sectors were listed.
+    pub listed_nodes: u64,
+    /// Open sectors listed, summed over listed nodes.
+    pub listed_sectors: u64,
+    /// Polygons whose vertices were transformed (exact tests).
+    pub exact: u64,
+    /// Polygons covered by arcs (large projections).
+    pub arcs: u64,
+}
+
+impl MaskStats {
+    fn add(&mut self, o: &MaskStats) {
+        self.nodes += o.nodes;
+        self.listed_nodes += o.listed_nodes;
+        self.listed_sectors += o.listed_sectors;
+        self.exact += o.exact;
+        self.arcs += o.arcs;
+    }
 }
 
 /// A receiver's frame: origin and axes.

@@ -9,6 +9,7 @@ use polarplane_core::heuristics::{self, V1Params, V2Params, V3Params};
 use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene};
 use polarplane_core::Error;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::errors::PyResultExt;
 
@@ -78,7 +79,8 @@ fn occluders(
 }
 
 /// Exact occlusion masks: (R, rings * ceil(sectors / 64)) uint64, bit j of
-/// word `k * words + j // 64` set when sector j of ring k is occluded.
+/// word `k * words + j // 64` set when sector j of ring k is occluded; and a
+/// dict of the work done (nodes, listed_nodes, listed_sectors, exact, arcs).
 #[pyfunction]
 #[pyo3(signature = (points, normals, skip, polygons, cones, rings, sectors, cone_owner_offset, cone_segments=6))]
 #[allow(clippy::too_many_arguments)]
@@ -93,23 +95,30 @@ fn occlusion_masks<'py>(
     sectors: usize,
     cone_owner_offset: u32,
     cone_segments: usize,
-) -> PyResult<Bound<'py, PyArray2<u64>>> {
+) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
     let layout = MaskLayout::new(rings, sectors).py_err()?;
     let pts = vecs(&points, "points")?;
     let nrm = vecs(&normals, "normals")?;
     let skip = skip.as_array().to_vec();
     let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
     let words = layout.mask_len();
-    let masks = py
+    let (masks, stats) = py
         .detach(|| {
             let scene = OcclusionScene::new(occ);
-            scene.masks(&layout, &pts, &nrm, &skip)
+            scene.masks_with_stats(&layout, &pts, &nrm, &skip)
         })
         .py_err()?;
     let n = pts.len();
-    Ok(numpy::ndarray::Array2::from_shape_vec((n, words), masks)
+    let d = PyDict::new(py);
+    d.set_item("nodes", stats.nodes)?;
+    d.set_item("listed_nodes", stats.listed_nodes)?;
+    d.set_item("listed_sectors", stats.listed_sectors)?;
+    d.set_item("exact", stats.exact)?;
+    d.set_item("arcs", stats.arcs)?;
+    let masks = numpy::ndarray::Array2::from_shape_vec((n, words), masks)
         .expect("mask length is receivers * words")
-        .into_pyarray(py))
+        .into_pyarray(py);
+    Ok((masks, d))
 }
 
 /// Visibility_1 factors (L,).
