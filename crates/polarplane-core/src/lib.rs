@@ -8,6 +8,8 @@
 pub mod dome;
 pub mod error;
 pub mod geometry;
+pub mod heuristics;
+pub mod occlusion;
 pub mod orientation;
 pub mod plant;
 pub mod polar_plane;

@@ -11,6 +11,7 @@ mod orientation;
 mod plant;
 mod polar_plane;
 mod raycast;
+mod visibility;
 
 use errors::PyResultExt;
 
@@ -44,5 +45,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     orientation::register(m)?;
     plant::register(m)?;
     raycast::register(m)?;
+    visibility::register(m)?;
     Ok(())
 }
