@@ -26,7 +26,7 @@ import polarplane as pp
 from polarplane.render import branch_cones
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import best_of, report  # noqa: E402
+from common import best_of, report
 
 FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 SITE = pp.Site(latitude=39.28583, longitude=-0.26917)
@@ -45,7 +45,9 @@ def synthetic_tree(n_leaves: int = 3000, seed: int = 1) -> pp.RenderGeometry:
     t /= np.linalg.norm(t, axis=1, keepdims=True)
     b = np.cross(n, t)
     h = 0.05
-    leaves = np.stack([c - h * t - h * b, c + h * t - h * b, c + h * t + h * b, c - h * t + h * b], 1)
+    leaves = np.stack(
+        [c - h * t - h * b, c + h * t - h * b, c + h * t + h * b, c - h * t + h * b], 1
+    )
     # The trunk, then six limbs from its top towards the crown.
     base = [[0.0, 0.0, 0.0]]
     axis = [[0.0, 0.0, 1.0]]

@@ -15,6 +15,7 @@ from .colour import (
     illuminance_to_w_m2,
     xyz_to_srgb,
 )
+from .dome import SkyDome
 from .errors import (
     GeometryError,
     LimitError,
@@ -22,6 +23,10 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .ground import Ground
+from .orientation import OrientationTable
+from .plant import Plant, presets, tree
+from .polar_plane import PolarPlane, polygon_form_factor
 from .raycast import RayHits, RayScene
 from .render import (
     Camera,
@@ -45,26 +50,27 @@ from .sky import (
 from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
-    "tone_map",
-    "save_png",
-    "render",
-    "exposure_for",
-    "SkyTable",
-    "Rendering",
-    "RenderLight",
-    "RenderGeometry",
-    "Camera",
     "CalibratedSky",
+    "Camera",
     "GeometryError",
+    "Ground",
     "LSystemSyntaxError",
     "LimitError",
+    "OrientationTable",
     "ParameterError",
+    "Plant",
+    "PolarPlane",
     "PolarPlaneError",
     "PreethamSky",
     "RayHits",
     "RayScene",
+    "RenderGeometry",
+    "RenderLight",
+    "Rendering",
     "Site",
+    "SkyDome",
     "SkyModel",
+    "SkyTable",
     "Sun",
     "__version__",
     "calibrate",
@@ -73,11 +79,18 @@ __all__ = [
     "daylight_spectrum",
     "diffuse_horizontal_illuminance",
     "errors",
+    "exposure_for",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
+    "polygon_form_factor",
+    "presets",
     "raycast",
+    "render",
+    "save_png",
     "sky",
     "sun_position",
     "sun_position_at",
+    "tone_map",
+    "tree",
     "xyz_to_srgb",
 ]

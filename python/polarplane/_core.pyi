@@ -1,16 +1,139 @@
 # Type stubs of the compiled module polarplane._core (crates/polarplane-py).
 # Checked by tests/test_stubs.py against the module itself.
 
+from typing import final
+
+import numpy as np
+from numpy.typing import NDArray
+
 __version__: str
 
 def _raise_core_error(kind: str) -> None: ...
 
+# --- dome ---
+
+@final
+class SkyDome:
+    def __new__(cls, level: int) -> SkyDome: ...
+    @property
+    def level(self) -> int: ...
+    def vertices(self) -> NDArray[np.float64]: ...
+    def vertex_count(self, level: int) -> int: ...
+    def triangles(self, level: int) -> NDArray[np.uint32]: ...
+    def locate(
+        self, directions: NDArray[np.float64]
+    ) -> tuple[NDArray[np.uint32], NDArray[np.uint32], NDArray[np.float64], NDArray[np.bool_]]: ...
+    def interpolate(
+        self, directions: NDArray[np.float64], values: NDArray[np.float64]
+    ) -> NDArray[np.float64]: ...
+
+# --- polar_plane ---
+@final
+class PolarPlane:
+    def __new__(cls, rings: int, sectors: int) -> PolarPlane: ...
+    @property
+    def rings(self) -> int: ...
+    @property
+    def sectors(self) -> int: ...
+    def ring_radii(self) -> NDArray[np.float64]: ...
+    def center_radii(self) -> NDArray[np.float64]: ...
+    def sector_directions(self) -> NDArray[np.float64]: ...
+    def sector_of(
+        self, directions: NDArray[np.float64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]: ...
+    def form_factor(self, polygon: NDArray[np.float64]) -> float: ...
+    def cover(self, polygon: NDArray[np.float64], mask: NDArray[np.bool_]) -> int: ...
+
+def polygon_form_factor(polygon: NDArray[np.float64]) -> float: ...
+
+# --- orientation ---
+@final
+class OrientationTable:
+    def __new__(
+        cls,
+        dome_level: int,
+        rings: int,
+        sectors: int,
+        stacks: int,
+        slices: int,
+        vertex_xyz: NDArray[np.float64],
+        ground_illuminance: NDArray[np.float64],
+        albedo: float,
+    ) -> OrientationTable: ...
+    def with_sky(
+        self,
+        vertex_xyz: NDArray[np.float64],
+        ground_illuminance: NDArray[np.float64],
+        albedo: float,
+    ) -> OrientationTable: ...
+    @property
+    def rings(self) -> int: ...
+    @property
+    def sectors(self) -> int: ...
+    @property
+    def stacks(self) -> int: ...
+    @property
+    def slices(self) -> int: ...
+    @property
+    def dome_level(self) -> int: ...
+    @property
+    def hours(self) -> int: ...
+    @property
+    def sky_hash(self) -> int: ...
+    @property
+    def memory_bytes(self) -> int: ...
+    def normals(self) -> NDArray[np.float64]: ...
+    def angles(self) -> NDArray[np.float64]: ...
+    def illuminance(self) -> NDArray[np.float64]: ...
+    def sector_luminance(self, index: int) -> NDArray[np.float64]: ...
+    def samples(self, index: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]: ...
+    def interpolate_illuminance(self, normals: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def interpolate_plane(
+        self, normals: NDArray[np.float64], direct: bool
+    ) -> NDArray[np.float64]: ...
+    def illuminance_through(
+        self, normal: NDArray[np.float64], mask: NDArray[np.bool_] | None = None
+    ) -> NDArray[np.float64]: ...
+    def save(self, path: str) -> None: ...
+    @staticmethod
+    def load(path: str, expect: dict[str, int] | None = None) -> OrientationTable: ...
+    def header(self) -> str: ...
+
+def orientation_sky_hash(
+    dome_level: int,
+    vertex_xyz: NDArray[np.float64],
+    ground_illuminance: NDArray[np.float64],
+    albedo: float,
+) -> int: ...
+
+# --- plant ---
 # --- raycast ---
-import numpy as np  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+from typing import (  # noqa: E402
+    Any,
+    final,
+)
+
+@final
+class PlantCore:
+    @staticmethod
+    def from_lsystem(text: str, seed: int, max_modules: int | None = None) -> PlantCore: ...
+    @staticmethod
+    def from_leaves(
+        vertices: NDArray[np.float64], clusters: NDArray[np.int64] | None = None
+    ) -> PlantCore: ...
+    def level(self, k: int) -> PlantCore: ...
+    def arrays(self) -> dict[str, NDArray[Any]]: ...
+
+def lsystem_derive(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> str: ...
+def lsystem_symbol_counts(
+    text: str, seed: int, depth: int | None = None, max_modules: int | None = None
+) -> dict[str, int]: ...
 
 RAY_RECEIVER_OFFSET: float
 
+@final
 class RayScene:
     def __new__(
         cls,
@@ -132,3 +255,42 @@ def render_frame(
     seed: int,
     jitter: bool,
 ) -> tuple[NDArray[np.float32], NDArray[np.int8]]: ...
+
+# --- visibility ---
+def occlusion_masks(
+    points: np.ndarray,
+    normals: np.ndarray,
+    skip: np.ndarray,
+    polygons: np.ndarray,
+    cones: np.ndarray,
+    rings: int,
+    sectors: int,
+    cone_owner_offset: int,
+    cone_segments: int = 6,
+) -> tuple[np.ndarray, dict[str, int]]: ...
+def visibility_1(
+    centers: np.ndarray,
+    tree_center: tuple[float, float, float] | list[float],
+    crown_radius: float,
+    sun: tuple[float, float, float] | list[float],
+    floor: float,
+    extinction: float,
+) -> np.ndarray: ...
+def visibility_2(
+    centers: np.ndarray,
+    normals: np.ndarray,
+    areas: np.ndarray,
+    edge_on: float,
+    parallel: float,
+    dispersion: float,
+) -> np.ndarray: ...
+def visibility_3(
+    centers: np.ndarray,
+    normals: np.ndarray,
+    areas: np.ndarray,
+    suns: np.ndarray,
+    edge_on: float,
+    parallel: float,
+    dispersion: float,
+    sun_boost: float,
+) -> np.ndarray: ...

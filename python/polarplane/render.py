@@ -466,7 +466,9 @@ def filmic(x: ArrayLike) -> NDArray[np.float64]:
     return np.clip(x * (2.51 * x + 0.03) / (x * (2.43 * x + 0.59) + 0.14), 0.0, 1.0)
 
 
-def exposure_for(frame: Rendering | ArrayLike, percentile: float = 90.0, white: float = 1.0) -> float:
+def exposure_for(
+    frame: Rendering | ArrayLike, percentile: float = 90.0, white: float = 1.0
+) -> float:
     """One exposure [m^2/cd] for all the frames of a day, chosen on its brightest (noon) frame.
 
     The ``percentile`` of the frame's pixel luminance Y [cd/m^2] is mapped to

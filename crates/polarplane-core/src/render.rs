@@ -326,6 +326,9 @@ pub struct Image {
     pub kinds: Vec<PixelKind>,
 }
 
+/// One row of an image: the pixels' radiance and kinds.
+type ImageRow = (Vec<[f32; 3]>, Vec<PixelKind>);
+
 /// The sample positions within a pixel, in [0, 1)².
 fn pixel_samples(s: Sampling, rng: &mut Pcg64, out: &mut Vec<(f64, f64)>) {
     out.clear();
@@ -588,7 +591,7 @@ pub fn render(
     };
 
     let (w, h) = (camera.width, camera.height);
-    let rows: Vec<Result<(Vec<[f32; 3]>, Vec<PixelKind>)>> = (0..h)
+    let rows: Vec<Result<ImageRow>> = (0..h)
         .into_par_iter()
         .map(|row| {
             let mut px = Vec::with_capacity(w);

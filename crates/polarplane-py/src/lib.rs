@@ -5,9 +5,14 @@
 
 use pyo3::prelude::*;
 
+mod dome;
 mod errors;
+mod orientation;
+mod plant;
+mod polar_plane;
 mod raycast;
 mod render;
+mod visibility;
 
 use errors::PyResultExt;
 
@@ -36,7 +41,12 @@ fn _raise_core_error(kind: &str) -> PyResult<()> {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
+    dome::register(m)?;
+    polar_plane::register(m)?;
+    orientation::register(m)?;
+    plant::register(m)?;
     raycast::register(m)?;
     render::register(m)?;
+    visibility::register(m)?;
     Ok(())
 }

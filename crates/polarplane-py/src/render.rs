@@ -88,9 +88,14 @@ fn camera_directions<'py>(
     let c = camera(position, target, up, fov_deg, width, height)?;
     let a = xy.as_array();
     if a.ncols() != 2 {
-        return param("xy", format!("must have shape (N, 2), got {:?}", xy.shape()));
+        return param(
+            "xy",
+            format!("must have shape (N, 2), got {:?}", xy.shape()),
+        );
     }
-    let out = Array2::from_shape_fn((a.nrows(), 3), |(i, j)| c.direction(a[[i, 0]], a[[i, 1]])[j]);
+    let out = Array2::from_shape_fn((a.nrows(), 3), |(i, j)| {
+        c.direction(a[[i, 0]], a[[i, 1]])[j]
+    });
     Ok(out.into_pyarray(py))
 }
 
