@@ -15,15 +15,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from polarplane.commands.demo import DEFAULT_SCENE
 from polarplane.commands.sky import (
     _decorate,
     _plot_day,
     compute_sky_day,
     day_exposure,
-    parse_hours,
     render_true_colour,
 )
+from polarplane.scene_file import default_scene
 from polarplane.sun import Site
 
 FIGURES = Path(__file__).resolve().parent / "figures"
@@ -31,9 +30,10 @@ FIGURES = Path(__file__).resolve().parent / "figures"
 
 def main() -> None:
     FIGURES.mkdir(exist_ok=True)
-    site = Site(DEFAULT_SCENE.latitude, DEFAULT_SCENE.longitude)
-    day_of_year = DEFAULT_SCENE.day_of_year
-    turbidity = DEFAULT_SCENE.turbidity
+    scene = default_scene()
+    site = Site(scene.latitude, scene.longitude)
+    day_of_year = scene.day_of_year
+    turbidity = scene.sky.turbidity
     strip = compute_sky_day(site, day_of_year, [7.0, 12.0, 18.0], turbidity, "clearsky")
     exposure = day_exposure(strip)
     fig, axes = plt.subplots(1, 3, figsize=(10.5, 3.9), dpi=110)
@@ -54,9 +54,7 @@ def main() -> None:
     fig.savefig(FIGURES / "sky_strip.png", bbox_inches="tight")
     plt.close(fig)
 
-    day = compute_sky_day(
-        site, day_of_year, parse_hours(DEFAULT_SCENE.hours), turbidity, "clearsky"
-    )
+    day = compute_sky_day(site, day_of_year, list(scene.solar_times), turbidity, "clearsky")
     path = _plot_day(day, FIGURES, plt)
     path.replace(FIGURES / "sky_day.png")
 

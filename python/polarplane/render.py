@@ -58,6 +58,7 @@ __all__ = [
     "branch_cones",
     "exposure_for",
     "filmic",
+    "open_sky_xyz",
     "render",
     "save_png",
     "tone_map",
@@ -345,6 +346,91 @@ class RenderLight:
     sun_direction: NDArray[np.float64]
     sun_normal_xyz: NDArray[np.float64]
     sky: SkyTable
+
+    @classmethod
+    def from_sky(
+        cls,
+        sky: SkyModel,
+        leaf_front_xyz: ArrayLike,
+        leaf_back_xyz: ArrayLike,
+        ground_sky_xyz: ArrayLike,
+        sun_normal_illuminance: float | None = None,
+        n_elevation: int = 128,
+        n_azimuth: int = 512,
+    ) -> RenderLight:
+        """One hour's light from its sky model and the precomputed receiver values.
+
+        ``leaf_front_xyz``, ``leaf_back_xyz`` (L, 3) and ``ground_sky_xyz``
+        (V, 3) are XYZ illuminances [lux]. The sky table, the open horizontal
+        sky illuminance (:func:`open_sky_xyz`), the sun's direction and its
+        beam (XYZ of the sky's sun chromaticity; luminance
+        ``sun_normal_illuminance`` [lux], default the sky's own) come from
+        ``sky``; a sun at or below the horizon gives no beam.
+        """
+        s = np.asarray(sky.sun.direction, dtype=np.float64).reshape(3)
+        e_sun = float(
+            sky.sun_normal_illuminance if sun_normal_illuminance is None else sun_normal_illuminance
+        )
+        if not (np.isfinite(e_sun) and e_sun >= 0):
+            raise ParameterError(f"sun_normal_illuminance: must be >= 0 lux, got {e_sun!r}")
+        sun_xyz = (
+            colour.xyY_to_xyz(np.asarray(sky.sun_chromaticity), e_sun)
+            if s[2] > 0 and e_sun > 0
+            else np.zeros(3)
+        )
+        return cls(
+            leaf_front_xyz=np.asarray(leaf_front_xyz, dtype=np.float64),
+            leaf_back_xyz=np.asarray(leaf_back_xyz, dtype=np.float64),
+            ground_sky_xyz=np.asarray(ground_sky_xyz, dtype=np.float64),
+            sky_illuminance_xyz=open_sky_xyz(sky),
+            sun_direction=s,
+            sun_normal_xyz=np.asarray(sun_xyz, dtype=np.float64),
+            sky=SkyTable.from_sky(sky, n_elevation, n_azimuth),
+        )
+
+    @classmethod
+    def from_illumination(
+        cls, light: Any, hour_index: int, n_elevation: int = 128, n_azimuth: int = 512
+    ) -> RenderLight:
+        """Hour ``hour_index`` of a :class:`polarplane.Illumination` (``pp.illuminate``).
+
+        Leaves take ``light.front_xyz`` / ``light.back_xyz`` (L, H, 3) [lux]
+        (sky, sun with shadows and ground-reflected light on each face); the
+        ground vertices ``light.ground_sky_xyz`` (G, H, 3) [lux] (the sky with
+        the tree's occlusion; the renderer adds the sun per pixel with a
+        shadow ray); the sky table and sun from ``light.scene.skies[h]`` with
+        the beam ``light.sun_normal_illuminance[h]`` [lux].
+        """
+        hours = len(light.scene.skies)
+        if (
+            isinstance(hour_index, bool)
+            or int(hour_index) != hour_index
+            or not (-hours <= hour_index < hours)
+        ):
+            raise ParameterError(
+                f"hour_index: must be a whole number in [0, {hours}), got {hour_index!r}"
+            )
+        h = int(hour_index) % hours
+        return cls.from_sky(
+            light.scene.skies[h],
+            np.asarray(light.front_xyz)[:, h],
+            np.asarray(light.back_xyz)[:, h],
+            np.asarray(light.ground_sky_xyz)[:, h],
+            sun_normal_illuminance=float(np.asarray(light.sun_normal_illuminance)[h]),
+            n_elevation=n_elevation,
+            n_azimuth=n_azimuth,
+        )
+
+
+def open_sky_xyz(sky: SkyModel, rings: int = 64, sectors: int = 128) -> NDArray[np.float64]:
+    """XYZ illuminance [lux] of the whole sky (no sun) on an open horizontal plane:
+    ``pi * mean(L)`` over the sector centres of an upward ``rings x sectors``
+    polar plane (rings of equal form factor, so the mean is the cosine-weighted
+    integral ``int L cos(theta) d omega / pi``)."""
+    from .polar_plane import PolarPlane
+
+    directions = PolarPlane(rings, sectors).sector_directions
+    return np.pi * np.asarray(sky.xyz(directions), dtype=np.float64).mean(axis=0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,72 @@
+"""``polarplane run SCENE.toml``: light, render and report the scene a TOML file describes.
+
+The file gives the site, day and hours, the sky and its calibration, the
+plant (preset, grammar or mesh), the ground, the polar plane, the method, the
+camera and the outputs; every field with its unit is in docs/scenes.md, and
+examples/demo.toml is the demo's scene. Outputs go under the file's
+``[output] folder`` (or ``--out``); ``--small`` runs the same scene at CI
+size (3 hours, small images, a coarser plant and polar plane).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ..scene_file import SceneSpec, load_scene_file
+
+__all__ = ["add_common_options", "add_parser", "run", "run_spec"]
+
+
+def add_common_options(p: argparse.ArgumentParser) -> None:
+    """The options ``run`` and ``demo`` share."""
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="output folder (default: the scene's [output] folder)",
+    )
+    p.add_argument(
+        "--small",
+        action="store_true",
+        help="reduced size for CI: hours 7, 12, 18; 160 x 120 px at 1 sample per pixel; "
+        "plant level of detail 2; a 12 x 24 polar plane; 1 m ground cells",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``polarplane run``."""
+    p = subparsers.add_parser(
+        "run",
+        help="run a TOML scene file (lighting, frames, figures, tables, glTF, report)",
+        description=__doc__.split("\n\n")[1] if __doc__ else None,
+    )
+    p.add_argument("scene", type=Path, help="the scene file (TOML; see docs/scenes.md)")
+    add_common_options(p)
+    p.set_defaults(run=run)
+
+
+def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
+    """Run ``spec`` with the shared options; prints where the report is."""
+    from rich.console import Console
+
+    from ..report import run_scene
+
+    if args.small:
+        spec = spec.reduced()
+    result = run_scene(
+        spec, args.out, command=" ".join(["polarplane", *sys.argv[1:]]), quiet=args.quiet
+    )
+    console = Console(stderr=True, quiet=args.quiet)
+    console.print(
+        f"wrote {len(result.files)} files to {result.folder} in {result.seconds['total']:.1f} s;"
+        f" open {result.folder / 'index.html'}"
+    )
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``polarplane run``."""
+    return run_spec(load_scene_file(args.scene), args)

@@ -1,0 +1,139 @@
+"""Exports of a lit scene: the tree and its ground as glTF with per-hour vertex colours.
+
+:func:`save_lit_glb` writes one binary glTF (.glb, Y-up as glTF prescribes)
+with three meshes:
+
+- ``leaves``: each leaf its own 4 vertices (two triangles), so each leaf has
+  one colour; ``COLOR_0`` is the front faces' colour at the scene's brightest
+  hour, and for every hour ``HH:MM`` the application-specific attributes
+  ``_COLOR_HHMM`` (RGBA float, the colour at that hour) and ``_LUX_HHMM``
+  (float, the leaf front face's total illuminance [lux]);
+- ``branches``: cone meshes in the bark colour;
+- ``ground``: the ground mesh, ``COLOR_0`` and ``_COLOR_HHMM`` from its
+  vertices' illuminance (sky with occlusion plus sun with shadow).
+
+A colour is the displayed value of a Lambertian surface under that hour's
+illuminance with the day's single exposure (``rho E / pi * exposure``,
+then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
+glTF's COLOR_0 prescribes). The file's ``extras`` record the hours [h],
+exposure [m^2/cd], method and what made it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from . import colour
+from .render import BARK_ALBEDO, LEAF_ALBEDO, filmic
+
+__all__ = ["hour_label", "save_lit_glb", "surface_colours"]
+
+# Z-up (ours) to Y-up (glTF): (x, y, z) -> (x, z, -y).
+_Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+
+
+def hour_label(hour: float) -> str:
+    """``HHMM`` of a solar time [h] (e.g. 7.5 -> ``0730``)."""
+    minutes = round(float(hour) * 60.0)
+    return f"{minutes // 60:02d}{minutes % 60:02d}"
+
+
+def surface_colours(
+    illuminance_xyz: NDArray[np.float64], albedo: Any, exposure: float
+) -> NDArray[np.float32]:
+    """Display colours (N, 4) RGBA in [0, 1] (linear) of Lambertian surfaces.
+
+    ``illuminance_xyz`` (N, 3) [lux]; ``albedo`` linear sRGB (3,) or (N, 3)
+    [-]; ``exposure`` [m^2/cd]. Radiance ``rho E / pi`` in linear sRGB,
+    times the exposure, through :func:`polarplane.render.filmic`.
+    """
+    rgb_e = colour.xyz_to_linear_srgb(np.asarray(illuminance_xyz, dtype=np.float64))
+    lin = filmic(np.asarray(albedo, dtype=np.float64) * np.maximum(rgb_e, 0.0) / np.pi * exposure)
+    return np.concatenate([lin, np.ones((len(lin), 1))], axis=1).astype(np.float32)
+
+
+def _mesh(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> trimesh.Trimesh:
+    return trimesh.Trimesh(vertices @ _Z_TO_Y.T, faces, process=False)
+
+
+def save_lit_glb(
+    path: str | Path,
+    light: Any,
+    exposure: float,
+    leaf_albedo: Any = LEAF_ALBEDO,
+    ground_albedo: Any = (0.2, 0.2, 0.2),
+    bark_albedo: Any = BARK_ALBEDO,
+    metadata: dict[str, Any] | None = None,
+) -> Path:
+    """Writes the lit plant and ground of ``light`` (a ``pp.illuminate`` result) to ``path``.
+
+    ``exposure`` [m^2/cd] is the day's (the frames'); albedos are linear
+    sRGB [-]. See the module docstring for the file's layout.
+    """
+    scene = light.scene
+    plant, ground = scene.plant, scene.ground
+    hours = np.asarray(light.hours, dtype=np.float64)
+    brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
+    front = np.asarray(light.front_xyz, dtype=np.float64)  # (L, H, 3)
+    y_total = front[..., 1]
+
+    out = trimesh.Scene()
+    # Leaves: 4 own vertices each (a quad as triangles (0, 1, 2), (0, 2, 3)).
+    quads = np.asarray(plant.leaf_vertices, dtype=np.float64)
+    n_leaves, k = quads.shape[:2]
+    if n_leaves:
+        fan = np.array([[0, i, i + 1] for i in range(1, k - 1)])
+        faces = (fan[None] + (k * np.arange(n_leaves))[:, None, None]).reshape(-1, 3)
+        leaves = _mesh(quads.reshape(-1, 3), faces)
+        for h, hour in enumerate(hours):
+            c = np.repeat(surface_colours(front[:, h], leaf_albedo, exposure), k, axis=0)
+            leaves.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
+            leaves.vertex_attributes[f"_LUX_{hour_label(hour)}"] = np.repeat(
+                y_total[:, h].astype(np.float32), k
+            )
+            if h == brightest:
+                leaves.visual.vertex_colors = np.round(c * 255).astype(np.uint8)
+        out.add_geometry(leaves, node_name="leaves", geom_name="leaves")
+    if len(plant.branch_ids):
+        bv, bf = plant.branch_mesh(8)
+        branches = _mesh(bv, bf)
+        from .orientation import horizontal_illuminance
+
+        # Bark: the open horizontal sky + sun of the brightest hour (no shading).
+        e_open = horizontal_illuminance(scene.skies[brightest])[None, :]
+        bark = surface_colours(e_open, bark_albedo, exposure)
+        branches.visual.vertex_colors = np.round(np.repeat(bark, len(bv), axis=0) * 255).astype(
+            np.uint8
+        )
+        out.add_geometry(branches, node_name="branches", geom_name="branches")
+    if ground is not None:
+        g = _mesh(np.asarray(ground.vertices, dtype=np.float64), np.asarray(ground.triangles))
+        sky = np.asarray(light.ground_sky_xyz, dtype=np.float64)  # (G, H, 3)
+        sun_y = np.asarray(light.ground_sun_illuminance, dtype=np.float64)  # (G, H)
+        for h, hour in enumerate(hours):
+            # The sun's beam in the sky model's sun colour, scaled to its luminance Y.
+            sun_xyz = np.asarray(scene.skies[h].sun_normal_xyz, dtype=np.float64)
+            chroma = sun_xyz / sun_xyz[1] if sun_xyz[1] > 0 else np.zeros(3)
+            e = sky[:, h] + chroma[None, :] * sun_y[:, h : h + 1]
+            c = surface_colours(e, ground_albedo, exposure)
+            g.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
+            if h == brightest:
+                g.visual.vertex_colors = np.round(c * 255).astype(np.uint8)
+        out.add_geometry(g, node_name="ground", geom_name="ground")
+    out.metadata["extras"] = {
+        "hours_h": [float(h) for h in hours],
+        "exposure_m2_per_cd": float(exposure),
+        "colour_attributes": [f"_COLOR_{hour_label(h)}" for h in hours],
+        "illuminance_attributes": [f"_LUX_{hour_label(h)}" for h in hours],
+        "COLOR_0_hour_h": float(hours[brightest]),
+        **(metadata or {}),
+    }
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_bytes(out.export(file_type="glb"))
+    return p

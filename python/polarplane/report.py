@@ -1,0 +1,683 @@
+"""Running a scene file: light the plant with each method, render the day, write the report.
+
+:func:`run_scene` takes a :class:`~polarplane.scene_file.SceneSpec` (a scene
+file, or the demo's embedded one) and writes under its output folder:
+
+- ``frames/hour_HHMM.png``: one 1024 x 768 (by default) frame per solar hour,
+  lit by the scene's method, all with ONE exposure (chosen on the brightest
+  hour), so dawn is darker than noon;
+- ``methods/noon_<method>.png``: the tree at the hour nearest noon lit by
+  each compared method, captioned with the time and the method's cost (the
+  analogues of the paper's Figs. 2 to 6);
+- ``fig7_strip.png``: the ``strip`` hours side by side (Fig. 7);
+- ``day.gif``: the frames as an animation (Pillow);
+- ``plots/``: illuminance over the day of the sunlit and the shaded part of
+  the crown, a histogram of the leaves' sky view factor, each method's error
+  against the reference per hour;
+- ``leaves.parquet``, ``leaves.csv``: the per-leaf table (``light.to_parquet``);
+- ``tree.glb``: leaves, branches and ground with per-hour vertex colours
+  (:func:`polarplane.export.save_lit_glb`);
+- ``sky/``: the sky job of ``polarplane sky`` (fisheye skies, the day's sky light);
+- ``run.json`` and ``index.html``: times, errors per method, the parameters,
+  version, seeds and command line.
+
+Progress is shown with rich on stderr throughout.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import __version__
+from .errors import ParameterError
+from .scene_file import SceneSpec
+
+__all__ = ["RunResult", "build_plant", "build_scene", "method_errors", "run_scene"]
+
+#: Display names of the methods, as the paper calls them.
+METHOD_NAMES = {
+    "v1": "Visibility_1",
+    "v2": "Visibility_2",
+    "v3": "Visibility_3",
+    "polar_plane": "Visibility_PolarPlane",
+    "raycast": "ray casting (reference)",
+}
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_scene` made: the lights per method, the files, timings [s], errors."""
+
+    spec: SceneSpec
+    folder: Path
+    lights: dict[str, Any]
+    files: dict[str, Path] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+    errors: dict[str, dict[str, float]] = field(default_factory=dict)
+    exposure: float = 0.0
+    render_seconds: list[float] = field(default_factory=list)
+
+
+# --- the scene ---------------------------------------------------------------------------
+
+
+def build_plant(spec: SceneSpec) -> Any:
+    """The plant of ``spec.plant`` (preset, grammar file or mesh), at its level of detail."""
+    from .plant import Plant, tree
+
+    p = spec.plant
+    if p.preset is not None:
+        plant = tree(p.preset, seed=p.seed)
+    elif p.grammar is not None:
+        plant = Plant.from_lsystem(p.grammar.read_text(encoding="utf-8"), seed=p.seed)
+        plant.source = str(p.grammar)
+    else:
+        assert p.mesh is not None
+        plant = Plant.load(p.mesh)
+    return plant.level(p.level) if p.level else plant
+
+
+def build_scene(spec: SceneSpec, plant: Any = None) -> Any:
+    """The ``pp.Scene`` of ``spec``: site, day, hours, sky and calibration, plant, ground."""
+    from .ground import Ground
+    from .scene import Scene
+    from .sun import Site
+
+    g = spec.ground
+    ground = Ground(
+        extent=g.extent,
+        resolution=g.resolution,
+        perturbation=g.perturbation,
+        height_jitter=g.height_jitter,
+        seed=g.seed,
+    )
+    return Scene(
+        site=Site(spec.latitude, spec.longitude, spec.elevation),
+        plant=build_plant(spec) if plant is None else plant,
+        ground=ground,
+        day_of_year=spec.day_of_year,
+        solar_times=list(spec.solar_times),
+        turbidity=spec.sky.turbidity,
+        ground_albedo=g.albedo,
+        sky_calibration=spec.sky.calibration,
+    )
+
+
+def _illuminate(scene: Any, method: str, spec: SceneSpec) -> Any:
+    from .illuminate import illuminate
+
+    if method == "polar_plane":
+        return illuminate(scene, method=method, rings=spec.rings, sectors=spec.sectors)
+    return illuminate(scene, method=method)
+
+
+# --- numbers -------------------------------------------------------------------------------
+
+
+def _total_front(light: Any) -> NDArray[np.float64]:
+    """(L, H) total illuminance on the leaves' front faces [lux]."""
+    return np.asarray(light.front_xyz, dtype=np.float64)[..., 1]
+
+
+def method_errors(light: Any, reference: Any) -> dict[str, Any]:
+    """Errors of ``light`` against ``reference`` over the leaves' front faces.
+
+    For the total (sky + sun + ground-reflected), the sky and the sun
+    illuminance [lux], over the daylight hours (open ground illuminance > 0):
+    the relative RMS error ``sqrt(mean((E - E_ref)^2)) / mean(E_ref)`` and
+    the relative bias ``mean(E - E_ref) / mean(E_ref)`` over all leaves and
+    hours [-]; per hour, the relative RMS error of the total (H,) [-].
+    """
+    day = np.asarray(reference.open_ground_illuminance) > 0
+    out: dict[str, Any] = {}
+    pairs = {
+        "total": (_total_front(light), _total_front(reference)),
+        "sky": (np.asarray(light.sky_illuminance), np.asarray(reference.sky_illuminance)),
+        "sun": (np.asarray(light.sun_illuminance), np.asarray(reference.sun_illuminance)),
+    }
+    for name, (e, r) in pairs.items():
+        e, r = e[:, day], r[:, day]
+        scale = float(np.mean(r)) if r.size else 0.0
+        if scale > 0:
+            out[f"{name}_rel_rmse"] = float(np.sqrt(np.mean((e - r) ** 2)) / scale)
+            out[f"{name}_rel_bias"] = float(np.mean(e - r) / scale)
+        else:
+            out[f"{name}_rel_rmse"] = out[f"{name}_rel_bias"] = float("nan")
+    e, r = _total_front(light), _total_front(reference)
+    mean_r = r.mean(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per_hour = np.sqrt(((e - r) ** 2).mean(axis=0)) / mean_r
+    out["total_rel_rmse_per_hour"] = [
+        float(x) if mean_r[i] > 0 else None for i, x in enumerate(per_hour)
+    ]
+    return out
+
+
+def _finite(v: Any) -> Any:
+    """``v`` with NaN and infinities as None and numpy scalars as Python ones (for JSON)."""
+    if isinstance(v, dict):
+        return {str(k): _finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_finite(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def _light_seconds(light: Any) -> float:
+    s = getattr(light, "seconds", {}) or {}
+    if "total" in s:
+        return float(s["total"])
+    return float(sum(float(v) for v in s.values()))
+
+
+# --- images ---------------------------------------------------------------------------------
+
+
+def _caption(image: NDArray[np.uint8], lines: list[str]) -> Any:
+    """The image with a dark caption band of ``lines`` at its bottom (a PIL image)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    h, w = image.shape[:2]
+    size = max(10, round(h / 32))
+    font = ImageFont.load_default(size=size)
+    band = round(size * 1.35 * len(lines) + size * 0.6)
+    out = Image.new("RGB", (w, h + band), (24, 24, 24))
+    out.paste(Image.fromarray(image), (0, 0))
+    draw = ImageDraw.Draw(out)
+    for k, text in enumerate(lines):
+        draw.text(
+            (round(size * 0.5), h + round(size * 0.3 + k * size * 1.35)),
+            text,
+            fill=(235, 235, 235),
+            font=font,
+        )
+    return out
+
+
+def _hhmm(hour: float) -> str:
+    minutes = round(hour * 60)
+    return f"{minutes // 60:d}:{minutes % 60:02d}"
+
+
+def camera_for(spec: SceneSpec, plant: Any) -> Any:
+    """The :class:`~polarplane.render.Camera` of ``spec.camera``; without a position or target,
+    one framing the plant from the south-south-east (see docs/scenes.md)."""
+    from .render import Camera
+
+    c = spec.camera
+    target, position = c.target, c.position
+    if target is None or position is None:
+        lo, hi = plant.crown_bounds()
+        height = float(max(hi[2], 1e-3))
+        centre = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * height])
+        radius = float(max(np.max(hi - lo) / 2, height / 2))
+        # Far enough for the plant's height and crown to fill ~70 % of the image height.
+        dist = 1.6 * radius / np.tan(np.radians(c.fov_deg) / 2)
+        view = np.array([np.sin(np.radians(13.0)), -np.cos(np.radians(13.0)), 0.15])
+        if target is None:
+            target = tuple(float(x) for x in centre)
+        if position is None:
+            position = tuple(
+                float(x) for x in np.asarray(target) + dist * view / np.linalg.norm(view)
+            )
+    return Camera(
+        position=position, target=target, fov_deg=c.fov_deg, width=c.width, height=c.height
+    )
+
+
+# --- plots ----------------------------------------------------------------------------------
+
+
+def _plots(
+    folder: Path, spec: SceneSpec, light: Any, lights: dict[str, Any], errors: dict[str, Any]
+) -> dict[str, Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    files: dict[str, Path] = {}
+    hours = np.asarray(light.hours, dtype=np.float64)
+    total = _total_front(light)
+    noon = int(np.argmin(np.abs(hours - 12.0)))
+    sunlit = np.asarray(light.sun_illuminance)[:, noon] > 0
+
+    # Illuminance over the day: the crown part sunlit at noon against the shaded part.
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for mask, name, col in (
+        (sunlit, "sunlit at noon", "#d98c1a"),
+        (~sunlit, "shaded at noon", "#2a6f97"),
+    ):
+        if not mask.any():
+            continue
+        part = total[mask]
+        ax.plot(
+            hours, part.mean(axis=0), color=col, lw=2, label=f"{name} ({mask.sum()} leaves): mean"
+        )
+        ax.fill_between(
+            hours,
+            np.percentile(part, 25, axis=0),
+            np.percentile(part, 75, axis=0),
+            color=col,
+            alpha=0.25,
+            label=f"{name}: 25-75 %",
+        )
+    ax.plot(
+        hours,
+        np.asarray(light.open_ground_illuminance),
+        "k--",
+        lw=1,
+        label="open horizontal ground",
+    )
+    ax.set_xlabel("solar time [h]")
+    ax.set_ylabel("illuminance on the leaf front face [lux]")
+    ax.set_title(f"Leaves over the day ({METHOD_NAMES.get(spec.method, spec.method)})")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    files["plot_day"] = folder / "illuminance_day.png"
+    fig.savefig(files["plot_day"])
+    plt.close(fig)
+
+    # Sky view factor histogram.
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+    svf = np.asarray(light.sky_view_factor, dtype=np.float64)
+    ax.hist(svf, bins=40, range=(0, 1), color="#4a8c3a")
+    ax.set_xlabel("sky view factor of the leaf front face [-]")
+    ax.set_ylabel("leaves")
+    ax.set_title(f"Sky view factor (mean {svf.mean():.3f}, {len(svf)} leaves)")
+    fig.tight_layout()
+    files["plot_svf"] = folder / "sky_view_factor.png"
+    fig.savefig(files["plot_svf"])
+    plt.close(fig)
+
+    # Each method's error against the reference, per hour.
+    if len(errors) > 1:
+        fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+        for m, err in errors.items():
+            if m == spec.reference:
+                continue
+            y = np.array([np.nan if v is None else 100 * v for v in err["total_rel_rmse_per_hour"]])
+            ax.plot(hours, y, "o-", label=METHOD_NAMES.get(m, m))
+        ax.set_xlabel("solar time [h]")
+        ax.set_ylabel(f"relative RMS error against {spec.reference} [%]")
+        ax.set_title("Total illuminance on the leaves: error per method")
+        if ax.get_ylim()[0] > 0:
+            ax.set_yscale("log")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        fig.tight_layout()
+        files["plot_errors"] = folder / "method_errors.png"
+        fig.savefig(files["plot_errors"])
+        plt.close(fig)
+    return files
+
+
+# --- the report -----------------------------------------------------------------------------
+
+
+_CSS = (
+    "body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em;color:#222}"
+    "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:.3em .6em;"
+    "text-align:right}td:first-child,th:first-child{text-align:left}"
+    "figure{display:inline-block;width:32%;margin:0 .5% 1em}figcaption{font-size:.9em}"
+    "pre{background:#f4f4f4;padding:1em;overflow:auto;font-size:.8em}"
+)
+
+
+def _html(result: RunResult, command: str) -> str:
+    spec, folder = result.spec, result.folder
+
+    def rel(p: Path) -> str:
+        return html.escape(str(p.relative_to(folder)))
+
+    def img(key: str, alt: str, width: str = "100%") -> str:
+        p = result.files.get(key)
+        return (
+            f'<img src="{rel(p)}" alt="{html.escape(alt)}" style="max-width:{width}">' if p else ""
+        )
+
+    rows = []
+    for m, light in result.lights.items():
+        err = result.errors.get(m, {})
+
+        def pct(key: str, err: dict[str, Any] = err) -> str:
+            v = err.get(key)
+            return (
+                ""
+                if v is None or not np.isfinite(v)
+                else f"{100 * v:+.2f} %"
+                if "bias" in key
+                else f"{100 * v:.2f} %"
+            )
+
+        rows.append(
+            f"<tr><td>{html.escape(METHOD_NAMES.get(m, m))}</td><td><code>{m}</code></td>"
+            f"<td>{result.seconds.get('illuminate_' + m, _light_seconds(light)):.2f}</td>"
+            f"<td>{pct('total_rel_rmse')}</td><td>{pct('total_rel_bias')}</td>"
+            f"<td>{pct('sky_rel_rmse')}</td><td>{pct('sun_rel_rmse')}</td></tr>"
+        )
+    methods = "".join(
+        f"<figure>{img('method_' + m, m)}"
+        f"<figcaption>{html.escape(METHOD_NAMES.get(m, m))}</figcaption></figure>"
+        for m in result.lights
+        if "method_" + m in result.files
+    )
+    frames = "".join(
+        f'<a href="{rel(p)}"><img src="{rel(p)}" alt="{k}" style="width:16%"></a>'
+        for k, p in result.files.items()
+        if k.startswith("frame_")
+    )
+    downloads = "".join(
+        f'<li><a href="{rel(result.files[k])}">{rel(result.files[k])}</a></li>'
+        for k in ("table_parquet", "table_csv", "gltf", "run_json", "sky_index")
+        if k in result.files
+    )
+    timing = "".join(
+        f"<tr><td>{html.escape(k)}</td><td>{v:.2f}</td></tr>" for k, v in result.seconds.items()
+    )
+    params = html.escape(json.dumps(spec.to_dict(), indent=2))
+    n_leaves = len(next(iter(result.lights.values())).sky_view_factor)
+    label = html.escape(spec.plant.label)
+    hours = ", ".join(_hhmm(h) for h in spec.solar_times)
+    calibration = html.escape(str(spec.sky.calibration))
+    parts = [
+        '<!doctype html>\n<html lang="en"><head><meta charset="utf-8">',
+        f"<title>polarplane: {label}</title><style>{_CSS}</style></head><body>",
+        "<h1>Natural illumination of a tree over a day</h1>",
+        f"<p>Plant {label} ({n_leaves} leaves) at {spec.latitude:.5f}&deg; N,",
+        f"{spec.longitude:.5f}&deg; E, day {spec.day_of_year}, solar hours {hours};",
+        f"Preetham sky T = {spec.sky.turbidity:g}, calibration {calibration};",
+        f"polar plane {spec.rings} x {spec.sectors}. Frames lit with <code>{spec.method}</code>;",
+        f"one exposure ({result.exposure:.4g} m&sup2;/cd) for every hour, so dawn is darker",
+        "than noon.</p>",
+        f"<h2>The day</h2>{img('gif', 'the day')}",
+        f"<h2>Side by side (Fig. 7)</h2>{img('strip', 'strip')}",
+        f"<h2>Noon, lit with each method (Figs. 2 to 6)</h2>{methods}",
+        "<h2>Times and errors per method</h2>",
+        "<p>Errors of the total (sky + sun + ground-reflected), sky and sun illuminance on the",
+        f"leaves' front faces against <code>{spec.reference}</code>, over all leaves and",
+        "daylight hours: relative RMS error sqrt(mean((E &minus; E<sub>ref</sub>)&sup2;)) /",
+        "mean(E<sub>ref</sub>) and relative bias mean(E &minus; E<sub>ref</sub>) /",
+        "mean(E<sub>ref</sub>).</p>",
+        "<table><tr><th>method</th><th>name</th><th>illumination [s]</th><th>total RMSE</th>",
+        "<th>total bias</th><th>sky RMSE</th><th>sun RMSE</th></tr>",
+        "".join(rows),
+        "</table>",
+        "<h2>Plots</h2>",
+        img("plot_day", "day", "49%"),
+        img("plot_errors", "errors", "49%"),
+        img("plot_svf", "svf", "49%"),
+        f"<h2>Every hour</h2><p>{frames}</p>",
+        f"<h2>Files</h2><ul>{downloads}</ul>",
+        f"<h2>Stage times [s]</h2><table>{timing}</table>",
+        f"<h2>What made this</h2><p>polarplane {html.escape(__version__)},",
+        f"Python {platform.python_version()}, command <code>{html.escape(command)}</code>,",
+        f"scene file <code>{html.escape(spec.source)}</code>, plant seed {spec.plant.seed},",
+        f"ground seed {spec.ground.seed}, render seed {spec.camera.seed}.</p>",
+        f"<pre>{params}</pre></body></html>",
+    ]
+    return "\n".join(parts) + "\n"
+
+
+def run_scene(
+    spec: SceneSpec, folder: Path | None = None, command: str = "", quiet: bool = False
+) -> RunResult:
+    """Runs ``spec`` and writes its outputs under ``folder`` (default ``spec.output.folder``).
+
+    Shows progress with rich on stderr (nothing when ``quiet``). Returns the
+    lights, the written files, stage times [s] and the methods' errors.
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from .export import hour_label, save_lit_glb
+    from .render import (
+        GROUND_ALBEDO,
+        RenderGeometry,
+        RenderLight,
+        exposure_for,
+        render,
+        save_png,
+        tone_map,
+    )
+
+    out = Path(spec.output.folder if folder is None else folder)
+    o = spec.output
+    t_start = time.perf_counter()
+    methods = list(
+        dict.fromkeys([spec.method, *spec.compare, spec.reference] if o.methods else [spec.method])
+    )
+    hours = list(spec.solar_times)
+    n_frames = len(hours) if o.frames or o.animation or o.strip else 0
+    console = Console(stderr=True, quiet=quiet)
+    progress = Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    )
+    seconds: dict[str, float] = {}
+    files: dict[str, Path] = {}
+    with progress:
+        t0 = time.perf_counter()
+        task = progress.add_task("scene (plant, ground, skies)", total=1)
+        scene = build_scene(spec)
+        progress.update(task, completed=1)
+        seconds["scene"] = time.perf_counter() - t0
+
+        task = progress.add_task("illumination per method", total=len(methods))
+        lights: dict[str, Any] = {}
+        for m in methods:
+            progress.update(task, description=f"illumination: {m}")
+            t0 = time.perf_counter()
+            lights[m] = _illuminate(scene, m, spec)
+            seconds[f"illuminate_{m}"] = time.perf_counter() - t0
+            progress.advance(task)
+        progress.update(task, description="illumination per method")
+        light = lights[spec.method]
+
+        errors: dict[str, Any] = {}
+        if spec.reference in lights:
+            errors = {m: method_errors(lights[m], lights[spec.reference]) for m in lights}
+
+        # Geometry once; the brightest hour first, to fix the day's one exposure.
+        t0 = time.perf_counter()
+        geometry = RenderGeometry.from_plant(scene.plant, scene.ground)
+        camera = camera_for(spec, scene.plant)
+        ground_rgb = np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2)
+        ground_rgb = np.clip(ground_rgb, 0.0, 1.0)
+        seconds["render_geometry"] = time.perf_counter() - t0
+        c = spec.camera
+        render_seconds: list[float] = []
+
+        def frame(lt: Any, h: int) -> Any:
+            f = render(
+                geometry,
+                RenderLight.from_illumination(lt, h),
+                camera,
+                spp=c.spp,
+                seed=c.seed,
+                ground_albedo=ground_rgb,
+            )
+            render_seconds.append(f.seconds)
+            return f
+
+        brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
+        noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
+        task = progress.add_task("frames", total=n_frames + (len(methods) if o.methods else 0))
+        t0 = time.perf_counter()
+        rendered: dict[int, Any] = {brightest: frame(light, brightest)}
+        exposure = exposure_for(rendered[brightest])
+        shown: dict[int, NDArray[np.uint8]] = {}
+        for h in range(len(hours)) if n_frames else []:
+            f = rendered.pop(h, None) or frame(light, h)
+            shown[h] = tone_map(f, exposure)
+            if o.frames:
+                files[f"frame_{hour_label(hours[h])}"] = save_png(
+                    out / "frames" / f"hour_{hour_label(hours[h])}.png", shown[h]
+                )
+            progress.advance(task)
+        if o.methods:
+            for m in methods:
+                f = frame(lights[m], noon)
+                cap = _caption(
+                    tone_map(f, exposure),
+                    [
+                        f"{METHOD_NAMES.get(m, m)}. At {_hhmm(hours[noon])} solar time.",
+                        f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
+                        f" rendering: {f.seconds:.2f} s.",
+                    ],
+                )
+                p = out / "methods" / f"noon_{m}.png"
+                p.parent.mkdir(parents=True, exist_ok=True)
+                cap.save(p)
+                files[f"method_{m}"] = p
+                progress.advance(task)
+        seconds["render"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        if o.strip and shown:
+            from PIL import Image
+
+            idx = [hours.index(h) for h in o.strip]
+            panels = [_caption(shown[i], [f"{_hhmm(hours[i])} solar time"]) for i in idx]
+            w = sum(p.width for p in panels)
+            strip = Image.new("RGB", (w, panels[0].height))
+            x = 0
+            for p in panels:
+                strip.paste(p, (x, 0))
+                x += p.width
+            scale = min(1.0, 2048 / w)
+            if scale < 1:
+                strip = strip.resize(
+                    (round(w * scale), round(strip.height * scale)), Image.Resampling.LANCZOS
+                )
+            files["strip"] = out / "fig7_strip.png"
+            strip.save(files["strip"])
+        if o.animation and shown:
+            from PIL import Image
+
+            gif = [
+                _caption(
+                    shown[i],
+                    [f"day {spec.day_of_year}, {_hhmm(hours[i])} solar time ({spec.method})"],
+                )
+                for i in range(len(hours))
+            ]
+            scale = min(1.0, 640 / gif[0].width)
+            if scale < 1:
+                gif = [
+                    g.resize(
+                        (round(g.width * scale), round(g.height * scale)), Image.Resampling.LANCZOS
+                    )
+                    for g in gif
+                ]
+            files["gif"] = out / "day.gif"
+            out.mkdir(parents=True, exist_ok=True)
+            gif[0].save(
+                files["gif"],
+                save_all=True,
+                append_images=gif[1:],
+                duration=500,
+                loop=0,
+                optimize=True,
+            )
+        seconds["images"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        if o.plots:
+            files.update(_plots(out / "plots", spec, light, lights, errors))
+        seconds["plots"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        out.mkdir(parents=True, exist_ok=True)
+        if "parquet" in o.table:
+            files["table_parquet"] = out / "leaves.parquet"
+            light.to_parquet(files["table_parquet"])
+        if "csv" in o.table:
+            files["table_csv"] = out / "leaves.csv"
+            light.to_csv(files["table_csv"])
+        if o.gltf:
+            files["gltf"] = save_lit_glb(
+                out / "tree.glb",
+                light,
+                exposure,
+                ground_albedo=ground_rgb,
+                metadata={
+                    "generator": f"polarplane {__version__}",
+                    "method": spec.method,
+                    "command": command,
+                },
+            )
+        seconds["exports"] = time.perf_counter() - t0
+
+    if o.sky:
+        from .commands.sky import run_sky_job
+        from .sun import Site
+
+        t0 = time.perf_counter()
+        if not isinstance(spec.sky.calibration, str):
+            raise ParameterError(
+                f"{spec.source}: [output] sky = true needs [sky] calibration 'clearsky' or"
+                f" 'none', got {spec.sky.calibration!r}"
+            )
+        sky_files = run_sky_job(
+            Site(spec.latitude, spec.longitude, spec.elevation),
+            spec.day_of_year,
+            hours,
+            spec.sky.turbidity,
+            spec.sky.calibration,
+            o.sky_size,
+            out / "sky",
+            command=command,
+        )
+        html_files = [p for p in sky_files if p.suffix in (".png",)]
+        if html_files:
+            files["sky_index"] = html_files[0]
+        seconds["sky"] = time.perf_counter() - t0
+
+    seconds["total"] = time.perf_counter() - t_start
+    result = RunResult(
+        spec=spec,
+        folder=out,
+        lights=lights,
+        files=files,
+        seconds=seconds,
+        errors=errors,
+        exposure=exposure,
+        render_seconds=render_seconds,
+    )
+    files["run_json"] = out / "run.json"
+    record = {
+        "polarplane": __version__,
+        "command": command,
+        "scene": spec.to_dict(),
+        "exposure_m2_per_cd": exposure,
+        "seconds": seconds,
+        "render_seconds_per_frame": render_seconds,
+        "errors_against_" + spec.reference: errors,
+        "files": {k: str(p.relative_to(out)) for k, p in files.items()},
+    }
+    files["run_json"].write_text(json.dumps(_finite(record), indent=2, allow_nan=False) + "\n")
+    if o.report:
+        files["report"] = out / "index.html"
+        files["report"].write_text(_html(result, command), encoding="utf-8")
+    return result

@@ -1,0 +1,538 @@
+"""Scene files: a whole run (site, day, sky, plant, ground, method, camera, outputs) in TOML.
+
+``polarplane run scene.toml`` reads one with :func:`load_scene_file` and runs
+it with :func:`polarplane.report.run_scene`; ``polarplane demo`` runs the
+embedded default scene (:data:`DEFAULT_SCENE_PATH`, shipped as
+``examples/demo.toml``). docs/scenes.md documents every field with its unit.
+
+Every field is checked here, before anything is computed: an unknown
+section or key, a value of the wrong type or out of range raises
+:class:`~polarplane.errors.ParameterError` with the file, the field
+(``[section] key``), the value and what is allowed. Paths in ``[plant]`` are
+relative to the scene file's folder; ``[output] folder`` to the working
+directory.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import ParameterError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = [
+    "DEFAULT_SCENE_PATH",
+    "METHODS",
+    "CameraSpec",
+    "GroundSpec",
+    "OutputSpec",
+    "PlantSpec",
+    "SceneSpec",
+    "SkySpec",
+    "default_scene",
+    "load_scene_file",
+    "parse_scene",
+]
+
+#: The demo's scene (the paper's experiment), shipped inside the package.
+DEFAULT_SCENE_PATH = Path(__file__).resolve().parent / "scenes" / "demo.toml"
+
+#: Visibility methods ``pp.illuminate`` accepts (``raycast`` is the reference).
+METHODS = ("v1", "v2", "v3", "polar_plane", "raycast")
+
+
+@dataclass(frozen=True)
+class SkySpec:
+    """``[sky]``: the sky model and its absolute level."""
+
+    model: str = "preetham"
+    turbidity: float = 3.0  # Preetham T [-], 1.7 to 10
+    #: "clearsky" (pvlib's clear sky), "none" (the model's own values), or
+    #: (diffuse horizontal, direct normal) illuminance [lux].
+    calibration: str | tuple[float, float] = "clearsky"
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """``[plant]``: exactly one of a preset, a grammar file or a mesh file."""
+
+    preset: str | None = "paper"
+    grammar: Path | None = None
+    mesh: Path | None = None
+    seed: int = 1
+    level: int = 0  # level of detail, 0 = the full plant
+
+    @property
+    def label(self) -> str:
+        """What the plant is, for captions."""
+        if self.preset is not None:
+            return f"preset {self.preset!r}, seed {self.seed}"
+        if self.grammar is not None:
+            return f"grammar {self.grammar.name}, seed {self.seed}"
+        return f"mesh {self.mesh.name if self.mesh else ''}"
+
+
+@dataclass(frozen=True)
+class GroundSpec:
+    """``[ground]``: the perturbed quad mesh (:class:`polarplane.Ground`) and its reflectance."""
+
+    extent: float = 20.0  # [m]
+    resolution: float = 0.5  # [m]
+    perturbation: float = 0.1  # [m]
+    height_jitter: float = 0.0  # [m]
+    seed: int = 1
+    albedo: float = 0.2  # [-]
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    """``[camera]``: None position/target frame the plant automatically (see docs/scenes.md)."""
+
+    position: tuple[float, float, float] | None = None  # [m]
+    target: tuple[float, float, float] | None = None  # [m]
+    fov_deg: float = 40.0  # vertical [deg]
+    width: int = 1024  # [px]
+    height: int = 768  # [px]
+    spp: int = 4  # samples per pixel
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """``[output]``: what to write, and where."""
+
+    folder: Path = Path("out")
+    frames: bool = True  # one PNG per hour
+    methods: bool = True  # noon lit with each method (Figs. 2-6)
+    strip: tuple[float, ...] = (7.0, 12.0, 18.0)  # the side-by-side hours (Fig. 7) [h]
+    animation: bool = True  # GIF of the day
+    plots: bool = True
+    table: tuple[str, ...] = ("parquet", "csv")
+    gltf: bool = True
+    sky: bool = True  # the sky job (fisheyes, day plot) into <folder>/sky
+    sky_size: int = 320  # fisheye diameter [px]
+    report: bool = True  # index.html
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A whole run, as read from a scene file. Units as in docs/scenes.md."""
+
+    latitude: float = 39.28583  # [deg] north
+    longitude: float = -0.26917  # [deg] east
+    elevation: float = 0.0  # [m]
+    day_of_year: int = 175
+    solar_times: tuple[float, ...] = tuple(float(h) for h in range(6, 20))  # [h]
+    sky: SkySpec = field(default_factory=SkySpec)
+    plant: PlantSpec = field(default_factory=PlantSpec)
+    ground: GroundSpec = field(default_factory=GroundSpec)
+    rings: int = 32
+    sectors: int = 64
+    method: str = "polar_plane"
+    compare: tuple[str, ...] = METHODS
+    reference: str = "raycast"
+    camera: CameraSpec = field(default_factory=CameraSpec)
+    output: OutputSpec = field(default_factory=OutputSpec)
+    source: str = "<defaults>"
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as plain values (for the report and the outputs' metadata)."""
+
+        def plain(v: Any) -> Any:
+            if isinstance(v, Path):
+                return str(v)
+            if isinstance(v, dict):
+                return {k: plain(x) for k, x in v.items()}
+            if isinstance(v, list | tuple):
+                return [plain(x) for x in v]
+            return v
+
+        return plain(asdict(self))
+
+    def reduced(self) -> SceneSpec:
+        """The same scene at CI size: 3 hours (7, 12, 18), 160 x 120 px at 1 sample per
+        pixel, a 12 x 12 polar plane, level of detail 2, 64 px skies."""
+        return replace(
+            self,
+            solar_times=(7.0, 12.0, 18.0),
+            rings=12,
+            sectors=24,
+            plant=replace(self.plant, level=max(self.plant.level, 2)),
+            ground=replace(self.ground, resolution=max(self.ground.resolution, 1.0)),
+            camera=replace(self.camera, width=160, height=120, spp=1),
+            output=replace(self.output, sky_size=64),
+        )
+
+
+# --- reading ---------------------------------------------------------------------------
+
+
+class _Fields:
+    """The keys of one table, consumed one by one; leftovers are unknown keys."""
+
+    def __init__(self, source: str, section: str, table: Any) -> None:
+        self.source, self.section = source, section
+        if not isinstance(table, dict):
+            self.fail("", table, "a table ([section] or {key = value})")
+        self.table: dict[str, Any] = dict(table)
+
+    def where(self, key: str) -> str:
+        return f"[{self.section}] {key}" if key else f"[{self.section}]"
+
+    def fail(self, key: str, value: Any, allowed: str) -> Any:
+        raise ParameterError(f"{self.source}: {self.where(key)} = {value!r}: must be {allowed}")
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def number(
+        self, key: str, default: float, lo: float = -math.inf, hi: float = math.inf, unit: str = ""
+    ) -> float:
+        if key not in self.table:
+            return default
+        v = self.table.pop(key)
+        rng = f"a number in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            self.fail(key, v, rng)
+        if not lo <= v <= hi:
+            self.fail(key, v, rng)
+        return float(v)
+
+    def integer(self, key: str, default: int, lo: int, hi: int, unit: str = "") -> int:
+        if key not in self.table:
+            return default
+        v = self.table.pop(key)
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            self.fail(key, v, f"a whole number in [{lo}, {hi}]{' ' + unit if unit else ''}")
+        return int(v)
+
+    def boolean(self, key: str, default: bool) -> bool:
+        if key not in self.table:
+            return default
+        v = self.table.pop(key)
+        if not isinstance(v, bool):
+            self.fail(key, v, "true or false")
+        return bool(v)
+
+    def choice(self, key: str, default: str | None, allowed: tuple[str, ...]) -> str | None:
+        if key not in self.table:
+            return default
+        v = self.table.pop(key)
+        if v not in allowed:
+            self.fail(key, v, "one of " + ", ".join(repr(a) for a in allowed))
+        return str(v)
+
+    def string(self, key: str) -> str | None:
+        if key not in self.table:
+            return None
+        v = self.table.pop(key)
+        if not isinstance(v, str) or not v:
+            self.fail(key, v, "a non-empty string")
+        return str(v)
+
+    def vector(self, key: str, unit: str) -> tuple[float, float, float] | None:
+        if key not in self.table:
+            return None
+        v = self.table.pop(key)
+        ok = (
+            isinstance(v, list)
+            and len(v) == 3
+            and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in v
+            )
+        )
+        if not ok:
+            self.fail(key, v, f"a list of 3 finite numbers [x, y, z] {unit}")
+        return (float(v[0]), float(v[1]), float(v[2]))
+
+    def done(self, allowed: tuple[str, ...]) -> None:
+        for key, value in self.table.items():
+            self.fail(key, value, "absent: unknown key; allowed keys are " + ", ".join(allowed))
+
+
+def _solar_times(f: _Fields) -> tuple[float, ...]:
+    default = SceneSpec.solar_times
+    if not f.has("solar_times"):
+        return default
+    v = f.table.pop("solar_times")
+    allowed = 'a list of hours in [0, 24] [h] (local apparent solar time) or a range like "6-19"'
+    if isinstance(v, str):
+        from .commands.sky import parse_hours
+
+        try:
+            hours = parse_hours(v)
+        except ParameterError:
+            f.fail("solar_times", v, allowed)
+    elif isinstance(v, list) and v:
+        if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+            f.fail("solar_times", v, allowed)
+        hours = [float(x) for x in v]
+    else:
+        return f.fail("solar_times", v, allowed)  # type: ignore[no-any-return]
+    if not all(0.0 <= h <= 24.0 for h in hours):
+        f.fail("solar_times", v, allowed)
+    if len(set(hours)) != len(hours) or sorted(hours) != hours:
+        f.fail("solar_times", v, "increasing, without repeats")
+    return tuple(hours)
+
+
+def _sky(source: str, table: Any) -> SkySpec:
+    f = _Fields(source, "sky", table)
+    model = f.choice("model", "preetham", ("preetham",))
+    turbidity = f.number("turbidity", 3.0, 1.7, 10.0, "(Preetham T)")
+    calibration: str | tuple[float, float] = "clearsky"
+    if f.has("calibration"):
+        v = f.table.pop("calibration")
+        if isinstance(v, str) and v in ("clearsky", "none"):
+            calibration = v
+        elif isinstance(v, dict):
+            c = _Fields(source, "sky.calibration", v)
+            dhi = c.number("diffuse_horizontal_lux", math.nan, 0.0, 2.0e5, "[lux]")
+            dni = c.number("direct_normal_lux", math.nan, 0.0, 2.0e5, "[lux]")
+            if math.isnan(dhi) or math.isnan(dni):
+                f.fail(
+                    "calibration", v, "a table with diffuse_horizontal_lux and direct_normal_lux"
+                )
+            c.done(("diffuse_horizontal_lux", "direct_normal_lux"))
+            calibration = (dhi, dni)
+        else:
+            f.fail(
+                "calibration",
+                v,
+                "'clearsky', 'none' or {diffuse_horizontal_lux = ..., direct_normal_lux = ...}",
+            )
+    f.done(("model", "turbidity", "calibration"))
+    return SkySpec(model=str(model), turbidity=turbidity, calibration=calibration)
+
+
+def _plant(source: str, table: Any, base: Path) -> PlantSpec:
+    from .plant import presets
+
+    f = _Fields(source, "plant", table)
+    given = [k for k in ("preset", "grammar", "mesh") if f.has(k)]
+    if len(given) > 1:
+        f.fail(given[1], f.table[given[1]], f"absent when {given[0]} is given (choose one)")
+    names = tuple(presets())
+    preset = f.choice("preset", None, names)
+    grammar = f.string("grammar")
+    mesh = f.string("mesh")
+    if not given:
+        preset = "paper"
+    for key, path in (("grammar", grammar), ("mesh", mesh)):
+        if path is not None and not (base / path).is_file():
+            f.fail(key, path, f"an existing file (relative to {base})")
+    if mesh is not None and Path(mesh).suffix.lower() not in (".obj", ".ply", ".glb"):
+        f.fail("mesh", mesh, "a .obj, .ply or .glb file")
+    seed = f.integer("seed", 1, 0, 2**63 - 1)
+    level = f.integer("level", 0, 0, 16)
+    f.done(("preset", "grammar", "mesh", "seed", "level"))
+    return PlantSpec(
+        preset=preset,
+        grammar=None if grammar is None else base / grammar,
+        mesh=None if mesh is None else base / mesh,
+        seed=seed,
+        level=level,
+    )
+
+
+def _ground(source: str, table: Any) -> GroundSpec:
+    f = _Fields(source, "ground", table)
+    extent = f.number("extent", 20.0, 1e-3, 1e4, "[m]")
+    resolution = f.number("resolution", 0.5, 1e-3, extent, "[m] (at most extent)")
+    cell = extent / max(1, round(extent / resolution))
+    g = GroundSpec(
+        extent=extent,
+        resolution=resolution,
+        perturbation=f.number("perturbation", 0.1, 0.0, 0.499 * cell, "[m] (under half a cell)"),
+        height_jitter=f.number("height_jitter", 0.0, 0.0, 10.0, "[m]"),
+        seed=f.integer("seed", 1, 0, 2**63 - 1),
+        albedo=f.number("albedo", 0.2, 0.0, 1.0, "[-]"),
+    )
+    if extent / resolution > 4096:
+        f.fail("resolution", resolution, f"at least extent / 4096 = {extent / 4096:g} m")
+    f.done(("extent", "resolution", "perturbation", "height_jitter", "seed", "albedo"))
+    return g
+
+
+def _methods(f: _Fields, key: str, default: tuple[str, ...]) -> tuple[str, ...]:
+    if not f.has(key):
+        return default
+    v = f.table.pop(key)
+    if not (isinstance(v, list) and v and all(m in METHODS for m in v) and len(set(v)) == len(v)):
+        f.fail(key, v, "a list of distinct methods from " + ", ".join(repr(m) for m in METHODS))
+    return tuple(v)
+
+
+def _camera(source: str, table: Any) -> CameraSpec:
+    f = _Fields(source, "camera", table)
+    position = f.vector("position", "[m]")
+    target = f.vector("target", "[m]")
+    cam = CameraSpec(
+        position=position,
+        target=target,
+        fov_deg=f.number("fov_deg", 40.0, 1.0, 170.0, "[deg]"),
+        width=f.integer("width", 1024, 16, 8192, "[px]"),
+        height=f.integer("height", 768, 16, 8192, "[px]"),
+        spp=f.integer("spp", 4, 1, 256, "samples per pixel"),
+        seed=f.integer("seed", 0, 0, 2**63 - 1),
+    )
+    if position is not None and target is not None and position == target:
+        f.fail("target", target, "different from position")
+    f.done(("position", "target", "fov_deg", "width", "height", "spp", "seed"))
+    return cam
+
+
+def _output(source: str, table: Any) -> OutputSpec:
+    f = _Fields(source, "output", table)
+    folder = f.string("folder")
+    table_formats: tuple[str, ...] = OutputSpec.table
+    if f.has("table"):
+        v = f.table.pop("table")
+        if not (isinstance(v, list) and all(x in ("parquet", "csv") for x in v)):
+            f.fail("table", v, "a list of formats from 'parquet', 'csv' (empty: no table)")
+        table_formats = tuple(v)
+    strip: tuple[float, ...] = OutputSpec.strip
+    if f.has("strip"):
+        v = f.table.pop("strip")
+        ok = isinstance(v, list) and all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in v
+        )
+        if not ok:
+            f.fail("strip", v, "a list of solar times [h] among the scene's solar_times")
+        strip = tuple(float(x) for x in v)
+    out = OutputSpec(
+        folder=Path(folder) if folder is not None else Path("out"),
+        frames=f.boolean("frames", True),
+        methods=f.boolean("methods", True),
+        strip=strip,
+        animation=f.boolean("animation", True),
+        plots=f.boolean("plots", True),
+        table=table_formats,
+        gltf=f.boolean("gltf", True),
+        sky=f.boolean("sky", True),
+        sky_size=f.integer("sky_size", 320, 16, 4096, "[px]"),
+        report=f.boolean("report", True),
+    )
+    f.done(
+        (
+            "folder",
+            "frames",
+            "methods",
+            "strip",
+            "animation",
+            "plots",
+            "table",
+            "gltf",
+            "sky",
+            "sky_size",
+            "report",
+        )
+    )
+    return out
+
+
+SECTIONS = (
+    "site",
+    "time",
+    "sky",
+    "plant",
+    "ground",
+    "polar_plane",
+    "illumination",
+    "camera",
+    "output",
+)
+
+
+def parse_scene(
+    data: dict[str, Any], source: str = "<scene>", base: Path | None = None
+) -> SceneSpec:
+    """A :class:`SceneSpec` from the parsed TOML ``data`` (``source`` names it in errors;
+    ``base`` is the folder that relative plant paths start from, default the cwd)."""
+    base = Path.cwd() if base is None else base
+    top = _Fields(source, "", data)
+    for key, value in top.table.items():
+        if key not in SECTIONS:
+            raise ParameterError(
+                f"{source}: [{key}] = {value!r}: unknown section; allowed sections are "
+                + ", ".join(f"[{s}]" for s in SECTIONS)
+            )
+
+    def section(name: str) -> Any:
+        return top.table.get(name, {})
+
+    site = _Fields(source, "site", section("site"))
+    latitude = site.number("latitude", 39.28583, -90.0, 90.0, "[deg] (north positive)")
+    longitude = site.number("longitude", -0.26917, -180.0, 180.0, "[deg] (east positive)")
+    elevation = site.number("elevation", 0.0, -500.0, 9000.0, "[m]")
+    site.done(("latitude", "longitude", "elevation"))
+
+    time = _Fields(source, "time", section("time"))
+    day = time.integer("day_of_year", 175, 1, 366)
+    hours = _solar_times(time)
+    time.done(("day_of_year", "solar_times"))
+
+    pp_ = _Fields(source, "polar_plane", section("polar_plane"))
+    rings = pp_.integer("rings", 32, 1, 1024)
+    sectors = pp_.integer("sectors", 64, 1, 4096)
+    pp_.done(("rings", "sectors"))
+
+    ill = _Fields(source, "illumination", section("illumination"))
+    method = ill.choice("method", "polar_plane", METHODS)
+    compare = _methods(ill, "compare", METHODS)
+    reference = ill.choice("reference", "raycast", METHODS)
+    ill.done(("method", "compare", "reference"))
+
+    spec = SceneSpec(
+        latitude=latitude,
+        longitude=longitude,
+        elevation=elevation,
+        day_of_year=day,
+        solar_times=hours,
+        sky=_sky(source, section("sky")),
+        plant=_plant(source, section("plant"), base),
+        ground=_ground(source, section("ground")),
+        rings=rings,
+        sectors=sectors,
+        method=str(method),
+        compare=compare,
+        reference=str(reference),
+        camera=_camera(source, section("camera")),
+        output=_output(source, section("output")),
+        source=source,
+    )
+    missing = [h for h in spec.output.strip if h not in spec.solar_times]
+    if missing:
+        raise ParameterError(
+            f"{source}: [output] strip = {list(spec.output.strip)!r}: must be solar times of "
+            f"the scene ([time] solar_times = {list(spec.solar_times)!r}); {missing} are not"
+        )
+    return spec
+
+
+def load_scene_file(path: str | Path) -> SceneSpec:
+    """Reads and checks the scene file ``path`` (TOML); see docs/scenes.md."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as err:
+        raise ParameterError(f"scene file {str(p)!r}: cannot read it ({err.strerror})") from err
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError(f"{p}: not valid TOML: {err}") from err
+    return parse_scene(data, source=str(p), base=p.resolve().parent)
+
+
+def default_scene() -> SceneSpec:
+    """The demo's scene: the paper's experiment (docs/scenes.md)."""
+    return load_scene_file(DEFAULT_SCENE_PATH)
