@@ -1,0 +1,252 @@
+"""Rendered images checked for what they must show (issue 6), and the render API.
+
+The scene is the paper preset tree (3268 leaves) on a coarse ground (1 m
+cells). Its light comes from the ray-casting API alone
+(:func:`_raycast_light`: the sky model integrated over each receiver's
+visible directions, the sun with a shadow ray), independently of the
+visibility methods, so these tests check the renderer, not the methods.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import polarplane as pp
+from polarplane.errors import ParameterError
+from polarplane.render import PIXEL_KINDS, branch_cones, open_sky_xyz
+
+SITE = pp.Site(latitude=39.28583, longitude=-0.26917)
+GOLDEN = Path(__file__).resolve().parent / "data" / "render_golden.png"
+
+
+def _sky(hour: float) -> pp.CalibratedSky:
+    sun = pp.sun_position(SITE, day_of_year=175, solar_time=hour)
+    return pp.calibrate(pp.PreethamSky(sun, turbidity=3.0), SITE)
+
+
+@pytest.fixture(scope="module")
+def tree() -> tuple[pp.Plant, pp.Ground, pp.RenderGeometry]:
+    plant = pp.tree("paper", seed=1)
+    ground = pp.Ground(extent=20.0, resolution=1.0)
+    return plant, ground, pp.RenderGeometry.from_plant(plant, ground)
+
+
+def _raycast_light(geom: pp.RenderGeometry, plant: pp.Plant, hour: float) -> pp.RenderLight:
+    """Sky by cosine-weighted ray casting of the visible sky model, sun with shadow rays."""
+    sky = _sky(hour)
+    scene = geom.scene
+    c, n = plant.leaf_centers, plant.leaf_normals
+    ids = np.arange(len(c))
+    s = np.asarray(sky.sun.direction, dtype=float)
+    sun_xyz = np.asarray(sky.sun_normal_xyz) if s[2] > 0 else np.zeros(3)
+
+    def sky_e(points: np.ndarray, normals: np.ndarray, ignore: np.ndarray | None) -> np.ndarray:
+        d, vis = scene.hemisphere_visibility(points, normals, 4, 8, ignore_id=ignore)
+        d = d.astype(float)
+        lum = np.zeros((*d.shape[:2], 3))
+        up = vis & (d[..., 2] > 0)
+        lum[up] = sky.xyz(d[up])
+        return np.pi * lum.mean(axis=1)
+
+    faces = []
+    for sign in (1.0, -1.0):
+        vis = scene.sun_visibility(c, s, sign * n, ignore_id=ids)
+        cos = np.maximum(sign * (n @ s), 0.0)
+        faces.append(sky_e(c, sign * n, ids) + sun_xyz * (cos * vis)[:, None])
+    gv = geom.ground_vertices + np.array([0.0, 0.0, 1e-4])
+    up = np.tile([0.0, 0.0, 1.0], (len(gv), 1))
+    return pp.RenderLight.from_sky(sky, faces[0], faces[1], sky_e(gv, up, None))
+
+
+TOP = pp.Camera(position=(0.0, 0.0, 40.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0),
+                fov_deg=30.0, width=96, height=96)  # fmt: skip
+SIDE = pp.Camera(position=(4.0, -17.0, 4.5), target=(0.0, 0.0, 3.2), fov_deg=36.0,
+                 width=128, height=96)  # fmt: skip
+
+
+def test_sky_pixels_match_the_sky_model_in_their_direction(tree):
+    _, _, geom = tree
+    cam = pp.Camera(position=(0.0, -15.0, 1.5), target=(0.0, 0.0, 6.0), fov_deg=60.0,
+                    width=80, height=60)  # fmt: skip
+    sky = _sky(9.0)
+    light = pp.RenderLight.from_sky(
+        sky,
+        np.zeros((geom.n_leaves, 3)),
+        np.zeros((geom.n_leaves, 3)),
+        np.zeros((geom.n_ground_vertices, 3)),
+    )
+    frame = pp.render(geom, light, cam, spp=1, jitter=False)
+    is_sky = frame.kind == PIXEL_KINDS["sky"]
+    assert is_sky.sum() > 1000
+    d = cam.pixel_directions()[is_sky]
+    want = sky.xyz(d)
+    got = frame.xyz[is_sky]
+    # The sky table (128 x 512, bilinear) against the model itself: within 2 % of
+    # its luminance everywhere but beside the sun (not in this view: it is behind).
+    np.testing.assert_allclose(got, want, rtol=0.02, atol=1e-3 * want[:, 1].max())
+
+
+def _ground_luminance(frame: pp.Rendering) -> np.ndarray:
+    y = frame.luminance.copy()
+    y[frame.kind != PIXEL_KINDS["ground"]] = np.nan
+    return y
+
+
+def _world_xy(cam: pp.Camera) -> np.ndarray:
+    """Where each pixel's centre ray meets z = 0 [m] (top camera: all rays go down)."""
+    d = cam.pixel_directions()
+    t = -cam.position[2] / d[..., 2]
+    return np.asarray(cam.position)[:2] + d[..., :2] * t[..., None]
+
+
+@pytest.mark.parametrize("hour", [9.0, 12.0, 16.0])
+def test_ground_under_the_tree_is_darker_and_the_shadow_lies_away_from_the_sun(tree, hour):
+    plant, _, geom = tree
+    light = _raycast_light(geom, plant, hour)
+    frame = pp.render(geom, light, TOP, spp=4, seed=3)
+    y = _ground_luminance(frame)
+    xy = _world_xy(TOP)
+    r = np.hypot(xy[..., 0], xy[..., 1])
+    open_ground = np.nanmedian(y[r > 9.0])
+    # The open ground's luminance is rho E_open / pi with the open sky and sun.
+    rho = 0.2  # luminance factor of GROUND_ALBEDO
+    e_open = open_sky_xyz(light_sky := _sky(hour))[1] + light_sky.sun_normal_illuminance * max(
+        0.0, float(light_sky.sun.direction[2])
+    )
+    assert open_ground == pytest.approx(rho * e_open / np.pi, rel=0.03)
+    if hour == 12.0:
+        # At noon the ground under the crown (within 2 m of the trunk, seen through the
+        # crown's gaps) is darker than open ground: measured 0.57 of it; without the
+        # sun's shadow rays it would be 0.97 (the sky's occlusion alone).
+        assert np.nanmean(y[r < 2.0]) < 0.75 * open_ground
+    # The shadow (ground darker than half the open ground) lies on the side away from the sun.
+    dark = (y < 0.5 * open_ground) & np.isfinite(y)
+    assert dark.sum() > 20
+    centroid = xy[dark].mean(axis=0)
+    s = np.asarray(light_sky.sun.direction, dtype=float)
+    s_h = s[:2] / np.linalg.norm(s[:2])
+    assert float(centroid @ s_h) < -0.3
+    # The crown's centre of mass projected along the sun onto the ground: the shadow's.
+    crown = plant.leaf_centers.mean(axis=0)
+    expected = crown[:2] - crown[2] * s[:2] / s[2]
+    assert np.linalg.norm(centroid - expected) < 0.5 + 0.25 * np.linalg.norm(expected)
+
+
+def test_leaves_are_brighter_at_noon_than_at_seven(tree):
+    plant, _, geom = tree
+    noon = pp.render(geom, _raycast_light(geom, plant, 12.0), SIDE, spp=4)
+    seven = pp.render(geom, _raycast_light(geom, plant, 7.0), SIDE, spp=4)
+    leaf = PIXEL_KINDS["leaf"]
+    assert (noon.kind == leaf).sum() > 200
+    assert (
+        noon.luminance[noon.kind == leaf].mean() > 1.3 * seven.luminance[seven.kind == leaf].mean()
+    )
+    # With one exposure (the noon frame's) the displayed 7:00 frame is darker too.
+    e = pp.exposure_for(noon)
+    assert pp.tone_map(seven, e).mean() < pp.tone_map(noon, e).mean()
+
+
+def _golden_scene() -> tuple[pp.RenderGeometry, pp.RenderLight, pp.Camera]:
+    """Four leaves, a trunk and a 4 x 4 ground under a 10:00 sky; illuminances by hand."""
+    leaves = np.array(
+        [
+            [[-1.0, -0.2, 2.0], [0.0, -0.2, 2.0], [0.0, 0.2, 2.6], [-1.0, 0.2, 2.6]],
+            [[0.1, -0.3, 2.2], [1.1, -0.3, 2.2], [1.1, 0.3, 2.2], [0.1, 0.3, 2.2]],
+            [[-0.5, -0.5, 3.0], [0.5, -0.5, 3.0], [0.5, 0.5, 3.2], [-0.5, 0.5, 3.2]],
+            [[0.4, -0.6, 1.4], [0.4, 0.4, 1.4], [0.4, 0.4, 2.0], [0.4, -0.6, 2.0]],
+        ]
+    )
+    cones = branch_cones([[0.0, 0.0, 0.0]], [[0.0, 0.0, 1.0]], [2.2], [0.12], [0.06])
+    g = np.linspace(-4.0, 4.0, 5)
+    x, yy = np.meshgrid(g, g)
+    verts = np.stack([x.ravel(), yy.ravel(), np.zeros(x.size)], axis=1)
+    i = np.arange(4)
+    jj, ii = np.meshgrid(i, i, indexing="ij")
+    v = (jj * 5 + ii).ravel()
+    tris = np.concatenate([np.stack([v, v + 1, v + 6], 1), np.stack([v, v + 6, v + 5], 1)])
+    geom = pp.RenderGeometry(
+        leaves=leaves, branches=cones, ground_vertices=verts, ground_triangles=tris
+    )
+    sky = _sky(10.0)
+    front = np.array([[40e3, 42e3, 38e3], [70e3, 72e3, 66e3], [20e3, 21e3, 22e3], [5e3] * 3])
+    back = 0.2 * front
+    ground = np.full((25, 3), 15e3) * (0.6 + 0.4 * np.hypot(verts[:, :1], verts[:, 1:2]) / 5.7)
+    light = pp.RenderLight.from_sky(sky, front, back, ground)
+    cam = pp.Camera(position=(1.5, -5.0, 2.6), target=(0.0, 0.0, 1.7), fov_deg=55.0,
+                    width=64, height=48)  # fmt: skip
+    return geom, light, cam
+
+
+def _golden_render() -> np.ndarray:
+    geom, light, cam = _golden_scene()
+    frame = pp.render(geom, light, cam, spp=4, seed=7)
+    return pp.tone_map(frame, 1.0 / 12000.0)
+
+
+def test_golden_image():
+    """A 64 x 48 frame against tests/data/render_golden.png.
+
+    The golden was made once by ``_golden_render()`` (``python -c "import
+    tests.test_render as t; from PIL import Image;
+    Image.fromarray(t._golden_render()).save('tests/data/render_golden.png')"``)
+    and reviewed by eye, enlarged 8x: a blue-grey sky over a brown ground with
+    the tilted leaves green and the one seen edge-on darker, a brown trunk, and
+    the trunk's and leaves' sun shadows falling north-west (away from the 10:00
+    sun in the south-east). Tolerance: the mean absolute difference of the 8-bit
+    channels at most 1.0 and no pixel more than 12 off (room for float
+    differences across machines in BVH traversal and the sRGB rounding; an
+    actual change in shading moves the mean by several units).
+    """
+    got = _golden_render().astype(int)
+    want = np.asarray(Image.open(GOLDEN).convert("RGB")).astype(int)
+    assert got.shape == want.shape
+    diff = np.abs(got - want)
+    assert diff.mean() <= 1.0, diff.mean()
+    assert diff.max() <= 12, diff.max()
+
+
+def test_from_illumination_takes_the_hour_columns():
+    plant_leaves, hours, ground_vertices = 3, 4, 5
+    rng = np.random.default_rng(0)
+    skies = [_sky(h) for h in (7.0, 10.0, 12.0, 17.0)]
+    light = SimpleNamespace(
+        scene=SimpleNamespace(skies=skies),
+        front_xyz=rng.uniform(0, 1e5, (plant_leaves, hours, 3)),
+        back_xyz=rng.uniform(0, 1e4, (plant_leaves, hours, 3)),
+        ground_sky_xyz=rng.uniform(0, 3e4, (ground_vertices, hours, 3)),
+        sun_normal_illuminance=np.array([5e4, 8e4, 9e4, 6e4]),
+    )
+    rl = pp.RenderLight.from_illumination(light, 2)
+    np.testing.assert_array_equal(rl.leaf_front_xyz, light.front_xyz[:, 2])
+    np.testing.assert_array_equal(rl.leaf_back_xyz, light.back_xyz[:, 2])
+    np.testing.assert_array_equal(rl.ground_sky_xyz, light.ground_sky_xyz[:, 2])
+    np.testing.assert_allclose(rl.sun_direction, skies[2].sun.direction)
+    assert rl.sun_normal_xyz[1] == pytest.approx(9e4)
+    # The open sky on a horizontal plane: the model's diffuse horizontal illuminance.
+    assert rl.sky_illuminance_xyz[1] == pytest.approx(skies[2].target_dhi_lux, rel=0.01)
+    with pytest.raises(ParameterError, match="hour_index"):
+        pp.RenderLight.from_illumination(light, 4)
+
+
+def test_night_sun_gives_no_beam():
+    sky = _sky(21.0)  # after sunset on day 175
+    z = np.zeros((1, 3))
+    rl = pp.RenderLight.from_sky(sky, z, z, z)
+    assert not np.any(rl.sun_normal_xyz)
+
+
+def test_render_refuses_mismatched_light(tree):
+    _, _, geom = tree
+    sky = _sky(12.0)
+    bad = pp.RenderLight.from_sky(
+        sky, np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((geom.n_ground_vertices, 3))
+    )
+    with pytest.raises(ParameterError, match="leaf_front_xyz"):
+        pp.render(geom, bad, SIDE)
+    with pytest.raises(ParameterError, match="spp"):
+        pp.render(geom, bad, SIDE, spp=0)
