@@ -1,4 +1,4 @@
-"""``polarplane sky`` and ``polarplane demo`` at a small size, in a temporary folder."""
+"""``polarplane sky`` at a small size, in a temporary folder (the demo: tests/test_demo.py)."""
 
 import csv
 import json
@@ -70,9 +70,3 @@ def test_sky_command_rejects_bad_turbidity(tmp_path, capsys):
     code = main([*argv, "--turbidity", "1.0", "--size", "32", "--out", str(tmp_path)])
     assert code == 2
     assert "turbidity" in capsys.readouterr().err
-
-
-def test_demo_writes_the_default_sky(tmp_path):
-    assert main(["demo", "--out", str(tmp_path), "--size", "32"]) == 0
-    rows = _rows(tmp_path / "sky" / "day175_sky_hours.csv")
-    assert [float(r["solar_time_h"]) for r in rows] == [float(h) for h in range(6, 20)]

@@ -1,0 +1,121 @@
+"""``polarplane demo --small`` end to end (the CI size of the paper's experiment), and ``run``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import trimesh
+from PIL import Image
+
+import polarplane as pp
+from polarplane.cli import main
+from polarplane.scene_file import METHODS
+
+
+def _image(path):
+    """The image at ``path``, loaded and closed: (size, number of frames, pixels as float)."""
+    with Image.open(path) as im:
+        return im.size, getattr(im, "n_frames", 1), np.asarray(im.convert("RGB"), dtype=float)
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    assert main(["demo", "--small", "--quiet", "--out", str(out)]) == 0
+    return out
+
+
+def test_demo_writes_every_output(demo):
+    for hour in ("0700", "1200", "1800"):
+        assert _image(demo / "frames" / f"hour_{hour}.png")[0] == (160, 120)
+    for m in METHODS:
+        (w, h), _, _ = _image(demo / "methods" / f"noon_{m}.png")
+        assert w == 160 and h > 120  # the frame and its caption
+    assert _image(demo / "fig7_strip.png")[0][0] == 3 * 160
+    assert _image(demo / "day.gif")[1] == 3
+    for name in ("illuminance_day", "sky_view_factor", "method_errors"):
+        assert (demo / "plots" / f"{name}.png").stat().st_size > 1000
+    assert (demo / "sky" / "day175_sky_hours.csv").is_file()
+
+
+def test_demo_frames_one_exposure_noon_brighter_than_seven(demo):
+    noon = _image(demo / "frames" / "hour_1200.png")[2]
+    seven = _image(demo / "frames" / "hour_0700.png")[2]
+    assert noon.mean() > seven.mean() + 5
+
+
+def test_demo_table_glb_and_record(demo):
+    run = json.loads((demo / "run.json").read_text())
+    assert run["polarplane"] == pp.__version__
+    assert run["scene"]["plant"]["seed"] == 1
+    errors = run["errors_against_raycast"]
+    assert set(errors) == set(METHODS)
+    assert errors["raycast"]["total_rel_rmse"] == 0.0
+    for m in ("v1", "v2", "v3", "polar_plane"):
+        assert 0.0 < errors[m]["total_rel_rmse"] < 2.0
+    n_leaves = len(pp.tree("paper", seed=1).level(2))
+    table = pd.read_parquet(demo / "leaves.parquet")
+    assert len(table) > 0
+    assert len(pd.read_csv(demo / "leaves.csv")) == len(table)
+    scene = trimesh.load(demo / "tree.glb")
+    leaves = scene.geometry["leaves"]
+    assert len(leaves.vertices) == 4 * n_leaves
+    for hour in ("0700", "1200", "1800"):
+        assert leaves.vertex_attributes[f"_COLOR_{hour}"].shape[0] == 4 * n_leaves
+    assert "ground" in scene.geometry
+    page = (demo / "index.html").read_text()
+    for m in METHODS:
+        assert f"<code>{m}</code>" in page
+    assert pp.__version__ in page and "plant seed 1" in page
+    for rel in ("day.gif", "fig7_strip.png", "methods/noon_v1.png", "plots/method_errors.png"):
+        assert f'src="{rel}"' in page
+
+
+def test_run_scene_file_with_some_outputs(tmp_path):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(
+        """
+[time]
+solar_times = [12]
+[plant]
+preset = "paper"
+level = 3
+[ground]
+resolution = 2.0
+[polar_plane]
+rings = 8
+sectors = 16
+[illumination]
+method = "polar_plane"
+compare = ["polar_plane"]
+[camera]
+width = 48
+height = 32
+spp = 1
+[output]
+folder = "result"
+strip = []
+animation = false
+plots = false
+table = ["csv"]
+gltf = false
+sky = false
+"""
+    )
+    assert main(["run", str(scene), "--quiet", "--out", str(tmp_path / "result")]) == 0
+    out = tmp_path / "result"
+    assert _image(out / "frames" / "hour_1200.png")[0] == (48, 32)
+    assert (out / "leaves.csv").is_file() and not (out / "leaves.parquet").exists()
+    assert not (out / "tree.glb").exists() and not (out / "day.gif").exists()
+    assert (out / "index.html").is_file()
+
+
+def test_run_reports_bad_fields(tmp_path, capsys):
+    scene = tmp_path / "bad.toml"
+    scene.write_text("[sky]\nturbidity = 20\n")
+    assert main(["run", str(scene)]) == 2
+    err = capsys.readouterr().err
+    assert "[sky] turbidity = 20" in err and "[1.7, 10]" in err

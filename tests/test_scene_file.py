@@ -1,0 +1,117 @@
+"""Scene files: the shipped demo scene; errors naming the field, the value and what is allowed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from polarplane.errors import ParameterError
+from polarplane.scene_file import (
+    DEFAULT_SCENE_PATH,
+    METHODS,
+    default_scene,
+    load_scene_file,
+    parse_scene,
+)
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "demo.toml"
+
+
+def test_example_is_the_embedded_demo_scene():
+    assert EXAMPLE.read_text() == DEFAULT_SCENE_PATH.read_text()
+
+
+def test_demo_scene_is_the_papers_experiment():
+    s = default_scene()
+    assert (s.latitude, s.longitude, s.day_of_year) == (39.28583, -0.26917, 175)
+    assert s.solar_times == tuple(float(h) for h in range(6, 20))
+    assert s.plant.preset == "paper" and s.plant.seed == 1 and s.plant.level == 0
+    assert s.sky.turbidity == 3.0 and s.sky.calibration == "clearsky"
+    assert set(s.compare) == set(METHODS) and s.reference == "raycast"
+    assert (s.camera.width, s.camera.height) == (1024, 768)
+    assert s.output.strip == (7.0, 12.0, 18.0)
+
+
+def test_empty_file_gives_the_defaults():
+    s = parse_scene({})
+    assert s.plant.preset == "paper" and s.method == "polar_plane"
+    assert s.camera.position is None
+
+
+def test_calibration_table_and_hour_list():
+    s = parse_scene(
+        {
+            "sky": {"calibration": {"diffuse_horizontal_lux": 2e4, "direct_normal_lux": 8e4}},
+            "time": {"solar_times": [7, 12.5, 18]},
+            "output": {"strip": [7, 18]},
+        }
+    )
+    assert s.sky.calibration == (2e4, 8e4)
+    assert s.solar_times == (7.0, 12.5, 18.0)
+
+
+@pytest.mark.parametrize(
+    ("data", "pattern"),
+    [
+        ({"site": {"latitude": 91}}, r"\[site\] latitude = 91: must be a number in \[-90, 90\]"),
+        ({"site": {"latitude": "north"}}, r"\[site\] latitude = 'north'"),
+        ({"sky": {"turbidity": 0}}, r"\[sky\] turbidity = 0: must be a number in \[1.7, 10\]"),
+        ({"sky": {"model": "cie"}}, r"\[sky\] model = 'cie': must be one of 'preetham'"),
+        ({"sky": {"calibration": "sunny"}}, r"\[sky\] calibration = 'sunny': must be 'clearsky'"),
+        ({"time": {"day_of_year": 0}}, r"\[time\] day_of_year = 0: must be a whole number in"),
+        ({"time": {"solar_times": [12, 7]}}, r"solar_times = \[12, 7\]: must be increasing"),
+        ({"time": {"solar_times": [25]}}, r"solar_times = \[25\]: must be a list of hours in"),
+        ({"plant": {"preset": "oak"}}, r"\[plant\] preset = 'oak': must be one of .*'paper'"),
+        (
+            {"plant": {"preset": "paper", "mesh": "t.obj"}},
+            r"\[plant\] mesh = 't.obj': must be absent",
+        ),
+        (
+            {"plant": {"mesh": "missing.obj"}},
+            r"\[plant\] mesh = 'missing.obj': must be an existing",
+        ),
+        ({"plant": {"seed": -1}}, r"\[plant\] seed = -1: must be a whole number"),
+        ({"ground": {"albedo": 1.5}}, r"\[ground\] albedo = 1.5: must be a number in \[0, 1\]"),
+        ({"ground": {"perturbation": 0.3}}, r"\[ground\] perturbation = 0.3: .*under half a cell"),
+        ({"polar_plane": {"rings": 0}}, r"\[polar_plane\] rings = 0: must be a whole number"),
+        ({"illumination": {"method": "v4"}}, r"\[illumination\] method = 'v4': must be one of"),
+        ({"illumination": {"compare": ["v1", "v1"]}}, r"compare = \['v1', 'v1'\]: must be a list"),
+        ({"camera": {"position": [0, 0]}}, r"\[camera\] position = \[0, 0\]: must be a list of 3"),
+        (
+            {"camera": {"width": 10}},
+            r"\[camera\] width = 10: must be a whole number in \[16, 8192\]",
+        ),
+        ({"camera": {"spp": True}}, r"\[camera\] spp = True"),
+        ({"output": {"gltf": "yes"}}, r"\[output\] gltf = 'yes': must be true or false"),
+        (
+            {"output": {"table": ["xlsx"]}},
+            r"\[output\] table = \['xlsx'\]: must be a list of formats",
+        ),
+        ({"output": {"strip": [3]}}, r"\[output\] strip = \[3.0\]: must be solar times"),
+        ({"camera": {"zoom": 2}}, r"\[camera\] zoom = 2: must be absent: unknown key; allowed"),
+        ({"lights": {}}, r"\[lights\] = \{\}: unknown section; allowed sections are \[site\]"),
+    ],
+)
+def test_bad_fields_name_field_value_and_allowed(data, pattern):
+    with pytest.raises(ParameterError, match=pattern):
+        parse_scene(data, source="s.toml")
+
+
+def test_files_relative_to_the_scene_and_bad_toml(tmp_path):
+    (tmp_path / "bush.lsys").write_text("axiom: A\n")
+    scene = tmp_path / "scene.toml"
+    scene.write_text('[plant]\ngrammar = "bush.lsys"\nseed = 4\n')
+    s = load_scene_file(scene)
+    assert s.plant.grammar == tmp_path / "bush.lsys" and s.plant.preset is None
+    scene.write_text("[plant\n")
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        load_scene_file(scene)
+    with pytest.raises(ParameterError, match="cannot read it"):
+        load_scene_file(tmp_path / "absent.toml")
+
+
+def test_reduced_keeps_the_strip_hours():
+    s = default_scene().reduced()
+    assert set(s.output.strip) <= set(s.solar_times)
+    assert (s.camera.width, s.camera.height, s.camera.spp) == (160, 120, 1)
