@@ -61,6 +61,13 @@ def _mesh(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> trimesh.Tr
     return trimesh.Trimesh(vertices @ _Z_TO_Y.T, faces, process=False)
 
 
+def _colour(mesh: trimesh.Trimesh, rgba: NDArray[np.float32]) -> None:
+    """Sets ``COLOR_0`` of ``mesh``: (V, 4) RGBA in [0, 1] as 8 bits."""
+    mesh.visual = trimesh.visual.ColorVisuals(
+        mesh, vertex_colors=np.round(rgba * 255).astype(np.uint8)
+    )
+
+
 def save_lit_glb(
     path: str | Path,
     light: Any,
@@ -97,7 +104,7 @@ def save_lit_glb(
                 y_total[:, h].astype(np.float32), k
             )
             if h == brightest:
-                leaves.visual.vertex_colors = np.round(c * 255).astype(np.uint8)
+                _colour(leaves, c)
         out.add_geometry(leaves, node_name="leaves", geom_name="leaves")
     if len(plant.branch_ids):
         bv, bf = plant.branch_mesh(8)
@@ -107,9 +114,7 @@ def save_lit_glb(
         # Bark: the open horizontal sky + sun of the brightest hour (no shading).
         e_open = horizontal_illuminance(scene.skies[brightest])[None, :]
         bark = surface_colours(e_open, bark_albedo, exposure)
-        branches.visual.vertex_colors = np.round(np.repeat(bark, len(bv), axis=0) * 255).astype(
-            np.uint8
-        )
+        _colour(branches, np.repeat(bark, len(bv), axis=0))
         out.add_geometry(branches, node_name="branches", geom_name="branches")
     if ground is not None:
         g = _mesh(np.asarray(ground.vertices, dtype=np.float64), np.asarray(ground.triangles))
@@ -123,7 +128,7 @@ def save_lit_glb(
             c = surface_colours(e, ground_albedo, exposure)
             g.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
             if h == brightest:
-                g.visual.vertex_colors = np.round(c * 255).astype(np.uint8)
+                _colour(g, c)
         out.add_geometry(g, node_name="ground", geom_name="ground")
     out.metadata["extras"] = {
         "hours_h": [float(h) for h in hours],

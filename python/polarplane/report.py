@@ -225,15 +225,13 @@ def camera_for(spec: SceneSpec, plant: Any) -> Any:
         height = float(max(hi[2], 1e-3))
         centre = np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * height])
         radius = float(max(np.max(hi - lo) / 2, height / 2))
-        # Far enough for the plant's height and crown to fill ~70 % of the image height.
+        # Far enough for the plant's height and crown to fill ~60 % of the image height.
         dist = 1.6 * radius / np.tan(np.radians(c.fov_deg) / 2)
         view = np.array([np.sin(np.radians(13.0)), -np.cos(np.radians(13.0)), 0.15])
-        if target is None:
-            target = tuple(float(x) for x in centre)
-        if position is None:
-            position = tuple(
-                float(x) for x in np.asarray(target) + dist * view / np.linalg.norm(view)
-            )
+        t = centre if target is None else np.asarray(target, dtype=float)
+        p = t + dist * view / np.linalg.norm(view) if position is None else np.asarray(position)
+        target = (float(t[0]), float(t[1]), float(t[2]))
+        position = (float(p[0]), float(p[1]), float(p[2]))
     return Camera(
         position=position, target=target, fov_deg=c.fov_deg, width=c.width, height=c.height
     )
