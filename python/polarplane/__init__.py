@@ -24,10 +24,12 @@ from .errors import (
     PolarPlaneError,
 )
 from .ground import Ground
+from .illuminate import METHODS, Illumination, illuminate
 from .orientation import OrientationTable
 from .plant import Plant, presets, tree
 from .polar_plane import PolarPlane, polygon_form_factor
 from .raycast import RayHits, RayScene
+from .scene import Scene
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -39,9 +41,11 @@ from .sky import (
 from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
+    "METHODS",
     "CalibratedSky",
     "GeometryError",
     "Ground",
+    "Illumination",
     "LSystemSyntaxError",
     "LimitError",
     "OrientationTable",
@@ -52,6 +56,7 @@ __all__ = [
     "PreethamSky",
     "RayHits",
     "RayScene",
+    "Scene",
     "Site",
     "SkyDome",
     "SkyModel",
@@ -65,6 +70,7 @@ __all__ = [
     "errors",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
+    "illuminate",
     "polygon_form_factor",
     "presets",
     "raycast",

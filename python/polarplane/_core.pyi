@@ -217,6 +217,33 @@ class RayScene:
     ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]: ...
 
 # --- visibility ---
+@final
+class OcclusionScene:
+    def __new__(
+        cls,
+        polygons: NDArray[np.float64],
+        cones: NDArray[np.float64],
+        cone_owner_offset: int,
+        cone_segments: int = 6,
+    ) -> OcclusionScene: ...
+    def __len__(self) -> int: ...
+    def masks(
+        self,
+        points: NDArray[np.float64],
+        normals: NDArray[np.float64],
+        skip: NDArray[np.uint32],
+        rings: int,
+        sectors: int,
+    ) -> tuple[NDArray[np.uint64], dict[str, int]]: ...
+
+def face_light(
+    table: OrientationTable,
+    normals: NDArray[np.float64],
+    masks: NDArray[np.uint64] | None = None,
+    own_plane: bool = True,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
+]: ...
 def occlusion_masks(
     points: np.ndarray,
     normals: np.ndarray,

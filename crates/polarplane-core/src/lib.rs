@@ -9,6 +9,7 @@ pub mod dome;
 pub mod error;
 pub mod geometry;
 pub mod heuristics;
+pub mod illumination;
 pub mod occlusion;
 pub mod orientation;
 pub mod plant;

@@ -266,6 +266,11 @@ pub struct Occluders {
     verts: Vec<DVec3>,
     start: Vec<usize>,
     owner: Vec<u32>,
+    /// For a face of a closed solid (a branch prism), its outward plane
+    /// `(normal, offset)`: a receiver behind it (`normal . p <= offset`)
+    /// skips it, since the solid's faces that look at the receiver already
+    /// cover its whole silhouette. `None` for two-sided polygons (leaves).
+    facing: Vec<Option<(DVec3, f64)>>,
 }
 
 impl Occluders {
@@ -275,6 +280,7 @@ impl Occluders {
             verts: Vec::new(),
             start: vec![0],
             owner: Vec::new(),
+            facing: Vec::new(),
         }
     }
 
@@ -317,7 +323,24 @@ impl Occluders {
         self.verts.extend_from_slice(vertices);
         self.start.push(self.verts.len());
         self.owner.push(owner);
+        self.facing.push(None);
         Ok(())
+    }
+
+    /// Adds a face of a closed convex solid with outward unit normal `outward`.
+    fn push_face(&mut self, vertices: &[DVec3], owner: u32, outward: DVec3) -> Result<()> {
+        self.push_polygon(vertices, owner)?;
+        let n = outward.normalize();
+        if let Some(f) = self.facing.last_mut() {
+            *f = Some((n, n.dot(vertices[0])));
+        }
+        Ok(())
+    }
+
+    /// Whether a receiver at `p` can see polygon `i`'s front (always for two-sided ones).
+    #[inline]
+    fn faces(&self, i: usize, p: DVec3) -> bool {
+        self.facing[i].is_none_or(|(n, d)| n.dot(p) > d)
     }
 
     /// Adds a truncated cone (a branch) from `base` along `axis` (unit), of
@@ -350,15 +373,26 @@ impl Occluders {
         };
         let lower = ring(base, base_radius);
         let upper = ring(top, top_radius);
+        let mid = base + axis * (0.5 * length);
         for s in 0..segments {
             let s1 = (s + 1) % segments;
-            self.push_polygon(&[lower[s], lower[s1], upper[s1], upper[s]], owner)?;
+            let quad = [lower[s], lower[s1], upper[s1], upper[s]];
+            let mut out = (quad[1] - quad[0]).cross(quad[3] - quad[0]);
+            let centre = (quad[0] + quad[1] + quad[2] + quad[3]) * 0.25;
+            if out.dot(centre - mid) < 0.0 {
+                out = -out;
+            }
+            if out.length_squared() > 0.0 {
+                self.push_face(&quad, owner, out)?;
+            } else {
+                self.push_polygon(&quad, owner)?;
+            }
         }
         if base_radius > 0.0 {
-            self.push_polygon(&lower, owner)?;
+            self.push_face(&lower, owner, -axis)?;
         }
         if top_radius > 0.0 {
-            self.push_polygon(&upper, owner)?;
+            self.push_face(&upper, owner, axis)?;
         }
         Ok(())
     }
@@ -573,7 +607,7 @@ impl OcclusionScene {
         scratch: &mut Scratch,
     ) {
         let pi = self.order[slot] as usize;
-        if skip == Some(self.occluders.owner[pi]) {
+        if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
             return;
         }
         let (pc, pr) = self.poly_spheres[slot];
@@ -609,7 +643,7 @@ impl OcclusionScene {
         scratch: &mut Scratch,
     ) {
         let pi = self.order[slot] as usize;
-        if skip == Some(self.occluders.owner[pi]) {
+        if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
             return;
         }
         let layout = state.layout;
@@ -1426,6 +1460,58 @@ mod tests {
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
         }
+    }
+
+    #[test]
+    fn cone_masks_equal_ray_casting_against_all_their_faces() {
+        // Branch prisms keep only the faces that look at the receiver; the
+        // mask must still equal rays through every sector centre against all
+        // faces (front and back) of every prism, for receivers outside them.
+        let mut seed = 0x9E3779B97F4A7C15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let layout = MaskLayout::new(32, 64).unwrap();
+        let mut occ = Occluders::new();
+        let mut axes = Vec::new();
+        for i in 0..25 {
+            let base = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+            let axis = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let (len, r0) = (0.3 + 0.7 * rnd(), 0.02 + 0.08 * rnd());
+            occ.push_cone(base, axis, len, r0, r0 * rnd(), 6, i)
+                .unwrap();
+            axes.push((base, axis, len, r0));
+        }
+        let scene = OcclusionScene::new(occ.clone());
+        let (mut differ, mut covered) = (0usize, 0usize);
+        let mut tested = 0;
+        while tested < 20 {
+            let p = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+            // Outside every cone's bounding cylinder.
+            let inside = axes.iter().any(|&(b, a, l, r)| {
+                let t = (p - b).dot(a);
+                (-r..=l + r).contains(&t) && (p - b - a * t).length() < 1.5 * r
+            });
+            if inside {
+                continue;
+            }
+            tested += 1;
+            let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let mut mask = vec![0u64; layout.mask_len()];
+            scene.mask_into(&layout, p, nrm, None, &mut mask);
+            let want = brute_mask(&layout, &occ, p, nrm);
+            covered += occluded_count(&want);
+            differ += mask
+                .iter()
+                .zip(&want)
+                .map(|(a, b)| (a ^ b).count_ones() as usize)
+                .sum::<usize>();
+        }
+        assert!(covered > 200, "the cones must hide something: {covered}");
+        assert!(differ <= 4, "{differ} of {covered} sectors differ");
     }
 
     #[test]

@@ -324,6 +324,12 @@ impl HourlySky {
         self.ground_illuminance[h].map(|e| self.albedo * e / PI)
     }
 
+    /// All hours' vertex values, vertex-major and flat:
+    /// `[(v * H + h) * 3 + k]` [cd/m^2] (what per-leaf products read).
+    pub fn by_vertex(&self) -> &[f64] {
+        &self.by_vertex
+    }
+
     /// The open ground's horizontal illuminance per hour [lux].
     pub fn ground_illuminance(&self) -> &[[f64; 3]] {
         &self.ground_illuminance

@@ -60,7 +60,7 @@ fn xyz3<'py>(
 /// The core's orientation table.
 #[pyclass(name = "OrientationTable", module = "polarplane._core", frozen)]
 pub struct PyOrientationTable {
-    inner: OrientationTable,
+    pub(crate) inner: OrientationTable,
 }
 
 #[pymethods]

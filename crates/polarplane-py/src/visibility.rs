@@ -2,7 +2,7 @@
 //! the three heuristics. Arrays in and out; no logic.
 
 use numpy::{
-    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
+    IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
 };
 use polarplane_core::geometry::DVec3;
 use polarplane_core::heuristics::{self, V1Params, V2Params, V3Params};
@@ -11,7 +11,10 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use polarplane_core::illumination::{face_light as core_face_light, Sampling};
+
 use crate::errors::PyResultExt;
+use crate::orientation::PyOrientationTable;
 
 fn vecs(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<DVec3>> {
     let a = a.as_array();
@@ -121,6 +124,107 @@ fn occlusion_masks<'py>(
     Ok((masks, d))
 }
 
+/// The occluders of a plant (leaf polygons and branch prisms) over their box
+/// hierarchy, built once and queried for many receivers.
+#[pyclass(name = "OcclusionScene", module = "polarplane._core", frozen)]
+pub struct PyOcclusionScene {
+    inner: OcclusionScene,
+}
+
+#[pymethods]
+impl PyOcclusionScene {
+    #[new]
+    #[pyo3(signature = (polygons, cones, cone_owner_offset, cone_segments=6))]
+    fn new(
+        py: Python<'_>,
+        polygons: PyReadonlyArray3<f64>,
+        cones: PyReadonlyArray2<f64>,
+        cone_owner_offset: u32,
+        cone_segments: usize,
+    ) -> PyResult<Self> {
+        let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
+        let inner = py.detach(|| OcclusionScene::new(occ));
+        Ok(PyOcclusionScene { inner })
+    }
+
+    /// Number of occluding polygons (leaves and branch facets).
+    fn __len__(&self) -> usize {
+        self.inner.occluders().len()
+    }
+
+    /// Masks (R, rings * ceil(sectors / 64)) uint64 and the work counters.
+    fn masks<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<f64>,
+        normals: PyReadonlyArray2<f64>,
+        skip: PyReadonlyArray1<u32>,
+        rings: usize,
+        sectors: usize,
+    ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
+        let layout = MaskLayout::new(rings, sectors).py_err()?;
+        let pts = vecs(&points, "points")?;
+        let nrm = vecs(&normals, "normals")?;
+        let skip = skip.as_array().to_vec();
+        let words = layout.mask_len();
+        let (masks, stats) = py
+            .detach(|| self.inner.masks_with_stats(&layout, &pts, &nrm, &skip))
+            .py_err()?;
+        let d = PyDict::new(py);
+        d.set_item("nodes", stats.nodes)?;
+        d.set_item("listed_nodes", stats.listed_nodes)?;
+        d.set_item("listed_sectors", stats.listed_sectors)?;
+        d.set_item("exact", stats.exact)?;
+        d.set_item("arcs", stats.arcs)?;
+        let masks = numpy::ndarray::Array2::from_shape_vec((pts.len(), words), masks)
+            .expect("mask length is receivers * words")
+            .into_pyarray(py);
+        Ok((masks, d))
+    }
+}
+
+/// Sky and ground-reflected light of receivers through their masks:
+/// (sky (R, H, 3) lux, ground (R, H, 3) lux, sky view (R,), ground view (R,)).
+#[pyfunction]
+#[pyo3(signature = (table, normals, masks=None, own_plane=true))]
+#[allow(clippy::type_complexity)]
+fn face_light<'py>(
+    py: Python<'py>,
+    table: &PyOrientationTable,
+    normals: PyReadonlyArray2<f64>,
+    masks: Option<PyReadonlyArray2<u64>>,
+    own_plane: bool,
+) -> PyResult<(
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+)> {
+    let nrm = vecs(&normals, "normals")?;
+    let m = masks
+        .as_ref()
+        .map(|m| m.as_array().iter().copied().collect::<Vec<u64>>());
+    let sampling = if own_plane {
+        Sampling::Own
+    } else {
+        Sampling::Neighbours
+    };
+    let f = py
+        .detach(|| core_face_light(&table.inner, &nrm, m.as_deref(), sampling))
+        .py_err()?;
+    let (r, h) = (nrm.len(), f.hours);
+    let to3 = |v: Vec<[f64; 3]>| {
+        numpy::ndarray::Array3::from_shape_vec((r, h, 3), v.into_iter().flatten().collect())
+            .expect("r * h rows")
+    };
+    Ok((
+        to3(f.sky).into_pyarray(py),
+        to3(f.ground).into_pyarray(py),
+        f.sky_view.into_pyarray(py),
+        f.ground_view.into_pyarray(py),
+    ))
+}
+
 /// Visibility_1 factors (L,).
 #[pyfunction]
 fn visibility_1<'py>(
@@ -206,6 +310,8 @@ fn visibility_3<'py>(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyOcclusionScene>()?;
+    m.add_function(wrap_pyfunction!(face_light, m)?)?;
     m.add_function(wrap_pyfunction!(occlusion_masks, m)?)?;
     m.add_function(wrap_pyfunction!(visibility_1, m)?)?;
     m.add_function(wrap_pyfunction!(visibility_2, m)?)?;

@@ -1,0 +1,559 @@
+"""Per-leaf illumination of a scene with a visibility method (paper §3).
+
+``illuminate(scene, method)`` lights both faces of every leaf, and every
+ground vertex, for each hour of the scene:
+
+* sky light through the receiver's polar plane, minus what the method says is
+  hidden (``polar_plane``: the exact occlusion mask; ``v1``/``v2``/``v3``: the
+  heuristic factor times the open value; ``raycast``: the reference,
+  stratified ray casting of the sky model itself);
+* light reflected by the open ground into the sectors below the horizon
+  (luminance ``albedo * E_open / pi``), with the same occlusion;
+* the direct sun by the cosine law, times the face's sunlit fraction from
+  shadow rays (``sun_points**2`` rays per leaf; the heuristics use their
+  factor instead of rays, as the paper's do).
+
+The sky and ground parts are hour-independent "daylight coefficients" per
+receiver (docs/illumination.md), so more hours cost only a product.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import _core
+from .colour import illuminance_to_par_umol
+from .dome import DEFAULT_DOME_LEVEL
+from .errors import ParameterError
+from .orientation import DEFAULT_SLICES, DEFAULT_STACKS
+from .plant import Plant
+from .raycast import RayScene
+from .scene import Scene
+
+__all__ = ["HEURISTIC_DEFAULTS", "METHODS", "Illumination", "branch_cones", "illuminate"]
+
+#: The visibility methods, by name.
+METHODS = ("polar_plane", "raycast", "v1", "v2", "v3")
+
+#: Heuristic parameters fitted against ``polar_plane`` on the "paper" preset
+#: (bench/fit_heuristics.py; docs/visibility.md gives the fit and the errors).
+HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
+    "v1": {"floor": 0.1, "extinction": 1.0},
+    "v2": {"edge_on": 0.5, "parallel": 0.5, "dispersion": 1.0},
+    "v3": {"edge_on": 0.5, "parallel": 0.5, "dispersion": 1.0, "sun_boost": 0.2},
+}
+
+#: Offset of ground receivers above the mesh along their normal [m].
+GROUND_OFFSET = 1e-4
+
+
+def branch_cones(plant: Plant) -> NDArray[np.float64]:
+    """(B, 9) truncated cones of the plant's branches: base centre (3) [m], unit
+    axis (3), length [m], base radius [m], top radius [m]."""
+    t = np.asarray(plant.branch_transforms, dtype=np.float64)
+    if len(t) == 0:
+        return np.zeros((0, 9))
+    base = t[:, :3, 3]
+    axis = t[:, :3, 2]
+    axis = axis / np.linalg.norm(axis, axis=1)[:, None]
+    return np.column_stack(
+        [base, axis, plant.branch_lengths, plant.branch_base_radii, plant.branch_top_radii]
+    )
+
+
+@dataclass
+class Illumination:
+    """The light on every leaf face and ground vertex of a scene, per hour.
+
+    L leaves, H hours, G ground vertices. Illuminances are in lux (Y of CIE
+    XYZ); ``*_xyz`` arrays hold all three tristimulus values [lux].
+    """
+
+    scene: Scene
+    method: str
+    #: (L, H) sky illuminance on the front face, occluded [lux].
+    sky_illuminance: NDArray[np.float64]
+    #: (L, H) direct sun on the front face, with shadows [lux].
+    sun_illuminance: NDArray[np.float64]
+    #: (L, H) light reflected by the ground onto the front face [lux].
+    ground_illuminance: NDArray[np.float64]
+    #: (L, H) the same three for the back face [lux].
+    back_sky_illuminance: NDArray[np.float64]
+    back_sun_illuminance: NDArray[np.float64]
+    back_ground_illuminance: NDArray[np.float64]
+    #: (L, H, 3) total XYZ illuminance of each face [lux].
+    front_xyz: NDArray[np.float64]
+    back_xyz: NDArray[np.float64]
+    #: (L,) form factor from the front face to the sky no leaf or branch hides [-].
+    sky_view_factor: NDArray[np.float64]
+    #: (L,) the same for the back face [-].
+    back_sky_view_factor: NDArray[np.float64]
+    #: (G, H, 3) sky XYZ illuminance on the ground vertices, occluded by the plant [lux].
+    ground_sky_xyz: NDArray[np.float64]
+    #: (G, H) direct sun on the ground vertices, with the plant's shadow [lux].
+    ground_sun_illuminance: NDArray[np.float64]
+    #: (G,) sky view factor of the ground vertices [-].
+    ground_sky_view_factor: NDArray[np.float64]
+    #: Wall-clock seconds per stage.
+    seconds: dict[str, float] = field(default_factory=dict)
+    #: Method parameters and work counters.
+    info: dict[str, Any] = field(default_factory=dict)
+
+    # --- views ------------------------------------------------------------
+
+    @property
+    def hours(self) -> NDArray[np.float64]:
+        """(H,) local apparent solar times [h]."""
+        return self.scene.solar_times
+
+    @property
+    def sun_direction(self) -> NDArray[np.float64]:
+        """(H, 3) unit vectors towards the sun."""
+        return self.scene.sun_directions
+
+    @property
+    def sun_normal_illuminance(self) -> NDArray[np.float64]:
+        """(H,) direct normal illuminance of the calibrated sun [lux]."""
+        return self.scene.sun_normal_xyz[:, 1]
+
+    @property
+    def open_ground_illuminance(self) -> NDArray[np.float64]:
+        """(H,) horizontal illuminance on open ground, sky plus sun [lux]."""
+        return self.scene.open_ground_xyz[:, 1]
+
+    @property
+    def front_illuminance(self) -> NDArray[np.float64]:
+        """(L, H) total on the front face: sky + sun + ground [lux]."""
+        return self.sky_illuminance + self.sun_illuminance + self.ground_illuminance
+
+    @property
+    def back_illuminance(self) -> NDArray[np.float64]:
+        """(L, H) total on the back face [lux]."""
+        return self.back_sky_illuminance + self.back_sun_illuminance + self.back_ground_illuminance
+
+    @property
+    def total_illuminance(self) -> NDArray[np.float64]:
+        """(L, H) both faces together [lux]: what the leaf intercepts per unit area."""
+        return self.front_illuminance + self.back_illuminance
+
+    @property
+    def ground_xyz(self) -> NDArray[np.float64]:
+        """(G, H, 3) total XYZ on the ground vertices, sky plus sun [lux]."""
+        sun = self.scene.sun_normal_xyz / np.maximum(self.scene.sun_normal_xyz[:, 1:2], 1e-300)
+        return self.ground_sky_xyz + self.ground_sun_illuminance[:, :, None] * sun[None]
+
+    def par_umol(self, face: str = "front") -> NDArray[np.float64]:
+        """(L, H) PAR photon flux density on a face [umol m^-2 s^-1] ("front", "back", "total").
+
+        Converted per hour with the spectra of the sky and the sun
+        (:func:`polarplane.colour.illuminance_to_par_umol` of each XYZ).
+        """
+        xyz = {"front": self.front_xyz, "back": self.back_xyz}
+        if face == "total":
+            return self.par_umol("front") + self.par_umol("back")
+        if face not in xyz:
+            raise ParameterError(f"face: must be 'front', 'back' or 'total', got {face!r}")
+        x = xyz[face]
+        total = x.sum(axis=-1)
+        lit = total > 0
+        xy = np.empty((*x.shape[:-1], 2))
+        xy[...] = (0.3127, 0.3290)  # D65 where there is no light (the PAR is 0 there)
+        xy[lit] = x[lit][:, :2] / total[lit][:, None]
+        return np.asarray(illuminance_to_par_umol(x[..., 1], xy), dtype=np.float64)
+
+    def daily_integral(self, face: str = "front") -> NDArray[np.float64]:
+        """(L,) the day's light exposure [lux h] by the trapezoidal rule over the hours."""
+        e = {
+            "front": self.front_illuminance,
+            "back": self.back_illuminance,
+            "total": self.total_illuminance,
+        }
+        if face not in e:
+            raise ParameterError(f"face: must be 'front', 'back' or 'total', got {face!r}")
+        if self.scene.hours == 1:
+            return e[face][:, 0].copy()
+        return np.asarray(np.trapezoid(e[face], self.hours, axis=1), dtype=np.float64)
+
+    def to_dataframe(self) -> Any:
+        """One row per leaf and hour: the leaf's position, normal and area, and its light."""
+        import pandas as pd
+
+        plant = self.scene.plant
+        nl, nh = self.sky_illuminance.shape
+        leaf = np.repeat(np.arange(nl), nh)
+        hour = np.tile(self.hours, nl)
+        c, n = plant.leaf_centers[leaf], plant.leaf_normals[leaf]
+        par = self.par_umol("front").ravel()
+        cols = {
+            "leaf": leaf,
+            "solar_time_h": hour,
+            "x_m": c[:, 0],
+            "y_m": c[:, 1],
+            "z_m": c[:, 2],
+            "nx": n[:, 0],
+            "ny": n[:, 1],
+            "nz": n[:, 2],
+            "area_m2": plant.leaf_areas[leaf],
+            "sky_view_factor": self.sky_view_factor[leaf],
+            "sky_lux": self.sky_illuminance.ravel(),
+            "sun_lux": self.sun_illuminance.ravel(),
+            "ground_lux": self.ground_illuminance.ravel(),
+            "front_lux": self.front_illuminance.ravel(),
+            "back_sky_lux": self.back_sky_illuminance.ravel(),
+            "back_sun_lux": self.back_sun_illuminance.ravel(),
+            "back_ground_lux": self.back_ground_illuminance.ravel(),
+            "back_lux": self.back_illuminance.ravel(),
+            "front_par_umol_m2_s": par,
+        }
+        df = pd.DataFrame(cols)
+        df.attrs["method"] = self.method
+        return df
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Writes :meth:`to_dataframe` as CSV; returns the path."""
+        p = Path(path)
+        self.to_dataframe().to_csv(p, index=False)
+        return p
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Writes :meth:`to_dataframe` as Parquet (pyarrow); returns the path."""
+        p = Path(path)
+        self.to_dataframe().to_parquet(p, index=False)
+        return p
+
+    def summary(self) -> dict[str, Any]:
+        """Mean sky view factor, mean front illuminance per hour [lux], time [s]."""
+        return {
+            "method": self.method,
+            "leaves": int(self.sky_illuminance.shape[0]),
+            "mean_sky_view_factor": float(self.sky_view_factor.mean()),
+            "mean_front_lux": self.front_illuminance.mean(axis=0).tolist(),
+            "seconds": float(sum(self.seconds.values())),
+        }
+
+
+@contextmanager
+def _timed(seconds: dict[str, float], name: str) -> Iterator[None]:
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - t0
+
+
+def _y(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.ascontiguousarray(xyz[..., 1])
+
+
+def _sun_parts(
+    scene: Scene,
+    normals: NDArray[np.float64],
+    sunlit: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Front and back sun XYZ (L, H, 3) from the sunlit fraction (L, H)."""
+    cos = normals @ scene.sun_directions.T  # (L, H)
+    e = scene.sun_normal_xyz  # (H, 3)
+    front = (np.maximum(cos, 0.0) * sunlit)[:, :, None] * e[None]
+    back = (np.maximum(-cos, 0.0) * sunlit)[:, :, None] * e[None]
+    return front, back
+
+
+def _sunlit(
+    rays: RayScene, plant: Plant, scene: Scene, sun_points: int, progress: Callable[[str], None]
+) -> NDArray[np.float64]:
+    """(L, H) sunlit fraction of each leaf from shadow rays (0 at night)."""
+    nl = len(plant)
+    out = np.zeros((nl, scene.hours))
+    quads = plant.leaf_vertices.shape[1] == 4
+    for h, s in enumerate(scene.sun_directions):
+        if s[2] <= 0.0 or scene.sun_normal_xyz[h, 1] <= 0.0:
+            continue
+        progress(f"shadow rays, hour {scene.solar_times[h]:g}")
+        if quads:
+            out[:, h] = rays.sunlit_fraction(plant.leaf_vertices, s, grid=sun_points)
+        else:
+            out[:, h] = rays.sun_visibility(
+                plant.leaf_centers, s, plant.leaf_normals, np.arange(nl)
+            ).astype(float)
+    return out
+
+
+def _ground_sun(
+    rays: RayScene | None, scene: Scene, points: NDArray[np.float64], normals: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(G, H) direct sun on the ground vertices with the plant's shadow [lux]."""
+    out = np.zeros((len(points), scene.hours))
+    for h, s in enumerate(scene.sun_directions):
+        e = scene.sun_normal_xyz[h, 1]
+        if s[2] <= 0.0 or e <= 0.0:
+            continue
+        cos = np.maximum(normals @ s, 0.0)
+        vis = (
+            np.ones(len(points), bool)
+            if rays is None
+            else rays.sun_visibility(points, s, normals, None, "ground")
+        )
+        out[:, h] = e * cos * vis
+    return out
+
+
+def _check_method(method: str) -> str:
+    if method not in METHODS:
+        raise ParameterError(f"method: must be one of {', '.join(METHODS)}; got {method!r}")
+    return method
+
+
+def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
+    if method not in HEURISTIC_DEFAULTS:
+        if given:
+            raise ParameterError(f"params: method {method!r} takes none, got {sorted(given)}")
+        return {}
+    p = dict(HEURISTIC_DEFAULTS[method])
+    for k, v in (given or {}).items():
+        if k not in p:
+            raise ParameterError(f"params: {method} takes {sorted(p)}, got {k!r}")
+        p[k] = float(v)
+    return p
+
+
+def illuminate(
+    scene: Scene,
+    method: str = "polar_plane",
+    *,
+    rings: int = 32,
+    sectors: int = 64,
+    stacks: int = DEFAULT_STACKS,
+    slices: int = DEFAULT_SLICES,
+    dome_level: int = DEFAULT_DOME_LEVEL,
+    occlusion: bool = True,
+    branches: bool = True,
+    own_plane: bool = True,
+    sun_points: int = 2,
+    ground: bool = True,
+    raycast_samples: tuple[int, int] = (64, 128),
+    seed: int = 0,
+    params: dict[str, float] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> Illumination:
+    """Light every leaf (both faces) and ground vertex of ``scene`` for each hour.
+
+    Parameters
+    ----------
+    scene : Scene
+    method : "polar_plane", "raycast", "v1", "v2" or "v3"
+        The visibility method (docs/visibility.md).
+    rings, sectors : int
+        The polar plane n x m of every receiver (also the table's).
+    stacks, slices, dome_level : int
+        The orientation table's grid and the sky dome's level.
+    occlusion : bool
+        False lights every leaf as if nothing hid its sky (open leaves).
+    branches : bool
+        Whether branches (truncated cones) occlude, as well as leaves (the paper
+        ignored them).
+    own_plane : bool
+        True (default): each receiver's sector centres are located in the dome
+        directly; False: the paper's bilinear blend of the four neighbouring
+        table orientations' planes.
+    sun_points : int
+        ``sun_points**2`` shadow rays per leaf (quads), so partly lit leaves
+        get fractions; 1 is the centre alone.
+    ground : bool
+        Also light the ground mesh's vertices (for the tree's shadow).
+    raycast_samples : (int, int)
+        Strata in ``sin^2 theta`` and ``phi`` per receiver for ``raycast``.
+    seed : int
+        Seed of the ray caster's stratified jitter.
+    params : dict, optional
+        Heuristic parameters overriding :data:`HEURISTIC_DEFAULTS`.
+    progress : callable, optional
+        Called with a short message at each stage.
+
+    Returns
+    -------
+    Illumination
+    """
+    _check_method(method)
+    if not isinstance(scene, Scene):
+        raise ParameterError(f"scene: must be a polarplane.Scene, got {type(scene).__name__}")
+    if int(sun_points) < 1:
+        raise ParameterError(f"sun_points: must be >= 1, got {sun_points}")
+    hp = _params(method, params)
+    say = progress or (lambda _msg: None)
+    plant = scene.plant
+    nl, nh = len(plant), scene.hours
+    sec: dict[str, float] = {}
+    info: dict[str, Any] = {"rings": rings, "sectors": sectors, "params": hp}
+
+    with _timed(sec, "table"):
+        say("orientation table")
+        table = scene.table(rings, sectors, stacks, slices, dome_level)
+    cones = branch_cones(plant) if branches else np.zeros((0, 9))
+    normals = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
+    centers = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
+    polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
+    leaf_ids = np.arange(nl, dtype=np.uint32)
+
+    rays: RayScene | None = None
+    if nl and (method in ("polar_plane", "raycast") or ground):
+        with _timed(sec, "bvh"):
+            rays = RayScene(polygons=polygons, cones=cones if len(cones) else None)
+
+    occ = None
+    if (occlusion and nl and method in ("polar_plane",)) or (ground and nl):
+        with _timed(sec, "occluders"):
+            occ = _core.OcclusionScene(polygons, cones, nl)
+
+    def masks_of(points: Any, nrm: Any, skip: Any) -> Any:
+        assert occ is not None
+        m, stats = occ.masks(points, nrm, skip, rings, sectors)
+        info.setdefault("mask_work", []).append(stats)
+        return m
+
+    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
+        return _core.face_light(table._core, nrm, masks, own_plane)
+
+    sunlit_front = np.zeros((nl, nh))
+    if method == "polar_plane" or (method == "raycast"):
+        with _timed(sec, "masks" if method == "polar_plane" else "rays"):
+            if method == "polar_plane":
+                say("occlusion masks (front and back)")
+                fm = masks_of(centers, normals, leaf_ids) if occlusion else None
+                bm = masks_of(centers, -normals, leaf_ids) if occlusion else None
+        if method == "polar_plane":
+            with _timed(sec, "light"):
+                fs, fg, fv, _ = light_of(normals, fm)
+                bs, bg, bv, _ = light_of(-normals, bm)
+        else:
+            assert rays is not None
+            say("ray casting the sky (front and back)")
+            with _timed(sec, "rays"):
+                fs, fg, fv = _raycast_faces(rays, scene, centers, normals, raycast_samples, seed)
+                bs, bg, bv = _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
+        with _timed(sec, "sun"):
+            if occlusion and rays is not None:
+                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
+            else:
+                sunlit_front = np.ones((nl, nh))
+    else:
+        say(f"heuristic {method}")
+        with _timed(sec, "light"):
+            fs, fg, fv, _ = light_of(normals, None)
+            bs, bg, bv, _ = light_of(-normals, None)
+        with _timed(sec, method):
+            factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
+        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
+        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
+        sunlit_front = factor
+
+    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
+
+    # The ground's vertices: sky through the plant, and the sun with its shadow.
+    g = scene.ground
+    gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
+    gn = np.ascontiguousarray(g.normals)
+    if ground:
+        with _timed(sec, "ground"):
+            say("ground")
+            gm = (
+                masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
+                if occ is not None and occlusion
+                else None
+            )
+            gs, _, gv, _ = light_of(gn, gm)
+            gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
+    else:
+        gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
+
+    return Illumination(
+        scene=scene,
+        method=method,
+        sky_illuminance=_y(fs),
+        sun_illuminance=_y(sun_f),
+        ground_illuminance=_y(fg),
+        back_sky_illuminance=_y(bs),
+        back_sun_illuminance=_y(sun_b),
+        back_ground_illuminance=_y(bg),
+        front_xyz=fs + fg + sun_f,
+        back_xyz=bs + bg + sun_b,
+        sky_view_factor=np.asarray(fv),
+        back_sky_view_factor=np.asarray(bv),
+        ground_sky_xyz=gs,
+        ground_sun_illuminance=gsun,
+        ground_sky_view_factor=np.asarray(gv),
+        seconds=sec,
+        info=info,
+    )
+
+
+def _heuristic(
+    method: str, plant: Plant, scene: Scene, p: dict[str, float]
+) -> NDArray[np.float64]:
+    """(L, H) visibility factor of a heuristic."""
+    c = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
+    n = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
+    a = np.ascontiguousarray(plant.leaf_areas, dtype=np.float64)
+    nh = scene.hours
+    if method == "v1":
+        centre = c.mean(axis=0) if len(c) else np.zeros(3)
+        radius = float(np.linalg.norm(c - centre, axis=1).max(initial=0.0)) or 1.0
+        cols = [
+            _core.visibility_1(c, tuple(centre), radius, tuple(s), p["floor"], p["extinction"])
+            for s in scene.sun_directions
+        ]
+        return np.stack(cols, axis=1) if cols else np.ones((len(c), nh))
+    if method == "v2":
+        v = _core.visibility_2(c, n, a, p["edge_on"], p["parallel"], p["dispersion"])
+        return np.repeat(np.asarray(v)[:, None], nh, axis=1)
+    suns = np.ascontiguousarray(scene.sun_directions)
+    return np.asarray(
+        _core.visibility_3(
+            c, n, a, suns, p["edge_on"], p["parallel"], p["dispersion"], p["sun_boost"]
+        )
+    )
+
+
+def _raycast_faces(
+    rays: RayScene,
+    scene: Scene,
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
+    samples: tuple[int, int],
+    seed: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The reference: sky XYZ (R, H, 3) from the sky model itself on visible
+    stratified cosine-weighted rays; ground-reflected XYZ (R, H, 3) from
+    visible rays below the horizon; sky view factor (R,)."""
+    nr, nh = len(points), scene.hours
+    sky = np.zeros((nr, nh, 3))
+    grd = np.zeros((nr, nh, 3))
+    view = np.zeros(nr)
+    ground_lum = scene.ground_albedo * scene.open_ground_xyz / np.pi  # (H, 3)
+    n_theta, n_phi = (int(x) for x in samples)
+    s = n_theta * n_phi
+    ids = np.arange(nr)
+    for sl, dirs, vis in rays.iter_hemisphere_visibility(
+        points, normals, n_theta, n_phi, seed, ids, "leaf", chunk=256
+    ):
+        up = vis & (dirs[..., 2] > 0)
+        down = vis & (dirs[..., 2] <= 0)
+        view[sl] = up.sum(axis=1) / s
+        grd[sl] = (down.sum(axis=1) / s)[:, None, None] * np.pi * ground_lum[None]
+        rows = np.nonzero(up)[0]
+        d = dirs[up].astype(np.float64)
+        if len(d) == 0:
+            continue
+        for h, sk in enumerate(scene.skies):
+            xyz = np.asarray(sk.xyz(d), dtype=np.float64)
+            for k in range(3):
+                sums = np.bincount(rows, xyz[:, k], minlength=sl.stop - sl.start)
+                sky[sl, h, k] = np.pi / s * sums
+    return sky, grd, view

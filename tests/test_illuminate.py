@@ -1,0 +1,156 @@
+"""pp.Scene and pp.illuminate: physics checked against independent values."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+from polarplane.orientation import horizontal_illuminance
+
+SITE = pp.Site(39.28583, -0.26917)
+
+
+def quad(center, half, normal=(0.0, 0.0, 1.0)):
+    """A square leaf of half-width ``half`` [m] facing ``normal``, counter-clockwise."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    a = a / np.linalg.norm(a)
+    b = np.cross(n, a)
+    c = np.asarray(center, float)
+    return np.array(
+        [
+            c - half * a - half * b,
+            c + half * a - half * b,
+            c + half * a + half * b,
+            c - half * a + half * b,
+        ]
+    )
+
+
+def scene_of(leaves, hours=(7.0, 12.0, 18.0), **kw):
+    plant = pp.Plant.from_leaves(np.asarray(leaves))
+    return pp.Scene(SITE, plant, 175, hours, **kw)
+
+
+def test_open_horizontal_and_vertical_leaves():
+    # A lone horizontal leaf sees the whole sky: sky view factor 1 and the
+    # sky's diffuse horizontal illuminance (an independent 128 x 256
+    # quadrature of the model); a vertical one sees half the sky (DESIGN).
+    s = scene_of([quad((0, 0, 2), 0.05), quad((3, 0, 2), 0.05, (1, 0, 0))])
+    light = pp.illuminate(s, "polar_plane")
+    assert light.sky_view_factor[0] == pytest.approx(1.0)
+    assert light.sky_view_factor[1] == pytest.approx(0.5)
+    dhi = np.array([horizontal_illuminance(k)[1] for k in s.skies])
+    dhi -= s.sun_normal_xyz[:, 1] * np.maximum(s.sun_directions[:, 2], 0)
+    np.testing.assert_allclose(light.sky_illuminance[0], dhi, rtol=5e-3)
+    # The back of the horizontal leaf sees only the open ground: a E_open.
+    np.testing.assert_allclose(
+        light.back_ground_illuminance[0], 0.2 * light.open_ground_illuminance, rtol=1e-9
+    )
+    assert np.all(light.back_sky_illuminance[0] == 0)
+
+
+def test_leaf_under_a_leaf_loses_the_analytic_form_factor():
+    # The lower leaf's sky view factor is 1 minus the form factor of the upper
+    # leaf (Lambert's formula, pp.polygon_form_factor), up to the plane's
+    # sector quadrature.
+    upper = quad((0, 0, 1.5), 0.5)
+    s = scene_of([quad((0, 0, 1.0), 0.01), upper], hours=(12.0,))
+    light = pp.illuminate(s, "polar_plane", rings=64, sectors=128)
+    f = pp.polygon_form_factor(upper - np.array([0, 0, 1.0]))
+    assert light.sky_view_factor[0] == pytest.approx(1 - f, abs=0.01)
+    # And the sun at noon (zenith ~16 deg) is in its shadow: the centre ray is blocked.
+    assert light.sun_illuminance[0, 0] == 0.0
+    assert light.sun_illuminance[1, 0] > 50_000
+
+
+def test_sun_follows_the_cosine_law_and_night_is_dark():
+    s = scene_of([quad((0, 0, 2), 0.05, (0.3, -0.2, 1.0))], hours=(3.0, 9.0, 12.0))
+    light = pp.illuminate(s, "polar_plane")
+    n = s.plant.leaf_normals[0]
+    want = s.sun_normal_xyz[:, 1] * np.maximum(s.sun_directions @ n, 0)
+    np.testing.assert_allclose(light.sun_illuminance[0], want, rtol=1e-12)
+    assert light.sky_illuminance[0, 0] == 0 and light.sun_illuminance[0, 0] == 0
+    assert np.all(np.isfinite(light.front_xyz)) and np.all(np.isfinite(light.par_umol()))
+
+
+@pytest.fixture(scope="module")
+def small_tree():
+    plant = pp.tree("shrub", seed=2).level(2)
+    return pp.Scene(SITE, plant, 175, (8.0, 12.0, 16.0))
+
+
+def test_polar_plane_agrees_with_the_raycast_reference(small_tree):
+    ref = pp.illuminate(small_tree, "raycast", raycast_samples=(64, 128), ground=False)
+    pp_ = pp.illuminate(small_tree, "polar_plane", ground=False)
+    ok = ref.sky_illuminance > 0
+    err = np.abs(pp_.sky_illuminance[ok] / ref.sky_illuminance[ok] - 1)
+    assert err.mean() < 0.04, err.mean()
+    # The sky view factor is geometry alone: unbiased against the rays.
+    bias = (pp_.sky_view_factor - ref.sky_view_factor).mean()
+    assert abs(bias) < 0.01, bias
+    assert ref.sky_view_factor.mean() < 0.9  # the tree really occludes
+
+
+def test_heuristics_stay_between_dark_and_open(small_tree):
+    open_ = pp.illuminate(small_tree, "polar_plane", occlusion=False, ground=False)
+    for m in ("v1", "v2", "v3"):
+        h = pp.illuminate(small_tree, m, ground=False)
+        assert np.all(h.sky_illuminance >= 0)
+        assert np.all(h.sky_illuminance <= open_.sky_illuminance * (1 + 1e-9) + 1e-9)
+        assert h.sky_view_factor.mean() < 0.95
+
+
+def test_ground_under_the_tree_is_darker_at_noon(small_tree):
+    light = pp.illuminate(small_tree, "polar_plane")
+    g = small_tree.ground.vertices
+    total = light.ground_xyz[:, 1, 1]
+    lo, hi = small_tree.plant.crown_bounds()
+    c = 0.5 * (lo + hi)
+    near = np.linalg.norm(g[:, :2] - c[:2], axis=1) < 0.3
+    far = np.linalg.norm(g[:, :2] - c[:2], axis=1) > 0.45 * small_tree.ground.extent
+    assert near.any() and far.any()
+    assert total[near].mean() < 0.5 * total[far].mean()
+    np.testing.assert_allclose(total[far].mean(), light.open_ground_illuminance[1], rtol=0.05)
+
+
+def test_table_export(tmp_path, small_tree):
+    light = pp.illuminate(small_tree, "v1", ground=False)
+    df = light.to_dataframe()
+    nl = len(small_tree.plant)
+    assert len(df) == nl * 3
+    assert {
+        "leaf",
+        "solar_time_h",
+        "x_m",
+        "nz",
+        "area_m2",
+        "sky_lux",
+        "sun_lux",
+        "back_lux",
+        "front_par_umol_m2_s",
+    } <= set(df.columns)
+    np.testing.assert_allclose(df["sky_lux"].to_numpy(), light.sky_illuminance.ravel())
+    import pandas as pd
+
+    back = pd.read_parquet(light.to_parquet(tmp_path / "l.parquet"))
+    assert back.shape == df.shape
+    csv = pd.read_csv(light.to_csv(tmp_path / "l.csv"))
+    np.testing.assert_allclose(csv["front_lux"], df["front_lux"], rtol=1e-9)
+    # PAR per lux of daylight: about 18 umol/s per klx (issue 2's figure).
+    lit = light.front_illuminance > 1000
+    ratio = light.par_umol()[lit] / light.front_illuminance[lit] * 1000
+    assert 16 < np.median(ratio) < 21
+
+
+def test_bad_input():
+    s = scene_of([quad((0, 0, 2), 0.05)], hours=(12.0,))
+    with pytest.raises(pp.ParameterError, match="method"):
+        pp.illuminate(s, "magic")
+    with pytest.raises(pp.ParameterError, match="params"):
+        pp.illuminate(s, "v1", params={"nope": 1.0})
+    with pytest.raises(pp.ParameterError, match="solar_times"):
+        pp.Scene(SITE, s.plant, 175, [25.0])
+    with pytest.raises(pp.ParameterError, match="ground_albedo"):
+        pp.Scene(SITE, s.plant, 175, [12.0], ground_albedo=2)
