@@ -241,9 +241,7 @@ def face_light(
     normals: NDArray[np.float64],
     masks: NDArray[np.uint64] | None = None,
     own_plane: bool = True,
-) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
-]: ...
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def occlusion_masks(
     points: np.ndarray,
     normals: np.ndarray,

@@ -494,9 +494,7 @@ def illuminate(
     )
 
 
-def _heuristic(
-    method: str, plant: Plant, scene: Scene, p: dict[str, float]
-) -> NDArray[np.float64]:
+def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> NDArray[np.float64]:
     """(L, H) visibility factor of a heuristic."""
     c = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
     n = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
