@@ -142,6 +142,12 @@ def test_table_export(tmp_path, small_tree):
     lit = light.front_illuminance > 1000
     ratio = light.par_umol()[lit] / light.front_illuminance[lit] * 1000
     assert 16 < np.median(ratio) < 21
+    # The tabulated PAR-per-lux equals the colour module's spectral conversion.
+    from polarplane.colour import illuminance_to_par_umol
+
+    x = light.front_xyz[lit][:50]
+    exact = illuminance_to_par_umol(x[:, 1], x[:, :2] / x.sum(axis=1)[:, None])
+    np.testing.assert_allclose(light.par_umol()[lit][:50], exact, rtol=1e-3)
 
 
 def test_bad_input():

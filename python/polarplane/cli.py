@@ -17,7 +17,7 @@ from . import __version__
 from .errors import PolarPlaneError
 
 #: The subcommand modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "demo")
+COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -167,7 +168,7 @@ class Illumination:
         xy = np.empty((*x.shape[:-1], 2))
         xy[...] = (0.3127, 0.3290)  # D65 where there is no light (the PAR is 0 there)
         xy[lit] = x[lit][:, :2] / total[lit][:, None]
-        return np.asarray(illuminance_to_par_umol(x[..., 1], xy), dtype=np.float64)
+        return x[..., 1] * _par_per_lux(xy)
 
     def daily_integral(self, face: str = "front") -> NDArray[np.float64]:
         """(L,) the day's light exposure [lux h] by the trapezoidal rule over the hours."""
@@ -238,6 +239,41 @@ class Illumination:
             "mean_front_lux": self.front_illuminance.mean(axis=0).tolist(),
             "seconds": float(sum(self.seconds.values())),
         }
+
+
+#: Chromaticity grids of the PAR-per-lux table: x in [0.20, 0.52], y in
+#: [0.20, 0.46], step 0.004 (daylight, sunlit and skylit, lies well inside).
+_PAR_X = np.linspace(0.20, 0.52, 81)
+_PAR_Y = np.linspace(0.20, 0.46, 66)
+
+
+@lru_cache(maxsize=1)
+def _par_table() -> NDArray[np.float64]:
+    xx, yy = np.meshgrid(_PAR_X, _PAR_Y, indexing="ij")
+    xy = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    r = illuminance_to_par_umol(np.ones(len(xy)), xy)
+    return np.asarray(r, dtype=np.float64).reshape(len(_PAR_X), len(_PAR_Y))
+
+
+def _par_per_lux(xy: NDArray[np.float64]) -> NDArray[np.float64]:
+    """PAR per lux [umol m^-2 s^-1 lx^-1] of daylight of chromaticity ``xy`` (..., 2).
+
+    The ratio depends on chromaticity alone, smoothly: bilinear interpolation
+    in a table of :func:`illuminance_to_par_umol` (error below 0.05 % on the
+    daylight locus; chromaticities outside the grid are clamped to it).
+    """
+    t = _par_table()
+    gx, gy = _PAR_X, _PAR_Y
+    u = np.clip((xy[..., 0] - gx[0]) / (gx[1] - gx[0]), 0, len(gx) - 1 - 1e-9)
+    v = np.clip((xy[..., 1] - gy[0]) / (gy[1] - gy[0]), 0, len(gy) - 1 - 1e-9)
+    i, j = u.astype(int), v.astype(int)
+    fu, fv = u - i, v - j
+    return (
+        t[i, j] * (1 - fu) * (1 - fv)
+        + t[i + 1, j] * fu * (1 - fv)
+        + t[i, j + 1] * (1 - fu) * fv
+        + t[i + 1, j + 1] * fu * fv
+    )
 
 
 @contextmanager

@@ -1,0 +1,197 @@
+"""``polarplane light``: light every leaf of a tree over a day and write the table.
+
+    polarplane light --preset paper --method polar_plane --hours 6-19 -o leaves.parquet
+    polarplane light --preset paper --hours 7,12,18 --compare
+
+Builds the scene (site, day, hours, Preetham sky calibrated to pvlib's clear
+sky), lights both faces of every leaf with the chosen visibility method and
+writes one row per leaf and hour (.parquet or .csv): the leaf's position,
+normal, area and sky view factor, and its sky, sun and ground-reflected
+illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
+mean sky view factor, mean illuminance per hour and the time taken.
+
+``--compare`` runs every method and prints their times and their per-leaf
+error of front sky illuminance against ``raycast`` (the reference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..illuminate import METHODS, Illumination, illuminate
+from ..plant import Plant, presets, tree
+from ..scene import Scene
+from ..sun import Site
+from .sky import parse_hours
+
+__all__ = ["add_parser", "compare_methods", "run"]
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Register ``polarplane light``."""
+    p = subparsers.add_parser(
+        "light",
+        help="light every leaf of a tree over a day with a visibility method; write the table",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--preset", default="paper", help=f"preset tree: {', '.join(presets())} (default paper)"
+    )
+    src.add_argument("--mesh", type=Path, help="a plant mesh (.obj .ply .glb, metres, z up)")
+    src.add_argument("--grammar", type=Path, help="an L-system file (.lsys, docs/lsystem.md)")
+    p.add_argument("--seed", type=int, default=1, help="L-system seed (default 1)")
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        default="polar_plane",
+        help="visibility method (default polar_plane; docs/visibility.md)",
+    )
+    p.add_argument("--lat", type=float, default=39.28583, help="latitude [deg] (default Valencia)")
+    p.add_argument("--lon", type=float, default=-0.26917, help="longitude [deg], east positive")
+    p.add_argument("--day", type=int, default=175, help="day of the year [1-366] (default 175)")
+    p.add_argument(
+        "--hours", default="6-19", help="local apparent solar times [h]: 6-19 or 7,12,18"
+    )
+    p.add_argument("--turbidity", type=float, default=3.0, help="Preetham turbidity T [-]")
+    p.add_argument("--albedo", type=float, default=0.2, help="ground reflectance [-] (default 0.2)")
+    p.add_argument(
+        "--calibration",
+        choices=("clearsky", "none"),
+        default="clearsky",
+        help="scale the sky to pvlib's clear sky (default) or keep the model's values",
+    )
+    p.add_argument("--rings", type=int, default=32, help="polar-plane rings n (default 32)")
+    p.add_argument("--sectors", type=int, default=64, help="sectors per ring m (default 64)")
+    p.add_argument(
+        "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
+    )
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="run every method; print times and errors against raycast",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        help="table to write, .parquet or .csv (default leaves.parquet; none with --compare)",
+    )
+    p.set_defaults(run=run)
+    return p
+
+
+def _plant(args: argparse.Namespace) -> Plant:
+    if args.mesh is not None:
+        return Plant.load(args.mesh)
+    if args.grammar is not None:
+        return Plant.from_lsystem(Path(args.grammar).read_text(encoding="utf-8"), seed=args.seed)
+    return tree(args.preset, seed=args.seed)
+
+
+def relative_errors(light: Illumination, ref: Illumination) -> dict[str, float]:
+    """Mean, 95th percentile and mean signed relative error of front sky
+    illuminance against ``ref``, over leaves and hours where ``ref`` is lit."""
+    ok = ref.sky_illuminance > 0
+    e = light.sky_illuminance[ok] / ref.sky_illuminance[ok] - 1.0
+    if e.size == 0:
+        return {"mean": float("nan"), "p95": float("nan"), "bias": float("nan")}
+    return {
+        "mean": float(np.abs(e).mean()),
+        "p95": float(np.percentile(np.abs(e), 95)),
+        "bias": float(e.mean()),
+    }
+
+
+def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
+    """Every method on ``scene``: seconds and errors against raycast."""
+    out: dict[str, dict[str, float]] = {}
+    lights: dict[str, Illumination] = {}
+    for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
+        if say:
+            say(m)
+        t0 = time.perf_counter()
+        lights[m] = illuminate(scene, m, ground=False, **kw)
+        out[m] = {"seconds": time.perf_counter() - t0}
+    for m, light in lights.items():
+        out[m].update(relative_errors(light, lights["raycast"]))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``polarplane light``."""
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    site = Site(args.lat, args.lon)
+    hours = parse_hours(args.hours)
+    t0 = time.perf_counter()
+    with console.status("growing the plant") as status:
+        plant = _plant(args)
+        scene = Scene(
+            site,
+            plant,
+            args.day,
+            hours,
+            turbidity=args.turbidity,
+            ground_albedo=args.albedo,
+            sky_calibration=args.calibration,
+        )
+        status.update("sky of each hour")
+        _ = scene.skies
+
+        def say(msg: str) -> None:
+            status.update(msg)
+
+        kw = {"rings": args.rings, "sectors": args.sectors, "branches": not args.no_branches}
+        if args.compare:
+            result = compare_methods(scene, say=lambda m: say(f"method {m}"), **kw)
+            table = Table(title=f"{len(plant)} leaves, {len(hours)} hours: errors vs raycast")
+            for col in ("method", "time [s]", "mean |err|", "p95 |err|", "bias"):
+                table.add_column(col, justify="right")
+            for m, r in result.items():
+                table.add_row(
+                    m,
+                    f"{r['seconds']:.2f}",
+                    f"{100 * r['mean']:.2f} %",
+                    f"{100 * r['p95']:.2f} %",
+                    f"{100 * r['bias']:+.2f} %",
+                )
+            console.print(table)
+            if args.output is None:
+                return 0
+        light = illuminate(scene, args.method, progress=say, **kw)
+    out = args.output or Path("leaves.parquet")
+    suffix = out.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise ParameterError(f"--output: must end in .parquet or .csv, got {out}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
+    table = Table(title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face)")
+    for col in ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]"):
+        table.add_column(col, justify="right")
+    par = light.par_umol().mean(axis=0)
+    for h, t in enumerate(scene.solar_times):
+        table.add_row(
+            f"{t:g}",
+            f"{light.sky_illuminance[:, h].mean():.0f}",
+            f"{light.sun_illuminance[:, h].mean():.0f}",
+            f"{light.ground_illuminance[:, h].mean():.0f}",
+            f"{par[h]:.0f}",
+        )
+    console.print(table)
+    console.print(
+        f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
+        f"{time.perf_counter() - t0:.2f} s in all "
+        f"({', '.join(f'{k} {v:.2f} s' for k, v in light.seconds.items())}); wrote {out}"
+    )
+    return 0
