@@ -24,6 +24,7 @@ from .errors import (
     PolarPlaneError,
 )
 from .ground import Ground
+from .illuminate import METHODS, Illumination, illuminate
 from .orientation import OrientationTable
 from .plant import Plant, presets, tree
 from .polar_plane import PolarPlane, polygon_form_factor
@@ -39,6 +40,7 @@ from .render import (
     save_png,
     tone_map,
 )
+from .scene import Scene
 from .sky import (
     CalibratedSky,
     PreethamSky,
@@ -50,10 +52,12 @@ from .sky import (
 from .sun import Site, Sun, sun_position, sun_position_at
 
 __all__ = [
+    "METHODS",
     "CalibratedSky",
     "Camera",
     "GeometryError",
     "Ground",
+    "Illumination",
     "LSystemSyntaxError",
     "LimitError",
     "OrientationTable",
@@ -67,6 +71,7 @@ __all__ = [
     "RenderGeometry",
     "RenderLight",
     "Rendering",
+    "Scene",
     "Site",
     "SkyDome",
     "SkyModel",
@@ -82,6 +87,7 @@ __all__ = [
     "exposure_for",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
+    "illuminate",
     "polygon_form_factor",
     "presets",
     "raycast",
