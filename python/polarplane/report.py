@@ -30,6 +30,7 @@ import html
 import json
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -112,12 +113,20 @@ def build_scene(spec: SceneSpec, plant: Any = None) -> Any:
     )
 
 
-def _illuminate(scene: Any, method: str, spec: SceneSpec) -> Any:
+def _illuminate(
+    scene: Any, method: str, spec: SceneSpec, progress: Callable[[str], None] | None = None
+) -> Any:
+    """``pp.illuminate`` with the scene file's polar plane and ray-cast strata."""
     from .illuminate import illuminate
 
-    if method == "polar_plane":
-        return illuminate(scene, method=method, rings=spec.rings, sectors=spec.sectors)
-    return illuminate(scene, method=method)
+    return illuminate(
+        scene,
+        method=method,
+        rings=spec.rings,
+        sectors=spec.sectors,
+        raycast_samples=spec.raycast_samples,
+        progress=progress,
+    )
 
 
 # --- numbers -------------------------------------------------------------------------------
@@ -447,6 +456,7 @@ def run_scene(
     from .export import hour_label, save_lit_glb
     from .render import (
         GROUND_ALBEDO,
+        LEAF_ALBEDO,
         RenderGeometry,
         RenderLight,
         exposure_for,
@@ -486,7 +496,12 @@ def run_scene(
         for m in methods:
             progress.update(task, description=f"illumination: {m}")
             t0 = time.perf_counter()
-            lights[m] = _illuminate(scene, m, spec)
+            lights[m] = _illuminate(
+                scene,
+                m,
+                spec,
+                lambda msg, m=m: progress.update(task, description=f"illumination: {m}: {msg}"),
+            )
             seconds[f"illuminate_{m}"] = time.perf_counter() - t0
             progress.advance(task)
         progress.update(task, description="illumination per method")
@@ -502,6 +517,7 @@ def run_scene(
         camera = camera_for(spec, scene.plant)
         ground_rgb = np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2)
         ground_rgb = np.clip(ground_rgb, 0.0, 1.0)
+        leaf_rgb = np.asarray(getattr(scene, "leaf_reflectance", LEAF_ALBEDO), dtype=float)
         seconds["render_geometry"] = time.perf_counter() - t0
         c = spec.camera
         render_seconds: list[float] = []
@@ -514,6 +530,7 @@ def run_scene(
                 spp=c.spp,
                 seed=c.seed,
                 ground_albedo=ground_rgb,
+                leaf_albedo=leaf_rgb,
             )
             render_seconds.append(f.seconds)
             return f
@@ -619,6 +636,7 @@ def run_scene(
                 light,
                 exposure,
                 ground_albedo=ground_rgb,
+                leaf_albedo=leaf_rgb,
                 metadata={
                     "generator": f"polarplane {__version__}",
                     "method": spec.method,

@@ -139,6 +139,8 @@ class SceneSpec:
     method: str = "polar_plane"
     compare: tuple[str, ...] = METHODS
     reference: str = "raycast"
+    #: Strata in sin^2(theta) and phi per receiver of the ``raycast`` method.
+    raycast_samples: tuple[int, int] = (64, 128)
     camera: CameraSpec = field(default_factory=CameraSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
     source: str = "<defaults>"
@@ -159,12 +161,14 @@ class SceneSpec:
 
     def reduced(self) -> SceneSpec:
         """The same scene at CI size: 3 hours (7, 12, 18), 160 x 120 px at 1 sample per
-        pixel, a 12 x 12 polar plane, level of detail 2, 64 px skies."""
+        pixel, a 12 x 24 polar plane, 8 x 16 ray-cast strata, level of detail 2, ground
+        cells of at least 1 m, 64 px skies."""
         return replace(
             self,
             solar_times=(7.0, 12.0, 18.0),
             rings=12,
             sectors=24,
+            raycast_samples=(8, 16),
             plant=replace(self.plant, level=max(self.plant.level, 2)),
             ground=replace(self.ground, resolution=max(self.ground.resolution, 1.0)),
             camera=replace(self.camera, width=160, height=120, spp=1),
@@ -490,7 +494,18 @@ def parse_scene(
     method = ill.choice("method", "polar_plane", METHODS)
     compare = _methods(ill, "compare", METHODS)
     reference = ill.choice("reference", "raycast", METHODS)
-    ill.done(("method", "compare", "reference"))
+    samples: tuple[int, int] = SceneSpec.raycast_samples
+    if ill.has("raycast_samples"):
+        v = ill.table.pop("raycast_samples")
+        ok = (
+            isinstance(v, list)
+            and len(v) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 1024 for x in v)
+        )
+        if not ok:
+            ill.fail("raycast_samples", v, "two whole numbers [n_theta, n_phi] in [1, 1024]")
+        samples = (int(v[0]), int(v[1]))
+    ill.done(("method", "compare", "reference", "raycast_samples"))
 
     spec = SceneSpec(
         latitude=latitude,
@@ -506,6 +521,7 @@ def parse_scene(
         method=str(method),
         compare=compare,
         reference=str(reference),
+        raycast_samples=samples,
         camera=_camera(source, section("camera")),
         output=_output(source, section("output")),
         source=source,
