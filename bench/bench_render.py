@@ -10,8 +10,8 @@ from each leaf centre. Timed: ``pp.render`` (the core's frame: camera rays,
 shading, a sun shadow ray per ground/branch sample) at 1 and 4 samples per
 pixel, and ``RenderLight.from_sky`` (the sky table, per hour).
 
-Run: ``.venv/bin/python bench/bench_render.py [--figures]``; with --figures
-it also writes docs/figures/render_*.png (noon and 7:00 with the noon exposure).
+Run: ``.venv/bin/python bench/bench_render.py``. The figures of docs/render.md
+come from the demo itself (docs/make_render_figures.py).
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ from polarplane.scene_file import default_scene
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import best_of, report
 
-FIGURES = Path(__file__).resolve().parents[1] / "docs" / "figures"
 SITE = pp.Site(latitude=39.28583, longitude=-0.26917)
 
 
@@ -73,7 +72,6 @@ def demo_camera() -> pp.Camera:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--figures", action="store_true", help="write docs/figures/render_*.png")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs per setting")
     args = ap.parse_args()
     geom = paper_tree()
@@ -114,13 +112,6 @@ def main() -> None:
         branches=len(pp.tree("paper", seed=1).branch_ids),
         ground_triangles=len(geom.ground_triangles),
     )
-    if args.figures:
-        frame = pp.render(geom, noon, camera, spp=4)
-        exposure = pp.exposure_for(frame)
-        pp.save_png(FIGURES / "render_noon.png", pp.tone_map(frame, exposure))
-        dawn = pp.render(geom, stand_in_light(geom, 7.0), camera, spp=4)
-        pp.save_png(FIGURES / "render_0700.png", pp.tone_map(dawn, exposure))
-        print(f"exposure {exposure:.3g} m^2/cd; wrote {FIGURES}/render_noon.png, render_0700.png")
 
 
 if __name__ == "__main__":

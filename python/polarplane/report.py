@@ -316,17 +316,20 @@ def _plots(
     # Each method's error against the reference, per hour.
     if len(errors) > 1:
         fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+        lowest = np.inf
         for m, err in errors.items():
             if m == spec.reference:
                 continue
             y = np.array([np.nan if v is None else 100 * v for v in err["total_rel_rmse_per_hour"]])
             ax.plot(hours, y, "o-", label=METHOD_NAMES.get(m, m))
+            if np.any(np.isfinite(y)):
+                lowest = min(lowest, float(np.nanmin(y)))
         ax.set_xlabel("solar time [h]")
         ax.set_ylabel(f"relative RMS error against {spec.reference} [%]")
         ax.set_title("Total illuminance on the leaves: error per method")
-        if ax.get_ylim()[0] > 0:
+        if np.isfinite(lowest) and lowest > 0:
             ax.set_yscale("log")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
         ax.grid(alpha=0.3, which="both")
         fig.tight_layout()
         files["plot_errors"] = folder / "method_errors.png"
@@ -664,6 +667,7 @@ def run_scene(
             o.sky_size,
             out / "sky",
             command=command,
+            quiet=quiet,
         )
         html_files = [p for p in sky_files if p.suffix in (".png",)]
         if html_files:

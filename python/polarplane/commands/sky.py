@@ -379,12 +379,14 @@ def run_sky_job(
     size: int,
     out: Path,
     command: str = "",
+    quiet: bool = False,
 ) -> list[Path]:
-    """Compute and write the sky of a day, with a rich progress bar; returns the paths."""
+    """Compute and write the sky of a day, with a rich progress bar (none when ``quiet``);
+    returns the paths."""
     from rich.console import Console
     from rich.progress import Progress
 
-    console = Console(stderr=True)
+    console = Console(stderr=True, quiet=quiet)
     with Progress(console=console, transient=False) as bar:
         task = bar.add_task("skies", total=len(hours))
         day = compute_sky_day(
