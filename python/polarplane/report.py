@@ -395,11 +395,16 @@ def _html(result: RunResult, command: str) -> str:
     )
     downloads = "".join(
         f'<li><a href="{rel(result.files[k])}">{rel(result.files[k])}</a></li>'
-        for k in ("table_parquet", "table_csv", "gltf", "run_json", "sky_index")
+        for k in ("table_parquet", "table_csv", "gltf", "run_json")
         if k in result.files
     )
     timing = "".join(
         f"<tr><td>{html.escape(k)}</td><td>{v:.2f}</td></tr>" for k, v in result.seconds.items()
+    )
+    skies = "".join(
+        f'<img src="{rel(p)}" alt="{k}" style="width:{"48%" if "over_day" in k else "16%"}">'
+        for k, p in result.files.items()
+        if k.startswith("sky_")
     )
     params = html.escape(json.dumps(spec.to_dict(), indent=2))
     n_leaves = len(next(iter(result.lights.values())).sky_view_factor)
@@ -410,8 +415,9 @@ def _html(result: RunResult, command: str) -> str:
         '<!doctype html>\n<html lang="en"><head><meta charset="utf-8">',
         f"<title>polarplane: {label}</title><style>{_CSS}</style></head><body>",
         "<h1>Natural illumination of a tree over a day</h1>",
-        f"<p>Plant {label} ({n_leaves} leaves) at {spec.latitude:.5f}&deg; N,",
-        f"{spec.longitude:.5f}&deg; E, day {spec.day_of_year}, solar hours {hours};",
+        f"<p>Plant {label} ({n_leaves} leaves) at {abs(spec.latitude):.5f}&deg;"
+        f" {'N' if spec.latitude >= 0 else 'S'}, {abs(spec.longitude):.5f}&deg;"
+        f" {'E' if spec.longitude >= 0 else 'W'}, day {spec.day_of_year}, solar hours {hours};",
         f"Preetham sky T = {spec.sky.turbidity:g}, calibration {calibration};",
         f"polar plane {spec.rings} x {spec.sectors}. Frames lit with <code>{spec.method}</code>;",
         f"one exposure ({result.exposure:.4g} m&sup2;/cd) for every hour, so dawn is darker",
@@ -434,6 +440,8 @@ def _html(result: RunResult, command: str) -> str:
         img("plot_errors", "errors", "49%"),
         img("plot_svf", "svf", "49%"),
         f"<h2>Every hour</h2><p>{frames}</p>",
+        "<h2>The sky</h2><p>Fisheye skies looking up (north top, east left), one exposure for",
+        f"the day, and the sky's illuminance over the day (docs/sky.md).</p><p>{skies}</p>",
         f"<h2>Files</h2><ul>{downloads}</ul>",
         f"<h2>Stage times [s]</h2><table>{timing}</table>",
         f"<h2>What made this</h2><p>polarplane {html.escape(__version__)},",
@@ -547,6 +555,8 @@ def run_scene(
         shown: dict[int, NDArray[np.uint8]] = {}
         for h in range(len(hours)) if n_frames else []:
             f = rendered.pop(h, None) or frame(light, h)
+            if h == noon:
+                rendered[noon] = f  # the main method's noon image, reused below
             shown[h] = tone_map(f, exposure)
             if o.frames:
                 files[f"frame_{hour_label(hours[h])}"] = save_png(
@@ -555,7 +565,11 @@ def run_scene(
             progress.advance(task)
         if o.methods:
             for m in methods:
-                f = frame(lights[m], noon)
+                f = (
+                    rendered.pop(noon)
+                    if m == spec.method and noon in rendered
+                    else frame(lights[m], noon)
+                )
                 cap = _caption(
                     tone_map(f, exposure),
                     [
@@ -669,9 +683,9 @@ def run_scene(
             command=command,
             quiet=quiet,
         )
-        html_files = [p for p in sky_files if p.suffix in (".png",)]
-        if html_files:
-            files["sky_index"] = html_files[0]
+        for p in sky_files:
+            if p.name.endswith("_rgb.png") or p.name.endswith("_sky_over_day.png"):
+                files[f"sky_{p.stem}"] = p
         seconds["sky"] = time.perf_counter() - t0
 
     seconds["total"] = time.perf_counter() - t_start
