@@ -191,23 +191,29 @@ def _golden_render() -> np.ndarray:
 def test_golden_image():
     """A 64 x 48 frame against tests/data/render_golden.png.
 
-    The golden was made once by ``_golden_render()`` (``python -c "import
-    tests.test_render as t; from PIL import Image;
+    The golden was made once by ``_golden_render()`` (``python -c "import sys;
+    sys.path.insert(0, 'tests'); import test_render as t; from PIL import Image;
     Image.fromarray(t._golden_render()).save('tests/data/render_golden.png')"``)
-    and reviewed by eye, enlarged 8x: a blue-grey sky over a brown ground with
-    the tilted leaves green and the one seen edge-on darker, a brown trunk, and
-    the trunk's and leaves' sun shadows falling north-west (away from the 10:00
-    sun in the south-east). Tolerance: the mean absolute difference of the 8-bit
-    channels at most 1.0 and no pixel more than 12 off (room for float
-    differences across machines in BVH traversal and the sRGB rounding; an
-    actual change in shading moves the mean by several units).
+    and reviewed by eye, enlarged 8x: a blue sky fading to grey at the horizon
+    over a sandy ground; the tilted leaf green, the edge-on horizontal leaves as
+    thin light strips, the vertical leaf seen from its dim side almost black; a
+    brown trunk; the trunk's and the leaves' sun shadows falling west-north-west
+    on the ground, away from the 10:00 sun (azimuth 113 deg, elevation 60 deg).
+
+    Tolerance, per pixel the largest difference of its three 8-bit channels:
+    at most 0.5 % of the pixels more than 2 levels off, and a mean of at most
+    0.04 (room for a few edge samples to flip with floating-point differences
+    between machines). Measured sensitivity: leaf albedo +5 % puts 1.3 % of the
+    pixels more than 2 off, ground sky illuminance +5 % 0.8 %, sky +5 % 33 %,
+    another jitter seed 3 % (mean 1.2).
     """
     got = _golden_render().astype(int)
-    want = np.asarray(Image.open(GOLDEN).convert("RGB")).astype(int)
+    with Image.open(GOLDEN) as im:
+        want = np.asarray(im.convert("RGB")).astype(int)
     assert got.shape == want.shape
-    diff = np.abs(got - want)
-    assert diff.mean() <= 1.0, diff.mean()
-    assert diff.max() <= 12, diff.max()
+    diff = np.abs(got - want).max(axis=2)
+    assert (diff > 2).mean() <= 0.005, (diff > 2).mean()
+    assert diff.mean() <= 0.04, diff.mean()
 
 
 def test_from_illumination_takes_the_hour_columns():
