@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import struct
 
 import numpy as np
 import pandas as pd
@@ -66,6 +67,10 @@ def test_demo_table_glb_and_record(demo):
     for hour in ("0700", "1200", "1800"):
         assert leaves.vertex_attributes[f"_COLOR_{hour}"].shape[0] == 4 * n_leaves
     assert "ground" in scene.geometry
+    raw = (demo / "tree.glb").read_bytes()
+    doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
+    assert doc["materials"][0]["doubleSided"] is True
+    assert doc["scenes"][0]["extras"]["polarplane"]["hours_h"] == [7.0, 12.0, 18.0]
     page = (demo / "index.html").read_text()
     for m in METHODS:
         assert f"<code>{m}</code>" in page

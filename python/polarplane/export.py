@@ -15,8 +15,9 @@ with three meshes:
 A colour is the displayed value of a Lambertian surface under that hour's
 illuminance with the day's single exposure (``rho E / pi * exposure``,
 then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
-glTF's COLOR_0 prescribes). The file's ``extras`` record the hours [h],
-exposure [m^2/cd], method and what made it.
+glTF's COLOR_0 prescribes). Every primitive has one double-sided material.
+The scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
+[m^2/cd], method and what made it.
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ def save_lit_glb(
             if h == brightest:
                 _colour(g, c)
         out.add_geometry(g, node_name="ground", geom_name="ground")
-    out.metadata["extras"] = {
+    out.metadata["polarplane"] = {
         "hours_h": [float(h) for h in hours],
         "exposure_m2_per_cd": float(exposure),
         "colour_attributes": [f"_COLOR_{hour_label(h)}" for h in hours],
@@ -140,5 +141,34 @@ def save_lit_glb(
     }
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_bytes(out.export(file_type="glb"))
+    p.write_bytes(_double_sided(out.export(file_type="glb")))
     return p
+
+
+def _double_sided(glb: bytes) -> bytes:
+    """The GLB with one double-sided matte white material on every primitive, so
+    viewers show both faces of a leaf and the vertex colours as they are (glTF:
+    base colour x COLOR_0)."""
+    import json
+    import struct
+
+    magic, version, _ = struct.unpack("<4sII", glb[:12])
+    json_len, json_type = struct.unpack("<II", glb[12:20])
+    if magic != b"glTF" or json_type != 0x4E4F534A:
+        return glb
+    doc = json.loads(glb[20 : 20 + json_len])
+    rest = glb[20 + json_len :]
+    doc["materials"] = [
+        {
+            "name": "vertex colour",
+            "doubleSided": True,
+            "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0},
+        }
+    ]
+    for mesh in doc.get("meshes", []):
+        for prim in mesh.get("primitives", []):
+            prim["material"] = 0
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)
+    body = struct.pack("<II", len(text), 0x4E4F534A) + text + rest
+    return struct.pack("<4sII", magic, version, 12 + len(body)) + body
