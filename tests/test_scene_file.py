@@ -116,3 +116,24 @@ def test_reduced_keeps_the_strip_hours():
     s = default_scene().reduced()
     assert set(s.output.strip) <= set(s.solar_times)
     assert (s.camera.width, s.camera.height, s.camera.spp) == (160, 120, 1)
+
+
+def test_plant_from_grammar_and_mesh_files(tmp_path):
+    import numpy as np
+
+    import polarplane as pp
+    from polarplane.plant import preset_text
+    from polarplane.report import build_plant
+
+    (tmp_path / "shrub.lsys").write_text(preset_text("shrub"))
+    pp.tree("shrub", seed=3).save(tmp_path / "shrub.obj")
+    (tmp_path / "g.toml").write_text('[plant]\ngrammar = "shrub.lsys"\nseed = 3\n')
+    (tmp_path / "m.toml").write_text('[plant]\nmesh = "shrub.obj"\n')
+    want = pp.tree("shrub", seed=3)
+    from_grammar = build_plant(load_scene_file(tmp_path / "g.toml"))
+    np.testing.assert_array_equal(from_grammar.leaf_vertices, want.leaf_vertices)
+    from_mesh = build_plant(load_scene_file(tmp_path / "m.toml"))
+    assert len(from_mesh) == len(want)
+    np.testing.assert_allclose(
+        np.sort(from_mesh.leaf_centers, axis=0), np.sort(want.leaf_centers, axis=0), atol=1e-9
+    )
