@@ -116,6 +116,8 @@ def test_reduced_keeps_the_strip_hours():
     s = default_scene().reduced()
     assert set(s.output.strip) <= set(s.solar_times)
     assert (s.camera.width, s.camera.height, s.camera.spp) == (160, 120, 1)
+    other = parse_scene({"output": {"strip": [8, 12]}}).reduced()
+    assert other.output.strip == (12.0,)
 
 
 def test_plant_from_grammar_and_mesh_files(tmp_path):

@@ -162,7 +162,7 @@ class SceneSpec:
     def reduced(self) -> SceneSpec:
         """The same scene at CI size: 3 hours (7, 12, 18), 160 x 120 px at 1 sample per
         pixel, a 12 x 24 polar plane, 8 x 16 ray-cast strata, level of detail 2, ground
-        cells of at least 1 m, 64 px skies."""
+        cells of at least 1 m, 64 px skies; the strip keeps those of its hours."""
         return replace(
             self,
             solar_times=(7.0, 12.0, 18.0),
@@ -172,7 +172,11 @@ class SceneSpec:
             plant=replace(self.plant, level=max(self.plant.level, 2)),
             ground=replace(self.ground, resolution=max(self.ground.resolution, 1.0)),
             camera=replace(self.camera, width=160, height=120, spp=1),
-            output=replace(self.output, sky_size=64),
+            output=replace(
+                self.output,
+                sky_size=64,
+                strip=tuple(h for h in self.output.strip if h in (7.0, 12.0, 18.0)),
+            ),
         )
 
 
