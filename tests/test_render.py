@@ -239,6 +239,19 @@ def test_from_illumination_takes_the_hour_columns():
         pp.RenderLight.from_illumination(light, 4)
 
 
+def test_render_hours_equals_render_of_each_hour(tree):
+    plant, _, geom = tree
+    lights = [_raycast_light(geom, plant, h) for h in (7.0, 12.0, 18.0)]
+    cam = pp.Camera(position=(4.0, -17.0, 4.5), target=(0.0, 0.0, 3.2), fov_deg=36.0,
+                    width=48, height=36)  # fmt: skip
+    frames = pp.render_hours(geom, lights, cam, spp=4, seed=2)
+    for light, frame in zip(lights, frames, strict=True):
+        one = pp.render(geom, light, cam, spp=4, seed=2)
+        np.testing.assert_array_equal(frame.image, one.image)
+        np.testing.assert_array_equal(frame.kind, one.kind)
+    assert not np.array_equal(frames[0].image, frames[1].image)
+
+
 def test_night_sun_gives_no_beam():
     sky = _sky(21.0)  # after sunset on day 175
     z = np.zeros((1, 3))

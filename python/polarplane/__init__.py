@@ -37,6 +37,7 @@ from .render import (
     SkyTable,
     exposure_for,
     render,
+    render_hours,
     save_png,
     tone_map,
 )
@@ -92,6 +93,7 @@ __all__ = [
     "presets",
     "raycast",
     "render",
+    "render_hours",
     "save_png",
     "sky",
     "sun_position",

@@ -228,7 +228,7 @@ def camera_directions(
     height: int,
     xy: NDArray[np.float64],
 ) -> NDArray[np.float64]: ...
-def render_frame(
+def render_frames(
     scene: RayScene,
     ground_triangles: NDArray[np.int64],
     ground_vertex_count: int,

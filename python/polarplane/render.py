@@ -34,6 +34,7 @@ before the core sees it; a grey albedo rho gives exactly ``Y = rho E_Y / pi``.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -60,6 +61,7 @@ __all__ = [
     "filmic",
     "open_sky_xyz",
     "render",
+    "render_hours",
     "save_png",
     "tone_map",
 ]
@@ -499,34 +501,82 @@ def render(
         Random sample positions in their strata (False: strata centres; with
         spp = 1 the pixel centres, for tests).
     """
+    return render_hours(
+        geometry,
+        [light],
+        camera,
+        spp=spp,
+        seed=seed,
+        leaf_albedo=leaf_albedo,
+        bark_albedo=bark_albedo,
+        ground_albedo=ground_albedo,
+        output=output,
+        sun_disc=sun_disc,
+        ground_plane=ground_plane,
+        jitter=jitter,
+    )[0]
+
+
+def render_hours(
+    geometry: RenderGeometry,
+    lights: Sequence[RenderLight],
+    camera: Camera,
+    spp: int = 4,
+    seed: int = 0,
+    leaf_albedo: ArrayLike = LEAF_ALBEDO,
+    bark_albedo: ArrayLike = BARK_ALBEDO,
+    ground_albedo: ArrayLike = GROUND_ALBEDO,
+    output: str = "xyz",
+    sun_disc: bool = True,
+    ground_plane: bool = True,
+    jitter: bool = True,
+) -> list[Rendering]:
+    """One frame per hour's light in ``lights``, seen by ``camera`` with the same samples.
+
+    Equal, frame by frame and bit for bit, to :func:`render` of each light
+    (same arguments), but each camera ray is traced once for all the hours:
+    where it hits does not depend on the hour, only its shading (the sun's
+    shadow ray, the sky) does. The sky tables of all hours must have the same
+    grid. Each frame's :attr:`Rendering.seconds` is the batch's time divided
+    by the number of hours.
+    """
     if output not in ("xyz", "rgb"):
         raise ParameterError(f"output: must be 'xyz' or 'rgb', got {output!r}")
     if isinstance(spp, bool) or int(spp) != spp or not 1 <= spp <= 4096:
         raise ParameterError(f"spp: must be a whole number in [1, 4096], got {spp!r}")
     if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < 2**64:
         raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
+    if len(lights) == 0:
+        raise ParameterError("lights: needs at least one RenderLight")
     n, v = geometry.n_leaves, geometry.n_ground_vertices
-    front = _rows("leaf_front_xyz", light.leaf_front_xyz, n, "[lux]")
-    back = _rows("leaf_back_xyz", light.leaf_back_xyz, n, "[lux]")
-    ground_sky = _rows("ground_sky_xyz", light.ground_sky_xyz, v, "[lux]")
-    ambient = _vec("sky_illuminance_xyz", light.sky_illuminance_xyz, "[lux]")
-    sun_e = _vec("sun_normal_xyz", light.sun_normal_xyz, "[lux]")
-    sun_d = _vec("sun_direction", light.sun_direction, "[-]")
-    if not np.any(sun_d):
-        raise ParameterError("sun_direction: must be a non-zero vector")
+    grids = {light.sky.xyz.shape for light in lights}
+    if len(grids) != 1:
+        raise ParameterError(f"lights: the sky tables must share one grid, got {sorted(grids)}")
+    front, back, ground_sky, ambient, sun_e, sun_d, sky = ([] for _ in range(7))
+    for light in lights:
+        front.append(_rows("leaf_front_xyz", light.leaf_front_xyz, n, "[lux]"))
+        back.append(_rows("leaf_back_xyz", light.leaf_back_xyz, n, "[lux]"))
+        ground_sky.append(_rows("ground_sky_xyz", light.ground_sky_xyz, v, "[lux]"))
+        ambient.append(_vec("sky_illuminance_xyz", light.sky_illuminance_xyz, "[lux]"))
+        sun_e.append(_vec("sun_normal_xyz", light.sun_normal_xyz, "[lux]"))
+        d = _vec("sun_direction", light.sun_direction, "[-]")
+        if not np.any(d):
+            raise ParameterError("sun_direction: must be a non-zero vector")
+        sun_d.append(d)
+        sky.append(light.sky.xyz)
     t0 = time.perf_counter()
-    image, kind = _core.render_frame(
+    images, kinds = _core.render_frames(
         geometry.scene._scene,
         geometry.ground_triangles,
         v,
-        _to_rgb(front),
-        _to_rgb(back),
+        _to_rgb(np.stack(front)),
+        _to_rgb(np.stack(back)),
         geometry.leaf_normals,
-        _to_rgb(ground_sky),
-        _to_rgb(ambient),
-        sun_d,
-        _to_rgb(sun_e),
-        _to_rgb(light.sky.xyz),
+        _to_rgb(np.stack(ground_sky)),
+        _to_rgb(np.stack(ambient)),
+        np.ascontiguousarray(np.stack(sun_d)),
+        _to_rgb(np.stack(sun_e)),
+        _to_rgb(np.stack(sky)),
         bool(sun_disc),
         bool(ground_plane),
         _albedo("leaf_albedo", leaf_albedo, n),
@@ -537,10 +587,13 @@ def render(
         int(seed),
         bool(jitter),
     )
-    seconds = time.perf_counter() - t0
-    if output == "xyz":
-        image = (image.astype(np.float64) @ _RGB_TO_XYZ_T).astype(np.float32)
-    return Rendering(image=image, kind=kind, space=output, seconds=seconds)
+    seconds = (time.perf_counter() - t0) / len(lights)
+    out = []
+    for image, kind in zip(images, kinds, strict=True):
+        if output == "xyz":
+            image = (image.astype(np.float64) @ _RGB_TO_XYZ_T).astype(np.float32)
+        out.append(Rendering(image=image, kind=kind, space=output, seconds=seconds))
+    return out
 
 
 def filmic(x: ArrayLike) -> NDArray[np.float64]:

@@ -471,7 +471,7 @@ def run_scene(
         RenderGeometry,
         RenderLight,
         exposure_for,
-        render,
+        render_hours,
         save_png,
         tone_map,
     )
@@ -507,12 +507,11 @@ def run_scene(
         for m in methods:
             progress.update(task, description=f"illumination: {m}")
             t0 = time.perf_counter()
-            lights[m] = _illuminate(
-                scene,
-                m,
-                spec,
-                lambda msg, m=m: progress.update(task, description=f"illumination: {m}: {msg}"),
-            )
+
+            def say(msg: str, m: str = m, task: Any = task) -> None:
+                progress.update(task, description=f"illumination: {m}: {msg}")
+
+            lights[m] = _illuminate(scene, m, spec, say)
             seconds[f"illuminate_{m}"] = time.perf_counter() - t0
             progress.advance(task)
         progress.update(task, description="illumination per method")
@@ -532,65 +531,75 @@ def run_scene(
         seconds["render_geometry"] = time.perf_counter() - t0
         c = spec.camera
         render_seconds: list[float] = []
-
-        def frame(lt: Any, h: int) -> Any:
-            f = render(
+        brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
+        noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
+        # The frames to make: the method's hours (the brightest first, to fix the day's one
+        # exposure), then the other methods at noon. The main method's noon image is its
+        # noon frame. Rendered in batches that trace each camera ray once (render_hours).
+        jobs: list[tuple[str, int]] = []
+        if n_frames:
+            jobs += [
+                (spec.method, h)
+                for h in [brightest, *(h for h in range(len(hours)) if h != brightest)]
+            ]
+        else:
+            jobs.append((spec.method, brightest))
+        if o.methods:
+            if not n_frames and noon != brightest:
+                jobs.append((spec.method, noon))
+            jobs += [(m, noon) for m in methods if m != spec.method]
+        task = progress.add_task("frames", total=len(jobs))
+        t0 = time.perf_counter()
+        exposure = 0.0
+        shown: dict[tuple[str, int], NDArray[np.uint8]] = {}
+        frame_seconds: dict[tuple[str, int], float] = {}
+        batch = 6
+        for start in range(0, len(jobs), batch):
+            part = jobs[start : start + batch]
+            frames = render_hours(
                 geometry,
-                RenderLight.from_illumination(lt, h),
+                [RenderLight.from_illumination(lights[m], h) for m, h in part],
                 camera,
                 spp=c.spp,
                 seed=c.seed,
                 ground_albedo=ground_rgb,
                 leaf_albedo=leaf_rgb,
             )
-            render_seconds.append(f.seconds)
-            return f
-
-        brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
-        noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
-        task = progress.add_task("frames", total=n_frames + (len(methods) if o.methods else 0))
-        t0 = time.perf_counter()
-        rendered: dict[int, Any] = {brightest: frame(light, brightest)}
-        exposure = exposure_for(rendered[brightest])
-        shown: dict[int, NDArray[np.uint8]] = {}
-        for h in range(len(hours)) if n_frames else []:
-            f = rendered.pop(h, None) or frame(light, h)
-            if h == noon:
-                rendered[noon] = f  # the main method's noon image, reused below
-            shown[h] = tone_map(f, exposure)
-            if o.frames:
-                files[f"frame_{hour_label(hours[h])}"] = save_png(
-                    out / "frames" / f"hour_{hour_label(hours[h])}.png", shown[h]
-                )
-            progress.advance(task)
+            for job, f in zip(part, frames, strict=True):
+                if exposure == 0.0:
+                    exposure = exposure_for(f)  # the brightest hour's frame
+                render_seconds.append(f.seconds)
+                frame_seconds[job] = f.seconds
+                shown[job] = tone_map(f, exposure)
+                m, h = job
+                if m == spec.method and o.frames and n_frames:
+                    files[f"frame_{hour_label(hours[h])}"] = save_png(
+                        out / "frames" / f"hour_{hour_label(hours[h])}.png", shown[job]
+                    )
+                progress.advance(task)
         if o.methods:
             for m in methods:
-                f = (
-                    rendered.pop(noon)
-                    if m == spec.method and noon in rendered
-                    else frame(lights[m], noon)
-                )
                 cap = _caption(
-                    tone_map(f, exposure),
+                    shown[(m, noon)],
                     [
                         f"{METHOD_NAMES.get(m, m)}. At {_hhmm(hours[noon])} solar time.",
                         f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
-                        f" rendering: {f.seconds:.2f} s.",
+                        f" rendering: {frame_seconds[(m, noon)]:.2f} s.",
                     ],
                 )
                 p = out / "methods" / f"noon_{m}.png"
                 p.parent.mkdir(parents=True, exist_ok=True)
                 cap.save(p)
                 files[f"method_{m}"] = p
-                progress.advance(task)
+        hour_images = {h: img for (m, h), img in shown.items() if m == spec.method}
         seconds["render"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        if o.strip and shown:
+        if o.strip and n_frames:
             from PIL import Image
 
             idx = [hours.index(h) for h in o.strip]
-            panels = [_caption(shown[i], [f"{_hhmm(hours[i])} solar time"]) for i in idx]
+            panels = [_caption(hour_images[i], [f"{_hhmm(hours[i])} solar time"]) for i in idx]
             w = sum(p.width for p in panels)
             strip = Image.new("RGB", (w, panels[0].height))
             x = 0
@@ -604,12 +613,12 @@ def run_scene(
                 )
             files["strip"] = out / "fig7_strip.png"
             strip.save(files["strip"])
-        if o.animation and shown:
+        if o.animation and n_frames:
             from PIL import Image
 
             gif = [
                 _caption(
-                    shown[i],
+                    hour_images[i],
                     [f"day {spec.day_of_year}, {_hhmm(hours[i])} solar time ({spec.method})"],
                 )
                 for i in range(len(hours))

@@ -38,7 +38,7 @@ use rayon::prelude::*;
 use crate::error::{check_range, Error, Result};
 use crate::geometry::DVec3;
 use crate::raycast::hemisphere::receiver_rng;
-use crate::raycast::{PrimitiveKind, RayScene, RECEIVER_OFFSET};
+use crate::raycast::{Hit, PrimitiveKind, RayScene, RECEIVER_OFFSET};
 
 /// Mean angular radius of the sun's disc seen from the earth [rad] (16 arc minutes).
 pub const SUN_ANGULAR_RADIUS: f64 = 16.0 / 60.0 * std::f64::consts::PI / 180.0;
@@ -396,10 +396,11 @@ impl Shader<'_> {
         }
     }
 
-    /// The radiance seen along unit direction `d` from `o`, and what it hit.
-    fn radiance(&self, o: DVec3, d: DVec3) -> Result<(DVec3, PixelKind)> {
+    /// The radiance seen along unit direction `d` from `o`, given the ray's
+    /// nearest hit `hit` (None: it hits nothing), and what it shows.
+    fn shade(&self, o: DVec3, d: DVec3, hit: Option<&Hit>) -> Result<(DVec3, PixelKind)> {
         let inv_pi = std::f64::consts::FRAC_1_PI;
-        let Some(h) = self.scene.closest_hit_unit(o, d, 0.0, f64::INFINITY, None) else {
+        let Some(h) = hit else {
             // Open ground beyond the mesh, then the sky.
             if self.light.ground_plane && d.z < 0.0 && self.camera_z > 0.0 {
                 let p = o + d * (-self.camera_z / d.z);
@@ -484,27 +485,9 @@ impl Shader<'_> {
     }
 }
 
-/// Renders one frame of `scene` (leaves with ids indexing `lighting`'s leaf
-/// lists, branches, and ground triangles with ids indexing `ground`) seen by
-/// `camera`, in parallel over rows.
-pub fn render(
-    scene: &RayScene,
-    ground: &GroundMesh,
-    lighting: &Lighting,
-    materials: &Materials,
-    camera: &Camera,
-    sampling: Sampling,
-) -> Result<Image> {
-    if !(1..=4096).contains(&sampling.spp) {
-        return Err(Error::parameter(
-            "spp",
-            format!(
-                "must lie in [1, 4096] samples per pixel, got {}",
-                sampling.spp
-            ),
-        ));
-    }
-    let l = lighting;
+/// Checks one hour's lighting against the scene's counts and returns it with
+/// unit leaf normals and sun direction.
+fn prepare(l: &Lighting, ground: &GroundMesh, materials: &Materials) -> Result<Lighting> {
     if l.leaf_back.len() != l.leaf_front.len() {
         return Err(Error::parameter(
             "leaf_back",
@@ -535,18 +518,6 @@ pub fn render(
             ),
         ));
     }
-    for (i, t) in ground.triangles.iter().enumerate() {
-        if t.iter().any(|&v| v as usize >= ground.vertex_count) {
-            return Err(Error::geometry(
-                "ground triangle",
-                i,
-                format!(
-                    "has a vertex index out of [0, {}): {t:?}",
-                    ground.vertex_count
-                ),
-            ));
-        }
-    }
     check_colours("leaf_front", &l.leaf_front, false)?;
     check_colours("leaf_back", &l.leaf_back, false)?;
     check_colours("ground_sky", &l.ground_sky, false)?;
@@ -567,76 +538,152 @@ pub fn render(
         ));
     }
     materials.leaf.check("leaf_albedo", l.leaf_front.len())?;
+    Ok(Lighting {
+        leaf_normals,
+        sun_direction: l.sun_direction / s_len,
+        ..l.clone()
+    })
+}
+
+/// Renders one frame of `scene` (leaves with ids indexing `lighting`'s leaf
+/// lists, branches, and ground triangles with ids indexing `ground`) seen by
+/// `camera`, in parallel over rows.
+pub fn render(
+    scene: &RayScene,
+    ground: &GroundMesh,
+    lighting: &Lighting,
+    materials: &Materials,
+    camera: &Camera,
+    sampling: Sampling,
+) -> Result<Image> {
+    let mut frames = render_hours(
+        scene,
+        ground,
+        std::slice::from_ref(lighting),
+        materials,
+        camera,
+        sampling,
+    )?;
+    Ok(frames.pop().expect("one frame per lighting"))
+}
+
+/// Renders one frame per hour's `lightings`, all seen by `camera` with the
+/// same samples: each camera ray is traced once and its nearest hit shaded
+/// for every hour (the hit does not depend on the hour; the sun's shadow
+/// rays and the sky do). Frame `k` equals `render(.., &lightings[k], ..)`
+/// bit for bit.
+pub fn render_hours(
+    scene: &RayScene,
+    ground: &GroundMesh,
+    lightings: &[Lighting],
+    materials: &Materials,
+    camera: &Camera,
+    sampling: Sampling,
+) -> Result<Vec<Image>> {
+    if !(1..=4096).contains(&sampling.spp) {
+        return Err(Error::parameter(
+            "spp",
+            format!(
+                "must lie in [1, 4096] samples per pixel, got {}",
+                sampling.spp
+            ),
+        ));
+    }
+    for (i, t) in ground.triangles.iter().enumerate() {
+        if t.iter().any(|&v| v as usize >= ground.vertex_count) {
+            return Err(Error::geometry(
+                "ground triangle",
+                i,
+                format!(
+                    "has a vertex index out of [0, {}): {t:?}",
+                    ground.vertex_count
+                ),
+            ));
+        }
+    }
     materials
         .ground
         .check("ground_albedo", ground.vertex_count)?;
     check_colours("bark_albedo", &[materials.bark], true)?;
-
-    let lighting = Lighting {
-        leaf_normals,
-        sun_direction: l.sun_direction / s_len,
-        ..l.clone()
-    };
+    let lights = lightings
+        .iter()
+        .map(|l| prepare(l, ground, materials))
+        .collect::<Result<Vec<Lighting>>>()?;
     let cos_sun = SUN_ANGULAR_RADIUS.cos();
     let omega_sun = std::f64::consts::TAU * (1.0 - cos_sun);
-    let shader = Shader {
-        scene,
-        ground,
-        light: &lighting,
-        mats: materials,
-        cos_sun,
-        sun_radiance: lighting.sun_illuminance / omega_sun,
-        sunlit: lighting.sun_direction.z > 0.0 && lighting.sun_illuminance.max_element() > 0.0,
-        camera_z: camera.position.z,
-    };
+    let shaders: Vec<Shader> = lights
+        .iter()
+        .map(|light| Shader {
+            scene,
+            ground,
+            light,
+            mats: materials,
+            cos_sun,
+            sun_radiance: light.sun_illuminance / omega_sun,
+            sunlit: light.sun_direction.z > 0.0 && light.sun_illuminance.max_element() > 0.0,
+            camera_z: camera.position.z,
+        })
+        .collect();
+    let n_hours = shaders.len();
 
     let (w, h) = (camera.width, camera.height);
-    let rows: Vec<Result<ImageRow>> = (0..h)
+    let kinds_of = [
+        PixelKind::Sky,
+        PixelKind::Leaf,
+        PixelKind::Branch,
+        PixelKind::Ground,
+        PixelKind::GroundPlane,
+    ];
+    let rows: Vec<Result<Vec<ImageRow>>> = (0..h)
         .into_par_iter()
         .map(|row| {
-            let mut px = Vec::with_capacity(w);
-            let mut kinds = Vec::with_capacity(w);
+            let mut out: Vec<ImageRow> = (0..n_hours)
+                .map(|_| (Vec::with_capacity(w), Vec::with_capacity(w)))
+                .collect();
             let mut samples = Vec::with_capacity(sampling.spp);
+            let mut sums = vec![DVec3::ZERO; n_hours];
+            let mut counts = vec![[0usize; 5]; n_hours];
             for col in 0..w {
                 let mut rng = receiver_rng(sampling.seed, (row * w + col) as u64);
                 pixel_samples(sampling, &mut rng, &mut samples);
-                let mut sum = DVec3::ZERO;
-                let mut counts = [0usize; 5];
+                sums.fill(DVec3::ZERO);
+                counts.fill([0; 5]);
                 for &(sx, sy) in &samples {
                     let d = camera.direction(col as f64 + sx, row as f64 + sy);
-                    let (lum, kind) = shader.radiance(camera.position, d)?;
-                    sum += lum;
-                    counts[(kind as i8 + 1) as usize] += 1;
+                    let o = camera.position;
+                    let hit = scene.closest_hit_unit(o, d, 0.0, f64::INFINITY, None);
+                    for (k, shader) in shaders.iter().enumerate() {
+                        let (lum, kind) = shader.shade(o, d, hit.as_ref())?;
+                        sums[k] += lum;
+                        counts[k][(kind as i8 + 1) as usize] += 1;
+                    }
                 }
-                let mean = sum / samples.len() as f64;
-                px.push([mean.x as f32, mean.y as f32, mean.z as f32]);
-                let best = (0..5).fold(0, |b, k| if counts[k] > counts[b] { k } else { b });
-                kinds.push(
-                    [
-                        PixelKind::Sky,
-                        PixelKind::Leaf,
-                        PixelKind::Branch,
-                        PixelKind::Ground,
-                        PixelKind::GroundPlane,
-                    ][best],
-                );
+                for k in 0..n_hours {
+                    let mean = sums[k] / samples.len() as f64;
+                    out[k].0.push([mean.x as f32, mean.y as f32, mean.z as f32]);
+                    let c = &counts[k];
+                    let best = (0..5).fold(0, |b, j| if c[j] > c[b] { j } else { b });
+                    out[k].1.push(kinds_of[best]);
+                }
             }
-            Ok((px, kinds))
+            Ok(out)
         })
         .collect();
-    let mut pixels = Vec::with_capacity(w * h);
-    let mut kinds = Vec::with_capacity(w * h);
+    let mut frames: Vec<Image> = (0..n_hours)
+        .map(|_| Image {
+            width: w,
+            height: h,
+            pixels: Vec::with_capacity(w * h),
+            kinds: Vec::with_capacity(w * h),
+        })
+        .collect();
     for r in rows {
-        let (p, k) = r?;
-        pixels.extend(p);
-        kinds.extend(k);
+        for (frame, (p, k)) in frames.iter_mut().zip(r?) {
+            frame.pixels.extend(p);
+            frame.kinds.extend(k);
+        }
     }
-    Ok(Image {
-        width: w,
-        height: h,
-        pixels,
-        kinds,
-    })
+    Ok(frames)
 }
 
 #[cfg(test)]

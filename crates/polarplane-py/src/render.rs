@@ -1,16 +1,16 @@
-//! Binding of `polarplane_core::render`: camera rays and one rendered frame.
+//! Binding of `polarplane_core::render`: camera rays and rendered frames (one per hour).
 //!
 //! Converts numpy arrays to the core's vectors and back, maps errors, and
 //! releases the GIL while the frame renders. No logic lives here.
 
-use numpy::ndarray::{Array2, Array3};
+use numpy::ndarray::{Array2, Array3, Array4};
 use numpy::{
-    IntoPyArray, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
-    PyUntypedArrayMethods,
+    IntoPyArray, PyArray2, PyArray3, PyArray4, PyReadonlyArray1, PyReadonlyArray2,
+    PyReadonlyArray3, PyReadonlyArray4, PyUntypedArrayMethods,
 };
 use polarplane_core::geometry::DVec3;
 use polarplane_core::render::{
-    render as core_render, Albedo, Camera, GroundMesh, Lighting, Materials, Sampling, SkyTable,
+    render_hours, Albedo, Camera, GroundMesh, Lighting, Materials, Sampling, SkyTable,
 };
 use polarplane_core::Error;
 use pyo3::prelude::*;
@@ -99,7 +99,19 @@ fn camera_directions<'py>(
     Ok(out.into_pyarray(py))
 }
 
-/// Renders one frame; returns (image (H, W, 3) float32, kinds (H, W) int8).
+/// Rows `(N, 3)` of slice `k` of a `(K, N, 3)` array.
+fn rows3_of(a: &PyReadonlyArray3<'_, f64>, k: usize) -> Vec<DVec3> {
+    let v = a.as_array();
+    (0..v.shape()[1])
+        .map(|i| DVec3::new(v[[k, i, 0]], v[[k, i, 1]], v[[k, i, 2]]))
+        .collect()
+}
+
+/// Renders one frame per hour with the same camera samples; returns (images
+/// (K, H, W, 3) float32, kinds (K, H, W) int8). Per-hour inputs carry a
+/// leading axis of K hours: leaf_front, leaf_back (K, L, 3), ground_sky
+/// (K, V, 3), ambient, sun_direction, sun_illuminance (K, 3), sky_table
+/// (K, E, A, 3).
 #[pyfunction]
 #[pyo3(signature = (
     scene, ground_triangles, ground_vertex_count,
@@ -110,19 +122,19 @@ fn camera_directions<'py>(
     spp, seed, jitter
 ))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
-fn render_frame<'py>(
+fn render_frames<'py>(
     py: Python<'py>,
     scene: &PyRayScene,
     ground_triangles: PyReadonlyArray2<'py, i64>,
     ground_vertex_count: usize,
-    leaf_front: PyReadonlyArray2<'py, f64>,
-    leaf_back: PyReadonlyArray2<'py, f64>,
+    leaf_front: PyReadonlyArray3<'py, f64>,
+    leaf_back: PyReadonlyArray3<'py, f64>,
     leaf_normals: Option<PyReadonlyArray2<'py, f64>>,
-    ground_sky: PyReadonlyArray2<'py, f64>,
-    ambient: PyReadonlyArray1<'py, f64>,
-    sun_direction: PyReadonlyArray1<'py, f64>,
-    sun_illuminance: PyReadonlyArray1<'py, f64>,
-    sky_table: PyReadonlyArray3<'py, f64>,
+    ground_sky: PyReadonlyArray3<'py, f64>,
+    ambient: PyReadonlyArray2<'py, f64>,
+    sun_direction: PyReadonlyArray2<'py, f64>,
+    sun_illuminance: PyReadonlyArray2<'py, f64>,
+    sky_table: PyReadonlyArray4<'py, f64>,
     sun_disc: bool,
     ground_plane: bool,
     leaf_albedo: PyReadonlyArray2<'py, f64>,
@@ -137,7 +149,7 @@ fn render_frame<'py>(
     spp: usize,
     seed: u64,
     jitter: bool,
-) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<i8>>)> {
+) -> PyResult<(Bound<'py, PyArray4<f32>>, Bound<'py, PyArray3<i8>>)> {
     let cam = camera(position, target, up, fov_deg, width, height)?;
     let gt = ground_triangles.as_array();
     if gt.ncols() != 3 {
@@ -164,35 +176,59 @@ fn render_frame<'py>(
         triangles: tris,
         vertex_count: ground_vertex_count,
     };
-    let st = sky_table.as_array();
-    if st.shape()[2] != 3 {
-        return param(
-            "sky_table",
-            format!("must have shape (E, A, 3), got {:?}", sky_table.shape()),
-        );
+    // Every per-hour array must have K rows of the right shape.
+    let hours = leaf_front.shape()[0];
+    let per_hour: [(&str, &[usize], usize); 7] = [
+        ("leaf_front", leaf_front.shape(), 3),
+        ("leaf_back", leaf_back.shape(), 3),
+        ("ground_sky", ground_sky.shape(), 3),
+        ("ambient", ambient.shape(), 2),
+        ("sun_direction", sun_direction.shape(), 2),
+        ("sun_illuminance", sun_illuminance.shape(), 2),
+        ("sky_table", sky_table.shape(), 4),
+    ];
+    for (name, shape, ndim) in per_hour {
+        if shape.len() != ndim || shape[0] != hours || shape[ndim - 1] != 3 {
+            return param(
+                name,
+                format!(
+                    "must have {hours} hours on its first axis and 3 channels last, got {shape:?}"
+                ),
+            );
+        }
     }
-    let (ne, na) = (st.shape()[0], st.shape()[1]);
-    let values: Vec<DVec3> = (0..ne * na)
-        .map(|k| {
-            let (i, j) = (k / na, k % na);
-            DVec3::new(st[[i, j, 0]], st[[i, j, 1]], st[[i, j, 2]])
-        })
-        .collect();
-    let lighting = Lighting {
-        leaf_front: rows3("leaf_front", &leaf_front)?,
-        leaf_back: rows3("leaf_back", &leaf_back)?,
-        leaf_normals: match &leaf_normals {
-            Some(n) => rows3("leaf_normals", n)?,
-            None => Vec::new(),
-        },
-        ground_sky: rows3("ground_sky", &ground_sky)?,
-        ambient: vec3("ambient", &ambient)?,
-        sun_direction: vec3("sun_direction", &sun_direction)?,
-        sun_illuminance: vec3("sun_illuminance", &sun_illuminance)?,
-        sky: SkyTable::new(ne, na, values).py_err()?,
-        sun_disc,
-        ground_plane,
+    let normals = match &leaf_normals {
+        Some(n) => rows3("leaf_normals", n)?,
+        None => Vec::new(),
     };
+    let (amb, sd, se) = (
+        ambient.as_array(),
+        sun_direction.as_array(),
+        sun_illuminance.as_array(),
+    );
+    let st = sky_table.as_array();
+    let (ne, na) = (st.shape()[1], st.shape()[2]);
+    let mut lightings = Vec::with_capacity(hours);
+    for k in 0..hours {
+        let values: Vec<DVec3> = (0..ne * na)
+            .map(|q| {
+                let (i, j) = (q / na, q % na);
+                DVec3::new(st[[k, i, j, 0]], st[[k, i, j, 1]], st[[k, i, j, 2]])
+            })
+            .collect();
+        lightings.push(Lighting {
+            leaf_front: rows3_of(&leaf_front, k),
+            leaf_back: rows3_of(&leaf_back, k),
+            leaf_normals: normals.clone(),
+            ground_sky: rows3_of(&ground_sky, k),
+            ambient: DVec3::new(amb[[k, 0]], amb[[k, 1]], amb[[k, 2]]),
+            sun_direction: DVec3::new(sd[[k, 0]], sd[[k, 1]], sd[[k, 2]]),
+            sun_illuminance: DVec3::new(se[[k, 0]], se[[k, 1]], se[[k, 2]]),
+            sky: SkyTable::new(ne, na, values).py_err()?,
+            sun_disc,
+            ground_plane,
+        });
+    }
     let materials = Materials {
         leaf: albedo("leaf_albedo", &leaf_albedo)?,
         bark: vec3("bark_albedo", &bark_albedo)?,
@@ -200,23 +236,29 @@ fn render_frame<'py>(
     };
     let sampling = Sampling { spp, seed, jitter };
     let core = &scene.inner;
-    let img = py
-        .detach(|| core_render(core, &ground, &lighting, &materials, &cam, sampling))
+    let frames = py
+        .detach(|| render_hours(core, &ground, &lightings, &materials, &cam, sampling))
         .py_err()?;
-    let flat: Vec<f32> = img.pixels.iter().flatten().copied().collect();
-    let image = Array3::from_shape_vec((img.height, img.width, 3), flat).expect("H x W x 3 image");
-    let kinds = Array2::from_shape_vec(
-        (img.height, img.width),
-        img.kinds.iter().map(|&k| k as i8).collect(),
+    let flat: Vec<f32> = frames
+        .iter()
+        .flat_map(|f| f.pixels.iter().flatten().copied())
+        .collect();
+    let image = Array4::from_shape_vec((hours, height, width, 3), flat).expect("K x H x W x 3");
+    let kinds = Array3::from_shape_vec(
+        (hours, height, width),
+        frames
+            .iter()
+            .flat_map(|f| f.kinds.iter().map(|&k| k as i8))
+            .collect(),
     )
-    .expect("H x W kinds");
+    .expect("K x H x W kinds");
     Ok((image.into_pyarray(py), kinds.into_pyarray(py)))
 }
 
-/// Adds `camera_directions`, `render_frame` and `SUN_ANGULAR_RADIUS` [rad] to `_core`.
+/// Adds `camera_directions`, `render_frames` and `SUN_ANGULAR_RADIUS` [rad] to `_core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(camera_directions, m)?)?;
-    m.add_function(wrap_pyfunction!(render_frame, m)?)?;
+    m.add_function(wrap_pyfunction!(render_frames, m)?)?;
     m.add(
         "SUN_ANGULAR_RADIUS",
         polarplane_core::render::SUN_ANGULAR_RADIUS,

@@ -323,6 +323,70 @@ fn a_branch_is_lit_by_ambient_view_factor_and_the_sun() {
 }
 
 #[test]
+fn render_hours_equals_one_render_per_hour() {
+    let mut b = SceneBuilder::new();
+    let ground = ground_square(&mut b, 3.0);
+    let mut rng = receiver_rng(5, 0);
+    for i in 0..100u32 {
+        let c = DVec3::new(
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+            1.0 + rng.random::<f64>(),
+        );
+        let q = [
+            c,
+            c + DVec3::new(0.1, 0.0, 0.02),
+            c + DVec3::new(0.1, 0.1, 0.0),
+            c + DVec3::new(0.0, 0.1, 0.03),
+        ];
+        b.add_polygon(&q, PrimitiveKind::Leaf, i, i as usize)
+            .unwrap();
+    }
+    let scene = b.build(BvhLayout::Cwbvh);
+    // Three hours: low sun in the east, high sun, no sun; different skies and leaves.
+    let hours: Vec<Lighting> = [
+        (0.8, 0.0, 0.3, 20000.0),
+        (0.1, -0.3, 0.9, 80000.0),
+        (0.0, 0.0, -1.0, 0.0),
+    ]
+    .iter()
+    .enumerate()
+    .map(|(k, &(x, y, z, e))| {
+        let mut l = lighting(100, 4);
+        l.sun_direction = DVec3::new(x, y, z);
+        l.sun_illuminance = DVec3::splat(e);
+        l.sky = flat_sky(DVec3::splat(1000.0 * (k + 1) as f64));
+        l.leaf_front = (0..100)
+            .map(|i| DVec3::splat(100.0 * (i + k) as f64))
+            .collect();
+        l.ground_plane = true;
+        l.sun_disc = true;
+        l
+    })
+    .collect();
+    let c = cam(
+        DVec3::new(4.0, -3.0, 2.0),
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::Z,
+        60.0,
+        48,
+        36,
+    );
+    let all = render_hours(&scene, &ground, &hours, &materials(), &c, sampling(4, true)).unwrap();
+    assert_eq!(all.len(), 3);
+    for (k, l) in hours.iter().enumerate() {
+        let one = render(&scene, &ground, l, &materials(), &c, sampling(4, true)).unwrap();
+        assert_eq!(all[k], one, "hour {k}");
+    }
+    assert_ne!(all[0].pixels, all[1].pixels);
+    // A bad hour is refused with its field's name.
+    let mut bad = hours.clone();
+    bad[1].leaf_back.pop();
+    let err = render_hours(&scene, &ground, &bad, &materials(), &c, sampling(1, false));
+    assert!(format!("{}", err.unwrap_err()).contains("leaf_back"));
+}
+
+#[test]
 fn the_image_does_not_depend_on_the_thread_count() {
     let mut b = SceneBuilder::new();
     let ground = ground_square(&mut b, 3.0);
