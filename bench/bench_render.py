@@ -8,7 +8,8 @@ values): sky illuminance = the open sky's horizontal illuminance times each
 receiver's sky view factor (4 x 8 samples), sun = beam x cos x one shadow ray
 from each leaf centre. Timed: ``pp.render`` (the core's frame: camera rays,
 shading, a sun shadow ray per ground/branch sample) at 1 and 4 samples per
-pixel, and ``RenderLight.from_sky`` (the sky table, per hour).
+pixel, ``pp.render_hours`` of the 14 hours 6-19 h (each camera ray traced once,
+shaded 14 times), and ``RenderLight.from_sky`` (the sky table, per hour).
 
 Run: ``.venv/bin/python bench/bench_render.py``. The figures of docs/render.md
 come from the demo itself (docs/make_render_figures.py).
@@ -93,6 +94,20 @@ def main() -> None:
                 camera.width * camera.height * spp / sec / 1e6,
             ]
         )
+    day = [stand_in_light(geom, float(h)) for h in range(6, 20)]
+    sec = best_of(
+        lambda: pp.render_hours(geom, day, camera, spp=4), repeat=max(1, args.repeat // 2)
+    )
+    rows.append(
+        [
+            "pp.render_hours, 14 hours (per frame)",
+            f"{camera.width}x{camera.height}",
+            4,
+            n,
+            sec / len(day),
+            camera.width * camera.height * 4 * len(day) / sec / 1e6,
+        ]
+    )
     z = np.zeros((n, 3))
     zg = np.zeros((geom.n_ground_vertices, 3))
     sec = best_of(lambda: pp.RenderLight.from_sky(sky, z, z, zg), repeat=args.repeat)

@@ -584,7 +584,7 @@ def run_scene(
                     [
                         f"{METHOD_NAMES.get(m, m)}. At {_hhmm(hours[noon])} solar time.",
                         f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
-                        f" rendering: {frame_seconds[(m, noon)]:.2f} s.",
+                        f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
                     ],
                 )
                 p = out / "methods" / f"noon_{m}.png"
