@@ -374,6 +374,7 @@ def illuminate(
     own_plane: bool = True,
     sun_points: int = 2,
     ground: bool = True,
+    back_faces: bool = True,
     raycast_samples: tuple[int, int] = (64, 128),
     seed: int = 0,
     params: dict[str, float] | None = None,
@@ -404,6 +405,9 @@ def illuminate(
         get fractions; 1 is the centre alone.
     ground : bool
         Also light the ground mesh's vertices (for the tree's shadow).
+    back_faces : bool
+        Also light the back faces (False: their arrays are zero; the paper
+        computed the front faces only).
     raycast_samples : (int, int)
         Strata in ``sin^2 theta`` and ``phi`` per receiver for ``raycast``.
     seed : int
@@ -457,23 +461,28 @@ def illuminate(
     def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
         return _core.face_light(table._core, nrm, masks, own_plane)
 
+    dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl), np.zeros(nl))
     sunlit_front = np.zeros((nl, nh))
     if method == "polar_plane" or (method == "raycast"):
         with _timed(sec, "masks" if method == "polar_plane" else "rays"):
             if method == "polar_plane":
                 say("occlusion masks (front and back)")
                 fm = masks_of(centers, normals, leaf_ids) if occlusion else None
-                bm = masks_of(centers, -normals, leaf_ids) if occlusion else None
+                bm = masks_of(centers, -normals, leaf_ids) if occlusion and back_faces else None
         if method == "polar_plane":
             with _timed(sec, "light"):
                 fs, fg, fv, _ = light_of(normals, fm)
-                bs, bg, bv, _ = light_of(-normals, bm)
+                bs, bg, bv, _ = light_of(-normals, bm) if back_faces else dark
         else:
             assert rays is not None
             say("ray casting the sky (front and back)")
             with _timed(sec, "rays"):
                 fs, fg, fv = _raycast_faces(rays, scene, centers, normals, raycast_samples, seed)
-                bs, bg, bv = _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
+                bs, bg, bv = (
+                    _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
+                    if back_faces
+                    else dark[:3]
+                )
         with _timed(sec, "sun"):
             if occlusion and rays is not None:
                 sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
@@ -483,7 +492,7 @@ def illuminate(
         say(f"heuristic {method}")
         with _timed(sec, "light"):
             fs, fg, fv, _ = light_of(normals, None)
-            bs, bg, bv, _ = light_of(-normals, None)
+            bs, bg, bv, _ = light_of(-normals, None) if back_faces else dark
         with _timed(sec, method):
             factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
         fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
@@ -491,6 +500,8 @@ def illuminate(
         sunlit_front = factor
 
     sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
+    if not back_faces:
+        sun_b = np.zeros_like(sun_b)
 
     # The ground's vertices: sky through the plant, and the sun with its shadow.
     g = scene.ground
