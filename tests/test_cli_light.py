@@ -1,0 +1,33 @@
+"""``polarplane light`` end to end on a small tree."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from polarplane.cli import build_parser, main
+
+
+def test_light_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "leaves.csv"
+    grammar = tmp_path / "t.lsys"
+    # A trunk with two leafy side branches (docs/lsystem.md syntax).
+    grammar.write_text(
+        "depth: 0\nangle: 40\nleaf: 0.2, 0.1\n"
+        "axiom: F(1) [ + F(0.6) L L ] [ - F(0.6) L L ] F(0.5) L\n",
+        encoding="utf-8",
+    )
+    code = main(["light", "--grammar", str(grammar), "--hours", "8,12", "-o", str(out)])
+    assert code == 0
+    df = pd.read_csv(out)
+    assert set(df["solar_time_h"]) == {8.0, 12.0}
+    assert df["leaf"].nunique() == 5 and len(df) == 10
+    assert np.all(df["sky_view_factor"].between(0, 1))
+    text = capsys.readouterr().out
+    assert "mean sky view factor" in text and "wrote" in text
+
+
+def test_light_help_names_units(capsys):
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["light", "--help"])
+    text = capsys.readouterr().out
+    assert "[deg]" in text and "[h]" in text and "--compare" in text
