@@ -44,9 +44,12 @@ def test_open_horizontal_and_vertical_leaves():
     dhi = np.array([horizontal_illuminance(k)[1] for k in s.skies])
     dhi -= s.sun_normal_xyz[:, 1] * np.maximum(s.sun_directions[:, 2], 0)
     np.testing.assert_allclose(light.sky_illuminance[0], dhi, rtol=5e-3)
-    # The back of the horizontal leaf sees only the open ground: a E_open.
+    # The back of the horizontal leaf sees only the ground, lit as open ground
+    # (the lone leaf's shadow is negligible): a E_open, where the ground's own
+    # illuminance comes from its vertices' polar planes (agreeing with the
+    # independent quadrature to ~1e-4).
     np.testing.assert_allclose(
-        light.back_ground_illuminance[0], 0.2 * light.open_ground_illuminance, rtol=1e-9
+        light.back_ground_illuminance[0], 0.2 * light.open_ground_illuminance, rtol=2e-3
     )
     assert np.all(light.back_sky_illuminance[0] == 0)
 

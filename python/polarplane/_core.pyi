@@ -241,6 +241,8 @@ def face_light(
     normals: NDArray[np.float64],
     masks: NDArray[np.uint64] | None = None,
     own_plane: bool = True,
+    points: NDArray[np.float64] | None = None,
+    ground: tuple[float, float, float, int, NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def occlusion_masks(
     points: np.ndarray,

@@ -458,8 +458,35 @@ def illuminate(
         info.setdefault("mask_work", []).append(stats)
         return m
 
+    # The ground's vertices: sky through the plant, and the sun with its shadow.
+    g = scene.ground
+    gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
+    gn = np.ascontiguousarray(g.normals)
+    if ground:
+        with _timed(sec, "ground"):
+            say("ground")
+            gm = (
+                masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
+                if occ is not None and occlusion
+                else None
+            )
+            gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane)
+            gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
+    else:
+        gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
+
+    # What the ground reflects: its own luminance, shadow included, where a
+    # leaf's below-horizon sector rays meet it (the open ground's beyond it).
+    ground_grid = None
+    if ground:
+        sun_xy = scene.sun_normal_xyz / np.maximum(scene.sun_normal_xyz[:, 1:2], 1e-300)
+        g_xyz = gs + gsun[:, :, None] * sun_xy[None]
+        lum = np.ascontiguousarray(scene.ground_albedo * g_xyz / np.pi)
+        half = 0.5 * g.extent
+        ground_grid = (-half, -half, g.extent / g.cells, int(g.cells), lum)
+
     def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
-        return _core.face_light(table._core, nrm, masks, own_plane)
+        return _core.face_light(table._core, nrm, masks, own_plane, centers, ground_grid)
 
     dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl), np.zeros(nl))
     sunlit_front = np.zeros((nl, nh))
@@ -502,23 +529,6 @@ def illuminate(
     sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
     if not back_faces:
         sun_b = np.zeros_like(sun_b)
-
-    # The ground's vertices: sky through the plant, and the sun with its shadow.
-    g = scene.ground
-    gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
-    gn = np.ascontiguousarray(g.normals)
-    if ground:
-        with _timed(sec, "ground"):
-            say("ground")
-            gm = (
-                masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
-                if occ is not None and occlusion
-                else None
-            )
-            gs, _, gv, _ = light_of(gn, gm)
-            gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
-    else:
-        gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
 
     return Illumination(
         scene=scene,

@@ -18,7 +18,7 @@ use std::f64::consts::PI;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::geometry::DVec3;
+use crate::geometry::{tangent_frame, to_world, DVec3};
 use crate::orientation::{unit_normals, OrientationTable, SectorSample};
 
 /// How a receiver's sector samples are found.
@@ -46,8 +46,51 @@ pub struct FaceLight {
     /// Form factor to the visible sky (sectors above the horizon that the
     /// mask leaves open, over n m) [-].
     pub sky_view: Vec<f64>,
-    /// Form factor to the visible ground [-].
+    /// Form factor to the visible ground, open or gridded [-].
     pub ground_view: Vec<f64>,
+}
+
+/// The ground's own luminance, for light reflected by the ground: a regular
+/// grid of vertices on z = 0 (vertex `(i, j)` at `origin + cell * (i, j)`,
+/// index `j * (cells + 1) + i`) with XYZ luminance per hour, vertex-major:
+/// `luminance[(g * H + h) * 3 + k]` [cd/m^2]. A below-horizon sector of a
+/// receiver above the ground sees the point where its centre ray meets z = 0,
+/// bilinearly between the four vertices around it; outside the grid, the
+/// open ground's luminance.
+#[derive(Debug, Clone, Copy)]
+pub struct GroundGrid<'a> {
+    /// (x, y) of vertex (0, 0) [m].
+    pub origin: [f64; 2],
+    /// Side of a cell [m].
+    pub cell: f64,
+    /// Cells per side.
+    pub cells: usize,
+    /// XYZ luminance per vertex and hour [cd/m^2].
+    pub luminance: &'a [f64],
+}
+
+impl GroundGrid<'_> {
+    /// The four vertices and bilinear weights at ground point (x, y), if inside.
+    #[inline]
+    fn weights(&self, x: f64, y: f64) -> Option<[(usize, f64); 4]> {
+        let u = (x - self.origin[0]) / self.cell;
+        let v = (y - self.origin[1]) / self.cell;
+        let n = self.cells as f64;
+        let inside = (0.0..n).contains(&u) && (0.0..n).contains(&v);
+        if !inside {
+            return None;
+        }
+        let (i, j) = (u as usize, v as usize);
+        let (fu, fv) = (u - i as f64, v - j as f64);
+        let row = self.cells + 1;
+        let g = j * row + i;
+        Some([
+            (g, (1.0 - fu) * (1.0 - fv)),
+            (g + 1, fu * (1.0 - fv)),
+            (g + row, (1.0 - fu) * fv),
+            (g + row + 1, fu * fv),
+        ])
+    }
 }
 
 /// One receiver's sky and ground light per hour, and its two view factors.
@@ -70,7 +113,44 @@ pub fn face_light(
     masks: Option<&[u64]>,
     sampling: Sampling,
 ) -> Result<FaceLight> {
+    face_light_over(table, &[], normals, masks, sampling, None)
+}
+
+/// [`face_light`] with the ground's own luminance: receivers at `points` [m]
+/// see, through their visible below-horizon sectors, the luminance of the
+/// ground point each sector's centre ray meets (see [`GroundGrid`]).
+pub fn face_light_over(
+    table: &OrientationTable,
+    points: &[DVec3],
+    normals: &[DVec3],
+    masks: Option<&[u64]>,
+    sampling: Sampling,
+    ground: Option<GroundGrid<'_>>,
+) -> Result<FaceLight> {
     let normals = unit_normals(normals)?;
+    if ground.is_some() && points.len() != normals.len() {
+        return Err(Error::parameter(
+            "points",
+            format!(
+                "needs one point per normal with a ground grid: {} points, {} normals",
+                points.len(),
+                normals.len()
+            ),
+        ));
+    }
+    if let Some(g) = &ground {
+        let want = (g.cells + 1) * (g.cells + 1) * 3 * table.sky().hours();
+        if g.luminance.len() != want || g.cell.is_nan() || g.cell <= 0.0 || g.cells == 0 {
+            return Err(Error::parameter(
+                "ground_luminance",
+                format!(
+                    "must hold (cells + 1)^2 * hours * 3 = {want} values with a positive cell, got {} (cell {})",
+                    g.luminance.len(),
+                    g.cell
+                ),
+            ));
+        }
+    }
     let plane = table.plane();
     let (rings, sectors) = (plane.rings(), plane.sectors());
     let nm = rings * sectors;
@@ -95,20 +175,54 @@ pub fn face_light(
     let stride = 3 * hours;
     let scale = PI / nm as f64;
     let ground_lum: Vec<[f64; 3]> = (0..hours).map(|h| sky.ground_luminance(h)).collect();
+    let local = table.plane().sector_directions();
+    let grid_vertices = ground.map_or(0, |g| (g.cells + 1) * (g.cells + 1));
 
     let rows: Vec<Row> = normals
         .par_iter()
         .enumerate()
         .map_init(
-            || (vec![0.0; v + 1], vec![0.0; stride]),
-            |(c, acc), (r, &n)| {
+            || {
+                (
+                    vec![0.0; v + 1],
+                    vec![0.0; stride],
+                    vec![0.0; grid_vertices],
+                    Vec::<usize>::new(),
+                )
+            },
+            |(c, acc, cg, touched), (r, &n)| {
                 c.fill(0.0);
+                touched.clear();
+                // Where a ground sector's centre ray meets the ground grid.
+                let over = ground.filter(|_| points.get(r).is_some_and(|p| p.z > 0.0));
+                let frame = over.map(|_| tangent_frame(n));
+                let mut to_ground = |c: &mut [f64], s: usize, w: f64| {
+                    if let (Some(g), Some((t, b))) = (over, frame) {
+                        let d = to_world(local[s], t, b, n);
+                        if d.z < 0.0 {
+                            let p = points[r];
+                            let k = p.z / -d.z;
+                            if let Some(ws) = g.weights(p.x + k * d.x, p.y + k * d.y) {
+                                for (gi, gw) in ws {
+                                    if cg[gi] == 0.0 {
+                                        touched.push(gi);
+                                    }
+                                    cg[gi] += w * gw;
+                                }
+                                return;
+                            }
+                        }
+                    }
+                    c[v] += w;
+                };
                 let mask = masks.map(|m| &m[r * per..(r + 1) * per]);
                 let open = |s: usize| mask.is_none_or(|m| !occluded(m, words, sectors, s));
                 let mut sky_cells = 0.0;
-                let mut add = |c: &mut [f64], sample: &SectorSample, w: f64| {
+                let mut ground_cells = 0.0;
+                let mut add = |c: &mut [f64], s: usize, sample: &SectorSample, w: f64| {
                     if sample.is_ground() {
-                        c[v] += w;
+                        ground_cells += w;
+                        to_ground(c, s, w);
                     } else {
                         sky_cells += w;
                         for (k, b) in sample.weights().into_iter().enumerate() {
@@ -121,7 +235,7 @@ pub fn face_light(
                         let samples = table.leaf_samples(n);
                         for (s, sample) in samples.iter().enumerate() {
                             if open(s) {
-                                add(c, sample, 1.0);
+                                add(c, s, sample, 1.0);
                             }
                         }
                     }
@@ -132,7 +246,7 @@ pub fn face_light(
                             }
                             for (s, sample) in table.geometry().samples(o).iter().enumerate() {
                                 if open(s) {
-                                    add(c, sample, w);
+                                    add(c, s, sample, w);
                                 }
                             }
                         }
@@ -150,11 +264,28 @@ pub fn face_light(
                 let sky_e: Vec<[f64; 3]> = (0..hours)
                     .map(|h| [0, 1, 2].map(|k| scale * acc[3 * h + k]))
                     .collect();
-                let ground_e: Vec<[f64; 3]> = ground_lum
+                let mut ground_e: Vec<[f64; 3]> = ground_lum
                     .iter()
                     .map(|g| g.map(|x| scale * c[v] * x))
                     .collect();
-                (sky_e, ground_e, sky_cells / nm as f64, c[v] / nm as f64)
+                if let Some(g) = over {
+                    for &gi in touched.iter() {
+                        let w = scale * cg[gi];
+                        cg[gi] = 0.0;
+                        let x = &g.luminance[gi * stride..(gi + 1) * stride];
+                        for (h, e) in ground_e.iter_mut().enumerate() {
+                            for k in 0..3 {
+                                e[k] += w * x[3 * h + k];
+                            }
+                        }
+                    }
+                }
+                (
+                    sky_e,
+                    ground_e,
+                    sky_cells / nm as f64,
+                    ground_cells / nm as f64,
+                )
             },
         )
         .collect();
@@ -285,6 +416,50 @@ mod tests {
             }
         }
         assert!(marked > 0);
+    }
+
+    #[test]
+    fn a_shadowed_square_of_ground_removes_its_form_factor() {
+        // A downward receiver 1 m above a ground of luminance L0 except a dark
+        // square of half-width 1 m right below it: the reflected illuminance
+        // is pi L0 (1 - F) with F = 0.5541264 the square's analytic form
+        // factor (Lambert), up to the sectors' quadrature and the bilinear
+        // blur of the square's edge over one 0.05 m cell.
+        let (cells, cell) = (400usize, 0.05);
+        let origin = [-10.0, -10.0];
+        let hours = 2;
+        let mut lum = vec![0.0; (cells + 1) * (cells + 1) * hours * 3];
+        let l0 = 1000.0;
+        for j in 0..=cells {
+            for i in 0..=cells {
+                let (x, y) = (origin[0] + cell * i as f64, origin[1] + cell * j as f64);
+                let dark = x.abs() < 1.0 && y.abs() < 1.0;
+                let g = j * (cells + 1) + i;
+                for h in 0..hours {
+                    for k in 0..3 {
+                        lum[(g * hours + h) * 3 + k] = if dark { 0.0 } else { l0 };
+                    }
+                }
+            }
+        }
+        let grid = GroundGrid {
+            origin,
+            cell,
+            cells,
+            luminance: &lum,
+        };
+        let p = [DVec3::new(0.0, 0.0, 1.0)];
+        let table = uniform_table(1.0, 0.0, 0.0);
+        let f = face_light_over(&table, &p, &[-DVec3::Z], None, Sampling::Own, Some(grid)).unwrap();
+        let want = PI * l0 * (1.0 - 0.5541264);
+        let got = f.ground[0][1];
+        assert!((got / want - 1.0).abs() < 0.04, "{got} vs {want}");
+        assert!((f.ground_view[0] - 1.0).abs() < 1e-12);
+        // Beyond the grid the open ground (here black) takes over: a receiver
+        // far outside sees nothing.
+        let q = [DVec3::new(50.0, 0.0, 1.0)];
+        let f = face_light_over(&table, &q, &[-DVec3::Z], None, Sampling::Own, Some(grid)).unwrap();
+        assert!(f.ground[0][1].abs() < 1e-9);
     }
 
     #[test]

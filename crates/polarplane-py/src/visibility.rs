@@ -11,7 +11,7 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use polarplane_core::illumination::{face_light as core_face_light, Sampling};
+use polarplane_core::illumination::{face_light_over, GroundGrid, Sampling};
 
 use crate::errors::PyResultExt;
 use crate::orientation::PyOrientationTable;
@@ -185,8 +185,11 @@ impl PyOcclusionScene {
 
 /// Sky and ground-reflected light of receivers through their masks:
 /// (sky (R, H, 3) lux, ground (R, H, 3) lux, sky view (R,), ground view (R,)).
+/// With `points` (R, 3) and `ground` = (origin x, origin y, cell, cells,
+/// luminance (G, H, 3) cd/m^2), below-horizon sectors see the ground's own
+/// luminance where their rays meet it.
 #[pyfunction]
-#[pyo3(signature = (table, normals, masks=None, own_plane=true))]
+#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None))]
 #[allow(clippy::type_complexity)]
 fn face_light<'py>(
     py: Python<'py>,
@@ -194,6 +197,8 @@ fn face_light<'py>(
     normals: PyReadonlyArray2<f64>,
     masks: Option<PyReadonlyArray2<u64>>,
     own_plane: bool,
+    points: Option<PyReadonlyArray2<f64>>,
+    ground: Option<(f64, f64, f64, usize, PyReadonlyArray3<f64>)>,
 ) -> PyResult<(
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
@@ -201,6 +206,10 @@ fn face_light<'py>(
     Bound<'py, PyArray1<f64>>,
 )> {
     let nrm = vecs(&normals, "normals")?;
+    let pts = match &points {
+        Some(p) => vecs(p, "points")?,
+        None => Vec::new(),
+    };
     let m = masks
         .as_ref()
         .map(|m| m.as_array().iter().copied().collect::<Vec<u64>>());
@@ -209,8 +218,20 @@ fn face_light<'py>(
     } else {
         Sampling::Neighbours
     };
+    let lum: Option<Vec<f64>> = ground
+        .as_ref()
+        .map(|g| g.4.as_array().iter().copied().collect());
+    let grid = match (&ground, &lum) {
+        (Some(g), Some(l)) => Some(GroundGrid {
+            origin: [g.0, g.1],
+            cell: g.2,
+            cells: g.3,
+            luminance: l,
+        }),
+        _ => None,
+    };
     let f = py
-        .detach(|| core_face_light(&table.inner, &nrm, m.as_deref(), sampling))
+        .detach(|| face_light_over(&table.inner, &pts, &nrm, m.as_deref(), sampling, grid))
         .py_err()?;
     let (r, h) = (nrm.len(), f.hours);
     let to3 = |v: Vec<[f64; 3]>| {
