@@ -302,3 +302,33 @@ def test_tree_command_with_a_grammar_and_a_level(tmp_path, capsys):
     grammar.write_text("axiom: F(\n")
     assert main(["tree", "--grammar", str(grammar), "-o", str(out)]) == 2
     assert "line 1, column 10" in capsys.readouterr().err
+
+
+def test_tree_command_refuses_bad_options_before_growing(tmp_path, capsys):
+    # Each message names the option and the value, and nothing is written.
+    assert main(["tree", "--grammar", str(tmp_path / "missing.lsys"), "-o", "t.obj"]) == 2
+    err = capsys.readouterr().err
+    assert "--grammar" in err and "missing.lsys" in err and "Traceback" not in err
+    out = tmp_path / "t.stl"
+    assert main(["tree", "-o", str(out)]) == 2
+    captured = capsys.readouterr()
+    assert "--output" in captured.err and "'.stl'" in captured.err
+    assert "leaves" not in captured.out and not out.exists()
+    assert main(["tree", "--level", "-1", "-o", str(tmp_path / "t.obj")]) == 2
+    assert "--level" in capsys.readouterr().err
+    assert main(["tree", "--preset", "oak", "-o", str(tmp_path / "t.obj")]) == 2
+    assert "'oak'" in capsys.readouterr().err
+
+
+def test_tree_command_names_the_grammar_file_in_parse_errors(tmp_path, capsys):
+    grammar = tmp_path / "bad.lsys"
+    grammar.write_text("axiom: F\nA -> F(\n")
+    assert main(["tree", "--grammar", str(grammar), "-o", str(tmp_path / "t.obj")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.lsys: line 2, column" in err
+
+
+def test_tree_command_reports_an_unwritable_output(tmp_path, capsys):
+    out = tmp_path / "no" / "such" / "folder" / "t.obj"
+    assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 1
+    assert "t.obj" in capsys.readouterr().err

@@ -46,6 +46,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PolarPlaneError as err:
         print(f"polarplane {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:  # a file that cannot be read or written
+        print(f"polarplane {args.command}: error: {err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

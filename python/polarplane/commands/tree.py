@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import LSystemSyntaxError, ParameterError
 from ..plant import Plant, presets, tree
 
 __all__ = ["add_parser", "draw_preview", "run"]
@@ -40,7 +41,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=1, help="random seed (integer, default 1)")
     p.add_argument(
-        "--level", type=int, default=0, help="level of detail (0 = full, each level ~halves leaves)"
+        "--level",
+        type=int,
+        default=0,
+        help="level of detail [-], 0 to 16 (0 = full, each level about halves the leaves; default 0)",
     )
     p.add_argument(
         "-o",
@@ -118,19 +122,46 @@ def draw_preview(plant: Plant, path: Path, title: str = "") -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``polarplane tree``: grow, print the statistics, write the mesh and the preview.
+
+    The steps are shown on stderr (the statistics table goes to stdout); bad
+    options are refused before anything is grown, naming the option.
+    """
     from rich.console import Console
     from rich.markup import escape
     from rich.table import Table
 
+    from ..mesh_io import FORMATS
+
+    if args.output.suffix.lower() not in FORMATS:
+        raise ParameterError(
+            f"--output: extension {args.output.suffix!r} of {str(args.output)!r} "
+            f"is not one of {', '.join(FORMATS)}"
+        )
+    if args.level < 0 or args.level > 16:
+        raise ParameterError(f"--level: must be a whole number in [0, 16], got {args.level}")
+    status = Console(stderr=True)
     if args.grammar is not None:
-        plant = Plant.from_lsystem(args.grammar.read_text(encoding="utf-8"), seed=args.seed)
-        plant.source = str(args.grammar)
+        try:
+            text = args.grammar.read_text(encoding="utf-8")
+        except OSError as err:
+            raise ParameterError(
+                f"--grammar: cannot read {str(args.grammar)!r}: {err.strerror or err}"
+            ) from None
         name = args.grammar.name
+        with status.status(f"growing {escape(name)}"):
+            try:
+                plant = Plant.from_lsystem(text, seed=args.seed)
+            except LSystemSyntaxError as err:
+                raise LSystemSyntaxError(f"{args.grammar}: {err}") from None
+        plant.source = str(args.grammar)
     else:
-        plant = tree(args.preset, seed=args.seed)
         name = f"preset {args.preset}"
+        with status.status(f"growing {escape(name)}"):
+            plant = tree(args.preset, seed=args.seed)
     if args.level:
-        plant = plant.level(args.level)
+        with status.status(f"level of detail {args.level}"):
+            plant = plant.level(args.level)
     s = plant.stats()
     table = Table(title=f"{name}, seed {args.seed}, level {args.level}")
     table.add_column("quantity")
@@ -146,9 +177,11 @@ def run(args: argparse.Namespace) -> int:
     table.add_row(escape("crown bounding box [m]"), box)
     console = Console()
     console.print(table)
-    out = plant.save(args.output)
+    with status.status(f"writing {escape(str(args.output))}"):
+        out = plant.save(args.output)
     console.print(f"wrote {out}")
     if not args.no_preview:
-        png = draw_preview(plant, out.with_suffix(".png"), title=f"{name}, seed {args.seed}")
+        with status.status("drawing the preview"):
+            png = draw_preview(plant, out.with_suffix(".png"), title=f"{name}, seed {args.seed}")
         console.print(f"wrote {png}")
     return 0
