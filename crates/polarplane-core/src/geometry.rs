@@ -12,9 +12,13 @@ pub use glam::{DMat3, DMat4, DVec3};
 /// sectors (the polar plane, the orientation table, occlusion masks) uses this
 /// one function, so a sector index means the same direction everywhere.
 ///
-/// Duff et al., "Building an orthonormal basis, revisited", JCGT 6(1), 2017:
-/// continuous everywhere except at `n = (0, 0, -1)` exactly, where the sign
-/// switch picks the other branch; for `n = +z` it gives `t = +x`, `b = +y`.
+/// Duff et al., "Building an orthonormal basis, revisited", JCGT 6(1), 2017,
+/// with the branch chosen by the sign of `n.z`: continuous within the upper
+/// (`n.z >= 0`) and within the lower (`n.z < 0`) hemisphere of normals, but not
+/// across the horizontal normals: where `n.z` changes sign, `b` and the
+/// vertical part of `t` flip (docs/orientation-table.md measures what that
+/// does to the paper's interpolation of planes). For `n = +z` it gives
+/// `t = +x`, `b = +y`.
 pub fn tangent_frame(n: DVec3) -> (DVec3, DVec3) {
     let sign = 1.0_f64.copysign(n.z);
     let a = -1.0 / (sign + n.z);

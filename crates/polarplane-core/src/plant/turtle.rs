@@ -245,6 +245,32 @@ mod tests {
     }
 
     #[test]
+    fn f_moves_without_drawing_slash_rolls_right_and_dollar_levels() {
+        // f(2) moves the turtle up 2 m and draws nothing: one branch from (0,0,2).
+        let p = plant("axiom: f(2) F\n");
+        assert_eq!(p.branches.len(), 1);
+        assert!(close(
+            p.branches[0].transform.w_axis.truncate(),
+            DVec3::new(0.0, 0.0, 2.0)
+        ));
+        assert!(close(tip(&p.branches[0]), DVec3::new(0.0, 0.0, 3.0)));
+        // / rolls right: L = -x turns about H = +z by -90 deg to +y; + then turns H to +y.
+        let p = plant("angle: 90\naxiom: F / + F\n");
+        assert!(close(tip(&p.branches[1]), DVec3::new(0.0, 1.0, 1.0)));
+        // After & the heading is +y with L = -x; \(30) tilts L out of the horizontal
+        // and $ levels it again (L = z x H = -x), so + turns H to -x.
+        let p = plant("angle: 90\naxiom: & \\(30) $ + F\n");
+        assert!(close(tip(&p.branches[0]), DVec3::new(-1.0, 0.0, 0.0)));
+        // Without $ the heading goes to L = (-cos 30, 0, sin 30).
+        let p = plant("angle: 90\naxiom: & \\(30) + F\n");
+        let c = 30f64.to_radians();
+        assert!(close(
+            tip(&p.branches[0]),
+            DVec3::new(-c.cos(), 0.0, c.sin())
+        ));
+    }
+
+    #[test]
     fn transforms_are_rigid_and_radii_taper() {
         let p = plant("angle: 33\naxiom: !(0.2) F & / F !(0.1) F ! F\nradius_ratio: 0.5\n");
         for b in &p.branches {
