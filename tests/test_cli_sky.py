@@ -76,3 +76,24 @@ def test_demo_writes_the_default_sky(tmp_path):
     assert main(["demo", "--out", str(tmp_path), "--size", "32"]) == 0
     rows = _rows(tmp_path / "sky" / "day175_sky_hours.csv")
     assert [float(r["solar_time_h"]) for r in rows] == [float(h) for h in range(6, 20)]
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "words"),
+    [
+        ("--lat", "91", ["--lat", "91"]),
+        ("--lon", "-200", ["--lon", "-200"]),
+        ("--elevation", "20000", ["--elevation", "20000"]),
+        ("--day", "400", ["--day", "400"]),
+        ("--turbidity", "12", ["--turbidity", "12"]),
+    ],
+)
+def test_sky_command_names_the_bad_option_and_value(tmp_path, capsys, option, value, words):
+    argv = {"--lat": "39", "--lon": "0", "--day": "175"}
+    argv[option] = value
+    flat = [x for kv in argv.items() for x in kv]
+    assert main(["sky", *flat, "--hours", "12", "--size", "32", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+    assert not any(tmp_path.iterdir())  # refused before anything was written

@@ -48,3 +48,19 @@ def test_polar_plane_help_names_units(capsys):
     text = capsys.readouterr().out
     for unit in ("[deg]", "[h]", "[-]"):
         assert unit in text
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--lat", "-95"], ["--lat", "-95"]),
+        (["--day", "0"], ["--day", "0"]),
+        (["--turbidity", "1"], ["--turbidity", "1"]),
+    ],
+)
+def test_polar_plane_command_names_the_bad_option(tmp_path, capsys, argv, words):
+    assert main(["polar-plane", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+    assert not (tmp_path / "o").exists()

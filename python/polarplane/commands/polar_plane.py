@@ -127,9 +127,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def _skies(args: argparse.Namespace, hours: list[float]) -> list:
     from ..sky import PreethamSky, calibrate
-    from ..sun import Site, sun_position
+    from ..sun import sun_position
+    from .sky import site_from_options
 
-    site = Site(args.lat, args.lon)
+    site = site_from_options(args.lat, args.lon)
     return [
         calibrate(PreethamSky(sun, args.turbidity), site, args.calibration)
         for sun in sun_position(site, args.day, hours)
@@ -149,6 +150,12 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     from rich.progress import Progress
 
+    from .sky import check_day, check_turbidity, site_from_options
+
+    # Refused here, before any work, naming the option and the value.
+    site_from_options(args.lat, args.lon)
+    check_day(args.day)
+    check_turbidity(args.turbidity)
     hours = _parse_hours(args.hours)
     map_hours = _parse_hours(args.map_hours)
     for h in [args.hour, *map_hours]:
@@ -225,12 +232,12 @@ def _draw_plane(table: OrientationTable, index: int, h: int, hour: float, path: 
     for ax, radial, title in (
         (
             axes[0],
-            lambda k: (table_radii[k], min(outer_true[k], 1e9)),
+            lambda k: (float(table_radii[k]), float(np.minimum(outer_true[k], 1e9))),
             f"on the plane z = 1 (true radii, |r| <= {inner_radius:g})",
         ),
         (
             axes[1],
-            lambda k: (np.sqrt(k / n), np.sqrt((k + 1) / n)),
+            lambda k: (float(np.sqrt(k / n)), float(np.sqrt((k + 1) / n))),
             "whole plane, radius sqrt(form factor)",
         ),
     ):

@@ -74,6 +74,39 @@ def parse_hours(text: str) -> list[float]:
     return out
 
 
+_OPTIONS = {"latitude": "--lat", "longitude": "--lon", "elevation": "--elevation"}
+
+
+def site_from_options(lat: float, lon: float, elevation: float = 0.0) -> Site:
+    """The Site of the command-line options; a bad value raises ParameterError
+    naming the option (``--lat``, ``--lon``, ``--elevation``) and the value."""
+    try:
+        return Site(lat, lon, elevation)
+    except ParameterError as err:
+        field = str(err).split(" ", 1)[0]
+        raise ParameterError(f"{_OPTIONS.get(field, field)}: {err}") from None
+
+
+def check_day(day: int, option: str = "--day") -> int:
+    """The day of the year [1, 366], or ParameterError naming ``option``."""
+    if not 1 <= int(day) <= 366:
+        raise ParameterError(f"{option}: day of the year = {day} is outside [1, 366]")
+    return int(day)
+
+
+def check_turbidity(turbidity: float, option: str = "--turbidity") -> float:
+    """The Preetham turbidity, or ParameterError naming ``option`` and the range."""
+    from ..sky.preetham import TURBIDITY_RANGE
+
+    lo, hi = TURBIDITY_RANGE
+    if not lo <= float(turbidity) <= hi:
+        raise ParameterError(
+            f"{option}: turbidity = {turbidity} is outside [{lo}, {hi}] "
+            "(the Preetham model breaks below about 1.64)"
+        )
+    return float(turbidity)
+
+
 def fisheye_directions(size: int) -> tuple[np.ndarray, np.ndarray]:
     """Directions of an equidistant fisheye image seen from below.
 
@@ -411,7 +444,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--lat", type=float, required=True, help="latitude [deg], north positive")
     p.add_argument("--lon", type=float, required=True, help="longitude [deg], east positive")
     p.add_argument("--elevation", type=float, default=0.0, help="site elevation [m] (default 0)")
-    p.add_argument("--day", type=int, required=True, help="day of the year [1-365]")
+    p.add_argument("--day", type=int, required=True, help="day of the year [1-366]")
     p.add_argument(
         "--hours",
         default="6-19",
@@ -442,7 +475,9 @@ def run(args: argparse.Namespace) -> int:
     """Run ``polarplane sky``."""
     if not 16 <= args.size <= 4096:
         raise ParameterError(f"--size = {args.size} px is outside [16, 4096] px")
-    site = Site(args.lat, args.lon, args.elevation)
+    site = site_from_options(args.lat, args.lon, args.elevation)
+    check_day(args.day)
+    check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     run_sky_job(
         site,

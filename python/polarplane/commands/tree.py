@@ -44,7 +44,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--level",
         type=int,
         default=0,
-        help="level of detail [-], 0 to 16 (0 = full, each level about halves the leaves; default 0)",
+        help="level of detail [-], 0 to 16 (0 = full; each level about halves the leaves; "
+        "default 0)",
     )
     p.add_argument(
         "-o",
