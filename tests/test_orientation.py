@@ -190,3 +190,26 @@ def test_any_normal_against_a_quadrature_of_the_sphere():
     rel = np.abs(table.interpolate_illuminance(normals)[:, 0] / exact - 1.0)
     assert rel.mean() < 5e-3
     assert rel.max() < 3e-2
+
+
+def test_interpolated_illuminance_against_directly_computed_planes():
+    # The default grid (9 x 36) interpolated at random normals against each normal's
+    # own plane computed directly (its 32 x 64 sector centres located in the dome),
+    # under the default scene's calibrated sky at three hours. docs/orientation-table.md
+    # reports mean 0.12 %, 95th percentile 0.35 % over 3000 normals and 14 hours.
+    site = pp.Site(39.28583, -0.26917)
+    skies = [
+        pp.calibrate(pp.PreethamSky(s, 3.0), site)
+        for s in pp.sun_position(site, 175, [8.0, 12.0, 17.0])
+    ]
+    table = pp.OrientationTable.from_skies(skies, albedo=0.2)
+    assert (table.stacks, table.slices) == (9, 36)
+    rng = np.random.default_rng(21)
+    normals = rng.normal(size=(300, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    planes = table.interpolate_plane(normals, mode="direct")  # (L, n*m, H) [cd/m^2]
+    direct = np.pi * planes.sum(axis=1) / (table.rings * table.sectors)  # [lux]
+    rel = np.abs(table.interpolate_illuminance(normals) / direct - 1.0)
+    assert rel.mean() < 3e-3
+    assert np.percentile(rel, 95) < 1e-2
+    assert rel.max() < 8e-2
