@@ -163,3 +163,36 @@ def test_ctrl_c_interrupts_a_long_derivation():
     finally:
         timer.cancel()
     assert time.perf_counter() - start < 2.0
+
+
+def _fenced_blocks(page: str) -> list[str]:
+    """The contents of the fenced code blocks of a markdown page."""
+    blocks, current = [], None
+    for line in page.splitlines():
+        if line.startswith("```"):
+            if current is None:
+                current = []
+            else:
+                blocks.append("\n".join(current) + "\n")
+                current = None
+        elif current is not None:
+            current.append(line)
+    return blocks
+
+
+def test_the_example_grammar_of_the_docs_grows_a_leafy_tree():
+    # docs/lsystem.md's example grammar must stay valid and do what it says.
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "lsystem.md").read_text()
+    example = next(b for b in _fenced_blocks(page) if b.startswith("# A small tree."))
+    plant = pp.Plant.from_lsystem(example, seed=1)
+    # Apices shrink by 0.7 per step from l = 1 and turn into two leaves once l <= 0.1
+    # (0.7^7 = 0.082): at depth 8 every surviving apex has become a leaf pair.
+    assert len(plant) > 0 and len(plant) % 2 == 0
+    # The documented default leaf, 0.12 x 0.06 m: a rhombus of half that product.
+    assert np.allclose(plant.leaf_areas, 0.5 * 0.12 * 0.06)
+    # The trunk: F(1) with radius 0.08 from the origin, growing up.
+    assert plant.branch_lengths[0] == pytest.approx(1.0)
+    assert plant.branch_base_radii[0] == pytest.approx(0.08)
+    assert np.allclose(plant.branch_transforms[0, :3, 2], [0.0, 0.0, 1.0])
