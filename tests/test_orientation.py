@@ -134,6 +134,11 @@ def test_bad_arrays(dome):
         t.interpolate_illuminance([[0.0, 0.0, 0.0]])
     with pytest.raises(pp.ParameterError, match="mode"):
         t.interpolate_plane([[0.0, 0.0, 1.0]], mode="bogus")
+    for bad in (-1, 5 * 4, 2.0):
+        with pytest.raises(pp.ParameterError, match="index"):
+            t.sector_luminance(bad)
+        with pytest.raises(pp.ParameterError, match="index"):
+            t.sector_samples(bad)
 
 
 def _quadrature_horizontal(sky, n_mu, n_phi):

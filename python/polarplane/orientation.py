@@ -291,12 +291,21 @@ class OrientationTable:
     def sector_luminance(self, index: int) -> NDArray[np.float64]:
         """XYZ luminance seen through each sector of orientation ``index`` per hour,
         (n*m, H, 3) [cd/m^2], ring-major."""
-        return self._core.sector_luminance(int(index))
+        return self._core.sector_luminance(self._orientation(index))
 
     def sector_samples(self, index: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """The hour-independent part of orientation ``index``: dome vertices
         (n*m, 3), -1 where the sector sees the ground, and their weights (n*m, 3)."""
-        return self._core.samples(int(index))
+        return self._core.samples(self._orientation(index))
+
+    def _orientation(self, index: int) -> int:
+        """``index`` as a flat orientation index, or ParameterError naming the range."""
+        count = (2 * self.stacks + 1) * self.slices
+        if isinstance(index, bool) or not isinstance(index, int | np.integer):
+            raise ParameterError(f"index: must be an integer, got {index!r}")
+        if not 0 <= int(index) < count:
+            raise ParameterError(f"index: must lie in [0, {count - 1}], got {index}")
+        return int(index)
 
     def interpolate_illuminance(self, normals: ArrayLike) -> NDArray[np.float64]:
         """Unoccluded illuminance of arbitrary unit normals, (L, H) [lux]: bilinear
