@@ -22,7 +22,9 @@
 //!   Inside a dense crown the mask fills quickly and the rest is skipped.
 //!
 //! The mask does not depend on the hour: it is computed once per receiver and
-//! applied to every hour (see [`crate::occlusion::visible_coefficients`]).
+//! serves every hour. (The orientation table's hourly product,
+//! `OrientationTable::illuminance_through`, takes one flag per cell,
+//! ring-major, so a mask is unpacked to that form before it is applied.)
 
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, DVec3};
