@@ -70,3 +70,24 @@ def test_sky_command_rejects_bad_turbidity(tmp_path, capsys):
     code = main([*argv, "--turbidity", "1.0", "--size", "32", "--out", str(tmp_path)])
     assert code == 2
     assert "turbidity" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "words"),
+    [
+        ("--lat", "91", ["--lat", "91"]),
+        ("--lon", "-200", ["--lon", "-200"]),
+        ("--elevation", "20000", ["--elevation", "20000"]),
+        ("--day", "400", ["--day", "400"]),
+        ("--turbidity", "12", ["--turbidity", "12"]),
+    ],
+)
+def test_sky_command_names_the_bad_option_and_value(tmp_path, capsys, option, value, words):
+    argv = {"--lat": "39", "--lon": "0", "--day": "175"}
+    argv[option] = value
+    flat = [x for kv in argv.items() for x in kv]
+    assert main(["sky", *flat, "--hours", "12", "--size", "32", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+    assert not any(tmp_path.iterdir())  # refused before anything was written

@@ -374,6 +374,7 @@ def illuminate(
     own_plane: bool = True,
     sun_points: int = 2,
     ground: bool = True,
+    back_faces: bool = True,
     raycast_samples: tuple[int, int] = (64, 128),
     seed: int = 0,
     params: dict[str, float] | None = None,
@@ -404,6 +405,9 @@ def illuminate(
         get fractions; 1 is the centre alone.
     ground : bool
         Also light the ground mesh's vertices (for the tree's shadow).
+    back_faces : bool
+        Also light the back faces (False: their arrays are zero; the paper
+        computed the front faces only).
     raycast_samples : (int, int)
         Strata in ``sin^2 theta`` and ``phi`` per receiver for ``raycast``.
     seed : int
@@ -454,44 +458,6 @@ def illuminate(
         info.setdefault("mask_work", []).append(stats)
         return m
 
-    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
-        return _core.face_light(table._core, nrm, masks, own_plane)
-
-    sunlit_front = np.zeros((nl, nh))
-    if method == "polar_plane" or (method == "raycast"):
-        with _timed(sec, "masks" if method == "polar_plane" else "rays"):
-            if method == "polar_plane":
-                say("occlusion masks (front and back)")
-                fm = masks_of(centers, normals, leaf_ids) if occlusion else None
-                bm = masks_of(centers, -normals, leaf_ids) if occlusion else None
-        if method == "polar_plane":
-            with _timed(sec, "light"):
-                fs, fg, fv, _ = light_of(normals, fm)
-                bs, bg, bv, _ = light_of(-normals, bm)
-        else:
-            assert rays is not None
-            say("ray casting the sky (front and back)")
-            with _timed(sec, "rays"):
-                fs, fg, fv = _raycast_faces(rays, scene, centers, normals, raycast_samples, seed)
-                bs, bg, bv = _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
-        with _timed(sec, "sun"):
-            if occlusion and rays is not None:
-                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
-            else:
-                sunlit_front = np.ones((nl, nh))
-    else:
-        say(f"heuristic {method}")
-        with _timed(sec, "light"):
-            fs, fg, fv, _ = light_of(normals, None)
-            bs, bg, bv, _ = light_of(-normals, None)
-        with _timed(sec, method):
-            factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
-        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
-        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
-        sunlit_front = factor
-
-    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
-
     # The ground's vertices: sky through the plant, and the sun with its shadow.
     g = scene.ground
     gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
@@ -504,10 +470,65 @@ def illuminate(
                 if occ is not None and occlusion
                 else None
             )
-            gs, _, gv, _ = light_of(gn, gm)
+            gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane)
             gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
     else:
         gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
+
+    # What the ground reflects: its own luminance, shadow included, where a
+    # leaf's below-horizon sector rays meet it (the open ground's beyond it).
+    ground_grid = None
+    if ground:
+        sun_xy = scene.sun_normal_xyz / np.maximum(scene.sun_normal_xyz[:, 1:2], 1e-300)
+        g_xyz = gs + gsun[:, :, None] * sun_xy[None]
+        lum = np.ascontiguousarray(scene.ground_albedo * g_xyz / np.pi)
+        half = 0.5 * g.extent
+        ground_grid = (-half, -half, g.extent / g.cells, int(g.cells), lum)
+
+    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
+        return _core.face_light(table._core, nrm, masks, own_plane, centers, ground_grid)
+
+    dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl), np.zeros(nl))
+    sunlit_front = np.zeros((nl, nh))
+    if method == "polar_plane" or (method == "raycast"):
+        with _timed(sec, "masks" if method == "polar_plane" else "rays"):
+            if method == "polar_plane":
+                say("occlusion masks (front and back)")
+                fm = masks_of(centers, normals, leaf_ids) if occlusion else None
+                bm = masks_of(centers, -normals, leaf_ids) if occlusion and back_faces else None
+        if method == "polar_plane":
+            with _timed(sec, "light"):
+                fs, fg, fv, _ = light_of(normals, fm)
+                bs, bg, bv, _ = light_of(-normals, bm) if back_faces else dark
+        else:
+            assert rays is not None
+            say("ray casting the sky (front and back)")
+            with _timed(sec, "rays"):
+                fs, fg, fv = _raycast_faces(rays, scene, centers, normals, raycast_samples, seed)
+                bs, bg, bv = (
+                    _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
+                    if back_faces
+                    else dark[:3]
+                )
+        with _timed(sec, "sun"):
+            if occlusion and rays is not None:
+                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
+            else:
+                sunlit_front = np.ones((nl, nh))
+    else:
+        say(f"heuristic {method}")
+        with _timed(sec, "light"):
+            fs, fg, fv, _ = light_of(normals, None)
+            bs, bg, bv, _ = light_of(-normals, None) if back_faces else dark
+        with _timed(sec, method):
+            factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
+        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
+        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
+        sunlit_front = factor
+
+    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
+    if not back_faces:
+        sun_b = np.zeros_like(sun_b)
 
     return Illumination(
         scene=scene,
