@@ -445,7 +445,7 @@ class Rendering:
     kind: NDArray[np.int8]
     #: ``"xyz"`` or ``"rgb"`` (linear sRGB).
     space: str
-    #: Wall-clock time of the core's render [s].
+    #: Wall-clock time of the core's render [s] (from render_hours: the batch's time / its frames).
     seconds: float = field(default=0.0)
 
     @property
