@@ -401,6 +401,21 @@ def _html(result: RunResult, command: str) -> str:
     timing = "".join(
         f"<tr><td>{html.escape(k)}</td><td>{v:.2f}</td></tr>" for k, v in result.seconds.items()
     )
+    compared = [m for m in result.errors if m != spec.reference]
+    per_hour = ""
+    if compared:
+        head = "".join(f"<th>{html.escape(m)}</th>" for m in compared)
+        body = []
+        for i, h in enumerate(spec.solar_times):
+            cells = []
+            for m in compared:
+                v = result.errors[m]["total_rel_rmse_per_hour"][i]
+                cells.append(f"<td>{'' if v is None else f'{100 * v:.2f} %'}</td>")
+            body.append(f"<tr><td>{_hhmm(h)}</td>{''.join(cells)}</tr>")
+        per_hour = (
+            "<p>Per hour, the relative RMS error of the total on the front faces:</p>"
+            f"<table><tr><th>solar time</th>{head}</tr>{''.join(body)}</table>"
+        )
     skies = "".join(
         f'<img src="{rel(p)}" alt="{k}" style="width:{"48%" if "over_day" in k else "16%"}">'
         for k, p in result.files.items()
@@ -435,6 +450,7 @@ def _html(result: RunResult, command: str) -> str:
         "<th>total bias</th><th>sky RMSE</th><th>sun RMSE</th></tr>",
         "".join(rows),
         "</table>",
+        per_hour,
         "<h2>Plots</h2>",
         img("plot_day", "day", "49%"),
         img("plot_errors", "errors", "49%"),
