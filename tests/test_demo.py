@@ -124,3 +124,13 @@ def test_run_reports_bad_fields(tmp_path, capsys):
     assert main(["run", str(scene)]) == 2
     err = capsys.readouterr().err
     assert "[sky] turbidity = 20" in err and "[1.7, 10]" in err
+
+
+def test_run_refuses_a_night_only_scene(tmp_path, capsys):
+    scene = tmp_path / "night.toml"
+    scene.write_text(
+        "[time]\nsolar_times = [23]\n[plant]\nlevel = 4\n[polar_plane]\nrings = 4\nsectors = 8\n"
+        '[illumination]\ncompare = ["v1"]\nmethod = "v1"\n[output]\nstrip = []\nsky = false\n'
+    )
+    assert main(["run", str(scene), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    assert "solar_times = [23.0]: must include an hour of daylight" in capsys.readouterr().err

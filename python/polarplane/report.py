@@ -548,6 +548,11 @@ def run_scene(
         c = spec.camera
         render_seconds: list[float] = []
         brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
+        if not np.asarray(light.open_ground_illuminance)[brightest] > 0:
+            raise ParameterError(
+                f"{spec.source}: [time] solar_times = {list(spec.solar_times)!r}: must include"
+                f" an hour of daylight (the sun is down at every one on day {spec.day_of_year})"
+            )
         noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
         # The frames to make: the method's hours (the brightest first, to fix the day's one
         # exposure), then the other methods at noon. The main method's noon image is its
