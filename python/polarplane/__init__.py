@@ -29,6 +29,18 @@ from .orientation import OrientationTable
 from .plant import Plant, presets, tree
 from .polar_plane import PolarPlane, polygon_form_factor
 from .raycast import RayHits, RayScene
+from .render import (
+    Camera,
+    RenderGeometry,
+    Rendering,
+    RenderLight,
+    SkyTable,
+    exposure_for,
+    render,
+    render_hours,
+    save_png,
+    tone_map,
+)
 from .scene import Scene
 from .sky import (
     CalibratedSky,
@@ -43,6 +55,7 @@ from .sun import Site, Sun, sun_position, sun_position_at
 __all__ = [
     "METHODS",
     "CalibratedSky",
+    "Camera",
     "GeometryError",
     "Ground",
     "Illumination",
@@ -56,10 +69,14 @@ __all__ = [
     "PreethamSky",
     "RayHits",
     "RayScene",
+    "RenderGeometry",
+    "RenderLight",
+    "Rendering",
     "Scene",
     "Site",
     "SkyDome",
     "SkyModel",
+    "SkyTable",
     "Sun",
     "__version__",
     "calibrate",
@@ -68,15 +85,20 @@ __all__ = [
     "daylight_spectrum",
     "diffuse_horizontal_illuminance",
     "errors",
+    "exposure_for",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
     "illuminate",
     "polygon_form_factor",
     "presets",
     "raycast",
+    "render",
+    "render_hours",
+    "save_png",
     "sky",
     "sun_position",
     "sun_position_at",
+    "tone_map",
     "tree",
     "xyz_to_srgb",
 ]

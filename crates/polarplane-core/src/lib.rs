@@ -15,6 +15,7 @@ pub mod orientation;
 pub mod plant;
 pub mod polar_plane;
 pub mod raycast;
+pub mod render;
 
 pub use error::{Error, Result};
 

@@ -11,6 +11,7 @@ mod orientation;
 mod plant;
 mod polar_plane;
 mod raycast;
+mod render;
 mod visibility;
 
 use errors::PyResultExt;
@@ -45,6 +46,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     orientation::register(m)?;
     plant::register(m)?;
     raycast::register(m)?;
+    render::register(m)?;
     visibility::register(m)?;
     Ok(())
 }
