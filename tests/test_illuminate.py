@@ -96,6 +96,18 @@ def test_polar_plane_agrees_with_the_raycast_reference(small_tree):
     assert ref.sky_view_factor.mean() < 0.9  # the tree really occludes
 
 
+def test_ground_reflection_agrees_with_rays_into_the_shaded_ground(small_tree):
+    # Both methods see the same shaded ground (the ground vertices' own light);
+    # the reference's rays meet it point by point, the planes' sector centres
+    # likewise: the back faces' reflected light must agree on average.
+    ref = pp.illuminate(small_tree, "raycast", raycast_samples=(32, 64))
+    pp_ = pp.illuminate(small_tree, "polar_plane")
+    r, p = ref.back_ground_illuminance[:, 1], pp_.back_ground_illuminance[:, 1]
+    lit = r > 0.05 * r.max()
+    assert abs(p[lit].sum() / r[lit].sum() - 1) < 0.03
+    assert np.median(np.abs(p[lit] / r[lit] - 1)) < 0.08
+
+
 def test_heuristics_stay_between_dark_and_open(small_tree):
     open_ = pp.illuminate(small_tree, "polar_plane", occlusion=False, ground=False)
     for m in ("v1", "v2", "v3"):

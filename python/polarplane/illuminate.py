@@ -504,9 +504,13 @@ def illuminate(
             assert rays is not None
             say("ray casting the sky (front and back)")
             with _timed(sec, "rays"):
-                fs, fg, fv = _raycast_faces(rays, scene, centers, normals, raycast_samples, seed)
+                fs, fg, fv = _raycast_faces(
+                    rays, scene, centers, normals, raycast_samples, seed, ground_grid
+                )
                 bs, bg, bv = (
-                    _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed)
+                    _raycast_faces(
+                        rays, scene, centers, -normals, raycast_samples, seed, ground_grid
+                    )
                     if back_faces
                     else dark[:3]
                 )
@@ -576,6 +580,47 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
     )
 
 
+def _ground_rays(
+    points: NDArray[np.float64],
+    dirs: NDArray[np.float32],
+    down: NDArray[np.bool_],
+    grid: tuple[float, float, float, int, NDArray[np.float64]],
+    open_lum: NDArray[np.float64],
+    samples: int,
+) -> NDArray[np.float64]:
+    """(R, H, 3) ground-reflected XYZ: pi / S times the sum over each receiver's
+    visible downward rays of the ground luminance where the ray meets z = 0
+    (bilinear in the grid's (G, H, 3) vertex luminance; ``open_lum`` (H, 3) off the grid)."""
+    x0, y0, cell, cells, lum = grid
+    rows, cols = np.nonzero(down)
+    out = np.zeros((len(points), lum.shape[1], 3))
+    if len(rows) == 0:
+        return out
+    p = points[rows]
+    d = dirs[rows, cols].astype(np.float64)
+    above = p[:, 2] > 0
+    k = np.where(above, p[:, 2] / np.maximum(-d[:, 2], 1e-300), 0.0)
+    u = (p[:, 0] + k * d[:, 0] - x0) / cell
+    v = (p[:, 1] + k * d[:, 1] - y0) / cell
+    inside = above & (u >= 0) & (v >= 0) & (u < cells) & (v < cells)
+    flat = lum.reshape(lum.shape[0], -1)  # (G, H * 3)
+    vals = np.broadcast_to(open_lum.reshape(1, -1), (len(rows), flat.shape[1])).copy()
+    if inside.any():
+        ui, vi = u[inside], v[inside]
+        i, j = ui.astype(np.int64), vi.astype(np.int64)
+        fu, fv = (ui - i)[:, None], (vi - j)[:, None]
+        g = j * (cells + 1) + i
+        vals[inside] = (
+            flat[g] * (1 - fu) * (1 - fv)
+            + flat[g + 1] * fu * (1 - fv)
+            + flat[g + cells + 1] * (1 - fu) * fv
+            + flat[g + cells + 2] * fu * fv
+        )
+    for c in range(flat.shape[1]):
+        out.reshape(len(points), -1)[:, c] = np.bincount(rows, vals[:, c], minlength=len(points))
+    return out * (np.pi / samples)
+
+
 def _raycast_faces(
     rays: RayScene,
     scene: Scene,
@@ -583,10 +628,13 @@ def _raycast_faces(
     normals: NDArray[np.float64],
     samples: tuple[int, int],
     seed: int,
+    ground_grid: tuple[float, float, float, int, NDArray[np.float64]] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The reference: sky XYZ (R, H, 3) from the sky model itself on visible
     stratified cosine-weighted rays; ground-reflected XYZ (R, H, 3) from
-    visible rays below the horizon; sky view factor (R,)."""
+    visible rays below the horizon, each seeing the ground's luminance where
+    it meets z = 0 (``ground_grid`` as for ``_core.face_light``; the open
+    ground beyond it, or everywhere without a grid); sky view factor (R,)."""
     nr, nh = len(points), scene.hours
     sky = np.zeros((nr, nh, 3))
     grd = np.zeros((nr, nh, 3))
@@ -602,6 +650,8 @@ def _raycast_faces(
         down = vis & (dirs[..., 2] <= 0)
         view[sl] = up.sum(axis=1) / s
         grd[sl] = (down.sum(axis=1) / s)[:, None, None] * np.pi * ground_lum[None]
+        if ground_grid is not None:
+            grd[sl] = _ground_rays(points[sl], dirs, down, ground_grid, ground_lum, s)
         rows = np.nonzero(up)[0]
         d = dirs[up].astype(np.float64)
         if len(d) == 0:
