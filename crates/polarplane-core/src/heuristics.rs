@@ -75,14 +75,16 @@ pub fn visibility_1(
 }
 
 /// Parameters of Visibility_2: per occluding pair
-/// `o_ij = A_j (a + b |N_i . N_j|) / (π d_ij^2)`, `V = exp(-γ Σ_j o_ij)`.
+/// `o_ij = A_j (a + b |N_i . N_j|) / (π d_ij^2)`, `V = (1 + Σ_j o_ij / k)^(-k)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct V2Params {
     /// `a`: occlusion of a leaf seen edge-on relative to its area [-].
     pub edge_on: f64,
     /// `b`: the extra occlusion of a leaf parallel to the receiver [-].
     pub parallel: f64,
-    /// `γ`: dispersion of the occluded sky; below 1 when occluders overlap [-].
+    /// `k` > 0: dispersion of the occluded sky, the negative-binomial clumping
+    /// parameter (small: occluders bunched in few parts of the sky, so they
+    /// overlap and hide less; infinite: randomly dispersed, `V = exp(-Σ o)`) [-].
     pub dispersion: f64,
 }
 
@@ -103,10 +105,13 @@ impl Default for V2Params {
 ///
 /// Leaf j hides about its apparent area over the hemisphere seen from i,
 /// `A_j |cos| / (π d^2)`; with only the normals' angle known, the apparent
-/// area is `a + b |N_i . N_j|` times `A_j` (maximal for parallel leaves, Fig.
-/// 4(b); minimal for perpendicular ones, Fig. 4(c)). Independent, randomly
-/// placed occluders overlap, so the sky left visible is `exp(-γ Σ o_ij)`,
-/// where `γ` carries the dispersion of the occluded patches.
+/// area is `a + b |N_i . N_j|` times `A_j` (`b > 0`: largest for parallel
+/// leaves, Fig. 4(b); `b < 0`: for perpendicular ones, Fig. 4(c); the fit
+/// decides). Occluders overlap, so the sky left visible is the gap fraction
+/// of the negative binomial model of foliage, `V = (1 + Σ o_ij / k)^(-k)`:
+/// the dispersion `k` says how bunched the occluded patches are (`k -> ∞`:
+/// randomly dispersed, Poisson, `exp(-Σ o)`; small `k`: clumped, more sky
+/// left for the same total). `a >= 0` and `a + b >= 0` keep every `o_ij >= 0`.
 ///
 /// `centers`, `normals` (unit) and `areas` [m^2] per leaf. Returns V (L).
 pub fn visibility_2(
@@ -116,6 +121,7 @@ pub fn visibility_2(
     params: V2Params,
 ) -> Result<Vec<f64>> {
     check_leaves(centers, normals, areas)?;
+    check_pair_law(params.edge_on, params.parallel, params.dispersion)?;
     let min_d2 = min_distance2(areas);
     Ok((0..centers.len())
         .into_par_iter()
@@ -134,9 +140,41 @@ pub fn visibility_2(
                 sum += areas[j] * (params.edge_on + params.parallel * cos_n)
                     / (std::f64::consts::PI * d2);
             }
-            (-params.dispersion * sum).exp()
+            gap_fraction(sum, params.dispersion)
         })
         .collect())
+}
+
+/// Refuses an apparent-area law `a + b |cos|` that goes negative on [0, 1],
+/// and a dispersion that is not positive (infinity is allowed: Poisson).
+fn check_pair_law(edge_on: f64, parallel: f64, dispersion: f64) -> Result<()> {
+    if !(edge_on >= 0.0 && edge_on + parallel >= 0.0 && parallel.is_finite() && edge_on.is_finite())
+    {
+        return Err(Error::parameter(
+            "edge_on",
+            format!(
+                "edge_on and edge_on + parallel must be finite and >= 0, got {edge_on} and {}",
+                edge_on + parallel
+            ),
+        ));
+    }
+    if !(dispersion > 0.0) {
+        return Err(Error::parameter(
+            "dispersion",
+            format!("must be > 0 (inf for randomly dispersed occluders), got {dispersion}"),
+        ));
+    }
+    Ok(())
+}
+
+/// The negative binomial gap fraction `(1 + s / k)^(-k)` [-] of an expected
+/// occluded amount `s >= 0` with dispersion `k > 0`; `exp(-s)` as `k -> ∞`.
+fn gap_fraction(s: f64, k: f64) -> f64 {
+    if k.is_infinite() {
+        (-s).exp()
+    } else {
+        (-k * (s / k).ln_1p()).exp()
+    }
 }
 
 /// Parameters of Visibility_3.
@@ -146,7 +184,7 @@ pub struct V3Params {
     pub edge_on: f64,
     /// `b`: extra apparent area of an occluder parallel to the receiver [-].
     pub parallel: f64,
-    /// `γ`: overlap of the occluded sectors [-].
+    /// `k` > 0: dispersion of the occluded sectors (as in [`V2Params`]) [-].
     pub dispersion: f64,
     /// `β`: how much brighter the visible sectors are for a leaf facing the sun [-].
     pub sun_boost: f64,
@@ -172,7 +210,8 @@ impl Default for V3Params {
 /// Leaf j covers about `F_ij = A_j cos θ_ij (a + b |N_i . N_j|) / (π d^2)`
 /// of i's polar plane (a point-to-patch form factor: cosine at the receiver
 /// from `θ_ij`, apparent area from the normals), so about `n m F_ij` sectors.
-/// Overlapping covers leave `n m exp(-γ Σ F_ij)` sectors visible. The
+/// Overlapping covers leave `n m (1 + Σ F_ij / k)^(-k)` sectors visible (the
+/// negative binomial gap fraction of [`visibility_2`]). The
 /// visible fraction is raised by `1 + β max(0, N_i . s)` for each hour's sun
 /// direction `s`, since for a leaf facing the sun the sectors left open are
 /// more often the bright circumsolar ones, and capped at 1.
@@ -187,6 +226,7 @@ pub fn visibility_3(
     params: V3Params,
 ) -> Result<Vec<f64>> {
     check_leaves(centers, normals, areas)?;
+    check_pair_law(params.edge_on, params.parallel, params.dispersion)?;
     let min_d2 = min_distance2(areas);
     let h = suns.len();
     let mut out = vec![0.0; centers.len() * h];
@@ -208,7 +248,7 @@ pub fn visibility_3(
                 sum += areas[j] * cos_theta * (params.edge_on + params.parallel * cos_n)
                     / (std::f64::consts::PI * d2);
             }
-            let visible = (-params.dispersion * sum).exp();
+            let visible = gap_fraction(sum, params.dispersion);
             for (v, s) in row.iter_mut().zip(suns) {
                 let facing = ni.dot(*s).max(0.0);
                 *v = (visible * (1.0 + params.sun_boost * facing)).min(1.0);
@@ -286,7 +326,7 @@ mod tests {
         let p = V2Params {
             edge_on: 0.0,
             parallel: 1.0,
-            dispersion: 1.0,
+            dispersion: f64::INFINITY,
         };
         let v = visibility_2(
             &[DVec3::ZERO, DVec3::new(0.0, 0.0, d)],
@@ -306,7 +346,7 @@ mod tests {
         let p = V3Params {
             edge_on: 1.0,
             parallel: 0.0,
-            dispersion: 1.0,
+            dispersion: f64::INFINITY,
             sun_boost: 0.5,
         };
         // Occluder at 60 deg from the normal: cos θ = 0.5.
@@ -322,6 +362,39 @@ mod tests {
         let visible = (-a * 0.5 / std::f64::consts::PI).exp();
         assert!((v[0] - visible).abs() < 1e-12); // night: no boost
         assert!((v[1] - (visible * 1.5).min(1.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn dispersion_is_the_negative_binomial_gap_fraction() {
+        // One parallel occluder straight above: s = A / (π d^2).
+        let a = 0.5;
+        let s = a / std::f64::consts::PI;
+        let v = |k: f64| {
+            let p = V2Params {
+                edge_on: 0.0,
+                parallel: 1.0,
+                dispersion: k,
+            };
+            visibility_2(&[DVec3::ZERO, DVec3::Z], &[DVec3::Z, DVec3::Z], &[a, a], p).unwrap()[0]
+        };
+        assert!((v(1.0) - 1.0 / (1.0 + s)).abs() < 1e-12); // k = 1: 1 / (1 + s)
+        assert!((v(2.0) - 1.0 / (1.0 + s / 2.0).powi(2)).abs() < 1e-12);
+        assert!((v(1e9) - (-s).exp()).abs() < 1e-8); // k -> ∞: Poisson
+        assert!(v(0.5) > v(1.0) && v(1.0) > v(f64::INFINITY)); // clumped hides less
+        for bad in [
+            (-0.1, 0.5, 1.0),
+            (0.2, -0.3, 1.0),
+            (0.5, 0.5, 0.0),
+            (0.5, 0.5, f64::NAN),
+        ] {
+            let p = V2Params {
+                edge_on: bad.0,
+                parallel: bad.1,
+                dispersion: bad.2,
+            };
+            let e = visibility_2(&[DVec3::ZERO], &[DVec3::Z], &[1.0], p);
+            assert!(matches!(e, Err(Error::Parameter { .. })), "{bad:?}");
+        }
     }
 
     #[test]
