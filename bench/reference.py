@@ -113,3 +113,38 @@ def check_against_illuminate(sc: pp.Scene, samples: tuple[int, int] = (8, 16)) -
     theirs = pp.illuminate(sc, method="raycast", raycast_samples=samples, seed=3, ground=False)
     ref = theirs.sky_illuminance
     return float(np.max(np.abs(mine - ref) / np.maximum(np.abs(ref), 1e-9)))
+
+
+#: ``illuminate``'s defaults for polar_plane (runs that only restate them share a cache entry).
+PP_DEFAULTS: dict[str, object] = {
+    "rings": 32,
+    "sectors": 64,
+    "stacks": pp.orientation.DEFAULT_STACKS,
+    "slices": pp.orientation.DEFAULT_SLICES,
+    "dome_level": pp.dome.DEFAULT_DOME_LEVEL,
+    "own_plane": True,
+    "branches": True,
+}
+
+
+def cached_polar_plane(
+    preset: str, tree_seed: int = 1, **kwargs: object
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """``illuminate(scene, "polar_plane", ground=False, **kwargs)``'s front sky Y (L, H)
+    [lux] and sky view factor (L,) through a cache; and the seconds the call took
+    (on a fresh scene, so the orientation table's build is included)."""
+    RESULTS.mkdir(exist_ok=True)
+    kwargs = {k: v for k, v in kwargs.items() if PP_DEFAULTS.get(k, object()) != v}
+    key = "_".join(f"{k}{v}" for k, v in sorted(kwargs.items())) or "defaults"
+    path = RESULTS / f"polar_plane_{preset}_{tree_seed}_{key}.npz"
+    if path.exists():
+        z = np.load(path)
+        return z["sky"], z["view"], float(z["seconds"])
+    sc = scene(preset, tree_seed)
+    _ = sc.skies  # the sky model is shared by every method: not part of one method's time
+    t0 = time.perf_counter()
+    light = pp.illuminate(sc, method="polar_plane", ground=False, **kwargs)  # type: ignore[arg-type]
+    dt = time.perf_counter() - t0
+    sky, view = light.sky_illuminance, light.sky_view_factor
+    np.savez(path, sky=sky, view=view, seconds=dt)
+    return sky, view, dt

@@ -45,10 +45,13 @@ METHODS = ("polar_plane", "raycast", "v1", "v2", "v3")
 
 #: Heuristic parameters fitted against ``polar_plane`` on the "paper" preset
 #: (bench/fit_heuristics.py; docs/visibility.md gives the fit and the errors).
+#: Loss: mean relative error of the front sky illuminance over leaves and the
+#: hours 7, 12, 18 (Valencia, day 175); values rounded to 4 digits. v2's
+#: dispersion sits at the fit's bound 1e4: the Poisson limit, V = exp(-S).
 HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
-    "v1": {"floor": 0.1, "extinction": 1.0},
-    "v2": {"edge_on": 0.5, "parallel": 0.5, "dispersion": 1.0},
-    "v3": {"edge_on": 0.5, "parallel": 0.5, "dispersion": 1.0, "sun_boost": 0.2},
+    "v1": {"floor": 0.6217, "extinction": 1.772},
+    "v2": {"edge_on": 0.5271, "parallel": -0.4929, "dispersion": 1.0e4},
+    "v3": {"edge_on": 0.6470, "parallel": 0.2317, "dispersion": 1.734, "sun_boost": 0.1623},
 }
 
 #: Offset of ground receivers above the mesh along their normal [m].

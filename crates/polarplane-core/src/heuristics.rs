@@ -3,7 +3,9 @@
 //! The paper names the inputs of each heuristic but not its formula. The
 //! formulas here use exactly those inputs; their reasoning, and the fit of
 //! their free parameters against the exact polar-plane method, are in
-//! docs/visibility.md. Each returns, per leaf, a visibility factor `V` in
+//! docs/visibility.md (the fitted values are `HEURISTIC_DEFAULTS` in
+//! python/polarplane/illuminate.py; the `Default`s here are round guesses
+//! for tests). Each returns, per leaf, a visibility factor `V` in
 //! [0, 1]: the leaf's occluded sky illuminance is estimated as `V` times its
 //! unoccluded illuminance (from the orientation table).
 //!
@@ -320,7 +322,7 @@ mod tests {
     #[test]
     fn v2_single_occluder_matches_its_form_factor_estimate() {
         // A small leaf of area A straight above, parallel, at distance d:
-        // o = A (a + b) / (π d^2); V = exp(-γ o).
+        // o = A (a + b) / (π d^2); V = exp(-o) (k = ∞).
         let a = 0.01;
         let d = 1.0;
         let p = V2Params {

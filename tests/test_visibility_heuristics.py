@@ -1,0 +1,103 @@
+"""The heuristics v1, v2, v3: their fitted parameters against ray casting on a tree
+they were not fitted on, and the inputs each formula may (and may not) use."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+from polarplane import _core
+from polarplane.errors import ParameterError
+from polarplane.illuminate import HEURISTIC_DEFAULTS
+
+SITE = pp.Site(39.28583, -0.26917)
+
+
+@pytest.fixture(scope="module")
+def tree():
+    """A small tree outside the fit set (paper preset, seed 2, level 2: ~500 leaves)."""
+    plant = pp.tree("paper", seed=2).level(2)
+    return pp.Scene(SITE, plant, 175, (7.0, 12.0, 18.0))
+
+
+@pytest.fixture(scope="module")
+def reference(tree):
+    """Ray-cast front sky illuminance [lux] (16 x 32 strata: ~5 % noise per leaf,
+    far below the errors compared here)."""
+    light = pp.illuminate(tree, "raycast", raycast_samples=(16, 32), ground=False, seed=7)
+    return light.sky_illuminance
+
+
+def mean_relative_error(est, ref):
+    ok = ref > 0
+    return float(np.mean(np.abs(est[ok] / ref[ok] - 1)))
+
+
+def test_fitted_heuristics_beat_no_occlusion(tree, reference):
+    open_ = pp.illuminate(tree, "polar_plane", occlusion=False, ground=False).sky_illuminance
+    e_open = mean_relative_error(open_, reference)
+    assert e_open > 0.1  # the tree really hides sky: there is something to beat
+    # Measured: open 0.20, v1 0.19, v2 0.12, v3 0.11 (polar_plane 0.04). v1, from the
+    # sun's path through a ball-shaped crown, barely helps on so sparse a tree (on
+    # level 3, 266 leaves, it is worse than open: docs/visibility.md); the pair
+    # heuristics must clearly help.
+    for m, factor in (("v1", 1.0), ("v2", 0.75), ("v3", 0.75)):
+        est = pp.illuminate(tree, m, ground=False).sky_illuminance
+        e = mean_relative_error(est, reference)
+        assert e < factor * e_open, (m, e, e_open)
+
+
+def test_exact_method_beats_every_heuristic(tree, reference):
+    e_pp = mean_relative_error(
+        pp.illuminate(tree, "polar_plane", ground=False).sky_illuminance, reference
+    )
+    for m in ("v1", "v2", "v3"):
+        e = mean_relative_error(pp.illuminate(tree, m, ground=False).sky_illuminance, reference)
+        assert e_pp < 0.5 * e, (m, e_pp, e)
+
+
+def pair(j_center, j_normal, method="v2", **kw):
+    """Visibility of leaf 0 (origin, facing +z) with one occluder j."""
+    c = np.array([[0.0, 0.0, 0.0], j_center])
+    n = np.array([[0.0, 0.0, 1.0], j_normal])
+    n = n / np.linalg.norm(n, axis=1)[:, None]
+    a = np.array([0.01, 0.01])
+    p = dict(HEURISTIC_DEFAULTS[method])
+    p.update(kw)
+    if method == "v2":
+        return _core.visibility_2(c, n, a, p["edge_on"], p["parallel"], p["dispersion"])[0]
+    suns = np.array([[0.0, 0.0, 0.0]])  # night: no sun boost
+    return _core.visibility_3(
+        c, n, a, suns, p["edge_on"], p["parallel"], p["dispersion"], p["sun_boost"]
+    )[0, 0]
+
+
+def test_v2_sees_only_distance_and_the_normals_angle():
+    # The same distance and |N_i . N_j|, another direction and another normal
+    # azimuth: v2 cannot tell them apart, v3 (which also uses the angle between
+    # N_i and j's position) must.
+    t = np.radians(60.0)
+    above = ([0.0, 0.0, 0.5], [np.sin(0.4), 0.0, np.cos(0.4)])
+    aside = ([0.5 * np.sin(t), 0.0, 0.5 * np.cos(t)], [0.0, -np.sin(0.4), np.cos(0.4)])
+    kw = {"edge_on": 1.0, "parallel": 0.5}
+    assert pair(*above, **kw) == pytest.approx(pair(*aside, **kw), abs=1e-14)
+    assert pair(*above, "v3", **kw) < pair(*aside, "v3", **kw)  # cos θ = 1 hides more
+    # A leaf behind the tangent plane is not outside leaf i: no occlusion.
+    assert pair([0.0, 0.3, -0.2], [0.0, 0.0, 1.0]) == 1.0
+    # Nearer occluders hide more.
+    assert pair([0.0, 0.0, 0.3], [0, 0, 1]) < pair([0.0, 0.0, 0.6], [0, 0, 1]) < 1.0
+
+
+def test_bad_heuristic_parameters_are_refused():
+    leaves = np.array(
+        [[[0, 0, z], [0.1, 0, z], [0.1, 0.1, z], [0, 0.1, z]] for z in (1.0, 1.5)], float
+    )
+    two = pp.Scene(SITE, pp.Plant.from_leaves(leaves), 175, (12.0,))
+    for method, bad in [
+        ("v2", {"edge_on": -0.1}),
+        ("v2", {"edge_on": 0.2, "parallel": -0.5}),
+        ("v3", {"dispersion": 0.0}),
+    ]:
+        with pytest.raises(ParameterError, match=r"edge_on|dispersion"):
+            pp.illuminate(two, method, ground=False, params=bad)
