@@ -133,21 +133,6 @@ def noise_study() -> tuple[list[dict[str, Any]], Array, Array, float]:
     return rows, ref, view, ref_cost
 
 
-def inside_branch(plant: pp.Plant) -> NDArray[np.bool_]:
-    """(L,) whether each leaf's centre lies inside a branch (a truncated cone)."""
-    from polarplane.illuminate import branch_cones
-
-    c = np.asarray(plant.leaf_centers, dtype=np.float64)
-    out = np.zeros(len(c), bool)
-    for b in branch_cones(plant):
-        base, axis, length, r0, r1 = b[:3], b[3:6], b[6], b[7], b[8]
-        w = c - base
-        z = w @ axis
-        radial = np.linalg.norm(w - z[:, None] * axis, axis=1)
-        out |= (z >= 0) & (z <= length) & (radial < r0 + (r1 - r0) * z / length)
-    return out
-
-
 def run_method(sc_factory: Any, method: str, **kw: Any) -> tuple[Array, Array, float]:
     """Front sky Y, sky view factor and wall seconds of one ``illuminate`` call."""
     sc = sc_factory()
@@ -191,7 +176,7 @@ def main() -> int:
     global OPEN
     estimates: dict[str, Array] = {}
     OPEN, _, _ = run_method(R.scene, "polar_plane", occlusion=False)
-    inside = inside_branch(R.scene().plant)
+    inside = R.inside_branch(R.scene().plant)
     keep = ~inside
     sky, _, secs = run_method(R.scene, "polar_plane")  # timed in this run, beside the others
     record("polar_plane", sky, secs)
@@ -427,6 +412,7 @@ def figures(
         label=f"reference: mean of {last['seeds']} seeds (mean, p95)",
     )
     ax.axhline(0.5, color="k", ls=":", lw=0.8)
+    ax.set_yticks([0.1, 0.2, 0.5, 1, 2, 5, 10])
     ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
     ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     ax.set_xlabel("rays per leaf")
@@ -595,7 +581,9 @@ def write_doc(out: dict[str, Any]) -> None:
     L.append("## polar_plane's parameters\n")
     L.append(
         "Each row changes one parameter from the defaults (32 x 64, dome level 5, own "
-        "plane, table 9 x 36, branches occlude).\n"
+        "plane, table 9 x 36, branches occlude). Seconds: one `illuminate` call, as "
+        "measured when the run was made and cached (bench/results/polar_plane_*.npz); the "
+        "machine's load changes between runs, so compare them loosely.\n"
     )
     L.append("| variant | mean | median | p95 | bias | seconds |")
     L.append("|---|---|---|---|---|---|")

@@ -6,11 +6,12 @@ defaults (32 x 64). A heuristic's estimate is its factor V times the leaf's
 open (unoccluded) front sky illuminance, exactly as ``illuminate`` forms it.
 
 Loss: the mean over (leaf, hour) of the relative error |E_h - E_pp| / E_pp,
-over the pairs with E_pp > 0 (on the paper preset 48 leaves of 3268 are
-completely hidden and are left out). Minimised by Nelder-Mead from three
-starts per heuristic, on transformed parameters that keep every value legal
-(floor in [0, 1], extinction >= 0, edge_on >= 0, edge_on + parallel >= 0,
-dispersion > 0 through its logarithm, sun_boost >= 0); the best start wins.
+over the pairs with E_pp > 0 (completely hidden leaves are left out), on the
+leaves whose centre lies outside every branch (all but 2 on the paper preset;
+docs/accuracy.md says why). Minimised by Nelder-Mead from three starts per
+heuristic, on transformed parameters that keep every value legal (floor in
+[0, 1], extinction >= 0, edge_on >= 0, edge_on + parallel >= 0, dispersion > 0
+through its logarithm, sun_boost >= 0); the best start wins.
 
 Held out: the "conifer" and "shrub" presets (seed 1), same site and hours,
 against ``polar_plane`` and against the ray-cast reference (64 x 128, seed 0;
@@ -18,13 +19,16 @@ its own noise there is ~1 % per leaf, far below the heuristics' errors).
 
 Writes bench/results/heuristics_fit.json, prints a table, and rewrites the
 generated section of docs/visibility.md. Run:
-``.venv/bin/python bench/fit_heuristics.py``.
+``.venv/bin/python bench/fit_heuristics.py`` (about 10 min here);
+``--reuse`` takes the parameters from an earlier heuristics_fit.json and only
+measures.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -132,13 +136,20 @@ class Case:
     def __init__(self, preset: str) -> None:
         self.preset = preset
         self.scene = R.scene(preset)
-        self.pp, self.view, self.pp_seconds = R.cached_polar_plane(preset)
+        #: Leaves whose centre lies outside every branch: the studied ones
+        #: (docs/accuracy.md: a centre inside a branch is no physical leaf, and
+        #: the exact methods disagree there).
+        self.keep = ~R.inside_branch(self.scene.plant)
+        pp_sky, self.view, self.pp_seconds = R.cached_polar_plane(preset)
+        self.pp = pp_sky[self.keep]
         light = pp.illuminate(self.scene, "polar_plane", occlusion=False, ground=False)
-        self.open = light.sky_illuminance
+        self.open = light.sky_illuminance[self.keep]
 
     def estimate(self, method: str, params: dict[str, float]) -> Vector:
-        """The heuristic's front sky illuminance (L, H) [lux], as ``illuminate`` forms it."""
-        return _heuristic(method, self.scene.plant, self.scene, params) * self.open
+        """The heuristic's front sky illuminance (L', H) [lux] on the studied leaves,
+        as ``illuminate`` forms it."""
+        v = _heuristic(method, self.scene.plant, self.scene, params)
+        return v[self.keep] * self.open
 
 
 def fit(case: Case, method: str) -> tuple[dict[str, float], float, int]:
@@ -177,7 +188,7 @@ def main() -> int:
     refs = {}
     for p in HELD_OUT:
         sky, _, _ = R.cached_front_sky(p, 1, HELD_OUT_SAMPLES, 0, cases[p].scene)
-        refs[p] = sky
+        refs[p] = sky[cases[p].keep]
     fitted: dict[str, dict[str, float]] = {}
     record: dict[str, object] = {"loss": "mean |E_h - E_pp| / E_pp over (leaf, hour), E_pp > 0"}
     rows = []
@@ -185,8 +196,14 @@ def main() -> int:
     open_errors = {p: errors(c.open, c.pp, c.open) for p, c in cases.items()}
     open_ray = {p: errors(cases[p].open, refs[p], cases[p].open) for p in HELD_OUT}
     pp_ray = {p: errors(cases[p].pp, refs[p], cases[p].open) for p in HELD_OUT}
+    previous = R.RESULTS / "heuristics_fit.json"
+    reuse = "--reuse" in sys.argv and previous.exists()
     for m in ("v1", "v2", "v3"):
-        params, loss, evals = fit(cases["paper"], m)
+        if reuse:
+            params = json.loads(previous.read_text())["fitted"][m]
+            loss, evals = errors(cases["paper"].estimate(m, params), cases["paper"].pp)["mean"], 0
+        else:
+            params, loss, evals = fit(cases["paper"], m)
         fitted[m] = params
         table[m] = {}
         for p, c in cases.items():
@@ -214,7 +231,15 @@ def main() -> int:
     seconds = {
         m: method_seconds(cases["paper"].scene, m, fitted.get(m)) for m in ("v1", "v2", "v3")
     }
-    seconds["polar_plane (illuminate, front and back, table included)"] = cases["paper"].pp_seconds
+    sc = R.scene("paper")
+    _ = sc.skies
+    t0 = time.perf_counter()
+    light = pp.illuminate(sc, "polar_plane", ground=False)
+    seconds["polar_plane: illuminate, both faces, table, sun rays"] = time.perf_counter() - t0
+    seconds["polar_plane: its masks alone (both faces)"] = light.seconds["masks"]
+    t0 = time.perf_counter()
+    light = pp.illuminate(sc, "v3", ground=False)
+    seconds["v3: illuminate, both faces (table cached)"] = time.perf_counter() - t0
     record.update(
         fitted=fitted,
         unfitted=UNFITTED,
@@ -224,6 +249,7 @@ def main() -> int:
         open_vs_raycast=open_ray,
         seconds_paper=seconds,
         leaves={p: len(c.scene.plant) for p, c in cases.items()},
+        studied_leaves={p: int(c.keep.sum()) for p, c in cases.items()},
         hours=list(R.HOURS),
         held_out_reference=f"raycast {HELD_OUT_SAMPLES[0]}x{HELD_OUT_SAMPLES[1]}, seed 0",
         wall_seconds=time.perf_counter() - t_start,
@@ -247,7 +273,7 @@ def main() -> int:
         ],
         rows,
     )
-    leaves = {p: len(c.scene.plant) for p, c in cases.items()}
+    leaves = {p: f"{int(c.keep.sum())} of {len(c.scene.plant)}" for p, c in cases.items()}
     write_doc(fitted, table, open_errors, open_ray, pp_ray, seconds, leaves)
     return 0
 
@@ -263,7 +289,7 @@ def write_doc(
     open_ray: dict[str, dict[str, float]],
     pp_ray: dict[str, dict[str, float]],
     seconds: dict[str, float],
-    leaves: dict[str, int],
+    leaves: dict[str, str],
 ) -> None:
     """Rewrites the section of docs/visibility.md between the fit markers."""
     lines = ["<!-- fit:begin (generated by bench/fit_heuristics.py) -->", ""]
@@ -277,11 +303,12 @@ def write_doc(
         "(mean, median and 95th percentile of |rel|, mean signed rel = bias; "
         "|dE|/E_open = mean |E - E_against| / E_open, the error as a share of the "
         "leaf's unoccluded light, which stays meaningful where E_against is tiny). "
-        f"Leaves: paper {leaves['paper']} (fit), conifer {leaves['conifer']}, "
-        f"shrub {leaves['shrub']} (held out). Raycast: {HELD_OUT_SAMPLES[0]} x "
+        f"Leaves (studied: centre outside every branch): paper {leaves['paper']} (fit), "
+        f"conifer {leaves['conifer']}, shrub {leaves['shrub']} (held out). "
+        f"Raycast: {HELD_OUT_SAMPLES[0]} x "
         f"{HELD_OUT_SAMPLES[1]}, seed 0.",
         "",
-        "| method | preset | against | mean | median | p95 | bias | |dE|/E_open |",
+        "| method | preset | against | mean | median | p95 | bias | \\|dE\\|/E_open |",
         "|---|---|---|---|---|---|---|---|",
     ]
 
@@ -303,8 +330,9 @@ def write_doc(
             lines.append(row(m, preset + tag, against, e))
     lines += [
         "",
-        "Cost on the paper preset (3 hours; best of 3, the factor alone; this shared "
-        "2-core machine):",
+        "Cost on the paper preset, 3268 leaves, 3 hours, on this shared 2-core machine "
+        f"(load average {os.getloadavg()[0]:.1f} at the end): each heuristic's factor alone "
+        "(best of 3), against the exact method's masks; and whole `illuminate` calls:",
         "",
         "| method | seconds |",
         "|---|---|",

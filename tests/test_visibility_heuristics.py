@@ -101,3 +101,34 @@ def test_bad_heuristic_parameters_are_refused():
     ]:
         with pytest.raises(ParameterError, match=r"edge_on|dispersion"):
             pp.illuminate(two, method, ground=False, params=bad)
+
+
+def test_own_plane_does_not_depend_on_the_table_grid():
+    # docs/accuracy.md: with own_plane=True each sector centre is located in the
+    # dome directly, so the table's stacks x slices cannot change the sky light;
+    # with own_plane=False (the paper's blend of four table planes) they must.
+    leaves = np.array([quad_at((0, 0, 1.0), (0.3, 0.2, 1.0)), quad_at((0.05, 0, 1.3), (0, 0, 1))])
+    s = pp.Scene(SITE, pp.Plant.from_leaves(leaves), 175, (9.0, 15.0))
+    kw = {"rings": 8, "sectors": 16, "ground": False}
+    own = [
+        pp.illuminate(s, stacks=st, slices=sl, **kw).sky_illuminance
+        for st, sl in ((5, 18), (9, 36))
+    ]
+    np.testing.assert_array_equal(own[0], own[1])
+    blend = [
+        pp.illuminate(s, stacks=st, slices=sl, own_plane=False, **kw).sky_illuminance
+        for st, sl in ((5, 18), (9, 36))
+    ]
+    assert np.abs(blend[0] - blend[1]).max() > 1e-6 * np.abs(blend[1]).max()
+
+
+def quad_at(center, normal, half=0.05):
+    """A square leaf [m] of half-width ``half`` facing ``normal``, counter-clockwise."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    a = np.cross(n, [0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    c = np.asarray(center, float)
+    return np.array(
+        [c - half * (a + b), c + half * (a - b), c + half * (a + b), c - half * (a - b)]
+    )

@@ -49,9 +49,9 @@ METHODS = ("polar_plane", "raycast", "v1", "v2", "v3")
 #: hours 7, 12, 18 (Valencia, day 175); values rounded to 4 digits. v2's
 #: dispersion sits at the fit's bound 1e4: the Poisson limit, V = exp(-S).
 HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
-    "v1": {"floor": 0.6217, "extinction": 1.772},
-    "v2": {"edge_on": 0.5271, "parallel": -0.4929, "dispersion": 1.0e4},
-    "v3": {"edge_on": 0.6470, "parallel": 0.2317, "dispersion": 1.734, "sun_boost": 0.1623},
+    "v1": {"floor": 0.6227, "extinction": 1.779},
+    "v2": {"edge_on": 0.5268, "parallel": -0.4925, "dispersion": 1.0e4},
+    "v3": {"edge_on": 0.6449, "parallel": 0.2378, "dispersion": 1.727, "sun_boost": 0.1628},
 }
 
 #: Offset of ground receivers above the mesh along their normal [m].

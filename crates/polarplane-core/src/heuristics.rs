@@ -160,7 +160,7 @@ fn check_pair_law(edge_on: f64, parallel: f64, dispersion: f64) -> Result<()> {
             ),
         ));
     }
-    if !(dispersion > 0.0) {
+    if dispersion.is_nan() || dispersion <= 0.0 {
         return Err(Error::parameter(
             "dispersion",
             format!("must be > 0 (inf for randomly dispersed occluders), got {dispersion}"),
