@@ -36,6 +36,7 @@ lint: build
 	cargo clippy --workspace --all-targets --quiet -- -D warnings
 	$(VENV)/bin/ruff check python tests bench
 	$(VENV)/bin/ruff format --check python tests bench
+	$(PY) -m mypy python/polarplane
 	$(PY) -m mypy.stubtest polarplane._core --allowlist .stubtest-allowlist
 
 test: lint

@@ -145,7 +145,9 @@ class Camera:
     width: int = 1024
     height: int = 768
 
-    def _args(self) -> tuple[Any, ...]:
+    def _args(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, int, int]:
         return (
             _vec("position", self.position, "[m]"),
             _vec("target", self.target, "[m]"),

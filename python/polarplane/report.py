@@ -63,7 +63,7 @@ class RunResult:
     lights: dict[str, Any]
     files: dict[str, Path] = field(default_factory=dict)
     seconds: dict[str, float] = field(default_factory=dict)
-    errors: dict[str, dict[str, float]] = field(default_factory=dict)
+    errors: dict[str, dict[str, Any]] = field(default_factory=dict)
     exposure: float = 0.0
     render_seconds: list[float] = field(default_factory=list)
 
