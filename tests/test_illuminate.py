@@ -175,3 +175,26 @@ def test_bad_input():
         pp.Scene(SITE, s.plant, 175, [25.0])
     with pytest.raises(pp.ParameterError, match="ground_albedo"):
         pp.Scene(SITE, s.plant, 175, [12.0], ground_albedo=2)
+
+
+def test_polar_plane_masks_equal_rays_through_the_sector_centres_on_a_tree():
+    # Issue 5's proof of exactness on a real tree: every leaf's front mask from
+    # the polar-plane projection equals ray casting (the BVH, an independent
+    # intersector) through the same sector-centre directions, up to ties on
+    # sector boundaries.
+    from polarplane import _core
+
+    plant = pp.tree("paper", seed=3).level(2)
+    polys = np.ascontiguousarray(plant.leaf_vertices)
+    centers = np.ascontiguousarray(plant.leaf_centers)
+    normals = np.ascontiguousarray(plant.leaf_normals)
+    nl = len(plant)
+    occ = _core.OcclusionScene(polys, np.zeros((0, 9)), nl)
+    masks, _ = occ.masks(centers, normals, np.arange(nl, dtype=np.uint32), 16, 32)
+    bits = np.unpackbits(masks.view(np.uint8), bitorder="little").reshape(nl, 16, 64)[:, :, :32]
+    rays = pp.RayScene(polygons=polys)
+    local = pp.PolarPlane(16, 32).sector_directions
+    hit = rays.sector_occlusion(centers, normals, local, np.arange(nl)).reshape(nl, 16, 32)
+    differ = int((bits.astype(bool) != hit).sum())
+    assert hit.sum() > 0.1 * hit.size  # the crown really occludes
+    assert differ <= 1e-4 * hit.size, f"{differ} of {hit.size} sectors differ"
