@@ -378,7 +378,7 @@ def illuminate(
     sun_points: int = 2,
     ground: bool = True,
     back_faces: bool = True,
-    raycast_samples: tuple[int, int] = (64, 128),
+    raycast_samples: tuple[int, int] = (128, 256),
     seed: int = 0,
     params: dict[str, float] | None = None,
     progress: Callable[[str], None] | None = None,
@@ -413,6 +413,9 @@ def illuminate(
         computed the front faces only).
     raycast_samples : (int, int)
         Strata in ``sin^2 theta`` and ``phi`` per receiver for ``raycast``.
+        The default 128 x 256 keeps the reference's own per-leaf noise at
+        0.42 % mean (1.3 % p95) on the paper preset, where 64 x 128 gives
+        1.0 % (docs/accuracy.md); it costs about 4x the rays of 64 x 128.
     seed : int
         Seed of the ray caster's stratified jitter.
     params : dict, optional

@@ -140,7 +140,7 @@ class SceneSpec:
     compare: tuple[str, ...] = METHODS
     reference: str = "raycast"
     #: Strata in sin^2(theta) and phi per receiver of the ``raycast`` method.
-    raycast_samples: tuple[int, int] = (64, 128)
+    raycast_samples: tuple[int, int] = (128, 256)
     camera: CameraSpec = field(default_factory=CameraSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
     source: str = "<defaults>"

@@ -74,6 +74,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
     )
     p.add_argument(
+        "--raycast-samples",
+        default="128x256",
+        help="strata per leaf of the raycast reference, THETAxPHI (default 128x256: "
+        "0.4 %% mean noise per leaf; 64x128 is 4x cheaper at 1 %%)",
+    )
+    p.add_argument(
         "--compare",
         action="store_true",
         help="run every method; print times and errors against raycast",
@@ -132,6 +138,14 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console()
+    try:
+        n_theta, n_phi = (int(x) for x in str(args.raycast_samples).lower().split("x"))
+    except ValueError:
+        raise ParameterError(
+            f"--raycast-samples: must be THETAxPHI such as 128x256, got {args.raycast_samples!r}"
+        ) from None
+    if n_theta < 1 or n_phi < 1:
+        raise ParameterError(f"--raycast-samples: must be positive, got {args.raycast_samples}")
     site = Site(args.lat, args.lon)
     hours = parse_hours(args.hours)
     t0 = time.perf_counter()
@@ -152,7 +166,12 @@ def run(args: argparse.Namespace) -> int:
         def say(msg: str) -> None:
             status.update(msg)
 
-        kw = {"rings": args.rings, "sectors": args.sectors, "branches": not args.no_branches}
+        kw = {
+            "rings": args.rings,
+            "sectors": args.sectors,
+            "branches": not args.no_branches,
+            "raycast_samples": (n_theta, n_phi),
+        }
         if args.compare:
             result = compare_methods(scene, say=lambda m: say(f"method {m}"), **kw)
             table = Table(title=f"{len(plant)} leaves, {len(hours)} hours: errors vs raycast")
