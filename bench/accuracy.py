@@ -36,6 +36,7 @@ import polarplane as pp  # noqa: E402
 import reference as R  # noqa: E402
 from common import machine  # noqa: E402
 from polarplane.illuminate import HEURISTIC_DEFAULTS  # noqa: E402
+from polarplane.illuminate import relative_errors as errors  # noqa: E402
 
 ROOT = HERE.parent
 DOC = ROOT / "docs" / "accuracy.md"
@@ -55,26 +56,6 @@ Array = NDArray[np.float64]
 
 
 OPEN: Array | None = None  # (L, H) open front sky illuminance [lux], set in main()
-
-
-def errors(est: Array, ref: Array, open_: Array | None = None) -> dict[str, float]:
-    """Per-(leaf, hour) relative errors of ``est`` against ``ref``, pairs with ref > 0 [-];
-    and ``open_mean``: mean |est - ref| / open (the error as a share of the leaf's
-    unoccluded sky illuminance ``open_``, bounded where ref is tiny)."""
-    ok = ref > 0
-    rel = (est[ok] - ref[ok]) / ref[ok]
-    out = {
-        "mean": float(np.mean(np.abs(rel))),
-        "median": float(np.median(np.abs(rel))),
-        "p95": float(np.percentile(np.abs(rel), 95)),
-        "bias": float(np.mean(rel)),
-        "total_bias": float(est[ok].sum() / ref[ok].sum() - 1.0),
-        "pairs": int(ok.sum()),
-    }
-    if open_ is not None:
-        o = open_ > 0
-        out["open_mean"] = float(np.mean(np.abs(est[o] - ref[o]) / open_[o]))
-    return out
 
 
 def per_hour(est: Array, ref: Array) -> list[dict[str, float]]:

@@ -45,6 +45,7 @@ import polarplane as pp  # noqa: E402
 import reference as R  # noqa: E402
 from common import best_of, machine, report  # noqa: E402
 from polarplane.illuminate import _heuristic  # noqa: E402
+from polarplane.illuminate import relative_errors as errors  # noqa: E402
 
 DOC = HERE.parent / "docs" / "visibility.md"
 HELD_OUT = ("conifer", "shrub")
@@ -58,27 +59,6 @@ UNFITTED: dict[str, dict[str, float]] = {
 MAX_DISPERSION = 1e4  # an upper bound for k: beyond it (1 + s/k)^-k is exp(-s) to 1e-4 s^2
 
 Vector = NDArray[np.float64]
-
-
-def errors(est: Vector, ref: Vector, open_: Vector | None = None) -> dict[str, float]:
-    """Relative errors of ``est`` against ``ref`` (L, H) over the pairs with ref > 0:
-    mean, median and p95 of |rel|, mean signed rel (bias), the total's bias; and with
-    ``open_`` (the open sky illuminance), ``open_mean`` = mean |est - ref| / open, the
-    error as a share of the leaf's unoccluded light (the error of V itself) [-]."""
-    ok = ref > 0
-    rel = (est[ok] - ref[ok]) / ref[ok]
-    out = {
-        "mean": float(np.mean(np.abs(rel))),
-        "median": float(np.median(np.abs(rel))),
-        "p95": float(np.percentile(np.abs(rel), 95)),
-        "bias": float(np.mean(rel)),
-        "total_bias": float(est[ok].sum() / ref[ok].sum() - 1.0),
-        "pairs": int(ok.sum()),
-    }
-    if open_ is not None:
-        o = open_ > 0
-        out["open_mean"] = float(np.mean(np.abs(est[o] - ref[o]) / open_[o]))
-    return out
 
 
 def to_params(method: str, x: Vector) -> dict[str, float]:

@@ -39,7 +39,14 @@ from .plant import Plant
 from .raycast import RayScene
 from .scene import Scene
 
-__all__ = ["HEURISTIC_DEFAULTS", "METHODS", "Illumination", "branch_cones", "illuminate"]
+__all__ = [
+    "HEURISTIC_DEFAULTS",
+    "METHODS",
+    "Illumination",
+    "branch_cones",
+    "illuminate",
+    "relative_errors",
+]
 
 #: The visibility methods, by name.
 METHODS = ("polar_plane", "raycast", "v1", "v2", "v3")
@@ -71,6 +78,39 @@ def branch_cones(plant: Plant) -> NDArray[np.float64]:
     return np.column_stack(
         [base, axis, plant.branch_lengths, plant.branch_base_radii, plant.branch_top_radii]
     )
+
+
+def relative_errors(
+    est: NDArray[np.float64], ref: NDArray[np.float64], open_: NDArray[np.float64] | None = None
+) -> dict[str, float]:
+    """Per-(leaf, hour) relative errors of ``est`` against ``ref`` (same shape) [-].
+
+    Over the pairs where ``ref > 0``: ``mean``, ``median`` and ``p95`` of
+    ``|est / ref - 1|``, its mean signed value ``bias``, the bias of the
+    totals ``total_bias`` and the number of ``pairs`` (NaNs when there are
+    none). With ``open_`` (the unoccluded values), also ``open_mean`` =
+    mean ``|est - ref| / open_``: the error as a share of the open light,
+    bounded where ``ref`` is tiny.
+    """
+    ok = ref > 0
+    if not ok.any():
+        nan = float("nan")
+        out = {"mean": nan, "median": nan, "p95": nan, "bias": nan, "total_bias": nan}
+        out["pairs"] = 0
+    else:
+        rel = (est[ok] - ref[ok]) / ref[ok]
+        out = {
+            "mean": float(np.mean(np.abs(rel))),
+            "median": float(np.median(np.abs(rel))),
+            "p95": float(np.percentile(np.abs(rel), 95)),
+            "bias": float(np.mean(rel)),
+            "total_bias": float(est[ok].sum() / ref[ok].sum() - 1.0),
+            "pairs": int(ok.sum()),
+        }
+    if open_ is not None:
+        o = open_ > 0
+        out["open_mean"] = float(np.mean(np.abs(est[o] - ref[o]) / open_[o]))
+    return out
 
 
 @dataclass

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _core
 from .dome import DEFAULT_DOME_LEVEL, SkyDome, as_directions
 from .errors import ParameterError
-from .polar_plane import PolarPlane
+from .polar_plane import PolarPlane, _count
 
 __all__ = ["DEFAULT_SLICES", "DEFAULT_STACKS", "OrientationTable"]
 
@@ -66,14 +66,6 @@ def _ground(values: ArrayLike, hours: int) -> NDArray[np.float64]:
     if not np.all(np.isfinite(arr)):
         raise ParameterError("ground_illuminance: must be finite")
     return np.ascontiguousarray(arr)
-
-
-def _count(name: str, value: object, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ParameterError(f"{name}: must be an integer, got {value!r}")
-    if not 1 <= int(value) <= hi:
-        raise ParameterError(f"{name}: must lie in [1, {hi}], got {value}")
-    return int(value)
 
 
 class OrientationTable:

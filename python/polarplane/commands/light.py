@@ -21,10 +21,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..errors import ParameterError
-from ..illuminate import METHODS, Illumination, illuminate
+from ..illuminate import METHODS, Illumination, illuminate, relative_errors
 from ..plant import Plant, presets, tree
 from ..scene import Scene
 from ..sun import Site
@@ -103,20 +101,6 @@ def _plant(args: argparse.Namespace) -> Plant:
     return tree(args.preset, seed=args.seed)
 
 
-def relative_errors(light: Illumination, ref: Illumination) -> dict[str, float]:
-    """Mean, 95th percentile and mean signed relative error of front sky
-    illuminance against ``ref``, over leaves and hours where ``ref`` is lit."""
-    ok = ref.sky_illuminance > 0
-    e = light.sky_illuminance[ok] / ref.sky_illuminance[ok] - 1.0
-    if e.size == 0:
-        return {"mean": float("nan"), "p95": float("nan"), "bias": float("nan")}
-    return {
-        "mean": float(np.abs(e).mean()),
-        "p95": float(np.percentile(np.abs(e), 95)),
-        "bias": float(e.mean()),
-    }
-
-
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors against raycast."""
     out: dict[str, dict[str, float]] = {}
@@ -128,7 +112,7 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
         lights[m] = illuminate(scene, m, ground=False, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
     for m, light in lights.items():
-        out[m].update(relative_errors(light, lights["raycast"]))
+        out[m].update(relative_errors(light.sky_illuminance, lights["raycast"].sky_illuminance))
     return out
 
 
