@@ -191,8 +191,7 @@ class Illumination:
     @property
     def ground_xyz(self) -> NDArray[np.float64]:
         """(G, H, 3) total XYZ on the ground vertices, sky plus sun [lux]."""
-        sun = self.scene.sun_normal_xyz / np.maximum(self.scene.sun_normal_xyz[:, 1:2], 1e-300)
-        return self.ground_sky_xyz + self.ground_sun_illuminance[:, :, None] * sun[None]
+        return _sky_plus_sun(self.scene, self.ground_sky_xyz, self.ground_sun_illuminance)
 
     def par_umol(self, face: str = "front") -> NDArray[np.float64]:
         """(L, H) PAR photon flux density on a face [umol m^-2 s^-1] ("front", "back", "total").
@@ -326,6 +325,16 @@ def _timed(seconds: dict[str, float], name: str) -> Iterator[None]:
         yield
     finally:
         seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - t0
+
+
+def _sky_plus_sun(
+    scene: Scene, sky_xyz: NDArray[np.float64], sun_lux: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(R, H, 3) XYZ [lux]: ``sky_xyz`` (R, H, 3) plus the sun's ``sun_lux`` (R, H)
+    in the colour of the hour's direct beam."""
+    beam = scene.sun_normal_xyz
+    per_lux = beam / np.maximum(beam[:, 1:2], 1e-300)
+    return sky_xyz + sun_lux[:, :, None] * per_lux[None]
 
 
 def _y(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -494,12 +503,13 @@ def illuminate(
             rays = RayScene(polygons=polygons, cones=cones if len(cones) else None)
 
     occ = None
-    if (occlusion and nl and method in ("polar_plane",)) or (ground and nl):
+    if occlusion and nl and (method == "polar_plane" or ground):
         with _timed(sec, "occluders"):
             occ = _core.OcclusionScene(polygons, cones, nl)
 
     def masks_of(points: Any, nrm: Any, skip: Any) -> Any:
-        assert occ is not None
+        if occ is None:
+            return None
         m, stats = occ.masks(points, nrm, skip, rings, sectors)
         info.setdefault("mask_work", []).append(stats)
         return m
@@ -508,73 +518,66 @@ def illuminate(
     g = scene.ground
     gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
     gn = np.ascontiguousarray(g.normals)
+    ground_grid = None
     if ground:
         with _timed(sec, "ground"):
             say("ground")
-            gm = (
-                masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
-                if occ is not None and occlusion
-                else None
-            )
+            gm = masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane)
             gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
+        # What the ground reflects: its own luminance, shadow included, where a
+        # leaf's below-horizon sector rays meet it (the open ground's beyond it).
+        lum = scene.ground_albedo * _sky_plus_sun(scene, gs, gsun) / np.pi
+        half = 0.5 * g.extent
+        ground_grid = (-half, -half, g.extent / g.cells, int(g.cells), np.ascontiguousarray(lum))
     else:
         gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
 
-    # What the ground reflects: its own luminance, shadow included, where a
-    # leaf's below-horizon sector rays meet it (the open ground's beyond it).
-    ground_grid = None
-    if ground:
-        sun_xy = scene.sun_normal_xyz / np.maximum(scene.sun_normal_xyz[:, 1:2], 1e-300)
-        g_xyz = gs + gsun[:, :, None] * sun_xy[None]
-        lum = np.ascontiguousarray(scene.ground_albedo * g_xyz / np.pi)
-        half = 0.5 * g.extent
-        ground_grid = (-half, -half, g.extent / g.cells, int(g.cells), lum)
+    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any]:
+        sky, grd, view, _ = _core.face_light(
+            table._core, nrm, masks, own_plane, centers, ground_grid
+        )
+        return sky, grd, view
 
-    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any, Any]:
-        return _core.face_light(table._core, nrm, masks, own_plane, centers, ground_grid)
+    dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
+    if method == "polar_plane":
+        with _timed(sec, "masks"):
+            say("occlusion masks (front and back)")
+            fm = masks_of(centers, normals, leaf_ids) if occlusion else None
+            bm = masks_of(centers, -normals, leaf_ids) if occlusion and back_faces else None
+        with _timed(sec, "light"):
+            fs, fg, fv = light_of(normals, fm)
+            bs, bg, bv = light_of(-normals, bm) if back_faces else dark
+    elif method == "raycast":
+        assert rays is not None
+        say("ray casting the sky (front and back)")
+        with _timed(sec, "rays"):
+            fs, fg, fv = _raycast_faces(
+                rays, scene, centers, normals, raycast_samples, seed, ground_grid
+            )
+            bs, bg, bv = (
+                _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed, ground_grid)
+                if back_faces
+                else dark
+            )
+    else:
+        say(f"heuristic {method}")
+        with _timed(sec, "light"):
+            fs, fg, fv = light_of(normals, None)
+            bs, bg, bv = light_of(-normals, None) if back_faces else dark
+        with _timed(sec, method):
+            factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
+        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
+        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
 
-    dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl), np.zeros(nl))
-    sunlit_front = np.zeros((nl, nh))
-    if method == "polar_plane" or (method == "raycast"):
-        with _timed(sec, "masks" if method == "polar_plane" else "rays"):
-            if method == "polar_plane":
-                say("occlusion masks (front and back)")
-                fm = masks_of(centers, normals, leaf_ids) if occlusion else None
-                bm = masks_of(centers, -normals, leaf_ids) if occlusion and back_faces else None
-        if method == "polar_plane":
-            with _timed(sec, "light"):
-                fs, fg, fv, _ = light_of(normals, fm)
-                bs, bg, bv, _ = light_of(-normals, bm) if back_faces else dark
-        else:
-            assert rays is not None
-            say("ray casting the sky (front and back)")
-            with _timed(sec, "rays"):
-                fs, fg, fv = _raycast_faces(
-                    rays, scene, centers, normals, raycast_samples, seed, ground_grid
-                )
-                bs, bg, bv = (
-                    _raycast_faces(
-                        rays, scene, centers, -normals, raycast_samples, seed, ground_grid
-                    )
-                    if back_faces
-                    else dark[:3]
-                )
+    if method in ("polar_plane", "raycast"):
         with _timed(sec, "sun"):
             if occlusion and rays is not None:
                 sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
             else:
                 sunlit_front = np.ones((nl, nh))
     else:
-        say(f"heuristic {method}")
-        with _timed(sec, "light"):
-            fs, fg, fv, _ = light_of(normals, None)
-            bs, bg, bv, _ = light_of(-normals, None) if back_faces else dark
-        with _timed(sec, method):
-            factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
-        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
-        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
-        sunlit_front = factor
+        sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
 
     sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
     if not back_faces:

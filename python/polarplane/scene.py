@@ -157,18 +157,15 @@ class Scene:
         )
 
     @cached_property
-    def diffuse_horizontal_xyz(self) -> NDArray[np.float64]:
-        """(H, 3) XYZ illuminance of the open sky on a horizontal surface [lux]."""
-        return np.array([horizontal_illuminance(s) for s in self.skies]) - self._beam_horizontal
-
-    @cached_property
-    def _beam_horizontal(self) -> NDArray[np.float64]:
-        return self.sun_normal_xyz * np.maximum(self.sun_directions[:, 2:3], 0.0)
-
-    @cached_property
     def open_ground_xyz(self) -> NDArray[np.float64]:
         """(H, 3) XYZ illuminance on the open horizontal ground, sky plus sun [lux]."""
-        return self.diffuse_horizontal_xyz + self._beam_horizontal
+        return np.array([horizontal_illuminance(s) for s in self.skies])
+
+    @cached_property
+    def diffuse_horizontal_xyz(self) -> NDArray[np.float64]:
+        """(H, 3) XYZ illuminance of the open sky on a horizontal surface [lux]."""
+        beam = self.sun_normal_xyz * np.maximum(self.sun_directions[:, 2:3], 0.0)
+        return self.open_ground_xyz - beam
 
     def table(
         self,
