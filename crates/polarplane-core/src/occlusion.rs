@@ -978,31 +978,13 @@ impl<'a> MaskState<'a> {
         out: &mut Vec<u32>,
     ) -> bool {
         out.clear();
-        let threshold = (len * len - radius * radius).max(0.0).sqrt();
-        let m = self.layout.sectors;
-        let words = self.layout.words;
-        for ring in w.k0..=w.k1 {
-            for &(j0, j1) in w.runs.iter().flatten() {
-                let (w0, w1) = (j0 / 64, j1 / 64);
-                for wi in w0..=w1 {
-                    let lo = if wi == w0 { j0 % 64 } else { 0 };
-                    let hi = if wi == w1 { j1 % 64 } else { 63 };
-                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
-                    let mut open = !self.mask[ring * words + wi] & run;
-                    while open != 0 {
-                        let j = wi * 64 + open.trailing_zeros() as usize;
-                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
-                            if out.len() == cap {
-                                return false;
-                            }
-                            out.push(((ring as u32) << 16) | j as u32);
-                        }
-                        open &= open - 1;
-                    }
-                }
+        self.each_open_in_cone(w, c, len, radius, |ring, j| {
+            if out.len() == cap {
+                return false;
             }
-        }
-        true
+            out.push(((ring as u32) << 16) | j as u32);
+            true
+        })
     }
 
     /// Tests the listed sectors (`ring << 16 | j`, not yet occluded when
@@ -1041,9 +1023,25 @@ impl<'a> MaskState<'a> {
     /// Whether some not yet occluded sector of window `w` has its centre
     /// direction inside the cone from the receiver around the sphere of
     /// local centre `c` (`|c| = len`) and `radius`: exactly whether an open
-    /// sector-centre ray can meet the sphere. Iterates the open bits only.
+    /// sector-centre ray can meet the sphere.
     #[inline]
     fn open_in_cone(&self, w: &Window, c: DVec3, len: f64, radius: f64) -> bool {
+        !self.each_open_in_cone(w, c, len, radius, |_, _| false)
+    }
+
+    /// Calls `visit(ring, j)` for each not yet occluded sector of window `w`
+    /// whose centre direction lies inside the cone from the receiver around
+    /// the sphere of local centre `c` (`|c| = len`) and `radius`, iterating
+    /// the open bits only; stops and returns false as soon as `visit` does.
+    #[inline]
+    fn each_open_in_cone(
+        &self,
+        w: &Window,
+        c: DVec3,
+        len: f64,
+        radius: f64,
+        mut visit: impl FnMut(usize, usize) -> bool,
+    ) -> bool {
         let threshold = (len * len - radius * radius).max(0.0).sqrt();
         let m = self.layout.sectors;
         let words = self.layout.words;
@@ -1057,15 +1055,17 @@ impl<'a> MaskState<'a> {
                     let mut open = !self.mask[ring * words + wi] & run;
                     while open != 0 {
                         let j = wi * 64 + open.trailing_zeros() as usize;
-                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
-                            return true;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold
+                            && !visit(ring, j)
+                        {
+                            return false;
                         }
                         open &= open - 1;
                     }
                 }
             }
         }
-        false
+        true
     }
 
     /// Tests each not yet occluded sector of window `w` exactly against the

@@ -99,26 +99,36 @@ fn occlusion_masks<'py>(
     cone_owner_offset: u32,
     cone_segments: usize,
 ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
+    let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
+    let scene = py.detach(|| OcclusionScene::new(occ));
+    scene_masks(py, &scene, points, normals, skip, rings, sectors)
+}
+
+/// Masks of receivers against `scene`, as NumPy (R, words) and the work counters.
+fn scene_masks<'py>(
+    py: Python<'py>,
+    scene: &OcclusionScene,
+    points: PyReadonlyArray2<f64>,
+    normals: PyReadonlyArray2<f64>,
+    skip: PyReadonlyArray1<u32>,
+    rings: usize,
+    sectors: usize,
+) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
     let layout = MaskLayout::new(rings, sectors).py_err()?;
     let pts = vecs(&points, "points")?;
     let nrm = vecs(&normals, "normals")?;
     let skip = skip.as_array().to_vec();
-    let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
     let words = layout.mask_len();
     let (masks, stats) = py
-        .detach(|| {
-            let scene = OcclusionScene::new(occ);
-            scene.masks_with_stats(&layout, &pts, &nrm, &skip)
-        })
+        .detach(|| scene.masks_with_stats(&layout, &pts, &nrm, &skip))
         .py_err()?;
-    let n = pts.len();
     let d = PyDict::new(py);
     d.set_item("nodes", stats.nodes)?;
     d.set_item("listed_nodes", stats.listed_nodes)?;
     d.set_item("listed_sectors", stats.listed_sectors)?;
     d.set_item("exact", stats.exact)?;
     d.set_item("arcs", stats.arcs)?;
-    let masks = numpy::ndarray::Array2::from_shape_vec((n, words), masks)
+    let masks = numpy::ndarray::Array2::from_shape_vec((pts.len(), words), masks)
         .expect("mask length is receivers * words")
         .into_pyarray(py);
     Ok((masks, d))
@@ -162,24 +172,7 @@ impl PyOcclusionScene {
         rings: usize,
         sectors: usize,
     ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
-        let layout = MaskLayout::new(rings, sectors).py_err()?;
-        let pts = vecs(&points, "points")?;
-        let nrm = vecs(&normals, "normals")?;
-        let skip = skip.as_array().to_vec();
-        let words = layout.mask_len();
-        let (masks, stats) = py
-            .detach(|| self.inner.masks_with_stats(&layout, &pts, &nrm, &skip))
-            .py_err()?;
-        let d = PyDict::new(py);
-        d.set_item("nodes", stats.nodes)?;
-        d.set_item("listed_nodes", stats.listed_nodes)?;
-        d.set_item("listed_sectors", stats.listed_sectors)?;
-        d.set_item("exact", stats.exact)?;
-        d.set_item("arcs", stats.arcs)?;
-        let masks = numpy::ndarray::Array2::from_shape_vec((pts.len(), words), masks)
-            .expect("mask length is receivers * words")
-            .into_pyarray(py);
-        Ok((masks, d))
+        scene_masks(py, &self.inner, points, normals, skip, rings, sectors)
     }
 }
 
