@@ -355,21 +355,42 @@ def _sun_parts(
 
 
 def _sunlit(
-    rays: RayScene, plant: Plant, scene: Scene, sun_points: int, progress: Callable[[str], None]
+    rays: RayScene,
+    plant: Plant,
+    scene: Scene,
+    sun_points: int,
+    progress: Callable[[str], None],
+    back_faces: bool = True,
 ) -> NDArray[np.float64]:
-    """(L, H) sunlit fraction of each leaf from shadow rays (0 at night)."""
+    """(L, H) sunlit fraction of each leaf from shadow rays (0 at night).
+
+    Rays are cast only where the fraction is used: for faces the sun lights
+    (the front when ``n . s > 0``, the back when ``n . s < 0`` and
+    ``back_faces``); elsewhere the fraction is left at 0.
+    """
     nl = len(plant)
     out = np.zeros((nl, scene.hours))
+    cos = plant.leaf_normals @ scene.sun_directions.T  # (L, H)
+    need = cos != 0.0 if back_faces else cos > 0.0
     quads = plant.leaf_vertices.shape[1] == 4
+    if quads:
+        pts, nrm, ids = rays.leaf_sun_samples(plant.leaf_vertices, sun_points)
+        k = int(sun_points) ** 2
+        offsets = np.arange(k)
     for h, s in enumerate(scene.sun_directions):
         if s[2] <= 0.0 or scene.sun_normal_xyz[h, 1] <= 0.0:
             continue
+        sel = np.flatnonzero(need[:, h])
+        if len(sel) == 0:
+            continue
         progress(f"shadow rays, hour {scene.solar_times[h]:g}")
         if quads:
-            out[:, h] = rays.sunlit_fraction(plant.leaf_vertices, s, grid=sun_points)
+            rows = (sel[:, None] * k + offsets).ravel()
+            vis = rays.sun_visibility(pts[rows], s, nrm[rows], ids[rows])
+            out[sel, h] = vis.reshape(-1, k).mean(axis=1)
         else:
-            out[:, h] = rays.sun_visibility(
-                plant.leaf_centers, s, plant.leaf_normals, np.arange(nl)
+            out[sel, h] = rays.sun_visibility(
+                plant.leaf_centers[sel], s, plant.leaf_normals[sel], sel
             ).astype(float)
     return out
 
@@ -573,7 +594,7 @@ def illuminate(
     if method in ("polar_plane", "raycast"):
         with _timed(sec, "sun"):
             if occlusion and rays is not None:
-                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say)
+                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say, back_faces)
             else:
                 sunlit_front = np.ones((nl, nh))
     else:

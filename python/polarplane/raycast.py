@@ -314,6 +314,21 @@ class RayScene:
         centre alone (0 or 1). Which face the sun lights is the caller's
         business (the cosine law); this counts unobstructed rays only.
         """
+        pts, nrm, ids = self.leaf_sun_samples(leaves, grid, leaf_ids)
+        k = int(grid) ** 2
+        vis = self.sun_visibility(pts, sun_direction, nrm, ids)
+        return vis.reshape(-1, k).mean(axis=1)
+
+    @staticmethod
+    def leaf_sun_samples(
+        leaves: ArrayLike, grid: int = 3, leaf_ids: ArrayLike | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
+        """The shadow-ray origins of :meth:`sunlit_fraction`, computed once for many suns.
+
+        Returns points (L * grid², 3) [m] (the centres of the ``grid × grid``
+        cells of each quad's bilinear patch, leaf-major), the leaf normals
+        repeated per point, and the leaf id of each point.
+        """
         q = np.ascontiguousarray(leaves, dtype=np.float64)
         if q.ndim != 3 or q.shape[1:] != (4, 3):
             raise ParameterError(f"leaves: must have shape (L, 4, 3) [m], got {q.shape}")
@@ -327,8 +342,7 @@ class RayScene:
         nrm = np.repeat(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]), len(u), axis=0)
         ids = np.arange(len(q)) if leaf_ids is None else _ids("leaf_ids", leaf_ids, len(q))
         assert ids is not None
-        vis = self.sun_visibility(pts, sun_direction, nrm, np.repeat(ids, len(u)))
-        return vis.reshape(len(q), len(u)).mean(axis=1)
+        return pts, nrm, np.repeat(ids, len(u))
 
     def sector_occlusion(
         self,

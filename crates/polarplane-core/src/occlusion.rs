@@ -518,12 +518,14 @@ impl OcclusionScene {
     ) -> MaskStats {
         mask.fill(0);
         let mut scratch = Scratch::default();
+        let mut list = OpenList::default();
         if !self.occluders.is_empty() {
-            self.fill_mask(layout, p, n, skip, mask, &mut scratch);
+            self.fill_mask(layout, p, n, skip, mask, &mut scratch, &mut list);
         }
         scratch.stats
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn fill_mask(
         &self,
         layout: &MaskLayout,
@@ -532,6 +534,7 @@ impl OcclusionScene {
         skip: Option<u32>,
         mask: &mut [u64],
         scratch: &mut Scratch,
+        list: &mut OpenList,
     ) {
         let (t, b) = tangent_frame(n);
         let frame = Frame { p, t, b, n };
@@ -575,19 +578,17 @@ impl OcclusionScene {
                 let Some(w) = layout.cone_window(c, len, sr / len) else {
                     continue;
                 };
-                let mut list = std::mem::take(&mut scratch.list);
-                let listed = state.open_in_cone_list(&w, c, len, sr, LIST_MAX, &mut list);
+                let listed = state.open_in_cone_list(&w, c, len, sr, list);
                 if listed {
                     scratch.stats.listed_nodes += 1;
-                    scratch.stats.listed_sectors += list.len() as u64;
+                    scratch.stats.listed_sectors += list.len as u64;
                     for slot in slots.clone() {
-                        if list.is_empty() {
+                        if list.alive == 0 {
                             break;
                         }
-                        self.cover_listed(&frame, &mut state, slot, skip, &list, scratch);
+                        self.cover_listed(&frame, &mut state, slot, skip, list, scratch);
                     }
                 }
-                scratch.list = list;
                 if listed {
                     continue;
                 }
@@ -598,14 +599,15 @@ impl OcclusionScene {
         }
     }
 
-    /// Covers polygon `slot` for the listed open sectors only.
+    /// Covers polygon `slot` for the listed open sectors only: the entries
+    /// inside its bounding-sphere cone, then those exactly.
     fn cover_listed(
         &self,
         frame: &Frame,
         state: &mut MaskState,
         slot: usize,
         skip: Option<u32>,
-        list: &[u32],
+        list: &mut OpenList,
         scratch: &mut Scratch,
     ) {
         let pi = self.order[slot] as usize;
@@ -616,14 +618,20 @@ impl OcclusionScene {
         let c = frame.local(pc);
         let len = c.length();
         if len <= pr {
-            return self.cover_one(frame, state, slot, skip, scratch);
+            self.cover_one(frame, state, slot, skip, scratch);
+            // Entries it covered are no longer open.
+            let mut alive = list.alive;
+            while alive != 0 {
+                let i = alive.trailing_zeros() as usize;
+                alive &= alive - 1;
+                if state.mask[list.word[i] as usize] & list.bit[i] != 0 {
+                    list.alive &= !(1u64 << i);
+                }
+            }
+            return;
         }
-        let threshold = (len * len - pr * pr).sqrt();
-        let (dirs, m) = (&state.layout.directions, state.layout.sectors);
-        if !list
-            .iter()
-            .any(|&v| dirs[(v >> 16) as usize * m + (v & 0xFFFF) as usize].dot(c) >= threshold)
-        {
+        let candidates = list.cone_bits(c, (len * len - pr * pr).sqrt());
+        if candidates == 0 {
             return;
         }
         scratch.stats.exact += 1;
@@ -631,7 +639,7 @@ impl OcclusionScene {
         scratch
             .local
             .extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
-        state.test_listed(list, &scratch.local);
+        state.test_listed(list, candidates, &scratch.local);
     }
 
     /// Covers polygon `slot` on its own: its bounding-sphere window, then
@@ -821,8 +829,58 @@ struct Scratch {
     clipped: Vec<DVec3>,
     plane: Vec<(f64, f64)>,
     crossings: Vec<(f64, bool)>,
-    list: Vec<u32>,
     stats: MaskStats,
+}
+
+/// The open sector centres listed for one leaf node, structure of arrays so
+/// a polygon's cone test runs over all of them at once: local unit
+/// directions, the sector (`ring * words + j / 64`, `1 << j % 64`) of each,
+/// and which entries are still open.
+struct OpenList {
+    x: [f64; LIST_MAX],
+    y: [f64; LIST_MAX],
+    z: [f64; LIST_MAX],
+    word: [u32; LIST_MAX],
+    bit: [u64; LIST_MAX],
+    len: usize,
+    /// Bit i set: entry i is still open.
+    alive: u64,
+}
+
+impl Default for OpenList {
+    fn default() -> Self {
+        OpenList {
+            x: [0.0; LIST_MAX],
+            y: [0.0; LIST_MAX],
+            z: [0.0; LIST_MAX],
+            word: [0; LIST_MAX],
+            bit: [0; LIST_MAX],
+            len: 0,
+            alive: 0,
+        }
+    }
+}
+
+impl OpenList {
+    /// Entries (among the first `len`) whose direction `d` has `d . c >= threshold`.
+    #[inline]
+    fn cone_bits(&self, c: DVec3, threshold: f64) -> u64 {
+        let mut bits = 0u64;
+        // Fixed-width chunks so the dot products vectorise; lanes past `len`
+        // are masked off by `alive`.
+        let chunks = self.len.div_ceil(8);
+        for ch in 0..chunks {
+            let base = ch * 8;
+            let mut b = 0u32;
+            for l in 0..8 {
+                let i = base + l;
+                let d = self.x[i] * c.x + self.y[i] * c.y + self.z[i] * c.z;
+                b |= ((d >= threshold) as u32) << l;
+            }
+            bits |= (b as u64) << base;
+        }
+        bits & self.alive
+    }
 }
 
 /// What the mask computation did, summed over receivers: how much of the
@@ -964,9 +1022,9 @@ impl<'a> MaskState<'a> {
         }
     }
 
-    /// The not yet occluded sectors of window `w` (as `ring << 16 | j`) whose
-    /// centre direction lies inside the cone around the sphere of local
-    /// centre `c` and `radius`; stops (returning false) past `cap` of them.
+    /// Lists the not yet occluded sectors of window `w` whose centre
+    /// direction lies inside the cone around the sphere of local centre `c`
+    /// and `radius`; stops (returning false) past [`LIST_MAX`] of them.
     #[inline]
     fn open_in_cone_list(
         &self,
@@ -974,23 +1032,40 @@ impl<'a> MaskState<'a> {
         c: DVec3,
         len: f64,
         radius: f64,
-        cap: usize,
-        out: &mut Vec<u32>,
+        out: &mut OpenList,
     ) -> bool {
-        out.clear();
-        self.each_open_in_cone(w, c, len, radius, |ring, j| {
-            if out.len() == cap {
+        out.len = 0;
+        let (m, words) = (self.layout.sectors, self.layout.words);
+        let dirs = &self.layout.directions;
+        let fits = self.each_open_in_cone(w, c, len, radius, |ring, j| {
+            let i = out.len;
+            if i == LIST_MAX {
                 return false;
             }
-            out.push(((ring as u32) << 16) | j as u32);
+            let d = dirs[ring * m + j];
+            (out.x[i], out.y[i], out.z[i]) = (d.x, d.y, d.z);
+            out.word[i] = (ring * words + j / 64) as u32;
+            out.bit[i] = 1u64 << (j % 64);
+            out.len = i + 1;
             true
-        })
+        });
+        // Lanes past the end, read by the fixed-width cone test, face away.
+        let end = out.len.div_ceil(8) * 8;
+        for i in out.len..end {
+            (out.x[i], out.y[i], out.z[i]) = (0.0, 0.0, -1.0);
+        }
+        out.alive = if out.len == 64 {
+            u64::MAX
+        } else {
+            (1u64 << out.len) - 1
+        };
+        fits
     }
 
-    /// Tests the listed sectors (`ring << 16 | j`, not yet occluded when
-    /// listed) exactly against the convex polygon `v` (local frame), as
-    /// [`Self::test_candidates`] does.
-    fn test_listed(&mut self, list: &[u32], v: &[DVec3]) {
+    /// Tests the `candidates` entries of `list` (still open) exactly against
+    /// the convex polygon `v` (local frame), as [`Self::test_candidates`]
+    /// does, and marks those covered occluded.
+    fn test_listed(&mut self, list: &mut OpenList, candidates: u64, v: &[DVec3]) {
         let k = v.len();
         let mut planes = [DVec3::ZERO; 12];
         if k > planes.len() {
@@ -1003,19 +1078,18 @@ impl<'a> MaskState<'a> {
             planes[i] = v[i].cross(v[next]) * sign;
         }
         let planes = &planes[..k];
-        let m = self.layout.sectors;
-        let words = self.layout.words;
-        for &packed in list {
-            let (ring, j) = ((packed >> 16) as usize, (packed & 0xFFFF) as usize);
-            let wi = ring * words + j / 64;
-            let bit = 1u64 << (j % 64);
-            if self.mask[wi] & bit != 0 {
-                continue;
-            }
-            let d = self.layout.directions[ring * m + j];
+        let mut todo = candidates;
+        while todo != 0 {
+            let i = todo.trailing_zeros() as usize;
+            todo &= todo - 1;
+            let d = DVec3::new(list.x[i], list.y[i], list.z[i]);
             if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
-                self.mask[wi] |= bit;
-                self.set += 1;
+                list.alive &= !(1u64 << i);
+                let wi = list.word[i] as usize;
+                if self.mask[wi] & list.bit[i] == 0 {
+                    self.mask[wi] |= list.bit[i];
+                    self.set += 1;
+                }
             }
         }
     }
