@@ -474,11 +474,25 @@ impl OcclusionScene {
         if n > 0 {
             build(&mut nodes, 0, &mut order, 0, &boxes, &centers);
         }
+        // Each node's sphere: centred on its box, with the radius of its
+        // farthest vertex (tighter than the box's half-diagonal, so fewer
+        // nodes pass the cone tests).
+        let mut ranges = vec![(0usize, 0usize); nodes.len()];
+        if n > 0 {
+            node_ranges(&nodes, 0, &mut ranges);
+        }
         let node_spheres = nodes
             .iter()
-            .map(|nd| {
+            .zip(&ranges)
+            .map(|(nd, &(lo, hi))| {
                 let c = nd.bounds.center();
-                (c, (nd.bounds.hi - c).length())
+                let r = order[lo..hi]
+                    .iter()
+                    .flat_map(|&i| occluders.polygon(i as usize))
+                    .map(|&v| (v - c).length_squared())
+                    .fold(0.0, f64::max)
+                    .sqrt();
+                (c, r * (1.0 + 1e-9) + 1e-12)
             })
             .collect();
         let poly_spheres = order
@@ -616,8 +630,10 @@ impl OcclusionScene {
         }
         let (pc, pr) = self.poly_spheres[slot];
         let c = frame.local(pc);
-        let len = c.length();
-        if len <= pr {
+        // Squared distances: no square root on this path, taken by every
+        // polygon of a listed node.
+        let t2 = c.length_squared() - pr * pr;
+        if t2 <= 0.0 {
             self.cover_one(frame, state, slot, skip, scratch);
             // Entries it covered are no longer open.
             let mut alive = list.alive;
@@ -630,7 +646,7 @@ impl OcclusionScene {
             }
             return;
         }
-        let candidates = list.cone_bits(c, (len * len - pr * pr).sqrt());
+        let candidates = list.cone_bits(c, t2);
         if candidates == 0 {
             return;
         }
@@ -766,6 +782,20 @@ impl OcclusionScene {
     }
 }
 
+/// The range of `order` under each node, from node `ni` down.
+fn node_ranges(nodes: &[Node], ni: usize, out: &mut [(usize, usize)]) -> (usize, usize) {
+    let nd = nodes[ni];
+    let r = if nd.count > 0 {
+        (nd.first as usize, (nd.first + nd.count) as usize)
+    } else {
+        let a = node_ranges(nodes, nd.first as usize, out);
+        let b = node_ranges(nodes, nd.first as usize + 1, out);
+        (a.0, b.1)
+    };
+    out[ni] = r;
+    r
+}
+
 /// Recursively splits `order[lo..]` under node `ni`.
 fn build(
     nodes: &mut Vec<Node>,
@@ -862,9 +892,11 @@ impl Default for OpenList {
 }
 
 impl OpenList {
-    /// Entries (among the first `len`) whose direction `d` has `d . c >= threshold`.
+    /// Entries (among the first `len`) whose direction `d` lies in the cone
+    /// of axis `c` that touches a sphere of radius r around `c`:
+    /// `d . c >= sqrt(t2)` with `t2 = |c|^2 - r^2 > 0`, tested squared.
     #[inline]
-    fn cone_bits(&self, c: DVec3, threshold: f64) -> u64 {
+    fn cone_bits(&self, c: DVec3, t2: f64) -> u64 {
         let mut bits = 0u64;
         // Fixed-width chunks so the dot products vectorise; lanes past `len`
         // are masked off by `alive`.
@@ -875,7 +907,7 @@ impl OpenList {
             for l in 0..8 {
                 let i = base + l;
                 let d = self.x[i] * c.x + self.y[i] * c.y + self.z[i] * c.z;
-                b |= ((d >= threshold) as u32) << l;
+                b |= ((d >= 0.0 && d * d >= t2) as u32) << l;
             }
             bits |= (b as u64) << base;
         }
