@@ -61,6 +61,8 @@ pub struct MaskLayout {
     directions: Vec<DVec3>,
     /// Sectors per radian, `m / 2π`.
     inv_step: f64,
+    /// [`pseudo_angle`] of each sector's centre direction (increasing in j).
+    pseudo: Vec<f64>,
 }
 
 impl MaskLayout {
@@ -103,6 +105,12 @@ impl MaskLayout {
             centers,
             directions,
             inv_step: sectors as f64 / TAU,
+            pseudo: (0..sectors)
+                .map(|j| {
+                    let a = (j as f64 + 0.5) * step;
+                    pseudo_angle(a.sin(), a.cos())
+                })
+                .collect(),
         })
     }
 
@@ -188,6 +196,30 @@ impl MaskLayout {
             k1: k1 as usize,
             runs,
         })
+    }
+
+    /// The sector index ranges whose centres lie in the pseudo-angle interval
+    /// `[p0, p1]` ([`pseudo_angle`], `0 <= p0 < 4`, `p0 <= p1 < p0 + 4`), as
+    /// one or two non-wrapping runs: exact comparisons, no trigonometry.
+    #[inline]
+    fn pseudo_runs(&self, p0: f64, p1: f64) -> [Option<(usize, usize)>; 2] {
+        let m = self.sectors;
+        let j0 = self.pseudo.partition_point(|&x| x < p0);
+        if p1 < 4.0 {
+            let j1 = self.pseudo.partition_point(|&x| x <= p1);
+            return if j1 > j0 {
+                [Some((j0, j1 - 1)), None]
+            } else {
+                [None, None]
+            };
+        }
+        let j1 = self.pseudo.partition_point(|&x| x <= p1 - 4.0);
+        let a = (j0 < m).then(|| (j0, m - 1));
+        let b = (j1 > 0).then(|| (0, j1 - 1));
+        match (a, b) {
+            (None, b) => [b, None],
+            (a, b) => [a, b],
+        }
     }
 
     /// The sector index ranges whose centres lie in the angle interval
@@ -689,6 +721,7 @@ impl OcclusionScene {
             clipped,
             plane,
             crossings,
+            edges,
             stats,
             ..
         } = scratch;
@@ -716,7 +749,7 @@ impl OcclusionScene {
         stats.arcs += 1;
         plane.clear();
         plane.extend(poly.iter().map(|v| (v.x / v.z, v.y / v.z)));
-        state.cover(plane, crossings);
+        state.cover(plane, crossings, edges);
     }
 
     /// Masks of many receivers, in parallel: `points`, unit `normals` and the
@@ -859,8 +892,13 @@ struct Scratch {
     clipped: Vec<DVec3>,
     plane: Vec<(f64, f64)>,
     crossings: Vec<(f64, bool)>,
+    edges: Vec<Edge>,
     stats: MaskStats,
 }
+
+/// A projected edge's line: unit direction (x, y), signed distance from the
+/// centre, `a . e` of its start `a`, and its length.
+type Edge = (f64, f64, f64, f64, f64);
 
 /// The open sector centres listed for one leaf node, structure of arrays so
 /// a polygon's cone test runs over all of them at once: local unit
@@ -1240,7 +1278,7 @@ impl<'a> MaskState<'a> {
 
     /// Marks the sectors whose centres lie inside the convex projected polygon
     /// `q` (plane coordinates, either orientation).
-    fn cover(&mut self, q: &[(f64, f64)], crossings: &mut Vec<(f64, bool)>) {
+    fn cover(&mut self, q: &[(f64, f64)], crossings: &mut Vec<(f64, bool)>, edges: &mut Vec<Edge>) {
         let k = q.len();
         let mut area2 = 0.0;
         for i in 0..k {
@@ -1286,6 +1324,26 @@ impl<'a> MaskState<'a> {
                 return;
             }
         }
+        // Each edge's line, once for all rings: unit direction e, distance h
+        // from the centre (signed), the foot of the perpendicular, and a . e.
+        // The line meets a ring's circle at foot ± w e, w = sqrt(c² - h²):
+        // stable even when clipped vertices project very far out.
+        edges.clear();
+        for i in 0..k {
+            let (a, b) = if ccw {
+                (q[i], q[(i + 1) % k])
+            } else {
+                (q[(i + 1) % k], q[i])
+            };
+            let d = (b.0 - a.0, b.1 - a.1);
+            let len = (d.0 * d.0 + d.1 * d.1).sqrt();
+            if len == 0.0 {
+                continue;
+            }
+            let e = (d.0 / len, d.1 / len);
+            let h = a.1 * e.0 - a.0 * e.1; // a · (-e.y, e.x)
+            edges.push((e.0, e.1, h, a.0 * e.0 + a.1 * e.1, len));
+        }
         for ring in k0..=k1 {
             if self.ring_full(ring) {
                 continue;
@@ -1293,40 +1351,23 @@ impl<'a> MaskState<'a> {
             let c = self.layout.center_radii[ring];
             let c2 = c * c;
             crossings.clear();
-            for i in 0..k {
-                let (a, b) = if ccw {
-                    (q[i], q[(i + 1) % k])
-                } else {
-                    (q[(i + 1) % k], q[i])
-                };
-                // The edge's line at distance h from the centre meets the
-                // circle at foot ± w e (e the unit edge direction), computed
-                // from cross products: stable even when clipped vertices
-                // project very far out.
-                let d = (b.0 - a.0, b.1 - a.1);
-                let len = (d.0 * d.0 + d.1 * d.1).sqrt();
-                if len == 0.0 {
-                    continue;
-                }
-                let e = (d.0 / len, d.1 / len);
-                let h = a.1 * e.0 - a.0 * e.1; // a · (-e.y, e.x)
+            for &(ex, ey, h, ae, len) in edges.iter() {
                 let w2 = c2 - h * h;
                 if w2 <= 0.0 {
                     continue;
                 }
                 let w = w2.sqrt();
-                let foot = (-h * e.1, h * e.0);
-                let ae = a.0 * e.0 + a.1 * e.1;
+                let foot = (-h * ey, h * ex);
                 for sgn in [-1.0, 1.0] {
                     let s = (sgn * w - ae) / len;
                     if (0.0..1.0).contains(&s) {
-                        let x = (foot.0 + sgn * w * e.0, foot.1 + sgn * w * e.1);
+                        let x = (foot.0 + sgn * w * ex, foot.1 + sgn * w * ey);
                         // Moving counter-clockwise on the circle from x, we
                         // enter the polygon when the circle's tangent points
                         // to the left of the (counter-clockwise) edge.
                         let tau = (-x.1, x.0);
-                        let enter = e.0 * tau.1 - e.1 * tau.0 > 0.0;
-                        crossings.push((x.1.atan2(x.0), enter));
+                        let enter = ex * tau.1 - ey * tau.0 > 0.0;
+                        crossings.push((pseudo_angle(x.1, x.0), enter));
                     }
                 }
             }
@@ -1351,13 +1392,31 @@ impl<'a> MaskState<'a> {
                 }
                 let mut a1 = crossings[jdx % nc].0;
                 if a1 <= a0 {
-                    a1 += TAU;
+                    a1 += 4.0;
                 }
-                for (j0, j1) in self.sector_runs(a0, a1).into_iter().flatten() {
+                for (j0, j1) in self.layout.pseudo_runs(a0, a1).into_iter().flatten() {
                     self.set_run(ring, j0, j1);
                 }
             }
         }
+    }
+}
+
+/// A monotone stand-in for the angle of `(x, y)` in `[0, 2π)`: a value in
+/// `[0, 4)` that orders directions exactly as their angles do, from one
+/// division (the "diamond angle").
+#[inline]
+fn pseudo_angle(y: f64, x: f64) -> f64 {
+    if y >= 0.0 {
+        if x >= 0.0 {
+            y / (x + y)
+        } else {
+            1.0 - x / (y - x)
+        }
+    } else if x < 0.0 {
+        2.0 - y / (-x - y)
+    } else {
+        3.0 + x / (x - y)
     }
 }
 
