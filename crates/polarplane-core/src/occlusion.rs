@@ -464,7 +464,7 @@ impl Aabb {
 #[derive(Debug, Clone, Copy)]
 struct Node {
     bounds: Aabb,
-    /// Inner: index of the first child (the second is `first + 1`). Leaf: first polygon in `order`.
+    /// Inner: index of the first child (the second is `first + 1`). Leaf: its first polygon.
     first: u32,
     /// 0 for an inner node, else the number of polygons.
     count: u32,
@@ -475,10 +475,9 @@ struct Node {
 pub struct OcclusionScene {
     occluders: Occluders,
     nodes: Vec<Node>,
-    order: Vec<u32>,
     /// Bounding sphere of each node: centre [m] and radius [m].
     node_spheres: Vec<(DVec3, f64)>,
-    /// Bounding sphere of each polygon, in `order`'s order.
+    /// Bounding sphere of each polygon.
     poly_spheres: Vec<(DVec3, f64)>,
 }
 
@@ -536,16 +535,25 @@ impl OcclusionScene {
                 (c, r * (1.0 + 1e-9) + 1e-12)
             })
             .collect();
+        // Polygons stored in hierarchy order, so a leaf node's polygons (and
+        // their vertices) are contiguous in memory.
+        let mut sorted = Occluders::new();
+        for &i in &order {
+            let i = i as usize;
+            sorted.verts.extend_from_slice(occluders.polygon(i));
+            sorted.start.push(sorted.verts.len());
+            sorted.owner.push(occluders.owner[i]);
+            sorted.facing.push(occluders.facing[i]);
+        }
         OcclusionScene {
-            occluders,
+            occluders: sorted,
             nodes,
-            order,
             node_spheres,
             poly_spheres,
         }
     }
 
-    /// The occluders.
+    /// The occluders, in the hierarchy's order (owners unchanged).
     pub fn occluders(&self) -> &Occluders {
         &self.occluders
     }
@@ -656,7 +664,7 @@ impl OcclusionScene {
         list: &mut OpenList,
         scratch: &mut Scratch,
     ) {
-        let pi = self.order[slot] as usize;
+        let pi = slot;
         if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
             return;
         }
@@ -700,7 +708,7 @@ impl OcclusionScene {
         skip: Option<u32>,
         scratch: &mut Scratch,
     ) {
-        let pi = self.order[slot] as usize;
+        let pi = slot;
         if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
             return;
         }
