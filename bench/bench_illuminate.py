@@ -4,8 +4,10 @@ Part 1, the paper's experiment: the "paper" preset (~3300 leaves), 14 hours,
 n = 32, m = 64. Times ``pp.illuminate`` for every method, in the paper's scope
 (front faces, leaves occlude, no ground) and in full (both faces, branches
 occlude, ground vertices, shadow rays), table build included; the heuristics'
-own kernels; and Embree (embreex) casting the same sector-centre rays (one per
-sector of every leaf's front polar plane) against the same leaves.
+own kernels; and Embree (embreex) casting the same rays as the masks test
+against the same leaves: one per sector centre (``mask_samples=1``, the
+paper's), and one per sub-sector centre, 2 x 2 per sector (the default). Above
+4000 leaves Embree times a random subset of 4000 receivers and is scaled.
 
 Part 2, scale: the same for 1k to 100k leaves (levels of detail of the "big"
 preset and the "paper" preset), each size in its own process so its peak
@@ -27,6 +29,7 @@ import numpy as np
 import polarplane as pp
 from common import best_of, report
 from polarplane import _core
+from polarplane.illuminate import DEFAULT_MASK_SAMPLES as DEFAULT_K
 
 SITE = pp.Site(39.28583, -0.26917)
 HOURS = list(range(6, 20))
@@ -43,22 +46,35 @@ def tangent_frames(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, bt
 
 
-def sector_rays(plant: pp.Plant, rings: int, sectors: int) -> tuple[np.ndarray, np.ndarray]:
-    """Origins and directions of every leaf's front sector-centre rays (float32)."""
-    local = pp.PolarPlane(rings, sectors).sector_directions  # (S, 3)
-    n = plant.leaf_normals
+def sector_rays(
+    plant: pp.Plant, leaves: np.ndarray, local: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Origins and directions (float32) of the front sector-centre rays of ``leaves``
+    (indices), for the local directions ``local`` (S, 3) of a polar plane."""
+    n = plant.leaf_normals[leaves]
     t, b = tangent_frames(n)
     d = (
         local[None, :, 0:1] * t[:, None]
         + local[None, :, 1:2] * b[:, None]
         + local[None, :, 2:3] * n[:, None]
     )
-    o = np.repeat(plant.leaf_centers + 1e-5 * n, len(local), axis=0)
+    o = np.repeat(plant.leaf_centers[leaves] + 1e-5 * n, len(local), axis=0)
     return o.astype(np.float32), d.reshape(-1, 3).astype(np.float32)
 
 
-def embree_seconds(plant: pp.Plant, rings: int, sectors: int) -> dict[str, float] | None:
-    """Build and query times of Embree's OCCLUDED test on the sector-centre rays."""
+#: Receivers whose rays Embree casts at most; above, a random subset (the
+#: per-ray cost does not depend on which receivers cast) is timed and scaled.
+EMBREE_RECEIVERS = 4000
+#: Rays per Embree query call (bounds the float32 ray arrays' memory).
+EMBREE_CHUNK_RAYS = 4_000_000
+
+
+def embree_seconds(
+    plant: pp.Plant, rings: int, sectors: int, samples: int = 1
+) -> dict[str, float] | None:
+    """Build and query times of Embree's OCCLUDED test on the same rays as the
+    masks: one per sub-sector centre of a (samples n) x (samples m) plane (the
+    sector centres for samples = 1), from every leaf's front."""
     try:
         from embreex import rtcore_scene as rtcs
         from embreex.mesh_construction import TriangleMesh
@@ -66,15 +82,29 @@ def embree_seconds(plant: pp.Plant, rings: int, sectors: int) -> dict[str, float
         return None
     q = plant.leaf_vertices
     tris = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]).astype(np.float32)
-    o, d = sector_rays(plant, rings, sectors)
+    local = pp.PolarPlane(samples * rings, samples * sectors).sector_directions
     t0 = time.perf_counter()
     es = rtcs.EmbreeScene()
     TriangleMesh(es, tris)
     es.run(np.zeros((1, 3), np.float32), np.array([[0, 0, 1]], np.float32), query="OCCLUDED")
     build = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    es.run(o, d, query="OCCLUDED")
-    return {"build": build, "query": time.perf_counter() - t0, "rays": float(len(o))}
+    nl = len(plant)
+    idx = np.arange(nl)
+    if nl > EMBREE_RECEIVERS:
+        idx = np.sort(np.random.default_rng(0).choice(nl, EMBREE_RECEIVERS, replace=False))
+    per_call = max(1, EMBREE_CHUNK_RAYS // len(local))
+    query = 0.0
+    for start in range(0, len(idx), per_call):
+        o, d = sector_rays(plant, idx[start : start + per_call], local)
+        t0 = time.perf_counter()
+        es.run(o, d, query="OCCLUDED")
+        query += time.perf_counter() - t0
+    return {
+        "build": build,
+        "query": query * nl / len(idx),
+        "rays": float(nl * len(local)),
+        "timed_receivers": float(len(idx)),
+    }
 
 
 def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
@@ -86,25 +116,34 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     _ = scene.skies, scene.open_ground_xyz
     row: dict[str, Any] = {"preset": preset, "level": level, "leaves": len(plant)}
 
-    def paper_scope() -> pp.Illumination:
+    def paper_scope(k: int) -> pp.Illumination:
         scene._tables.clear()  # the table is part of the cost
-        return pp.illuminate(scene, "polar_plane", branches=False, back_faces=False, ground=False)
+        return pp.illuminate(
+            scene, "polar_plane", mask_samples=k, branches=False, back_faces=False, ground=False
+        )
 
     reps = 1 if len(plant) > 20000 else 3
-    row["polar_plane_paper_scope_s"] = best_of(paper_scope, repeat=reps, warmup=0)
-    light = paper_scope()
-    row["stages_paper_scope"] = light.seconds
-    row["mean_occluded"] = float(1 - light.sky_view_factor.mean())
+    # k = 1: the paper's one ray per sector; k = 2: illuminate's default (2 x 2 per sector).
+    for k in (1, DEFAULT_K):
+        key = f"k{k}"
+        row[f"polar_plane_paper_scope_{key}_s"] = best_of(
+            lambda k=k: paper_scope(k), repeat=reps, warmup=0
+        )
+        light = paper_scope(k)
+        row[f"stages_paper_scope_{key}"] = light.seconds
+        row[f"mean_occluded_{key}"] = float(1 - light.sky_view_factor.mean())
     t0 = time.perf_counter()
     full = pp.illuminate(scene, "polar_plane")
     row["polar_plane_full_s"] = time.perf_counter() - t0
     row["stages_full"] = full.seconds
-    # Peak memory of our runs, before the Embree rays (L * n * m of them) exist.
+    # Peak memory of our runs, before the Embree rays exist.
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    emb = embree_seconds(plant, 32, 64)
-    if emb:
-        row["embree_build_s"], row["embree_query_s"] = emb["build"], emb["query"]
-        row["embree_rays"] = emb["rays"]
+    for k in (1, DEFAULT_K):
+        emb = embree_seconds(plant, 32, 64, k)
+        if emb:
+            row[f"embree_k{k}_build_s"], row[f"embree_k{k}_query_s"] = emb["build"], emb["query"]
+            row[f"embree_k{k}_rays"] = emb["rays"]
+            row[f"embree_k{k}_timed_receivers"] = emb["timed_receivers"]
     return row
 
 
@@ -152,39 +191,43 @@ def main() -> None:
         ).stdout
         r = json.loads(out.strip().splitlines()[-1])
         records.append(r)
-        emb = r.get("embree_build_s", float("nan")) + r.get("embree_query_s", float("nan"))
-        rows.append(
-            [
-                r["leaves"],
-                r["polar_plane_paper_scope_s"],
-                r["stages_paper_scope"].get("masks", 0.0),
-                r["stages_paper_scope"].get("table", 0.0),
-                r["polar_plane_full_s"],
-                emb,
-                emb / r["polar_plane_paper_scope_s"],
-                r["peak_rss_mb"],
-            ]
-        )
+        row: list[Any] = [r["leaves"]]
+        for k in (1, DEFAULT_K):
+            ours = r[f"polar_plane_paper_scope_k{k}_s"]
+            emb = r.get(f"embree_k{k}_build_s", float("nan")) + r.get(
+                f"embree_k{k}_query_s", float("nan")
+            )
+            row += [ours, r[f"stages_paper_scope_k{k}"].get("masks", 0.0), emb, emb / ours]
+        rows.append([*row, r["polar_plane_full_s"], r["peak_rss_mb"]])
     leaves = np.array([r["leaves"] for r in records], float)
-    secs = np.array([r["polar_plane_paper_scope_s"] for r in records], float)
-    slope = float(np.polyfit(np.log(leaves), np.log(secs), 1)[0]) if len(leaves) > 1 else None
+    slopes = {}
+    for k in (1, DEFAULT_K):
+        secs = np.array([r[f"polar_plane_paper_scope_k{k}_s"] for r in records], float)
+        slopes[f"k{k}"] = (
+            float(np.polyfit(np.log(leaves), np.log(secs), 1)[0]) if len(leaves) > 1 else None
+        )
     report(
         "illuminate_scale",
-        "polar_plane, 14 hours, n=32 m=64: paper scope (front faces, leaves) and full; "
-        f"Embree on the same sector rays (cost ~ L^{slope:.2f})",
+        "polar_plane, 14 hours, n=32 m=64, paper scope (front faces, leaves occlude), table "
+        "included: k=1 (one ray per sector, the paper's) and k=2 (2x2 per sector, the default); "
+        "Embree casting the same rays; full = both faces, branches, ground, default k "
+        f"(cost ~ L^{slopes['k1']:.2f} at k=1, L^{slopes[f'k{DEFAULT_K}']:.2f} at k={DEFAULT_K})",
         [
             "leaves",
-            "polar_plane [s]",
-            "masks [s]",
-            "table [s]",
+            "k=1 [s]",
+            "masks",
+            "Embree",
+            "ratio",
+            f"k={DEFAULT_K} [s]",
+            "masks",
+            "Embree",
+            "ratio",
             "full [s]",
-            "Embree [s]",
-            "Embree / ours",
             "peak RSS [MB]",
         ],
         rows,
         records=records,
-        exponent=slope,
+        exponent=slopes,
         targets={"paper_3k_s": 0.4, "big_100k_s": 30.0, "embree_ratio_3k": 5, "exponent": 1.3},
     )
     report(

@@ -175,6 +175,49 @@ def test_bad_input():
         pp.Scene(SITE, s.plant, 175, [25.0])
     with pytest.raises(pp.ParameterError, match="ground_albedo"):
         pp.Scene(SITE, s.plant, 175, [12.0], ground_albedo=2)
+    for bad in (0, 5, 1.5, True):
+        with pytest.raises(pp.ParameterError, match="mask_samples"):
+            pp.illuminate(s, mask_samples=bad)  # type: ignore[arg-type]
+
+
+def test_sub_sector_masks_weigh_each_sector_by_its_open_rays():
+    # mask_samples=2: a sector's visible share is the fraction of its 2 x 2
+    # sub-sector centre rays that escape. Check the front sky view factor
+    # against the BVH casting those rays (an independent intersector), with
+    # the sector's side of the horizon taken from its own centre.
+    plant = pp.tree("paper", seed=3).level(2)
+    s = pp.Scene(SITE, plant, 175, [12.0])
+    n, m, k = 16, 32, 2
+    light = pp.illuminate(
+        s, rings=n, sectors=m, mask_samples=k, branches=False, back_faces=False, ground=False
+    )
+    nl = len(plant)
+    centers, normals = plant.leaf_centers, plant.leaf_normals
+    rays = pp.RayScene(polygons=np.ascontiguousarray(plant.leaf_vertices))
+    fine = pp.PolarPlane(k * n, k * m).sector_directions
+    hit = rays.sector_occlusion(centers, normals, fine, np.arange(nl)).reshape(nl, n, k, m, k)
+    open_share = 1.0 - hit.mean(axis=(2, 4))  # (L, n, m)
+    coarse = pp.PolarPlane(n, m).sector_directions  # (n m, 3) local
+    # The core's tangent frame (Duff et al. 2017): t, and b = n x t.
+    sign = np.copysign(1.0, normals[:, 2])
+    a = -1.0 / (sign + normals[:, 2])
+    t = np.stack(
+        [
+            1.0 + sign * normals[:, 0] ** 2 * a,
+            sign * normals[:, 0] * normals[:, 1] * a,
+            -sign * normals[:, 0],
+        ],
+        axis=1,
+    )
+    b = np.cross(normals, t)
+    up = coarse[None, :, 0] * t[:, None, 2] + coarse[None, :, 1] * b[:, None, 2]
+    up = up + coarse[None, :, 2] * normals[:, None, 2]
+    want = (open_share.reshape(nl, -1) * (up > 0)).sum(axis=1) / (n * m)
+    assert hit.mean() > 0.1  # the crown really occludes
+    # Measured: at most one sub-ray differs (a tie, 1/2048); one ray per
+    # sector (mask_samples=1) would differ by 4e-3 on average.
+    np.testing.assert_allclose(light.sky_view_factor, want, atol=1e-3)
+    assert np.abs(light.sky_view_factor - want).mean() < 2e-5
 
 
 def test_polar_plane_masks_equal_rays_through_the_sector_centres_on_a_tree():

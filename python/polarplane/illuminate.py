@@ -65,6 +65,11 @@ HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
 #: Offset of ground receivers above the mesh along their normal [m].
 GROUND_OFFSET = 1e-4
 
+#: ``polar_plane``'s default occlusion rays per sector along each axis (2 x 2 per sector).
+DEFAULT_MASK_SAMPLES = 2
+#: The largest ``mask_samples`` accepted.
+MAX_MASK_SAMPLES = 4
+
 
 def branch_cones(plant: Plant) -> NDArray[np.float64]:
     """(B, 9) truncated cones of the plant's branches: base centre (3) [m], unit
@@ -439,6 +444,7 @@ def illuminate(
     *,
     rings: int = 32,
     sectors: int = 64,
+    mask_samples: int = DEFAULT_MASK_SAMPLES,
     stacks: int = DEFAULT_STACKS,
     slices: int = DEFAULT_SLICES,
     dome_level: int = DEFAULT_DOME_LEVEL,
@@ -462,6 +468,14 @@ def illuminate(
         The visibility method (docs/visibility.md).
     rings, sectors : int
         The polar plane n x m of every receiver (also the table's).
+    mask_samples : int
+        ``polar_plane``'s occlusion rays per sector along each axis, 1 to 4:
+        the masks test the centres of the (k n) x (k m) sub-sectors (rings
+        and sectors of equal form factor nest), and a sector's visible share
+        is the fraction of its k² sub-sectors left open. 1 is the paper's one
+        ray per sector; the default 2 halves the quadrature error on shaded
+        leaves for about 1.8 times the mask cost (docs/accuracy.md). The
+        ground vertices' masks use it too.
     stacks, slices, dome_level : int
         The orientation table's grid and the sky dome's level.
     occlusion : bool
@@ -502,12 +516,23 @@ def illuminate(
         raise ParameterError(f"scene: must be a polarplane.Scene, got {type(scene).__name__}")
     if int(sun_points) < 1:
         raise ParameterError(f"sun_points: must be >= 1, got {sun_points}")
+    if (
+        isinstance(mask_samples, bool)
+        or int(mask_samples) != mask_samples
+        or not (1 <= int(mask_samples) <= MAX_MASK_SAMPLES)
+    ):
+        raise ParameterError(
+            f"mask_samples: must be a whole number in [1, {MAX_MASK_SAMPLES}], got {mask_samples!r}"
+        )
+    ks = int(mask_samples)
     hp = _params(method, params)
     say = progress or (lambda _msg: None)
     plant = scene.plant
     nl, nh = len(plant), scene.hours
     sec: dict[str, float] = {}
     info: dict[str, Any] = {"rings": rings, "sectors": sectors, "params": hp}
+    if method == "polar_plane":
+        info["mask_samples"] = ks
 
     with _timed(sec, "table"):
         say("orientation table")
@@ -531,7 +556,7 @@ def illuminate(
     def masks_of(points: Any, nrm: Any, skip: Any) -> Any:
         if occ is None:
             return None
-        m, stats = occ.masks(points, nrm, skip, rings, sectors)
+        m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
         info.setdefault("mask_work", []).append(stats)
         return m
 
@@ -544,7 +569,9 @@ def illuminate(
         with _timed(sec, "ground"):
             say("ground")
             gm = masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
-            gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane)
+            gs, _, gv, _ = _core.face_light(
+                table._core, gn, gm, own_plane, mask_samples=ks if gm is not None else 1
+            )
             gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
         # leaf's below-horizon sector rays meet it (the open ground's beyond it).
@@ -556,7 +583,13 @@ def illuminate(
 
     def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any]:
         sky, grd, view, _ = _core.face_light(
-            table._core, nrm, masks, own_plane, centers, ground_grid
+            table._core,
+            nrm,
+            masks,
+            own_plane,
+            centers,
+            ground_grid,
+            mask_samples=ks if masks is not None else 1,
         )
         return sky, grd, view
 

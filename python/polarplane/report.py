@@ -124,6 +124,7 @@ def _illuminate(
         method=method,
         rings=spec.rings,
         sectors=spec.sectors,
+        mask_samples=spec.mask_samples,
         raycast_samples=spec.raycast_samples,
         progress=progress,
     )

@@ -136,6 +136,8 @@ class SceneSpec:
     ground: GroundSpec = field(default_factory=GroundSpec)
     rings: int = 32
     sectors: int = 64
+    #: ``polar_plane``'s occlusion rays per sector along each axis.
+    mask_samples: int = 2
     method: str = "polar_plane"
     compare: tuple[str, ...] = METHODS
     reference: str = "raycast"
@@ -492,7 +494,8 @@ def parse_scene(
     pp_ = _Fields(source, "polar_plane", section("polar_plane"))
     rings = pp_.integer("rings", 32, 1, 1024)
     sectors = pp_.integer("sectors", 64, 1, 4096)
-    pp_.done(("rings", "sectors"))
+    mask_samples = pp_.integer("mask_samples", 2, 1, 4)
+    pp_.done(("rings", "sectors", "mask_samples"))
 
     ill = _Fields(source, "illumination", section("illumination"))
     method = ill.choice("method", "polar_plane", METHODS)
@@ -522,6 +525,7 @@ def parse_scene(
         ground=_ground(source, section("ground")),
         rings=rings,
         sectors=sectors,
+        mask_samples=mask_samples,
         method=str(method),
         compare=compare,
         reference=str(reference),

@@ -96,11 +96,38 @@ impl GroundGrid<'_> {
 /// One receiver's sky and ground light per hour, and its two view factors.
 type Row = (Vec<[f64; 3]>, Vec<[f64; 3]>, f64, f64);
 
-/// Is sector `s` marked in a ring-major mask of `words` u64 per ring?
-#[inline]
-fn occluded(mask: &[u64], words: usize, sectors: usize, s: usize) -> bool {
-    let (k, j) = (s / sectors, s % sectors);
-    mask[k * words + j / 64] >> (j % 64) & 1 == 1
+/// The largest number of mask samples per sector along each axis.
+pub const MAX_MASK_SAMPLES: usize = 4;
+
+/// Words of one receiver's mask for a `rings` x `sectors` plane sampled
+/// `k` x `k` per sector: `k rings` rings of `ceil(k sectors / 64)` words.
+pub fn mask_words(rings: usize, sectors: usize, k: usize) -> usize {
+    k * rings * (k * sectors).div_ceil(64)
+}
+
+/// The open share of each sector of a `rings` x `sectors` plane (ring-major,
+/// in [0, 1]) from the mask of its `(k rings) x (k sectors)` sub-sectors, as
+/// [`crate::occlusion::OcclusionScene::masks`] writes it for that layout.
+/// Rings and sectors of equal form factor nest: sector (i, j) is made of the
+/// sub-sectors (k i + a, k j + b), `a, b < k`, each 1/k² of its form factor.
+pub fn open_shares(mask: &[u64], rings: usize, sectors: usize, k: usize, out: &mut [f64]) {
+    let fine_words = (k * sectors).div_ceil(64);
+    let inv = 1.0 / (k * k) as f64;
+    for i in 0..rings {
+        let row = &mut out[i * sectors..(i + 1) * sectors];
+        row.fill(1.0);
+        for a in 0..k {
+            let fine = &mask[(k * i + a) * fine_words..(k * i + a + 1) * fine_words];
+            for (j, share) in row.iter_mut().enumerate() {
+                for b in 0..k {
+                    let jj = k * j + b;
+                    if fine[jj / 64] >> (jj % 64) & 1 == 1 {
+                        *share -= inv;
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Sky and ground light of receivers with unit `normals`, each through its
@@ -116,9 +143,7 @@ pub fn face_light(
     face_light_over(table, &[], normals, masks, sampling, None)
 }
 
-/// [`face_light`] with the ground's own luminance: receivers at `points` [m]
-/// see, through their visible below-horizon sectors, the luminance of the
-/// ground point each sector's centre ray meets (see [`GroundGrid`]).
+/// [`face_light_sampled`] with one mask sample per sector.
 pub fn face_light_over(
     table: &OrientationTable,
     points: &[DVec3],
@@ -127,6 +152,32 @@ pub fn face_light_over(
     sampling: Sampling,
     ground: Option<GroundGrid<'_>>,
 ) -> Result<FaceLight> {
+    face_light_sampled(table, points, normals, masks, 1, sampling, ground)
+}
+
+/// [`face_light`] with the ground's own luminance and sub-sector masks:
+/// receivers at `points` [m] see, through their visible below-horizon
+/// sectors, the luminance of the ground point each sector's centre ray meets
+/// (see [`GroundGrid`]); each mask covers the `(k n) x (k m)` sub-sectors of
+/// the table's n x m plane (`k = mask_samples`, 1 to [`MAX_MASK_SAMPLES`]),
+/// and a sector counts with its open share ([`open_shares`]).
+#[allow(clippy::too_many_arguments)]
+pub fn face_light_sampled(
+    table: &OrientationTable,
+    points: &[DVec3],
+    normals: &[DVec3],
+    masks: Option<&[u64]>,
+    mask_samples: usize,
+    sampling: Sampling,
+    ground: Option<GroundGrid<'_>>,
+) -> Result<FaceLight> {
+    if !(1..=MAX_MASK_SAMPLES).contains(&mask_samples) {
+        return Err(Error::parameter(
+            "mask_samples",
+            format!("must lie in [1, {MAX_MASK_SAMPLES}], got {mask_samples}"),
+        ));
+    }
+    let ks = mask_samples;
     let normals = unit_normals(normals)?;
     if ground.is_some() && points.len() != normals.len() {
         return Err(Error::parameter(
@@ -154,14 +205,13 @@ pub fn face_light_over(
     let plane = table.plane();
     let (rings, sectors) = (plane.rings(), plane.sectors());
     let nm = rings * sectors;
-    let words = sectors.div_ceil(64);
-    let per = rings * words;
+    let per = mask_words(rings, sectors, ks);
     if let Some(m) = masks {
         if m.len() != normals.len() * per {
             return Err(Error::parameter(
                 "masks",
                 format!(
-                    "must hold {per} words per receiver for {} receivers, got {}",
+                    "must hold {per} words per receiver ({ks} x {ks} samples per sector) for {} receivers, got {}",
                     normals.len(),
                     m.len()
                 ),
@@ -188,9 +238,10 @@ pub fn face_light_over(
                     vec![0.0; stride],
                     vec![0.0; grid_vertices],
                     Vec::<usize>::new(),
+                    vec![1.0; nm],
                 )
             },
-            |(c, acc, cg, touched), (r, &n)| {
+            |(c, acc, cg, touched, shares), (r, &n)| {
                 c.fill(0.0);
                 touched.clear();
                 // Where a ground sector's centre ray meets the ground grid.
@@ -215,8 +266,11 @@ pub fn face_light_over(
                     }
                     c[v] += w;
                 };
-                let mask = masks.map(|m| &m[r * per..(r + 1) * per]);
-                let open = |s: usize| mask.is_none_or(|m| !occluded(m, words, sectors, s));
+                match masks {
+                    Some(m) => open_shares(&m[r * per..(r + 1) * per], rings, sectors, ks, shares),
+                    None => shares.fill(1.0),
+                }
+                let shares = &*shares;
                 let mut sky_cells = 0.0;
                 let mut ground_cells = 0.0;
                 let mut add = |c: &mut [f64], s: usize, sample: &SectorSample, w: f64| {
@@ -234,8 +288,8 @@ pub fn face_light_over(
                     Sampling::Own => {
                         let samples = table.leaf_samples(n);
                         for (s, sample) in samples.iter().enumerate() {
-                            if open(s) {
-                                add(c, s, sample, 1.0);
+                            if shares[s] > 0.0 {
+                                add(c, s, sample, shares[s]);
                             }
                         }
                     }
@@ -245,8 +299,8 @@ pub fn face_light_over(
                                 continue;
                             }
                             for (s, sample) in table.geometry().samples(o).iter().enumerate() {
-                                if open(s) {
-                                    add(c, s, sample, w);
+                                if shares[s] > 0.0 {
+                                    add(c, s, sample, w * shares[s]);
                                 }
                             }
                         }
@@ -381,6 +435,141 @@ mod tests {
         let f = face_light(&t, &[DVec3::Z], Some(&masks), Sampling::Own).unwrap();
         assert!((f.sky_view[0] - (1.0 - closed)).abs() < 1e-12);
         assert!((f.sky[0][1] - PI * l * (1.0 - closed)).abs() < 1e-9 * l);
+    }
+
+    /// Is sector `s` marked in a ring-major mask of `words` u64 per ring?
+    fn occluded(mask: &[u64], words: usize, sectors: usize, s: usize) -> bool {
+        let (k, j) = (s / sectors, s % sectors);
+        mask[k * words + j / 64] >> (j % 64) & 1 == 1
+    }
+
+    /// Form factor from a point to a rectangle [0, a] x [0, b] in the plane
+    /// at height h above it, one corner over the point (Howell B-3) [-].
+    fn corner_rectangle(a: f64, b: f64, h: f64) -> f64 {
+        let (x, y) = (a / h, b / h);
+        let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * PI)
+    }
+
+    #[test]
+    fn open_shares_count_sub_sectors() {
+        // k = 2 on a 3 x 5 plane: occlude the first sub-ring of every ring
+        // (share 1/2 left), and in ring 1 also the second sub-sector of
+        // sector 4 on its other sub-ring (share 1/4 left).
+        let (rings, sectors, k): (usize, usize, usize) = (3, 5, 2);
+        let fw = (k * sectors).div_ceil(64);
+        let mut mask = vec![0u64; mask_words(rings, sectors, k)];
+        for i in 0..rings {
+            mask[(k * i) * fw] = (1u64 << (k * sectors)) - 1;
+        }
+        mask[(k + 1) * fw] |= 1u64 << (k * 4 + 1);
+        let mut out = vec![0.0; rings * sectors];
+        open_shares(&mask, rings, sectors, k, &mut out);
+        for (s, &v) in out.iter().enumerate() {
+            let want = if s == sectors + 4 { 0.25 } else { 0.5 };
+            assert!((v - want).abs() < 1e-15, "sector {s}: {v}");
+        }
+        // k = 1 is the plain mask.
+        let mut one = vec![0u64; mask_words(rings, sectors, 1)];
+        one[1] = 0b10010;
+        let mut out = vec![0.0; rings * sectors];
+        open_shares(&one, rings, sectors, 1, &mut out);
+        let shut: Vec<usize> = (0..15).filter(|&s| out[s] == 0.0).collect();
+        assert_eq!(shut, vec![6, 9]);
+    }
+
+    #[test]
+    fn sub_sector_masks_approach_the_analytic_form_factor() {
+        // Small horizontal squares (half-width 0.15 m) at unit height, at 200
+        // places over an upward receiver: their form factors are sums of
+        // signed corner rectangles. Under a uniform sky E = pi L (1 - F);
+        // with k x k samples per sector the mean error of F falls about as 1/k.
+        let l = 500.0;
+        let t = uniform_table(l, 0.0, 0.0);
+        let g = |x: f64, y: f64| x.signum() * y.signum() * corner_rectangle(x.abs(), y.abs(), 1.0);
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let places: Vec<(f64, f64)> = (0..200)
+            .map(|_| (3.0 * next() - 1.5, 3.0 * next() - 1.5))
+            .collect();
+        let w = 0.15;
+        let mut mean = Vec::new();
+        for k in 1..=MAX_MASK_SAMPLES {
+            let layout = MaskLayout::new(16 * k, 32 * k).unwrap();
+            let mut sum = 0.0;
+            for &(cx, cy) in &places {
+                let (x0, x1, y0, y1) = (cx - w, cx + w, cy - w, cy + w);
+                let want = g(x1, y1) - g(x0, y1) - g(x1, y0) + g(x0, y0);
+                let mut occ = Occluders::new();
+                let sq = [
+                    DVec3::new(x0, y0, 1.0),
+                    DVec3::new(x1, y0, 1.0),
+                    DVec3::new(x1, y1, 1.0),
+                    DVec3::new(x0, y1, 1.0),
+                ];
+                occ.push_polygon(&sq, 0).unwrap();
+                let scene = OcclusionScene::new(occ);
+                let masks = scene
+                    .masks(&layout, &[DVec3::ZERO], &[DVec3::Z], &[u32::MAX])
+                    .unwrap();
+                let f =
+                    face_light_sampled(&t, &[], &[DVec3::Z], Some(&masks), k, Sampling::Own, None)
+                        .unwrap();
+                assert!((f.sky[0][1] - PI * l * f.sky_view[0]).abs() < 1e-9 * l);
+                sum += ((1.0 - f.sky_view[0]) - want).abs() / want;
+            }
+            mean.push(sum / places.len() as f64);
+        }
+        assert!(mean[0] < 0.3, "{mean:?}");
+        // Measured: 26 %, 8.7 %, 4.5 %, 3.1 % for k = 1 to 4.
+        assert!(
+            mean[1] < 0.5 * mean[0] && mean[3] < 0.2 * mean[0],
+            "{mean:?}"
+        );
+    }
+
+    #[test]
+    fn upsampled_masks_give_the_plain_result() {
+        // Replicating each bit of a 16 x 32 mask over its 2 x 2 sub-sectors
+        // must give exactly the one-sample result.
+        let t = uniform_table(700.0, 0.0, 0.0);
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        let sq = [
+            DVec3::new(0.2, -0.5, 0.6),
+            DVec3::new(1.0, -0.5, 0.6),
+            DVec3::new(1.0, 0.4, 0.9),
+            DVec3::new(0.2, 0.4, 0.9),
+        ];
+        occ.push_polygon(&sq, 0).unwrap();
+        let n = DVec3::new(0.3, 0.1, 0.9).normalize();
+        let scene = OcclusionScene::new(occ);
+        let coarse = scene
+            .masks(&layout, &[DVec3::ZERO], &[n], &[u32::MAX])
+            .unwrap();
+        let mut fine = vec![0u64; mask_words(16, 32, 2)];
+        for s in 0..512 {
+            if occluded(&coarse, 1, 32, s) {
+                let (i, j) = (s / 32, s % 32);
+                for a in 0..2 {
+                    for b in 0..2 {
+                        fine[2 * i + a] |= 1u64 << (2 * j + b);
+                    }
+                }
+            }
+        }
+        let one = face_light(&t, &[n], Some(&coarse), Sampling::Own).unwrap();
+        let two = face_light_sampled(&t, &[], &[n], Some(&fine), 2, Sampling::Own, None).unwrap();
+        assert!(one.sky_view[0] < 0.9);
+        assert!((one.sky_view[0] - two.sky_view[0]).abs() < 1e-12);
+        assert!((one.sky[0][1] - two.sky[0][1]).abs() < 1e-9 * one.sky[0][1]);
+        assert!(face_light_sampled(&t, &[], &[n], Some(&fine), 5, Sampling::Own, None).is_err());
+        assert!(face_light_sampled(&t, &[], &[n], Some(&coarse), 2, Sampling::Own, None).is_err());
     }
 
     #[test]

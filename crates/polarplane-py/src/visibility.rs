@@ -11,7 +11,7 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use polarplane_core::illumination::{face_light_over, GroundGrid, Sampling};
+use polarplane_core::illumination::{face_light_sampled, GroundGrid, Sampling};
 
 use crate::errors::PyResultExt;
 use crate::orientation::PyOrientationTable;
@@ -180,10 +180,11 @@ impl PyOcclusionScene {
 /// (sky (R, H, 3) lux, ground (R, H, 3) lux, sky view (R,), ground view (R,)).
 /// With `points` (R, 3) and `ground` = (origin x, origin y, cell, cells,
 /// luminance (G, H, 3) cd/m^2), below-horizon sectors see the ground's own
-/// luminance where their rays meet it.
+/// luminance where their rays meet it. With `mask_samples` = k, each mask
+/// covers the (k n) x (k m) sub-sectors and a sector counts with its open share.
 #[pyfunction]
-#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None))]
-#[allow(clippy::type_complexity)]
+#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None, mask_samples=1))]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn face_light<'py>(
     py: Python<'py>,
     table: &PyOrientationTable,
@@ -192,6 +193,7 @@ fn face_light<'py>(
     own_plane: bool,
     points: Option<PyReadonlyArray2<f64>>,
     ground: Option<(f64, f64, f64, usize, PyReadonlyArray3<f64>)>,
+    mask_samples: usize,
 ) -> PyResult<(
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
@@ -224,7 +226,17 @@ fn face_light<'py>(
         _ => None,
     };
     let f = py
-        .detach(|| face_light_over(&table.inner, &pts, &nrm, m.as_deref(), sampling, grid))
+        .detach(|| {
+            face_light_sampled(
+                &table.inner,
+                &pts,
+                &nrm,
+                m.as_deref(),
+                mask_samples,
+                sampling,
+                grid,
+            )
+        })
         .py_err()?;
     let (r, h) = (nrm.len(), f.hours);
     let to3 = |v: Vec<[f64; 3]>| {

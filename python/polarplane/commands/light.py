@@ -69,6 +69,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--rings", type=int, default=32, help="polar-plane rings n (default 32)")
     p.add_argument("--sectors", type=int, default=64, help="sectors per ring m (default 64)")
     p.add_argument(
+        "--mask-samples",
+        type=int,
+        default=2,
+        help="polar_plane occlusion rays per sector along each axis, 1 to 4 (default 2: "
+        "2x2 per sector; 1 is the paper's one ray per sector)",
+    )
+    p.add_argument(
         "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
     )
     p.add_argument(
@@ -153,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
         kw = {
             "rings": args.rings,
             "sectors": args.sectors,
+            "mask_samples": args.mask_samples,
             "branches": not args.no_branches,
             "raycast_samples": (n_theta, n_phi),
         }
