@@ -19,8 +19,13 @@
 //! slice of XYZ values, one per vertex of the finest level, passed in by the
 //! caller ([`interpolate`]).
 //!
-//! Point location ([`SkyDome::locate`]) starts at the level-0 triangles and
-//! descends to the finest level, as the paper does for each sector centre.
+//! Point location ([`SkyDome::locate`]) descends from the level-0 triangles
+//! to the finest level, as the paper does for each sector centre. A start
+//! grid over the octahedral map of the hemisphere shortcuts it: most cells
+//! meet only one or two finest triangles, tested directly (three dot products
+//! each); the others hold their triangles' deepest common ancestor, where the
+//! descent starts. The result is checked, and a miss falls back to the full
+//! descent, so the grid changes the cost, never the answer.
 //! A direction `d` lies in the cone of triangle `(a, b, c)` when its
 //! coefficients in the basis `(a, b, c)` are all non-negative; the barycentric
 //! weights are those coefficients normalised to sum 1, i.e. the barycentric
@@ -66,6 +71,139 @@ pub struct SkyDome {
     /// `edge_normals[l][t]`: `[b x c, c x a, a x b]` of triangle `t = (a, b, c)`,
     /// so that locating a direction costs three dot products per triangle.
     edge_normals: Vec<Vec<[DVec3; 3]>>,
+    /// Where the search may start: a `G x G` grid over the octahedral map
+    /// `(x, y) / (|x| + |y| + z)` of the upper hemisphere (the square
+    /// [-1, 1]^2). A cell that meets one or two finest triangles holds them
+    /// (`level << 28 | index`, the second [`START_NONE`] if there is one);
+    /// one that meets more holds their deepest common ancestor; or
+    /// [`START_ROOT`].
+    start: Vec<[u32; 2]>,
+    /// Cells per side `G` of `start`.
+    start_cells: usize,
+}
+
+/// A start-grid cell from which the descent starts at the top.
+const START_ROOT: u32 = u32::MAX;
+/// No second candidate in a start-grid cell.
+const START_NONE: u32 = u32::MAX - 1;
+
+/// The start grid's cells per side for a dome of `level`: about eight cells
+/// per finest triangle, at most 512 x 512.
+fn start_cells(level: usize) -> usize {
+    (8usize << level).min(512)
+}
+
+/// The octahedral map of a direction with `z >= 0` (not all zero) into [-1, 1]^2.
+#[inline]
+fn octahedral(d: DVec3) -> (f64, f64) {
+    let s = d.x.abs() + d.y.abs() + d.z;
+    (d.x / s, d.y / s)
+}
+
+/// The start grid: every finest triangle marks the cells its octahedral
+/// image may touch (the bounding box of its vertices and of points along its
+/// edges), and each cell keeps the deepest common ancestor of all the
+/// triangles that marked it. A cell that no triangle or two level-0
+/// triangles mark starts at the top. [`SkyDome::locate`] checks the triangle
+/// it ends in, so a cell wrongly narrowed would only cost a second descent.
+fn start_grid(
+    vertices: &[DVec3],
+    finest: &[[u32; 3]],
+    edge_normals: &[[DVec3; 3]],
+    level: usize,
+) -> Vec<[u32; 2]> {
+    let g = start_cells(level);
+    const EMPTY: u32 = u32::MAX - 1;
+    // Per cell: the ancestor of all that met it, how many met it, the first two.
+    let mut grid = vec![EMPTY; g * g];
+    let mut met = vec![0u8; g * g];
+    let mut first = vec![[START_NONE; 2]; g * g];
+    let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
+    // The cells each triangle meets (in parallel), then merged in order.
+    let pairs: Vec<(usize, usize)> = finest
+        .par_iter()
+        .enumerate()
+        .flat_map_iter(|(t, tri)| {
+            let p = tri.map(|i| vertices[i as usize]);
+            let (mut lo, mut hi) = (
+                (f64::INFINITY, f64::INFINITY),
+                (f64::NEG_INFINITY, f64::NEG_INFINITY),
+            );
+            for k in 0..3 {
+                let (a, b) = (p[k], p[(k + 1) % 3]);
+                for f in [0.0, 0.25, 0.5, 0.75] {
+                    let (u, v) = octahedral((a + (b - a) * f).normalize());
+                    lo = (lo.0.min(u), lo.1.min(v));
+                    hi = (hi.0.max(u), hi.1.max(v));
+                }
+            }
+            let pad = 1e-9;
+            let inward = edge_normals[t];
+            let mut out = Vec::new();
+            for cv in cell(lo.1 - pad)..=cell(hi.1 + pad) {
+                for cu in cell(lo.0 - pad)..=cell(hi.0 + pad) {
+                    // Keep only cells whose cone meets the triangle's: within a
+                    // quadrant the octahedral map is linear, so a cell is the
+                    // convex cone of its four corner rays, and two convex cones
+                    // are apart when one's edge plane has the other wholly outside.
+                    let corner = |i: usize, j: usize| {
+                        let (u, v) = (
+                            -1.0 + 2.0 * (cu + i) as f64 / g as f64,
+                            -1.0 + 2.0 * (cv + j) as f64 / g as f64,
+                        );
+                        DVec3::new(u, v, 1.0 - u.abs() - v.abs())
+                    };
+                    let q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)];
+                    let centre = q[0] + q[1] + q[2] + q[3];
+                    let apart = inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12))
+                        || (0..4).any(|k| {
+                            let mut n = q[k].cross(q[(k + 1) % 4]);
+                            if n.dot(centre) < 0.0 {
+                                n = -n;
+                            }
+                            p.iter().all(|v| n.dot(*v) < -1e-12)
+                        });
+                    if !apart {
+                        out.push((cv * g + cu, t));
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    for (ci, t) in pairs {
+        if (met[ci] as usize) < 2 {
+            first[ci][met[ci] as usize] = ((level as u32) << 28) | t as u32;
+        }
+        met[ci] = met[ci].saturating_add(1);
+        let c = &mut grid[ci];
+        *c = match *c {
+            EMPTY => ((level as u32) << 28) | t as u32,
+            START_ROOT => START_ROOT,
+            code => {
+                // Deepest common ancestor: parents are index / 4.
+                let (mut l, mut i) = (code >> 28, code & 0x0FFF_FFFF);
+                let mut j = (t as u32) >> (2 * (level as u32 - l));
+                while i != j && l > 0 {
+                    i >>= 2;
+                    j >>= 2;
+                    l -= 1;
+                }
+                if i == j {
+                    (l << 28) | i
+                } else {
+                    START_ROOT
+                }
+            }
+        };
+    }
+    (0..g * g)
+        .map(|ci| match met[ci] {
+            0 => [START_ROOT, START_NONE],
+            1 | 2 => first[ci],
+            _ => [grid[ci], START_NONE],
+        })
+        .collect()
 }
 
 impl SkyDome {
@@ -106,7 +244,7 @@ impl SkyDome {
             triangles.push(children);
             vertex_counts.push(vertices.len());
         }
-        let edge_normals = triangles
+        let edge_normals: Vec<Vec<[DVec3; 3]>> = triangles
             .iter()
             .map(|level| {
                 level
@@ -122,11 +260,14 @@ impl SkyDome {
                     .collect()
             })
             .collect();
+        let start = start_grid(&vertices, &triangles[level], &edge_normals[level], level);
         Ok(SkyDome {
             vertices,
             vertex_counts,
             triangles,
             edge_normals,
+            start,
+            start_cells: start_cells(level),
         })
     }
 
@@ -179,20 +320,56 @@ impl SkyDome {
             let e = &self.edge_normals[level][t];
             [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
         };
+        // Start from the triangle the grid gives for d's cell, when there is
+        // one, and keep the result only if it really holds d.
+        let s = d.x.abs() + d.y.abs() + d.z;
+        if s > 0.0 {
+            let (u, v) = octahedral(d);
+            let g = self.start_cells;
+            let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64) as usize).min(g - 1);
+            let [code, other] = self.start[cell(v) * g + cell(u)];
+            if code != START_ROOT {
+                let (l, t) = ((code >> 28) as usize, (code & 0x0FFF_FFFF) as usize);
+                let best = self.descend(d, l, t);
+                let c = coef(self.level(), best);
+                if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
+                    return self.location(best, c, below_horizon);
+                }
+                if other != START_NONE {
+                    let best = (other & 0x0FFF_FFFF) as usize;
+                    let c = coef(self.level(), best);
+                    if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
+                        return self.location(best, c, below_horizon);
+                    }
+                }
+            }
+        }
         // Level 0: the quadrant, from the signs of x and y (triangles 0..3 are
         // the cones x,y >= 0; x <= 0 <= y; x,y <= 0; y <= 0 <= x).
-        let mut best = match (d.x >= 0.0, d.y >= 0.0) {
+        let best = match (d.x >= 0.0, d.y >= 0.0) {
             (true, true) => 0,
             (false, true) => 1,
             (false, false) => 2,
             (true, false) => 3,
+        };
+        let best = self.descend(d, 0, best);
+        let best_c = coef(self.level(), best);
+        self.location(best, best_c, below_horizon)
+    }
+
+    /// The finest-level triangle holding `d`, descending from triangle `best` of `from`.
+    #[inline]
+    fn descend(&self, d: DVec3, from: usize, mut best: usize) -> usize {
+        let coef = |level: usize, t: usize| {
+            let e = &self.edge_normals[level][t];
+            [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
         };
         // Each finer level: one test against the middle child (ab, bc, ca).
         // Its three edges separate it from the three corner children, so the
         // sign of each coefficient says on which side the direction lies: a
         // negative coefficient opposite vertex ab (edge bc-ca) means corner c,
         // opposite bc (edge ca-ab) corner a, opposite ca (edge ab-bc) corner b.
-        for level in 1..self.edge_normals.len() {
+        for level in from + 1..self.edge_normals.len() {
             let middle = 4 * best + 3;
             let c = coef(level, middle);
             let lowest = c[0].min(c[1]).min(c[2]);
@@ -206,7 +383,12 @@ impl SkyDome {
                 4 * best + 2 // corner c: [ca, bc, c]
             };
         }
-        let best_c = coef(self.level(), best);
+        best
+    }
+
+    /// The location in finest triangle `best`, whose coefficients are `best_c`.
+    #[inline]
+    fn location(&self, best: usize, best_c: [f64; 3], below_horizon: bool) -> DomeLocation {
         let tri = self.triangles[self.level()][best];
         let sum = best_c[0] + best_c[1] + best_c[2];
         let weights = if sum > 0.0 {
@@ -398,6 +580,38 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn start_grid_holds_the_descent_of_almost_every_direction() {
+        // The grid's start triangle must be an ancestor of (or, with its
+        // second candidate, be) the finest triangle that holds d, else locate
+        // falls back to a descent from the top; and most cells must hold
+        // finest triangles: the grid is there to save the descent.
+        let dome = SkyDome::new(5).unwrap();
+        let g = dome.start_cells;
+        let (mut deep, mut wrong) = (0, 0);
+        let dirs = directions(20_000, 11);
+        for &d in &dirs {
+            let (u, v) = octahedral(d);
+            let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64) as usize).min(g - 1);
+            let [code, other] = dome.start[cell(v) * g + cell(u)];
+            if code == START_ROOT {
+                continue;
+            }
+            let (l, t) = (code >> 28, code & 0x0FFF_FFFF);
+            let found = dome.locate(d).triangle;
+            if found >> (2 * (5 - l)) != t && found != other & 0x0FFF_FFFF {
+                wrong += 1;
+            }
+            if l == 5 {
+                deep += 1;
+            }
+        }
+        assert_eq!(wrong, 0);
+        // Measured: 78.5 % of directions have their cell's one or two finest
+        // candidates (three dot products each), the rest an ancestor.
+        assert!(deep as f64 > 0.7 * dirs.len() as f64, "{deep}");
     }
 
     #[test]
