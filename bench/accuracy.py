@@ -48,6 +48,7 @@ NOISE_SAMPLES = [(32, 64), (64, 128), (128, 256)]
 NOISE_SEEDS = 4  # seeds per lower sample count
 SVF_BINS = [0.0, 0.05, 0.1, 0.2, 0.4, 0.6, 1.0001]
 PP_RINGS = [(8, 16), (16, 32), (32, 64), (64, 128)]
+PP_MASK_SAMPLES = [1, 2, 3]
 PP_DOME = [3, 4, 5, 6]
 PP_TABLE = [(5, 18), (9, 36), (18, 72)]
 RAYCAST_DEFAULT = (64, 128)
@@ -180,7 +181,22 @@ def main() -> int:
         estimates[m] = sky
 
     # polar_plane's parameters
-    sweeps: dict[str, list[dict[str, Any]]] = {"rings": [], "dome": [], "table": [], "other": []}
+    sweeps: dict[str, list[dict[str, Any]]] = {
+        "mask_samples": [],
+        "rings": [],
+        "dome": [],
+        "table": [],
+        "other": [],
+    }
+    for k in PP_MASK_SAMPLES:
+        sky, _, secs = R.cached_polar_plane("paper", mask_samples=k)
+        name = f"polar_plane mask_samples={k}"
+        record(name, sky, secs)
+        sweeps["mask_samples"].append({"mask_samples": k, "name": name})
+    sky, _, secs = R.cached_polar_plane("paper", rings=64, sectors=128, mask_samples=1)
+    name = "polar_plane 64x128 mask_samples=1"
+    record(name, sky, secs)
+    sweeps["mask_samples"].append({"mask_samples": 1, "rings": 64, "name": name})
     for n, m in PP_RINGS:
         sky, _, secs = R.cached_polar_plane("paper", rings=n, sectors=m)
         name = f"polar_plane {n}x{m}"
@@ -531,12 +547,17 @@ def write_doc(out: dict[str, Any]) -> None:
     )
     lit = res["polar_plane"]["svf_ge_0.05"]
     fine = res["polar_plane 64x128"]["studied"]
+    one = res["polar_plane mask_samples=1"]["studied"]
     L.append(
         "Where the error sits: the leaves that see almost no sky. On the studied leaves "
         f"with a sky view factor >= 0.05 ({lit['leaves']} of {sc['leaves'] - n_in}), "
         f"polar_plane's mean is {pct(lit['mean'])} and its p95 {pct(lit['p95'])}; at "
         f"64 x 128 sectors, on all studied leaves, {pct(fine['mean'])} and "
-        f"{pct(fine['p95'])} (table below).\n"
+        f"{pct(fine['p95'])} (table below). With one mask sample per sector (the paper's "
+        f"sector-centre test, `mask_samples=1`) the defaults give {pct(one['mean'])} and "
+        f"{pct(one['p95'])}: the 2 x 2 sub-sector rays are what brings the error under "
+        "the targets, at a fraction of the cost of a 64 x 128 plane (the table and the "
+        "light stay at 32 x 64).\n"
     )
     L.append("![scatter](figures/accuracy_scatter.png)\n")
     L.append("![histograms](figures/accuracy_hist.png)\n")
@@ -561,14 +582,14 @@ def write_doc(out: dict[str, Any]) -> None:
     L.append("![by sky view factor](figures/accuracy_svf.png)\n")
     L.append("## polar_plane's parameters\n")
     L.append(
-        "Each row changes one parameter from the defaults (32 x 64, dome level 5, own "
-        "plane, table 9 x 36, branches occlude). Seconds: one `illuminate` call, as "
-        "measured when the run was made and cached (bench/results/polar_plane_*.npz); the "
-        "machine's load changes between runs, so compare them loosely.\n"
+        "Each row changes one parameter from the defaults (32 x 64 with 2 x 2 mask samples "
+        "per sector, dome level 5, own plane, table 9 x 36, branches occlude). Seconds: "
+        "one `illuminate` call, as measured when the run was made and cached "
+        "(bench/results/polar_plane_*.npz); the machine's load changes between runs, so compare them loosely.\n"
     )
     L.append("| variant | mean | median | p95 | bias | seconds |")
     L.append("|---|---|---|---|---|---|")
-    for key in ("rings", "dome", "table", "other"):
+    for key in ("mask_samples", "rings", "dome", "table", "other"):
         for r in out["sweeps"][key]:
             e = res[r["name"]]["studied"]
             L.append(
@@ -593,14 +614,16 @@ NOTES = """## Reading the numbers
   the error against a reference whose rays do hit them.
 
 - What polar_plane's error is made of: the occlusion mask is exact for the
-  sector-centre directions (`masks_equal_sector_centre_ray_casting` and
+  directions it tests (`masks_equal_sector_centre_ray_casting` and
   `cone_masks_equal_ray_casting_against_all_their_faces` in
-  crates/polarplane-core/src/occlusion.rs check the masks against rays cast
-  through those directions), so its
-  error against the reference is the quadrature error of n x m sector centres
-  (each sector all-visible or all-hidden, at its centre) plus the sky dome's
-  interpolation of the sky model. The first shrinks as rings x sectors grow;
-  the second is set by the dome level.
+  crates/polarplane-core/src/occlusion.rs, and
+  `test_sub_sector_masks_weigh_each_sector_by_its_open_rays` in
+  tests/test_illuminate.py, check the masks against rays cast through those
+  directions), so its error against the reference is the quadrature error of
+  the mask's k x k sub-sector centres per sector (each sector counts the share
+  of them left open, at the luminance of its centre) plus the sky dome's
+  interpolation of the sky model. The first shrinks as k, rings and sectors
+  grow; the second is set by the dome level.
 - Relative errors are largest for leaves that see little sky: an error of a
   few hidden sectors is a large fraction of a small value. The by-view-factor
   table shows how much of the mean those leaves carry.

@@ -119,6 +119,7 @@ def check_against_illuminate(sc: pp.Scene, samples: tuple[int, int] = (8, 16)) -
 PP_DEFAULTS: dict[str, object] = {
     "rings": 32,
     "sectors": 64,
+    "mask_samples": 2,
     "stacks": pp.orientation.DEFAULT_STACKS,
     "slices": pp.orientation.DEFAULT_SLICES,
     "dome_level": pp.dome.DEFAULT_DOME_LEVEL,
