@@ -584,11 +584,12 @@ def write_doc(out: dict[str, Any]) -> None:
 NOTES = """## Reading the numbers
 
 - With `own_plane=True` (the default) the orientation table's stacks x slices
-  do not enter the sky light at all (the row "own_plane=True 18x72" equals the
-  defaults); they matter only for the paper's interpolation,
-  `own_plane=False`, which needs a finer table than 9 x 36 to match the own
-  plane. The dome level barely matters from level 4 on: the sector
-  quadrature dominates.
+  enter the sky light only through the open sky the complement interpolates
+  (bicubic, within 0.02 % at the 95th percentile of a fine quadrature at 9 x
+  36, docs/illumination.md), so the row "own_plane=True 18x72" is close to the
+  defaults; they matter for the paper's interpolation, `own_plane=False`,
+  which needs a finer table than 9 x 36 to match the own plane. The dome
+  level barely matters from level 4 on: the sector quadrature dominates.
 - Branches occlude: ignoring them (`branches=False`, as the paper did) triples
   the error against a reference whose rays do hit them.
 

@@ -103,10 +103,12 @@ def test_bad_heuristic_parameters_are_refused():
             pp.illuminate(two, method, ground=False, params=bad)
 
 
-def test_own_plane_does_not_depend_on_the_table_grid():
-    # docs/accuracy.md: with own_plane=True each sector centre is located in the
-    # dome directly, so the table's stacks x slices cannot change the sky light;
-    # with own_plane=False (the paper's blend of four table planes) they must.
+def test_own_plane_barely_depends_on_the_table_grid():
+    # docs/illumination.md: with own_plane=True each summed sector centre is
+    # located in the dome directly, and the table's stacks x slices enter only
+    # through the open sky the complement interpolates bicubically (a smooth
+    # integral: within 1e-4 between a 5 x 18 and a 9 x 36 grid); with
+    # own_plane=False (the paper's blend of four table planes) they matter.
     leaves = np.array([quad_at((0, 0, 1.0), (0.3, 0.2, 1.0)), quad_at((0.05, 0, 1.3), (0, 0, 1))])
     s = pp.Scene(SITE, pp.Plant.from_leaves(leaves), 175, (9.0, 15.0))
     kw = {"rings": 8, "sectors": 16, "ground": False}
@@ -114,12 +116,13 @@ def test_own_plane_does_not_depend_on_the_table_grid():
         pp.illuminate(s, stacks=st, slices=sl, **kw).sky_illuminance
         for st, sl in ((5, 18), (9, 36))
     ]
-    np.testing.assert_array_equal(own[0], own[1])
+    np.testing.assert_allclose(own[0], own[1], rtol=1e-4)
     blend = [
         pp.illuminate(s, stacks=st, slices=sl, own_plane=False, **kw).sky_illuminance
         for st, sl in ((5, 18), (9, 36))
     ]
     assert np.abs(blend[0] - blend[1]).max() > 1e-6 * np.abs(blend[1]).max()
+    assert np.abs(blend[0] - blend[1]).max() > 10 * np.abs(own[0] - own[1]).max()
 
 
 def quad_at(center, normal, half=0.05):

@@ -283,6 +283,7 @@ def face_light(
     own_plane: bool = True,
     points: NDArray[np.float64] | None = None,
     ground: tuple[float, float, float, int, NDArray[np.float64]] | None = None,
+    complement: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def occlusion_masks(
     points: np.ndarray,

@@ -150,6 +150,43 @@ impl SkyDome {
         &self.triangles[level]
     }
 
+    /// A quadrature rule over the hemisphere of directions, per finest
+    /// triangle: the three points of barycentric weights (2/3, 1/6, 1/6) and
+    /// its rotations (as [`SkyDome::locate`] would give them: the point of
+    /// the flat triangle, pushed out to the sphere) and their solid angles
+    /// [sr], `det(a, b, c) / |p|^3` per unit of the flat triangle's
+    /// parameter area (the degree-2 rule on the flat triangle), scaled so the
+    /// three sum to the triangle's exact solid angle (Van Oosterom and
+    /// Strackee, 1983: `tan(omega / 2) = a . (b x c) / (1 + a . b + b . c +
+    /// c . a)`). The weights sum to 2 pi; `sum omega_q f(d_q)` integrates a
+    /// smooth `f` over the hemisphere (docs/illumination.md measures it).
+    pub fn triangle_rule(&self) -> Vec<[(DVec3, f64); 3]> {
+        const W: [[f64; 3]; 3] = [
+            [2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0],
+            [1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+            [1.0 / 6.0, 1.0 / 6.0, 2.0 / 3.0],
+        ];
+        self.triangles[self.level()]
+            .iter()
+            .map(|&[a, b, c]| {
+                let (a, b, c) = (
+                    self.vertices[a as usize],
+                    self.vertices[b as usize],
+                    self.vertices[c as usize],
+                );
+                let det = a.dot(b.cross(c));
+                let omega = 2.0 * det.atan2(1.0 + a.dot(b) + b.dot(c) + c.dot(a));
+                let points = W.map(|w| {
+                    let p = a * w[0] + b * w[1] + c * w[2];
+                    let r = p.length();
+                    (p / r, det / (r * r * r))
+                });
+                let sum: f64 = points.iter().map(|q| q.1).sum();
+                points.map(|(d, w)| (d, w * omega / sum))
+            })
+            .collect()
+    }
+
     /// Coefficients of `d` in the basis of triangle `tri`'s vertices
     /// (d = a * c0 + b * c1 + c * c2): all non-negative iff d is in its cone.
     #[cfg(test)]
@@ -428,6 +465,37 @@ mod tests {
                 .sum();
             assert!((p.normalize() - d.normalize()).length() < 1e-12);
             assert!(!loc.below_horizon);
+        }
+    }
+
+    #[test]
+    fn triangle_rule_integrates_the_cosine() {
+        // The weights sum to 2 pi exactly, and the integral of max(0, n . d)
+        // over the hemisphere is pi (1 + cos theta) / 2 for a normal at theta
+        // from the zenith (pi times the sky view factor of a tilted plane).
+        for (level, tol) in [(3, 2e-4), (5, 2e-5)] {
+            let dome = SkyDome::new(level).unwrap();
+            let rule = dome.triangle_rule();
+            let total: f64 = rule.iter().flatten().map(|q| q.1).sum();
+            assert!(
+                (total - 2.0 * std::f64::consts::PI).abs() < 1e-12,
+                "{total}"
+            );
+            for theta in [0.0f64, 0.4, 1.2, std::f64::consts::FRAC_PI_2, 2.0, 2.9] {
+                let n = DVec3::new(theta.sin(), 0.0, theta.cos());
+                let e: f64 = rule
+                    .iter()
+                    .flatten()
+                    .map(|(d, w)| w * n.dot(*d).max(0.0))
+                    .sum();
+                let want = std::f64::consts::PI * (1.0 + theta.cos()) / 2.0;
+                // Relative to the plane's full pi: the thin band of sky a
+                // downward normal sees is where the cosine's kink weighs most.
+                assert!(
+                    (e - want).abs() < tol * std::f64::consts::PI,
+                    "level {level}, theta {theta}: {e} vs {want}"
+                );
+            }
         }
     }
 

@@ -12,11 +12,19 @@
 //!
 //! The mask is hour-independent (computed once per receiver by
 //! [`crate::occlusion`]); so are the coefficients.
+//!
+//! With the receiver's own plane only the sectors that are summed are located
+//! in the dome: sky or ground comes from the world z of each sector centre,
+//! open or occluded from the mask, and a receiver with fewer occluded than
+//! open sky sectors sums its occluded ones and subtracts them from the
+//! table's open sky interpolated at its normal (the complement; its accuracy
+//! is measured in docs/illumination.md).
 
 use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
+use crate::dome::SkyDome;
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, to_world, DVec3};
 use crate::orientation::{unit_normals, OrientationTable, SectorSample};
@@ -93,14 +101,354 @@ impl GroundGrid<'_> {
     }
 }
 
-/// One receiver's sky and ground light per hour, and its two view factors.
-type Row = (Vec<[f64; 3]>, Vec<[f64; 3]>, f64, f64);
-
 /// Is sector `s` marked in a ring-major mask of `words` u64 per ring?
 #[inline]
 fn occluded(mask: &[u64], words: usize, sectors: usize, s: usize) -> bool {
     let (k, j) = (s / sectors, s % sectors);
     mask[k * words + j / 64] >> (j % 64) & 1 == 1
+}
+
+/// When a receiver's own plane sums its occluded sky sectors and subtracts
+/// them from its interpolated open sky (the complement) instead of summing
+/// its open sky sectors: only when fewer sky sectors are occluded than open,
+/// and only for normals with `n.z` at least this. Below it the receiver's sky
+/// is a thin band above its horizon, where the open sky interpolated from the
+/// table and the receiver's own sum of sectors differ most (docs/illumination.md
+/// gives the measured error); those receivers have few sky sectors to sum
+/// anyway.
+pub const COMPLEMENT_MIN_Z: f64 = -0.5;
+
+/// Which of a receiver's own sectors are summed, and how.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Sum {
+    /// The open sky sectors, directly (exact).
+    Open,
+    /// The occluded sky sectors, subtracted from the interpolated open sky.
+    Complement,
+}
+
+/// The complement's rule: see [`COMPLEMENT_MIN_Z`].
+#[inline]
+fn choose(n: DVec3, open_sky: usize, occluded_sky: usize) -> Sum {
+    if occluded_sky < open_sky && n.z >= COMPLEMENT_MIN_Z {
+        Sum::Complement
+    } else {
+        Sum::Open
+    }
+}
+
+/// The shared inputs of one call.
+struct Inputs<'a> {
+    table: &'a OrientationTable,
+    points: &'a [DVec3],
+    masks: Option<&'a [u64]>,
+    ground: Option<GroundGrid<'a>>,
+    /// The plane's sector centres in its local frame, and their coordinates
+    /// apart (for the world z of every sector, vectorised).
+    local: Vec<DVec3>,
+    lx: Vec<f64>,
+    ly: Vec<f64>,
+    lz: Vec<f64>,
+    rings: usize,
+    sectors: usize,
+    words: usize,
+    ground_lum: Vec<[f64; 3]>,
+    /// `pi / (n m)`.
+    scale: f64,
+    /// Force the direct sum of open sectors (tests compare both).
+    direct_only: bool,
+}
+
+/// Per-thread buffers: nothing is allocated per receiver.
+struct Scratch {
+    /// Daylight coefficients per dome vertex, and the open ground's count last.
+    c: Vec<f64>,
+    /// Which dome vertices `c` holds, and the set of them.
+    touched: Vec<u32>,
+    seen: Vec<bool>,
+    /// Coefficients per ground-grid vertex, and which are nonzero.
+    cg: Vec<f64>,
+    gtouched: Vec<usize>,
+    /// The product of the coefficients with the hours' vertex values, `3 H`.
+    acc: Vec<f64>,
+    /// The interpolated open sky, `3 H` [lux].
+    open: Vec<f64>,
+    /// World z of every sector centre.
+    z: Vec<f64>,
+    /// Per mask word: open sky, occluded sky and open ground bits.
+    bits: Vec<[u64; 3]>,
+}
+
+impl Scratch {
+    fn new(
+        vertices: usize,
+        stride: usize,
+        sectors: usize,
+        words: usize,
+        grid_vertices: usize,
+    ) -> Self {
+        Scratch {
+            c: vec![0.0; vertices + 1],
+            touched: Vec::new(),
+            seen: vec![false; vertices],
+            cg: vec![0.0; grid_vertices],
+            gtouched: Vec::new(),
+            acc: vec![0.0; stride],
+            open: vec![0.0; stride],
+            z: vec![0.0; sectors],
+            bits: vec![[0; 3]; words],
+        }
+    }
+
+    /// Adds `w` times a located sector's barycentric weights (rounded to f32
+    /// as the table's samples store them) onto the dome vertices.
+    #[inline]
+    fn add_sky(&mut self, dome: &SkyDome, d: DVec3, w: f64) {
+        let loc = dome.locate(d);
+        let sample = SectorSample {
+            vertices: loc.vertices,
+            weights: [loc.weights[0] as f32, loc.weights[1] as f32],
+        };
+        self.add_sample(&sample, w);
+    }
+
+    #[inline]
+    fn add_sample(&mut self, sample: &SectorSample, w: f64) {
+        for (k, b) in sample.weights().into_iter().enumerate() {
+            let i = sample.vertices[k] as usize;
+            if !self.seen[i] {
+                self.seen[i] = true;
+                self.touched.push(i as u32);
+            }
+            self.c[i] += w * b;
+        }
+    }
+
+    /// `acc = sum over touched vertices of c_v * by_vertex[v]`, then clears
+    /// the vertex coefficients (not the ground's).
+    fn product(&mut self, by_vertex: &[f64]) {
+        let stride = self.acc.len();
+        self.acc.fill(0.0);
+        for &i in &self.touched {
+            let i = i as usize;
+            let ci = self.c[i];
+            self.c[i] = 0.0;
+            self.seen[i] = false;
+            if ci != 0.0 {
+                let x = &by_vertex[i * stride..(i + 1) * stride];
+                for (a, b) in self.acc.iter_mut().zip(x) {
+                    *a += ci * b;
+                }
+            }
+        }
+        self.touched.clear();
+    }
+
+    /// Adds `w` of ground seen along world direction `d` from receiver point
+    /// `p` above a ground grid: onto the grid's vertices where the ray meets
+    /// z = 0 inside it, else onto the open ground's coefficient.
+    #[inline]
+    fn add_ground(&mut self, over: Option<(GroundGrid<'_>, DVec3)>, d: DVec3, w: f64) {
+        if let Some((g, p)) = over {
+            if d.z < 0.0 {
+                let k = p.z / -d.z;
+                if let Some(ws) = g.weights(p.x + k * d.x, p.y + k * d.y) {
+                    for (gi, gw) in ws {
+                        if self.cg[gi] == 0.0 {
+                            self.gtouched.push(gi);
+                        }
+                        self.cg[gi] += w * gw;
+                    }
+                    return;
+                }
+            }
+        }
+        let v = self.c.len() - 1;
+        self.c[v] += w;
+    }
+
+    /// Ground light per hour from the open ground's coefficient and the
+    /// touched grid vertices (then cleared): `out[h]` [lux].
+    fn ground_light(
+        &mut self,
+        inp: &Inputs<'_>,
+        over: Option<GroundGrid<'_>>,
+        out: &mut [[f64; 3]],
+    ) {
+        let v = self.c.len() - 1;
+        let cg0 = inp.scale * self.c[v];
+        self.c[v] = 0.0;
+        for (e, g) in out.iter_mut().zip(&inp.ground_lum) {
+            *e = g.map(|x| cg0 * x);
+        }
+        let stride = 3 * out.len();
+        if let Some(g) = over {
+            for &gi in &self.gtouched {
+                let w = inp.scale * self.cg[gi];
+                self.cg[gi] = 0.0;
+                let x = &g.luminance[gi * stride..(gi + 1) * stride];
+                for (h, e) in out.iter_mut().enumerate() {
+                    for k in 0..3 {
+                        e[k] += w * x[3 * h + k];
+                    }
+                }
+            }
+        }
+        self.gtouched.clear();
+    }
+}
+
+/// The ground grid a receiver at `points[r]` sees, if it is above the ground.
+#[inline]
+fn over<'a>(inp: &Inputs<'a>, r: usize) -> Option<(GroundGrid<'a>, DVec3)> {
+    let p = *inp.points.get(r)?;
+    inp.ground.filter(|_| p.z > 0.0).map(|g| (g, p))
+}
+
+/// One receiver through its own plane: `sky` and `ground` per hour [lux],
+/// and its sky and ground view factors [-].
+///
+/// Every sector is classified by the world z of its centre (no lookup) and
+/// by the mask; only the sectors that are summed are located in the dome.
+fn own_receiver(
+    inp: &Inputs<'_>,
+    sc: &mut Scratch,
+    r: usize,
+    n: DVec3,
+    sky: &mut [[f64; 3]],
+    ground: &mut [[f64; 3]],
+) -> (f64, f64) {
+    let table = inp.table;
+    let (t, b) = tangent_frame(n);
+    // The same operations, in the same order, as `to_world(..).z`, so that
+    // the sky and ground sectors are those the table's samples would give.
+    for (((z, x), y), w) in sc.z.iter_mut().zip(&inp.lx).zip(&inp.ly).zip(&inp.lz) {
+        *z = t.z * x + b.z * y + n.z * w;
+    }
+    let (sectors, words) = (inp.sectors, inp.words);
+    let per = inp.rings * words;
+    let mask = inp.masks.map(|m| &m[r * per..(r + 1) * per]);
+    // Per mask word: open sky, occluded sky and open ground sectors.
+    let (mut open_sky, mut occ_sky, mut open_ground) = (0usize, 0usize, 0usize);
+    for k in 0..inp.rings {
+        for wi in 0..words {
+            let lo = wi * 64;
+            let hi = (lo + 64).min(sectors);
+            let mut up = 0u64;
+            for (j, &z) in sc.z[k * sectors + lo..k * sectors + hi].iter().enumerate() {
+                up |= u64::from(z > 0.0) << j;
+            }
+            let valid = if hi - lo == 64 {
+                u64::MAX
+            } else {
+                (1u64 << (hi - lo)) - 1
+            };
+            let m = mask.map_or(0, |m| m[k * words + wi]) & valid;
+            let bits = [up & !m, up & m, !up & !m & valid];
+            open_sky += bits[0].count_ones() as usize;
+            occ_sky += bits[1].count_ones() as usize;
+            open_ground += bits[2].count_ones() as usize;
+            sc.bits[k * words + wi] = bits;
+        }
+    }
+    let how = if inp.direct_only {
+        Sum::Open
+    } else {
+        choose(n, open_sky, occ_sky)
+    };
+    let dome = table.dome();
+    let local = &inp.local;
+    let over = over(inp, r);
+    for k in 0..inp.rings {
+        for wi in 0..words {
+            let [os, cs, og] = sc.bits[k * words + wi];
+            let mut bits = if how == Sum::Open { os } else { cs };
+            let base = k * sectors + wi * 64;
+            while bits != 0 {
+                let s = base + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                sc.add_sky(dome, to_world(local[s], t, b, n), 1.0);
+            }
+            if over.is_some() {
+                let mut bits = og;
+                while bits != 0 {
+                    let s = base + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    sc.add_ground(over, to_world(local[s], t, b, n), 1.0);
+                }
+            }
+        }
+    }
+    if over.is_none() {
+        let v = sc.c.len() - 1;
+        sc.c[v] = open_ground as f64;
+    }
+    sc.product(table.sky().by_vertex());
+    match how {
+        Sum::Open => {
+            for (e, a) in sky.iter_mut().zip(sc.acc.chunks_exact(3)) {
+                *e = [0, 1, 2].map(|k| inp.scale * a[k]);
+            }
+        }
+        Sum::Complement => {
+            table.interpolate_sky_into(n, &mut sc.open);
+            for ((e, a), o) in sky
+                .iter_mut()
+                .zip(sc.acc.chunks_exact(3))
+                .zip(sc.open.chunks_exact(3))
+            {
+                *e = [0, 1, 2].map(|k| o[k] - inp.scale * a[k]);
+            }
+        }
+    }
+    sc.ground_light(inp, over.map(|(g, _)| g), ground);
+    let nm = (inp.rings * sectors) as f64;
+    (open_sky as f64 / nm, open_ground as f64 / nm)
+}
+
+/// One receiver through the four neighbouring orientations' samples, blended
+/// (the paper's interpolation; every sector of every neighbour is summed).
+fn neighbour_receiver(
+    inp: &Inputs<'_>,
+    sc: &mut Scratch,
+    r: usize,
+    n: DVec3,
+    sky: &mut [[f64; 3]],
+    ground: &mut [[f64; 3]],
+) -> (f64, f64) {
+    let table = inp.table;
+    let (per, words, sectors) = (inp.rings * inp.words, inp.words, inp.sectors);
+    let mask = inp.masks.map(|m| &m[r * per..(r + 1) * per]);
+    let open = |s: usize| mask.is_none_or(|m| !occluded(m, words, sectors, s));
+    let over = over(inp, r);
+    let frame = over.map(|_| tangent_frame(n));
+    let (mut sky_cells, mut ground_cells) = (0.0, 0.0);
+    for (o, w) in table.grid().neighbours(n) {
+        if w == 0.0 {
+            continue;
+        }
+        for (s, sample) in table.geometry().samples(o).iter().enumerate() {
+            if !open(s) {
+                continue;
+            }
+            if sample.is_ground() {
+                ground_cells += w;
+                // The receiver's own direction of the sector finds its ground point.
+                let d = frame.map_or(-DVec3::Z, |(t, b)| to_world(inp.local[s], t, b, n));
+                sc.add_ground(over, d, w);
+            } else {
+                sky_cells += w;
+                sc.add_sample(sample, w);
+            }
+        }
+    }
+    sc.product(table.sky().by_vertex());
+    for (e, a) in sky.iter_mut().zip(sc.acc.chunks_exact(3)) {
+        *e = [0, 1, 2].map(|k| inp.scale * a[k]);
+    }
+    sc.ground_light(inp, over.map(|(g, _)| g), ground);
+    let nm = (inp.rings * inp.sectors) as f64;
+    (sky_cells / nm, ground_cells / nm)
 }
 
 /// Sky and ground light of receivers with unit `normals`, each through its
@@ -119,6 +467,12 @@ pub fn face_light(
 /// [`face_light`] with the ground's own luminance: receivers at `points` [m]
 /// see, through their visible below-horizon sectors, the luminance of the
 /// ground point each sector's centre ray meets (see [`GroundGrid`]).
+///
+/// With [`Sampling::Own`], a receiver whose occluded sky sectors are fewer
+/// than its open ones (and whose normal is not far downward, see
+/// [`COMPLEMENT_MIN_Z`]) gets its sky as the table's open sky interpolated
+/// at its normal minus its occluded sectors; the others, and its ground and
+/// view factors always, come from its own sectors exactly.
 pub fn face_light_over(
     table: &OrientationTable,
     points: &[DVec3],
@@ -126,6 +480,31 @@ pub fn face_light_over(
     masks: Option<&[u64]>,
     sampling: Sampling,
     ground: Option<GroundGrid<'_>>,
+) -> Result<FaceLight> {
+    light_of(table, points, normals, masks, sampling, ground, false)
+}
+
+/// [`face_light_over`] with [`Sampling::Own`] summing every receiver's open
+/// sectors directly (never the complement): the reference the complement is
+/// measured against.
+pub fn face_light_direct(
+    table: &OrientationTable,
+    points: &[DVec3],
+    normals: &[DVec3],
+    masks: Option<&[u64]>,
+    ground: Option<GroundGrid<'_>>,
+) -> Result<FaceLight> {
+    light_of(table, points, normals, masks, Sampling::Own, ground, true)
+}
+
+fn light_of(
+    table: &OrientationTable,
+    points: &[DVec3],
+    normals: &[DVec3],
+    masks: Option<&[u64]>,
+    sampling: Sampling,
+    ground: Option<GroundGrid<'_>>,
+    direct_only: bool,
 ) -> Result<FaceLight> {
     let normals = unit_normals(normals)?;
     if ground.is_some() && points.len() != normals.len() {
@@ -171,137 +550,51 @@ pub fn face_light_over(
     let sky = table.sky();
     let hours = sky.hours();
     let v = table.dome().vertices().len();
-    let by_vertex = sky.by_vertex();
-    let stride = 3 * hours;
-    let scale = PI / nm as f64;
-    let ground_lum: Vec<[f64; 3]> = (0..hours).map(|h| sky.ground_luminance(h)).collect();
-    let local = table.plane().sector_directions();
+    let local = plane.sector_directions();
+    let inp = Inputs {
+        table,
+        points,
+        masks,
+        ground,
+        lx: local.iter().map(|d| d.x).collect(),
+        ly: local.iter().map(|d| d.y).collect(),
+        lz: local.iter().map(|d| d.z).collect(),
+        local,
+        rings,
+        sectors,
+        words,
+        ground_lum: (0..hours).map(|h| sky.ground_luminance(h)).collect(),
+        scale: PI / nm as f64,
+        direct_only,
+    };
     let grid_vertices = ground.map_or(0, |g| (g.cells + 1) * (g.cells + 1));
-
-    let rows: Vec<Row> = normals
-        .par_iter()
-        .enumerate()
-        .map_init(
-            || {
-                (
-                    vec![0.0; v + 1],
-                    vec![0.0; stride],
-                    vec![0.0; grid_vertices],
-                    Vec::<usize>::new(),
-                )
-            },
-            |(c, acc, cg, touched), (r, &n)| {
-                c.fill(0.0);
-                touched.clear();
-                // Where a ground sector's centre ray meets the ground grid.
-                let over = ground.filter(|_| points.get(r).is_some_and(|p| p.z > 0.0));
-                let frame = over.map(|_| tangent_frame(n));
-                let mut to_ground = |c: &mut [f64], s: usize, w: f64| {
-                    if let (Some(g), Some((t, b))) = (over, frame) {
-                        let d = to_world(local[s], t, b, n);
-                        if d.z < 0.0 {
-                            let p = points[r];
-                            let k = p.z / -d.z;
-                            if let Some(ws) = g.weights(p.x + k * d.x, p.y + k * d.y) {
-                                for (gi, gw) in ws {
-                                    if cg[gi] == 0.0 {
-                                        touched.push(gi);
-                                    }
-                                    cg[gi] += w * gw;
-                                }
-                                return;
-                            }
-                        }
-                    }
-                    c[v] += w;
-                };
-                let mask = masks.map(|m| &m[r * per..(r + 1) * per]);
-                let open = |s: usize| mask.is_none_or(|m| !occluded(m, words, sectors, s));
-                let mut sky_cells = 0.0;
-                let mut ground_cells = 0.0;
-                let mut add = |c: &mut [f64], s: usize, sample: &SectorSample, w: f64| {
-                    if sample.is_ground() {
-                        ground_cells += w;
-                        to_ground(c, s, w);
-                    } else {
-                        sky_cells += w;
-                        for (k, b) in sample.weights().into_iter().enumerate() {
-                            c[sample.vertices[k] as usize] += w * b;
-                        }
-                    }
-                };
-                match sampling {
-                    Sampling::Own => {
-                        let samples = table.leaf_samples(n);
-                        for (s, sample) in samples.iter().enumerate() {
-                            if open(s) {
-                                add(c, s, sample, 1.0);
-                            }
-                        }
-                    }
-                    Sampling::Neighbours => {
-                        for (o, w) in table.grid().neighbours(n) {
-                            if w == 0.0 {
-                                continue;
-                            }
-                            for (s, sample) in table.geometry().samples(o).iter().enumerate() {
-                                if open(s) {
-                                    add(c, s, sample, w);
-                                }
-                            }
-                        }
-                    }
-                }
-                acc.fill(0.0);
-                for (i, &ci) in c[..v].iter().enumerate() {
-                    if ci != 0.0 {
-                        let x = &by_vertex[i * stride..(i + 1) * stride];
-                        for (a, b) in acc.iter_mut().zip(x) {
-                            *a += ci * b;
-                        }
-                    }
-                }
-                let sky_e: Vec<[f64; 3]> = (0..hours)
-                    .map(|h| [0, 1, 2].map(|k| scale * acc[3 * h + k]))
-                    .collect();
-                let mut ground_e: Vec<[f64; 3]> = ground_lum
-                    .iter()
-                    .map(|g| g.map(|x| scale * c[v] * x))
-                    .collect();
-                if let Some(g) = over {
-                    for &gi in touched.iter() {
-                        let w = scale * cg[gi];
-                        cg[gi] = 0.0;
-                        let x = &g.luminance[gi * stride..(gi + 1) * stride];
-                        for (h, e) in ground_e.iter_mut().enumerate() {
-                            for k in 0..3 {
-                                e[k] += w * x[3 * h + k];
-                            }
-                        }
-                    }
-                }
-                (
-                    sky_e,
-                    ground_e,
-                    sky_cells / nm as f64,
-                    ground_cells / nm as f64,
-                )
-            },
-        )
-        .collect();
+    let count = normals.len();
     let mut out = FaceLight {
         hours,
-        sky: Vec::with_capacity(normals.len() * hours),
-        ground: Vec::with_capacity(normals.len() * hours),
-        sky_view: Vec::with_capacity(normals.len()),
-        ground_view: Vec::with_capacity(normals.len()),
+        sky: vec![[0.0; 3]; count * hours],
+        ground: vec![[0.0; 3]; count * hours],
+        sky_view: vec![0.0; count],
+        ground_view: vec![0.0; count],
     };
-    for (s, g, fs, fg) in rows {
-        out.sky.extend(s);
-        out.ground.extend(g);
-        out.sky_view.push(fs);
-        out.ground_view.push(fg);
-    }
+    out.sky
+        .par_chunks_mut(hours)
+        .zip(out.ground.par_chunks_mut(hours))
+        .zip(
+            out.sky_view
+                .par_iter_mut()
+                .zip(out.ground_view.par_iter_mut()),
+        )
+        .enumerate()
+        .for_each_init(
+            || Scratch::new(v, 3 * hours, nm, per, grid_vertices),
+            |sc, (r, ((sky, ground), (fs, fg)))| {
+                let n = normals[r];
+                (*fs, *fg) = match sampling {
+                    Sampling::Own => own_receiver(&inp, sc, r, n, sky, ground),
+                    Sampling::Neighbours => neighbour_receiver(&inp, sc, r, n, sky, ground),
+                };
+            },
+        );
     Ok(out)
 }
 
@@ -336,18 +629,36 @@ mod tests {
         // above the horizon (the plane is symmetric under the half turn about
         // its normal, which swaps up and down), so the sky gives pi L / 2 and
         // the ground (luminance a E / pi) a E / 2. Downward: all ground, a E.
+        // The direct sums of sectors give these to rounding; the complement
+        // (an open receiver has nothing occluded) takes the sky from the
+        // table's triangle rule, pi L (1 + cos theta) / 2 to its accuracy on
+        // this level-3 dome, and the rest from the sectors exactly.
         let (l, e, a) = (1000.0, 20000.0, 0.2);
         let t = uniform_table(l, e, a);
         let normals = [DVec3::Z, DVec3::X, -DVec3::Z];
-        for sampling in [Sampling::Own, Sampling::Neighbours] {
-            let f = face_light(&t, &normals, None, sampling).unwrap();
+        let runs = [
+            (
+                face_light(&t, &normals, None, Sampling::Neighbours).unwrap(),
+                1e-9,
+            ),
+            (
+                face_light_direct(&t, &[], &normals, None, None).unwrap(),
+                1e-9,
+            ),
+            (face_light(&t, &normals, None, Sampling::Own).unwrap(), 2e-4),
+        ];
+        for (f, tol) in runs {
             // Rows: receiver r, hour h at r * 2 + h; hour 1 is twice hour 0.
-            assert!((f.sky[0][1] - PI * l).abs() < 1e-9 * l, "{:?}", f.sky[0]);
-            assert!((f.sky[1][1] - 2.0 * PI * l).abs() < 1e-9 * l);
+            assert!((f.sky[0][1] - PI * l).abs() < tol * l, "{:?}", f.sky[0]);
+            assert!((f.sky[1][1] - 2.0 * PI * l).abs() < tol * l);
             assert!((f.sky_view[0] - 1.0).abs() < 1e-12 && f.ground_view[0] == 0.0);
             assert!((f.sky_view[1] - 0.5).abs() < 1e-12, "{}", f.sky_view[1]);
             assert!((f.ground_view[1] - 0.5).abs() < 1e-12);
-            assert!((f.sky[2][1] - PI * l / 2.0).abs() < 1e-9 * l);
+            assert!(
+                (f.sky[2][1] - PI * l / 2.0).abs() < tol * l,
+                "{:?}",
+                f.sky[2]
+            );
             assert!((f.ground[2][1] - a * e / 2.0).abs() < 1e-9 * e);
             assert!(f.sky[4][1].abs() < 1e-12 && (f.ground[4][1] - a * e).abs() < 1e-9 * e);
             assert!((f.ground[5][1] - 2.0 * a * e).abs() < 1e-9 * e);
@@ -460,6 +771,265 @@ mod tests {
         let q = [DVec3::new(50.0, 0.0, 1.0)];
         let f = face_light_over(&table, &q, &[-DVec3::Z], None, Sampling::Own, Some(grid)).unwrap();
         assert!(f.ground[0][1].abs() < 1e-9);
+    }
+
+    /// A deterministic stream in [0, 1) (a linear congruential generator).
+    fn stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The default table (level-5 dome, 32 x 64 plane, 9 x 36 orientations)
+    /// under a sky with structure: a gradient towards the zenith, an
+    /// east-west term and a bright circumsolar spot, low in the west at hour
+    /// 0 and high in the south at hour 1 [cd/m^2].
+    fn structured_table() -> OrientationTable {
+        let dome = SkyDome::new(5).unwrap();
+        let suns = [
+            DVec3::new(-0.9, 0.1, 0.15).normalize(),
+            DVec3::new(0.1, -0.5, 0.85).normalize(),
+        ];
+        let mut xyz = Vec::new();
+        for s in suns {
+            for d in dome.vertices() {
+                let a = d.dot(s).clamp(-1.0, 1.0).acos();
+                let y = 2000.0 * (1.0 + 2.0 * d.z + d.x * d.x) + 40000.0 * (-a * a / 0.02).exp();
+                xyz.push([0.95 * y, y, 1.1 * y]);
+            }
+        }
+        let sky = HourlySky::new(&dome, xyz, vec![[30000.0; 3], [90000.0; 3]], 0.2).unwrap();
+        OrientationTable::build(
+            dome,
+            PolarPlane::new(32, 64).unwrap(),
+            OrientationGrid::new(9, 36).unwrap(),
+            sky,
+        )
+        .unwrap()
+    }
+
+    /// Random unit normals (a third of them pointing below the horizon) and
+    /// masks of every kind: open, fully occluded, half and a tenth at
+    /// random, and a contiguous patch of rings and sectors.
+    fn receivers(count: usize, seed: u64) -> (Vec<DVec3>, Vec<u64>) {
+        let mut next = stream(seed);
+        let (rings, words) = (32, 1);
+        let mut normals = Vec::new();
+        let mut masks = vec![0u64; count * rings * words];
+        for r in 0..count {
+            let z = 2.0 * next() - 1.0;
+            let phi = std::f64::consts::TAU * next();
+            let s = (1.0 - z * z).sqrt();
+            normals.push(DVec3::new(s * phi.cos(), s * phi.sin(), z));
+            let m = &mut masks[r * rings..(r + 1) * rings];
+            match r % 5 {
+                0 => {}
+                1 => m.fill(u64::MAX),
+                kind @ (2 | 3) => {
+                    let p = if kind == 2 { 0.5 } else { 0.1 };
+                    for w in m.iter_mut() {
+                        for j in 0..64 {
+                            if next() < p {
+                                *w |= 1 << j;
+                            }
+                        }
+                    }
+                }
+                _ => {
+                    let (k0, j0) = ((next() * 24.0) as usize, (next() * 40.0) as usize);
+                    for w in &mut m[k0..k0 + 8] {
+                        *w |= ((1u64 << 20) - 1) << j0;
+                    }
+                }
+            }
+        }
+        (normals, masks)
+    }
+
+    #[test]
+    fn the_direct_sum_is_the_tables_own_quadrature() {
+        // The direct path against the table's independent sum over a plane's
+        // samples (`illuminance_through`: every visible sector's luminance,
+        // sky or open ground): sky plus ground, to rounding.
+        let t = structured_table();
+        let (normals, masks) = receivers(60, 3);
+        let f = face_light_direct(&t, &[], &normals, Some(&masks), None).unwrap();
+        for (r, &n) in normals.iter().enumerate() {
+            let samples = t.leaf_samples(n);
+            let hidden: Vec<bool> = (0..2048)
+                .map(|s| occluded(&masks[r * 32..(r + 1) * 32], 1, 64, s))
+                .collect();
+            let want = t.illuminance_through(&samples, Some(&hidden)).unwrap();
+            for (h, w) in want.iter().enumerate() {
+                for (k, w) in w.iter().enumerate() {
+                    let got = f.sky[r * 2 + h][k] + f.ground[r * 2 + h][k];
+                    assert!((got - w).abs() < 1e-9 * w.max(1.0), "{r} {h}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_complement_stays_within_its_bound_of_the_direct_sum() {
+        // Random normals and masks (open, fully occluded, half, a tenth, a
+        // patch), with and without a ground grid: the view factors and the
+        // ground light are the direct path's exactly; the sky is too wherever
+        // the direct sum is chosen, and where the complement is, it differs
+        // from the direct sum by no more than the plane's quadrature error of
+        // the open sky (docs/illumination.md; the next test shows which of the
+        // two is the better quadrature): at most 3 % of that open sky for any
+        // receiver and hour (a vertical receiver facing the low, sharp
+        // circumsolar spot of hour 0), and 0.3 % on average.
+        let t = structured_table();
+        let (normals, masks) = receivers(400, 7);
+        let mut next = stream(9);
+        let points: Vec<DVec3> = (0..normals.len())
+            .map(|_| DVec3::new(4.0 * next() - 2.0, 4.0 * next() - 2.0, 0.2 + 2.0 * next()))
+            .collect();
+        let (cells, hours) = (40usize, 2);
+        let lum: Vec<f64> = (0..(cells + 1) * (cells + 1) * hours * 3)
+            .map(|i| 500.0 + 400.0 * ((i / 6) as f64 * 0.37).sin())
+            .collect();
+        let grid = GroundGrid {
+            origin: [-4.0, -4.0],
+            cell: 0.2,
+            cells,
+            luminance: &lum,
+        };
+        let open = face_light_direct(&t, &[], &normals, None, None).unwrap();
+        for ground in [None, Some(grid)] {
+            let new = face_light_over(&t, &points, &normals, Some(&masks), Sampling::Own, ground)
+                .unwrap();
+            let old = face_light_direct(&t, &points, &normals, Some(&masks), ground).unwrap();
+            assert_eq!(new.sky_view, old.sky_view);
+            assert_eq!(new.ground_view, old.ground_view);
+            let (mut sum, mut used) = (0.0, 0);
+            for (r, n) in normals.iter().enumerate() {
+                let occluded_sky = ((open.sky_view[r] - old.sky_view[r]) * 2048.0).round() as usize;
+                let open_sky = (old.sky_view[r] * 2048.0).round() as usize;
+                let complement = choose(*n, open_sky, occluded_sky) == Sum::Complement;
+                for i in r * hours..(r + 1) * hours {
+                    for k in 0..3 {
+                        let (a, b) = (new.ground[i][k], old.ground[i][k]);
+                        assert!(
+                            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                            "ground {r}: {a} vs {b}"
+                        );
+                        let (a, b, o) = (new.sky[i][k], old.sky[i][k], open.sky[i][k]);
+                        if complement {
+                            let d = (a - b).abs() / o;
+                            assert!(d < 0.03, "receiver {r} {n:?}: {a} vs {b} (open {o})");
+                            sum += d;
+                            used += 1;
+                        } else {
+                            assert!(
+                                (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+                                "sky {r}: {a} vs {b}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(used > 300, "{used}");
+            assert!(sum / (used as f64) < 0.003, "mean {}", sum / used as f64);
+        }
+    }
+
+    #[test]
+    fn the_complement_is_the_better_quadrature_of_the_open_sky() {
+        // Open receivers under the structured sky against a fine quadrature
+        // of the same dome-interpolated sky (512 x 2048 cells of equal solid
+        // angle in the world frame, each at its centre): the complement (the
+        // table's triangle rule, interpolated) within 0.2 % at every receiver
+        // and hour, and on average at least five times closer than the
+        // receiver's own 32 x 64 sectors.
+        let t = structured_table();
+        let dome = t.dome();
+        let (nz, na) = (512usize, 2048usize);
+        let mut cells = Vec::with_capacity(nz * na);
+        for i in 0..nz {
+            let z = (i as f64 + 0.5) / nz as f64;
+            for j in 0..na {
+                let a = std::f64::consts::TAU * (j as f64 + 0.5) / na as f64;
+                let r = (1.0 - z * z).sqrt();
+                let d = DVec3::new(r * a.cos(), r * a.sin(), z);
+                let y = [0, 1]
+                    .map(|h| crate::dome::interpolate(&dome.locate(d), t.sky().vertex_xyz(h))[1]);
+                cells.push((d, y));
+            }
+        }
+        let dw = std::f64::consts::TAU / (nz * na) as f64;
+        let mut next = stream(21);
+        let mut normals: Vec<DVec3> = (0..24)
+            .map(|_| {
+                let z = COMPLEMENT_MIN_Z + (1.0 - COMPLEMENT_MIN_Z) * next();
+                let phi = std::f64::consts::TAU * next();
+                let s = (1.0 - z * z).sqrt();
+                DVec3::new(s * phi.cos(), s * phi.sin(), z)
+            })
+            .collect();
+        normals.push(DVec3::new(-0.99, 0.1, 0.1).normalize()); // facing the low spot
+        let new = face_light(&t, &normals, None, Sampling::Own).unwrap();
+        let old = face_light_direct(&t, &[], &normals, None, None).unwrap();
+        let (mut e_new, mut e_old) = (0.0, 0.0);
+        for (r, n) in normals.iter().enumerate() {
+            for h in 0..2 {
+                let fine: f64 = cells
+                    .iter()
+                    .map(|(d, y)| y[h] * n.dot(*d).max(0.0))
+                    .sum::<f64>()
+                    * dw;
+                let a = (new.sky[r * 2 + h][1] / fine - 1.0).abs();
+                assert!(
+                    a < 2e-3,
+                    "{n:?} hour {h}: {} vs fine {fine}",
+                    new.sky[r * 2 + h][1]
+                );
+                e_new += a;
+                e_old += (old.sky[r * 2 + h][1] / fine - 1.0).abs();
+            }
+        }
+        assert!(
+            5.0 * e_new < e_old,
+            "complement {e_new}, own sectors {e_old} (sums)"
+        );
+    }
+
+    #[test]
+    fn open_receivers_get_the_analytic_open_sky() {
+        // Under a uniform sky L an open plane tilted theta from the zenith
+        // receives pi L (1 + cos theta) / 2 from the sky (its sky view factor
+        // times pi L): the complement's interpolated open sky, for random
+        // normals not far below the horizon, within 0.05 %.
+        let l = 1000.0;
+        let dome = SkyDome::new(5).unwrap();
+        let v = dome.vertices().len();
+        let sky = HourlySky::new(&dome, vec![[l; 3]; v], vec![[0.0; 3]], 0.0).unwrap();
+        let t = OrientationTable::build(
+            dome,
+            PolarPlane::new(32, 64).unwrap(),
+            OrientationGrid::new(9, 36).unwrap(),
+            sky,
+        )
+        .unwrap();
+        let (normals, _) = receivers(300, 5);
+        let normals: Vec<DVec3> = normals
+            .into_iter()
+            .filter(|n| n.z >= COMPLEMENT_MIN_Z)
+            .collect();
+        let f = face_light(&t, &normals, None, Sampling::Own).unwrap();
+        for (r, n) in normals.iter().enumerate() {
+            let want = PI * l * (1.0 + n.z) / 2.0;
+            assert!(
+                (f.sky[r][1] / want - 1.0).abs() < 5e-4,
+                "{n:?}: {} vs {want}",
+                f.sky[r][1]
+            );
+        }
     }
 
     #[test]

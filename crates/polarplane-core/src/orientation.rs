@@ -152,6 +152,62 @@ impl OrientationGrid {
             (self.index(i + 1, j1), fu * fv),
         ]
     }
+
+    /// The sixteen orientations around unit normal `n` and their bicubic
+    /// (Catmull-Rom) weights: rows i-1 ..= i+2 and columns j-1 ..= j+2 of the
+    /// cell [`Self::neighbours`] finds, weights summing to 1 and reducing to
+    /// the grid values at the grid normals. Past a pole, row -1 (or
+    /// `rows`) is row 1 (or `rows - 2`) half a turn around: the same normals.
+    /// With an odd number of slices half a turn is no column, and the pole row
+    /// itself stands in for the row beyond it.
+    pub fn cubic_neighbours(&self, n: DVec3) -> [(usize, f64); 16] {
+        let theta = n.z.clamp(-1.0, 1.0).acos();
+        let phi = n.y.atan2(n.x).rem_euclid(TAU);
+        let u = theta / self.delta_theta();
+        let last = self.rows() - 1;
+        let i = (u.floor() as usize).min(last - 1);
+        let fu = (u - i as f64).clamp(0.0, 1.0);
+        let v = phi / self.delta_phi();
+        let j0 = v.floor();
+        let fv = (v - j0).clamp(0.0, 1.0);
+        let j = (j0 as usize) % self.slices;
+        let (wu, wv) = (catmull_rom(fu), catmull_rom(fv));
+        let half = if self.slices % 2 == 0 {
+            Some(self.slices / 2)
+        } else {
+            None
+        };
+        let mut out = [(0, 0.0); 16];
+        for (a, &wa) in wu.iter().enumerate() {
+            let ii = i as isize - 1 + a as isize;
+            let (row, turn) = if ii < 0 {
+                half.map_or((0, 0), |h| (1, h))
+            } else if ii as usize > last {
+                half.map_or((last, 0), |h| (last - 1, h))
+            } else {
+                (ii as usize, 0)
+            };
+            for (c, &wc) in wv.iter().enumerate() {
+                let col = (j + self.slices + c + turn - 1) % self.slices;
+                out[4 * a + c] = (self.index(row, col), wa * wc);
+            }
+        }
+        out
+    }
+}
+
+/// Catmull-Rom weights of the four samples at -1, 0, 1, 2 for a point at
+/// `t` in [0, 1] between samples 0 and 1 (they sum to 1; `t = 0` gives
+/// (0, 1, 0, 0)).
+#[inline]
+fn catmull_rom(t: f64) -> [f64; 4] {
+    let (t2, t3) = (t * t, t * t * t);
+    [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ]
 }
 
 /// Where one sector centre projects: a dome triangle's vertices and weights,
@@ -498,6 +554,100 @@ fn illuminance_from(coefficients: &[f64], sky: &HourlySky, cells: usize) -> Vec<
         .collect()
 }
 
+/// The open sky's illuminance of every orientation and hour, `[o * H + h]`
+/// [lux], by the dome's triangle rule ([`SkyDome::triangle_rule`]) of
+/// `E_h(n) = integral over the sky of L_h(d) max(0, n . d)`: per orientation,
+/// kernel weights on the vertices (each rule point's `max(0, n . d_q)
+/// omega_q` shared as its barycentric weights), then `E_h = sum_v k_v
+/// V_h[v]`. A far
+/// finer quadrature of the open sky than the plane's sectors, and one
+/// without their discretisation of the horizon.
+fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64; 3]> {
+    let dome = &geometry.dome;
+    let grid = &geometry.grid;
+    let v = dome.vertices().len();
+    let hours = sky.hours();
+    let stride = 3 * hours;
+    let rule = dome.triangle_rule();
+    let tris = dome.triangles(dome.level());
+    // The rule's points apart by coordinate (point 3 t + q), for a loop the
+    // compiler vectorises.
+    let points = || rule.iter().flatten();
+    let (px, py, pz, pw): (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) = (
+        points().map(|q| q.0.x).collect(),
+        points().map(|q| q.0.y).collect(),
+        points().map(|q| q.0.z).collect(),
+        points().map(|q| q.1).collect(),
+    );
+    // The poles repeat one normal for every phi: compute it once per pole.
+    let unique: Vec<usize> = (0..grid.len())
+        .filter(|&o| {
+            let (i, j) = (o / grid.slices(), o % grid.slices());
+            j == 0 || (i != 0 && i != grid.rows() - 1)
+        })
+        .collect();
+    // Blocks of orientations share each pass over the vertex values (the
+    // product is bound by reading them): kernels interleaved `k[v * B + b]`.
+    const B: usize = 8;
+    let blocks: Vec<Vec<[f64; 3]>> = unique
+        .par_chunks(B)
+        .map_init(
+            || (vec![0.0; v * B], vec![0.0; stride * B], vec![0.0; pw.len()]),
+            |(k, acc, c), os| {
+                k.fill(0.0);
+                for (b, &o) in os.iter().enumerate() {
+                    let n = grid.normal(o);
+                    for ((((c, x), y), z), w) in c.iter_mut().zip(&px).zip(&py).zip(&pz).zip(&pw) {
+                        *c = (n.x * x + n.y * y + n.z * z).max(0.0) * w;
+                    }
+                    for (c, tri) in c.chunks_exact(3).zip(tris) {
+                        // Point q has weight 2/3 on vertex q, 1/6 on the others.
+                        let s = (c[0] + c[1] + c[2]) / 6.0;
+                        if s > 0.0 {
+                            for (i, ci) in tri.iter().zip(c) {
+                                k[*i as usize * B + b] += s + 0.5 * ci;
+                            }
+                        }
+                    }
+                }
+                acc.fill(0.0);
+                for (i, kv) in k.chunks_exact(B).enumerate() {
+                    if kv.iter().all(|&c| c == 0.0) {
+                        continue;
+                    }
+                    let x = &sky.by_vertex[i * stride..(i + 1) * stride];
+                    for (&c, a) in kv.iter().zip(acc.chunks_exact_mut(stride)) {
+                        if c != 0.0 {
+                            for (a, b) in a.iter_mut().zip(x) {
+                                *a += c * b;
+                            }
+                        }
+                    }
+                }
+                acc[..os.len() * stride]
+                    .chunks_exact(3)
+                    .map(|a| [a[0], a[1], a[2]])
+                    .collect()
+            },
+        )
+        .collect();
+    let mut out = vec![[0.0; 3]; grid.len() * hours];
+    for (&o, e) in unique
+        .iter()
+        .zip(blocks.iter().flat_map(|b| b.chunks_exact(hours)))
+    {
+        out[o * hours..(o + 1) * hours].copy_from_slice(e);
+    }
+    for i in [0, grid.rows() - 1] {
+        let first = grid.index(i, 0) * hours;
+        for j in 1..grid.slices() {
+            let o = grid.index(i, j);
+            out.copy_within(first..first + hours, o * hours);
+        }
+    }
+    out
+}
+
 /// The orientation table: geometry (shared, hour-independent) and the
 /// hourly sky, with the unoccluded illuminance of every orientation and hour.
 #[derive(Debug, Clone)]
@@ -506,6 +656,9 @@ pub struct OrientationTable {
     sky: HourlySky,
     /// `illuminance[o * H + h]`, XYZ [lux].
     illuminance: Vec<[f64; 3]>,
+    /// The open sky's illuminance alone (no ground) by the dome's triangle
+    /// rule ([`sky_illuminances`]), `sky_illuminance[o * H + h]` [lux].
+    sky_illuminance: Vec<[f64; 3]>,
 }
 
 impl OrientationTable {
@@ -539,10 +692,12 @@ impl OrientationTable {
             .par_chunks(stride)
             .flat_map_iter(|c| illuminance_from(c, &sky, cells))
             .collect();
+        let sky_illuminance = sky_illuminances(&geometry, &sky);
         Ok(OrientationTable {
             geometry,
             sky,
             illuminance,
+            sky_illuminance,
         })
     }
 
@@ -584,6 +739,33 @@ impl OrientationTable {
     /// All illuminances, `[o * H + h]` [lux].
     pub fn illuminances(&self) -> &[[f64; 3]] {
         &self.illuminance
+    }
+
+    /// Unoccluded XYZ illuminance from the sky alone (no ground) of
+    /// orientation `o` at hour `h`, by the dome's triangle rule rather than
+    /// the plane's sectors (see [`sky_illuminances`]) [lux].
+    pub fn sky_illuminance(&self, o: usize, h: usize) -> [f64; 3] {
+        self.sky_illuminance[o * self.hours() + h]
+    }
+
+    /// Unoccluded sky-only illuminance of unit normal `n` per hour, bicubic
+    /// (Catmull-Rom) between its sixteen neighbouring orientations
+    /// ([`OrientationGrid::cubic_neighbours`]), written flat into `out`:
+    /// `out[3 h + k]` [lux]. `out` must hold `3 * hours` values.
+    pub fn interpolate_sky_into(&self, n: DVec3, out: &mut [f64]) {
+        let hours = self.hours();
+        out.fill(0.0);
+        for (o, w) in self.grid().cubic_neighbours(n) {
+            if w == 0.0 {
+                continue;
+            }
+            let rows = &self.sky_illuminance[o * hours..(o + 1) * hours];
+            for (x, e) in out.chunks_exact_mut(3).zip(rows) {
+                for k in 0..3 {
+                    x[k] += w * e[k];
+                }
+            }
+        }
     }
 
     /// Per-sector XYZ luminance of orientation `o` at hour `h` [cd/m^2], ring-major.
@@ -683,7 +865,8 @@ impl OrientationTable {
         self.geometry.memory_bytes()
             + (2 * self.sky.vertex_xyz.len()
                 + self.sky.ground_illuminance.len()
-                + self.illuminance.len())
+                + self.illuminance.len()
+                + self.sky_illuminance.len())
                 * 24
     }
 
@@ -1021,6 +1204,33 @@ mod tests {
         let nb = g.neighbours(-DVec3::Z);
         let w: f64 = nb.iter().filter(|(o, _)| *o / 8 == 6).map(|x| x.1).sum();
         assert!((w - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn cubic_neighbours_interpolate_smooth_functions_of_the_normal() {
+        // Weights sum to 1, give the grid values at the grid normals, and
+        // interpolate a smooth function of the normal (also across the poles
+        // and the phi wrap) far closer than the bilinear weights.
+        let g = OrientationGrid::new(9, 36).unwrap();
+        let f = |n: DVec3| 1.0 + 0.6 * n.x - 0.3 * n.y + 0.8 * n.z * n.z + 0.2 * n.x * n.z;
+        let at = |w: &[(usize, f64)]| w.iter().map(|&(o, w)| w * f(g.normal(o))).sum::<f64>();
+        let o = g.index(4, 7);
+        let w = g.cubic_neighbours(g.normal(o));
+        assert!((at(&w) - f(g.normal(o))).abs() < 1e-12);
+        let (mut cubic, mut linear) = (0.0f64, 0.0f64);
+        for k in 0..500 {
+            let (z, phi) = (1.0 - 2.0 * (k as f64 + 0.5) / 500.0, 2.399963 * k as f64);
+            let s = (1.0 - z * z).sqrt();
+            let n = DVec3::new(s * phi.cos(), s * phi.sin(), z);
+            let w = g.cubic_neighbours(n);
+            assert!((w.iter().map(|x| x.1).sum::<f64>() - 1.0).abs() < 1e-12);
+            cubic = cubic.max((at(&w) - f(n)).abs());
+            linear = linear.max((at(&g.neighbours(n)) - f(n)).abs());
+        }
+        assert!(
+            cubic < 2e-3 && cubic * 5.0 < linear,
+            "cubic {cubic}, bilinear {linear}"
+        );
     }
 
     #[test]

@@ -11,7 +11,7 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use polarplane_core::illumination::{face_light_over, GroundGrid, Sampling};
+use polarplane_core::illumination::{face_light_direct, face_light_over, GroundGrid, Sampling};
 
 use crate::errors::PyResultExt;
 use crate::orientation::PyOrientationTable;
@@ -180,10 +180,12 @@ impl PyOcclusionScene {
 /// (sky (R, H, 3) lux, ground (R, H, 3) lux, sky view (R,), ground view (R,)).
 /// With `points` (R, 3) and `ground` = (origin x, origin y, cell, cells,
 /// luminance (G, H, 3) cd/m^2), below-horizon sectors see the ground's own
-/// luminance where their rays meet it.
+/// luminance where their rays meet it. `complement=False` sums every own-plane
+/// receiver's open sky sectors directly (the reference the complement is
+/// measured against; slower).
 #[pyfunction]
-#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None))]
-#[allow(clippy::type_complexity)]
+#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None, complement=true))]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn face_light<'py>(
     py: Python<'py>,
     table: &PyOrientationTable,
@@ -192,6 +194,7 @@ fn face_light<'py>(
     own_plane: bool,
     points: Option<PyReadonlyArray2<f64>>,
     ground: Option<(f64, f64, f64, usize, PyReadonlyArray3<f64>)>,
+    complement: bool,
 ) -> PyResult<(
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
@@ -224,7 +227,13 @@ fn face_light<'py>(
         _ => None,
     };
     let f = py
-        .detach(|| face_light_over(&table.inner, &pts, &nrm, m.as_deref(), sampling, grid))
+        .detach(|| {
+            if own_plane && !complement {
+                face_light_direct(&table.inner, &pts, &nrm, m.as_deref(), grid)
+            } else {
+                face_light_over(&table.inner, &pts, &nrm, m.as_deref(), sampling, grid)
+            }
+        })
         .py_err()?;
     let (r, h) = (nrm.len(), f.hours);
     let to3 = |v: Vec<[f64; 3]>| {
