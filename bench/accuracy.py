@@ -585,7 +585,8 @@ def write_doc(out: dict[str, Any]) -> None:
         "Each row changes one parameter from the defaults (32 x 64 with 2 x 2 mask samples "
         "per sector, dome level 5, own plane, table 9 x 36, branches occlude). Seconds: "
         "one `illuminate` call, as measured when the run was made and cached "
-        "(bench/results/polar_plane_*.npz); the machine's load changes between runs, so compare them loosely.\n"
+        "(bench/results/polar_plane_*.npz); the machine's load changes between runs, so "
+        "compare them loosely.\n"
     )
     L.append("| variant | mean | median | p95 | bias | seconds |")
     L.append("|---|---|---|---|---|---|")
@@ -605,11 +606,12 @@ def write_doc(out: dict[str, Any]) -> None:
 NOTES = """## Reading the numbers
 
 - With `own_plane=True` (the default) the orientation table's stacks x slices
-  do not enter the sky light at all (the row "own_plane=True 18x72" equals the
-  defaults); they matter only for the paper's interpolation,
-  `own_plane=False`, which needs a finer table than 9 x 36 to match the own
-  plane. The dome level barely matters from level 4 on: the sector
-  quadrature dominates.
+  enter the sky light only through the open sky the complement interpolates
+  (bicubic, within 0.02 % at the 95th percentile of a fine quadrature at 9 x
+  36, docs/illumination.md), so the row "own_plane=True 18x72" is close to the
+  defaults; they matter for the paper's interpolation, `own_plane=False`,
+  which needs a finer table than 9 x 36 to match the own plane. The dome
+  level barely matters from level 4 on: the sector quadrature dominates.
 - Branches occlude: ignoring them (`branches=False`, as the paper did) triples
   the error against a reference whose rays do hit them.
 

@@ -11,7 +11,9 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use polarplane_core::illumination::{face_light_sampled, GroundGrid, Sampling};
+use polarplane_core::illumination::{
+    face_light_direct_sampled, face_light_sampled, GroundGrid, Sampling,
+};
 
 use crate::errors::PyResultExt;
 use crate::orientation::PyOrientationTable;
@@ -181,9 +183,11 @@ impl PyOcclusionScene {
 /// With `points` (R, 3) and `ground` = (origin x, origin y, cell, cells,
 /// luminance (G, H, 3) cd/m^2), below-horizon sectors see the ground's own
 /// luminance where their rays meet it. With `mask_samples` = k, each mask
-/// covers the (k n) x (k m) sub-sectors and a sector counts with its open share.
+/// covers the (k n) x (k m) sub-sectors and a sector counts with its open
+/// share. `complement=False` sums every own-plane receiver's open sky sectors
+/// directly (the reference the complement is measured against; slower).
 #[pyfunction]
-#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None, mask_samples=1))]
+#[pyo3(signature = (table, normals, masks=None, own_plane=true, points=None, ground=None, mask_samples=1, complement=true))]
 #[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn face_light<'py>(
     py: Python<'py>,
@@ -194,6 +198,7 @@ fn face_light<'py>(
     points: Option<PyReadonlyArray2<f64>>,
     ground: Option<(f64, f64, f64, usize, PyReadonlyArray3<f64>)>,
     mask_samples: usize,
+    complement: bool,
 ) -> PyResult<(
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray3<f64>>,
@@ -227,15 +232,26 @@ fn face_light<'py>(
     };
     let f = py
         .detach(|| {
-            face_light_sampled(
-                &table.inner,
-                &pts,
-                &nrm,
-                m.as_deref(),
-                mask_samples,
-                sampling,
-                grid,
-            )
+            if own_plane && !complement {
+                face_light_direct_sampled(
+                    &table.inner,
+                    &pts,
+                    &nrm,
+                    m.as_deref(),
+                    mask_samples,
+                    grid,
+                )
+            } else {
+                face_light_sampled(
+                    &table.inner,
+                    &pts,
+                    &nrm,
+                    m.as_deref(),
+                    mask_samples,
+                    sampling,
+                    grid,
+                )
+            }
         })
         .py_err()?;
     let (r, h) = (nrm.len(), f.hours);
