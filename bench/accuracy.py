@@ -48,7 +48,8 @@ NOISE_SAMPLES = [(32, 64), (64, 128), (128, 256)]
 NOISE_SEEDS = 4  # seeds per lower sample count
 SVF_BINS = [0.0, 0.05, 0.1, 0.2, 0.4, 0.6, 1.0001]
 PP_RINGS = [(8, 16), (16, 32), (32, 64), (64, 128)]
-PP_MASK_SAMPLES = [1, 2, 3]
+#: Sub-sector masks: (rings, sectors, mask_samples).
+PP_MASK_SAMPLES = [(32, 64, 2), (32, 64, 3), (64, 128, 2)]
 PP_DOME = [3, 4, 5, 6]
 PP_TABLE = [(5, 18), (9, 36), (18, 72)]
 RAYCAST_DEFAULT = (64, 128)
@@ -188,15 +189,11 @@ def main() -> int:
         "table": [],
         "other": [],
     }
-    for k in PP_MASK_SAMPLES:
-        sky, _, secs = R.cached_polar_plane("paper", mask_samples=k)
-        name = f"polar_plane mask_samples={k}"
+    for n, m, k in PP_MASK_SAMPLES:
+        sky, _, secs = R.cached_polar_plane("paper", rings=n, sectors=m, mask_samples=k)
+        name = f"polar_plane {n}x{m} mask_samples={k}"
         record(name, sky, secs)
-        sweeps["mask_samples"].append({"mask_samples": k, "name": name})
-    sky, _, secs = R.cached_polar_plane("paper", rings=64, sectors=128, mask_samples=1)
-    name = "polar_plane 64x128 mask_samples=1"
-    record(name, sky, secs)
-    sweeps["mask_samples"].append({"mask_samples": 1, "rings": 64, "name": name})
+        sweeps["mask_samples"].append({"rings": n, "sectors": m, "mask_samples": k, "name": name})
     for n, m in PP_RINGS:
         sky, _, secs = R.cached_polar_plane("paper", rings=n, sectors=m)
         name = f"polar_plane {n}x{m}"
@@ -546,18 +543,19 @@ def write_doc(out: dict[str, Any]) -> None:
         f"{'met' if pa['p95'] <= 0.05 else 'NOT met'}.**\n"
     )
     lit = res["polar_plane"]["svf_ge_0.05"]
-    fine = res["polar_plane 64x128"]["studied"]
-    one = res["polar_plane mask_samples=1"]["studied"]
+    paper = res["polar_plane 32x64"]["studied"]
+    sub = res["polar_plane 32x64 mask_samples=2"]["studied"]
     L.append(
         "Where the error sits: the leaves that see almost no sky. On the studied leaves "
         f"with a sky view factor >= 0.05 ({lit['leaves']} of {sc['leaves'] - n_in}), "
-        f"polar_plane's mean is {pct(lit['mean'])} and its p95 {pct(lit['p95'])}; at "
-        f"64 x 128 sectors, on all studied leaves, {pct(fine['mean'])} and "
-        f"{pct(fine['p95'])} (table below). With one mask sample per sector (the paper's "
-        f"sector-centre test, `mask_samples=1`) the defaults give {pct(one['mean'])} and "
-        f"{pct(one['p95'])}: the 2 x 2 sub-sector rays are what brings the error under "
-        "the targets, at a fraction of the cost of a 64 x 128 plane (the table and the "
-        "light stay at 32 x 64).\n"
+        f"polar_plane's mean is {pct(lit['mean'])} and its p95 {pct(lit['p95'])}. At the "
+        f"paper's 32 x 64 plane (one ray per sector) the studied leaves give "
+        f"{pct(paper['mean'])} and {pct(paper['p95'])}, outside the targets; that is why the "
+        "default plane is 64 x 128. Testing the same 64 x 128 rays as 2 x 2 sub-sector "
+        "samples of a 32 x 64 plane (`mask_samples=2`, each sector at its centre's "
+        f"luminance, weighted by its open share) gives {pct(sub['mean'])} and "
+        f"{pct(sub['p95'])} for about the same time: the masks are the same, and the "
+        "finer plane's own luminance per ray is the better quadrature (tables below).\n"
     )
     L.append("![scatter](figures/accuracy_scatter.png)\n")
     L.append("![histograms](figures/accuracy_hist.png)\n")
@@ -582,8 +580,8 @@ def write_doc(out: dict[str, Any]) -> None:
     L.append("![by sky view factor](figures/accuracy_svf.png)\n")
     L.append("## polar_plane's parameters\n")
     L.append(
-        "Each row changes one parameter from the defaults (32 x 64 with 2 x 2 mask samples "
-        "per sector, dome level 5, own plane, table 9 x 36, branches occlude). Seconds: "
+        "Each row changes one parameter from the defaults (64 x 128, one mask sample per "
+        "sector, dome level 5, own plane, table 9 x 36, branches occlude). Seconds: "
         "one `illuminate` call, as measured when the run was made and cached "
         "(bench/results/polar_plane_*.npz); the machine's load changes between runs, so "
         "compare them loosely.\n"

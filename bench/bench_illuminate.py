@@ -5,9 +5,9 @@ n = 32, m = 64. Times ``pp.illuminate`` for every method, in the paper's scope
 (front faces, leaves occlude, no ground) and in full (both faces, branches
 occlude, ground vertices, shadow rays), table build included; the heuristics'
 own kernels; and Embree (embreex) casting the same rays as the masks test
-against the same leaves: one per sector centre (``mask_samples=1``, the
-paper's), and one per sub-sector centre, 2 x 2 per sector (the default). Above
-4000 leaves Embree times a random subset of 4000 receivers and is scaled.
+against the same leaves: one per sector centre, at the paper's 32 x 64 (issue
+5's speed settings) and at illuminate's default 64 x 128. Above 4000 leaves
+Embree times a random subset of 4000 receivers and is scaled.
 
 Part 2, scale: the same for 1k to 100k leaves (levels of detail of the "big"
 preset and the "paper" preset), each size in its own process so its peak
@@ -29,9 +29,15 @@ import numpy as np
 import polarplane as pp
 from common import best_of, report
 from polarplane import _core
-from polarplane.illuminate import DEFAULT_MASK_SAMPLES as DEFAULT_K
+from polarplane.illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS
 
 SITE = pp.Site(39.28583, -0.26917)
+#: The planes timed: the paper's (32 x 64, one ray per sector; issue 5's speed
+#: settings) and illuminate's defaults.
+CONFIGS = {
+    "paper": (32, 64, 1),
+    "default": (DEFAULT_RINGS, DEFAULT_SECTORS, DEFAULT_MASK_SAMPLES),
+}
 HOURS = list(range(6, 20))
 
 
@@ -61,6 +67,10 @@ def sector_rays(
     o = np.repeat(plant.leaf_centers[leaves] + 1e-5 * n, len(local), axis=0)
     return o.astype(np.float32), d.reshape(-1, 3).astype(np.float32)
 
+
+#: The full run (both faces, branches, ground) is timed up to this many leaves
+#: (above, it takes several minutes and is not one of issue 5's targets).
+FULL_MAX_LEAVES = 30000
 
 #: Receivers whose rays Embree casts at most; above, a random subset (the
 #: per-ray cost does not depend on which receivers cast) is timed and scaled.
@@ -116,34 +126,42 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     _ = scene.skies, scene.open_ground_xyz
     row: dict[str, Any] = {"preset": preset, "level": level, "leaves": len(plant)}
 
-    def paper_scope(k: int) -> pp.Illumination:
+    def paper_scope(n: int, m: int, k: int) -> pp.Illumination:
         scene._tables.clear()  # the table is part of the cost
         return pp.illuminate(
-            scene, "polar_plane", mask_samples=k, branches=False, back_faces=False, ground=False
+            scene,
+            "polar_plane",
+            rings=n,
+            sectors=m,
+            mask_samples=k,
+            branches=False,
+            back_faces=False,
+            ground=False,
         )
 
     reps = 1 if len(plant) > 20000 else 3
-    # k = 1: the paper's one ray per sector; k = 2: illuminate's default (2 x 2 per sector).
-    for k in (1, DEFAULT_K):
-        key = f"k{k}"
+    for key, (n, m, k) in CONFIGS.items():
         row[f"polar_plane_paper_scope_{key}_s"] = best_of(
-            lambda k=k: paper_scope(k), repeat=reps, warmup=0
+            lambda n=n, m=m, k=k: paper_scope(n, m, k), repeat=reps, warmup=0
         )
-        light = paper_scope(k)
+        light = paper_scope(n, m, k)
         row[f"stages_paper_scope_{key}"] = light.seconds
         row[f"mean_occluded_{key}"] = float(1 - light.sky_view_factor.mean())
-    t0 = time.perf_counter()
-    full = pp.illuminate(scene, "polar_plane")
-    row["polar_plane_full_s"] = time.perf_counter() - t0
-    row["stages_full"] = full.seconds
+    if len(plant) <= FULL_MAX_LEAVES:
+        t0 = time.perf_counter()
+        full = pp.illuminate(scene, "polar_plane")
+        row["polar_plane_full_s"] = time.perf_counter() - t0
+        row["stages_full"] = full.seconds
+    else:
+        row["polar_plane_full_s"] = float("nan")
     # Peak memory of our runs, before the Embree rays exist.
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    for k in (1, DEFAULT_K):
-        emb = embree_seconds(plant, 32, 64, k)
+    for key, (n, m, k) in CONFIGS.items():
+        emb = embree_seconds(plant, n, m, k)
         if emb:
-            row[f"embree_k{k}_build_s"], row[f"embree_k{k}_query_s"] = emb["build"], emb["query"]
-            row[f"embree_k{k}_rays"] = emb["rays"]
-            row[f"embree_k{k}_timed_receivers"] = emb["timed_receivers"]
+            row[f"embree_{key}_build_s"], row[f"embree_{key}_query_s"] = emb["build"], emb["query"]
+            row[f"embree_{key}_rays"] = emb["rays"]
+            row[f"embree_{key}_timed_receivers"] = emb["timed_receivers"]
     return row
 
 
@@ -192,33 +210,34 @@ def main() -> None:
         r = json.loads(out.strip().splitlines()[-1])
         records.append(r)
         row: list[Any] = [r["leaves"]]
-        for k in (1, DEFAULT_K):
-            ours = r[f"polar_plane_paper_scope_k{k}_s"]
-            emb = r.get(f"embree_k{k}_build_s", float("nan")) + r.get(
-                f"embree_k{k}_query_s", float("nan")
+        for key in CONFIGS:
+            ours = r[f"polar_plane_paper_scope_{key}_s"]
+            emb = r.get(f"embree_{key}_build_s", float("nan")) + r.get(
+                f"embree_{key}_query_s", float("nan")
             )
-            row += [ours, r[f"stages_paper_scope_k{k}"].get("masks", 0.0), emb, emb / ours]
+            row += [ours, r[f"stages_paper_scope_{key}"].get("masks", 0.0), emb, emb / ours]
         rows.append([*row, r["polar_plane_full_s"], r["peak_rss_mb"]])
     leaves = np.array([r["leaves"] for r in records], float)
     slopes = {}
-    for k in (1, DEFAULT_K):
-        secs = np.array([r[f"polar_plane_paper_scope_k{k}_s"] for r in records], float)
-        slopes[f"k{k}"] = (
+    for key in CONFIGS:
+        secs = np.array([r[f"polar_plane_paper_scope_{key}_s"] for r in records], float)
+        slopes[key] = (
             float(np.polyfit(np.log(leaves), np.log(secs), 1)[0]) if len(leaves) > 1 else None
         )
     report(
         "illuminate_scale",
-        "polar_plane, 14 hours, n=32 m=64, paper scope (front faces, leaves occlude), table "
-        "included: k=1 (one ray per sector, the paper's) and k=2 (2x2 per sector, the default); "
-        "Embree casting the same rays; full = both faces, branches, ground, default k "
-        f"(cost ~ L^{slopes['k1']:.2f} at k=1, L^{slopes[f'k{DEFAULT_K}']:.2f} at k={DEFAULT_K})",
+        "polar_plane, 14 hours, paper scope (front faces, leaves occlude), table included: "
+        "the paper's 32x64 plane (one ray per sector) and the defaults "
+        f"({DEFAULT_RINGS}x{DEFAULT_SECTORS}, mask_samples={DEFAULT_MASK_SAMPLES}); Embree "
+        "casting the same rays; full = both faces, branches, ground, defaults "
+        f"(cost ~ L^{slopes['paper']:.2f} at 32x64, L^{slopes['default']:.2f} at the defaults)",
         [
             "leaves",
-            "k=1 [s]",
+            "32x64 [s]",
             "masks",
             "Embree",
             "ratio",
-            f"k={DEFAULT_K} [s]",
+            "defaults [s]",
             "masks",
             "Embree",
             "ratio",

@@ -35,13 +35,17 @@ def main() -> None:
     for stacks, slices in [(DEFAULT_STACKS, DEFAULT_SLICES), (18, 72)]:
 
         def build(stacks=stacks, slices=slices):
-            return pp.OrientationTable(dome, values, ground, 0.2, stacks=stacks, slices=slices)
+            t = pp.OrientationTable(dome, values, ground, 0.2, stacks=stacks, slices=slices)
+            _ = t.illuminance  # the sector samples are located on first use: include them
+            return t
 
         t = best_of(build, repeat=5)
         cpu = cpu_seconds(build)
         table = build()
-        t_sky = best_of(lambda table=table: table.with_sky(values, ground, 0.2), repeat=5)
-        cpu_sky = cpu_seconds(lambda table=table: table.with_sky(values, ground, 0.2))
+        t_sky = best_of(
+            lambda table=table: table.with_sky(values, ground, 0.2).illuminance, repeat=5
+        )
+        cpu_sky = cpu_seconds(lambda table=table: table.with_sky(values, ground, 0.2).illuminance)
         rows.append(
             [
                 f"build {stacks}x{slices} ({table.normals.shape[0]} orientations)",

@@ -2,8 +2,10 @@
 
 Fit set: the "paper" preset (seed 1) at Valencia on day 175, 7:00, 12:00 and
 18:00 solar time. Target: ``polar_plane``'s front-face sky illuminance at its
-defaults (32 x 64). A heuristic's estimate is its factor V times the leaf's
-open (unoccluded) front sky illuminance, exactly as ``illuminate`` forms it.
+defaults (``HEURISTIC_DEFAULTS`` were fitted when those were 32 x 64; a rerun
+fits against today's 64 x 128, docs/accuracy.md). A heuristic's estimate is
+its factor V times the leaf's open (unoccluded) front sky illuminance, exactly
+as ``illuminate`` forms it.
 
 Loss: the mean over (leaf, hour) of the relative error |E_h - E_pp| / E_pp,
 over the pairs with E_pp > 0 (completely hidden leaves are left out), on the

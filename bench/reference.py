@@ -117,9 +117,9 @@ def check_against_illuminate(sc: pp.Scene, samples: tuple[int, int] = (8, 16)) -
 
 #: ``illuminate``'s defaults for polar_plane (runs that only restate them share a cache entry).
 PP_DEFAULTS: dict[str, object] = {
-    "rings": 32,
-    "sectors": 64,
-    "mask_samples": 2,
+    "rings": 64,
+    "sectors": 128,
+    "mask_samples": 1,
     "stacks": pp.orientation.DEFAULT_STACKS,
     "slices": pp.orientation.DEFAULT_SLICES,
     "dome_level": pp.dome.DEFAULT_DOME_LEVEL,

@@ -65,8 +65,13 @@ HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
 #: Offset of ground receivers above the mesh along their normal [m].
 GROUND_OFFSET = 1e-4
 
-#: ``polar_plane``'s default occlusion rays per sector along each axis (2 x 2 per sector).
-DEFAULT_MASK_SAMPLES = 2
+#: ``illuminate``'s polar plane: 64 x 128 sectors, the finest that keeps
+#: ``polar_plane`` inside issue 5's accuracy targets at about the cost of a
+#: 32 x 64 plane with 2 x 2 mask samples (docs/accuracy.md).
+DEFAULT_RINGS = 64
+DEFAULT_SECTORS = 128
+#: ``polar_plane``'s default occlusion rays per sector along each axis.
+DEFAULT_MASK_SAMPLES = 1
 #: The largest ``mask_samples`` accepted.
 MAX_MASK_SAMPLES = 4
 
@@ -442,8 +447,8 @@ def illuminate(
     scene: Scene,
     method: str = "polar_plane",
     *,
-    rings: int = 32,
-    sectors: int = 64,
+    rings: int = DEFAULT_RINGS,
+    sectors: int = DEFAULT_SECTORS,
     mask_samples: int = DEFAULT_MASK_SAMPLES,
     stacks: int = DEFAULT_STACKS,
     slices: int = DEFAULT_SLICES,
@@ -467,15 +472,20 @@ def illuminate(
     method : "polar_plane", "raycast", "v1", "v2" or "v3"
         The visibility method (docs/visibility.md).
     rings, sectors : int
-        The polar plane n x m of every receiver (also the table's).
+        The polar plane n x m of every receiver (also the table's); default
+        64 x 128 (docs/accuracy.md: 0.95 % mean per-leaf error of the sky
+        illuminance on the paper preset, against 2.0 % at the paper's 32 x 64).
     mask_samples : int
         ``polar_plane``'s occlusion rays per sector along each axis, 1 to 4:
         the masks test the centres of the (k n) x (k m) sub-sectors (rings
         and sectors of equal form factor nest), and a sector's visible share
-        is the fraction of its k² sub-sectors left open. 1 is the paper's one
-        ray per sector; the default 2 halves the quadrature error on shaded
-        leaves for about 1.8 times the mask cost (docs/accuracy.md). The
-        ground vertices' masks use it too.
+        is the fraction of its k² sub-sectors left open, at the luminance of
+        its centre. 1 (default) is the paper's one ray per sector. At 32 x 64,
+        k = 2 takes the error from 2.0 % to 1.4 % for about 1.8 times the
+        mask cost; a 64 x 128 plane at k = 1 tests the same rays and, with
+        each ray's own luminance, does better (0.95 %) for the same cost, so
+        it is the default (docs/accuracy.md). The ground vertices' masks use
+        it too.
     stacks, slices, dome_level : int
         The orientation table's grid and the sky dome's level.
     occlusion : bool

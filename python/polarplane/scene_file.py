@@ -134,10 +134,10 @@ class SceneSpec:
     sky: SkySpec = field(default_factory=SkySpec)
     plant: PlantSpec = field(default_factory=PlantSpec)
     ground: GroundSpec = field(default_factory=GroundSpec)
-    rings: int = 32
-    sectors: int = 64
+    rings: int = 64
+    sectors: int = 128
     #: ``polar_plane``'s occlusion rays per sector along each axis.
-    mask_samples: int = 2
+    mask_samples: int = 1
     method: str = "polar_plane"
     compare: tuple[str, ...] = METHODS
     reference: str = "raycast"
@@ -492,9 +492,9 @@ def parse_scene(
     time.done(("day_of_year", "solar_times"))
 
     pp_ = _Fields(source, "polar_plane", section("polar_plane"))
-    rings = pp_.integer("rings", 32, 1, 1024)
-    sectors = pp_.integer("sectors", 64, 1, 4096)
-    mask_samples = pp_.integer("mask_samples", 2, 1, 4)
+    rings = pp_.integer("rings", 64, 1, 1024)
+    sectors = pp_.integer("sectors", 128, 1, 4096)
+    mask_samples = pp_.integer("mask_samples", 1, 1, 4)
     pp_.done(("rings", "sectors", "mask_samples"))
 
     ill = _Fields(source, "illumination", section("illumination"))

@@ -27,7 +27,7 @@
 use std::f64::consts::{PI, TAU};
 use std::io::{Read, Write};
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
@@ -425,11 +425,22 @@ pub fn sky_hash(level: usize, vertex_xyz: &[[f64; 3]], ground: &[[f64; 3]], albe
 
 /// The hour-independent part of a table: which dome vertices (with which
 /// weights) or the ground each sector of each orientation sees.
+///
+/// The sector samples are located on first use (the paper's interpolation,
+/// per-sector luminances, the open illuminance with the ground, saving): a
+/// run with every receiver's own plane and the triangle-rule open sky never
+/// needs them, and skips their cost.
 #[derive(Debug, Clone)]
 pub struct OrientationGeometry {
     dome: SkyDome,
     plane: PolarPlane,
     grid: OrientationGrid,
+    located: OnceLock<Located>,
+}
+
+/// The located samples of every orientation.
+#[derive(Debug, Clone)]
+struct Located {
     /// `samples[o * nm + s]`.
     samples: Vec<SectorSample>,
     /// `coefficients[o * (V + 1) + v]`: the sum of orientation o's sector
@@ -450,6 +461,24 @@ impl OrientationGeometry {
                 ),
             });
         }
+        Ok(OrientationGeometry {
+            dome,
+            plane,
+            grid,
+            located: OnceLock::new(),
+        })
+    }
+
+    /// The samples and coefficients, located now if they were not yet.
+    fn located(&self) -> &Located {
+        self.located.get_or_init(|| self.locate_all())
+    }
+
+    /// Locates every sector centre of every orientation (in parallel).
+    fn locate_all(&self) -> Located {
+        let (dome, plane, grid) = (&self.dome, &self.plane, &self.grid);
+        let nm = plane.len();
+        let count = grid.len() * nm;
         let local = plane.sector_directions();
         let mut samples = vec![SectorSample::GROUND; count];
         // The poles repeat one normal for every phi: locate it once per pole.
@@ -461,7 +490,7 @@ impl OrientationGeometry {
             .par_chunks_mut(nm)
             .enumerate()
             .filter(|(o, _)| !is_repeat(*o))
-            .for_each(|(o, chunk)| fill_samples(&dome, &local, grid.normal(o), chunk));
+            .for_each(|(o, chunk)| fill_samples(dome, &local, grid.normal(o), chunk));
         for i in [0, grid.rows() - 1] {
             let first = grid.index(i, 0) * nm;
             for j in 1..grid.slices() {
@@ -475,13 +504,10 @@ impl OrientationGeometry {
             .par_chunks_mut(stride)
             .zip(samples.par_chunks(nm))
             .for_each(|(c, s)| accumulate(c, s, None));
-        Ok(OrientationGeometry {
-            dome,
-            plane,
-            grid,
+        Located {
             samples,
             coefficients,
-        })
+        }
     }
 
     /// The dome.
@@ -499,16 +525,28 @@ impl OrientationGeometry {
         &self.grid
     }
 
-    /// The sector samples of orientation `o`.
+    /// The sector samples of orientation `o` (located on first use).
     pub fn samples(&self, o: usize) -> &[SectorSample] {
         let nm = self.plane.len();
-        &self.samples[o * nm..(o + 1) * nm]
+        &self.located().samples[o * nm..(o + 1) * nm]
     }
 
-    /// Bytes held by the geometry (samples and coefficients).
+    /// Per-vertex coefficients of every orientation (located on first use).
+    fn coefficients(&self) -> &[f64] {
+        &self.located().coefficients
+    }
+
+    /// Whether the samples have been located.
+    pub fn is_located(&self) -> bool {
+        self.located.get().is_some()
+    }
+
+    /// Bytes held by the geometry (samples and coefficients, once located).
     pub fn memory_bytes(&self) -> usize {
-        self.samples.len() * std::mem::size_of::<SectorSample>()
-            + self.coefficients.len() * std::mem::size_of::<f64>()
+        self.located.get().map_or(0, |l| {
+            l.samples.len() * std::mem::size_of::<SectorSample>()
+                + l.coefficients.len() * std::mem::size_of::<f64>()
+        })
     }
 }
 
@@ -654,8 +692,8 @@ fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64
 pub struct OrientationTable {
     geometry: Arc<OrientationGeometry>,
     sky: HourlySky,
-    /// `illuminance[o * H + h]`, XYZ [lux].
-    illuminance: Vec<[f64; 3]>,
+    /// `illuminance[o * H + h]`, XYZ [lux] (from the located samples, on first use).
+    illuminance: OnceLock<Vec<[f64; 3]>>,
     /// The open sky's illuminance alone (no ground) by the dome's triangle
     /// rule ([`sky_illuminances`]), `sky_illuminance[o * H + h]` [lux].
     sky_illuminance: Vec<[f64; 3]>,
@@ -685,18 +723,11 @@ impl OrientationTable {
                 ),
             ));
         }
-        let stride = geometry.dome.vertices().len() + 1;
-        let cells = geometry.plane.len();
-        let illuminance: Vec<[f64; 3]> = geometry
-            .coefficients
-            .par_chunks(stride)
-            .flat_map_iter(|c| illuminance_from(c, &sky, cells))
-            .collect();
         let sky_illuminance = sky_illuminances(&geometry, &sky);
         Ok(OrientationTable {
             geometry,
             sky,
-            illuminance,
+            illuminance: OnceLock::new(),
             sky_illuminance,
         })
     }
@@ -733,12 +764,21 @@ impl OrientationTable {
 
     /// Unoccluded XYZ illuminance of orientation `o` at hour `h` [lux].
     pub fn illuminance(&self, o: usize, h: usize) -> [f64; 3] {
-        self.illuminance[o * self.hours() + h]
+        self.illuminances()[o * self.hours() + h]
     }
 
     /// All illuminances, `[o * H + h]` [lux].
     pub fn illuminances(&self) -> &[[f64; 3]] {
-        &self.illuminance
+        self.illuminance.get_or_init(|| {
+            let geometry = &self.geometry;
+            let stride = geometry.dome.vertices().len() + 1;
+            let cells = geometry.plane.len();
+            geometry
+                .coefficients()
+                .par_chunks(stride)
+                .flat_map_iter(|c| illuminance_from(c, &self.sky, cells))
+                .collect()
+        })
     }
 
     /// Unoccluded XYZ illuminance from the sky alone (no ground) of
@@ -865,7 +905,7 @@ impl OrientationTable {
         self.geometry.memory_bytes()
             + (2 * self.sky.vertex_xyz.len()
                 + self.sky.ground_illuminance.len()
-                + self.illuminance.len()
+                + self.illuminance.get().map_or(0, Vec::len)
                 + self.sky_illuminance.len())
                 * 24
     }
@@ -899,7 +939,7 @@ impl OrientationTable {
             .ground_illuminance
             .iter()
             .chain(&self.sky.vertex_xyz)
-            .chain(&self.illuminance)
+            .chain(self.illuminances())
         {
             for c in v {
                 put(*c).map_err(io)?;
@@ -975,7 +1015,7 @@ impl OrientationTable {
         }
         let table = Self::build(dome, plane, grid, sky)?;
         let worst = table
-            .illuminance
+            .illuminances()
             .iter()
             .zip(&stored)
             .map(|(a, b)| (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max))

@@ -66,14 +66,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default="clearsky",
         help="scale the sky to pvlib's clear sky (default) or keep the model's values",
     )
-    p.add_argument("--rings", type=int, default=32, help="polar-plane rings n (default 32)")
-    p.add_argument("--sectors", type=int, default=64, help="sectors per ring m (default 64)")
+    p.add_argument("--rings", type=int, default=64, help="polar-plane rings n (default 64)")
+    p.add_argument("--sectors", type=int, default=128, help="sectors per ring m (default 128)")
     p.add_argument(
         "--mask-samples",
         type=int,
-        default=2,
-        help="polar_plane occlusion rays per sector along each axis, 1 to 4 (default 2: "
-        "2x2 per sector; 1 is the paper's one ray per sector)",
+        default=1,
+        help="polar_plane occlusion rays per sector along each axis, 1 to 4 (default 1, "
+        "the paper's one ray per sector; k gives k x k sub-sector rays)",
     )
     p.add_argument(
         "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
