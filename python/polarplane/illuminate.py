@@ -355,13 +355,22 @@ def _sun_parts(
     scene: Scene,
     normals: NDArray[np.float64],
     sunlit: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Front and back sun XYZ (L, H, 3) from the sunlit fraction (L, H)."""
+    back: bool = True,
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """Front and back sun XYZ (L, H, 3) from the sunlit fraction (L, H); no back
+    (None) unless ``back``. Few temporaries: at 100k leaves each (L, H, 3)
+    array is 34 MB, and fresh memory is slow to touch."""
     cos = normals @ scene.sun_directions.T  # (L, H)
     e = scene.sun_normal_xyz  # (H, 3)
-    front = (np.maximum(cos, 0.0) * sunlit)[:, :, None] * e[None]
-    back = (np.maximum(-cos, 0.0) * sunlit)[:, :, None] * e[None]
-    return front, back
+    f = np.maximum(cos, 0.0)
+    f *= sunlit
+    front = f[:, :, None] * e[None]
+    if not back:
+        return front, None
+    np.negative(cos, out=cos)
+    np.maximum(cos, 0.0, out=cos)
+    cos *= sunlit
+    return front, cos[:, :, None] * e[None]
 
 
 def _sunlit(
@@ -643,21 +652,32 @@ def illuminate(
     else:
         sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
 
-    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front)
-    if not back_faces:
-        sun_b = np.zeros_like(sun_b)
+    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front, back_faces)
+    ys = [_y(fs), _y(sun_f), _y(fg)]
+    # Totals in place (the components' Y are copies already).
+    front = np.asarray(fs)
+    front += fg
+    front += sun_f
+    if sun_b is not None:
+        ys += [_y(bs), _y(sun_b), _y(bg)]
+        back = np.asarray(bs)
+        back += bg
+        back += sun_b
+    else:
+        ys += [np.zeros((nl, nh)) for _ in range(3)]
+        back = np.zeros((nl, nh, 3))
 
     return Illumination(
         scene=scene,
         method=method,
-        sky_illuminance=_y(fs),
-        sun_illuminance=_y(sun_f),
-        ground_illuminance=_y(fg),
-        back_sky_illuminance=_y(bs),
-        back_sun_illuminance=_y(sun_b),
-        back_ground_illuminance=_y(bg),
-        front_xyz=fs + fg + sun_f,
-        back_xyz=bs + bg + sun_b,
+        sky_illuminance=ys[0],
+        sun_illuminance=ys[1],
+        ground_illuminance=ys[2],
+        back_sky_illuminance=ys[3],
+        back_sun_illuminance=ys[4],
+        back_ground_illuminance=ys[5],
+        front_xyz=front,
+        back_xyz=back,
         sky_view_factor=np.asarray(fv),
         back_sky_view_factor=np.asarray(bv),
         ground_sky_xyz=gs,
