@@ -345,6 +345,49 @@ fn over<'a>(inp: &Inputs<'a>, r: usize) -> Option<(GroundGrid<'a>, DVec3)> {
     inp.ground.filter(|_| p.z > 0.0).map(|g| (g, p))
 }
 
+/// Receiver `r`'s mask, if there are masks; with sub-sector masks its
+/// sectors' open shares are left in `sc.shares`.
+fn receiver_mask<'a>(inp: &Inputs<'a>, sc: &mut Scratch, r: usize) -> Option<&'a [u64]> {
+    let per = mask_words(inp.rings, inp.sectors, inp.ks);
+    let mask = inp.masks.map(|m| &m[r * per..(r + 1) * per]);
+    if let Some(m) = mask.filter(|_| inp.ks > 1) {
+        open_shares(m, inp.rings, inp.sectors, inp.ks, &mut sc.shares);
+    }
+    mask
+}
+
+/// The hours' sky and ground from the coefficients gathered in `sc`: the sum
+/// of the summed sectors, or with `complement = Some(n)` the open sky at `n`
+/// minus it; then the ground [lux].
+fn finish(
+    inp: &Inputs<'_>,
+    sc: &mut Scratch,
+    complement: Option<DVec3>,
+    over: Option<GroundGrid<'_>>,
+    sky: &mut [[f64; 3]],
+    ground: &mut [[f64; 3]],
+) {
+    sc.product(inp.table.sky().by_vertex());
+    match complement {
+        None => {
+            for (e, a) in sky.iter_mut().zip(sc.acc.chunks_exact(3)) {
+                *e = [0, 1, 2].map(|k| inp.scale * a[k]);
+            }
+        }
+        Some(n) => {
+            inp.table.interpolate_sky_into(n, &mut sc.open);
+            for ((e, a), o) in sky
+                .iter_mut()
+                .zip(sc.acc.chunks_exact(3))
+                .zip(sc.open.chunks_exact(3))
+            {
+                *e = [0, 1, 2].map(|k| o[k] - inp.scale * a[k]);
+            }
+        }
+    }
+    sc.ground_light(inp, over, ground);
+}
+
 /// One receiver through its own plane: `sky` and `ground` per hour [lux],
 /// and its sky and ground view factors [-].
 ///
@@ -365,15 +408,11 @@ fn own_receiver(
     for (((z, x), y), w) in sc.z.iter_mut().zip(&inp.lx).zip(&inp.ly).zip(&inp.lz) {
         *z = t.z * x + b.z * y + n.z * w;
     }
-    let (sectors, words, ks) = (inp.sectors, inp.words, inp.ks);
-    let per = mask_words(inp.rings, sectors, ks);
-    let mask = inp.masks.map(|m| &m[r * per..(r + 1) * per]);
+    let (sectors, words) = (inp.sectors, inp.words);
     // With sub-sector masks, each sector's open share; a sector is then
     // occluded (share 0), open (1) or partly open.
-    let partial = ks > 1 && mask.is_some();
-    if let (true, Some(m)) = (partial, mask) {
-        open_shares(m, inp.rings, sectors, ks, &mut sc.shares);
-    }
+    let mask = receiver_mask(inp, sc, r);
+    let partial = inp.ks > 1 && mask.is_some();
     let share_bits = |shares: &[f64], k: usize, lo: usize, hi: usize| {
         let (mut shut, mut part) = (0u64, 0u64);
         for (j, &s) in shares[k * sectors + lo..k * sectors + hi]
@@ -477,25 +516,8 @@ fn own_receiver(
         let v = sc.c.len() - 1;
         sc.c[v] = ground_open;
     }
-    sc.product(table.sky().by_vertex());
-    match how {
-        Sum::Open => {
-            for (e, a) in sky.iter_mut().zip(sc.acc.chunks_exact(3)) {
-                *e = [0, 1, 2].map(|k| inp.scale * a[k]);
-            }
-        }
-        Sum::Complement => {
-            table.interpolate_sky_into(n, &mut sc.open);
-            for ((e, a), o) in sky
-                .iter_mut()
-                .zip(sc.acc.chunks_exact(3))
-                .zip(sc.open.chunks_exact(3))
-            {
-                *e = [0, 1, 2].map(|k| o[k] - inp.scale * a[k]);
-            }
-        }
-    }
-    sc.ground_light(inp, over.map(|(g, _)| g), ground);
+    let complement = (how == Sum::Complement).then_some(n);
+    finish(inp, sc, complement, over.map(|(g, _)| g), sky, ground);
     let nm = (inp.rings * sectors) as f64;
     (
         (open_sky as f64 + part_sky) / nm,
@@ -519,11 +541,7 @@ fn neighbour_receiver(
 ) -> (f64, f64) {
     let table = inp.table;
     let (words, sectors, ks) = (inp.words, inp.sectors, inp.ks);
-    let per = mask_words(inp.rings, sectors, ks);
-    let mask = inp.masks.map(|m| &m[r * per..(r + 1) * per]);
-    if let Some(m) = mask.filter(|_| ks > 1) {
-        open_shares(m, inp.rings, sectors, ks, &mut sc.shares);
-    }
+    let mask = receiver_mask(inp, sc, r);
     let shares = std::mem::take(&mut sc.shares);
     let share = |s: usize| match mask {
         None => 1.0,
@@ -554,11 +572,7 @@ fn neighbour_receiver(
         }
     }
     sc.shares = shares;
-    sc.product(table.sky().by_vertex());
-    for (e, a) in sky.iter_mut().zip(sc.acc.chunks_exact(3)) {
-        *e = [0, 1, 2].map(|k| inp.scale * a[k]);
-    }
-    sc.ground_light(inp, over.map(|(g, _)| g), ground);
+    finish(inp, sc, None, over.map(|(g, _)| g), sky, ground);
     let nm = (inp.rings * inp.sectors) as f64;
     (sky_cells / nm, ground_cells / nm)
 }
