@@ -479,6 +479,92 @@ pub struct OcclusionScene {
     node_spheres: Vec<(DVec3, f64)>,
     /// Bounding sphere of each polygon.
     poly_spheres: Vec<(DVec3, f64)>,
+    /// The closed solids (branch prisms), for receivers inside one.
+    solids: Solids,
+}
+
+/// The closed convex solids among the occluders (the faces pushed by
+/// [`Occluders::push_cone`]), grouped by owner, with a uniform grid of
+/// their boxes: a receiver inside one sees nothing, as a ray leaving from
+/// inside the wood would not.
+#[derive(Debug, Clone, Default)]
+struct Solids {
+    /// Outward face planes `(normal, offset)` of each solid, and its box.
+    planes: Vec<Vec<(DVec3, f64)>>,
+    boxes: Vec<Aabb>,
+    /// Grid cell side [m] and, per cell, the solids whose box meets it.
+    cell: f64,
+    grid: std::collections::HashMap<(i64, i64, i64), Vec<u32>>,
+}
+
+impl Solids {
+    fn new(occ: &Occluders) -> Self {
+        let mut by_owner: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+        let mut out = Solids::default();
+        for i in 0..occ.len() {
+            let Some(plane) = occ.facing[i] else {
+                continue;
+            };
+            let k = *by_owner.entry(occ.owner[i]).or_insert_with(|| {
+                out.planes.push(Vec::new());
+                out.boxes.push(Aabb::empty());
+                out.planes.len() - 1
+            });
+            out.planes[k].push(plane);
+            for &v in occ.polygon(i) {
+                out.boxes[k].grow(v);
+            }
+        }
+        if out.boxes.is_empty() {
+            return out;
+        }
+        // Cells about the median solid's longest side.
+        let mut sides: Vec<f64> = out
+            .boxes
+            .iter()
+            .map(|b| {
+                let e = b.hi - b.lo;
+                e.x.max(e.y).max(e.z)
+            })
+            .collect();
+        let mid = sides.len() / 2;
+        sides.select_nth_unstable_by(mid, f64::total_cmp);
+        out.cell = sides[mid].max(1e-6);
+        for (k, b) in out.boxes.iter().enumerate() {
+            let (lo, hi) = (out.key(b.lo), out.key(b.hi));
+            for x in lo.0..=hi.0 {
+                for y in lo.1..=hi.1 {
+                    for z in lo.2..=hi.2 {
+                        out.grid.entry((x, y, z)).or_default().push(k as u32);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    #[inline]
+    fn key(&self, p: DVec3) -> (i64, i64, i64) {
+        let f = |x: f64| (x / self.cell).floor() as i64;
+        (f(p.x), f(p.y), f(p.z))
+    }
+
+    /// Whether `p` lies strictly inside some solid (behind all its faces).
+    fn contains(&self, p: DVec3) -> bool {
+        if self.planes.is_empty() {
+            return false;
+        }
+        let Some(list) = self.grid.get(&self.key(p)) else {
+            return false;
+        };
+        list.iter().any(|&k| {
+            let k = k as usize;
+            let b = &self.boxes[k];
+            p.cmpge(b.lo).all()
+                && p.cmple(b.hi).all()
+                && self.planes[k].iter().all(|&(n, d)| n.dot(p) < d)
+        })
+    }
 }
 
 impl OcclusionScene {
@@ -545,7 +631,9 @@ impl OcclusionScene {
             sorted.owner.push(occluders.owner[i]);
             sorted.facing.push(occluders.facing[i]);
         }
+        let solids = Solids::new(&sorted);
         OcclusionScene {
+            solids,
             occluders: sorted,
             nodes,
             node_spheres,
@@ -572,6 +660,16 @@ impl OcclusionScene {
     ) -> MaskStats {
         mask.fill(0);
         let mut scratch = Scratch::default();
+        if self.solids.contains(p) {
+            // Inside a branch: every direction meets its wood.
+            let full = MaskState::new(layout, mask).tail;
+            for k in 0..layout.rings {
+                let row = &mut mask[k * layout.words..(k + 1) * layout.words];
+                row.fill(u64::MAX);
+                row[layout.words - 1] = full;
+            }
+            return scratch.stats;
+        }
         let mut list = OpenList::default();
         if !self.occluders.is_empty() {
             self.fill_mask(layout, p, n, skip, mask, &mut scratch, &mut list);
@@ -1634,6 +1732,37 @@ mod tests {
             }
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
+        }
+    }
+
+    #[test]
+    fn a_receiver_inside_a_branch_sees_nothing() {
+        // A branch along z (radius 0.1 m, 1 m long): a receiver on its axis
+        // is inside its prism, behind every face, and sees wood everywhere,
+        // as rays leaving from inside would; one just outside its wall, or
+        // beyond its end, sees the sky except the branch.
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        occ.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 0.1, 0.08, 6, 7)
+            .unwrap();
+        let scene = OcclusionScene::new(occ);
+        let all = 16 * 32;
+        for (p, inside) in [
+            (DVec3::new(0.0, 0.0, 0.5), true),
+            (DVec3::new(0.05, 0.02, 0.9), true),
+            (DVec3::new(0.12, 0.0, 0.5), false),
+            (DVec3::new(0.0, 0.0, 1.05), false),
+        ] {
+            for n in [DVec3::Z, DVec3::X, -DVec3::Y] {
+                let mut mask = vec![0u64; layout.mask_len()];
+                scene.mask_into(&layout, p, n, None, &mut mask);
+                let shut = occluded_count(&mask);
+                if inside {
+                    assert_eq!(shut, all, "{p:?} {n:?}");
+                } else {
+                    assert!(shut < all, "{p:?} {n:?}: {shut}");
+                }
+            }
         }
     }
 
