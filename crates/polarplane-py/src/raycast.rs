@@ -16,22 +16,11 @@ use polarplane_core::raycast::{
 use polarplane_core::Error;
 use pyo3::prelude::*;
 
+use crate::dome::vec3_rows;
 use crate::errors::PyResultExt;
 
-fn param<T>(name: &str, message: String) -> PyResult<T> {
+pub(crate) fn param<T>(name: &str, message: String) -> PyResult<T> {
     polarplane_core::Result::<T>::Err(Error::parameter(name, message)).py_err()
-}
-
-/// Rows of an (N, 3) array as vectors.
-fn vectors(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<DVec3>> {
-    let v = a.as_array();
-    if v.ncols() != 3 {
-        return param(name, format!("must have shape (N, 3), got {:?}", a.shape()));
-    }
-    Ok(v.rows()
-        .into_iter()
-        .map(|r| DVec3::new(r[0], r[1], r[2]))
-        .collect())
 }
 
 fn kind(name: &str, code: u8) -> PyResult<PrimitiveKind> {
@@ -255,8 +244,8 @@ impl PyRayScene {
         ignore_id: Option<PyReadonlyArray1<'py, i64>>,
         ignore_kind: u8,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let o = vectors("origins", &origins)?;
-        let d = vectors("directions", &directions)?;
+        let o = vec3_rows(&origins, "origins")?;
+        let d = vec3_rows(&directions, "directions")?;
         let ig = keys(ignore_id, ignore_kind, o.len())?;
         let out = py
             .detach(|| self.inner.occluded(&o, &d, t_min, t_max, &ig))
@@ -287,8 +276,8 @@ impl PyRayScene {
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray2<f64>>,
     )> {
-        let o = vectors("origins", &origins)?;
-        let d = vectors("directions", &directions)?;
+        let o = vec3_rows(&origins, "origins")?;
+        let d = vec3_rows(&directions, "directions")?;
         let ig = keys(ignore_id, ignore_kind, o.len())?;
         let hits = py
             .detach(|| self.inner.closest_hit(&o, &d, t_min, t_max, &ig))
@@ -325,7 +314,7 @@ impl PyRayScene {
         ignore_id: Option<PyReadonlyArray1<'py, i64>>,
         ignore_kind: u8,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let p = vectors("points", &points)?;
+        let p = vec3_rows(&points, "points")?;
         let s = sun_direction.as_array();
         if s.len() != 3 {
             return param(
@@ -335,7 +324,7 @@ impl PyRayScene {
         }
         let s = DVec3::new(s[0], s[1], s[2]);
         let n = match &normals {
-            Some(n) => vectors("normals", n)?,
+            Some(n) => vec3_rows(n, "normals")?,
             None => Vec::new(),
         };
         let ig = keys(ignore_id, ignore_kind, p.len())?;
@@ -359,7 +348,7 @@ impl PyRayScene {
             py,
             points,
             normals,
-            vectors("directions", &directions)?,
+            vec3_rows(&directions, "directions")?,
             false,
             ignore_id,
             ignore_kind,
@@ -414,8 +403,8 @@ impl PyRayScene {
         ignore_id: Option<PyReadonlyArray1<'py, i64>>,
         ignore_kind: u8,
     ) -> PyResult<(Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<bool>>)> {
-        let p = vectors("points", &points)?;
-        let n = vectors("normals", &normals)?;
+        let p = vec3_rows(&points, "points")?;
+        let n = vec3_rows(&normals, "normals")?;
         let k: Vec<u64> = match &keys {
             Some(k) => k.as_array().to_vec(),
             None => (0..p.len() as u64).collect(),
@@ -449,8 +438,8 @@ impl PyRayScene {
         ignore_id: Option<PyReadonlyArray1<'py, i64>>,
         ignore_kind: u8,
     ) -> PyResult<Bound<'py, PyArray2<bool>>> {
-        let p = vectors("points", &points)?;
-        let n = vectors("normals", &normals)?;
+        let p = vec3_rows(&points, "points")?;
+        let n = vec3_rows(&normals, "normals")?;
         let ig = keys(ignore_id, ignore_kind, p.len())?;
         let out = py
             .detach(|| {

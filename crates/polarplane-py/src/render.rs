@@ -15,23 +15,9 @@ use polarplane_core::render::{
 use polarplane_core::Error;
 use pyo3::prelude::*;
 
+use crate::dome::vec3_rows;
 use crate::errors::PyResultExt;
-use crate::raycast::PyRayScene;
-
-fn param<T>(name: &str, message: String) -> PyResult<T> {
-    polarplane_core::Result::<T>::Err(Error::parameter(name, message)).py_err()
-}
-
-fn rows3(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<DVec3>> {
-    let v = a.as_array();
-    if v.ncols() != 3 {
-        return param(name, format!("must have shape (N, 3), got {:?}", a.shape()));
-    }
-    Ok(v.rows()
-        .into_iter()
-        .map(|r| DVec3::new(r[0], r[1], r[2]))
-        .collect())
-}
+use crate::raycast::{param, PyRayScene};
 
 fn vec3(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<DVec3> {
     let v = a.as_array();
@@ -43,7 +29,7 @@ fn vec3(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<DVec3> {
 
 /// (1, 3) -> one colour for all, (N, 3) -> one per item.
 fn albedo(name: &str, a: &PyReadonlyArray2<'_, f64>) -> PyResult<Albedo> {
-    let v = rows3(name, a)?;
+    let v = vec3_rows(a, name)?;
     Ok(if v.len() == 1 {
         Albedo::Uniform(v[0])
     } else {
@@ -198,7 +184,7 @@ fn render_frames<'py>(
         }
     }
     let normals = match &leaf_normals {
-        Some(n) => rows3("leaf_normals", n)?,
+        Some(n) => vec3_rows(n, "leaf_normals")?,
         None => Vec::new(),
     };
     let (amb, sd, se) = (

@@ -15,23 +15,9 @@ use polarplane_core::illumination::{
     face_light_direct_sampled, face_light_sampled, GroundGrid, Sampling,
 };
 
+use crate::dome::vec3_rows;
 use crate::errors::PyResultExt;
 use crate::orientation::PyOrientationTable;
-
-fn vecs(a: &PyReadonlyArray2<f64>, name: &str) -> PyResult<Vec<DVec3>> {
-    let a = a.as_array();
-    if a.ncols() != 3 {
-        return Err(Error::parameter(
-            name,
-            format!("must have shape (N, 3), got (N, {})", a.ncols()),
-        ))
-        .py_err();
-    }
-    Ok(a.rows()
-        .into_iter()
-        .map(|r| DVec3::new(r[0], r[1], r[2]))
-        .collect())
-}
 
 /// Occluders from leaf polygons (L, K, 3) and cones (C, 9): base xyz, axis
 /// xyz, length, base radius, top radius [m]; cone owners start at `cone_owner_offset`.
@@ -117,8 +103,8 @@ fn scene_masks<'py>(
     sectors: usize,
 ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
     let layout = MaskLayout::new(rings, sectors).py_err()?;
-    let pts = vecs(&points, "points")?;
-    let nrm = vecs(&normals, "normals")?;
+    let pts = vec3_rows(&points, "points")?;
+    let nrm = vec3_rows(&normals, "normals")?;
     let skip = skip.as_array().to_vec();
     let words = layout.mask_len();
     let (masks, stats) = py
@@ -205,9 +191,9 @@ fn face_light<'py>(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
 )> {
-    let nrm = vecs(&normals, "normals")?;
+    let nrm = vec3_rows(&normals, "normals")?;
     let pts = match &points {
-        Some(p) => vecs(p, "points")?,
+        Some(p) => vec3_rows(p, "points")?,
         None => Vec::new(),
     };
     let m = masks
@@ -278,7 +264,7 @@ fn visibility_1<'py>(
     floor: f64,
     extinction: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let c = vecs(&centers, "centers")?;
+    let c = vec3_rows(&centers, "centers")?;
     let v = py
         .detach(|| {
             heuristics::visibility_1(
@@ -304,8 +290,8 @@ fn visibility_2<'py>(
     parallel: f64,
     dispersion: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let c = vecs(&centers, "centers")?;
-    let n = vecs(&normals, "normals")?;
+    let c = vec3_rows(&centers, "centers")?;
+    let n = vec3_rows(&normals, "normals")?;
     let a = areas.as_array().to_vec();
     let p = V2Params {
         edge_on,
@@ -332,9 +318,9 @@ fn visibility_3<'py>(
     dispersion: f64,
     sun_boost: f64,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let c = vecs(&centers, "centers")?;
-    let n = vecs(&normals, "normals")?;
-    let s = vecs(&suns, "suns")?;
+    let c = vec3_rows(&centers, "centers")?;
+    let n = vec3_rows(&normals, "normals")?;
+    let s = vec3_rows(&suns, "suns")?;
     let a = areas.as_array().to_vec();
     let p = V3Params {
         edge_on,
