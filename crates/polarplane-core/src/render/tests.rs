@@ -75,6 +75,27 @@ fn ground_square(b: &mut SceneBuilder, a: f64) -> GroundMesh {
     }
 }
 
+/// `count` small quads (0.1 m, slightly warped) at random over a 1 m square,
+/// 1 to 2 m up, ids 0.., from the receiver stream `seed`.
+fn random_leaves(b: &mut SceneBuilder, count: u32, seed: u64) {
+    let mut rng = receiver_rng(seed, 0);
+    for i in 0..count {
+        let c = DVec3::new(
+            rng.random::<f64>() - 0.5,
+            rng.random::<f64>() - 0.5,
+            1.0 + rng.random::<f64>(),
+        );
+        let q = [
+            c,
+            c + DVec3::new(0.1, 0.0, 0.02),
+            c + DVec3::new(0.1, 0.1, 0.0),
+            c + DVec3::new(0.0, 0.1, 0.03),
+        ];
+        b.add_polygon(&q, PrimitiveKind::Leaf, i, i as usize)
+            .unwrap();
+    }
+}
+
 fn angle(a: DVec3, b: DVec3) -> f64 {
     a.normalize().dot(b.normalize()).clamp(-1.0, 1.0).acos()
 }
@@ -326,22 +347,7 @@ fn a_branch_is_lit_by_ambient_view_factor_and_the_sun() {
 fn render_hours_equals_one_render_per_hour() {
     let mut b = SceneBuilder::new();
     let ground = ground_square(&mut b, 3.0);
-    let mut rng = receiver_rng(5, 0);
-    for i in 0..100u32 {
-        let c = DVec3::new(
-            rng.random::<f64>() - 0.5,
-            rng.random::<f64>() - 0.5,
-            1.0 + rng.random::<f64>(),
-        );
-        let q = [
-            c,
-            c + DVec3::new(0.1, 0.0, 0.02),
-            c + DVec3::new(0.1, 0.1, 0.0),
-            c + DVec3::new(0.0, 0.1, 0.03),
-        ];
-        b.add_polygon(&q, PrimitiveKind::Leaf, i, i as usize)
-            .unwrap();
-    }
+    random_leaves(&mut b, 100, 5);
     let scene = b.build(BvhLayout::Cwbvh);
     // Three hours: low sun in the east, high sun, no sun; different skies and leaves.
     let hours: Vec<Lighting> = [
@@ -390,22 +396,7 @@ fn render_hours_equals_one_render_per_hour() {
 fn the_image_does_not_depend_on_the_thread_count() {
     let mut b = SceneBuilder::new();
     let ground = ground_square(&mut b, 3.0);
-    let mut rng = receiver_rng(3, 0);
-    for i in 0..200u32 {
-        let c = DVec3::new(
-            rng.random::<f64>() - 0.5,
-            rng.random::<f64>() - 0.5,
-            1.0 + rng.random::<f64>(),
-        );
-        let q = [
-            c,
-            c + DVec3::new(0.1, 0.0, 0.02),
-            c + DVec3::new(0.1, 0.1, 0.0),
-            c + DVec3::new(0.0, 0.1, 0.03),
-        ];
-        b.add_polygon(&q, PrimitiveKind::Leaf, i, i as usize)
-            .unwrap();
-    }
+    random_leaves(&mut b, 200, 3);
     let scene = b.build(BvhLayout::Cwbvh);
     let mut l = lighting(200, 4);
     l.sun_direction = DVec3::new(0.3, 0.2, 0.9);
