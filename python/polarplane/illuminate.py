@@ -353,24 +353,22 @@ def _y(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _sun_parts(
     scene: Scene,
-    normals: NDArray[np.float64],
+    cos: NDArray[np.float64],
     sunlit: NDArray[np.float64],
     back: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """Front and back sun XYZ (L, H, 3) from the sunlit fraction (L, H); no back
-    (None) unless ``back``. Few temporaries: at 100k leaves each (L, H, 3)
-    array is 34 MB, and fresh memory is slow to touch."""
-    cos = normals @ scene.sun_directions.T  # (L, H)
+    """Front and back sun XYZ (L, H, 3) from the cosines ``n . s`` (L, H) and the
+    sunlit fraction (L, H); no back (None) unless ``back``. Few temporaries: at
+    100k leaves each (L, H, 3) array is 34 MB, and fresh memory is slow to touch."""
     e = scene.sun_normal_xyz  # (H, 3)
     f = np.maximum(cos, 0.0)
     f *= sunlit
     front = f[:, :, None] * e[None]
     if not back:
         return front, None
-    np.negative(cos, out=cos)
-    np.maximum(cos, 0.0, out=cos)
-    cos *= sunlit
-    return front, cos[:, :, None] * e[None]
+    b = np.maximum(-cos, 0.0)
+    b *= sunlit
+    return front, b[:, :, None] * e[None]
 
 
 def _sunlit(
@@ -379,17 +377,17 @@ def _sunlit(
     scene: Scene,
     sun_points: int,
     progress: Callable[[str], None],
+    cos: NDArray[np.float64],
     back_faces: bool = True,
 ) -> NDArray[np.float64]:
     """(L, H) sunlit fraction of each leaf from shadow rays (0 at night).
 
     Rays are cast only where the fraction is used: for faces the sun lights
-    (the front when ``n . s > 0``, the back when ``n . s < 0`` and
+    (the front when ``cos = n . s > 0``, the back when ``n . s < 0`` and
     ``back_faces``); elsewhere the fraction is left at 0.
     """
     nl = len(plant)
     out = np.zeros((nl, scene.hours))
-    cos = plant.leaf_normals @ scene.sun_directions.T  # (L, H)
     need = cos != 0.0 if back_faces else cos > 0.0
     quads = plant.leaf_vertices.shape[1] == 4
     if quads:
@@ -588,9 +586,7 @@ def illuminate(
         with _timed(sec, "ground"):
             say("ground")
             gm = masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
-            gs, _, gv, _ = _core.face_light(
-                table._core, gn, gm, own_plane, mask_samples=ks if gm is not None else 1
-            )
+            gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
             gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
         # leaf's below-horizon sector rays meet it (the open ground's beyond it).
@@ -608,7 +604,7 @@ def illuminate(
             own_plane,
             centers,
             ground_grid,
-            mask_samples=ks if masks is not None else 1,
+            mask_samples=ks,
         )
         return sky, grd, view
 
@@ -643,16 +639,17 @@ def illuminate(
         fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
         fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
 
+    cos = normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
     if method in ("polar_plane", "raycast"):
         with _timed(sec, "sun"):
             if occlusion and rays is not None:
-                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say, back_faces)
+                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say, cos, back_faces)
             else:
                 sunlit_front = np.ones((nl, nh))
     else:
         sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
 
-    sun_f, sun_b = _sun_parts(scene, normals, sunlit_front, back_faces)
+    sun_f, sun_b = _sun_parts(scene, cos, sunlit_front, back_faces)
     ys = [_y(fs), _y(sun_f), _y(fg)]
     # Totals in place (the components' Y are copies already).
     front = np.asarray(fs)

@@ -1220,6 +1220,21 @@ mod tests {
     }
 
     #[test]
+    fn samples_are_located_only_when_asked_for() {
+        // The open sky (triangle rule) needs no sector samples; the paper's
+        // interpolation and the open illuminance with the ground do.
+        let t = table(4, 8, |d| uniform_sky(d, 1000.0, 20000.0, 0.2, 2));
+        assert!(!t.geometry().is_located());
+        assert_eq!(t.geometry().memory_bytes(), 0);
+        let mut open = vec![0.0; 3 * t.hours()];
+        t.interpolate_sky_into(DVec3::Z, &mut open);
+        assert!(open[1] > 0.0 && !t.geometry().is_located());
+        let e = t.illuminance(0, 1);
+        assert!(e[1] > 0.0 && t.geometry().is_located());
+        assert!(t.geometry().memory_bytes() > 0);
+    }
+
+    #[test]
     fn grid_normals_and_neighbours() {
         let g = OrientationGrid::new(3, 8).unwrap();
         assert_eq!(g.rows(), 7);
