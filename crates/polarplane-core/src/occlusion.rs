@@ -905,11 +905,23 @@ impl OcclusionScene {
         }
         let len = layout.mask_len();
         let mut out = vec![0u64; points.len() * len];
-        let stats = out
-            .par_chunks_mut(len)
+        // Receivers in space-filling-curve order, so the ones a thread does
+        // in turn are neighbours and find the same nodes in cache.
+        let mut work: Vec<(u64, usize, &mut [u64])> = out
+            .chunks_mut(len)
             .enumerate()
+            .map(|(i, m)| (0, i, m))
+            .collect();
+        let keys = morton_keys(points);
+        for w in work.iter_mut() {
+            w.0 = keys[w.1];
+        }
+        work.sort_unstable_by_key(|w| w.0);
+        let stats = work
+            .par_iter_mut()
             .with_min_len(8)
-            .map(|(i, m)| {
+            .map(|(_, i, m)| {
+                let i = *i;
                 let s = (skip[i] != u32::MAX).then_some(skip[i]);
                 self.mask_into(layout, points[i], normals[i], s, m)
             })
@@ -919,6 +931,32 @@ impl OcclusionScene {
             });
         Ok((out, stats))
     }
+}
+
+/// A 63-bit Morton (Z-order) key of each point within the points' box.
+fn morton_keys(points: &[DVec3]) -> Vec<u64> {
+    let mut b = Aabb::empty();
+    for &p in points {
+        b.grow(p);
+    }
+    let ext = (b.hi - b.lo).max_element().max(1e-300);
+    let spread = |v: u64| {
+        // Interleave the low 21 bits of v with two zero bits between each.
+        let mut x = v & 0x1f_ffff;
+        x = (x | x << 32) & 0x1f00000000ffff;
+        x = (x | x << 16) & 0x1f0000ff0000ff;
+        x = (x | x << 8) & 0x100f00f00f00f00f;
+        x = (x | x << 4) & 0x10c30c30c30c30c3;
+        (x | x << 2) & 0x1249249249249249
+    };
+    let scale = ((1u64 << 21) - 1) as f64 / ext;
+    points
+        .iter()
+        .map(|&p| {
+            let q = (p - b.lo) * scale;
+            spread(q.x as u64) | spread(q.y as u64) << 1 | spread(q.z as u64) << 2
+        })
+        .collect()
 }
 
 /// The range of `order` under each node, from node `ni` down.
@@ -1733,6 +1771,45 @@ mod tests {
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
         }
+    }
+
+    #[test]
+    fn batch_masks_land_at_their_receivers() {
+        // `masks` works through receivers in space-filling-curve order; each
+        // mask must still be written at its receiver's index.
+        let mut seed = 0x9E3779B97F4A7C15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let layout = MaskLayout::new(8, 16).unwrap();
+        let mut occ = Occluders::new();
+        let (mut pts, mut nrm, mut skip) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..200u32 {
+            let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+            let n = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let (t, b) = tangent_frame(n);
+            let (u, w) = (t * 0.1, b * 0.1);
+            occ.push_polygon(&[c - u - w, c + u - w, c + u + w, c - u + w], i)
+                .unwrap();
+            pts.push(c);
+            nrm.push(n);
+            skip.push(if i % 7 == 0 { u32::MAX } else { i });
+        }
+        let scene = OcclusionScene::new(occ);
+        let all = scene.masks(&layout, &pts, &nrm, &skip).unwrap();
+        let len = layout.mask_len();
+        let mut occluded = 0;
+        for i in 0..pts.len() {
+            let mut one = vec![0u64; len];
+            let s = (skip[i] != u32::MAX).then_some(skip[i]);
+            scene.mask_into(&layout, pts[i], nrm[i], s, &mut one);
+            assert_eq!(&all[i * len..(i + 1) * len], &one[..], "receiver {i}");
+            occluded += occluded_count(&one);
+        }
+        assert!(occluded > 0, "the crown occludes something");
     }
 
     #[test]
