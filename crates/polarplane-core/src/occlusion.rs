@@ -63,7 +63,17 @@ pub struct MaskLayout {
     inv_step: f64,
     /// [`pseudo_angle`] of each sector's centre direction (increasing in j).
     pseudo: Vec<f64>,
+    /// For each of [`PSEUDO_BUCKETS`] `* m` equal steps of the pseudo-angle
+    /// range [0, 4), the first sector whose pseudo-angle is at least the
+    /// step's start: a search in `pseudo` starts there and moves at most a
+    /// step or two.
+    pseudo_first: Vec<u32>,
 }
+
+/// Pseudo-angle buckets per sector (see [`MaskLayout`]): more than the
+/// largest ratio of sector spacings in pseudo-angle, so a bucket holds at
+/// most one sector centre.
+const PSEUDO_BUCKETS: usize = 4;
 
 impl MaskLayout {
     /// The layout for `rings` x `sectors`; both must lie in [1, 4096].
@@ -105,13 +115,45 @@ impl MaskLayout {
             centers,
             directions,
             inv_step: sectors as f64 / TAU,
+            pseudo_first: Vec::new(),
             pseudo: (0..sectors)
                 .map(|j| {
                     let a = (j as f64 + 0.5) * step;
                     pseudo_angle(a.sin(), a.cos())
                 })
                 .collect(),
-        })
+        }
+        .with_buckets())
+    }
+
+    fn with_buckets(mut self) -> Self {
+        let nb = PSEUDO_BUCKETS * self.sectors;
+        self.pseudo_first = (0..=nb)
+            .map(|b| {
+                let start = 4.0 * b as f64 / nb as f64;
+                self.pseudo.partition_point(|&x| x < start) as u32
+            })
+            .collect();
+        self
+    }
+
+    /// The first sector whose pseudo-angle is at least `p` (`strict`:
+    /// greater than `p`); `m` if none. Equals `partition_point` on `pseudo`.
+    #[inline]
+    fn pseudo_index(&self, p: f64, strict: bool) -> usize {
+        let nb = PSEUDO_BUCKETS * self.sectors;
+        let b = ((p * (nb as f64 / 4.0)) as usize).min(nb);
+        // Bucket b starts at or below p (up to rounding): step back while
+        // the sector before still belongs after p, then forward.
+        let mut j = self.pseudo_first[b] as usize;
+        let before = |x: f64| if strict { x <= p } else { x < p };
+        while j > 0 && !before(self.pseudo[j - 1]) {
+            j -= 1;
+        }
+        while j < self.sectors && before(self.pseudo[j]) {
+            j += 1;
+        }
+        j
     }
 
     /// Words of one receiver's mask.
@@ -204,16 +246,16 @@ impl MaskLayout {
     #[inline]
     fn pseudo_runs(&self, p0: f64, p1: f64) -> [Option<(usize, usize)>; 2] {
         let m = self.sectors;
-        let j0 = self.pseudo.partition_point(|&x| x < p0);
+        let j0 = self.pseudo_index(p0, false);
         if p1 < 4.0 {
-            let j1 = self.pseudo.partition_point(|&x| x <= p1);
+            let j1 = self.pseudo_index(p1, true);
             return if j1 > j0 {
                 [Some((j0, j1 - 1)), None]
             } else {
                 [None, None]
             };
         }
-        let j1 = self.pseudo.partition_point(|&x| x <= p1 - 4.0);
+        let j1 = self.pseudo_index(p1 - 4.0, true);
         let a = (j0 < m).then(|| (j0, m - 1));
         let b = (j1 > 0).then(|| (0, j1 - 1));
         match (a, b) {
@@ -1206,6 +1248,21 @@ impl<'a> MaskState<'a> {
         }
     }
 
+    /// Whether some sector of the `runs` of ring `k` is not yet occluded.
+    #[inline]
+    fn any_open(&self, k: usize, runs: &[Option<(usize, usize)>; 2]) -> bool {
+        let base = k * self.layout.words;
+        runs.iter().flatten().any(|&(j0, j1)| {
+            let (w0, w1) = (j0 / 64, j1 / 64);
+            (w0..=w1).any(|wi| {
+                let lo = if wi == w0 { j0 % 64 } else { 0 };
+                let hi = if wi == w1 { j1 % 64 } else { 63 };
+                let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                !self.mask[base + wi] & run != 0
+            })
+        })
+    }
+
     /// Whether ring `k` is fully occluded.
     fn ring_full(&self, k: usize) -> bool {
         let w = self.layout.words;
@@ -1446,8 +1503,10 @@ impl<'a> MaskState<'a> {
         };
         // Small projections (most occluders: far leaves) cover few candidate
         // sectors: test each candidate centre exactly. Large ones: arcs.
+        let mut span_runs = None;
         if let Some((a0, a1)) = span {
             let runs = self.sector_runs(a0 - ANGLE_TOL, a1 + ANGLE_TOL);
+            span_runs = Some(runs);
             let per_ring: usize = runs.iter().flatten().map(|&(j0, j1)| j1 - j0 + 1).sum();
             if per_ring * (k1 - k0 + 1) <= POINT_TEST_MAX {
                 let m = self.layout.sectors;
@@ -1489,7 +1548,13 @@ impl<'a> MaskState<'a> {
             edges.push((e.0, e.1, h, a.0 * e.0 + a.1 * e.1, len));
         }
         for ring in k0..=k1 {
-            if self.ring_full(ring) {
+            // Nothing to add where every sector of the polygon's angular
+            // span (or, around the centre, the whole ring) is occluded.
+            let open = match span_runs {
+                Some(runs) => self.any_open(ring, &runs),
+                None => !self.ring_full(ring),
+            };
+            if !open {
                 continue;
             }
             let c = self.layout.center_radii[ring];
@@ -1770,6 +1835,34 @@ mod tests {
             }
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
+        }
+    }
+
+    #[test]
+    fn pseudo_index_is_the_sorted_search() {
+        let mut seed = 0x1234_5678_9ABC_DEF1u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for m in [1usize, 3, 16, 64, 100, 257] {
+            let l = MaskLayout::new(4, m).unwrap();
+            // Random values, the centres themselves and the range's ends.
+            let mut ps: Vec<f64> = (0..2000).map(|_| 4.0 * rnd()).collect();
+            ps.extend(l.pseudo.iter().copied());
+            ps.extend([0.0, 4.0 - 1e-15]);
+            for p in ps {
+                assert_eq!(
+                    l.pseudo_index(p, false),
+                    l.pseudo.partition_point(|&x| x < p)
+                );
+                assert_eq!(
+                    l.pseudo_index(p, true),
+                    l.pseudo.partition_point(|&x| x <= p)
+                );
+            }
         }
     }
 
