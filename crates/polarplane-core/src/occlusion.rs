@@ -1305,21 +1305,41 @@ impl<'a> MaskState<'a> {
         radius: f64,
         out: &mut OpenList,
     ) -> bool {
-        out.len = 0;
+        let threshold = (len * len - radius * radius).max(0.0).sqrt();
         let (m, words) = (self.layout.sectors, self.layout.words);
         let dirs = &self.layout.directions;
-        let fits = self.each_open_in_cone(w, c, len, radius, |ring, j| {
-            let i = out.len;
-            if i == LIST_MAX {
-                return false;
+        // Every open sector is written at the end of the list, which grows
+        // only for those inside the cone: no branch on the cone test.
+        let mut n = 0usize;
+        let mut fits = true;
+        'rings: for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let mut open = !self.mask[ring * words + wi] & run;
+                    while open != 0 {
+                        let j = wi * 64 + open.trailing_zeros() as usize;
+                        open &= open - 1;
+                        if n == LIST_MAX {
+                            if dirs[ring * m + j].dot(c) >= threshold {
+                                fits = false;
+                                break 'rings;
+                            }
+                            continue;
+                        }
+                        let d = dirs[ring * m + j];
+                        (out.x[n], out.y[n], out.z[n]) = (d.x, d.y, d.z);
+                        out.word[n] = (ring * words + wi) as u32;
+                        out.bit[n] = 1u64 << (j % 64);
+                        n += (d.dot(c) >= threshold) as usize;
+                    }
+                }
             }
-            let d = dirs[ring * m + j];
-            (out.x[i], out.y[i], out.z[i]) = (d.x, d.y, d.z);
-            out.word[i] = (ring * words + j / 64) as u32;
-            out.bit[i] = 1u64 << (j % 64);
-            out.len = i + 1;
-            true
-        });
+        }
+        out.len = n;
         // Lanes past the end, read by the fixed-width cone test, face away.
         let end = out.len.div_ceil(8) * 8;
         for i in out.len..end {
@@ -1354,14 +1374,15 @@ impl<'a> MaskState<'a> {
             let i = todo.trailing_zeros() as usize;
             todo &= todo - 1;
             let d = DVec3::new(list.x[i], list.y[i], list.z[i]);
-            if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
-                list.alive &= !(1u64 << i);
-                let wi = list.word[i] as usize;
-                if self.mask[wi] & list.bit[i] == 0 {
-                    self.mask[wi] |= list.bit[i];
-                    self.set += 1;
-                }
-            }
+            // Without branches: whether a candidate is covered is hard to
+            // predict.
+            let hit = inside(planes, d) as u64;
+            list.alive &= !(hit << i);
+            let wi = list.word[i] as usize;
+            let old = self.mask[wi];
+            let new = old | (list.bit[i] & hit.wrapping_neg());
+            self.set += (new != old) as usize;
+            self.mask[wi] = new;
         }
     }
 
@@ -1371,25 +1392,8 @@ impl<'a> MaskState<'a> {
     /// sector-centre ray can meet the sphere.
     #[inline]
     fn open_in_cone(&self, w: &Window, c: DVec3, len: f64, radius: f64) -> bool {
-        !self.each_open_in_cone(w, c, len, radius, |_, _| false)
-    }
-
-    /// Calls `visit(ring, j)` for each not yet occluded sector of window `w`
-    /// whose centre direction lies inside the cone from the receiver around
-    /// the sphere of local centre `c` (`|c| = len`) and `radius`, iterating
-    /// the open bits only; stops and returns false as soon as `visit` does.
-    #[inline]
-    fn each_open_in_cone(
-        &self,
-        w: &Window,
-        c: DVec3,
-        len: f64,
-        radius: f64,
-        mut visit: impl FnMut(usize, usize) -> bool,
-    ) -> bool {
         let threshold = (len * len - radius * radius).max(0.0).sqrt();
-        let m = self.layout.sectors;
-        let words = self.layout.words;
+        let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
                 let (w0, w1) = (j0 / 64, j1 / 64);
@@ -1400,17 +1404,15 @@ impl<'a> MaskState<'a> {
                     let mut open = !self.mask[ring * words + wi] & run;
                     while open != 0 {
                         let j = wi * 64 + open.trailing_zeros() as usize;
-                        if self.layout.directions[ring * m + j].dot(c) >= threshold
-                            && !visit(ring, j)
-                        {
-                            return false;
+                        if self.layout.directions[ring * m + j].dot(c) >= threshold {
+                            return true;
                         }
                         open &= open - 1;
                     }
                 }
             }
         }
-        true
+        false
     }
 
     /// Tests each not yet occluded sector of window `w` exactly against the
@@ -1434,20 +1436,25 @@ impl<'a> MaskState<'a> {
             let next = if i + 1 == k { 0 } else { i + 1 };
             planes[i] = v[i].cross(v[next]) * sign;
         }
-        let m = self.layout.sectors;
+        let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
-                for j in j0..=j1 {
-                    let wi = ring * self.layout.words + j / 64;
-                    let bit = 1u64 << (j % 64);
-                    if self.mask[wi] & bit != 0 {
-                        continue;
+                let (w0, w1) = (j0 / 64, j1 / 64);
+                for wi in w0..=w1 {
+                    let lo = if wi == w0 { j0 % 64 } else { 0 };
+                    let hi = if wi == w1 { j1 % 64 } else { 63 };
+                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                    let at = ring * words + wi;
+                    let mut open = !self.mask[at] & run;
+                    let mut hits = 0u64;
+                    while open != 0 {
+                        let b = open.trailing_zeros() as usize;
+                        open &= open - 1;
+                        let d = self.layout.directions[ring * m + wi * 64 + b];
+                        hits |= (inside(planes, d) as u64) << b;
                     }
-                    let d = self.layout.directions[ring * m + j];
-                    if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
-                        self.mask[wi] |= bit;
-                        self.set += 1;
-                    }
+                    self.set += hits.count_ones() as usize;
+                    self.mask[at] |= hits;
                 }
             }
         }
@@ -1717,6 +1724,17 @@ fn point_in_convex(q: &[(f64, f64)], ccw: bool, p: (f64, f64)) -> bool {
             c <= 0.0
         }
     })
+}
+
+/// Whether direction `d` lies on the positive side of every plane (through
+/// the receiver) of `planes`; quads, the usual leaf, without branches.
+#[inline]
+fn inside(planes: &[DVec3], d: DVec3) -> bool {
+    if let [a, b, c, e] = planes {
+        (a.dot(d) >= 0.0) & (b.dot(d) >= 0.0) & (c.dot(d) >= 0.0) & (e.dot(d) >= 0.0)
+    } else {
+        planes.iter().all(|pl| pl.dot(d) >= 0.0)
+    }
 }
 
 /// Number of occluded sectors in a mask.
