@@ -1574,15 +1574,16 @@ impl<'a> MaskState<'a> {
                 }
                 let w = w2.sqrt();
                 let foot = (-h * ey, h * ex);
-                for sgn in [-1.0, 1.0] {
-                    let s = (sgn * w - ae) / len;
-                    if (0.0..1.0).contains(&s) {
+                // The line meets the circle at foot ∓ w e, at `t = ∓w - a.e`
+                // along the edge from a; on the edge when 0 <= t < len.
+                // Moving counter-clockwise on the circle from a crossing x,
+                // we enter the polygon when the circle's tangent (-x.y, x.x)
+                // points to the left of the (counter-clockwise) edge, that
+                // is when e . x = ±w > 0: at foot + w e.
+                for (sgn, enter) in [(-1.0, false), (1.0, true)] {
+                    let t = sgn * w - ae;
+                    if t >= 0.0 && t < len {
                         let x = (foot.0 + sgn * w * ex, foot.1 + sgn * w * ey);
-                        // Moving counter-clockwise on the circle from x, we
-                        // enter the polygon when the circle's tangent points
-                        // to the left of the (counter-clockwise) edge.
-                        let tau = (-x.1, x.0);
-                        let enter = ex * tau.1 - ey * tau.0 > 0.0;
                         crossings.push((pseudo_angle(x.1, x.0), enter));
                     }
                 }
@@ -1595,8 +1596,8 @@ impl<'a> MaskState<'a> {
                 continue;
             }
             crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
-            // Arcs run from each entering crossing to the next exit.
             let nc = crossings.len();
+            // Arcs run from each entering crossing to the next exit.
             for i in 0..nc {
                 let (a0, enter) = crossings[i];
                 if !enter {
