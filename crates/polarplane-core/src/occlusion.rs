@@ -413,12 +413,6 @@ impl Occluders {
         Ok(())
     }
 
-    /// Whether a receiver at `p` can see polygon `i`'s front (always for two-sided ones).
-    #[inline]
-    fn faces(&self, i: usize, p: DVec3) -> bool {
-        self.facing[i].is_none_or(|(n, d)| n.dot(p) > d)
-    }
-
     /// Adds a truncated cone (a branch) from `base` along `axis` (unit), of
     /// `length` [m] and radii `base_radius`, `top_radius` [m], as `segments`
     /// lateral quads and two caps: a convex prism whose projection is the
@@ -519,10 +513,38 @@ pub struct OcclusionScene {
     nodes: Vec<Node>,
     /// Bounding sphere of each node: centre [m] and radius [m].
     node_spheres: Vec<(DVec3, f64)>,
-    /// Bounding sphere of each polygon.
-    poly_spheres: Vec<(DVec3, f64)>,
+    /// Per polygon, what every visit reads first, in one place.
+    polys: Vec<PolyHot>,
+    /// The outward planes of the solids' faces, indexed by [`PolyHot::face`].
+    face_planes: Vec<(DVec3, f64)>,
     /// The closed solids (branch prisms), for receivers inside one.
     solids: Solids,
+}
+
+/// A polygon's bounding sphere (centre and radius [m]), owner, and the
+/// index of its outward plane in [`OcclusionScene::face_planes`]
+/// (`u32::MAX` for two-sided polygons).
+#[derive(Debug, Clone, Copy)]
+struct PolyHot {
+    center: DVec3,
+    radius: f64,
+    owner: u32,
+    face: u32,
+}
+
+impl PolyHot {
+    /// Whether a receiver at `p` skipping owner `skip` may see this polygon
+    /// (a solid's face only from in front of it; see `Occluders::facing`).
+    #[inline]
+    fn visible(&self, skip: Option<u32>, planes: &[(DVec3, f64)], p: DVec3) -> bool {
+        if skip == Some(self.owner) {
+            return false;
+        }
+        match planes.get(self.face as usize) {
+            Some(&(n, d)) => n.dot(p) > d,
+            None => true,
+        }
+    }
 }
 
 /// The closed convex solids among the occluders (the faces pushed by
@@ -654,13 +676,27 @@ impl OcclusionScene {
                 (c, r * (1.0 + 1e-9) + 1e-12)
             })
             .collect();
-        let poly_spheres = order
+        let mut face_planes = Vec::new();
+        let polys = order
             .iter()
             .map(|&i| {
-                let poly = occluders.polygon(i as usize);
+                let i = i as usize;
+                let poly = occluders.polygon(i);
                 let c = poly.iter().copied().sum::<DVec3>() / poly.len() as f64;
                 let r = poly.iter().map(|&v| (v - c).length()).fold(0.0, f64::max);
-                (c, r * (1.0 + 1e-9) + 1e-12)
+                let face = match occluders.facing[i] {
+                    Some(plane) => {
+                        face_planes.push(plane);
+                        (face_planes.len() - 1) as u32
+                    }
+                    None => u32::MAX,
+                };
+                PolyHot {
+                    center: c,
+                    radius: r * (1.0 + 1e-9) + 1e-12,
+                    owner: occluders.owner[i],
+                    face,
+                }
             })
             .collect();
         // Polygons stored in hierarchy order, so a leaf node's polygons (and
@@ -679,7 +715,8 @@ impl OcclusionScene {
             occluders: sorted,
             nodes,
             node_spheres,
-            poly_spheres,
+            polys,
+            face_planes,
         }
     }
 
@@ -805,10 +842,11 @@ impl OcclusionScene {
         scratch: &mut Scratch,
     ) {
         let pi = slot;
-        if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
+        let hot = self.polys[slot];
+        if !hot.visible(skip, &self.face_planes, frame.p) {
             return;
         }
-        let (pc, pr) = self.poly_spheres[slot];
+        let (pc, pr) = (hot.center, hot.radius);
         let c = frame.local(pc);
         // Squared distances: no square root on this path, taken by every
         // polygon of a listed node.
@@ -849,11 +887,12 @@ impl OcclusionScene {
         scratch: &mut Scratch,
     ) {
         let pi = slot;
-        if skip == Some(self.occluders.owner[pi]) || !self.occluders.faces(pi, frame.p) {
+        let hot = self.polys[slot];
+        if !hot.visible(skip, &self.face_planes, frame.p) {
             return;
         }
         let layout = state.layout;
-        let (sc, sr) = self.poly_spheres[slot];
+        let (sc, sr) = (hot.center, hot.radius);
         let c = frame.local(sc);
         let len = c.length();
         let window = if len > sr {
