@@ -218,12 +218,12 @@ impl MaskLayout {
         if k0 > k1 {
             return None;
         }
-        // Azimuth range: half-width asin(sin α / sin θc) <= x / sqrt(1 - x²).
+        // Azimuth range: half-width asin(sin α / sin θc), bounded above.
         let runs = if around_axis || sin_a >= sin_c {
             [Some((0, self.sectors - 1)), None]
         } else {
             let x = sin_a / sin_c;
-            let half = x / (1.0 - x * x).sqrt() + ANGLE_TOL;
+            let half = asin_upper(x) + ANGLE_TOL;
             if half >= PI {
                 [Some((0, self.sectors - 1)), None]
             } else {
@@ -1658,6 +1658,15 @@ impl<'a> MaskState<'a> {
     }
 }
 
+/// An upper bound of `asin(x)` [rad] for `0 <= x <= 1`, equal at both ends
+/// and within 0.2 rad: `x + (π/2 - 1) x³`. The difference g from asin has
+/// g(0) = g'(0) = 0 and is convex up to x ≈ 0.75 (so positive there) and
+/// concave beyond, down to g(1) = 0.
+#[inline]
+fn asin_upper(x: f64) -> f64 {
+    x + (PI / 2.0 - 1.0) * x * x * x
+}
+
 /// A monotone stand-in for the angle of `(x, y)` in `[0, 2π)`: a value in
 /// `[0, 4)` that orders directions exactly as their angles do, from one
 /// division (the "diamond angle").
@@ -1893,6 +1902,17 @@ mod tests {
             }
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
+        }
+    }
+
+    #[test]
+    fn asin_upper_bounds_asin() {
+        assert_eq!(asin_upper(0.0), 0.0);
+        assert!((asin_upper(1.0) - PI / 2.0).abs() < 1e-15);
+        for i in 0..=100_000 {
+            let x = i as f64 / 100_000.0;
+            let (b, a) = (asin_upper(x), x.asin());
+            assert!(b >= a - 1e-15 && b - a < 0.2, "x = {x}: {b} vs asin {a}");
         }
     }
 
