@@ -106,6 +106,15 @@ fn octahedral(d: DVec3) -> (f64, f64) {
 /// triangles that marked it. A cell that no triangle or two level-0
 /// triangles mark starts at the top. [`SkyDome::locate`] checks the triangle
 /// it ends in, so a cell wrongly narrowed would only cost a second descent.
+///
+/// A cell is kept when its cone meets the triangle's: within a quadrant the
+/// octahedral map is a central projection onto a plane (great circles map to
+/// straight lines), so a cell is the convex cone of its four corner rays,
+/// and two convex cones are apart when one's edge plane has the other wholly
+/// outside. The cell's edge planes can only part it from the triangle in the
+/// first or last row or column of the box: a cell inside the box has
+/// triangle points beyond each of its edges by at least a cell's width less
+/// the box's padding, so only those cells test them.
 fn start_grid(
     vertices: &[DVec3],
     finest: &[[u32; 3]],
@@ -113,14 +122,20 @@ fn start_grid(
     level: usize,
 ) -> Vec<[u32; 2]> {
     let g = start_cells(level);
-    const EMPTY: u32 = u32::MAX - 1;
-    // Per cell: the ancestor of all that met it, how many met it, the first two.
-    let mut grid = vec![EMPTY; g * g];
-    let mut met = vec![0u8; g * g];
-    let mut first = vec![[START_NONE; 2]; g * g];
+    let row = g + 1;
+    // Corner (i, j) of the grid, at (u, v) = (-1 + 2 i / g, -1 + 2 j / g).
+    let corners: Vec<DVec3> = (0..row * row)
+        .map(|c| {
+            let (u, v) = (
+                -1.0 + 2.0 * (c % row) as f64 / g as f64,
+                -1.0 + 2.0 * (c / row) as f64 / g as f64,
+            );
+            DVec3::new(u, v, 1.0 - u.abs() - v.abs())
+        })
+        .collect();
     let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
     // The cells each triangle meets (in parallel), then merged in order.
-    let pairs: Vec<(usize, usize)> = finest
+    let pairs: Vec<(u32, u32)> = finest
         .par_iter()
         .enumerate()
         .flat_map_iter(|(t, tri)| {
@@ -139,51 +154,81 @@ fn start_grid(
             }
             let pad = 1e-9;
             let inward = edge_normals[t];
-            let mut out = Vec::new();
-            for cv in cell(lo.1 - pad)..=cell(hi.1 + pad) {
-                for cu in cell(lo.0 - pad)..=cell(hi.0 + pad) {
-                    // Keep only cells whose cone meets the triangle's: within a
-                    // quadrant the octahedral map is linear, so a cell is the
-                    // convex cone of its four corner rays, and two convex cones
-                    // are apart when one's edge plane has the other wholly outside.
-                    let corner = |i: usize, j: usize| {
-                        let (u, v) = (
-                            -1.0 + 2.0 * (cu + i) as f64 / g as f64,
-                            -1.0 + 2.0 * (cv + j) as f64 / g as f64,
-                        );
-                        DVec3::new(u, v, 1.0 - u.abs() - v.abs())
-                    };
-                    let q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)];
-                    let centre = q[0] + q[1] + q[2] + q[3];
-                    let apart = inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12))
-                        || (0..4).any(|k| {
+            let (u0, u1) = (cell(lo.0 - pad), cell(hi.0 + pad));
+            let (v0, v1) = (cell(lo.1 - pad), cell(hi.1 + pad));
+            let mut out = Vec::with_capacity((u1 - u0 + 1) * (v1 - v0 + 1));
+            for cv in v0..=v1 {
+                for cu in u0..=u1 {
+                    let c = cv * row + cu;
+                    let q = [
+                        corners[c],
+                        corners[c + 1],
+                        corners[c + row + 1],
+                        corners[c + row],
+                    ];
+                    // The triangle's edge planes.
+                    if inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12)) {
+                        continue;
+                    }
+                    // The cell's, facing its centre, at the box's border.
+                    let border = cv == v0 || cv == v1 || cu == u0 || cu == u1;
+                    if border {
+                        let centre = q[0] + q[1] + q[2] + q[3];
+                        let apart = (0..4).any(|k| {
                             let mut n = q[k].cross(q[(k + 1) % 4]);
                             if n.dot(centre) < 0.0 {
                                 n = -n;
                             }
                             p.iter().all(|v| n.dot(*v) < -1e-12)
                         });
-                    if !apart {
-                        out.push((cv * g + cu, t));
+                        if apart {
+                            continue;
+                        }
                     }
+                    out.push(((cv * g + cu) as u32, t as u32));
                 }
             }
             out
         })
         .collect();
+    merge_start_cells(g, level, pairs)
+}
+
+/// Each cell's start from the (cell, triangle) pairs that meet, in triangle
+/// order: its one or two finest triangles (`level << 28 | index`), or their
+/// deepest common ancestor.
+fn merge_start_cells(g: usize, level: usize, pairs: Vec<(u32, u32)>) -> Vec<[u32; 2]> {
+    const EMPTY: u32 = u32::MAX - 1;
+    /// What a cell gathers: the ancestor of all that met it, how many met
+    /// it, the first two (one cache line holds several cells).
+    #[derive(Clone, Copy)]
+    struct Cell {
+        ancestor: u32,
+        met: u32,
+        first: [u32; 2],
+    }
+    let mut cells = vec![
+        Cell {
+            ancestor: EMPTY,
+            met: 0,
+            first: [START_NONE; 2],
+        };
+        g * g
+    ];
     for (ci, t) in pairs {
-        if (met[ci] as usize) < 2 {
-            first[ci][met[ci] as usize] = ((level as u32) << 28) | t as u32;
+        let c = &mut cells[ci as usize];
+        let code = ((level as u32) << 28) | t;
+        if c.met < 2 {
+            c.first[c.met as usize] = code;
         }
-        met[ci] = met[ci].saturating_add(1);
-        let c = &mut grid[ci];
-        *c = match *c {
-            EMPTY => ((level as u32) << 28) | t as u32,
+        c.met += 1;
+        c.ancestor = match c.ancestor {
+            EMPTY => code,
             START_ROOT => START_ROOT,
             code => {
                 // Deepest common ancestor: parents are index / 4.
                 let (mut l, mut i) = (code >> 28, code & 0x0FFF_FFFF);
-                let mut j = (t as u32) >> (2 * (level as u32 - l));
+                let mut j = t >> (2 * (level as u32 - l));
                 while i != j && l > 0 {
                     i >>= 2;
                     j >>= 2;
@@ -197,11 +242,12 @@ fn start_grid(
             }
         };
     }
-    (0..g * g)
-        .map(|ci| match met[ci] {
+    cells
+        .iter()
+        .map(|c| match c.met {
             0 => [START_ROOT, START_NONE],
-            1 | 2 => first[ci],
-            _ => [grid[ci], START_NONE],
+            1 | 2 => c.first,
+            _ => [c.ancestor, START_NONE],
         })
         .collect()
 }
@@ -564,6 +610,128 @@ mod tests {
                 DVec3::new(s * phi.cos(), s * phi.sin(), z.abs())
             })
             .collect()
+    }
+
+    /// The start grid as first written (corners and edge planes computed per
+    /// cell and triangle): the reference the grid is checked against.
+    /// Every finest triangle marks the cells its octahedral
+    /// image may touch (the bounding box of its vertices and of points along its
+    /// edges), and each cell keeps the deepest common ancestor of all the
+    /// triangles that marked it. A cell that no triangle or two level-0
+    /// triangles mark starts at the top. [`SkyDome::locate`] checks the triangle
+    /// it ends in, so a cell wrongly narrowed would only cost a second descent.
+    fn start_grid_reference(
+        vertices: &[DVec3],
+        finest: &[[u32; 3]],
+        edge_normals: &[[DVec3; 3]],
+        level: usize,
+    ) -> Vec<[u32; 2]> {
+        let g = start_cells(level);
+        const EMPTY: u32 = u32::MAX - 1;
+        // Per cell: the ancestor of all that met it, how many met it, the first two.
+        let mut grid = vec![EMPTY; g * g];
+        let mut met = vec![0u8; g * g];
+        let mut first = vec![[START_NONE; 2]; g * g];
+        let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
+        // The cells each triangle meets (in parallel), then merged in order.
+        let pairs: Vec<(usize, usize)> = finest
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(t, tri)| {
+                let p = tri.map(|i| vertices[i as usize]);
+                let (mut lo, mut hi) = (
+                    (f64::INFINITY, f64::INFINITY),
+                    (f64::NEG_INFINITY, f64::NEG_INFINITY),
+                );
+                for k in 0..3 {
+                    let (a, b) = (p[k], p[(k + 1) % 3]);
+                    for f in [0.0, 0.25, 0.5, 0.75] {
+                        let (u, v) = octahedral((a + (b - a) * f).normalize());
+                        lo = (lo.0.min(u), lo.1.min(v));
+                        hi = (hi.0.max(u), hi.1.max(v));
+                    }
+                }
+                let pad = 1e-9;
+                let inward = edge_normals[t];
+                let mut out = Vec::new();
+                for cv in cell(lo.1 - pad)..=cell(hi.1 + pad) {
+                    for cu in cell(lo.0 - pad)..=cell(hi.0 + pad) {
+                        // Keep only cells whose cone meets the triangle's: within a
+                        // quadrant the octahedral map is linear, so a cell is the
+                        // convex cone of its four corner rays, and two convex cones
+                        // are apart when one's edge plane has the other wholly outside.
+                        let corner = |i: usize, j: usize| {
+                            let (u, v) = (
+                                -1.0 + 2.0 * (cu + i) as f64 / g as f64,
+                                -1.0 + 2.0 * (cv + j) as f64 / g as f64,
+                            );
+                            DVec3::new(u, v, 1.0 - u.abs() - v.abs())
+                        };
+                        let q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)];
+                        let centre = q[0] + q[1] + q[2] + q[3];
+                        let apart = inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12))
+                            || (0..4).any(|k| {
+                                let mut n = q[k].cross(q[(k + 1) % 4]);
+                                if n.dot(centre) < 0.0 {
+                                    n = -n;
+                                }
+                                p.iter().all(|v| n.dot(*v) < -1e-12)
+                            });
+                        if !apart {
+                            out.push((cv * g + cu, t));
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        for (ci, t) in pairs {
+            if (met[ci] as usize) < 2 {
+                first[ci][met[ci] as usize] = ((level as u32) << 28) | t as u32;
+            }
+            met[ci] = met[ci].saturating_add(1);
+            let c = &mut grid[ci];
+            *c = match *c {
+                EMPTY => ((level as u32) << 28) | t as u32,
+                START_ROOT => START_ROOT,
+                code => {
+                    // Deepest common ancestor: parents are index / 4.
+                    let (mut l, mut i) = (code >> 28, code & 0x0FFF_FFFF);
+                    let mut j = (t as u32) >> (2 * (level as u32 - l));
+                    while i != j && l > 0 {
+                        i >>= 2;
+                        j >>= 2;
+                        l -= 1;
+                    }
+                    if i == j {
+                        (l << 28) | i
+                    } else {
+                        START_ROOT
+                    }
+                }
+            };
+        }
+        (0..g * g)
+            .map(|ci| match met[ci] {
+                0 => [START_ROOT, START_NONE],
+                1 | 2 => first[ci],
+                _ => [grid[ci], START_NONE],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn start_grid_equals_the_reference_at_every_level() {
+        for level in 0..=6 {
+            let dome = SkyDome::new(level).unwrap();
+            let want = start_grid_reference(
+                dome.vertices(),
+                dome.triangles(level),
+                &dome.edge_normals[level],
+                level,
+            );
+            assert!(dome.start == want, "level {level}");
+        }
     }
 
     #[test]
