@@ -286,7 +286,7 @@ fn fill_samples(dome: &SkyDome, local: &[DVec3], normal: DVec3, out: &mut [Secto
 
 /// The sky of a set of hours, as the table needs it: XYZ at every dome vertex
 /// per hour, and the open ground's luminance per hour.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct HourlySky {
     hours: usize,
     vertices: usize,
@@ -297,7 +297,24 @@ pub struct HourlySky {
     /// Horizontal illuminance on the open ground per hour, sky plus sun [lux].
     ground_illuminance: Vec<[f64; 3]>,
     albedo: f64,
-    hash: u64,
+    /// The dome's level (part of the hash).
+    level: usize,
+    /// [`sky_hash`] of the inputs, computed when first asked for (saving,
+    /// loading, a table's key): the sky values are many, and a run that
+    /// never writes a file never needs it.
+    hash: OnceLock<u64>,
+}
+
+impl PartialEq for HourlySky {
+    /// Equal inputs (the hash follows from them).
+    fn eq(&self, other: &Self) -> bool {
+        self.hours == other.hours
+            && self.vertices == other.vertices
+            && self.vertex_xyz == other.vertex_xyz
+            && self.ground_illuminance == other.ground_illuminance
+            && self.albedo == other.albedo
+            && self.level == other.level
+    }
 }
 
 impl HourlySky {
@@ -346,7 +363,6 @@ impl HourlySky {
                 format!("hour {h} is not finite"),
             ));
         }
-        let hash = sky_hash(dome.level(), &vertex_xyz, &ground_illuminance, albedo);
         let mut by_vertex = vec![0.0; vertex_xyz.len() * 3];
         for h in 0..hours {
             for i in 0..v {
@@ -361,7 +377,8 @@ impl HourlySky {
             by_vertex,
             ground_illuminance,
             albedo,
-            hash,
+            level: dome.level(),
+            hash: OnceLock::new(),
         })
     }
 
@@ -398,7 +415,14 @@ impl HourlySky {
 
     /// The hash of the sky inputs (dome level, vertex values, ground, albedo).
     pub fn hash(&self) -> u64 {
-        self.hash
+        *self.hash.get_or_init(|| {
+            sky_hash(
+                self.level,
+                &self.vertex_xyz,
+                &self.ground_illuminance,
+                self.albedo,
+            )
+        })
     }
 }
 
@@ -607,7 +631,8 @@ fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64
     let hours = sky.hours();
     let stride = 3 * hours;
     let rule = dome.triangle_rule();
-    let tris = dome.triangles(dome.level());
+    let level = dome.level();
+    let tris = dome.triangles(level);
     // The rule's points apart by coordinate (point 3 t + q), for a loop the
     // compiler vectorises.
     let points = || rule.iter().flatten();
@@ -617,6 +642,18 @@ fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64
         points().map(|q| q.0.z).collect(),
         points().map(|q| q.1).collect(),
     );
+    // Coarse triangles whose descendants' points all lie behind a normal's
+    // plane are skipped: a point of a finest triangle is a positive
+    // combination of its coarse ancestor's vertices (weights summing to at
+    // least 1), so where all three have n . v < -1e-9 every point has
+    // n . d < -1e-9, and its kernel, max(0, n . d) omega, is exactly 0.
+    let coarse = level.min(CULL_LEVEL);
+    let span = 1usize << (2 * (level - coarse));
+    let coarse_vertices: Vec<[DVec3; 3]> = dome
+        .triangles(coarse)
+        .iter()
+        .map(|t| t.map(|i| dome.vertices()[i as usize]))
+        .collect();
     // The poles repeat one normal for every phi: compute it once per pole.
     let unique: Vec<usize> = (0..grid.len())
         .filter(|&o| {
@@ -626,42 +663,48 @@ fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64
         .collect();
     // Blocks of orientations share each pass over the vertex values (the
     // product is bound by reading them): kernels interleaved `k[v * B + b]`.
-    const B: usize = 8;
     let blocks: Vec<Vec<[f64; 3]>> = unique
         .par_chunks(B)
         .map_init(
-            || (vec![0.0; v * B], vec![0.0; stride * B], vec![0.0; pw.len()]),
-            |(k, acc, c), os| {
+            || {
+                (
+                    vec![0.0; v * B],
+                    vec![0.0; stride * B],
+                    vec![0.0; pw.len()],
+                    Vec::with_capacity(v),
+                )
+            },
+            |(k, acc, c, active), os| {
                 k.fill(0.0);
                 for (b, &o) in os.iter().enumerate() {
                     let n = grid.normal(o);
-                    for ((((c, x), y), z), w) in c.iter_mut().zip(&px).zip(&py).zip(&pz).zip(&pw) {
-                        *c = (n.x * x + n.y * y + n.z * z).max(0.0) * w;
-                    }
-                    for (c, tri) in c.chunks_exact(3).zip(tris) {
-                        // Point q has weight 2/3 on vertex q, 1/6 on the others.
-                        let s = (c[0] + c[1] + c[2]) / 6.0;
-                        if s > 0.0 {
-                            for (i, ci) in tri.iter().zip(c) {
-                                k[*i as usize * B + b] += s + 0.5 * ci;
+                    for (ct, cv) in coarse_vertices.iter().enumerate() {
+                        if cv.iter().all(|p| n.dot(*p) < -1e-9) {
+                            continue;
+                        }
+                        let t0 = ct * span;
+                        let range = 3 * t0..3 * (t0 + span);
+                        for ((((c, x), y), z), w) in c[range.clone()]
+                            .iter_mut()
+                            .zip(&px[range.clone()])
+                            .zip(&py[range.clone()])
+                            .zip(&pz[range.clone()])
+                            .zip(&pw[range.clone()])
+                        {
+                            *c = (n.x * x + n.y * y + n.z * z).max(0.0) * w;
+                        }
+                        for (c, tri) in c[range].chunks_exact(3).zip(&tris[t0..t0 + span]) {
+                            // Point q has weight 2/3 on vertex q, 1/6 on the others.
+                            let s = (c[0] + c[1] + c[2]) / 6.0;
+                            if s > 0.0 {
+                                for (i, ci) in tri.iter().zip(c) {
+                                    k[*i as usize * B + b] += s + 0.5 * ci;
+                                }
                             }
                         }
                     }
                 }
-                acc.fill(0.0);
-                for (i, kv) in k.chunks_exact(B).enumerate() {
-                    if kv.iter().all(|&c| c == 0.0) {
-                        continue;
-                    }
-                    let x = &sky.by_vertex[i * stride..(i + 1) * stride];
-                    for (&c, a) in kv.iter().zip(acc.chunks_exact_mut(stride)) {
-                        if c != 0.0 {
-                            for (a, b) in a.iter_mut().zip(x) {
-                                *a += c * b;
-                            }
-                        }
-                    }
-                }
+                kernel_product(k, &sky.by_vertex, stride, active, acc);
                 acc[..os.len() * stride]
                     .chunks_exact(3)
                     .map(|a| [a[0], a[1], a[2]])
@@ -684,6 +727,97 @@ fn sky_illuminances(geometry: &OrientationGeometry, sky: &HourlySky) -> Vec<[f64
         }
     }
     out
+}
+
+/// Orientations per block of [`sky_illuminances`].
+const B: usize = 8;
+/// Orientations per register tile of [`kernel_product`].
+const TILE: usize = 4;
+/// Values (hours times XYZ) per register tile of [`kernel_product`].
+const LANES: usize = 8;
+/// The dome level whose triangles [`sky_illuminances`] culls by.
+const CULL_LEVEL: usize = 3;
+
+/// `acc[b * stride + j] = sum_v k[v * B + b] x[v * stride + j]` for the `B`
+/// orientations of a block, summed over `v` in increasing order (as a plain
+/// loop would, so the sums are the same to the bit; the vertices where all of
+/// a tile's kernels are 0 add exact zeros and are skipped). Tiles of `TILE`
+/// orientations by `LANES` values stay in registers over the vertices.
+fn kernel_product(k: &[f64], x: &[f64], stride: usize, active: &mut Vec<u32>, acc: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        unsafe { kernel_product_avx2(k, x, stride, active, acc) };
+        return;
+    }
+    kernel_product_any(k, x, stride, active, acc);
+}
+
+/// [`kernel_product`] compiled for AVX2 (separate multiplies and adds, no
+/// fused multiply-add: the same arithmetic, four lanes at a time).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn kernel_product_avx2(
+    k: &[f64],
+    x: &[f64],
+    stride: usize,
+    active: &mut Vec<u32>,
+    acc: &mut [f64],
+) {
+    kernel_product_any(k, x, stride, active, acc);
+}
+
+#[inline(always)]
+fn kernel_product_any(k: &[f64], x: &[f64], stride: usize, active: &mut Vec<u32>, acc: &mut [f64]) {
+    let vertices = k.len() / B;
+    for b0 in (0..B).step_by(TILE) {
+        active.clear();
+        active.extend((0..vertices as u32).filter(|&i| {
+            let i = i as usize;
+            k[i * B + b0..i * B + b0 + TILE].iter().any(|&c| c != 0.0)
+        }));
+        let mut j0 = 0;
+        while j0 + LANES <= stride {
+            tile::<LANES>(k, x, stride, active, b0, j0, acc);
+            j0 += LANES;
+        }
+        while j0 < stride {
+            tile::<1>(k, x, stride, active, b0, j0, acc);
+            j0 += 1;
+        }
+    }
+}
+
+/// One register tile of [`kernel_product`]: orientations `b0 .. b0 + TILE`,
+/// values `j0 .. j0 + J`.
+#[inline(always)]
+fn tile<const J: usize>(
+    k: &[f64],
+    x: &[f64],
+    stride: usize,
+    active: &[u32],
+    b0: usize,
+    j0: usize,
+    acc: &mut [f64],
+) {
+    let mut r = [[0.0f64; J]; TILE];
+    for &i in active {
+        let i = i as usize;
+        let xs: &[f64; J] = x[i * stride + j0..i * stride + j0 + J]
+            .try_into()
+            .expect("J values");
+        let ks: &[f64; TILE] = k[i * B + b0..i * B + b0 + TILE]
+            .try_into()
+            .expect("TILE kernels");
+        for (r, &c) in r.iter_mut().zip(ks) {
+            for (r, &xv) in r.iter_mut().zip(xs) {
+                *r += c * xv;
+            }
+        }
+    }
+    for (b, r) in r.iter().enumerate() {
+        acc[(b0 + b) * stride + j0..(b0 + b) * stride + j0 + J].copy_from_slice(r);
+    }
 }
 
 /// The orientation table: geometry (shared, hour-independent) and the
@@ -1192,6 +1326,99 @@ impl TableKey {
 mod tests {
     use super::*;
 
+    /// [`sky_illuminances`] as first written (every point of every
+    /// orientation, one accumulation per nonzero kernel): the reference
+    /// the culled, tiled product is checked against to the bit.
+    fn sky_illuminances_reference(
+        geometry: &OrientationGeometry,
+        sky: &HourlySky,
+    ) -> Vec<[f64; 3]> {
+        let dome = &geometry.dome;
+        let grid = &geometry.grid;
+        let v = dome.vertices().len();
+        let hours = sky.hours();
+        let stride = 3 * hours;
+        let rule = dome.triangle_rule();
+        let tris = dome.triangles(dome.level());
+        // The rule's points apart by coordinate (point 3 t + q), for a loop the
+        // compiler vectorises.
+        let points = || rule.iter().flatten();
+        let (px, py, pz, pw): (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) = (
+            points().map(|q| q.0.x).collect(),
+            points().map(|q| q.0.y).collect(),
+            points().map(|q| q.0.z).collect(),
+            points().map(|q| q.1).collect(),
+        );
+        // The poles repeat one normal for every phi: compute it once per pole.
+        let unique: Vec<usize> = (0..grid.len())
+            .filter(|&o| {
+                let (i, j) = (o / grid.slices(), o % grid.slices());
+                j == 0 || (i != 0 && i != grid.rows() - 1)
+            })
+            .collect();
+        // Blocks of orientations share each pass over the vertex values (the
+        // product is bound by reading them): kernels interleaved `k[v * B + b]`.
+        let blocks: Vec<Vec<[f64; 3]>> = unique
+            .par_chunks(B)
+            .map_init(
+                || (vec![0.0; v * B], vec![0.0; stride * B], vec![0.0; pw.len()]),
+                |(k, acc, c), os| {
+                    k.fill(0.0);
+                    for (b, &o) in os.iter().enumerate() {
+                        let n = grid.normal(o);
+                        for ((((c, x), y), z), w) in
+                            c.iter_mut().zip(&px).zip(&py).zip(&pz).zip(&pw)
+                        {
+                            *c = (n.x * x + n.y * y + n.z * z).max(0.0) * w;
+                        }
+                        for (c, tri) in c.chunks_exact(3).zip(tris) {
+                            // Point q has weight 2/3 on vertex q, 1/6 on the others.
+                            let s = (c[0] + c[1] + c[2]) / 6.0;
+                            if s > 0.0 {
+                                for (i, ci) in tri.iter().zip(c) {
+                                    k[*i as usize * B + b] += s + 0.5 * ci;
+                                }
+                            }
+                        }
+                    }
+                    acc.fill(0.0);
+                    for (i, kv) in k.chunks_exact(B).enumerate() {
+                        if kv.iter().all(|&c| c == 0.0) {
+                            continue;
+                        }
+                        let x = &sky.by_vertex[i * stride..(i + 1) * stride];
+                        for (&c, a) in kv.iter().zip(acc.chunks_exact_mut(stride)) {
+                            if c != 0.0 {
+                                for (a, b) in a.iter_mut().zip(x) {
+                                    *a += c * b;
+                                }
+                            }
+                        }
+                    }
+                    acc[..os.len() * stride]
+                        .chunks_exact(3)
+                        .map(|a| [a[0], a[1], a[2]])
+                        .collect()
+                },
+            )
+            .collect();
+        let mut out = vec![[0.0; 3]; grid.len() * hours];
+        for (&o, e) in unique
+            .iter()
+            .zip(blocks.iter().flat_map(|b| b.chunks_exact(hours)))
+        {
+            out[o * hours..(o + 1) * hours].copy_from_slice(e);
+        }
+        for i in [0, grid.rows() - 1] {
+            let first = grid.index(i, 0) * hours;
+            for j in 1..grid.slices() {
+                let o = grid.index(i, j);
+                out.copy_within(first..first + hours, o * hours);
+            }
+        }
+        out
+    }
+
     fn uniform_sky(dome: &SkyDome, l: f64, ground: f64, albedo: f64, hours: usize) -> HourlySky {
         let v = dome.vertices().len();
         HourlySky::new(
@@ -1217,6 +1444,74 @@ mod tests {
             s,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn kernel_product_is_the_same_on_every_path() {
+        // The dispatched product (AVX2 where the CPU has it) against the
+        // tiles compiled for any x86-64, to the bit, with kernels that are 0
+        // for some orientations of a tile and values of both signs.
+        let (v, stride) = (40, 42);
+        let k: Vec<f64> = (0..v * B)
+            .map(|i| {
+                if i % 3 == 0 {
+                    0.0
+                } else {
+                    (i % 11) as f64 * 0.13
+                }
+            })
+            .collect();
+        let x: Vec<f64> = (0..v * stride)
+            .map(|i| ((i * 7919) % 1000) as f64 * 0.37 - 90.0)
+            .collect();
+        let (mut a, mut b) = (vec![0.0; B * stride], vec![0.0; B * stride]);
+        kernel_product(&k, &x, stride, &mut Vec::new(), &mut a);
+        kernel_product_any(&k, &x, stride, &mut Vec::new(), &mut b);
+        assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(a.iter().all(|&p| p != 0.0));
+    }
+
+    #[test]
+    fn sky_illuminances_equal_the_reference_to_the_bit() {
+        // The culled, tiled product against the plain one, on a sky that
+        // varies over the vertices and hours (some values negative, so that
+        // zero products of either sign occur), for hour counts whose 3 H
+        // values fill whole register tiles or not, and grids whose number of
+        // orientations is a multiple of the block or not.
+        for (level, stacks, slices, hours) in
+            [(5, 9, 36, 14), (4, 5, 7, 3), (2, 3, 4, 1), (0, 1, 1, 2)]
+        {
+            let dome = SkyDome::new(level).unwrap();
+            let v = dome.vertices().len();
+            let xyz: Vec<[f64; 3]> = (0..hours * v)
+                .map(|i| {
+                    let p = dome.vertices()[i % v];
+                    let h = (i / v) as f64;
+                    [
+                        1.0 + p.z * h,
+                        (3.0 * p.x + h).sin(),
+                        2.0 - p.y * p.y + 0.1 * h,
+                    ]
+                })
+                .collect();
+            let ground = (0..hours).map(|h| [1e4 + h as f64; 3]).collect();
+            let sky = HourlySky::new(&dome, xyz, ground, 0.2).unwrap();
+            let geometry = OrientationGeometry::build(
+                dome,
+                PolarPlane::new(4, 8).unwrap(),
+                OrientationGrid::new(stacks, slices).unwrap(),
+            )
+            .unwrap();
+            let got = sky_illuminances(&geometry, &sky);
+            let want = sky_illuminances_reference(&geometry, &sky);
+            assert_eq!(got.len(), want.len());
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert!(
+                    g.iter().zip(w).all(|(a, b)| a.to_bits() == b.to_bits()),
+                    "level {level}, row {i}: {g:?} vs {w:?}"
+                );
+            }
+        }
     }
 
     #[test]
