@@ -51,7 +51,7 @@ def polygon_form_factor(polygon: NDArray[np.float64]) -> float: ...
 class OrientationTable:
     def __new__(
         cls,
-        dome_level: int,
+        dome: SkyDome,
         rings: int,
         sectors: int,
         stacks: int,

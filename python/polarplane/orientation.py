@@ -110,7 +110,7 @@ class OrientationTable:
         ground = _ground(ground_illuminance, values.shape[0])
         albedo = self._albedo(albedo)
         self._core = _core.OrientationTable(
-            self.dome.level, rings, sectors, stacks, slices, values, ground, albedo
+            self.dome._core, rings, sectors, stacks, slices, values, ground, albedo
         )
 
     @classmethod

@@ -16,7 +16,7 @@ use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::dome::{triple_rows, triples_to_array, vec3_rows};
+use crate::dome::{triple_rows, triples_to_array, vec3_rows, PySkyDome};
 use crate::errors::PyResultExt;
 
 /// (H, V, 3) vertex values and (H, 3) ground illuminance into an hourly sky.
@@ -69,7 +69,7 @@ impl PyOrientationTable {
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        dome_level: usize,
+        dome: PyRef<'_, PySkyDome>,
         rings: usize,
         sectors: usize,
         stacks: usize,
@@ -78,7 +78,7 @@ impl PyOrientationTable {
         ground_illuminance: PyReadonlyArray2<'_, f64>,
         albedo: f64,
     ) -> PyResult<Self> {
-        let dome = SkyDome::new(dome_level).py_err()?;
+        let dome = dome.inner.clone();
         let plane = PolarPlane::new(rings, sectors).py_err()?;
         let grid = OrientationGrid::new(stacks, slices).py_err()?;
         let sky = hourly_sky(&dome, &vertex_xyz, &ground_illuminance, albedo)?;
