@@ -267,6 +267,25 @@ impl Scratch {
     /// `acc = sum over touched vertices of c_v * by_vertex[v]`, then clears
     /// the vertex coefficients (not the ground's).
     fn product(&mut self, by_vertex: &[f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { self.product_avx2(by_vertex) };
+            return;
+        }
+        self.product_any(by_vertex);
+    }
+
+    /// [`Scratch::product`] compiled for AVX2 (separate multiplies and adds,
+    /// no fused multiply-add: the same arithmetic, four lanes at a time).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn product_avx2(&mut self, by_vertex: &[f64]) {
+        self.product_any(by_vertex);
+    }
+
+    #[inline(always)]
+    fn product_any(&mut self, by_vertex: &[f64]) {
         let stride = self.acc.len();
         self.acc.fill(0.0);
         for &i in &self.touched {
@@ -814,6 +833,35 @@ mod tests {
             sky,
         )
         .unwrap()
+    }
+
+    #[test]
+    fn coefficient_product_is_the_same_on_every_path() {
+        // The dispatched product (AVX2 where the CPU has it) against the
+        // plain loop compiled for any x86-64, to the bit.
+        let (v, stride) = (50, 42);
+        let x: Vec<f64> = (0..v * stride)
+            .map(|i| ((i * 7919) % 1000) as f64 * 0.37 - 90.0)
+            .collect();
+        let mut a = Scratch::new(v, stride, 8, 1, 0);
+        for (k, i) in [3u32, 17, 0, 49, 22, 8].into_iter().enumerate() {
+            a.touched.push(i);
+            a.seen[i as usize] = true;
+            a.c[i as usize] = 0.3 + k as f64 * 1.7;
+        }
+        let mut b = Scratch::new(v, stride, 8, 1, 0);
+        b.touched = a.touched.clone();
+        b.seen = a.seen.clone();
+        b.c = a.c.clone();
+        a.product(&x);
+        b.product_any(&x);
+        assert!(a
+            .acc
+            .iter()
+            .zip(&b.acc)
+            .all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert!(a.acc.iter().any(|&p| p != 0.0));
+        assert!(a.touched.is_empty() && a.c.iter().all(|&c| c == 0.0));
     }
 
     #[test]
