@@ -216,6 +216,33 @@ class RayScene:
         ignore_kind: int = 0,
     ) -> tuple[NDArray[np.float32], NDArray[np.bool_]]: ...
 
+# --- shadow ---
+@final
+class SunShadows:
+    def __new__(
+        cls,
+        triangles: NDArray[np.float64] | None = None,
+        triangle_kinds: NDArray[np.uint8] | None = None,
+        triangle_ids: NDArray[np.int64] | None = None,
+        polygons: NDArray[np.float64] | None = None,
+        polygon_kinds: NDArray[np.uint8] | None = None,
+        polygon_ids: NDArray[np.int64] | None = None,
+        cones: NDArray[np.float64] | None = None,
+        cone_ids: NDArray[np.int64] | None = None,
+        cone_caps: NDArray[np.bool_] | None = None,
+    ) -> SunShadows: ...
+    def __len__(self) -> int: ...
+    def sunlit_fraction(
+        self,
+        points: NDArray[np.float64],
+        suns: NDArray[np.float64],
+        cast: NDArray[np.bool_],
+        group: int = 1,
+        normals: NDArray[np.float64] | None = None,
+        ignore_id: NDArray[np.int64] | None = None,
+        ignore_kind: int = 0,
+    ) -> NDArray[np.float64]: ...
+
 # --- render ---
 SUN_ANGULAR_RADIUS: float
 

@@ -371,8 +371,13 @@ def _sun_parts(
     return front, b[:, :, None] * e[None]
 
 
+def _sun_up(scene: Scene) -> NDArray[np.bool_]:
+    """(H,) whether the hour has a direct sun: above the horizon and bright."""
+    return (scene.sun_directions[:, 2] > 0.0) & (scene.sun_normal_xyz[:, 1] > 0.0)
+
+
 def _sunlit(
-    rays: RayScene,
+    shadows: _core.SunShadows,
     plant: Plant,
     scene: Scene,
     sun_points: int,
@@ -384,50 +389,44 @@ def _sunlit(
 
     Rays are cast only where the fraction is used: for faces the sun lights
     (the front when ``cos = n . s > 0``, the back when ``n . s < 0`` and
-    ``back_faces``); elsewhere the fraction is left at 0.
+    ``back_faces``); elsewhere the fraction is left at 0. Quads cast
+    ``sun_points**2`` rays from their :meth:`RayScene.leaf_sun_samples`, other
+    polygons one from the centre; all hours in one call of the parallel
+    projection (docs/illumination.md), each ray exactly the ray caster's.
     """
-    nl = len(plant)
-    out = np.zeros((nl, scene.hours))
     need = cos != 0.0 if back_faces else cos > 0.0
-    quads = plant.leaf_vertices.shape[1] == 4
-    if quads:
-        pts, nrm, ids = rays.leaf_sun_samples(plant.leaf_vertices, sun_points)
+    cast = np.ascontiguousarray(need & _sun_up(scene)[None, :])
+    suns = np.ascontiguousarray(scene.sun_directions, dtype=np.float64)
+    progress("shadow rays")
+    if plant.leaf_vertices.shape[1] == 4:
+        pts, nrm, ids = RayScene.leaf_sun_samples(plant.leaf_vertices, sun_points)
         k = int(sun_points) ** 2
-        offsets = np.arange(k)
-    for h, s in enumerate(scene.sun_directions):
-        if s[2] <= 0.0 or scene.sun_normal_xyz[h, 1] <= 0.0:
-            continue
-        sel = np.flatnonzero(need[:, h])
-        if len(sel) == 0:
-            continue
-        progress(f"shadow rays, hour {scene.solar_times[h]:g}")
-        if quads:
-            rows = (sel[:, None] * k + offsets).ravel()
-            vis = rays.sun_visibility(pts[rows], s, nrm[rows], ids[rows])
-            out[sel, h] = vis.reshape(-1, k).mean(axis=1)
-        else:
-            out[sel, h] = rays.sun_visibility(
-                plant.leaf_centers[sel], s, plant.leaf_normals[sel], sel
-            ).astype(float)
-    return out
+    else:
+        pts = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
+        nrm = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
+        ids, k = np.arange(len(pts), dtype=np.int64), 1
+    return np.asarray(shadows.sunlit_fraction(pts, suns, cast, k, nrm, ids, 0))
 
 
 def _ground_sun(
-    rays: RayScene | None, scene: Scene, points: NDArray[np.float64], normals: NDArray[np.float64]
+    shadows: _core.SunShadows | None,
+    scene: Scene,
+    points: NDArray[np.float64],
+    normals: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """(G, H) direct sun on the ground vertices with the plant's shadow [lux]."""
+    """(G, H) direct sun on the ground vertices with the plant's shadow [lux]
+    (no shadow without ``shadows``)."""
     out = np.zeros((len(points), scene.hours))
-    for h, s in enumerate(scene.sun_directions):
-        e = scene.sun_normal_xyz[h, 1]
-        if s[2] <= 0.0 or e <= 0.0:
-            continue
-        cos = np.maximum(normals @ s, 0.0)
-        vis = (
-            np.ones(len(points), bool)
-            if rays is None
-            else rays.sun_visibility(points, s, normals, None, "ground")
-        )
-        out[:, h] = e * cos * vis
+    up = _sun_up(scene)
+    if shadows is not None and up.any():
+        cast = np.ascontiguousarray(np.broadcast_to(up[None, :], out.shape))
+        suns = np.ascontiguousarray(scene.sun_directions, dtype=np.float64)
+        vis = shadows.sunlit_fraction(points, suns, cast, 1, normals)
+    else:
+        vis = np.ones(out.shape)
+    for h in np.flatnonzero(up):
+        cos = np.maximum(normals @ scene.sun_directions[h], 0.0)
+        out[:, h] = scene.sun_normal_xyz[h, 1] * cos * vis[:, h]
     return out
 
 
@@ -560,10 +559,15 @@ def illuminate(
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
     leaf_ids = np.arange(nl, dtype=np.uint32)
 
+    # The BVH only for the ray-cast sky; shadows of the sun need none.
     rays: RayScene | None = None
-    if nl and (method in ("polar_plane", "raycast") or ground):
+    if nl and method == "raycast":
         with _timed(sec, "bvh"):
             rays = RayScene(polygons=polygons, cones=cones if len(cones) else None)
+    shadows: _core.SunShadows | None = None
+    if nl and occlusion and (method in ("polar_plane", "raycast") or ground):
+        with _timed(sec, "shadow_scene"):
+            shadows = _core.SunShadows(polygons=polygons, cones=cones if len(cones) else None)
 
     occ = None
     if occlusion and nl and (method == "polar_plane" or ground):
@@ -587,7 +591,7 @@ def illuminate(
             say("ground")
             gm = masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
-            gsun = _ground_sun(rays if occlusion else None, scene, gp, gn)
+            gsun = _ground_sun(shadows, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
         # leaf's below-horizon sector rays meet it (the open ground's beyond it).
         lum = scene.ground_albedo * _sky_plus_sun(scene, gs, gsun) / np.pi
@@ -642,8 +646,8 @@ def illuminate(
     cos = normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
     if method in ("polar_plane", "raycast"):
         with _timed(sec, "sun"):
-            if occlusion and rays is not None:
-                sunlit_front = _sunlit(rays, plant, scene, int(sun_points), say, cos, back_faces)
+            if shadows is not None:
+                sunlit_front = _sunlit(shadows, plant, scene, int(sun_points), say, cos, back_faces)
             else:
                 sunlit_front = np.ones((nl, nh))
     else:

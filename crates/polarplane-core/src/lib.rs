@@ -16,6 +16,7 @@ pub mod plant;
 pub mod polar_plane;
 pub mod raycast;
 pub mod render;
+pub mod shadow;
 
 pub use error::{Error, Result};
 

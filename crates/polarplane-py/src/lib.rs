@@ -12,6 +12,7 @@ mod plant;
 mod polar_plane;
 mod raycast;
 mod render;
+mod shadow;
 mod visibility;
 
 use errors::PyResultExt;
@@ -47,6 +48,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     plant::register(m)?;
     raycast::register(m)?;
     render::register(m)?;
+    shadow::register(m)?;
     visibility::register(m)?;
     Ok(())
 }

@@ -33,7 +33,7 @@ fn kind(name: &str, code: u8) -> PyResult<PrimitiveKind> {
 }
 
 /// One optional key per ray from `ignore_id` (-1 = none) and one kind code.
-fn keys(
+pub(crate) fn keys(
     ignore_id: Option<PyReadonlyArray1<'_, i64>>,
     ignore_kind: u8,
     n: usize,
@@ -107,6 +107,95 @@ fn to_f64x3(v: &[DVec3]) -> Array2<f64> {
     Array2::from_shape_fn((v.len(), 3), |(i, j)| v[i][j])
 }
 
+/// The primitives of a scene, from the arrays `RayScene` (and `SunShadows`)
+/// take: checked and triangulated by the core's `SceneBuilder`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn scene_builder(
+    triangles: Option<PyReadonlyArray3<'_, f64>>,
+    triangle_kinds: Option<PyReadonlyArray1<'_, u8>>,
+    triangle_ids: Option<PyReadonlyArray1<'_, i64>>,
+    polygons: Option<PyReadonlyArray3<'_, f64>>,
+    polygon_kinds: Option<PyReadonlyArray1<'_, u8>>,
+    polygon_ids: Option<PyReadonlyArray1<'_, i64>>,
+    cones: Option<PyReadonlyArray2<'_, f64>>,
+    cone_ids: Option<PyReadonlyArray1<'_, i64>>,
+    cone_caps: Option<PyReadonlyArray1<'_, bool>>,
+) -> PyResult<SceneBuilder> {
+    let mut b = SceneBuilder::new();
+    if let Some(t) = &triangles {
+        let a = t.as_array();
+        if a.shape()[1] != 3 || a.shape()[2] != 3 {
+            return param(
+                "triangles",
+                format!("must have shape (T, 3, 3), got {:?}", a.shape()),
+            );
+        }
+        let n = a.shape()[0];
+        let (k, id) = (
+            kinds("triangle_kinds", &triangle_kinds, n)?,
+            ids("triangle_ids", &triangle_ids, n)?,
+        );
+        for i in 0..n {
+            let v = |j: usize| DVec3::new(a[[i, j, 0]], a[[i, j, 1]], a[[i, j, 2]]);
+            b.add_triangle([v(0), v(1), v(2)], k[i], id[i]).py_err()?;
+        }
+    }
+    if let Some(p) = &polygons {
+        let a = p.as_array();
+        if a.shape()[1] < 3 || a.shape()[2] != 3 {
+            return param(
+                "polygons",
+                format!("must have shape (P, K, 3), K >= 3, got {:?}", a.shape()),
+            );
+        }
+        let n = a.shape()[0];
+        let (k, id) = (
+            kinds("polygon_kinds", &polygon_kinds, n)?,
+            ids("polygon_ids", &polygon_ids, n)?,
+        );
+        for i in 0..n {
+            let verts: Vec<DVec3> = (0..a.shape()[1])
+                .map(|j| DVec3::new(a[[i, j, 0]], a[[i, j, 1]], a[[i, j, 2]]))
+                .collect();
+            b.add_polygon(&verts, k[i], id[i], i).py_err()?;
+        }
+    }
+    if let Some(c) = &cones {
+        let a = c.as_array();
+        if a.ncols() != 9 {
+            return param(
+                "cones",
+                format!("must have shape (C, 9), got {:?}", a.shape()),
+            );
+        }
+        let n = a.nrows();
+        let id = ids("cone_ids", &cone_ids, n)?;
+        let caps: Vec<bool> = match &cone_caps {
+            None => vec![false; n],
+            Some(cc) => {
+                let v = cc.as_array();
+                if v.len() != n {
+                    return param("caps", format!("must have {n} entries, got {}", v.len()));
+                }
+                v.to_vec()
+            }
+        };
+        for i in 0..n {
+            let r = a.row(i);
+            let cone = TruncatedCone {
+                base: DVec3::new(r[0], r[1], r[2]),
+                axis: DVec3::new(r[3], r[4], r[5]),
+                length: r[6],
+                base_radius: r[7],
+                top_radius: r[8],
+                caps: caps[i],
+            };
+            b.add_cone(cone, PrimitiveKind::Branch, id[i]).py_err()?;
+        }
+    }
+    Ok(b)
+}
+
 /// A ray-casting scene of triangles, convex polygons and truncated cones over a BVH.
 #[pyclass(frozen, module = "polarplane._core", name = "RayScene")]
 pub struct PyRayScene {
@@ -140,78 +229,17 @@ impl PyRayScene {
             "bvh2" => BvhLayout::Bvh2,
             other => return param("bvh", format!("must be 'cwbvh' or 'bvh2', got {other:?}")),
         };
-        let mut b = SceneBuilder::new();
-        if let Some(t) = &triangles {
-            let a = t.as_array();
-            if a.shape()[1] != 3 || a.shape()[2] != 3 {
-                return param(
-                    "triangles",
-                    format!("must have shape (T, 3, 3), got {:?}", a.shape()),
-                );
-            }
-            let n = a.shape()[0];
-            let (k, id) = (
-                kinds("triangle_kinds", &triangle_kinds, n)?,
-                ids("triangle_ids", &triangle_ids, n)?,
-            );
-            for i in 0..n {
-                let v = |j: usize| DVec3::new(a[[i, j, 0]], a[[i, j, 1]], a[[i, j, 2]]);
-                b.add_triangle([v(0), v(1), v(2)], k[i], id[i]).py_err()?;
-            }
-        }
-        if let Some(p) = &polygons {
-            let a = p.as_array();
-            if a.shape()[1] < 3 || a.shape()[2] != 3 {
-                return param(
-                    "polygons",
-                    format!("must have shape (P, K, 3), K >= 3, got {:?}", a.shape()),
-                );
-            }
-            let n = a.shape()[0];
-            let (k, id) = (
-                kinds("polygon_kinds", &polygon_kinds, n)?,
-                ids("polygon_ids", &polygon_ids, n)?,
-            );
-            for i in 0..n {
-                let verts: Vec<DVec3> = (0..a.shape()[1])
-                    .map(|j| DVec3::new(a[[i, j, 0]], a[[i, j, 1]], a[[i, j, 2]]))
-                    .collect();
-                b.add_polygon(&verts, k[i], id[i], i).py_err()?;
-            }
-        }
-        if let Some(c) = &cones {
-            let a = c.as_array();
-            if a.ncols() != 9 {
-                return param(
-                    "cones",
-                    format!("must have shape (C, 9), got {:?}", a.shape()),
-                );
-            }
-            let n = a.nrows();
-            let id = ids("cone_ids", &cone_ids, n)?;
-            let caps: Vec<bool> = match &cone_caps {
-                None => vec![false; n],
-                Some(cc) => {
-                    let v = cc.as_array();
-                    if v.len() != n {
-                        return param("caps", format!("must have {n} entries, got {}", v.len()));
-                    }
-                    v.to_vec()
-                }
-            };
-            for i in 0..n {
-                let r = a.row(i);
-                let cone = TruncatedCone {
-                    base: DVec3::new(r[0], r[1], r[2]),
-                    axis: DVec3::new(r[3], r[4], r[5]),
-                    length: r[6],
-                    base_radius: r[7],
-                    top_radius: r[8],
-                    caps: caps[i],
-                };
-                b.add_cone(cone, PrimitiveKind::Branch, id[i]).py_err()?;
-            }
-        }
+        let b = scene_builder(
+            triangles,
+            triangle_kinds,
+            triangle_ids,
+            polygons,
+            polygon_kinds,
+            polygon_ids,
+            cones,
+            cone_ids,
+            cone_caps,
+        )?;
         let inner = py.detach(|| b.build(layout));
         Ok(PyRayScene { inner })
     }

@@ -41,14 +41,50 @@ impl Triangle {
     /// so a ray through a shared edge hits at least one of the two triangles.
     #[inline]
     pub fn intersect(&self, o: DVec3, d: DVec3, t_min: f64, t_max: f64) -> Option<(f64, f64, f64)> {
+        let (p, inv) = self.prepare(d)?;
+        self.intersect_prepared(o, d, p, inv, t_min, t_max)
+    }
+
+    /// The part of [`Triangle::intersect`] that depends on the direction
+    /// alone: `(d × e2, 1 / det)`, or `None` when `d` is parallel to the
+    /// plane. Rays sharing `d` (a sun's shadow rays) compute it once.
+    #[inline]
+    pub fn prepare(&self, d: DVec3) -> Option<(DVec3, f64)> {
+        self.prepare_with(d, self.edge_lengths())
+    }
+
+    /// `|e1| |e2|` [m^2], the direction-free factor of [`Triangle::prepare`]'s
+    /// parallel threshold.
+    #[inline]
+    pub fn edge_lengths(&self) -> f64 {
+        self.e1.length() * self.e2.length()
+    }
+
+    /// [`Triangle::prepare`] given `edges = self.edge_lengths()` (computed once
+    /// for many directions).
+    #[inline]
+    pub fn prepare_with(&self, d: DVec3, edges: f64) -> Option<(DVec3, f64)> {
         let p = d.cross(self.e2);
         let det = self.e1.dot(p);
         // Parallel to the plane: relative to |e1||e2||d| so the test is scale free.
-        let scale = self.e1.length() * self.e2.length() * d.length();
+        let scale = edges * d.length();
         if det.abs() <= 1e-14 * scale {
             return None;
         }
-        let inv = 1.0 / det;
+        Some((p, 1.0 / det))
+    }
+
+    /// The rest of [`Triangle::intersect`], from [`Triangle::prepare`]'s `(p, inv)` for `d`.
+    #[inline]
+    pub fn intersect_prepared(
+        &self,
+        o: DVec3,
+        d: DVec3,
+        p: DVec3,
+        inv: f64,
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<(f64, f64, f64)> {
         let s = o - self.v0;
         let u = s.dot(p) * inv;
         if !(0.0..=1.0).contains(&u) {

@@ -86,15 +86,15 @@ pub enum BvhLayout {
 }
 
 #[derive(Debug, Clone, Copy)]
-enum Shape {
+pub(crate) enum Shape {
     Triangle(Triangle),
     Cone(TruncatedCone),
 }
 
 #[derive(Debug, Clone, Copy)]
-struct Primitive {
-    shape: Shape,
-    key: PrimitiveKey,
+pub(crate) struct Primitive {
+    pub(crate) shape: Shape,
+    pub(crate) key: PrimitiveKey,
     /// Index in the input list of its shape (triangles and cones counted apart).
     source: u32,
 }
@@ -239,6 +239,11 @@ impl SceneBuilder {
     /// Builds the BVH over everything added.
     pub fn build(self, layout: BvhLayout) -> RayScene {
         RayScene::build(self.prims, layout)
+    }
+
+    /// The primitives added, in the order they were added (no BVH).
+    pub(crate) fn into_primitives(self) -> Vec<Primitive> {
+        self.prims
     }
 }
 
@@ -398,8 +403,11 @@ impl RayScene {
         Ray::new(to_f32(o), to_f32(d) + Vec3A::ZERO, 0.0, tmax)
     }
 
+    /// The exact test of one primitive: its hit distance on `o + t d`,
+    /// `t_min < t < t_max`, unless it belongs to `ignore`. Every query of the
+    /// scene, and [`crate::shadow`]'s parallel projection, decide by this.
     #[inline]
-    fn intersect_prim(
+    pub(crate) fn intersect_prim(
         p: &Primitive,
         o: DVec3,
         d: DVec3,
