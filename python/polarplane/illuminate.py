@@ -156,7 +156,10 @@ class Illumination:
     ground_sun_illuminance: NDArray[np.float64]
     #: (G,) sky view factor of the ground vertices [-].
     ground_sky_view_factor: NDArray[np.float64]
-    #: Wall-clock seconds per stage.
+    #: Wall-clock seconds per stage [s]: ``table``, ``bvh`` (``raycast`` only),
+    #: ``shadow_scene`` (the sun's projected shadows), ``occluders``, ``ground``,
+    #: ``masks``, ``light``, ``sun``, ``rays`` (``raycast`` only), the heuristic
+    #: (``v1``, ``v2``, ``v3``); a stage not run is absent.
     seconds: dict[str, float] = field(default_factory=dict)
     #: Method parameters and work counters.
     info: dict[str, Any] = field(default_factory=dict)
