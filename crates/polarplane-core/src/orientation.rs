@@ -1326,95 +1326,45 @@ impl TableKey {
 mod tests {
     use super::*;
 
-    /// [`sky_illuminances`] as first written (every point of every
-    /// orientation, one accumulation per nonzero kernel): the reference
-    /// the culled, tiled product is checked against to the bit.
+    /// [`sky_illuminances`] as a plain loop (every point of every
+    /// orientation, one orientation at a time, one accumulation per nonzero
+    /// kernel, over the vertices in increasing order): the reference the
+    /// culled, blocked and tiled product is checked against to the bit.
     fn sky_illuminances_reference(
         geometry: &OrientationGeometry,
         sky: &HourlySky,
     ) -> Vec<[f64; 3]> {
         let dome = &geometry.dome;
         let grid = &geometry.grid;
-        let v = dome.vertices().len();
-        let hours = sky.hours();
-        let stride = 3 * hours;
+        let stride = 3 * sky.hours();
         let rule = dome.triangle_rule();
         let tris = dome.triangles(dome.level());
-        // The rule's points apart by coordinate (point 3 t + q), for a loop the
-        // compiler vectorises.
-        let points = || rule.iter().flatten();
-        let (px, py, pz, pw): (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) = (
-            points().map(|q| q.0.x).collect(),
-            points().map(|q| q.0.y).collect(),
-            points().map(|q| q.0.z).collect(),
-            points().map(|q| q.1).collect(),
-        );
-        // The poles repeat one normal for every phi: compute it once per pole.
-        let unique: Vec<usize> = (0..grid.len())
-            .filter(|&o| {
-                let (i, j) = (o / grid.slices(), o % grid.slices());
-                j == 0 || (i != 0 && i != grid.rows() - 1)
-            })
-            .collect();
-        // Blocks of orientations share each pass over the vertex values (the
-        // product is bound by reading them): kernels interleaved `k[v * B + b]`.
-        let blocks: Vec<Vec<[f64; 3]>> = unique
-            .par_chunks(B)
-            .map_init(
-                || (vec![0.0; v * B], vec![0.0; stride * B], vec![0.0; pw.len()]),
-                |(k, acc, c), os| {
-                    k.fill(0.0);
-                    for (b, &o) in os.iter().enumerate() {
-                        let n = grid.normal(o);
-                        for ((((c, x), y), z), w) in
-                            c.iter_mut().zip(&px).zip(&py).zip(&pz).zip(&pw)
-                        {
-                            *c = (n.x * x + n.y * y + n.z * z).max(0.0) * w;
-                        }
-                        for (c, tri) in c.chunks_exact(3).zip(tris) {
-                            // Point q has weight 2/3 on vertex q, 1/6 on the others.
-                            let s = (c[0] + c[1] + c[2]) / 6.0;
-                            if s > 0.0 {
-                                for (i, ci) in tri.iter().zip(c) {
-                                    k[*i as usize * B + b] += s + 0.5 * ci;
-                                }
-                            }
-                        }
+        let mut out = Vec::with_capacity(grid.len() * sky.hours());
+        for o in 0..grid.len() {
+            // The poles repeat one normal for every phi: that of phi = 0.
+            let i = o / grid.slices();
+            let pole = i == 0 || i == grid.rows() - 1;
+            let n = grid.normal(if pole { grid.index(i, 0) } else { o });
+            let mut k = vec![0.0; dome.vertices().len()];
+            for (points, tri) in rule.iter().zip(tris) {
+                let c = points.map(|(d, w)| (n.x * d.x + n.y * d.y + n.z * d.z).max(0.0) * w);
+                // Point q has weight 2/3 on vertex q, 1/6 on the others.
+                let s = (c[0] + c[1] + c[2]) / 6.0;
+                if s > 0.0 {
+                    for (i, ci) in tri.iter().zip(c) {
+                        k[*i as usize] += s + 0.5 * ci;
                     }
-                    acc.fill(0.0);
-                    for (i, kv) in k.chunks_exact(B).enumerate() {
-                        if kv.iter().all(|&c| c == 0.0) {
-                            continue;
-                        }
-                        let x = &sky.by_vertex[i * stride..(i + 1) * stride];
-                        for (&c, a) in kv.iter().zip(acc.chunks_exact_mut(stride)) {
-                            if c != 0.0 {
-                                for (a, b) in a.iter_mut().zip(x) {
-                                    *a += c * b;
-                                }
-                            }
-                        }
-                    }
-                    acc[..os.len() * stride]
-                        .chunks_exact(3)
-                        .map(|a| [a[0], a[1], a[2]])
-                        .collect()
-                },
-            )
-            .collect();
-        let mut out = vec![[0.0; 3]; grid.len() * hours];
-        for (&o, e) in unique
-            .iter()
-            .zip(blocks.iter().flat_map(|b| b.chunks_exact(hours)))
-        {
-            out[o * hours..(o + 1) * hours].copy_from_slice(e);
-        }
-        for i in [0, grid.rows() - 1] {
-            let first = grid.index(i, 0) * hours;
-            for j in 1..grid.slices() {
-                let o = grid.index(i, j);
-                out.copy_within(first..first + hours, o * hours);
+                }
             }
+            let mut acc = vec![0.0; stride];
+            for (x, &kv) in sky.by_vertex.chunks_exact(stride).zip(&k) {
+                if kv != 0.0 {
+                    for (a, b) in acc.iter_mut().zip(x) {
+                        *a += kv * b;
+                    }
+                }
+            }
+            out.extend(acc.chunks_exact(3).map(|a| [a[0], a[1], a[2]]));
         }
         out
     }
