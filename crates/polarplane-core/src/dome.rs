@@ -100,6 +100,24 @@ fn octahedral(d: DVec3) -> (f64, f64) {
     (d.x / s, d.y / s)
 }
 
+/// The box `(lo, hi)` in octahedral coordinates of a finest triangle's image
+/// (its corners `p`): of its vertices and of points along its edges.
+fn octahedral_box(p: [DVec3; 3]) -> ((f64, f64), (f64, f64)) {
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+    );
+    for k in 0..3 {
+        let (a, b) = (p[k], p[(k + 1) % 3]);
+        for f in [0.0, 0.25, 0.5, 0.75] {
+            let (u, v) = octahedral((a + (b - a) * f).normalize());
+            lo = (lo.0.min(u), lo.1.min(v));
+            hi = (hi.0.max(u), hi.1.max(v));
+        }
+    }
+    (lo, hi)
+}
+
 /// The start grid: every finest triangle marks the cells its octahedral
 /// image may touch (the bounding box of its vertices and of points along its
 /// edges), and each cell keeps the deepest common ancestor of all the
@@ -107,14 +125,15 @@ fn octahedral(d: DVec3) -> (f64, f64) {
 /// triangles mark starts at the top. [`SkyDome::locate`] checks the triangle
 /// it ends in, so a cell wrongly narrowed would only cost a second descent.
 ///
-/// A cell is kept when its cone meets the triangle's: within a quadrant the
-/// octahedral map is a central projection onto a plane (great circles map to
-/// straight lines), so a cell is the convex cone of its four corner rays,
-/// and two convex cones are apart when one's edge plane has the other wholly
-/// outside. The cell's edge planes can only part it from the triangle in the
-/// first or last row or column of the box: a cell inside the box has
-/// triangle points beyond each of its edges by at least a cell's width less
-/// the box's padding, so only those cells test them.
+/// A cell of the triangle's box is kept unless it lies wholly outside one of
+/// the triangle's edge planes: within a quadrant the octahedral map is a
+/// central projection onto a plane (great circles map to straight lines), so
+/// a cell is the convex cone of its four corner rays. The converse test (the
+/// triangle wholly outside one of the cell's edge planes) would complete the
+/// test of two convex cones, but it parts no further cell at any level 0 to
+/// [`MAX_LEVEL`] (`start_grid_equals_the_reference_at_every_level`, whose
+/// reference makes both), so it is not made; a cell kept needlessly would
+/// only hold a coarser start.
 fn start_grid(
     vertices: &[DVec3],
     finest: &[[u32; 3]],
@@ -140,18 +159,7 @@ fn start_grid(
         .enumerate()
         .flat_map_iter(|(t, tri)| {
             let p = tri.map(|i| vertices[i as usize]);
-            let (mut lo, mut hi) = (
-                (f64::INFINITY, f64::INFINITY),
-                (f64::NEG_INFINITY, f64::NEG_INFINITY),
-            );
-            for k in 0..3 {
-                let (a, b) = (p[k], p[(k + 1) % 3]);
-                for f in [0.0, 0.25, 0.5, 0.75] {
-                    let (u, v) = octahedral((a + (b - a) * f).normalize());
-                    lo = (lo.0.min(u), lo.1.min(v));
-                    hi = (hi.0.max(u), hi.1.max(v));
-                }
-            }
+            let (lo, hi) = octahedral_box(p);
             let pad = 1e-9;
             let inward = edge_normals[t];
             let (u0, u1) = (cell(lo.0 - pad), cell(hi.0 + pad));
@@ -166,26 +174,11 @@ fn start_grid(
                         corners[c + row + 1],
                         corners[c + row],
                     ];
-                    // The triangle's edge planes.
-                    if inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12)) {
-                        continue;
+                    // Apart when the cell lies wholly outside an edge plane
+                    // of the triangle.
+                    if !inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12)) {
+                        out.push(((cv * g + cu) as u32, t as u32));
                     }
-                    // The cell's, facing its centre, at the box's border.
-                    let border = cv == v0 || cv == v1 || cu == u0 || cu == u1;
-                    if border {
-                        let centre = q[0] + q[1] + q[2] + q[3];
-                        let apart = (0..4).any(|k| {
-                            let mut n = q[k].cross(q[(k + 1) % 4]);
-                            if n.dot(centre) < 0.0 {
-                                n = -n;
-                            }
-                            p.iter().all(|v| n.dot(*v) < -1e-12)
-                        });
-                        if apart {
-                            continue;
-                        }
-                    }
-                    out.push(((cv * g + cu) as u32, t as u32));
                 }
             }
             out
@@ -612,14 +605,9 @@ mod tests {
             .collect()
     }
 
-    /// The start grid as first written (corners and edge planes computed per
-    /// cell and triangle): the reference the grid is checked against.
-    /// Every finest triangle marks the cells its octahedral
-    /// image may touch (the bounding box of its vertices and of points along its
-    /// edges), and each cell keeps the deepest common ancestor of all the
-    /// triangles that marked it. A cell that no triangle or two level-0
-    /// triangles mark starts at the top. [`SkyDome::locate`] checks the triangle
-    /// it ends in, so a cell wrongly narrowed would only cost a second descent.
+    /// The start grid's cell test as first written (corners and both sets
+    /// of edge planes computed for every cell of a triangle's box), merged
+    /// by [`merge_start_cells`]: the reference the grid is checked against.
     fn start_grid_reference(
         vertices: &[DVec3],
         finest: &[[u32; 3]],
@@ -627,102 +615,48 @@ mod tests {
         level: usize,
     ) -> Vec<[u32; 2]> {
         let g = start_cells(level);
-        const EMPTY: u32 = u32::MAX - 1;
-        // Per cell: the ancestor of all that met it, how many met it, the first two.
-        let mut grid = vec![EMPTY; g * g];
-        let mut met = vec![0u8; g * g];
-        let mut first = vec![[START_NONE; 2]; g * g];
         let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
-        // The cells each triangle meets (in parallel), then merged in order.
-        let pairs: Vec<(usize, usize)> = finest
-            .par_iter()
-            .enumerate()
-            .flat_map_iter(|(t, tri)| {
-                let p = tri.map(|i| vertices[i as usize]);
-                let (mut lo, mut hi) = (
-                    (f64::INFINITY, f64::INFINITY),
-                    (f64::NEG_INFINITY, f64::NEG_INFINITY),
-                );
-                for k in 0..3 {
-                    let (a, b) = (p[k], p[(k + 1) % 3]);
-                    for f in [0.0, 0.25, 0.5, 0.75] {
-                        let (u, v) = octahedral((a + (b - a) * f).normalize());
-                        lo = (lo.0.min(u), lo.1.min(v));
-                        hi = (hi.0.max(u), hi.1.max(v));
+        let mut pairs = Vec::new();
+        for (t, tri) in finest.iter().enumerate() {
+            let p = tri.map(|i| vertices[i as usize]);
+            let (lo, hi) = octahedral_box(p);
+            let pad = 1e-9;
+            let inward = edge_normals[t];
+            for cv in cell(lo.1 - pad)..=cell(hi.1 + pad) {
+                for cu in cell(lo.0 - pad)..=cell(hi.0 + pad) {
+                    // Keep only cells whose cone meets the triangle's: within a
+                    // quadrant the octahedral map is linear, so a cell is the
+                    // convex cone of its four corner rays, and two convex cones
+                    // are apart when one's edge plane has the other wholly outside.
+                    let corner = |i: usize, j: usize| {
+                        let (u, v) = (
+                            -1.0 + 2.0 * (cu + i) as f64 / g as f64,
+                            -1.0 + 2.0 * (cv + j) as f64 / g as f64,
+                        );
+                        DVec3::new(u, v, 1.0 - u.abs() - v.abs())
+                    };
+                    let q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)];
+                    let centre = q[0] + q[1] + q[2] + q[3];
+                    let apart = inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12))
+                        || (0..4).any(|k| {
+                            let mut n = q[k].cross(q[(k + 1) % 4]);
+                            if n.dot(centre) < 0.0 {
+                                n = -n;
+                            }
+                            p.iter().all(|v| n.dot(*v) < -1e-12)
+                        });
+                    if !apart {
+                        pairs.push(((cv * g + cu) as u32, t as u32));
                     }
                 }
-                let pad = 1e-9;
-                let inward = edge_normals[t];
-                let mut out = Vec::new();
-                for cv in cell(lo.1 - pad)..=cell(hi.1 + pad) {
-                    for cu in cell(lo.0 - pad)..=cell(hi.0 + pad) {
-                        // Keep only cells whose cone meets the triangle's: within a
-                        // quadrant the octahedral map is linear, so a cell is the
-                        // convex cone of its four corner rays, and two convex cones
-                        // are apart when one's edge plane has the other wholly outside.
-                        let corner = |i: usize, j: usize| {
-                            let (u, v) = (
-                                -1.0 + 2.0 * (cu + i) as f64 / g as f64,
-                                -1.0 + 2.0 * (cv + j) as f64 / g as f64,
-                            );
-                            DVec3::new(u, v, 1.0 - u.abs() - v.abs())
-                        };
-                        let q = [corner(0, 0), corner(1, 0), corner(1, 1), corner(0, 1)];
-                        let centre = q[0] + q[1] + q[2] + q[3];
-                        let apart = inward.iter().any(|e| q.iter().all(|c| e.dot(*c) < -1e-12))
-                            || (0..4).any(|k| {
-                                let mut n = q[k].cross(q[(k + 1) % 4]);
-                                if n.dot(centre) < 0.0 {
-                                    n = -n;
-                                }
-                                p.iter().all(|v| n.dot(*v) < -1e-12)
-                            });
-                        if !apart {
-                            out.push((cv * g + cu, t));
-                        }
-                    }
-                }
-                out
-            })
-            .collect();
-        for (ci, t) in pairs {
-            if (met[ci] as usize) < 2 {
-                first[ci][met[ci] as usize] = ((level as u32) << 28) | t as u32;
             }
-            met[ci] = met[ci].saturating_add(1);
-            let c = &mut grid[ci];
-            *c = match *c {
-                EMPTY => ((level as u32) << 28) | t as u32,
-                START_ROOT => START_ROOT,
-                code => {
-                    // Deepest common ancestor: parents are index / 4.
-                    let (mut l, mut i) = (code >> 28, code & 0x0FFF_FFFF);
-                    let mut j = (t as u32) >> (2 * (level as u32 - l));
-                    while i != j && l > 0 {
-                        i >>= 2;
-                        j >>= 2;
-                        l -= 1;
-                    }
-                    if i == j {
-                        (l << 28) | i
-                    } else {
-                        START_ROOT
-                    }
-                }
-            };
         }
-        (0..g * g)
-            .map(|ci| match met[ci] {
-                0 => [START_ROOT, START_NONE],
-                1 | 2 => first[ci],
-                _ => [grid[ci], START_NONE],
-            })
-            .collect()
+        merge_start_cells(g, level, pairs)
     }
 
     #[test]
     fn start_grid_equals_the_reference_at_every_level() {
-        for level in 0..=6 {
+        for level in 0..=MAX_LEVEL {
             let dome = SkyDome::new(level).unwrap();
             let want = start_grid_reference(
                 dome.vertices(),
