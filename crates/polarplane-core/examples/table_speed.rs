@@ -3,10 +3,11 @@
 //! `cargo run --release -p polarplane-core --example table_speed -- 3000 [repeats [stage]]`
 //!
 //! The sky is a smooth synthetic one (the cost does not depend on its values).
+mod common;
+
 use polarplane_core::dome::SkyDome;
-use polarplane_core::geometry::DVec3;
 use polarplane_core::illumination::{face_light_over, Sampling};
-use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene};
+use polarplane_core::occlusion::{MaskLayout, OcclusionScene};
 use polarplane_core::orientation::{HourlySky, OrientationGrid, OrientationTable};
 use polarplane_core::polar_plane::PolarPlane;
 use std::time::Instant;
@@ -48,35 +49,7 @@ fn main() {
         Some(o) if o != stage => 1,
         _ => repeats,
     };
-    let mut seed = 0x9E3779B97F4A7C15u64;
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    // Leaves of 0.1 m in a crown of radius 1.5 m * (leaves/3000)^(1/3), centred at 3 m.
-    let radius = 1.5 * (leaves as f64 / 3000.0).cbrt();
-    let mut occ = Occluders::new();
-    let mut pts = Vec::new();
-    let mut nrms = Vec::new();
-    while pts.len() < leaves {
-        let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0 * radius;
-        if c.length() > radius {
-            continue;
-        }
-        let c = c + DVec3::new(0.0, 0.0, 3.0);
-        let n = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.3).normalize();
-        let (t, b) = polarplane_core::geometry::tangent_frame(n);
-        let (u, w) = (t * 0.05, b * 0.05);
-        occ.push_polygon(
-            &[c - u - w, c + u - w, c + u + w, c - u + w],
-            pts.len() as u32,
-        )
-        .unwrap();
-        pts.push(c);
-        nrms.push(n);
-    }
+    let (occ, pts, nrms) = common::crown(leaves, (-0.3, 0.7));
     let skip: Vec<u32> = (0..leaves as u32).collect();
     let layout = MaskLayout::new(32, 64).unwrap();
     let masks = OcclusionScene::new(occ)

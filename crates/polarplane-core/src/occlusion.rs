@@ -1804,6 +1804,16 @@ mod tests {
         ]
     }
 
+    /// A deterministic stream in [0, 1) from `seed` (xorshift64).
+    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// Brute force: a ray through each sector centre against each polygon.
     fn brute_mask(layout: &MaskLayout, occ: &Occluders, p: DVec3, n: DVec3) -> Vec<u64> {
         let (t, b) = tangent_frame(n);
@@ -1868,13 +1878,7 @@ mod tests {
     #[test]
     fn masks_equal_sector_centre_ray_casting() {
         // Random quads around random receivers, several layouts, incl. m > 64.
-        let mut seed = 0x2545F4914F6CDD1Du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x2545F4914F6CDD1Du64);
         for &(n, m) in &[(8usize, 16usize), (32, 64), (12, 100)] {
             let layout = MaskLayout::new(n, m).unwrap();
             let mut occ = Occluders::new();
@@ -1918,13 +1922,7 @@ mod tests {
 
     #[test]
     fn pseudo_index_is_the_sorted_search() {
-        let mut seed = 0x1234_5678_9ABC_DEF1u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x1234_5678_9ABC_DEF1u64);
         for m in [1usize, 3, 16, 64, 100, 257] {
             let l = MaskLayout::new(4, m).unwrap();
             // Random values, the centres themselves and the range's ends.
@@ -1948,13 +1946,7 @@ mod tests {
     fn batch_masks_land_at_their_receivers() {
         // `masks` works through receivers in space-filling-curve order; each
         // mask must still be written at its receiver's index.
-        let mut seed = 0x9E3779B97F4A7C15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x9E3779B97F4A7C15u64);
         let layout = MaskLayout::new(8, 16).unwrap();
         let mut occ = Occluders::new();
         let (mut pts, mut nrm, mut skip) = (Vec::new(), Vec::new(), Vec::new());
@@ -2019,13 +2011,7 @@ mod tests {
         // Branch prisms keep only the faces that look at the receiver; the
         // mask must still equal rays through every sector centre against all
         // faces (front and back) of every prism, for receivers outside them.
-        let mut seed = 0x9E3779B97F4A7C15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(0x9E3779B97F4A7C15u64);
         let layout = MaskLayout::new(32, 64).unwrap();
         let mut occ = Occluders::new();
         let mut axes = Vec::new();
