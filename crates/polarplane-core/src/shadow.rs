@@ -41,7 +41,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, DVec3};
 use crate::raycast::{
-    Primitive, PrimitiveKey, SceneBuilder, Shape, Triangle, TruncatedCone, RECEIVER_OFFSET,
+    unit, Primitive, PrimitiveKey, SceneBuilder, Shape, Triangle, TruncatedCone, RECEIVER_OFFSET,
 };
 
 /// Relative size `r` (see the module notes) below which a triangle is tested
@@ -488,39 +488,15 @@ impl HourGrid {
     }
 }
 
-fn unit(name: &str, i: usize, d: DVec3) -> Result<DVec3> {
-    let len = d.length();
-    if len.is_finite() && len > 0.0 {
-        Ok(d / len)
-    } else {
-        Err(Error::parameter(
-            name,
-            format!("entry {i} must be a finite non-zero vector, got {d}"),
-        ))
-    }
-}
-
 impl SunShadows {
     /// The occluders added to `builder` (its triangles and cones, checked as
     /// for a [`RayScene`]).
     pub fn new(builder: SceneBuilder) -> SunShadows {
         let prims = builder.into_primitives();
-        let mut max_abs = 0.0_f64;
-        for p in &prims {
-            let m = match p.shape {
-                Shape::Triangle(t) => {
-                    t.v0.abs()
-                        .max((t.v0 + t.e1).abs())
-                        .max((t.v0 + t.e2).abs())
-                        .max_element()
-                }
-                Shape::Cone(c) => {
-                    let (lo, hi) = c.bounds();
-                    lo.abs().max(hi.abs()).max_element()
-                }
-            };
-            max_abs = max_abs.max(m);
-        }
+        let max_abs = prims.iter().fold(0.0_f64, |m, p| {
+            let (lo, hi) = p.bounds();
+            m.max(lo.abs().max(hi.abs()).max_element())
+        });
         let mut occluders: Vec<(u32, u32)> = Vec::new();
         for (i, p) in prims.iter().enumerate() {
             let i = i as u32;

@@ -99,6 +99,20 @@ pub(crate) struct Primitive {
     source: u32,
 }
 
+impl Primitive {
+    /// The primitive's axis-aligned box `(lo, hi)` [m] (a cone's, with its
+    /// end discs, from [`TruncatedCone::bounds`]).
+    pub(crate) fn bounds(&self) -> (DVec3, DVec3) {
+        match self.shape {
+            Shape::Triangle(t) => {
+                let (b, c) = (t.v0 + t.e1, t.v0 + t.e2);
+                (t.v0.min(b).min(c), t.v0.max(b).max(c))
+            }
+            Shape::Cone(c) => c.bounds(),
+        }
+    }
+}
+
 /// Collects the primitives of a scene, refusing bad geometry at the edge.
 #[derive(Debug, Default, Clone)]
 pub struct SceneBuilder {
@@ -298,7 +312,7 @@ fn check_len(name: &str, got: usize, want: usize) -> Result<()> {
 }
 
 /// Normalises direction `d` of ray `i`, refusing zero or non-finite ones.
-fn unit(name: &str, i: usize, d: DVec3) -> Result<DVec3> {
+pub(crate) fn unit(name: &str, i: usize, d: DVec3) -> Result<DVec3> {
     let len = d.length();
     if len.is_finite() && len > 0.0 {
         Ok(d / len)
@@ -319,13 +333,7 @@ impl RayScene {
         let bounds: Vec<(DVec3, DVec3)> = prims
             .iter()
             .map(|p| {
-                let (lo, hi) = match p.shape {
-                    Shape::Triangle(t) => {
-                        let (b, c) = (t.v0 + t.e1, t.v0 + t.e2);
-                        (t.v0.min(b).min(c), t.v0.max(b).max(c))
-                    }
-                    Shape::Cone(c) => c.bounds(),
-                };
+                let (lo, hi) = p.bounds();
                 max_abs = max_abs
                     .max(lo.abs().max_element())
                     .max(hi.abs().max_element());
