@@ -7,6 +7,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __version__: str
+MAX_MASK_SAMPLES: int
 
 def _raise_core_error(kind: str) -> None: ...
 

@@ -72,8 +72,8 @@ DEFAULT_RINGS = 64
 DEFAULT_SECTORS = 128
 #: ``polar_plane``'s default occlusion rays per sector along each axis.
 DEFAULT_MASK_SAMPLES = 1
-#: The largest ``mask_samples`` accepted.
-MAX_MASK_SAMPLES = 4
+#: The largest ``mask_samples`` accepted (the core's).
+MAX_MASK_SAMPLES: int = _core.MAX_MASK_SAMPLES
 
 
 def branch_cones(plant: Plant) -> NDArray[np.float64]:

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ParameterError
+from .illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS, MAX_MASK_SAMPLES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -134,10 +135,10 @@ class SceneSpec:
     sky: SkySpec = field(default_factory=SkySpec)
     plant: PlantSpec = field(default_factory=PlantSpec)
     ground: GroundSpec = field(default_factory=GroundSpec)
-    rings: int = 64
-    sectors: int = 128
+    rings: int = DEFAULT_RINGS
+    sectors: int = DEFAULT_SECTORS
     #: ``polar_plane``'s occlusion rays per sector along each axis.
-    mask_samples: int = 1
+    mask_samples: int = DEFAULT_MASK_SAMPLES
     method: str = "polar_plane"
     compare: tuple[str, ...] = METHODS
     reference: str = "raycast"
@@ -492,9 +493,9 @@ def parse_scene(
     time.done(("day_of_year", "solar_times"))
 
     pp_ = _Fields(source, "polar_plane", section("polar_plane"))
-    rings = pp_.integer("rings", 64, 1, 1024)
-    sectors = pp_.integer("sectors", 128, 1, 4096)
-    mask_samples = pp_.integer("mask_samples", 1, 1, 4)
+    rings = pp_.integer("rings", DEFAULT_RINGS, 1, 1024)
+    sectors = pp_.integer("sectors", DEFAULT_SECTORS, 1, 4096)
+    mask_samples = pp_.integer("mask_samples", DEFAULT_MASK_SAMPLES, 1, MAX_MASK_SAMPLES)
     pp_.done(("rings", "sectors", "mask_samples"))
 
     ill = _Fields(source, "illumination", section("illumination"))

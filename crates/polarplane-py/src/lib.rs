@@ -41,6 +41,10 @@ fn _raise_core_error(kind: &str) -> PyResult<()> {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", polarplane_core::VERSION)?;
+    m.add(
+        "MAX_MASK_SAMPLES",
+        polarplane_core::illumination::MAX_MASK_SAMPLES,
+    )?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     dome::register(m)?;
     polar_plane::register(m)?;

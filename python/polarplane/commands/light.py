@@ -22,7 +22,16 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..illuminate import METHODS, Illumination, illuminate, relative_errors
+from ..illuminate import (
+    DEFAULT_MASK_SAMPLES,
+    DEFAULT_RINGS,
+    DEFAULT_SECTORS,
+    MAX_MASK_SAMPLES,
+    METHODS,
+    Illumination,
+    illuminate,
+    relative_errors,
+)
 from ..plant import Plant, presets, tree
 from ..scene import Scene
 from ..sun import Site
@@ -66,14 +75,25 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default="clearsky",
         help="scale the sky to pvlib's clear sky (default) or keep the model's values",
     )
-    p.add_argument("--rings", type=int, default=64, help="polar-plane rings n (default 64)")
-    p.add_argument("--sectors", type=int, default=128, help="sectors per ring m (default 128)")
+    p.add_argument(
+        "--rings",
+        type=int,
+        default=DEFAULT_RINGS,
+        help=f"polar-plane rings n (default {DEFAULT_RINGS})",
+    )
+    p.add_argument(
+        "--sectors",
+        type=int,
+        default=DEFAULT_SECTORS,
+        help=f"sectors per ring m (default {DEFAULT_SECTORS})",
+    )
     p.add_argument(
         "--mask-samples",
         type=int,
-        default=1,
-        help="polar_plane occlusion rays per sector along each axis, 1 to 4 (default 1, "
-        "the paper's one ray per sector; k gives k x k sub-sector rays)",
+        default=DEFAULT_MASK_SAMPLES,
+        help=f"polar_plane occlusion rays per sector along each axis, 1 to {MAX_MASK_SAMPLES} "
+        f"(default {DEFAULT_MASK_SAMPLES}; 1 is the paper's one ray per sector, k gives "
+        "k x k sub-sector rays)",
     )
     p.add_argument(
         "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
