@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 import polarplane as pp
-from common import best_of, report
+from common import best_of, best_run, report
 from polarplane import _core
 from polarplane.illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS
 
@@ -80,11 +80,13 @@ EMBREE_CHUNK_RAYS = 4_000_000
 
 
 def embree_seconds(
-    plant: pp.Plant, rings: int, sectors: int, samples: int = 1
+    plant: pp.Plant, rings: int, sectors: int, samples: int = 1, repeat: int = 1
 ) -> dict[str, float] | None:
     """Build and query times of Embree's OCCLUDED test on the same rays as the
     masks: one per sub-sector centre of a (samples n) x (samples m) plane (the
-    sector centres for samples = 1), from every leaf's front."""
+    sector centres for samples = 1), from every leaf's front; the query time
+    is the fastest of ``repeat`` passes over the rays (as ours is the fastest
+    of as many runs)."""
     try:
         from embreex import rtcore_scene as rtcs
         from embreex.mesh_construction import TriangleMesh
@@ -103,12 +105,16 @@ def embree_seconds(
     if nl > EMBREE_RECEIVERS:
         idx = np.sort(np.random.default_rng(0).choice(nl, EMBREE_RECEIVERS, replace=False))
     per_call = max(1, EMBREE_CHUNK_RAYS // len(local))
-    query = 0.0
-    for start in range(0, len(idx), per_call):
-        o, d = sector_rays(plant, idx[start : start + per_call], local)
-        t0 = time.perf_counter()
-        es.run(o, d, query="OCCLUDED")
-        query += time.perf_counter() - t0
+    passes = []
+    for _ in range(repeat):
+        query = 0.0
+        for start in range(0, len(idx), per_call):
+            o, d = sector_rays(plant, idx[start : start + per_call], local)
+            t0 = time.perf_counter()
+            es.run(o, d, query="OCCLUDED")
+            query += time.perf_counter() - t0
+        passes.append(query)
+    query = min(passes)
     return {
         "build": build,
         "query": query * nl / len(idx),
@@ -141,10 +147,10 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
 
     reps = 1 if len(plant) > 20000 else 3
     for key, (n, m, k) in CONFIGS.items():
-        row[f"polar_plane_paper_scope_{key}_s"] = best_of(
+        # The stages are those of the fastest run.
+        row[f"polar_plane_paper_scope_{key}_s"], light = best_run(
             lambda n=n, m=m, k=k: paper_scope(n, m, k), repeat=reps, warmup=0
         )
-        light = paper_scope(n, m, k)
         row[f"stages_paper_scope_{key}"] = light.seconds
         row[f"mean_occluded_{key}"] = float(1 - light.sky_view_factor.mean())
     if len(plant) <= FULL_MAX_LEAVES:
@@ -157,7 +163,7 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     # Peak memory of our runs, before the Embree rays exist.
     row["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     for key, (n, m, k) in CONFIGS.items():
-        emb = embree_seconds(plant, n, m, k)
+        emb = embree_seconds(plant, n, m, k, repeat=reps)
         if emb:
             row[f"embree_{key}_build_s"], row[f"embree_{key}_query_s"] = emb["build"], emb["query"]
             row[f"embree_{key}_rays"] = emb["rays"]

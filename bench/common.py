@@ -23,16 +23,26 @@ import polarplane as pp
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def best_of(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
-    """The fastest of ``repeat`` wall-clock timings of ``fn()`` [s], after ``warmup`` calls."""
+def best_run(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> tuple[float, Any]:
+    """The fastest of ``repeat`` wall-clock timings of ``fn()`` [s], after ``warmup``
+    calls, and what that fastest call returned."""
     for _ in range(warmup):
         fn()
-    times = []
+    best: tuple[float, Any] | None = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        out = fn()
+        t = time.perf_counter() - t0
+        if best is None or t < best[0]:
+            best = (t, out)
+    if best is None:
+        raise ValueError(f"repeat: must be >= 1, got {repeat}")
+    return best
+
+
+def best_of(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
+    """The fastest of ``repeat`` wall-clock timings of ``fn()`` [s], after ``warmup`` calls."""
+    return best_run(fn, repeat, warmup)[0]
 
 
 def machine() -> dict[str, Any]:
