@@ -1251,6 +1251,18 @@ struct MaskState<'a> {
     tail: u64,
 }
 
+/// The words of a ring's sectors `j0..=j1` (`j0 <= j1`): each word's index
+/// within the ring and the bits of the run in it.
+#[inline]
+fn run_words(j0: usize, j1: usize) -> impl Iterator<Item = (usize, u64)> {
+    let (w0, w1) = (j0 / 64, j1 / 64);
+    (w0..=w1).map(move |wi| {
+        let lo = if wi == w0 { j0 % 64 } else { 0 };
+        let hi = if wi == w1 { j1 % 64 } else { 63 };
+        (wi, (u64::MAX >> (63 - hi)) & (u64::MAX << lo))
+    })
+}
+
 impl<'a> MaskState<'a> {
     fn new(layout: &'a MaskLayout, mask: &'a mut [u64]) -> Self {
         let rem = layout.sectors % 64;
@@ -1275,11 +1287,7 @@ impl<'a> MaskState<'a> {
     fn set_run(&mut self, k: usize, j0: usize, j1: usize) {
         let w = self.layout.words;
         let base = k * w;
-        let (w0, w1) = (j0 / 64, j1 / 64);
-        for wi in w0..=w1 {
-            let lo = if wi == w0 { j0 % 64 } else { 0 };
-            let hi = if wi == w1 { j1 % 64 } else { 63 };
-            let bits = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+        for (wi, bits) in run_words(j0, j1) {
             let old = self.mask[base + wi];
             let new = old | bits;
             self.set += (new ^ old).count_ones() as usize;
@@ -1291,15 +1299,9 @@ impl<'a> MaskState<'a> {
     #[inline]
     fn any_open(&self, k: usize, runs: &[Option<(usize, usize)>; 2]) -> bool {
         let base = k * self.layout.words;
-        runs.iter().flatten().any(|&(j0, j1)| {
-            let (w0, w1) = (j0 / 64, j1 / 64);
-            (w0..=w1).any(|wi| {
-                let lo = if wi == w0 { j0 % 64 } else { 0 };
-                let hi = if wi == w1 { j1 % 64 } else { 63 };
-                let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
-                !self.mask[base + wi] & run != 0
-            })
-        })
+        runs.iter()
+            .flatten()
+            .any(|&(j0, j1)| run_words(j0, j1).any(|(wi, run)| !self.mask[base + wi] & run != 0))
     }
 
     /// Whether ring `k` is fully occluded.
@@ -1353,11 +1355,7 @@ impl<'a> MaskState<'a> {
         let mut fits = true;
         'rings: for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
-                let (w0, w1) = (j0 / 64, j1 / 64);
-                for wi in w0..=w1 {
-                    let lo = if wi == w0 { j0 % 64 } else { 0 };
-                    let hi = if wi == w1 { j1 % 64 } else { 63 };
-                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                for (wi, run) in run_words(j0, j1) {
                     let mut open = !self.mask[ring * words + wi] & run;
                     while open != 0 {
                         let j = wi * 64 + open.trailing_zeros() as usize;
@@ -1435,11 +1433,7 @@ impl<'a> MaskState<'a> {
         let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
-                let (w0, w1) = (j0 / 64, j1 / 64);
-                for wi in w0..=w1 {
-                    let lo = if wi == w0 { j0 % 64 } else { 0 };
-                    let hi = if wi == w1 { j1 % 64 } else { 63 };
-                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                for (wi, run) in run_words(j0, j1) {
                     let mut open = !self.mask[ring * words + wi] & run;
                     while open != 0 {
                         let j = wi * 64 + open.trailing_zeros() as usize;
@@ -1478,11 +1472,7 @@ impl<'a> MaskState<'a> {
         let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
-                let (w0, w1) = (j0 / 64, j1 / 64);
-                for wi in w0..=w1 {
-                    let lo = if wi == w0 { j0 % 64 } else { 0 };
-                    let hi = if wi == w1 { j1 % 64 } else { 63 };
-                    let run = (u64::MAX >> (63 - hi)) & (u64::MAX << lo);
+                for (wi, run) in run_words(j0, j1) {
                     let at = ring * words + wi;
                     let mut open = !self.mask[at] & run;
                     let mut hits = 0u64;
