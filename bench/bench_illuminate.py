@@ -4,10 +4,11 @@ Part 1, the paper's experiment: the "paper" preset (~3300 leaves), 14 hours,
 n = 32, m = 64. Times ``pp.illuminate`` for every method, in the paper's scope
 (front faces, leaves occlude, no ground) and in full (both faces, branches
 occlude, ground vertices, shadow rays), table build included; the heuristics'
-own kernels; and Embree (embreex) casting the same rays as the masks test
-against the same leaves: one per sector centre, at the paper's 32 x 64 (issue
-5's speed settings) and at illuminate's default 64 x 128. Above 4000 leaves
-Embree times a random subset of 4000 receivers and is scaled.
+own kernels, and their illuminate in the paper's scope at 32 x 64; and Embree
+(embreex) casting the same rays as the masks test against the same leaves:
+one per sector centre, at the paper's 32 x 64 (issue 5's speed settings) and
+at illuminate's default 64 x 128. Above 4000 leaves Embree times a random
+subset of 4000 receivers and is scaled.
 
 Part 2, scale: the same for 1k to 100k leaves (levels of detail of the "big"
 preset and the "paper" preset), each size in its own process so its peak
@@ -184,15 +185,27 @@ def heuristics_row() -> list[list[Any]]:
         "v3": lambda: _core.visibility_3(c, n, a, suns, 0.5, 0.5, 1.0, 0.2),
     }
     target = {"v1": 0.02, "v2": 0.2, "v3": 0.2}
+    _ = scene.skies, scene.open_ground_xyz
+    rings, sectors, _ = CONFIGS["paper"]
+
+    def whole(method: str) -> pp.Illumination:
+        # The paper's scope and issue 5's 32 x 64, table included (as for
+        # polar_plane's paper-scope row).
+        scene._tables.clear()
+        return pp.illuminate(
+            scene,
+            method,
+            rings=rings,
+            sectors=sectors,
+            branches=False,
+            back_faces=False,
+            ground=False,
+        )
+
     rows = []
     for m, fn in kernels.items():
         k = best_of(fn, repeat=5)
-        scene._tables.clear()
-        full = best_of(
-            lambda m=m: pp.illuminate(scene, m, back_faces=False, ground=False),
-            repeat=3,
-            warmup=1,
-        )
+        full = best_of(lambda m=m: whole(m), repeat=3, warmup=1)
         rows.append([m, len(plant), k, full, target[m]])
     return rows
 
@@ -257,7 +270,8 @@ def main() -> None:
     )
     report(
         "illuminate_heuristics",
-        "heuristics on the paper preset, 14 hours: kernel and full illuminate (front faces)",
+        "heuristics on the paper preset, 14 hours: kernel, and illuminate in the paper's"
+        " scope at 32 x 64, table included",
         ["method", "leaves", "kernel [s]", "illuminate [s]", "target [s]"],
         heuristics_row(),
     )

@@ -184,6 +184,11 @@ def test_calibration_hits_its_targets():
     d = np.array([[0.1, 0.2, 0.97], [0.0, -1.0, 0.05]])
     np.testing.assert_allclose(cal.chromaticity(d), sky.chromaticity(d))
     np.testing.assert_allclose(cal.luminance(d) / sky.luminance(d), cal.sky_scale)
+    # XYZ in one pass: the calibrated Y with the model's chromaticity.
+    xyz = cal.xyz(d)
+    np.testing.assert_allclose(xyz[:, 1], cal.luminance(d), rtol=1e-14)
+    s = xyz.sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(xyz[:, :2] / s, sky.chromaticity(d), rtol=1e-13)
     assert cal.mode == "user"
 
 

@@ -252,6 +252,13 @@ class CalibratedSky(SkyModel):
         """CIE 1931 (x, y) (unchanged by calibration)."""
         return self.model.chromaticity(directions)
 
+    def xyz(self, directions: object) -> np.ndarray:
+        """Calibrated CIE XYZ [cd/m^2] in directions (..., 3) -> (..., 3): the
+        model's, scaled (calibration leaves the chromaticity alone), so a model
+        that evaluates XYZ in one pass (as :class:`PreethamSky` does) is not
+        evaluated twice."""
+        return self.sky_scale * self.model.xyz(directions)
+
     @property
     def zenith_luminance(self) -> float:
         """Calibrated luminance at the zenith [cd/m^2]."""
