@@ -1317,12 +1317,23 @@ impl<'a> MaskState<'a> {
     }
 
     /// Whether a bounding sphere (world centre, radius [m]) could occlude a
-    /// sector not yet occluded.
+    /// sector not yet occluded (true may be wrong; false never is).
+    ///
+    /// While fewer than half the sectors are occluded, only the tangent
+    /// plane is tested: on the paper preset the cone of an inner node
+    /// held an open sector in 94 % of the tests, so the window and its
+    /// scan cost more than they culled. Counted by cachegrind over the
+    /// masks at 32 x 64: 3.9 % fewer instructions on the paper preset, 0.4 %
+    /// more on the big preset at 13k leaves (never testing inner nodes would
+    /// save 5.2 % on the first but cost 10.6 % on the second).
     #[inline]
     fn sphere_may_add(&self, f: &Frame, center: DVec3, radius: f64) -> bool {
         let c = f.local(center);
         if c.z <= -radius {
             return false; // wholly behind the tangent plane
+        }
+        if 2 * self.set < self.layout.rings * self.layout.sectors {
+            return true;
         }
         let len = c.length();
         if len <= radius {
