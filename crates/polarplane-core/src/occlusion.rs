@@ -1405,18 +1405,13 @@ impl<'a> MaskState<'a> {
     /// the convex polygon `v` (local frame), as [`Self::test_candidates`]
     /// does, and marks those covered occluded.
     fn test_listed(&mut self, list: &mut OpenList, candidates: u64, v: &[DVec3]) {
-        let k = v.len();
-        let mut planes = [DVec3::ZERO; 12];
-        if k > planes.len() {
-            return;
-        }
-        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
-        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
-        for i in 0..k {
-            let next = if i + 1 == k { 0 } else { i + 1 };
-            planes[i] = v[i].cross(v[next]) * sign;
-        }
-        let planes = &planes[..k];
+        with_edge_planes(v, |planes| {
+            self.test_listed_planes(list, candidates, planes)
+        });
+    }
+
+    /// [`Self::test_listed`] with the polygon's edge planes ([`with_edge_planes`]).
+    fn test_listed_planes(&mut self, list: &mut OpenList, candidates: u64, planes: &[DVec3]) {
         let mut todo = candidates;
         while todo != 0 {
             let i = todo.trailing_zeros() as usize;
@@ -1465,21 +1460,11 @@ impl<'a> MaskState<'a> {
     /// `v_i x v_(i+1)` through the receiver. Rays with z > 0 only, so no
     /// clipping is needed.
     fn test_candidates(&mut self, w: &Window, v: &[DVec3]) {
-        let k = v.len();
-        let mut planes = [DVec3::ZERO; 12];
-        let planes = if k <= planes.len() {
-            &mut planes[..k]
-        } else {
-            return self.test_candidates_slow(w, v);
-        };
-        // Orientation: with the polygon's normal pointing away from the
-        // receiver, inside means every v_i x v_(i+1) has d on its positive side.
-        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
-        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
-        for i in 0..k {
-            let next = if i + 1 == k { 0 } else { i + 1 };
-            planes[i] = v[i].cross(v[next]) * sign;
-        }
+        with_edge_planes(v, |planes| self.test_candidates_planes(w, planes));
+    }
+
+    /// [`Self::test_candidates`] with the polygon's edge planes ([`with_edge_planes`]).
+    fn test_candidates_planes(&mut self, w: &Window, planes: &[DVec3]) {
         let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
@@ -1495,30 +1480,6 @@ impl<'a> MaskState<'a> {
                     }
                     self.set += hits.count_ones() as usize;
                     self.mask[at] |= hits;
-                }
-            }
-        }
-    }
-
-    /// [`Self::test_candidates`] for polygons of many vertices.
-    fn test_candidates_slow(&mut self, w: &Window, v: &[DVec3]) {
-        let k = v.len();
-        let normal = (v[1] - v[0]).cross(v[2] - v[0]);
-        let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
-        let planes: Vec<DVec3> = (0..k).map(|i| v[i].cross(v[(i + 1) % k]) * sign).collect();
-        let m = self.layout.sectors;
-        for ring in w.k0..=w.k1 {
-            for &(j0, j1) in w.runs.iter().flatten() {
-                for j in j0..=j1 {
-                    let d = self.layout.directions[ring * m + j];
-                    if planes.iter().all(|pl| pl.dot(d) >= 0.0) {
-                        let wi = ring * self.layout.words + j / 64;
-                        let bit = 1u64 << (j % 64);
-                        if self.mask[wi] & bit == 0 {
-                            self.mask[wi] |= bit;
-                            self.set += 1;
-                        }
-                    }
                 }
             }
         }
@@ -1776,6 +1737,30 @@ fn point_in_convex(q: &[(f64, f64)], ccw: bool, p: (f64, f64)) -> bool {
     })
 }
 
+/// Calls `f` with the edge planes `v_i x v_(i+1)` of the convex polygon `v`
+/// (local frame, seen from the receiver at the origin), oriented so that a
+/// direction inside it is on the positive side of every one (with the
+/// polygon's normal pointing away from the receiver): on the stack for up to
+/// 12 vertices, quads without zeroing an array first, more in a vector.
+#[inline(always)]
+fn with_edge_planes<R>(v: &[DVec3], f: impl FnOnce(&[DVec3]) -> R) -> R {
+    let k = v.len();
+    let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+    let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
+    let plane = |i: usize| v[i].cross(v[if i + 1 == k { 0 } else { i + 1 }]) * sign;
+    match k {
+        4 => f(&[plane(0), plane(1), plane(2), plane(3)]),
+        0..=12 => {
+            let mut planes = [DVec3::ZERO; 12];
+            for (i, p) in planes.iter_mut().enumerate().take(k) {
+                *p = plane(i);
+            }
+            f(&planes[..k])
+        }
+        _ => f(&(0..k).map(plane).collect::<Vec<_>>()),
+    }
+}
+
 /// Whether direction `d` lies on the positive side of every plane (through
 /// the receiver) of `planes`; quads, the usual leaf, without branches.
 #[inline]
@@ -1830,6 +1815,25 @@ mod tests {
             }
         }
         mask
+    }
+
+    /// The sectors where a receiver's mask and [`brute_mask`] differ, and
+    /// the sectors the rays find occluded.
+    fn against_rays(
+        scene: &OcclusionScene,
+        layout: &MaskLayout,
+        occ: &Occluders,
+        p: DVec3,
+        n: DVec3,
+    ) -> (usize, usize) {
+        let mut mask = vec![0u64; layout.mask_len()];
+        scene.mask_into(layout, p, n, None, &mut mask);
+        let want = brute_mask(layout, occ, p, n);
+        let differ = mask
+            .iter()
+            .zip(&want)
+            .map(|(a, b)| (a ^ b).count_ones() as usize);
+        (differ.sum(), occluded_count(&want))
     }
 
     fn ray_hits_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
@@ -1896,17 +1900,58 @@ mod tests {
             for _ in 0..20 {
                 let p = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 1.5;
                 let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
-                let mut mask = vec![0u64; layout.mask_len()];
-                scene.mask_into(&layout, p, nrm, None, &mut mask);
-                let want = brute_mask(&layout, &occ, p, nrm);
-                differ += mask
-                    .iter()
-                    .zip(&want)
-                    .map(|(a, b)| (a ^ b).count_ones() as usize)
-                    .sum::<usize>();
+                differ += against_rays(&scene, &layout, &occ, p, nrm).0;
             }
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
+        }
+    }
+
+    #[test]
+    fn polygons_of_any_vertex_count_equal_ray_casting() {
+        // Regular k-gons, k = 3 to 16, near and far (the listed path and
+        // the windowed one), of random size and tilt around random receivers.
+        let mut rnd = xorshift(0x9E3779B97F4A7C15u64);
+        let layout = MaskLayout::new(16, 32).unwrap();
+        for k in 3..=16usize {
+            let mut occ = Occluders::new();
+            for i in 0..32 {
+                // Half in a far cluster (small cones: listed), half near.
+                let c = if i % 2 == 0 {
+                    DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 0.6
+                        + DVec3::new(0.0, 0.0, 4.0)
+                } else {
+                    DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 3.0
+                };
+                let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                let (t, b) = tangent_frame(nrm);
+                let r = if i % 2 == 0 {
+                    0.05 + 0.1 * rnd()
+                } else {
+                    0.05 + 0.25 * rnd()
+                };
+                let poly: Vec<DVec3> = (0..k)
+                    .map(|j| {
+                        let a = std::f64::consts::TAU * j as f64 / k as f64;
+                        c + (t * a.cos() + b * a.sin()) * r
+                    })
+                    .collect();
+                occ.push_polygon(&poly, i).unwrap();
+            }
+            let scene = OcclusionScene::new(occ.clone());
+            let (mut differ, mut hit) = (0usize, 0usize);
+            for _ in 0..12 {
+                let p = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+                let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd()).normalize();
+                let (d, o) = against_rays(&scene, &layout, &occ, p, nrm);
+                differ += d;
+                hit += o;
+            }
+            assert!(
+                hit > 50,
+                "{k}-gons: too few occluded sectors ({hit}) to test"
+            );
+            assert!(differ <= 2, "{k}-gons: {differ} of {hit} sectors differ");
         }
     }
 
@@ -2039,15 +2084,9 @@ mod tests {
             }
             tested += 1;
             let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
-            let mut mask = vec![0u64; layout.mask_len()];
-            scene.mask_into(&layout, p, nrm, None, &mut mask);
-            let want = brute_mask(&layout, &occ, p, nrm);
-            covered += occluded_count(&want);
-            differ += mask
-                .iter()
-                .zip(&want)
-                .map(|(a, b)| (a ^ b).count_ones() as usize)
-                .sum::<usize>();
+            let (d, o) = against_rays(&scene, &layout, &occ, p, nrm);
+            differ += d;
+            covered += o;
         }
         assert!(covered > 200, "the cones must hide something: {covered}");
         assert!(differ <= 4, "{differ} of {covered} sectors differ");
