@@ -93,6 +93,14 @@ fn start_cells(level: usize) -> usize {
     (8usize << level).min(512)
 }
 
+/// The start-grid row or column (of `g`) of octahedral coordinate `x` in
+/// [-1, 1]. Through i32: one conversion instruction, where a float to usize
+/// conversion takes several (`locate` makes two per direction).
+#[inline]
+fn start_cell(x: f64, g: usize) -> usize {
+    (((x + 1.0) * 0.5 * g as f64) as i32 as usize).min(g - 1)
+}
+
 /// The octahedral map of a direction with `z >= 0` (not all zero) into [-1, 1]^2.
 #[inline]
 fn octahedral(d: DVec3) -> (f64, f64) {
@@ -402,8 +410,7 @@ impl SkyDome {
         if s > 0.0 {
             let (u, v) = octahedral(d);
             let g = self.start_cells;
-            let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64) as usize).min(g - 1);
-            let [code, other] = self.start[cell(v) * g + cell(u)];
+            let [code, other] = self.start[start_cell(v, g) * g + start_cell(u, g)];
             if code != START_ROOT {
                 let (l, t) = ((code >> 28) as usize, (code & 0x0FFF_FFFF) as usize);
                 let best = self.descend(d, l, t);
@@ -733,8 +740,7 @@ mod tests {
         let dirs = directions(20_000, 11);
         for &d in &dirs {
             let (u, v) = octahedral(d);
-            let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64) as usize).min(g - 1);
-            let [code, other] = dome.start[cell(v) * g + cell(u)];
+            let [code, other] = dome.start[start_cell(v, g) * g + start_cell(u, g)];
             if code == START_ROOT {
                 continue;
             }
