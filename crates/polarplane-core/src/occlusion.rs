@@ -515,6 +515,11 @@ pub struct OcclusionScene {
     node_spheres: Vec<(DVec3, f64)>,
     /// Per polygon, what every visit reads first, in one place.
     polys: Vec<PolyHot>,
+    /// Per leaf node (indexed by [`Self::leaf_index`]), its polygons'
+    /// bounding spheres as lanes, for the listed path's cone tests.
+    leaf_spheres: Vec<LeafSpheres>,
+    /// Per node, its entry in `leaf_spheres` (`u32::MAX` for inner nodes).
+    leaf_index: Vec<u32>,
     /// The outward planes of the solids' faces, indexed by [`PolyHot::face`].
     face_planes: Vec<(DVec3, f64)>,
     /// The closed solids (branch prisms), for receivers inside one.
@@ -545,6 +550,19 @@ impl PolyHot {
             None => true,
         }
     }
+}
+
+/// The bounding spheres of a leaf node's polygons ([`PolyHot`]'s centre and
+/// squared radius), one lane per polygon in slot order: so the cone tests of
+/// all of them against the listed sectors run as one loop the compiler
+/// vectorises. Lanes past the node's count have centre 0 and squared radius
+/// -inf: no direction is ever in their cone.
+#[derive(Debug, Clone, Copy)]
+struct LeafSpheres {
+    x: [f64; LEAF],
+    y: [f64; LEAF],
+    z: [f64; LEAF],
+    r2: [f64; LEAF],
 }
 
 /// The closed convex solids among the occluders (the faces pushed by
@@ -677,7 +695,7 @@ impl OcclusionScene {
             })
             .collect();
         let mut face_planes = Vec::new();
-        let polys = order
+        let polys: Vec<PolyHot> = order
             .iter()
             .map(|&i| {
                 let i = i as usize;
@@ -710,12 +728,36 @@ impl OcclusionScene {
             sorted.facing.push(occluders.facing[i]);
         }
         let solids = Solids::new(&sorted);
+        let mut leaf_spheres = Vec::new();
+        let leaf_index = nodes
+            .iter()
+            .map(|nd| {
+                if nd.count == 0 {
+                    return u32::MAX;
+                }
+                let mut l = LeafSpheres {
+                    x: [0.0; LEAF],
+                    y: [0.0; LEAF],
+                    z: [0.0; LEAF],
+                    r2: [f64::NEG_INFINITY; LEAF],
+                };
+                let first = nd.first as usize;
+                for (lane, h) in polys[first..first + nd.count as usize].iter().enumerate() {
+                    (l.x[lane], l.y[lane], l.z[lane]) = (h.center.x, h.center.y, h.center.z);
+                    l.r2[lane] = h.radius * h.radius;
+                }
+                leaf_spheres.push(l);
+                (leaf_spheres.len() - 1) as u32
+            })
+            .collect();
         OcclusionScene {
             solids,
             occluders: sorted,
             nodes,
             node_spheres,
             polys,
+            leaf_spheres,
+            leaf_index,
             face_planes,
         }
     }
@@ -813,11 +855,16 @@ impl OcclusionScene {
                 if listed {
                     scratch.stats.listed_nodes += 1;
                     scratch.stats.listed_sectors += list.len as u64;
-                    for slot in slots.clone() {
+                    let spheres = &self.leaf_spheres[self.leaf_index[ni as usize] as usize];
+                    let (hits, near) = list.cone_hits(&frame, spheres);
+                    for (lane, slot) in slots.clone().enumerate() {
                         if list.alive == 0 {
                             break;
                         }
-                        self.cover_listed(&frame, &mut state, slot, skip, list, scratch);
+                        let near = near >> lane & 1 == 1;
+                        self.cover_listed(
+                            &frame, &mut state, slot, skip, list, scratch, hits[lane], near,
+                        );
                     }
                 }
                 if listed {
@@ -830,8 +877,11 @@ impl OcclusionScene {
         }
     }
 
-    /// Covers polygon `slot` for the listed open sectors only: the entries
-    /// inside its bounding-sphere cone, then those exactly.
+    /// Covers polygon `slot` for the listed open sectors only: those of
+    /// `hits` (the entries inside its bounding-sphere cone, from
+    /// [`OpenList::cone_hits`]) still open, tested exactly; or on its own
+    /// when the receiver is `near` (inside its bounding sphere).
+    #[allow(clippy::too_many_arguments)]
     fn cover_listed(
         &self,
         frame: &Frame,
@@ -840,18 +890,14 @@ impl OcclusionScene {
         skip: Option<u32>,
         list: &mut OpenList,
         scratch: &mut Scratch,
+        hits: u64,
+        near: bool,
     ) {
-        let pi = slot;
         let hot = self.polys[slot];
         if !hot.visible(skip, &self.face_planes, frame.p) {
             return;
         }
-        let (pc, pr) = (hot.center, hot.radius);
-        let c = frame.local(pc);
-        // Squared distances: no square root on this path, taken by every
-        // polygon of a listed node.
-        let t2 = c.length_squared() - pr * pr;
-        if t2 <= 0.0 {
+        if near {
             self.cover_one(frame, state, slot, skip, scratch);
             // Entries it covered are no longer open.
             let mut alive = list.alive;
@@ -864,7 +910,7 @@ impl OcclusionScene {
             }
             return;
         }
-        let candidates = list.cone_bits(c, t2);
+        let candidates = hits & list.alive;
         if candidates == 0 {
             return;
         }
@@ -872,7 +918,7 @@ impl OcclusionScene {
         scratch.local.clear();
         scratch
             .local
-            .extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
+            .extend(self.occluders.polygon(slot).iter().map(|&v| frame.local(v)));
         state.test_listed(list, candidates, &scratch.local);
     }
 
@@ -1155,26 +1201,37 @@ impl Default for OpenList {
 }
 
 impl OpenList {
-    /// Entries (among the first `len`) whose direction `d` lies in the cone
-    /// of axis `c` that touches a sphere of radius r around `c`:
-    /// `d . c >= sqrt(t2)` with `t2 = |c|^2 - r^2 > 0`, tested squared.
+    /// Per lane of `spheres` (a leaf node's polygons, local centre `c`,
+    /// radius r): the entries whose direction `d` lies in the cone from the
+    /// receiver that touches the sphere, `d . c >= sqrt(t2)` with
+    /// `t2 = |c|^2 - r^2`, tested squared; and, as bits, the lanes whose
+    /// sphere holds the receiver (`t2 <= 0`, where the test means nothing).
+    /// Entries in the outer loop, the node's polygons in the inner one, so
+    /// the tests run a node's lanes at once.
     #[inline]
-    fn cone_bits(&self, c: DVec3, t2: f64) -> u64 {
-        let mut bits = 0u64;
-        // Fixed-width chunks so the dot products vectorise; lanes past `len`
-        // are masked off by `alive`.
-        let chunks = self.len.div_ceil(8);
-        for ch in 0..chunks {
-            let base = ch * 8;
-            let mut b = 0u32;
-            for l in 0..8 {
-                let i = base + l;
-                let d = self.x[i] * c.x + self.y[i] * c.y + self.z[i] * c.z;
-                b |= ((d >= 0.0 && d * d >= t2) as u32) << l;
-            }
-            bits |= (b as u64) << base;
+    fn cone_hits(&self, f: &Frame, spheres: &LeafSpheres) -> ([u64; LEAF], u32) {
+        // Local centres and t2.
+        let (mut cx, mut cy, mut cz, mut t2) = ([0.0; LEAF], [0.0; LEAF], [0.0; LEAF], [0.0; LEAF]);
+        for p in 0..LEAF {
+            let c = f.local(DVec3::new(spheres.x[p], spheres.y[p], spheres.z[p]));
+            (cx[p], cy[p], cz[p]) = (c.x, c.y, c.z);
+            t2[p] = c.length_squared() - spheres.r2[p];
         }
-        bits & self.alive
+        let mut hits = [0u64; LEAF];
+        for e in 0..self.len {
+            let (ex, ey, ez) = (self.x[e], self.y[e], self.z[e]);
+            let bit = 1u64 << e;
+            for p in 0..LEAF {
+                let d = ex * cx[p] + ey * cy[p] + ez * cz[p];
+                let inside = (d >= 0.0) & (d * d >= t2[p]);
+                hits[p] |= bit & (inside as u64).wrapping_neg();
+            }
+        }
+        let mut near = 0u32;
+        for (p, &t) in t2.iter().enumerate() {
+            near |= u32::from(t <= 0.0) << p;
+        }
+        (hits, near)
     }
 }
 
@@ -1388,11 +1445,6 @@ impl<'a> MaskState<'a> {
             }
         }
         out.len = n;
-        // Lanes past the end, read by the fixed-width cone test, face away.
-        let end = out.len.div_ceil(8) * 8;
-        for i in out.len..end {
-            (out.x[i], out.y[i], out.z[i]) = (0.0, 0.0, -1.0);
-        }
         out.alive = if out.len == 64 {
             u64::MAX
         } else {
