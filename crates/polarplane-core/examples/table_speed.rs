@@ -6,7 +6,7 @@
 mod common;
 
 use polarplane_core::dome::SkyDome;
-use polarplane_core::illumination::{face_light_over, Sampling};
+use polarplane_core::illumination::{face_light, LightOptions};
 use polarplane_core::occlusion::{MaskLayout, OcclusionScene};
 use polarplane_core::orientation::{HourlySky, OrientationGrid, OrientationTable};
 use polarplane_core::polar_plane::PolarPlane;
@@ -80,7 +80,7 @@ fn main() {
         .unwrap()
     });
     let (t_light, light) = best(runs("light"), || {
-        face_light_over(&table, &pts, &nrms, Some(&masks), Sampling::Own, None).unwrap()
+        face_light(&table, &nrms, Some(&masks), LightOptions::default()).unwrap()
     });
     let mean_view = light.sky_view.iter().sum::<f64>() / leaves as f64;
     println!(

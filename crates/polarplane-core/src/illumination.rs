@@ -596,106 +596,70 @@ fn neighbour_receiver(
     (sky_cells / nm, ground_cells / nm)
 }
 
-/// Sky and ground light of receivers with unit `normals`, each through its
-/// mask in `masks` (receiver-major, `rings * ceil(sectors / 64)` words each,
-/// as [`crate::occlusion::OcclusionScene::masks`] writes them), or open when
-/// `masks` is `None`. Runs in parallel over receivers.
-pub fn face_light(
-    table: &OrientationTable,
-    normals: &[DVec3],
-    masks: Option<&[u64]>,
-    sampling: Sampling,
-) -> Result<FaceLight> {
-    face_light_over(table, &[], normals, masks, sampling, None)
+/// How [`face_light`] lights its receivers, besides the table, the normals
+/// and the masks. `LightOptions::default()`: each receiver's own plane, no
+/// ground grid, one mask sample per sector, the complement where it applies.
+#[derive(Debug, Clone, Copy)]
+pub struct LightOptions<'a> {
+    /// Whose sector samples a receiver sums ([`Sampling`]).
+    pub sampling: Sampling,
+    /// The receivers' positions [m]; needed (one per normal) with `ground`.
+    pub points: &'a [DVec3],
+    /// The ground's own luminance: receivers at `points` see, through their
+    /// visible below-horizon sectors, the luminance of the ground point each
+    /// sector's centre ray meets (see [`GroundGrid`]); `None`: the open
+    /// ground's.
+    pub ground: Option<GroundGrid<'a>>,
+    /// Sub-sector masks: each mask covers the `(k n) x (k m)` sub-sectors of
+    /// the table's n x m plane (`k`, 1 to [`MAX_MASK_SAMPLES`]), and a
+    /// sector counts with its open share ([`open_shares`]); the complement
+    /// then subtracts each sector's hidden share.
+    pub mask_samples: usize,
+    /// With [`Sampling::Own`], sum every receiver's open sectors directly,
+    /// never the complement: the reference the complement is measured
+    /// against.
+    pub direct_only: bool,
 }
 
-/// [`face_light`] with the ground's own luminance: receivers at `points` [m]
-/// see, through their visible below-horizon sectors, the luminance of the
-/// ground point each sector's centre ray meets (see [`GroundGrid`]).
+impl Default for LightOptions<'_> {
+    fn default() -> Self {
+        LightOptions {
+            sampling: Sampling::Own,
+            points: &[],
+            ground: None,
+            mask_samples: 1,
+            direct_only: false,
+        }
+    }
+}
+
+/// Sky and ground light of receivers with unit `normals`, each through its
+/// mask in `masks` (receiver-major, `rings * ceil(sectors / 64)` words each
+/// for one mask sample, as [`crate::occlusion::OcclusionScene::masks`]
+/// writes them), or open when `masks` is `None`, as `options` says. Runs in
+/// parallel over receivers.
 ///
 /// With [`Sampling::Own`], a receiver whose occluded sky sectors are fewer
 /// than its open ones (and whose normal is not far downward, see
 /// [`COMPLEMENT_MIN_Z`]) gets its sky as the table's open sky interpolated
-/// at its normal minus its occluded sectors; the others, and its ground and
-/// view factors always, come from its own sectors exactly.
-pub fn face_light_over(
+/// at its normal minus its occluded sectors (unless `direct_only`); the
+/// others, and its ground and view factors always, come from its own
+/// sectors exactly.
+pub fn face_light(
     table: &OrientationTable,
-    points: &[DVec3],
     normals: &[DVec3],
     masks: Option<&[u64]>,
-    sampling: Sampling,
-    ground: Option<GroundGrid<'_>>,
-) -> Result<FaceLight> {
-    light_of(table, points, normals, masks, 1, sampling, ground, false)
-}
-
-/// [`face_light_over`] with sub-sector masks: each mask covers the
-/// `(k n) x (k m)` sub-sectors of the table's n x m plane (`k =
-/// mask_samples`, 1 to [`MAX_MASK_SAMPLES`]), and a sector counts with its
-/// open share ([`open_shares`]); the complement then subtracts each sector's
-/// hidden share.
-#[allow(clippy::too_many_arguments)]
-pub fn face_light_sampled(
-    table: &OrientationTable,
-    points: &[DVec3],
-    normals: &[DVec3],
-    masks: Option<&[u64]>,
-    mask_samples: usize,
-    sampling: Sampling,
-    ground: Option<GroundGrid<'_>>,
+    options: LightOptions<'_>,
 ) -> Result<FaceLight> {
     light_of(
         table,
-        points,
+        options.points,
         normals,
         masks,
-        mask_samples,
-        sampling,
-        ground,
-        false,
-    )
-}
-
-/// [`face_light_over`] with [`Sampling::Own`] summing every receiver's open
-/// sectors directly (never the complement): the reference the complement is
-/// measured against.
-pub fn face_light_direct(
-    table: &OrientationTable,
-    points: &[DVec3],
-    normals: &[DVec3],
-    masks: Option<&[u64]>,
-    ground: Option<GroundGrid<'_>>,
-) -> Result<FaceLight> {
-    light_of(
-        table,
-        points,
-        normals,
-        masks,
-        1,
-        Sampling::Own,
-        ground,
-        true,
-    )
-}
-
-/// [`face_light_direct`] with sub-sector masks (see [`face_light_sampled`]).
-pub fn face_light_direct_sampled(
-    table: &OrientationTable,
-    points: &[DVec3],
-    normals: &[DVec3],
-    masks: Option<&[u64]>,
-    mask_samples: usize,
-    ground: Option<GroundGrid<'_>>,
-) -> Result<FaceLight> {
-    light_of(
-        table,
-        points,
-        normals,
-        masks,
-        mask_samples,
-        Sampling::Own,
-        ground,
-        true,
+        options.mask_samples,
+        options.sampling,
+        options.ground,
+        options.direct_only,
     )
 }
 
@@ -816,6 +780,15 @@ mod tests {
     use crate::dome::SkyDome;
     use crate::occlusion::{MaskLayout, Occluders, OcclusionScene};
     use crate::orientation::{HourlySky, OrientationGrid};
+
+    /// The default options, summing open sectors directly.
+    const DIRECT: LightOptions<'static> = LightOptions {
+        sampling: Sampling::Own,
+        points: &[],
+        ground: None,
+        mask_samples: 1,
+        direct_only: true,
+    };
     use crate::polar_plane::PolarPlane;
 
     /// A table under a uniform sky of luminance `l` (XYZ = l each) for two
@@ -879,14 +852,23 @@ mod tests {
         let normals = [DVec3::Z, DVec3::X, -DVec3::Z];
         let runs = [
             (
-                face_light(&t, &normals, None, Sampling::Neighbours).unwrap(),
+                face_light(
+                    &t,
+                    &normals,
+                    None,
+                    LightOptions {
+                        sampling: Sampling::Neighbours,
+                        ..Default::default()
+                    },
+                )
+                .unwrap(),
                 1e-9,
             ),
+            (face_light(&t, &normals, None, DIRECT).unwrap(), 1e-9),
             (
-                face_light_direct(&t, &[], &normals, None, None).unwrap(),
-                1e-9,
+                face_light(&t, &normals, None, LightOptions::default()).unwrap(),
+                2e-4,
             ),
-            (face_light(&t, &normals, None, Sampling::Own).unwrap(), 2e-4),
         ];
         for (f, tol) in runs {
             // Rows: receiver r, hour h at r * 2 + h; hour 1 is twice hour 0.
@@ -930,7 +912,7 @@ mod tests {
             .unwrap();
         let closed = crate::occlusion::occluded_count(&masks) as f64 / 512.0;
         assert!((closed - 0.5541).abs() < 0.03, "{closed}");
-        let f = face_light(&t, &[DVec3::Z], Some(&masks), Sampling::Own).unwrap();
+        let f = face_light(&t, &[DVec3::Z], Some(&masks), LightOptions::default()).unwrap();
         assert!((f.sky_view[0] - (1.0 - closed)).abs() < 1e-12);
         assert!((f.sky[0][1] - PI * l * (1.0 - closed)).abs() < 1e-9 * l);
     }
@@ -1009,14 +991,19 @@ mod tests {
                 let masks = scene
                     .masks(&layout, &[DVec3::ZERO], &[DVec3::Z], &[u32::MAX])
                     .unwrap();
-                let f =
-                    face_light_sampled(&t, &[], &[DVec3::Z], Some(&masks), k, Sampling::Own, None)
-                        .unwrap();
+                let light = |direct_only| {
+                    let options = LightOptions {
+                        mask_samples: k,
+                        direct_only,
+                        ..Default::default()
+                    };
+                    face_light(&t, &[DVec3::Z], Some(&masks), options).unwrap()
+                };
+                let f = light(false);
                 // The complement's open sky is the table's triangle rule, pi L
                 // to its accuracy on this level-3 dome; the rest is exact.
                 assert!((f.sky[0][1] - PI * l * f.sky_view[0]).abs() < 2e-3 * PI * l);
-                let d =
-                    face_light_direct_sampled(&t, &[], &[DVec3::Z], Some(&masks), k, None).unwrap();
+                let d = light(true);
                 assert!((d.sky[0][1] - PI * l * d.sky_view[0]).abs() < 1e-9 * l);
                 assert_eq!(d.sky_view[0], f.sky_view[0]);
                 sum += ((1.0 - f.sky_view[0]) - want).abs() / want;
@@ -1061,13 +1048,40 @@ mod tests {
                 }
             }
         }
-        let one = face_light(&t, &[n], Some(&coarse), Sampling::Own).unwrap();
-        let two = face_light_sampled(&t, &[], &[n], Some(&fine), 2, Sampling::Own, None).unwrap();
+        let one = face_light(&t, &[n], Some(&coarse), LightOptions::default()).unwrap();
+        let two = face_light(
+            &t,
+            &[n],
+            Some(&fine),
+            LightOptions {
+                mask_samples: 2,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert!(one.sky_view[0] < 0.9);
         assert!((one.sky_view[0] - two.sky_view[0]).abs() < 1e-12);
         assert!((one.sky[0][1] - two.sky[0][1]).abs() < 1e-9 * one.sky[0][1]);
-        assert!(face_light_sampled(&t, &[], &[n], Some(&fine), 5, Sampling::Own, None).is_err());
-        assert!(face_light_sampled(&t, &[], &[n], Some(&coarse), 2, Sampling::Own, None).is_err());
+        assert!(face_light(
+            &t,
+            &[n],
+            Some(&fine),
+            LightOptions {
+                mask_samples: 5,
+                ..Default::default()
+            }
+        )
+        .is_err());
+        assert!(face_light(
+            &t,
+            &[n],
+            Some(&coarse),
+            LightOptions {
+                mask_samples: 2,
+                ..Default::default()
+            }
+        )
+        .is_err());
     }
 
     #[test]
@@ -1135,17 +1149,24 @@ mod tests {
             cells,
             luminance: &lum,
         };
-        let p = [DVec3::new(0.0, 0.0, 1.0)];
         let table = uniform_table(1.0, 0.0, 0.0);
-        let f = face_light_over(&table, &p, &[-DVec3::Z], None, Sampling::Own, Some(grid)).unwrap();
+        // A downward receiver at `p` over the grid.
+        let below = |p: DVec3| {
+            let options = LightOptions {
+                points: &[p],
+                ground: Some(grid),
+                ..Default::default()
+            };
+            face_light(&table, &[-DVec3::Z], None, options).unwrap()
+        };
+        let f = below(DVec3::new(0.0, 0.0, 1.0));
         let want = PI * l0 * (1.0 - 0.5541264);
         let got = f.ground[0][1];
         assert!((got / want - 1.0).abs() < 0.04, "{got} vs {want}");
         assert!((f.ground_view[0] - 1.0).abs() < 1e-12);
         // Beyond the grid the open ground (here black) takes over: a receiver
         // far outside sees nothing.
-        let q = [DVec3::new(50.0, 0.0, 1.0)];
-        let f = face_light_over(&table, &q, &[-DVec3::Z], None, Sampling::Own, Some(grid)).unwrap();
+        let f = below(DVec3::new(50.0, 0.0, 1.0));
         assert!(f.ground[0][1].abs() < 1e-9);
     }
 
@@ -1233,7 +1254,7 @@ mod tests {
         // sky or open ground): sky plus ground, to rounding.
         let t = structured_table();
         let (normals, masks) = receivers(60, 3);
-        let f = face_light_direct(&t, &[], &normals, Some(&masks), None).unwrap();
+        let f = face_light(&t, &normals, Some(&masks), DIRECT).unwrap();
         for (r, &n) in normals.iter().enumerate() {
             let samples = t.leaf_samples(n);
             let hidden: Vec<bool> = (0..2048)
@@ -1276,11 +1297,18 @@ mod tests {
             cells,
             luminance: &lum,
         };
-        let open = face_light_direct(&t, &[], &normals, None, None).unwrap();
+        let open = face_light(&t, &normals, None, DIRECT).unwrap();
         for ground in [None, Some(grid)] {
-            let new = face_light_over(&t, &points, &normals, Some(&masks), Sampling::Own, ground)
-                .unwrap();
-            let old = face_light_direct(&t, &points, &normals, Some(&masks), ground).unwrap();
+            let light = |direct_only| {
+                let options = LightOptions {
+                    points: &points,
+                    ground,
+                    direct_only,
+                    ..Default::default()
+                };
+                face_light(&t, &normals, Some(&masks), options).unwrap()
+            };
+            let (new, old) = (light(false), light(true));
             assert_eq!(new.sky_view, old.sky_view);
             assert_eq!(new.ground_view, old.ground_view);
             let (mut sum, mut used) = (0.0, 0);
@@ -1349,8 +1377,8 @@ mod tests {
             })
             .collect();
         normals.push(DVec3::new(-0.99, 0.1, 0.1).normalize()); // facing the low spot
-        let new = face_light(&t, &normals, None, Sampling::Own).unwrap();
-        let old = face_light_direct(&t, &[], &normals, None, None).unwrap();
+        let new = face_light(&t, &normals, None, LightOptions::default()).unwrap();
+        let old = face_light(&t, &normals, None, DIRECT).unwrap();
         let (mut e_new, mut e_old) = (0.0, 0.0);
         for (r, n) in normals.iter().enumerate() {
             for h in 0..2 {
@@ -1397,7 +1425,7 @@ mod tests {
             .into_iter()
             .filter(|n| n.z >= COMPLEMENT_MIN_Z)
             .collect();
-        let f = face_light(&t, &normals, None, Sampling::Own).unwrap();
+        let f = face_light(&t, &normals, None, LightOptions::default()).unwrap();
         for (r, n) in normals.iter().enumerate() {
             let want = PI * l * (1.0 + n.z) / 2.0;
             assert!(
@@ -1411,7 +1439,8 @@ mod tests {
     #[test]
     fn wrong_mask_length_is_refused() {
         let t = uniform_table(1.0, 0.0, 0.0);
-        let err = face_light(&t, &[DVec3::Z], Some(&[0u64; 3]), Sampling::Own).unwrap_err();
+        let err =
+            face_light(&t, &[DVec3::Z], Some(&[0u64; 3]), LightOptions::default()).unwrap_err();
         assert!(err.to_string().contains("masks"), "{err}");
     }
 }

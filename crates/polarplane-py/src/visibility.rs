@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use polarplane_core::illumination::{
-    face_light_direct_sampled, face_light_sampled, GroundGrid, Sampling,
+    face_light as core_face_light, GroundGrid, LightOptions, Sampling,
 };
 
 use crate::dome::vec3_rows;
@@ -218,26 +218,18 @@ fn face_light<'py>(
     };
     let f = py
         .detach(|| {
-            if own_plane && !complement {
-                face_light_direct_sampled(
-                    &table.inner,
-                    &pts,
-                    &nrm,
-                    m.as_deref(),
-                    mask_samples,
-                    grid,
-                )
-            } else {
-                face_light_sampled(
-                    &table.inner,
-                    &pts,
-                    &nrm,
-                    m.as_deref(),
-                    mask_samples,
+            core_face_light(
+                &table.inner,
+                &nrm,
+                m.as_deref(),
+                LightOptions {
                     sampling,
-                    grid,
-                )
-            }
+                    points: &pts,
+                    ground: grid,
+                    mask_samples,
+                    direct_only: own_plane && !complement,
+                },
+            )
         })
         .py_err()?;
     let (r, h) = (nrm.len(), f.hours);
