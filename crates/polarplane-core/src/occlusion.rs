@@ -852,7 +852,8 @@ impl OcclusionScene {
                     continue;
                 };
                 let listed = state.open_in_cone_list(&w, c, len, sr, list);
-                if listed {
+                // An empty list leaves nothing for the node's polygons to cover.
+                if listed && list.alive != 0 {
                     scratch.stats.listed_nodes += 1;
                     scratch.stats.listed_sectors += list.len as u64;
                     let spheres = &self.leaf_spheres[self.leaf_index[ni as usize] as usize];
@@ -1241,7 +1242,7 @@ impl OpenList {
 pub struct MaskStats {
     /// Hierarchy nodes visited.
     pub nodes: u64,
-    /// Leaf nodes whose open in-cone sectors were listed.
+    /// Leaf nodes whose open in-cone sectors were listed (at least one).
     pub listed_nodes: u64,
     /// Open sectors listed, summed over listed nodes.
     pub listed_sectors: u64,
