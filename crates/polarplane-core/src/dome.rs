@@ -93,12 +93,13 @@ fn start_cells(level: usize) -> usize {
     (8usize << level).min(512)
 }
 
-/// The start-grid row or column (of `g`) of octahedral coordinate `x` in
-/// [-1, 1]. Through i32: one conversion instruction, where a float to usize
+/// The start-grid row or column (of `g`) of octahedral coordinate `x`,
+/// clamped to the grid (coordinates just outside [-1, 1] come from padded
+/// boxes). Through i32: one conversion instruction, where a float to usize
 /// conversion takes several (`locate` makes two per direction).
 #[inline]
 fn start_cell(x: f64, g: usize) -> usize {
-    (((x + 1.0) * 0.5 * g as f64) as i32 as usize).min(g - 1)
+    (((x + 1.0) * 0.5 * g as f64) as i32).clamp(0, g as i32 - 1) as usize
 }
 
 /// The octahedral map of a direction with `z >= 0` (not all zero) into [-1, 1]^2.
@@ -160,7 +161,7 @@ fn start_grid(
             DVec3::new(u, v, 1.0 - u.abs() - v.abs())
         })
         .collect();
-    let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
+    let cell = |x: f64| start_cell(x, g);
     // The cells each triangle meets (in parallel), then merged in order.
     let pairs: Vec<(u32, u32)> = finest
         .par_iter()
@@ -622,7 +623,7 @@ mod tests {
         level: usize,
     ) -> Vec<[u32; 2]> {
         let g = start_cells(level);
-        let cell = |x: f64| (((x + 1.0) * 0.5 * g as f64).floor().max(0.0) as usize).min(g - 1);
+        let cell = |x: f64| start_cell(x, g);
         let mut pairs = Vec::new();
         for (t, tri) in finest.iter().enumerate() {
             let p = tri.map(|i| vertices[i as usize]);
