@@ -621,15 +621,20 @@ pub struct LightOptions<'a> {
     pub direct_only: bool,
 }
 
+impl LightOptions<'_> {
+    /// The defaults, as a constant (see [`LightOptions`]).
+    pub const DEFAULT: LightOptions<'static> = LightOptions {
+        sampling: Sampling::Own,
+        points: &[],
+        ground: None,
+        mask_samples: 1,
+        direct_only: false,
+    };
+}
+
 impl Default for LightOptions<'_> {
     fn default() -> Self {
-        LightOptions {
-            sampling: Sampling::Own,
-            points: &[],
-            ground: None,
-            mask_samples: 1,
-            direct_only: false,
-        }
+        LightOptions::DEFAULT
     }
 }
 
@@ -651,29 +656,13 @@ pub fn face_light(
     masks: Option<&[u64]>,
     options: LightOptions<'_>,
 ) -> Result<FaceLight> {
-    light_of(
-        table,
-        options.points,
-        normals,
-        masks,
-        options.mask_samples,
-        options.sampling,
-        options.ground,
-        options.direct_only,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn light_of(
-    table: &OrientationTable,
-    points: &[DVec3],
-    normals: &[DVec3],
-    masks: Option<&[u64]>,
-    ks: usize,
-    sampling: Sampling,
-    ground: Option<GroundGrid<'_>>,
-    direct_only: bool,
-) -> Result<FaceLight> {
+    let LightOptions {
+        sampling,
+        points,
+        ground,
+        mask_samples: ks,
+        direct_only,
+    } = options;
     if !(1..=MAX_MASK_SAMPLES).contains(&ks) {
         return Err(Error::parameter(
             "mask_samples",
@@ -780,16 +769,13 @@ mod tests {
     use crate::dome::SkyDome;
     use crate::occlusion::{MaskLayout, Occluders, OcclusionScene};
     use crate::orientation::{HourlySky, OrientationGrid};
+    use crate::polar_plane::PolarPlane;
 
     /// The default options, summing open sectors directly.
     const DIRECT: LightOptions<'static> = LightOptions {
-        sampling: Sampling::Own,
-        points: &[],
-        ground: None,
-        mask_samples: 1,
         direct_only: true,
+        ..LightOptions::DEFAULT
     };
-    use crate::polar_plane::PolarPlane;
 
     /// A table under a uniform sky of luminance `l` (XYZ = l each) for two
     /// hours (l and 2 l), with open-ground illuminance `e` and albedo `a`.
