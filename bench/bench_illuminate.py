@@ -124,6 +124,24 @@ def embree_seconds(
     }
 
 
+def paper_scope(
+    scene: pp.Scene, method: str, rings: int, sectors: int, mask_samples: int
+) -> pp.Illumination:
+    """``method`` in the paper's scope (front faces, leaves occlude, no
+    ground), the orientation table rebuilt (it is part of the cost)."""
+    scene._tables.clear()
+    return pp.illuminate(
+        scene,
+        method,
+        rings=rings,
+        sectors=sectors,
+        mask_samples=mask_samples,
+        branches=False,
+        back_faces=False,
+        ground=False,
+    )
+
+
 def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     """Times at one tree size (run in a child process)."""
     import resource
@@ -133,24 +151,13 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     _ = scene.skies, scene.open_ground_xyz
     row: dict[str, Any] = {"preset": preset, "level": level, "leaves": len(plant)}
 
-    def paper_scope(n: int, m: int, k: int) -> pp.Illumination:
-        scene._tables.clear()  # the table is part of the cost
-        return pp.illuminate(
-            scene,
-            "polar_plane",
-            rings=n,
-            sectors=m,
-            mask_samples=k,
-            branches=False,
-            back_faces=False,
-            ground=False,
-        )
-
     reps = 1 if len(plant) > 20000 else 3
     for key, (n, m, k) in CONFIGS.items():
         # The stages are those of the fastest run.
         row[f"polar_plane_paper_scope_{key}_s"], light = best_run(
-            lambda n=n, m=m, k=k: paper_scope(n, m, k), repeat=reps, warmup=0
+            lambda n=n, m=m, k=k: paper_scope(scene, "polar_plane", n, m, k),
+            repeat=reps,
+            warmup=0,
         )
         row[f"stages_paper_scope_{key}"] = light.seconds
         row[f"mean_occluded_{key}"] = float(1 - light.sky_view_factor.mean())
@@ -186,26 +193,14 @@ def heuristics_row() -> list[list[Any]]:
     }
     target = {"v1": 0.02, "v2": 0.2, "v3": 0.2}
     _ = scene.skies, scene.open_ground_xyz
-    rings, sectors, _ = CONFIGS["paper"]
-
-    def whole(method: str) -> pp.Illumination:
-        # The paper's scope and issue 5's 32 x 64, table included (as for
-        # polar_plane's paper-scope row).
-        scene._tables.clear()
-        return pp.illuminate(
-            scene,
-            method,
-            rings=rings,
-            sectors=sectors,
-            branches=False,
-            back_faces=False,
-            ground=False,
-        )
-
+    rings, sectors, samples = CONFIGS["paper"]
     rows = []
     for m, fn in kernels.items():
         k = best_of(fn, repeat=5)
-        full = best_of(lambda m=m: whole(m), repeat=3, warmup=1)
+        # Issue 5's 32 x 64, as for polar_plane's paper-scope row.
+        full = best_of(
+            lambda m=m: paper_scope(scene, m, rings, sectors, samples), repeat=3, warmup=1
+        )
         rows.append([m, len(plant), k, full, target[m]])
     return rows
 
