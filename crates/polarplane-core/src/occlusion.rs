@@ -510,20 +510,34 @@ struct Node {
 #[derive(Debug, Clone)]
 pub struct OcclusionScene {
     occluders: Occluders,
-    nodes: Vec<Node>,
-    /// Bounding sphere of each node: centre [m] and radius [m].
-    node_spheres: Vec<(DVec3, f64)>,
+    /// The hierarchy, root first, as the walk reads it.
+    nodes: Vec<WalkNode>,
     /// Per polygon, what every visit reads first, in one place.
     polys: Vec<PolyHot>,
-    /// Per leaf node (indexed by [`Self::leaf_index`]), its polygons'
+    /// Per leaf node (indexed by [`WalkNode::spheres`]), its polygons'
     /// bounding spheres as lanes, for the listed path's cone tests.
     leaf_spheres: Vec<LeafSpheres>,
-    /// Per node, its entry in `leaf_spheres` (`u32::MAX` for inner nodes).
-    leaf_index: Vec<u32>,
     /// The outward planes of the solids' faces, indexed by [`PolyHot::face`].
     face_planes: Vec<(DVec3, f64)>,
     /// The closed solids (branch prisms), for receivers inside one.
     solids: Solids,
+}
+
+/// A hierarchy node as the walk reads it, in one record (a visit reads one
+/// or two cache lines, not a box, a sphere and an index from three
+/// arrays): its bounding sphere, and its children or polygons.
+#[derive(Debug, Clone, Copy)]
+struct WalkNode {
+    /// Bounding sphere: centre [m] and radius [m].
+    center: DVec3,
+    radius: f64,
+    /// Inner: index of the first child (the second is `first + 1`). Leaf:
+    /// its first polygon slot.
+    first: u32,
+    /// 0 for an inner node, else the number of polygons.
+    count: u32,
+    /// Leaf: its entry in [`OcclusionScene::leaf_spheres`]; inner: `u32::MAX`.
+    spheres: u32,
 }
 
 /// A polygon's bounding sphere (centre and radius [m]), owner, and the
@@ -650,8 +664,8 @@ impl Solids {
 }
 
 impl OcclusionScene {
-    /// Builds the hierarchy over `occluders` by median splits along the
-    /// longest axis of the centroids' box.
+    /// Builds the hierarchy over `occluders` by binned least-cost splits
+    /// ([`cost_split`]), down to nodes of at most 16 polygons.
     pub fn new(occluders: Occluders) -> Self {
         let n = occluders.len();
         let mut boxes = Vec::with_capacity(n);
@@ -680,7 +694,7 @@ impl OcclusionScene {
         if n > 0 {
             node_ranges(&nodes, 0, &mut ranges);
         }
-        let node_spheres = nodes
+        let node_spheres: Vec<(DVec3, f64)> = nodes
             .iter()
             .zip(&ranges)
             .map(|(nd, &(lo, hi))| {
@@ -729,11 +743,19 @@ impl OcclusionScene {
         }
         let solids = Solids::new(&sorted);
         let mut leaf_spheres = Vec::new();
-        let leaf_index = nodes
+        let walk = nodes
             .iter()
-            .map(|nd| {
+            .zip(&node_spheres)
+            .map(|(nd, &(center, radius))| {
+                let mut w = WalkNode {
+                    center,
+                    radius,
+                    first: nd.first,
+                    count: nd.count,
+                    spheres: u32::MAX,
+                };
                 if nd.count == 0 {
-                    return u32::MAX;
+                    return w;
                 }
                 let mut l = LeafSpheres {
                     x: [0.0; LEAF],
@@ -747,17 +769,16 @@ impl OcclusionScene {
                     l.r2[lane] = h.radius * h.radius;
                 }
                 leaf_spheres.push(l);
-                (leaf_spheres.len() - 1) as u32
+                w.spheres = (leaf_spheres.len() - 1) as u32;
+                w
             })
             .collect();
         OcclusionScene {
             solids,
             occluders: sorted,
-            nodes,
-            node_spheres,
+            nodes: walk,
             polys,
             leaf_spheres,
-            leaf_index,
             face_planes,
         }
     }
@@ -820,15 +841,15 @@ impl OcclusionScene {
             }
             let node = self.nodes[ni as usize];
             scratch.stats.nodes += 1;
-            let (sc, sr) = self.node_spheres[ni as usize];
+            let (sc, sr) = (node.center, node.radius);
             if node.count == 0 {
                 if !state.sphere_may_add(&frame, sc, sr) {
                     continue;
                 }
                 // Front to back: pop the nearer child first.
                 let (c0, c1) = (node.first, node.first + 1);
-                let d0 = (self.node_spheres[c0 as usize].0 - p).length_squared();
-                let d1 = (self.node_spheres[c1 as usize].0 - p).length_squared();
+                let d0 = (self.nodes[c0 as usize].center - p).length_squared();
+                let d1 = (self.nodes[c1 as usize].center - p).length_squared();
                 if d0 <= d1 {
                     stack.push(c1);
                     stack.push(c0);
@@ -856,7 +877,7 @@ impl OcclusionScene {
                 if listed && list.alive != 0 {
                     scratch.stats.listed_nodes += 1;
                     scratch.stats.listed_sectors += list.len as u64;
-                    let spheres = &self.leaf_spheres[self.leaf_index[ni as usize] as usize];
+                    let spheres = &self.leaf_spheres[node.spheres as usize];
                     let (hits, near) = list.cone_hits(&frame, spheres);
                     for (lane, slot) in slots.clone().enumerate() {
                         if list.alive == 0 {
@@ -1101,6 +1122,79 @@ fn node_ranges(nodes: &[Node], ni: usize, out: &mut [(usize, usize)]) -> (usize,
     r
 }
 
+/// Bins per axis of [`cost_split`].
+const SPLIT_BINS: usize = 32;
+
+/// The squared diagonal of a box: a node's cost in [`cost_split`]. The walk
+/// tests a node's bounding sphere, whose cone from a receiver at distance d
+/// has solid angle about π r² / d², so a node is entered about in
+/// proportion to r², the box's squared half-diagonal. (Cachegrind over the
+/// masks at 32 x 64: 6.6 % fewer instructions on the paper preset and 4.1 %
+/// on every 50th receiver of the big preset's 103k leaves than median
+/// splits of the longest axis; the surface area, the ray tracers' measure,
+/// gave 5.2 % and 2.8 % with 16 bins.)
+fn split_cost(b: &Aabb) -> f64 {
+    (b.hi - b.lo).length_squared()
+}
+
+/// Partitions `order` (polygons under one node, centroids' box `cb`) at
+/// the split of least cost `n_left * cost(left box) + n_right *
+/// cost(right box)` among [`SPLIT_BINS`] equal bins of the centroids
+/// along each axis ([`split_cost`]); returns the size of the left part, or
+/// `None` when every centroid falls in one bin.
+fn cost_split(order: &mut [u32], cb: &Aabb, boxes: &[Aabb], centers: &[DVec3]) -> Option<usize> {
+    let bin_of = |axis: usize, i: u32| {
+        let (lo, ext) = (cb.lo[axis], cb.hi[axis] - cb.lo[axis]);
+        (((centers[i as usize][axis] - lo) / ext * SPLIT_BINS as f64) as usize).min(SPLIT_BINS - 1)
+    };
+    // (cost, axis, last bin of the left part)
+    let mut best: Option<(f64, usize, usize)> = None;
+    for axis in 0..3 {
+        if cb.hi[axis] - cb.lo[axis] <= 0.0 {
+            continue;
+        }
+        let mut bins = [(Aabb::empty(), 0usize); SPLIT_BINS];
+        for &i in order.iter() {
+            let b = &mut bins[bin_of(axis, i)];
+            b.0.merge(&boxes[i as usize]);
+            b.1 += 1;
+        }
+        // right[b]: the cost of bins b.. as one part.
+        let mut right = [0.0; SPLIT_BINS];
+        let (mut acc, mut n) = (Aabb::empty(), 0usize);
+        for b in (1..SPLIT_BINS).rev() {
+            acc.merge(&bins[b].0);
+            n += bins[b].1;
+            right[b] = if n > 0 {
+                split_cost(&acc) * n as f64
+            } else {
+                0.0
+            };
+        }
+        let (mut acc, mut n) = (Aabb::empty(), 0usize);
+        for s in 0..SPLIT_BINS - 1 {
+            acc.merge(&bins[s].0);
+            n += bins[s].1;
+            if n == 0 || n == order.len() {
+                continue;
+            }
+            let cost = split_cost(&acc) * n as f64 + right[s + 1];
+            if best.is_none_or(|(c, _, _)| cost < c) {
+                best = Some((cost, axis, s));
+            }
+        }
+    }
+    let (_, axis, s) = best?;
+    let mut mid = 0;
+    for k in 0..order.len() {
+        if bin_of(axis, order[k]) <= s {
+            order.swap(k, mid);
+            mid += 1;
+        }
+    }
+    Some(mid)
+}
+
 /// Recursively splits `order[lo..]` under node `ni`.
 fn build(
     nodes: &mut Vec<Node>,
@@ -1124,18 +1218,25 @@ fn build(
         };
         return;
     }
-    let ext = cb.hi - cb.lo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
+    let mid = match cost_split(order, &cb, boxes, centers) {
+        Some(mid) => mid,
+        None => {
+            // Centroids too close to bin: the median of the longest axis.
+            let ext = cb.hi - cb.lo;
+            let axis = if ext.x >= ext.y && ext.x >= ext.z {
+                0
+            } else if ext.y >= ext.z {
+                1
+            } else {
+                2
+            };
+            let mid = order.len() / 2;
+            order.select_nth_unstable_by(mid, |&a, &b| {
+                centers[a as usize][axis].total_cmp(&centers[b as usize][axis])
+            });
+            mid
+        }
     };
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        centers[a as usize][axis].total_cmp(&centers[b as usize][axis])
-    });
     let first = nodes.len();
     nodes.push(Node {
         bounds: Aabb::empty(),
