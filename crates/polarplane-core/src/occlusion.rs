@@ -36,6 +36,10 @@ use std::f64::consts::{PI, TAU};
 /// `sqrt(2n - 1)`, about 8 for n = 32).
 const CLIP_Z: f64 = 1e-9;
 
+/// Sine of the half-angle below which an inner node's cone is always
+/// tested (see `MaskState::sphere_may_add`).
+const SMALL_CONE: f64 = 0.11;
+
 /// Occluder polygons per hierarchy leaf.
 const LEAF_SIZE: usize = LEAF;
 const LEAF: usize = 16;
@@ -1493,19 +1497,26 @@ impl<'a> MaskState<'a> {
     /// scan cost more than they culled. Counted by cachegrind over the
     /// masks at 32 x 64: 3.9 % fewer instructions on the paper preset, 0.4 %
     /// more on the big preset at 13k leaves (never testing inner nodes would
-    /// save 5.2 % on the first but cost 10.6 % on the second).
+    /// save 5.2 % on the first but cost 10.6 % on the second). Small
+    /// cones (radius under 0.11 of the distance, half-angle under about
+    /// 6 deg) are tested anyway: their window is a few sectors, cheap to
+    /// scan and likelier to be covered (no change on the paper preset,
+    /// 0.15 % fewer instructions at 13k leaves, 2.6 % at 103k; at 0.15:
+    /// +0.4 % and -3.4 %, at 0.25: +1.6 % and -4.0 % on the paper preset
+    /// and 103k; testing every inner node once a quarter of the sectors is
+    /// occluded: +1.1 % and -2.6 %).
     #[inline]
     fn sphere_may_add(&self, f: &Frame, center: DVec3, radius: f64) -> bool {
         let c = f.local(center);
         if c.z <= -radius {
             return false; // wholly behind the tangent plane
         }
-        if 2 * self.set < self.layout.rings * self.layout.sectors {
-            return true;
-        }
         let len = c.length();
         if len <= radius {
             return !self.full(); // the receiver is inside
+        }
+        if 2 * self.set < self.layout.rings * self.layout.sectors && radius > SMALL_CONE * len {
+            return true;
         }
         match self.layout.cone_window(c, len, radius / len) {
             Some(w) => self.open_in_cone(&w, c, len, radius),
