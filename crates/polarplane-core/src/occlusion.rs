@@ -669,7 +669,7 @@ impl Solids {
 
 impl OcclusionScene {
     /// Builds the hierarchy over `occluders` by binned least-cost splits
-    /// ([`cost_split`]), down to nodes of at most 16 polygons.
+    /// ([`cost_split`]), down to nodes of at most [`LEAF_SIZE`] polygons.
     pub fn new(occluders: Occluders) -> Self {
         let n = occluders.len();
         let mut boxes = Vec::with_capacity(n);
@@ -691,27 +691,10 @@ impl OcclusionScene {
         if n > 0 {
             build(&mut nodes, 0, &mut order, 0, &boxes, &centers);
         }
-        // Each node's sphere: centred on its box, with the radius of its
-        // farthest vertex (tighter than the box's half-diagonal, so fewer
-        // nodes pass the cone tests).
         let mut ranges = vec![(0usize, 0usize); nodes.len()];
         if n > 0 {
             node_ranges(&nodes, 0, &mut ranges);
         }
-        let node_spheres: Vec<(DVec3, f64)> = nodes
-            .iter()
-            .zip(&ranges)
-            .map(|(nd, &(lo, hi))| {
-                let c = nd.bounds.center();
-                let r = order[lo..hi]
-                    .iter()
-                    .flat_map(|&i| occluders.polygon(i as usize))
-                    .map(|&v| (v - c).length_squared())
-                    .fold(0.0, f64::max)
-                    .sqrt();
-                (c, r * (1.0 + 1e-9) + 1e-12)
-            })
-            .collect();
         let mut face_planes = Vec::new();
         let polys: Vec<PolyHot> = order
             .iter()
@@ -749,11 +732,21 @@ impl OcclusionScene {
         let mut leaf_spheres = Vec::new();
         let walk = nodes
             .iter()
-            .zip(&node_spheres)
-            .map(|(nd, &(center, radius))| {
+            .zip(&ranges)
+            .map(|(nd, &(lo, hi))| {
+                // Its sphere: centred on its box, with the radius of its
+                // farthest vertex (tighter than the box's half-diagonal, so
+                // fewer nodes pass the cone tests).
+                let center = nd.bounds.center();
+                let radius = order[lo..hi]
+                    .iter()
+                    .flat_map(|&i| occluders.polygon(i as usize))
+                    .map(|&v| (v - center).length_squared())
+                    .fold(0.0, f64::max)
+                    .sqrt();
                 let mut w = WalkNode {
                     center,
-                    radius,
+                    radius: radius * (1.0 + 1e-9) + 1e-12,
                     first: nd.first,
                     count: nd.count,
                     spheres: u32::MAX,
@@ -1311,12 +1304,12 @@ impl Default for OpenList {
 
 impl OpenList {
     /// Per lane of `spheres` (a leaf node's polygons, centre `c` from the
-    /// receiver in world axes, radius r): the entries whose direction `d` lies in the cone from the
-    /// receiver that touches the sphere, `d . c >= sqrt(t2)` with
-    /// `t2 = |c|^2 - r^2`, tested squared; and, as bits, the lanes whose
-    /// sphere holds the receiver (`t2 <= 0`, where the test means nothing).
-    /// Entries in the outer loop, the node's polygons in the inner one, so
-    /// the tests run a node's lanes at once.
+    /// receiver in world axes, radius r): the entries whose direction `d`
+    /// lies in the cone from the receiver that touches the sphere,
+    /// `d . c >= sqrt(t2)` with `t2 = |c|^2 - r^2`, tested squared; and, as
+    /// bits, the lanes whose sphere holds the receiver (`t2 <= 0`, where
+    /// the test means nothing). Entries in the outer loop, the node's
+    /// polygons in the inner one, so the tests run a node's lanes at once.
     #[inline]
     fn cone_hits(&self, f: &Frame, spheres: &LeafSpheres) -> ([u64; LEAF], u32) {
         // Centres from the receiver, and t2.
