@@ -193,12 +193,14 @@ impl MaskLayout {
     /// (`c` of length `len`): a conservative window, `None` when it is empty.
     /// Ring k's centres lie at polar angle θ with sin²θ = (k + 1/2)/n.
     #[inline]
-    fn cone_window(&self, c: DVec3, len: f64, sin_a: f64) -> Option<Window> {
+    fn cone_window(&self, c: DVec3, len: f64, radius: f64) -> Option<Window> {
         let n = self.rings as f64;
+        let inv = 1.0 / len;
+        let sin_a = radius * inv;
         let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
-        let cos_c = c.z / len;
+        let cos_c = c.z * inv;
         let rho = (c.x * c.x + c.y * c.y).sqrt();
-        let sin_c = rho / len;
+        let sin_c = rho * inv;
         // Polar angle range [θc - α, min(θc + α, π/2)], as sin² values.
         let cos_lo = cos_c * cos_a + sin_c * sin_a; // cos(θc - α)
         if cos_lo <= 0.0 {
@@ -226,7 +228,7 @@ impl MaskLayout {
         let runs = if around_axis || sin_a >= sin_c {
             [Some((0, self.sectors - 1)), None]
         } else {
-            let x = sin_a / sin_c;
+            let x = radius / rho;
             let half = asin_upper(x) + ANGLE_TOL;
             if half >= PI {
                 [Some((0, self.sectors - 1)), None]
@@ -866,7 +868,7 @@ impl OcclusionScene {
             }
             let len = c.length();
             if len > sr {
-                let Some(w) = layout.cone_window(c, len, sr / len) else {
+                let Some(w) = layout.cone_window(c, len, sr) else {
                     continue;
                 };
                 let listed = state.open_in_cone_list(&frame, &w, c, len, sr, list);
@@ -961,7 +963,7 @@ impl OcclusionScene {
         let c = frame.local(sc);
         let len = c.length();
         let window = if len > sr {
-            match layout.cone_window(c, len, sr / len) {
+            match layout.cone_window(c, len, sr) {
                 Some(w) if state.open_in_cone(&w, c, len, sr) => Some(w),
                 _ => return,
             }
@@ -1281,6 +1283,9 @@ struct OpenList {
     x: [f64; LIST_MAX],
     y: [f64; LIST_MAX],
     z: [f64; LIST_MAX],
+    xf: [f32; LIST_MAX],
+    yf: [f32; LIST_MAX],
+    zf: [f32; LIST_MAX],
     word: [u32; LIST_MAX],
     bit: [u64; LIST_MAX],
     len: usize,
@@ -1294,6 +1299,9 @@ impl Default for OpenList {
             x: [0.0; LIST_MAX],
             y: [0.0; LIST_MAX],
             z: [0.0; LIST_MAX],
+            xf: [0.0; LIST_MAX],
+            yf: [0.0; LIST_MAX],
+            zf: [0.0; LIST_MAX],
             word: [0; LIST_MAX],
             bit: [0; LIST_MAX],
             len: 0,
@@ -1310,28 +1318,57 @@ impl OpenList {
     /// bits, the lanes whose sphere holds the receiver (`t2 <= 0`, where
     /// the test means nothing). Entries in the outer loop, the node's
     /// polygons in the inner one, so the tests run a node's lanes at once.
+    ///
+    /// In single precision (four lanes per SSE2 operation instead of two;
+    /// 5 % fewer mask instructions on the paper tree, 0.8 % at 103k leaves)
+    /// and conservative, so every entry the double-precision test admits is
+    /// kept and the exact edge-plane test that follows decides as before:
+    /// the f32 dot product errs by under 6 * 2^-24 |c|_1, so it is raised
+    /// by a slack of 1e-6 |c|_1 (then `d >= 0` is kept), and t2 is lowered
+    /// by a factor 1 - 1e-6, more than the squaring's rounding (a lane whose
+    /// sphere is within 1e-12 m of the receiver is `near`, so no value
+    /// comes near f32's underflow).
     #[inline]
     fn cone_hits(&self, f: &Frame, spheres: &LeafSpheres) -> ([u64; LEAF], u32) {
-        // Centres from the receiver, and t2.
-        let (mut cx, mut cy, mut cz, mut t2) = ([0.0; LEAF], [0.0; LEAF], [0.0; LEAF], [0.0; LEAF]);
+        // Centres from the receiver, slack and t2, in f32.
+        let mut cx = [0f32; LEAF];
+        let mut cy = [0f32; LEAF];
+        let mut cz = [0f32; LEAF];
+        let mut slack = [0f32; LEAF];
+        let mut t2 = [0f32; LEAF];
+        let mut near = 0u32;
         for p in 0..LEAF {
             let c = DVec3::new(spheres.x[p], spheres.y[p], spheres.z[p]) - f.p;
-            (cx[p], cy[p], cz[p]) = (c.x, c.y, c.z);
-            t2[p] = c.length_squared() - spheres.r2[p];
+            let t = c.length_squared() - spheres.r2[p];
+            near |= u32::from(t <= 0.0) << p;
+            (cx[p], cy[p], cz[p]) = (c.x as f32, c.y as f32, c.z as f32);
+            slack[p] = (1e-6 * (c.x.abs() + c.y.abs() + c.z.abs())) as f32;
+            t2[p] = (t * (1.0 - 1e-6)) as f32;
         }
-        let mut hits = [0u64; LEAF];
-        for e in 0..self.len {
-            let (ex, ey, ez) = (self.x[e], self.y[e], self.z[e]);
-            let bit = 1u64 << e;
+        let mut lo = [0u32; LEAF];
+        let mut hi = [0u32; LEAF];
+        let half = self.len.min(32);
+        for e in 0..half {
+            let (ex, ey, ez) = (self.xf[e], self.yf[e], self.zf[e]);
+            let bit = 1u32 << e;
             for p in 0..LEAF {
-                let d = ex * cx[p] + ey * cy[p] + ez * cz[p];
-                let inside = (d >= 0.0) & (d * d >= t2[p]);
-                hits[p] |= bit & (inside as u64).wrapping_neg();
+                let u = ex * cx[p] + ey * cy[p] + ez * cz[p] + slack[p];
+                let inside = (u >= 0.0) & (u * u >= t2[p]);
+                lo[p] |= bit & (inside as u32).wrapping_neg();
             }
         }
-        let mut near = 0u32;
-        for (p, &t) in t2.iter().enumerate() {
-            near |= u32::from(t <= 0.0) << p;
+        for e in half..self.len {
+            let (ex, ey, ez) = (self.xf[e], self.yf[e], self.zf[e]);
+            let bit = 1u32 << (e - 32);
+            for p in 0..LEAF {
+                let u = ex * cx[p] + ey * cy[p] + ez * cz[p] + slack[p];
+                let inside = (u >= 0.0) & (u * u >= t2[p]);
+                hi[p] |= bit & (inside as u32).wrapping_neg();
+            }
+        }
+        let mut hits = [0u64; LEAF];
+        for p in 0..LEAF {
+            hits[p] = u64::from(lo[p]) | u64::from(hi[p]) << 32;
         }
         (hits, near)
     }
@@ -1511,7 +1548,7 @@ impl<'a> MaskState<'a> {
         if 2 * self.set < self.layout.rings * self.layout.sectors && radius > SMALL_CONE * len {
             return true;
         }
-        match self.layout.cone_window(c, len, radius / len) {
+        match self.layout.cone_window(c, len, radius) {
             Some(w) => self.open_in_cone(&w, c, len, radius),
             None => false,
         }
@@ -1566,6 +1603,7 @@ impl<'a> MaskState<'a> {
         for i in 0..n {
             let e = f.world(DVec3::new(out.x[i], out.y[i], out.z[i]));
             (out.x[i], out.y[i], out.z[i]) = (e.x, e.y, e.z);
+            (out.xf[i], out.yf[i], out.zf[i]) = (e.x as f32, e.y as f32, e.z as f32);
         }
         out.alive = if out.len == 64 {
             u64::MAX
@@ -1973,6 +2011,87 @@ mod tests {
             seed ^= seed << 17;
             (seed >> 11) as f64 / (1u64 << 53) as f64
         }
+    }
+
+    /// The single-precision cone test of [`OpenList::cone_hits`] admits
+    /// every entry the double-precision one does (`d >= 0`, `d^2 >= t2`),
+    /// on random spheres from 1 mm to 100 m away and on directions placed
+    /// exactly on (and a hair inside) a sphere's tangent cone.
+    #[test]
+    fn single_precision_cone_hits_keep_every_double_precision_hit() {
+        let mut rnd = xorshift(0x5eed_c0de);
+        let unit = |rnd: &mut dyn FnMut() -> f64| loop {
+            let v = DVec3::new(2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0, 2.0 * rnd() - 1.0);
+            if v.length_squared() > 1e-6 && v.length_squared() <= 1.0 {
+                return v.normalize();
+            }
+        };
+        let (mut exact_hits, mut kept) = (0u64, 0u64);
+        for _ in 0..4000 {
+            let p = DVec3::new(rnd() * 40.0 - 20.0, rnd() * 40.0 - 20.0, rnd() * 30.0);
+            let frame = Frame {
+                p,
+                t: DVec3::X,
+                b: DVec3::Y,
+                n: DVec3::Z,
+            };
+            let mut spheres = LeafSpheres {
+                x: [0.0; LEAF],
+                y: [0.0; LEAF],
+                z: [0.0; LEAF],
+                r2: [f64::NEG_INFINITY; LEAF],
+            };
+            let mut list = OpenList {
+                len: LIST_MAX,
+                ..Default::default()
+            };
+            let lanes = 1 + (rnd() * LEAF as f64) as usize;
+            for lane in 0..lanes {
+                let dist = 1e-3 * 10f64.powf(5.0 * rnd());
+                let c = unit(&mut rnd) * dist;
+                let q = p + c;
+                (spheres.x[lane], spheres.y[lane], spheres.z[lane]) = (q.x, q.y, q.z);
+                spheres.r2[lane] = (dist * rnd() * 0.9).powi(2);
+            }
+            for e in 0..LIST_MAX {
+                let lane = e % lanes;
+                let c = DVec3::new(spheres.x[lane], spheres.y[lane], spheres.z[lane]) - p;
+                let d = if e % 3 == 0 {
+                    unit(&mut rnd)
+                } else {
+                    // On the tangent cone of the lane's sphere: the angle
+                    // asin(r / |c|) from its axis, then nudged by one ulp-ish.
+                    let axis = c.normalize();
+                    let (t, b) = tangent_frame(axis);
+                    let sin_a = spheres.r2[lane].sqrt() / c.length();
+                    let cos_a = (1.0 - sin_a * sin_a).sqrt();
+                    let phi = rnd() * std::f64::consts::TAU;
+                    let nudge = if e % 3 == 1 { 0.0 } else { -1e-15 };
+                    let s = sin_a + nudge;
+                    (axis * cos_a + (t * phi.cos() + b * phi.sin()) * s).normalize()
+                };
+                (list.x[e], list.y[e], list.z[e]) = (d.x, d.y, d.z);
+                (list.xf[e], list.yf[e], list.zf[e]) = (d.x as f32, d.y as f32, d.z as f32);
+            }
+            let (hits, near) = list.cone_hits(&frame, &spheres);
+            for (lane, &lane_hits) in hits.iter().enumerate() {
+                let c = DVec3::new(spheres.x[lane], spheres.y[lane], spheres.z[lane]) - p;
+                let t2 = c.length_squared() - spheres.r2[lane];
+                assert_eq!(near >> lane & 1 == 1, t2 <= 0.0);
+                if t2 <= 0.0 {
+                    continue;
+                }
+                for e in 0..LIST_MAX {
+                    let d = DVec3::new(list.x[e], list.y[e], list.z[e]).dot(c);
+                    if d >= 0.0 && d * d >= t2 {
+                        exact_hits += 1;
+                        kept += lane_hits >> e & 1;
+                    }
+                }
+            }
+        }
+        assert!(exact_hits > 100_000, "too few hits to test: {exact_hits}");
+        assert_eq!(kept, exact_hits);
     }
 
     /// Brute force: a ray through each sector centre against each polygon.
