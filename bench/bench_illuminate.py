@@ -7,8 +7,11 @@ occlude, ground vertices, shadow rays), table build included; the heuristics'
 own kernels, and their illuminate in the paper's scope at 32 x 64; and Embree
 (embreex) casting the same rays as the masks test against the same leaves:
 one per sector centre, at the paper's 32 x 64 (issue 5's speed settings) and
-at illuminate's default 64 x 128. Above 4000 leaves Embree times a random
-subset of 4000 receivers and is scaled.
+at illuminate's default 64 x 128, on every core as ours runs (one thread per
+core, each a share of the rays; the ratios are against this), and from one
+thread. Above 4000 leaves Embree times a random subset of 4000 receivers and
+is scaled. Best of 5 runs (and passes) up to 4000 leaves, of 3 up to 20000,
+one above.
 
 Part 2, scale: the same for 1k to 100k leaves (levels of detail of the "big"
 preset and the "paper" preset), each size in its own process so its peak
@@ -20,9 +23,12 @@ Run: ``.venv/bin/python bench/bench_illuminate.py`` (``--quick`` skips 100k).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -87,7 +93,10 @@ def embree_seconds(
     masks: one per sub-sector centre of a (samples n) x (samples m) plane (the
     sector centres for samples = 1), from every leaf's front; the query time
     is the fastest of ``repeat`` passes over the rays (as ours is the fastest
-    of as many runs)."""
+    of as many runs). A pass casts on every core, as ours does: embreex's
+    ``run`` releases the GIL, so each of ``os.cpu_count()`` threads casts a
+    contiguous share of the rays; ``query_one_thread`` is the same rays from
+    one thread (one ``run`` call casts serially)."""
     try:
         from embreex import rtcore_scene as rtcs
         from embreex.mesh_construction import TriangleMesh
@@ -106,19 +115,35 @@ def embree_seconds(
     if nl > EMBREE_RECEIVERS:
         idx = np.sort(np.random.default_rng(0).choice(nl, EMBREE_RECEIVERS, replace=False))
     per_call = max(1, EMBREE_CHUNK_RAYS // len(local))
-    passes = []
-    for _ in range(repeat):
-        query = 0.0
-        for start in range(0, len(idx), per_call):
-            o, d = sector_rays(plant, idx[start : start + per_call], local)
-            t0 = time.perf_counter()
-            es.run(o, d, query="OCCLUDED")
-            query += time.perf_counter() - t0
-        passes.append(query)
-    query = min(passes)
+    threads = os.cpu_count() or 1
+
+    def cast(o: np.ndarray, d: np.ndarray) -> np.ndarray:
+        return np.asarray(es.run(o, d, query="OCCLUDED"))
+
+    passes: dict[int, list[float]] = {1: [], threads: []}
+    with ThreadPoolExecutor(threads) as pool:
+        for _ in range(repeat):
+            query = dict.fromkeys(passes, 0.0)
+            for start in range(0, len(idx), per_call):
+                o, d = sector_rays(plant, idx[start : start + per_call], local)
+                t0 = time.perf_counter()
+                serial = cast(o, d)
+                query[1] += time.perf_counter() - t0
+                cuts = [int(c) for c in np.linspace(0, len(o), threads + 1)]
+                shares = [(o[a:b], d[a:b]) for a, b in pairwise(cuts)]
+                t0 = time.perf_counter()
+                parts = list(pool.map(lambda od: cast(*od), shares))
+                query[threads] += time.perf_counter() - t0
+                if not np.array_equal(np.concatenate(parts), serial):
+                    raise RuntimeError("Embree's threaded pass differs from its serial pass")
+            for t, secs in query.items():
+                passes[t].append(secs)
+    scale = nl / len(idx)
     return {
         "build": build,
-        "query": query * nl / len(idx),
+        "query": min(passes[threads]) * scale,
+        "query_one_thread": min(passes[1]) * scale,
+        "threads": float(threads),
         "rays": float(nl * len(local)),
         "timed_receivers": float(len(idx)),
     }
@@ -151,7 +176,7 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     _ = scene.skies, scene.open_ground_xyz
     row: dict[str, Any] = {"preset": preset, "level": level, "leaves": len(plant)}
 
-    reps = 1 if len(plant) > 20000 else 3
+    reps = 1 if len(plant) > 20000 else 3 if len(plant) > 4000 else 5
     for key, (n, m, k) in CONFIGS.items():
         # The stages are those of the fastest run.
         row[f"polar_plane_paper_scope_{key}_s"], light = best_run(
@@ -174,6 +199,8 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
         emb = embree_seconds(plant, n, m, k, repeat=reps)
         if emb:
             row[f"embree_{key}_build_s"], row[f"embree_{key}_query_s"] = emb["build"], emb["query"]
+            row[f"embree_{key}_query_one_thread_s"] = emb["query_one_thread"]
+            row[f"embree_{key}_threads"] = emb["threads"]
             row[f"embree_{key}_rays"] = emb["rays"]
             row[f"embree_{key}_timed_receivers"] = emb["timed_receivers"]
     return row
@@ -226,10 +253,12 @@ def main() -> None:
         row: list[Any] = [r["leaves"]]
         for key in CONFIGS:
             ours = r[f"polar_plane_paper_scope_{key}_s"]
-            emb = r.get(f"embree_{key}_build_s", float("nan")) + r.get(
-                f"embree_{key}_query_s", float("nan")
-            )
+            build = r.get(f"embree_{key}_build_s", float("nan"))
+            emb = build + r.get(f"embree_{key}_query_s", float("nan"))
             row += [ours, r[f"stages_paper_scope_{key}"].get("masks", 0.0), emb, emb / ours]
+            if key == "paper":
+                one = build + r.get(f"embree_{key}_query_one_thread_s", float("nan"))
+                row += [one, one / ours]
         rows.append([*row, r["polar_plane_full_s"], r["peak_rss_mb"]])
     leaves = np.array([r["leaves"] for r in records], float)
     slopes = {}
@@ -243,13 +272,16 @@ def main() -> None:
         "polar_plane, 14 hours, paper scope (front faces, leaves occlude), table included: "
         "the paper's 32x64 plane (one ray per sector) and the defaults "
         f"({DEFAULT_RINGS}x{DEFAULT_SECTORS}, mask_samples={DEFAULT_MASK_SAMPLES}); Embree "
-        "casting the same rays; full = both faces, branches, ground, defaults "
+        "casting the same rays on every core (and from one thread); full = both faces, "
+        "branches, ground, defaults "
         f"(cost ~ L^{slopes['paper']:.2f} at 32x64, L^{slopes['default']:.2f} at the defaults)",
         [
             "leaves",
             "32x64 [s]",
             "masks",
             "Embree",
+            "ratio",
+            "Embree 1 thread",
             "ratio",
             "defaults [s]",
             "masks",
