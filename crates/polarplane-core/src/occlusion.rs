@@ -27,7 +27,7 @@
 //! ring-major, so a mask is unpacked to that form before it is applied.)
 
 use crate::error::{Error, Result};
-use crate::geometry::{tangent_frame, DVec3};
+use crate::geometry::{tangent_frame, to_world, DVec3};
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
 
@@ -1345,27 +1345,24 @@ impl OpenList {
             slack[p] = (1e-6 * (c.x.abs() + c.y.abs() + c.z.abs())) as f32;
             t2[p] = (t * (1.0 - 1e-6)) as f32;
         }
-        let mut lo = [0u32; LEAF];
-        let mut hi = [0u32; LEAF];
+        // The hits of entries `from..to` (at most 32) as bits `e - from`:
+        // 32-bit words, so the lanes' bits pack four to an SSE2 register
+        // like their f32 tests.
+        let word = |from: usize, to: usize| {
+            let mut bits = [0u32; LEAF];
+            for e in from..to {
+                let (ex, ey, ez) = (self.xf[e], self.yf[e], self.zf[e]);
+                let bit = 1u32 << (e - from);
+                for p in 0..LEAF {
+                    let u = ex * cx[p] + ey * cy[p] + ez * cz[p] + slack[p];
+                    let inside = (u >= 0.0) & (u * u >= t2[p]);
+                    bits[p] |= bit & (inside as u32).wrapping_neg();
+                }
+            }
+            bits
+        };
         let half = self.len.min(32);
-        for e in 0..half {
-            let (ex, ey, ez) = (self.xf[e], self.yf[e], self.zf[e]);
-            let bit = 1u32 << e;
-            for p in 0..LEAF {
-                let u = ex * cx[p] + ey * cy[p] + ez * cz[p] + slack[p];
-                let inside = (u >= 0.0) & (u * u >= t2[p]);
-                lo[p] |= bit & (inside as u32).wrapping_neg();
-            }
-        }
-        for e in half..self.len {
-            let (ex, ey, ez) = (self.xf[e], self.yf[e], self.zf[e]);
-            let bit = 1u32 << (e - 32);
-            for p in 0..LEAF {
-                let u = ex * cx[p] + ey * cy[p] + ez * cz[p] + slack[p];
-                let inside = (u >= 0.0) & (u * u >= t2[p]);
-                hi[p] |= bit & (inside as u32).wrapping_neg();
-            }
-        }
+        let (lo, hi) = (word(0, half), word(half, self.len));
         let mut hits = [0u64; LEAF];
         for p in 0..LEAF {
             hits[p] = u64::from(lo[p]) | u64::from(hi[p]) << 32;
@@ -1418,7 +1415,7 @@ impl Frame {
     /// A local direction in world axes.
     #[inline]
     fn world(&self, d: DVec3) -> DVec3 {
-        self.t * d.x + self.b * d.y + self.n * d.z
+        to_world(d, self.t, self.b, self.n)
     }
 }
 
