@@ -120,29 +120,31 @@ def embree_seconds(
     def cast(o: np.ndarray, d: np.ndarray) -> np.ndarray:
         return np.asarray(es.run(o, d, query="OCCLUDED"))
 
-    passes: dict[int, list[float]] = {1: [], threads: []}
+    # Per pass: seconds from one thread, and from `threads` threads.
+    serial_s: list[float] = []
+    threaded_s: list[float] = []
     with ThreadPoolExecutor(threads) as pool:
         for _ in range(repeat):
-            query = dict.fromkeys(passes, 0.0)
+            one = every = 0.0
             for start in range(0, len(idx), per_call):
                 o, d = sector_rays(plant, idx[start : start + per_call], local)
                 t0 = time.perf_counter()
                 serial = cast(o, d)
-                query[1] += time.perf_counter() - t0
+                one += time.perf_counter() - t0
                 cuts = [int(c) for c in np.linspace(0, len(o), threads + 1)]
                 shares = [(o[a:b], d[a:b]) for a, b in pairwise(cuts)]
                 t0 = time.perf_counter()
                 parts = list(pool.map(lambda od: cast(*od), shares))
-                query[threads] += time.perf_counter() - t0
+                every += time.perf_counter() - t0
                 if not np.array_equal(np.concatenate(parts), serial):
                     raise RuntimeError("Embree's threaded pass differs from its serial pass")
-            for t, secs in query.items():
-                passes[t].append(secs)
+            serial_s.append(one)
+            threaded_s.append(every)
     scale = nl / len(idx)
     return {
         "build": build,
-        "query": min(passes[threads]) * scale,
-        "query_one_thread": min(passes[1]) * scale,
+        "query": min(threaded_s) * scale,
+        "query_one_thread": min(serial_s) * scale,
         "threads": float(threads),
         "rays": float(nl * len(local)),
         "timed_receivers": float(len(idx)),
