@@ -27,7 +27,7 @@
 //! ring-major, so a mask is unpacked to that form before it is applied.)
 
 use crate::error::{Error, Result};
-use crate::geometry::{tangent_frame, to_world, DVec3};
+use crate::geometry::{tangent_frame, to_local, to_world, DVec3};
 use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
 
@@ -1406,10 +1406,10 @@ struct Frame {
 }
 
 impl Frame {
+    /// A world point in the frame's local axes, from its origin.
     #[inline]
     fn local(&self, v: DVec3) -> DVec3 {
-        let d = v - self.p;
-        DVec3::new(d.dot(self.t), d.dot(self.b), d.dot(self.n))
+        to_local(v - self.p, self.t, self.b, self.n)
     }
 
     /// A local direction in world axes.
