@@ -523,8 +523,13 @@ pub struct OcclusionScene {
     /// Per leaf node (indexed by [`WalkNode::spheres`]), its polygons'
     /// bounding spheres as lanes, for the listed path's cone tests.
     leaf_spheres: Vec<LeafSpheres>,
-    /// The outward planes of the solids' faces, indexed by [`PolyHot::face`].
+    /// Per face of the sorted occluders, a solid's outward plane
+    /// `(normal, offset)` (zero for two-sided polygons).
     face_planes: Vec<(DVec3, f64)>,
+    /// Each solid's distinct vertices (slot `s`: `hull_verts[hull_start[s]..
+    /// hull_start[s + 1]]`, none for polygons), for its silhouette.
+    hull_verts: Vec<DVec3>,
+    hull_start: Vec<u32>,
     /// The closed solids (branch prisms), for receivers inside one.
     solids: Solids,
 }
@@ -546,29 +551,32 @@ struct WalkNode {
     spheres: u32,
 }
 
-/// A polygon's bounding sphere (centre and radius [m]), owner, and the
-/// index of its outward plane in [`OcclusionScene::face_planes`]
-/// (`u32::MAX` for two-sided polygons).
+/// A primitive's bounding sphere (centre and radius [m]), owner, and faces:
+/// a two-sided polygon (`solid_faces == 0`, face `first` of the sorted
+/// occluders) or a closed convex solid (faces `first..first +
+/// solid_faces`, their outward planes at the same indices of
+/// [`OcclusionScene::face_planes`]).
 #[derive(Debug, Clone, Copy)]
 struct PolyHot {
     center: DVec3,
     radius: f64,
     owner: u32,
-    face: u32,
+    first: u32,
+    solid_faces: u32,
 }
 
 impl PolyHot {
-    /// Whether a receiver at `p` skipping owner `skip` may see this polygon
-    /// (a solid's face only from in front of it; see `Occluders::facing`).
+    /// Whether a receiver skipping owner `skip` may see this primitive.
     #[inline]
-    fn visible(&self, skip: Option<u32>, planes: &[(DVec3, f64)], p: DVec3) -> bool {
-        if skip == Some(self.owner) {
-            return false;
-        }
-        match planes.get(self.face as usize) {
-            Some(&(n, d)) => n.dot(p) > d,
-            None => true,
-        }
+    fn visible(&self, skip: Option<u32>) -> bool {
+        skip != Some(self.owner)
+    }
+
+    /// Its faces' indices in the sorted occluders.
+    #[inline]
+    fn faces(&self) -> std::ops::Range<usize> {
+        let first = self.first as usize;
+        first..first + (self.solid_faces as usize).max(1)
     }
 }
 
@@ -673,12 +681,33 @@ impl OcclusionScene {
     /// Builds the hierarchy over `occluders` by binned least-cost splits
     /// ([`cost_split`]), down to nodes of at most [`LEAF_SIZE`] polygons.
     pub fn new(occluders: Occluders) -> Self {
-        let n = occluders.len();
+        // The hierarchy's primitives: each two-sided polygon on its own, and
+        // each closed solid (a branch prism: the faces with an outward plane,
+        // grouped by owner) as one, tested whole (see `slab_hit`).
+        let mut prims: Vec<Vec<u32>> = Vec::new();
+        let mut solid_of: std::collections::HashMap<u32, usize> = std::collections::HashMap::new();
+        for i in 0..occluders.len() {
+            if occluders.facing[i].is_some() {
+                let k = *solid_of.entry(occluders.owner[i]).or_insert_with(|| {
+                    prims.push(Vec::new());
+                    prims.len() - 1
+                });
+                prims[k].push(i as u32);
+            } else {
+                prims.push(vec![i as u32]);
+            }
+        }
+        let n = prims.len();
+        let vertices_of = |k: usize| {
+            prims[k]
+                .iter()
+                .flat_map(|&i| occluders.polygon(i as usize).iter().copied())
+        };
         let mut boxes = Vec::with_capacity(n);
         let mut centers = Vec::with_capacity(n);
-        for i in 0..n {
+        for k in 0..n {
             let mut b = Aabb::empty();
-            for &p in occluders.polygon(i) {
+            for p in vertices_of(k) {
                 b.grow(p);
             }
             centers.push(b.center());
@@ -697,39 +726,54 @@ impl OcclusionScene {
         if n > 0 {
             node_ranges(&nodes, 0, &mut ranges);
         }
+        // Faces stored in hierarchy order, so a leaf node's primitives (and
+        // their vertices) are contiguous in memory, a solid's faces together.
+        let mut sorted = Occluders::new();
         let mut face_planes = Vec::new();
+        let (mut hull_verts, mut hull_start) = (Vec::new(), vec![0u32]);
         let polys: Vec<PolyHot> = order
             .iter()
-            .map(|&i| {
-                let i = i as usize;
-                let poly = occluders.polygon(i);
-                let c = poly.iter().copied().sum::<DVec3>() / poly.len() as f64;
-                let r = poly.iter().map(|&v| (v - c).length()).fold(0.0, f64::max);
-                let face = match occluders.facing[i] {
-                    Some(plane) => {
-                        face_planes.push(plane);
-                        (face_planes.len() - 1) as u32
+            .map(|&k| {
+                let k = k as usize;
+                let (mut sum, mut count) = (DVec3::ZERO, 0usize);
+                for v in vertices_of(k) {
+                    sum += v;
+                    count += 1;
+                }
+                let c = sum / count as f64;
+                let r = vertices_of(k).map(|v| (v - c).length()).fold(0.0, f64::max);
+                let first = sorted.len() as u32;
+                for &i in &prims[k] {
+                    let i = i as usize;
+                    sorted.verts.extend_from_slice(occluders.polygon(i));
+                    sorted.start.push(sorted.verts.len());
+                    sorted.owner.push(occluders.owner[i]);
+                    sorted.facing.push(occluders.facing[i]);
+                    face_planes.push(occluders.facing[i].unwrap_or((DVec3::ZERO, 0.0)));
+                }
+                let i0 = prims[k][0] as usize;
+                if occluders.facing[i0].is_some() {
+                    let at = hull_verts.len();
+                    for v in vertices_of(k) {
+                        if !hull_verts[at..].contains(&v) {
+                            hull_verts.push(v);
+                        }
                     }
-                    None => u32::MAX,
-                };
+                }
+                hull_start.push(hull_verts.len() as u32);
                 PolyHot {
                     center: c,
                     radius: r * (1.0 + 1e-9) + 1e-12,
-                    owner: occluders.owner[i],
-                    face,
+                    owner: occluders.owner[i0],
+                    first,
+                    solid_faces: if occluders.facing[i0].is_some() {
+                        prims[k].len() as u32
+                    } else {
+                        0
+                    },
                 }
             })
             .collect();
-        // Polygons stored in hierarchy order, so a leaf node's polygons (and
-        // their vertices) are contiguous in memory.
-        let mut sorted = Occluders::new();
-        for &i in &order {
-            let i = i as usize;
-            sorted.verts.extend_from_slice(occluders.polygon(i));
-            sorted.start.push(sorted.verts.len());
-            sorted.owner.push(occluders.owner[i]);
-            sorted.facing.push(occluders.facing[i]);
-        }
         let solids = Solids::new(&sorted);
         let mut leaf_spheres = Vec::new();
         let walk = nodes
@@ -742,8 +786,8 @@ impl OcclusionScene {
                 let center = nd.bounds.center();
                 let radius = order[lo..hi]
                     .iter()
-                    .flat_map(|&i| occluders.polygon(i as usize))
-                    .map(|&v| (v - center).length_squared())
+                    .flat_map(|&k| vertices_of(k as usize))
+                    .map(|v| (v - center).length_squared())
                     .fold(0.0, f64::max)
                     .sqrt();
                 let mut w = WalkNode {
@@ -779,6 +823,8 @@ impl OcclusionScene {
             polys,
             leaf_spheres,
             face_planes,
+            hull_verts,
+            hull_start,
         }
     }
 
@@ -898,7 +944,7 @@ impl OcclusionScene {
         }
     }
 
-    /// Covers polygon `slot` for the listed open sectors only: those of
+    /// Covers primitive `slot` for the listed open sectors only: those of
     /// `hits` (the entries inside its bounding-sphere cone, from
     /// [`OpenList::cone_hits`]) still open, tested exactly; or on its own
     /// when the receiver is `near` (inside its bounding sphere).
@@ -915,7 +961,7 @@ impl OcclusionScene {
         near: bool,
     ) {
         let hot = self.polys[slot];
-        if !hot.visible(skip, &self.face_planes, frame.p) {
+        if !hot.visible(skip) {
             return;
         }
         if near {
@@ -936,15 +982,32 @@ impl OcclusionScene {
             return;
         }
         scratch.stats.exact += 1;
+        if hot.solid_faces > 0 {
+            // A solid: the list's world directions against its face planes.
+            scratch.slab.clear();
+            scratch.slab.extend(
+                self.face_planes[hot.faces()]
+                    .iter()
+                    .map(|&(n, o)| (n, o - n.dot(frame.p))),
+            );
+            let slab = &scratch.slab;
+            state.test_listed_with(list, candidates, |d| slab_hit(slab, d));
+            return;
+        }
         scratch.local.clear();
-        scratch
-            .local
-            .extend(self.occluders.polygon(slot).iter().map(|&v| v - frame.p));
+        scratch.local.extend(
+            self.occluders
+                .polygon(hot.first as usize)
+                .iter()
+                .map(|&v| v - frame.p),
+        );
         state.test_listed(list, candidates, &scratch.local);
     }
 
-    /// Covers polygon `slot` on its own: its bounding-sphere window, then
-    /// exact tests of the candidate sectors, or arcs for large projections.
+    /// Covers primitive `slot` on its own: its bounding-sphere window, then
+    /// exact tests of the candidate sectors, or arcs for large projections
+    /// (of a solid, those of each face in front of the receiver: their
+    /// union is the solid's projection).
     fn cover_one(
         &self,
         frame: &Frame,
@@ -953,9 +1016,8 @@ impl OcclusionScene {
         skip: Option<u32>,
         scratch: &mut Scratch,
     ) {
-        let pi = slot;
         let hot = self.polys[slot];
-        if !hot.visible(skip, &self.face_planes, frame.p) {
+        if !hot.visible(skip) {
             return;
         }
         let layout = state.layout;
@@ -970,6 +1032,88 @@ impl OcclusionScene {
         } else {
             None // the receiver is inside the sphere
         };
+        if hot.solid_faces == 0 {
+            self.cover_face(frame, state, hot.first as usize, window, scratch);
+            return;
+        }
+        // Few open sectors in its window: each tested against the solid.
+        if let Some(w) = window.filter(|w| state.open_count(w) <= SOLID_POINT_MAX) {
+            scratch.stats.exact += 1;
+            scratch.slab.clear();
+            scratch.slab.extend(
+                self.face_planes[hot.faces()]
+                    .iter()
+                    .map(|&(n, o)| (frame.local_dir(n), o - n.dot(frame.p))),
+            );
+            let slab = &scratch.slab;
+            state.test_candidates_with(&w, |d| slab_hit(slab, d));
+            return;
+        }
+        self.cover_solid(frame, state, slot, window, scratch);
+    }
+
+    /// Covers solid `slot` by arcs: wholly in front of the receiver, its
+    /// projection is the convex hull of its vertices' projections, covered
+    /// once; across the tangent plane, each face that looks at the receiver,
+    /// clipped on its own. (Not inlined: the polygons' path keeps its own
+    /// copy of [`MaskState::cover`].)
+    #[inline(never)]
+    fn cover_solid(
+        &self,
+        frame: &Frame,
+        state: &mut MaskState,
+        slot: usize,
+        window: Option<Window>,
+        scratch: &mut Scratch,
+    ) {
+        let hot = self.polys[slot];
+        let Scratch {
+            local,
+            plane,
+            hull,
+            crossings,
+            edges,
+            stats,
+            ..
+        } = scratch;
+        let hull_verts =
+            &self.hull_verts[self.hull_start[slot] as usize..self.hull_start[slot + 1] as usize];
+        local.clear();
+        local.extend(hull_verts.iter().map(|&v| frame.local(v)));
+        if local.iter().all(|v| v.z > CLIP_Z) {
+            stats.exact += 1;
+            stats.arcs += 1;
+            plane.clear();
+            plane.extend(local.iter().map(|v| (v.x / v.z, v.y / v.z)));
+            convex_hull(plane, hull);
+            if hull.len() >= 3 {
+                state.cover(hull, crossings, edges);
+            }
+            return;
+        }
+        if local.iter().all(|v| v.z <= CLIP_Z) {
+            return;
+        }
+        for f in hot.faces() {
+            let (n, o) = self.face_planes[f];
+            if n.dot(frame.p) > o {
+                self.cover_face(frame, state, f, window, scratch);
+            }
+        }
+    }
+
+    /// Covers face `f` of the sorted occluders, within `window` (the
+    /// bounding-sphere window of its primitive; `None` when the receiver is
+    /// inside that sphere).
+    #[inline(always)]
+    fn cover_face(
+        &self,
+        frame: &Frame,
+        state: &mut MaskState,
+        f: usize,
+        window: Option<Window>,
+        scratch: &mut Scratch,
+    ) {
         let Scratch {
             local,
             clipped,
@@ -981,7 +1125,7 @@ impl OcclusionScene {
         } = scratch;
         stats.exact += 1;
         local.clear();
-        local.extend(self.occluders.polygon(pi).iter().map(|&v| frame.local(v)));
+        local.extend(self.occluders.polygon(f).iter().map(|&v| frame.local(v)));
         if local.iter().all(|v| v.z <= CLIP_Z) {
             return;
         }
@@ -1261,6 +1405,10 @@ fn build(
 #[derive(Default)]
 struct Scratch {
     local: Vec<DVec3>,
+    /// A solid's face planes for the receiver: normal and `offset - n . p`.
+    slab: Vec<(DVec3, f64)>,
+    /// A solid's projected silhouette.
+    hull: Vec<(f64, f64)>,
     clipped: Vec<DVec3>,
     plane: Vec<(f64, f64)>,
     crossings: Vec<(f64, bool)>,
@@ -1410,6 +1558,12 @@ impl Frame {
     #[inline]
     fn local(&self, v: DVec3) -> DVec3 {
         to_local(v - self.p, self.t, self.b, self.n)
+    }
+
+    /// A world direction in the frame's local axes.
+    #[inline]
+    fn local_dir(&self, d: DVec3) -> DVec3 {
+        to_local(d, self.t, self.b, self.n)
     }
 
     /// A local direction in world axes.
@@ -1622,6 +1776,18 @@ impl<'a> MaskState<'a> {
 
     /// [`Self::test_listed`] with the polygon's edge planes ([`with_edge_planes`]).
     fn test_listed_planes(&mut self, list: &mut OpenList, candidates: u64, planes: &[DVec3]) {
+        self.test_listed_with(list, candidates, |d| inside(planes, d));
+    }
+
+    /// Marks occluded the `candidates` entries of `list` whose direction
+    /// (world axes) `hit` holds, and drops them from the list.
+    #[inline]
+    fn test_listed_with(
+        &mut self,
+        list: &mut OpenList,
+        candidates: u64,
+        hit: impl Fn(DVec3) -> bool,
+    ) {
         let mut todo = candidates;
         while todo != 0 {
             let i = todo.trailing_zeros() as usize;
@@ -1629,7 +1795,7 @@ impl<'a> MaskState<'a> {
             let d = DVec3::new(list.x[i], list.y[i], list.z[i]);
             // Without branches: whether a candidate is covered is hard to
             // predict.
-            let hit = inside(planes, d) as u64;
+            let hit = hit(d) as u64;
             list.alive &= !(hit << i);
             let wi = list.word[i] as usize;
             let old = self.mask[wi];
@@ -1637,6 +1803,21 @@ impl<'a> MaskState<'a> {
             self.set += (new != old) as usize;
             self.mask[wi] = new;
         }
+    }
+
+    /// The number of not yet occluded sectors of window `w`.
+    #[inline]
+    fn open_count(&self, w: &Window) -> usize {
+        let words = self.layout.words;
+        let mut n = 0;
+        for ring in w.k0..=w.k1 {
+            for &(j0, j1) in w.runs.iter().flatten() {
+                for (wi, run) in run_words(j0, j1) {
+                    n += (!self.mask[ring * words + wi] & run).count_ones() as usize;
+                }
+            }
+        }
+        n
     }
 
     /// Whether some not yet occluded sector of window `w` has its centre
@@ -1675,6 +1856,13 @@ impl<'a> MaskState<'a> {
 
     /// [`Self::test_candidates`] with the polygon's edge planes ([`with_edge_planes`]).
     fn test_candidates_planes(&mut self, w: &Window, planes: &[DVec3]) {
+        self.test_candidates_with(w, |d| inside(planes, d));
+    }
+
+    /// Marks occluded the not yet occluded sectors of window `w` whose
+    /// centre direction (local frame) `hit` holds.
+    #[inline]
+    fn test_candidates_with(&mut self, w: &Window, hit: impl Fn(DVec3) -> bool) {
         let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {
@@ -1686,7 +1874,7 @@ impl<'a> MaskState<'a> {
                         let b = open.trailing_zeros() as usize;
                         open &= open - 1;
                         let d = self.layout.directions[ring * m + wi * 64 + b];
-                        hits |= (inside(planes, d) as u64) << b;
+                        hits |= (hit(d) as u64) << b;
                     }
                     self.set += hits.count_ones() as usize;
                     self.mask[at] |= hits;
@@ -1865,6 +2053,11 @@ const ANGLE_TOL: f64 = 1e-4;
 /// point tests.
 const POINT_TEST_MAX: usize = 24;
 
+/// A solid (branch prism) whose window holds at most this many open
+/// sectors has each tested on its own ([`slab_hit`]); with more, its
+/// silhouette is covered by arcs.
+const SOLID_POINT_MAX: usize = 48;
+
 /// At most this many open candidate sectors are listed for a leaf node;
 /// beyond, its polygons are handled one by one.
 const LIST_MAX: usize = 64;
@@ -1980,6 +2173,54 @@ fn inside(planes: &[DVec3], d: DVec3) -> bool {
     } else {
         planes.iter().all(|pl| pl.dot(d) >= 0.0)
     }
+}
+
+/// The convex hull of `points` (sorted in place) into `out`,
+/// counter-clockwise, without collinear points (Andrew's monotone chain).
+fn convex_hull(points: &mut [(f64, f64)], out: &mut Vec<(f64, f64)>) {
+    out.clear();
+    points.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    for &p in points.iter() {
+        while out.len() >= 2 && cross(out[out.len() - 2], out[out.len() - 1], p) <= 0.0 {
+            out.pop();
+        }
+        out.push(p);
+    }
+    let lower = out.len() + 1;
+    for &p in points.iter().rev().skip(1) {
+        while out.len() >= lower && cross(out[out.len() - 2], out[out.len() - 1], p) <= 0.0 {
+            out.pop();
+        }
+        out.push(p);
+    }
+    out.pop(); // the first point again
+}
+
+/// Whether the ray from the receiver along `d` (`t > 0`) meets the convex
+/// solid of `planes` (each face's outward normal `n` and `offset - n . p`
+/// for receiver `p`, so the solid is `n . (x - p) <= offset - n . p` for
+/// every face): the interval of `t` inside every face's half-space is not
+/// empty. A ray meets a closed convex solid exactly where it meets one of
+/// the faces that look at the receiver, so this equals testing those faces
+/// one by one, up to ties on edges.
+#[inline]
+fn slab_hit(planes: &[(DVec3, f64)], d: DVec3) -> bool {
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    let mut parallel_out = false;
+    for &(n, r) in planes {
+        let s = n.dot(d);
+        if s > 0.0 {
+            hi = hi.min(r / s);
+        } else if s < 0.0 {
+            lo = lo.max(r / s);
+        } else {
+            parallel_out |= r < 0.0;
+        }
+    }
+    !parallel_out && lo <= hi
 }
 
 /// Number of occluded sectors in a mask.
@@ -2381,6 +2622,82 @@ mod tests {
         }
         assert!(covered > 200, "the cones must hide something: {covered}");
         assert!(differ <= 4, "{differ} of {covered} sectors differ");
+    }
+
+    #[test]
+    fn leaves_among_twigs_equal_ray_casting() {
+        // A crown-like cloud: small leaves and long thin twigs through it, so
+        // that the solids are met on every path (listed with leaves, on their
+        // own with few or many candidate sectors, near, and across the
+        // receiver's tangent plane), against rays through every sector centre.
+        let mut rnd = xorshift(0x7716_5eed);
+        let layout = MaskLayout::new(32, 64).unwrap();
+        let mut occ = Occluders::new();
+        for i in 0..400 {
+            let c = DVec3::new(rnd(), rnd(), rnd()) - 0.5;
+            let (u, v) =
+                tangent_frame(DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize());
+            let h = 0.01 + 0.03 * rnd();
+            let quad = [
+                c - u * h - v * h,
+                c + u * h - v * h,
+                c + u * h + v * h,
+                c - u * h + v * h,
+            ];
+            occ.push_polygon(&quad, i).unwrap();
+        }
+        let mut axes = Vec::new();
+        for i in 0..30 {
+            let base = DVec3::new(rnd(), rnd(), rnd()) - 0.5;
+            let axis = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let (len, r0) = (0.3 + 0.6 * rnd(), 0.003 + 0.02 * rnd());
+            occ.push_cone(
+                base - axis * 0.5 * len,
+                axis,
+                len,
+                r0,
+                r0 * rnd(),
+                6,
+                400 + i,
+            )
+            .unwrap();
+            axes.push((base - axis * 0.5 * len, axis, len, r0));
+        }
+        let scene = OcclusionScene::new(occ.clone());
+        let (mut differ, mut covered, mut tested) = (0usize, 0usize, 0usize);
+        while tested < 40 {
+            let p = DVec3::new(rnd(), rnd(), rnd()) - 0.5;
+            let inside = axes.iter().any(|&(b, a, l, r)| {
+                let t = (p - b).dot(a);
+                (-r..=l + r).contains(&t) && (p - b - a * t).length() < 1.5 * r
+            });
+            if inside {
+                continue;
+            }
+            tested += 1;
+            let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let (d, o) = against_rays(&scene, &layout, &occ, p, nrm);
+            differ += d;
+            covered += o;
+        }
+        assert!(covered > 20_000, "the cloud must hide much: {covered}");
+        assert!(differ <= 8, "{differ} of {covered} sectors differ");
+    }
+
+    #[test]
+    fn convex_hull_of_points() {
+        let mut pts = vec![
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (0.5, 0.5),
+            (1.0, 1.0),
+            (0.0, 1.0),
+            (0.5, 0.0),
+            (1.0, 0.0),
+        ];
+        let mut hull = Vec::new();
+        convex_hull(&mut pts, &mut hull);
+        assert_eq!(hull, vec![(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]);
     }
 
     #[test]
