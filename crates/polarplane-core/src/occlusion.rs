@@ -1417,8 +1417,9 @@ struct Scratch {
 }
 
 /// A projected edge's line: unit direction (x, y), signed distance from the
-/// centre, `a . e` of its start `a`, and its length.
-type Edge = (f64, f64, f64, f64, f64);
+/// centre, `a . e` of its start `a`, its length, and the squared distances
+/// from the centre of its start and end.
+type Edge = (f64, f64, f64, f64, f64, f64, f64);
 
 /// The open sector centres listed for one leaf node, structure of arrays so
 /// a polygon's cone test runs over all of them at once: unit directions in
@@ -1951,7 +1952,8 @@ impl<'a> MaskState<'a> {
             }
             let e = (d.0 / len, d.1 / len);
             let h = a.1 * e.0 - a.0 * e.1; // a · (-e.y, e.x)
-            edges.push((e.0, e.1, h, a.0 * e.0 + a.1 * e.1, len));
+            let r2 = (a.0 * a.0 + a.1 * a.1, b.0 * b.0 + b.1 * b.1);
+            edges.push((e.0, e.1, h, a.0 * e.0 + a.1 * e.1, len, r2.0, r2.1));
         }
         for ring in k0..=k1 {
             // Nothing to add where every sector of the polygon's angular
@@ -1966,22 +1968,31 @@ impl<'a> MaskState<'a> {
             let c = self.layout.center_radii[ring];
             let c2 = c * c;
             crossings.clear();
-            for &(ex, ey, h, ae, len) in edges.iter() {
+            for &(ex, ey, h, ae, len, ra2, rb2) in edges.iter() {
                 let w2 = c2 - h * h;
-                if w2 <= 0.0 {
+                let (a_in, b_in) = (ra2 < c2, rb2 < c2);
+                if w2 <= 0.0 && a_in == b_in {
                     continue;
                 }
-                let w = w2.sqrt();
+                let w = w2.max(0.0).sqrt();
                 let foot = (-h * ey, h * ex);
                 // The line meets the circle at foot ∓ w e, at `t = ∓w - a.e`
-                // along the edge from a; on the edge when 0 <= t < len.
-                // Moving counter-clockwise on the circle from a crossing x,
-                // we enter the polygon when the circle's tangent (-x.y, x.x)
-                // points to the left of the (counter-clockwise) edge, that
-                // is when e . x = ±w > 0: at foot + w e.
-                for (sgn, enter) in [(-1.0, false), (1.0, true)] {
-                    let t = sgn * w - ae;
-                    if t >= 0.0 && t < len {
+                // along the edge from a. Moving counter-clockwise on the
+                // circle from a crossing x, we enter the polygon when the
+                // circle's tangent (-x.y, x.x) points to the left of the
+                // (counter-clockwise) edge, that is when e . x = ±w > 0: at
+                // foot + w e. Which crossings lie on the edge follows from
+                // whether its ends are inside the circle, each vertex decided
+                // once for both its edges (from t, rounding could drop a
+                // crossing at a vertex on the circle from both edges, or
+                // keep it on both): the first where the edge comes in, the
+                // second where it goes out, both where it passes from
+                // outside to outside through the circle.
+                let through = !a_in && !b_in && (0.0..=len).contains(&-ae);
+                let first = (!a_in && b_in) || through;
+                let second = (a_in && !b_in) || through;
+                for (sgn, enter, on) in [(-1.0, false, first), (1.0, true, second)] {
+                    if on {
                         let x = (foot.0 + sgn * w * ex, foot.1 + sgn * w * ey);
                         crossings.push((pseudo_angle(x.1, x.0), enter));
                     }
@@ -1995,6 +2006,13 @@ impl<'a> MaskState<'a> {
                 continue;
             }
             crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
+            cancel_touches(crossings);
+            if crossings.is_empty() {
+                if point_in_convex(q, ccw, (c, 0.0)) {
+                    self.set_run(ring, 0, self.layout.sectors - 1);
+                }
+                continue;
+            }
             let nc = crossings.len();
             // Arcs run from each entering crossing to the next exit.
             for i in 0..nc {
@@ -2025,6 +2043,38 @@ impl<'a> MaskState<'a> {
 #[inline]
 fn asin_upper(x: f64) -> f64 {
     x + (PI / 2.0 - 1.0) * x * x * x
+}
+
+/// Crossings closer than this on a ring's circle (pseudo-angle, about
+/// 1.6e-9 rad) are one point.
+const TOUCH_TOL: f64 = 1e-9;
+
+/// Removes from a ring's crossings (sorted by pseudo-angle, cyclically) each
+/// pair of opposite kinds at one point: where the circle passes through a
+/// vertex that the polygon touches it with from outside (or an edge tangent
+/// from inside), the two edges' crossings come at the same angle up to
+/// rounding, in either order. Left in, the pair would either cover nothing
+/// or, in the wrong order, the whole ring; removed, the arcs are those of
+/// the rest. (A sector centre would have to lie within the tolerance of the
+/// touching point to be affected: a tie.)
+fn cancel_touches(crossings: &mut Vec<(f64, bool)>) {
+    let mut i = 0;
+    while crossings.len() >= 2 && i < crossings.len() {
+        let n = crossings.len();
+        let j = (i + 1) % n;
+        let gap = if j == 0 {
+            crossings[0].0 + 4.0 - crossings[i].0
+        } else {
+            crossings[j].0 - crossings[i].0
+        };
+        if gap < TOUCH_TOL && crossings[i].1 != crossings[j].1 {
+            crossings.remove(i.max(j));
+            crossings.remove(i.min(j));
+            i = i.saturating_sub(1);
+        } else {
+            i += 1;
+        }
+    }
 }
 
 /// A monotone stand-in for the angle of `(x, y)` in `[0, 2π)`: a value in
@@ -2682,6 +2732,35 @@ mod tests {
         }
         assert!(covered > 20_000, "the cloud must hide much: {covered}");
         assert!(differ <= 8, "{differ} of {covered} sectors differ");
+    }
+
+    #[test]
+    fn polygons_touching_a_ring_at_a_vertex_cover_only_what_they_hide() {
+        // A triangle whose vertex lies on a ring's circle of sector centres
+        // and which lies outside that circle: its two edges cross the circle
+        // at that vertex, in either order after rounding; the ring must not
+        // be covered whole (it was, before touching crossings cancelled).
+        let mut rnd = xorshift(0x0070_c4e5);
+        let layout = MaskLayout::new(64, 128).unwrap();
+        let (mut differ, mut covered) = (0usize, 0usize);
+        for _ in 0..400 {
+            let k = (rnd() * 64.0) as usize;
+            let c = layout.center_radii[k];
+            let a = rnd() * std::f64::consts::TAU;
+            let at = |r: f64, a: f64| DVec3::new(r * a.cos(), r * a.sin(), 1.0);
+            let tri = [at(c, a), at(1.8 * c, a + 0.15), at(1.8 * c, a - 0.15)];
+            let mut occ = Occluders::new();
+            occ.push_polygon(&tri, 0).unwrap();
+            let scene = OcclusionScene::new(occ.clone());
+            let (d, o) = against_rays(&scene, &layout, &occ, DVec3::ZERO, DVec3::Z);
+            differ += d;
+            covered += o;
+        }
+        assert!(
+            covered > 1000,
+            "the triangles must hide something: {covered}"
+        );
+        assert!(differ <= 4, "{differ} of {covered} sectors differ");
     }
 
     #[test]
