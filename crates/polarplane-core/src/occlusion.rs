@@ -2418,6 +2418,38 @@ mod tests {
         (differ.sum(), occluded_count(&want))
     }
 
+    /// [`against_rays`] summed over `count` receivers at points drawn by
+    /// `point`, each with a random normal, skipping points inside a cone's
+    /// bounding cylinder (`axes`: base, unit axis, length, radius).
+    #[allow(clippy::too_many_arguments)]
+    fn against_rays_outside(
+        scene: &OcclusionScene,
+        layout: &MaskLayout,
+        occ: &Occluders,
+        axes: &[(DVec3, DVec3, f64, f64)],
+        count: usize,
+        rnd: &mut impl FnMut() -> f64,
+        point: impl Fn(&mut dyn FnMut() -> f64) -> DVec3,
+    ) -> (usize, usize) {
+        let (mut differ, mut covered, mut tested) = (0usize, 0usize, 0usize);
+        while tested < count {
+            let p = point(rnd);
+            let inside = axes.iter().any(|&(b, a, l, r)| {
+                let t = (p - b).dot(a);
+                (-r..=l + r).contains(&t) && (p - b - a * t).length() < 1.5 * r
+            });
+            if inside {
+                continue;
+            }
+            tested += 1;
+            let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let (d, o) = against_rays(scene, layout, occ, p, nrm);
+            differ += d;
+            covered += o;
+        }
+        (differ, covered)
+    }
+
     fn ray_hits_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
         let nrm = (poly[1] - poly[0]).cross(poly[2] - poly[0]);
         let den = nrm.dot(d);
@@ -2652,24 +2684,10 @@ mod tests {
             axes.push((base, axis, len, r0));
         }
         let scene = OcclusionScene::new(occ.clone());
-        let (mut differ, mut covered) = (0usize, 0usize);
-        let mut tested = 0;
-        while tested < 20 {
-            let p = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
-            // Outside every cone's bounding cylinder.
-            let inside = axes.iter().any(|&(b, a, l, r)| {
-                let t = (p - b).dot(a);
-                (-r..=l + r).contains(&t) && (p - b - a * t).length() < 1.5 * r
+        let (differ, covered) =
+            against_rays_outside(&scene, &layout, &occ, &axes, 20, &mut rnd, |r| {
+                DVec3::new(r() - 0.5, r() - 0.5, r() - 0.5) * 2.0
             });
-            if inside {
-                continue;
-            }
-            tested += 1;
-            let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
-            let (d, o) = against_rays(&scene, &layout, &occ, p, nrm);
-            differ += d;
-            covered += o;
-        }
         assert!(covered > 200, "the cones must hide something: {covered}");
         assert!(differ <= 4, "{differ} of {covered} sectors differ");
     }
@@ -2714,22 +2732,10 @@ mod tests {
             axes.push((base - axis * 0.5 * len, axis, len, r0));
         }
         let scene = OcclusionScene::new(occ.clone());
-        let (mut differ, mut covered, mut tested) = (0usize, 0usize, 0usize);
-        while tested < 40 {
-            let p = DVec3::new(rnd(), rnd(), rnd()) - 0.5;
-            let inside = axes.iter().any(|&(b, a, l, r)| {
-                let t = (p - b).dot(a);
-                (-r..=l + r).contains(&t) && (p - b - a * t).length() < 1.5 * r
+        let (differ, covered) =
+            against_rays_outside(&scene, &layout, &occ, &axes, 40, &mut rnd, |r| {
+                DVec3::new(r(), r(), r()) - 0.5
             });
-            if inside {
-                continue;
-            }
-            tested += 1;
-            let nrm = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
-            let (d, o) = against_rays(&scene, &layout, &occ, p, nrm);
-            differ += d;
-            covered += o;
-        }
         assert!(covered > 20_000, "the cloud must hide much: {covered}");
         assert!(differ <= 8, "{differ} of {covered} sectors differ");
     }
