@@ -150,8 +150,11 @@ def test_ctrl_c_interrupts_a_long_derivation():
     import signal
     import threading
 
-    # F -> FF for 26 steps would take seconds and ~1 GB; SIGINT after 0.3 s stops it.
-    text = "depth: 26\nmax_modules: 100000000\naxiom: F\nF -> FF\n"
+    # 100,000 modules rewritten 1000 times take about 4 s here (2e8 rewrites) in
+    # constant memory, so the derivation cannot end before the SIGINT at 0.3 s
+    # on any machine (F -> FF for 26 steps, used before, could: it failed once
+    # in a full run, 2026-12-16).
+    text = "depth: 1000\nmax_modules: 100000000\naxiom: " + "F" * 100_000 + "\nF -> F\n"
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     import time
