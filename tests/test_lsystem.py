@@ -151,10 +151,12 @@ def test_ctrl_c_interrupts_a_long_derivation():
     import threading
 
     # 100,000 modules rewritten 1000 times take about 4 s here (2e8 rewrites) in
-    # constant memory, so the derivation cannot end before the SIGINT at 0.3 s
-    # on any machine (F -> FF for 26 steps, used before, could: it failed once
-    # in a full run, 2026-12-16).
+    # constant memory, so the derivation cannot end before the SIGINT at 0.3 s.
     text = "depth: 1000\nmax_modules: 100000000\naxiom: " + "F" * 100_000 + "\nF -> F\n"
+    # Python's own Ctrl-C handler, whatever the process inherited: a process
+    # started in the background by a shell without job control ignores SIGINT,
+    # and Python then installs no handler (this test failed so, 2026-12-16).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     import time
@@ -165,6 +167,7 @@ def test_ctrl_c_interrupts_a_long_derivation():
             _core.lsystem_symbol_counts(text, seed=1)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.perf_counter() - start < 2.0
 
 
