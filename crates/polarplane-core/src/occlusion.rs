@@ -523,9 +523,6 @@ pub struct OcclusionScene {
     /// Per leaf node (indexed by [`WalkNode::spheres`]), its polygons'
     /// bounding spheres as lanes, for the listed path's cone tests.
     leaf_spheres: Vec<LeafSpheres>,
-    /// Per face of the sorted occluders, a solid's outward plane
-    /// `(normal, offset)` (zero for two-sided polygons).
-    face_planes: Vec<(DVec3, f64)>,
     /// Each solid's distinct vertices (slot `s`: `hull_verts[hull_start[s]..
     /// hull_start[s + 1]]`, none for polygons), for its silhouette.
     hull_verts: Vec<DVec3>,
@@ -554,8 +551,7 @@ struct WalkNode {
 /// A primitive's bounding sphere (centre and radius [m]), owner, and faces:
 /// a two-sided polygon (`solid_faces == 0`, face `first` of the sorted
 /// occluders) or a closed convex solid (faces `first..first +
-/// solid_faces`, their outward planes at the same indices of
-/// [`OcclusionScene::face_planes`]).
+/// solid_faces`, each with its outward plane in `Occluders::facing`).
 #[derive(Debug, Clone, Copy)]
 struct PolyHot {
     center: DVec3,
@@ -729,7 +725,6 @@ impl OcclusionScene {
         // Faces stored in hierarchy order, so a leaf node's primitives (and
         // their vertices) are contiguous in memory, a solid's faces together.
         let mut sorted = Occluders::new();
-        let mut face_planes = Vec::new();
         let (mut hull_verts, mut hull_start) = (Vec::new(), vec![0u32]);
         let polys: Vec<PolyHot> = order
             .iter()
@@ -749,10 +744,10 @@ impl OcclusionScene {
                     sorted.start.push(sorted.verts.len());
                     sorted.owner.push(occluders.owner[i]);
                     sorted.facing.push(occluders.facing[i]);
-                    face_planes.push(occluders.facing[i].unwrap_or((DVec3::ZERO, 0.0)));
                 }
                 let i0 = prims[k][0] as usize;
-                if occluders.facing[i0].is_some() {
+                let solid = occluders.facing[i0].is_some();
+                if solid {
                     let at = hull_verts.len();
                     for v in vertices_of(k) {
                         if !hull_verts[at..].contains(&v) {
@@ -766,11 +761,7 @@ impl OcclusionScene {
                     radius: r * (1.0 + 1e-9) + 1e-12,
                     owner: occluders.owner[i0],
                     first,
-                    solid_faces: if occluders.facing[i0].is_some() {
-                        prims[k].len() as u32
-                    } else {
-                        0
-                    },
+                    solid_faces: if solid { prims[k].len() as u32 } else { 0 },
                 }
             })
             .collect();
@@ -822,7 +813,6 @@ impl OcclusionScene {
             nodes: walk,
             polys,
             leaf_spheres,
-            face_planes,
             hull_verts,
             hull_start,
         }
@@ -986,8 +976,9 @@ impl OcclusionScene {
             // A solid: the list's world directions against its face planes.
             scratch.slab.clear();
             scratch.slab.extend(
-                self.face_planes[hot.faces()]
+                self.occluders.facing[hot.faces()]
                     .iter()
+                    .flatten()
                     .map(|&(n, o)| (n, o - n.dot(frame.p))),
             );
             let slab = &scratch.slab;
@@ -1039,10 +1030,14 @@ impl OcclusionScene {
         // Few open sectors in its window: each tested against the solid.
         if let Some(w) = window.filter(|w| state.open_count(w) <= SOLID_POINT_MAX) {
             scratch.stats.exact += 1;
+            // The same planes as in `cover_listed`, normals in local axes. (A
+            // shared helper for both measured 1.4 % more mask instructions on
+            // the paper tree: the inliner then laid out the walk differently.)
             scratch.slab.clear();
             scratch.slab.extend(
-                self.face_planes[hot.faces()]
+                self.occluders.facing[hot.faces()]
                     .iter()
+                    .flatten()
                     .map(|&(n, o)| (frame.local_dir(n), o - n.dot(frame.p))),
             );
             let slab = &scratch.slab;
@@ -1095,7 +1090,7 @@ impl OcclusionScene {
             return;
         }
         for f in hot.faces() {
-            let (n, o) = self.face_planes[f];
+            let (n, o) = self.occluders.facing[f].expect("a solid's face has an outward plane");
             if n.dot(frame.p) > o {
                 self.cover_face(frame, state, f, window, scratch);
             }
@@ -1771,13 +1766,8 @@ impl<'a> MaskState<'a> {
     /// those covered occluded.
     fn test_listed(&mut self, list: &mut OpenList, candidates: u64, v: &[DVec3]) {
         with_edge_planes(v, |planes| {
-            self.test_listed_planes(list, candidates, planes)
+            self.test_listed_with(list, candidates, |d| inside(planes, d))
         });
-    }
-
-    /// [`Self::test_listed`] with the polygon's edge planes ([`with_edge_planes`]).
-    fn test_listed_planes(&mut self, list: &mut OpenList, candidates: u64, planes: &[DVec3]) {
-        self.test_listed_with(list, candidates, |d| inside(planes, d));
     }
 
     /// Marks occluded the `candidates` entries of `list` whose direction
@@ -1852,12 +1842,9 @@ impl<'a> MaskState<'a> {
     /// `v_i x v_(i+1)` through the receiver. Rays with z > 0 only, so no
     /// clipping is needed.
     fn test_candidates(&mut self, w: &Window, v: &[DVec3]) {
-        with_edge_planes(v, |planes| self.test_candidates_planes(w, planes));
-    }
-
-    /// [`Self::test_candidates`] with the polygon's edge planes ([`with_edge_planes`]).
-    fn test_candidates_planes(&mut self, w: &Window, planes: &[DVec3]) {
-        self.test_candidates_with(w, |d| inside(planes, d));
+        with_edge_planes(v, |planes| {
+            self.test_candidates_with(w, |d| inside(planes, d))
+        });
     }
 
     /// Marks occluded the not yet occluded sectors of window `w` whose
@@ -1998,16 +1985,12 @@ impl<'a> MaskState<'a> {
                     }
                 }
             }
+            if !crossings.is_empty() {
+                crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
+                cancel_touches(crossings);
+            }
             if crossings.is_empty() {
                 // The circle is wholly inside or wholly outside.
-                if point_in_convex(q, ccw, (c, 0.0)) {
-                    self.set_run(ring, 0, self.layout.sectors - 1);
-                }
-                continue;
-            }
-            crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
-            cancel_touches(crossings);
-            if crossings.is_empty() {
                 if point_in_convex(q, ccw, (c, 0.0)) {
                     self.set_run(ring, 0, self.layout.sectors - 1);
                 }
