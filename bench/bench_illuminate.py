@@ -174,11 +174,17 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
     import resource
 
     plant = pp.tree(preset, seed=1).level(level) if level else pp.tree(preset, seed=1)
-    scene = pp.Scene(SITE, plant, 175, HOURS)
-    _ = scene.skies, scene.open_ground_xyz
     row: dict[str, Any] = {"preset": preset, "level": level, "leaves": len(plant)}
-
     reps = 1 if len(plant) > 20000 else 3 if len(plant) > 4000 else 5
+
+    def sky_setup() -> pp.Scene:
+        """A fresh scene's suns, calibrated skies and open ground: shared by
+        every method, so timed apart from them (the same for every size)."""
+        s = pp.Scene(SITE, plant, 175, HOURS)
+        _ = s.skies, s.open_ground_xyz
+        return s
+
+    row["sky_setup_s"], scene = best_run(sky_setup, repeat=reps)
     for key, (n, m, k) in CONFIGS.items():
         # The stages are those of the fastest run.
         row[f"polar_plane_paper_scope_{key}_s"], light = best_run(
@@ -261,7 +267,7 @@ def main() -> None:
             if key == "paper":
                 one = build + r.get(f"embree_{key}_query_one_thread_s", float("nan"))
                 row += [one, one / ours]
-        rows.append([*row, r["polar_plane_full_s"], r["peak_rss_mb"]])
+        rows.append([*row, r["polar_plane_full_s"], r["sky_setup_s"], r["peak_rss_mb"]])
     leaves = np.array([r["leaves"] for r in records], float)
     slopes = {}
     for key in CONFIGS:
@@ -275,7 +281,8 @@ def main() -> None:
         "the paper's 32x64 plane (one ray per sector) and the defaults "
         f"({DEFAULT_RINGS}x{DEFAULT_SECTORS}, mask_samples={DEFAULT_MASK_SAMPLES}); Embree "
         "casting the same rays on every core (and from one thread); full = both faces, "
-        "branches, ground, defaults "
+        "branches, ground, defaults; sky setup = a fresh scene's suns, calibrated skies and "
+        "open ground, shared by all methods and not in their times "
         f"(cost ~ L^{slopes['paper']:.2f} at 32x64, L^{slopes['default']:.2f} at the defaults)",
         [
             "leaves",
@@ -290,6 +297,7 @@ def main() -> None:
             "Embree",
             "ratio",
             "full [s]",
+            "sky setup [s]",
             "peak RSS [MB]",
         ],
         rows,

@@ -227,3 +227,19 @@ def test_bad_calibration_mode():
         pp.calibrate(sky, VALENCIA, "bright")
     with pytest.raises(ParameterError, match="dhi_lux"):
         pp.calibrate(sky, VALENCIA, (-1.0, 0.0))
+
+
+def test_a_scenes_skies_are_those_calibrated_hour_by_hour():
+    # Scene computes its suns and clear-sky targets for all hours in one
+    # vectorised pvlib call each; every hour must be what one sun_position
+    # and one calibrate call for it alone give (the night hour included).
+    hours = [5.0, 7.5, 12.0, 18.25]
+    scene = pp.Scene(VALENCIA, pp.tree("shrub", seed=1), 172, hours)
+    for t, cal in zip(hours, scene.skies, strict=True):
+        sun = pp.sun_position(VALENCIA, 172, t)
+        assert cal.sun.zenith_deg == sun.zenith_deg
+        assert cal.sun.azimuth_deg == sun.azimuth_deg
+        alone = pp.calibrate(pp.PreethamSky(sun, scene.turbidity), VALENCIA, "clearsky")
+        assert cal.mode == alone.mode == "clearsky"
+        for name in ("sky_scale", "sun_scale", "target_dhi_lux", "target_dni_lux"):
+            assert getattr(cal, name) == pytest.approx(getattr(alone, name), rel=1e-12), name

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -363,6 +364,15 @@ class OrientationTable:
         )
 
 
+@lru_cache(maxsize=4)
+def _upward_centres(rings: int, sectors: int) -> NDArray[np.float64]:
+    """The sector centres of an upward ``rings x sectors`` plane, built once
+    per size (read-only)."""
+    d = np.array(PolarPlane(rings, sectors).sector_directions, dtype=np.float64)
+    d.flags.writeable = False
+    return d
+
+
 def horizontal_illuminance(sky: Any, rings: int = 128, sectors: int = 256) -> NDArray[np.float64]:
     """Horizontal XYZ illuminance on the open ground, sky plus sun [lux].
 
@@ -370,7 +380,7 @@ def horizontal_illuminance(sky: Any, rings: int = 128, sectors: int = 256) -> ND
     centres of a ``rings x sectors`` upward plane, of the model itself; the
     sun part is ``sky.sun_normal_xyz * max(0, sun z)``.
     """
-    directions = PolarPlane(rings, sectors).sector_directions
+    directions = _upward_centres(int(rings), int(sectors))
     diffuse = np.pi * np.asarray(sky.xyz(directions), dtype=float).mean(axis=0)
     sun_z = max(0.0, float(np.asarray(sky.sun.direction)[2]))
     return diffuse + np.asarray(sky.sun_normal_xyz, dtype=float) * sun_z

@@ -20,7 +20,7 @@ from .errors import ParameterError
 from .ground import Ground
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horizontal_illuminance
 from .plant import Plant
-from .sky import CalibratedSky, PreethamSky, calibrate
+from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
 from .sun import Site, Sun, sun_position
 
 __all__ = ["Scene"]
@@ -115,9 +115,14 @@ class Scene:
         return len(self.solar_times)
 
     @cached_property
+    def _sun_hours(self) -> Sun:
+        """The suns of all hours as one vectorised Sun (pvlib SPA, one call)."""
+        return sun_position(self.site, self.day_of_year, self.solar_times)
+
+    @cached_property
     def suns(self) -> list[Sun]:
         """The sun of each hour (pvlib SPA)."""
-        return [sun_position(self.site, self.day_of_year, float(t)) for t in self.solar_times]
+        return list(self._sun_hours)
 
     @cached_property
     def sun_directions(self) -> NDArray[np.float64]:
@@ -141,9 +146,17 @@ class Scene:
     @cached_property
     def skies(self) -> list[CalibratedSky]:
         """The calibrated sky of each hour (dark for a sun below the horizon)."""
+        targets = self._targets()
+        # The clear-sky targets of all hours from one vectorised pvlib call
+        # (one call per hour cost 10 ms each); the same values, elementwise.
+        clear: list[tuple[float, float] | None] = [None] * self.hours
+        if "clearsky" in targets:
+            dhi, dni = clearsky_illuminance(self.site, self._sun_hours, self.turbidity)
+            pairs = zip(np.atleast_1d(dhi), np.atleast_1d(dni), strict=True)
+            clear = [(float(a), float(b)) for a, b in pairs]
         return [
-            calibrate(PreethamSky(sun, self.turbidity), self.site, target)
-            for sun, target in zip(self.suns, self._targets(), strict=True)
+            calibrate(PreethamSky(sun, self.turbidity), self.site, target, clearsky_targets=c)
+            for sun, target, c in zip(self.suns, targets, clear, strict=True)
         ]
 
     @cached_property

@@ -169,9 +169,19 @@ def _spa(
     times: pd.DatetimeIndex,
     pressure: float | None,
     temperature: float,
-    delta_t: float | None,
+    delta_t: float | np.ndarray | None,
 ) -> pd.DataFrame:
-    """pvlib's SPA at ``times`` (tz-aware) for the site."""
+    """pvlib's SPA at ``times`` (tz-aware) for the site.
+
+    With ``delta_t`` None, pvlib's own estimate for each instant's year and
+    month (``pvlib.spa.calculate_deltat``), computed here on plain arrays:
+    pvlib computes it on a pandas index, which cost 60 ms of the 70 ms of
+    each call (cProfile, 14 hours).
+    """
+    if delta_t is None:
+        delta_t = pvlib.spa.calculate_deltat(
+            times.year.to_numpy(dtype=float), times.month.to_numpy(dtype=float)
+        )
     return pvlib.solarposition.spa_python(
         times,
         site.latitude,

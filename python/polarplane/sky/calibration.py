@@ -19,6 +19,7 @@ See docs/sky.md.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pandas as pd
@@ -79,6 +80,16 @@ def diffuse_horizontal_illuminance(sky: SkyModel, n: int = 96) -> float:
     if int(n) < 4:
         raise ParameterError(f"n = {n!r} must be >= 4 (quadrature nodes)")
     n = int(n)
+    d, mu_w = _horizontal_quadrature(n)
+    lum = sky.luminance(d).reshape(n, 2 * n)
+    return float(np.sum(lum * mu_w[:, None]) * (2.0 * np.pi / (2 * n)))
+
+
+@lru_cache(maxsize=8)
+def _horizontal_quadrature(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes of :func:`diffuse_horizontal_illuminance` (``(2 n^2, 3)`` unit
+    directions) and each mu row's weight ``mu w_mu``, built once per ``n``
+    (the Gauss-Legendre nodes alone took 4 ms a call) and read-only."""
     nodes, weights = np.polynomial.legendre.leggauss(n)
     mu = 0.5 * (nodes + 1.0)
     w_mu = 0.5 * weights
@@ -91,9 +102,11 @@ def diffuse_horizontal_illuminance(sky: SkyModel, n: int = 96) -> float:
             np.broadcast_to(mu[:, None], (n, 2 * n)),
         ],
         axis=-1,
-    )
-    lum = sky.luminance(d.reshape(-1, 3)).reshape(n, 2 * n)
-    return float(np.sum(lum * (mu * w_mu)[:, None]) * (2.0 * np.pi / (2 * n)))
+    ).reshape(-1, 3)
+    mu_w = mu * w_mu
+    d.flags.writeable = False
+    mu_w.flags.writeable = False
+    return d, mu_w
 
 
 def perez_luminous_efficacy(
@@ -283,6 +296,7 @@ def calibrate(
     linke_turbidity: float | None = None,
     precipitable_water_cm: float = 2.0,
     n: int = 96,
+    clearsky_targets: tuple[float, float] | None = None,
 ) -> CalibratedSky:
     """Scale a sky so its diffuse horizontal and direct normal illuminance hit targets.
 
@@ -305,6 +319,11 @@ def calibrate(
         Preetham sun model's water vapour).
     n : int
         Quadrature order for the model's diffuse horizontal illuminance.
+    clearsky_targets : (dhi_lux, dni_lux), optional
+        For "clearsky": the targets :func:`clearsky_illuminance` gives for
+        this sky's sun, site, Linke turbidity and water, already computed
+        (one vectorised call serves many hours, as :class:`~polarplane.Scene`
+        does); the sky is then labelled "clearsky" as if they were computed here.
 
     Returns
     -------
@@ -332,7 +351,10 @@ def calibrate(
         t_l = linke_turbidity
         if t_l is None:
             t_l = float(getattr(sky, "turbidity", 3.0))
-        dhi, dni = clearsky_illuminance(site, sky.sun, t_l, precipitable_water_cm)
+        if clearsky_targets is None:
+            dhi, dni = clearsky_illuminance(site, sky.sun, t_l, precipitable_water_cm)
+        else:
+            dhi, dni = clearsky_targets
         label = "clearsky"
     else:
         try:
