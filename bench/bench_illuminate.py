@@ -263,8 +263,11 @@ def main() -> None:
             ours = r[f"polar_plane_paper_scope_{key}_s"]
             build = r.get(f"embree_{key}_build_s", float("nan"))
             emb = build + r.get(f"embree_{key}_query_s", float("nan"))
-            row += [ours, r[f"stages_paper_scope_{key}"].get("masks", 0.0), emb, emb / ours]
+            masks = r[f"stages_paper_scope_{key}"].get("masks", 0.0)
+            row += [ours, masks, emb, emb / ours]
             if key == "paper":
+                # Like for like: Embree's rays give the masks and nothing else.
+                row += [emb / masks]
                 one = build + r.get(f"embree_{key}_query_one_thread_s", float("nan"))
                 row += [one, one / ours]
         rows.append([*row, r["polar_plane_full_s"], r["sky_setup_s"], r["peak_rss_mb"]])
@@ -280,9 +283,10 @@ def main() -> None:
         "polar_plane, 14 hours, paper scope (front faces, leaves occlude), table included: "
         "the paper's 32x64 plane (one ray per sector) and the defaults "
         f"({DEFAULT_RINGS}x{DEFAULT_SECTORS}, mask_samples={DEFAULT_MASK_SAMPLES}); Embree "
-        "casting the same rays on every core (and from one thread); full = both faces, "
-        "branches, ground, defaults; sky setup = a fresh scene's suns, calibrated skies and "
-        "open ground, shared by all methods and not in their times "
+        "casting the same rays on every core (and from one thread); ratio = Embree over our "
+        "whole run, ratio masks = over our masks stage, the work Embree's rays do; "
+        "full = both faces, branches, ground, defaults; sky setup = a fresh scene's suns, "
+        "calibrated skies and open ground, shared by all methods and not in their times "
         f"(cost ~ L^{slopes['paper']:.2f} at 32x64, L^{slopes['default']:.2f} at the defaults)",
         [
             "leaves",
@@ -290,6 +294,7 @@ def main() -> None:
             "masks",
             "Embree",
             "ratio",
+            "ratio masks",
             "Embree 1 thread",
             "ratio",
             "defaults [s]",
