@@ -1,6 +1,8 @@
 """The sun's position: the SPA paper's worked example, solar noon, input checks."""
 
 import datetime as dt
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -107,3 +109,12 @@ def test_bad_sun():
         pp.Sun(10.0, float("nan"))
     with pytest.raises(ParameterError, match="shape"):
         pp.Sun(np.array([10.0, 20.0]), 0.0)
+
+
+def test_importing_polarplane_leaves_pvlib_and_pandas_for_later():
+    # They take about 1.8 s to import on a 2-core machine; `import polarplane`
+    # and `polarplane --help` must not pay that (sun.py and
+    # sky/calibration.py import them where they are used).
+    code = "import sys, polarplane; print(sorted({'pvlib', 'pandas'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -16,13 +16,19 @@ from __future__ import annotations
 import datetime as _dt
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
-import pvlib
 from numpy.typing import ArrayLike
 
 from .errors import ParameterError
+
+# pandas and pvlib are imported where they are used: importing them costs
+# about 1.8 s on a 2-core machine (pvlib imports scipy.integrate and
+# requests), which `import polarplane` and `polarplane --help` would
+# otherwise pay before doing anything.
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["Site", "Sun", "sun_position", "sun_position_at"]
 
@@ -82,6 +88,8 @@ class Site:
     @property
     def pressure(self) -> float:
         """Standard atmospheric pressure at the site's elevation [Pa]."""
+        import pvlib
+
         return float(pvlib.atmosphere.alt2pres(self.elevation))
 
 
@@ -178,6 +186,8 @@ def _spa(
     pvlib computes it on a pandas index, which cost 60 ms of the 70 ms of
     each call (cProfile, 14 hours).
     """
+    import pvlib
+
     if delta_t is None:
         delta_t = pvlib.spa.calculate_deltat(
             times.year.to_numpy(dtype=float), times.month.to_numpy(dtype=float)
@@ -194,6 +204,8 @@ def _spa(
 
 
 def _as_sun(frame: pd.DataFrame, scalar: bool) -> Sun:
+    import pandas as pd
+
     zen = frame["apparent_zenith"].to_numpy(dtype=float)
     az = frame["azimuth"].to_numpy(dtype=float)
     times = pd.DatetimeIndex(frame.index).tz_convert("UTC")
@@ -248,6 +260,8 @@ def sun_position(
     so the iteration converges to below a millisecond in three steps; it runs
     until the instants move by less than 1 ms (at most 6 steps).
     """
+    import pandas as pd
+
     scalar = np.ndim(day_of_year) == 0 and np.ndim(solar_time) == 0
     doy, ast = np.broadcast_arrays(
         np.atleast_1d(np.asarray(day_of_year, dtype=float)),
@@ -300,6 +314,8 @@ def sun_position_at(
     delta_t : float, optional
         TT - UT1 [s]; default pvlib's estimate for the year.
     """
+    import pandas as pd
+
     scalar = isinstance(times, _dt.datetime)
     if isinstance(times, pd.DatetimeIndex):
         index = times

@@ -22,8 +22,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import pandas as pd
-import pvlib
 
 from ..errors import ParameterError
 from ..sun import Site, Sun
@@ -168,6 +166,10 @@ def clearsky_illuminance(
     -------
     (dhi_lux, dni_lux) : floats for a single-time Sun, arrays otherwise.
     """
+    # Imported here, as in polarplane.sun: their import is slow.
+    import pandas as pd
+    import pvlib
+
     if not (1.0 <= float(linke_turbidity) <= 10.0):
         raise ParameterError(f"linke_turbidity = {linke_turbidity!r} is outside [1, 10]")
     zen = np.atleast_1d(np.asarray(sun.zenith_deg, dtype=float))
