@@ -172,7 +172,10 @@ def run(args: argparse.Namespace) -> int:
             sky_calibration=args.calibration,
         )
         status.update("sky of each hour")
-        _ = scene.skies
+        t_sky = time.perf_counter()
+        _ = scene.skies, scene.open_ground_xyz
+        # The plant and the skies (the first use of the sun imports pvlib).
+        setup = {"plant": t_sky - t0, "skies": time.perf_counter() - t_sky}
 
         def say(msg: str) -> None:
             status.update(msg)
@@ -206,7 +209,9 @@ def run(args: argparse.Namespace) -> int:
     if suffix not in (".parquet", ".csv"):
         raise ParameterError(f"--output: must end in .parquet or .csv, got {out}")
     out.parent.mkdir(parents=True, exist_ok=True)
+    t_out = time.perf_counter()
     (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
+    stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face)")
     for col in ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]"):
         table.add_column(col, justify="right")
@@ -223,6 +228,6 @@ def run(args: argparse.Namespace) -> int:
     console.print(
         f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
         f"{time.perf_counter() - t0:.2f} s in all "
-        f"({', '.join(f'{k} {v:.2f} s' for k, v in light.seconds.items())}); wrote {out}"
+        f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {out}"
     )
     return 0
