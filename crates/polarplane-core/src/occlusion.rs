@@ -1041,7 +1041,11 @@ impl OcclusionScene {
                     .map(|&(n, o)| (frame.local_dir(n), o - n.dot(frame.p))),
             );
             let slab = &scratch.slab;
-            state.test_candidates_with(&w, |d| slab_hit(slab, d));
+            // The window is the cone's bounding box in rings and sectors:
+            // its corners lie outside the cone, and the cone test costs one
+            // dot product where the slab costs one per face.
+            let threshold = (len * len - sr * sr).max(0.0).sqrt();
+            state.test_candidates_with(&w, |d| d.dot(c) >= threshold && slab_hit(slab, d));
             return;
         }
         self.cover_solid(frame, state, slot, window, scratch);
