@@ -441,6 +441,99 @@ impl SkyDome {
         self.location(best, best_c, below_horizon)
     }
 
+    /// [`SkyDome::locate`] of each of `directions`, written to `out` (cleared
+    /// first), the same locations in the same order. In groups of eight: the
+    /// group's start-grid cells are read first, then the first candidate
+    /// triangle's edge normals, so that their cache misses overlap instead
+    /// of following one another (`examples/locate_speed.rs`, level 5: a
+    /// third less time per direction along ring sweeps like a polar plane's,
+    /// 67 -> 45 ns; 5-20 % for random directions).
+    pub fn locate_into(&self, directions: &[DVec3], out: &mut Vec<DomeLocation>) {
+        const GROUP: usize = 8;
+        out.clear();
+        out.reserve(directions.len());
+        let g = self.start_cells;
+        for ds in directions.chunks(GROUP) {
+            let mut starts = [[START_ROOT, START_NONE]; GROUP];
+            for (k, &d) in ds.iter().enumerate() {
+                let s = d.x.abs() + d.y.abs() + d.z;
+                if d.z >= 0.0 && s > 0.0 && s.is_finite() {
+                    let (u, v) = (d.x / s, d.y / s);
+                    starts[k] = self.start[start_cell(v, g) * g + start_cell(u, g)];
+                }
+            }
+            // The first candidate's coefficients where the cell holds a
+            // finest triangle (most do): their edge-normal loads overlap too.
+            let finest = self.level() as u32;
+            let mut first = [None; GROUP];
+            for (k, &d) in ds.iter().enumerate() {
+                let code = starts[k][0];
+                if code != START_ROOT && code >> 28 == finest {
+                    let t = (code & 0x0FFF_FFFF) as usize;
+                    let e = &self.edge_normals[finest as usize][t];
+                    first[k] = Some([d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]);
+                }
+            }
+            for (k, &d) in ds.iter().enumerate() {
+                out.push(match first[k] {
+                    Some(c) if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 => {
+                        self.location((starts[k][0] & 0x0FFF_FFFF) as usize, c, false)
+                    }
+                    _ => self.locate_from(d, starts[k]),
+                });
+            }
+        }
+    }
+
+    /// [`SkyDome::locate`] with the start-grid entry of the direction's cell
+    /// already read (`[START_ROOT, START_NONE]` when there is none).
+    #[inline]
+    fn locate_from(&self, direction: DVec3, start: [u32; 2]) -> DomeLocation {
+        let (d, below_horizon) = if direction.z >= 0.0 && direction.is_finite() {
+            (direction, false)
+        } else {
+            clamp_to_horizon(direction)
+        };
+        let coef = |level: usize, t: usize| {
+            let e = &self.edge_normals[level][t];
+            [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
+        };
+        let s = d.x.abs() + d.y.abs() + d.z;
+        if s > 0.0 {
+            let [code, other] = if below_horizon {
+                let (u, v) = octahedral(d);
+                let g = self.start_cells;
+                self.start[start_cell(v, g) * g + start_cell(u, g)]
+            } else {
+                start
+            };
+            if code != START_ROOT {
+                let (l, t) = ((code >> 28) as usize, (code & 0x0FFF_FFFF) as usize);
+                let best = self.descend(d, l, t);
+                let c = coef(self.level(), best);
+                if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
+                    return self.location(best, c, below_horizon);
+                }
+                if other != START_NONE {
+                    let best = (other & 0x0FFF_FFFF) as usize;
+                    let c = coef(self.level(), best);
+                    if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
+                        return self.location(best, c, below_horizon);
+                    }
+                }
+            }
+        }
+        let best = match (d.x >= 0.0, d.y >= 0.0) {
+            (true, true) => 0,
+            (false, true) => 1,
+            (false, false) => 2,
+            (true, false) => 3,
+        };
+        let best = self.descend(d, 0, best);
+        let best_c = coef(self.level(), best);
+        self.location(best, best_c, below_horizon)
+    }
+
     /// The finest-level triangle holding `d`, descending from triangle `best` of `from`.
     #[inline]
     fn descend(&self, d: DVec3, from: usize, mut best: usize) -> usize {
@@ -882,5 +975,45 @@ mod tests {
         assert!(down.below_horizon);
         // The horizon itself is not below.
         assert!(!dome.locate(DVec3::new(0.0, -1.0, 0.0)).below_horizon);
+    }
+
+    #[test]
+    fn grouped_locations_are_those_of_locate() {
+        // Every kind of direction locate_into may meet: random ones, the
+        // dome's own vertices and edge midpoints (ties between triangles),
+        // below the horizon, on it, zero, not finite, unnormalised; in an
+        // odd count so the last group is short. The brute-force test above
+        // checks `locate` itself.
+        for level in [0, 3, 5] {
+            let dome = SkyDome::new(level).unwrap();
+            let mut dirs = directions(3001, 11);
+            dirs.extend(dome.vertices().iter().copied());
+            for tri in dome.triangles(level).iter().take(500) {
+                let v = |i: u32| dome.vertices()[i as usize];
+                dirs.push((v(tri[0]) + v(tri[1])) * 0.5);
+                dirs.push((v(tri[1]) + v(tri[2])) * 3.0);
+            }
+            dirs.extend([
+                DVec3::new(0.3, -0.2, -0.9),
+                DVec3::new(0.0, 0.0, -1.0),
+                DVec3::new(0.0, -1.0, 0.0),
+                DVec3::ZERO,
+                DVec3::new(f64::NAN, 0.0, 1.0),
+                DVec3::new(f64::INFINITY, 1.0, 1.0),
+                DVec3::new(2.0, -3.0, 5.0),
+            ]);
+            let mut out = vec![dome.locate(DVec3::Z)]; // cleared by the call
+            dome.locate_into(&dirs, &mut out);
+            assert_eq!(out.len(), dirs.len());
+            for (d, got) in dirs.iter().zip(&out) {
+                let want = dome.locate(*d);
+                // Bit for bit (NaN weights of a NaN direction compare by bits).
+                assert_eq!(got.triangle, want.triangle, "{d:?}");
+                assert_eq!(got.vertices, want.vertices, "{d:?}");
+                assert_eq!(got.below_horizon, want.below_horizon, "{d:?}");
+                let bits = |l: &DomeLocation| l.weights.map(f64::to_bits);
+                assert_eq!(bits(got), bits(&want), "{d:?}");
+            }
+        }
     }
 }

@@ -216,6 +216,12 @@ struct Scratch {
     bits: Vec<[u64; 4]>,
     /// Open share of every sector, with sub-sector masks.
     shares: Vec<f64>,
+    /// The summed sky sectors' world directions and weights, in summing
+    /// order, and their dome locations (located together: see
+    /// [`SkyDome::locate_into`]).
+    sky_dirs: Vec<DVec3>,
+    sky_weights: Vec<f64>,
+    sky_locs: Vec<crate::dome::DomeLocation>,
 }
 
 impl Scratch {
@@ -237,19 +243,38 @@ impl Scratch {
             z: vec![0.0; sectors],
             bits: vec![[0; 4]; words],
             shares: vec![1.0; sectors],
+            sky_dirs: Vec::with_capacity(sectors),
+            sky_weights: Vec::with_capacity(sectors),
+            sky_locs: Vec::with_capacity(sectors),
         }
     }
 
-    /// Adds `w` times a located sector's barycentric weights (rounded to f32
-    /// as the table's samples store them) onto the dome vertices.
+    /// Queues a sky sector of world direction `d` and weight `w` for
+    /// [`Scratch::add_queued_sky`].
     #[inline]
-    fn add_sky(&mut self, dome: &SkyDome, d: DVec3, w: f64) {
-        let loc = dome.locate(d);
-        let sample = SectorSample {
-            vertices: loc.vertices,
-            weights: [loc.weights[0] as f32, loc.weights[1] as f32],
-        };
-        self.add_sample(&sample, w);
+    fn queue_sky(&mut self, d: DVec3, w: f64) {
+        self.sky_dirs.push(d);
+        self.sky_weights.push(w);
+    }
+
+    /// Locates the queued sky sectors and adds, in queue order, `w` times
+    /// each one's barycentric weights (rounded to f32 as the table's samples
+    /// store them) onto the dome vertices; empties the queue.
+    fn add_queued_sky(&mut self, dome: &SkyDome) {
+        let mut locs = std::mem::take(&mut self.sky_locs);
+        dome.locate_into(&self.sky_dirs, &mut locs);
+        let weights = std::mem::take(&mut self.sky_weights);
+        for (loc, &w) in locs.iter().zip(&weights) {
+            let sample = SectorSample {
+                vertices: loc.vertices,
+                weights: [loc.weights[0] as f32, loc.weights[1] as f32],
+            };
+            self.add_sample(&sample, w);
+        }
+        self.sky_locs = locs;
+        self.sky_weights = weights;
+        self.sky_weights.clear();
+        self.sky_dirs.clear();
     }
 
     #[inline]
@@ -500,7 +525,7 @@ fn own_receiver(
             while bits != 0 {
                 let s = base + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                sc.add_sky(dome, to_world(local[s], t, b, n), 1.0);
+                sc.queue_sky(to_world(local[s], t, b, n), 1.0);
             }
             // Partly open sky sectors: their open share summed, or their
             // hidden share subtracted.
@@ -513,7 +538,7 @@ fn own_receiver(
                 } else {
                     1.0 - sc.shares[s]
                 };
-                sc.add_sky(dome, to_world(local[s], t, b, n), w);
+                sc.queue_sky(to_world(local[s], t, b, n), w);
             }
             if over.is_some() {
                 let mut bits = og;
@@ -526,6 +551,7 @@ fn own_receiver(
             }
         }
     }
+    sc.add_queued_sky(dome);
     let ground_open = if partial {
         ground_share
     } else {
