@@ -394,51 +394,22 @@ impl SkyDome {
     /// the horizon). Below the horizon it is clamped to the horizon (see the
     /// module notes) and flagged.
     pub fn locate(&self, direction: DVec3) -> DomeLocation {
-        // The weights are normalised at the end, so the length of the
-        // direction does not matter: only directions below the horizon change.
-        let (d, below_horizon) = if direction.z >= 0.0 && direction.is_finite() {
-            (direction, false)
-        } else {
-            clamp_to_horizon(direction)
-        };
-        let coef = |level: usize, t: usize| {
-            let e = &self.edge_normals[level][t];
-            [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
-        };
-        // Start from the triangle the grid gives for d's cell, when there is
-        // one, and keep the result only if it really holds d.
+        self.locate_from(direction, self.start_entry(direction))
+    }
+
+    /// The start-grid entry of `direction`'s cell, for a finite direction
+    /// with `z >= 0` (not zero); else `[START_ROOT, START_NONE]`, and
+    /// [`SkyDome::locate_from`] finds the entry of the clamped direction.
+    #[inline]
+    fn start_entry(&self, d: DVec3) -> [u32; 2] {
         let s = d.x.abs() + d.y.abs() + d.z;
-        if s > 0.0 {
-            let (u, v) = octahedral(d);
+        if d.z >= 0.0 && s > 0.0 && s.is_finite() {
             let g = self.start_cells;
-            let [code, other] = self.start[start_cell(v, g) * g + start_cell(u, g)];
-            if code != START_ROOT {
-                let (l, t) = ((code >> 28) as usize, (code & 0x0FFF_FFFF) as usize);
-                let best = self.descend(d, l, t);
-                let c = coef(self.level(), best);
-                if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
-                    return self.location(best, c, below_horizon);
-                }
-                if other != START_NONE {
-                    let best = (other & 0x0FFF_FFFF) as usize;
-                    let c = coef(self.level(), best);
-                    if c[0] >= 0.0 && c[1] >= 0.0 && c[2] >= 0.0 {
-                        return self.location(best, c, below_horizon);
-                    }
-                }
-            }
+            let (u, v) = (d.x / s, d.y / s);
+            self.start[start_cell(v, g) * g + start_cell(u, g)]
+        } else {
+            [START_ROOT, START_NONE]
         }
-        // Level 0: the quadrant, from the signs of x and y (triangles 0..3 are
-        // the cones x,y >= 0; x <= 0 <= y; x,y <= 0; y <= 0 <= x).
-        let best = match (d.x >= 0.0, d.y >= 0.0) {
-            (true, true) => 0,
-            (false, true) => 1,
-            (false, false) => 2,
-            (true, false) => 3,
-        };
-        let best = self.descend(d, 0, best);
-        let best_c = coef(self.level(), best);
-        self.location(best, best_c, below_horizon)
     }
 
     /// [`SkyDome::locate`] of each of `directions`, written to `out` (cleared
@@ -452,15 +423,10 @@ impl SkyDome {
         const GROUP: usize = 8;
         out.clear();
         out.reserve(directions.len());
-        let g = self.start_cells;
         for ds in directions.chunks(GROUP) {
             let mut starts = [[START_ROOT, START_NONE]; GROUP];
-            for (k, &d) in ds.iter().enumerate() {
-                let s = d.x.abs() + d.y.abs() + d.z;
-                if d.z >= 0.0 && s > 0.0 && s.is_finite() {
-                    let (u, v) = (d.x / s, d.y / s);
-                    starts[k] = self.start[start_cell(v, g) * g + start_cell(u, g)];
-                }
+            for (start, &d) in starts.iter_mut().zip(ds) {
+                *start = self.start_entry(d);
             }
             // The first candidate's coefficients where the cell holds a
             // finest triangle (most do): their edge-normal loads overlap too.
@@ -485,10 +451,11 @@ impl SkyDome {
         }
     }
 
-    /// [`SkyDome::locate`] with the start-grid entry of the direction's cell
-    /// already read (`[START_ROOT, START_NONE]` when there is none).
+    /// [`SkyDome::locate`] given [`SkyDome::start_entry`] of `direction`.
     #[inline]
     fn locate_from(&self, direction: DVec3, start: [u32; 2]) -> DomeLocation {
+        // The weights are normalised at the end, so the length of the
+        // direction does not matter: only directions below the horizon change.
         let (d, below_horizon) = if direction.z >= 0.0 && direction.is_finite() {
             (direction, false)
         } else {
@@ -498,12 +465,12 @@ impl SkyDome {
             let e = &self.edge_normals[level][t];
             [d.dot(e[0]), d.dot(e[1]), d.dot(e[2])]
         };
+        // Start from the triangle the grid gives for d's cell, when there is
+        // one, and keep the result only if it really holds d.
         let s = d.x.abs() + d.y.abs() + d.z;
         if s > 0.0 {
             let [code, other] = if below_horizon {
-                let (u, v) = octahedral(d);
-                let g = self.start_cells;
-                self.start[start_cell(v, g) * g + start_cell(u, g)]
+                self.start_entry(d)
             } else {
                 start
             };
@@ -523,6 +490,8 @@ impl SkyDome {
                 }
             }
         }
+        // Level 0: the quadrant, from the signs of x and y (triangles 0..3 are
+        // the cones x,y >= 0; x <= 0 <= y; x,y <= 0; y <= 0 <= x).
         let best = match (d.x >= 0.0, d.y >= 0.0) {
             (true, true) => 0,
             (false, true) => 1,

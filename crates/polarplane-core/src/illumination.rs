@@ -24,7 +24,7 @@ use std::f64::consts::PI;
 
 use rayon::prelude::*;
 
-use crate::dome::SkyDome;
+use crate::dome::{DomeLocation, SkyDome};
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, to_world, DVec3};
 use crate::orientation::{unit_normals, OrientationTable, SectorSample};
@@ -221,7 +221,7 @@ struct Scratch {
     /// [`SkyDome::locate_into`]).
     sky_dirs: Vec<DVec3>,
     sky_weights: Vec<f64>,
-    sky_locs: Vec<crate::dome::DomeLocation>,
+    sky_locs: Vec<DomeLocation>,
 }
 
 impl Scratch {
@@ -261,20 +261,18 @@ impl Scratch {
     /// each one's barycentric weights (rounded to f32 as the table's samples
     /// store them) onto the dome vertices; empties the queue.
     fn add_queued_sky(&mut self, dome: &SkyDome) {
-        let mut locs = std::mem::take(&mut self.sky_locs);
+        // Taken out while `add_sample` borrows the rest, then put back.
+        let (mut locs, mut weights) = (
+            std::mem::take(&mut self.sky_locs),
+            std::mem::take(&mut self.sky_weights),
+        );
         dome.locate_into(&self.sky_dirs, &mut locs);
-        let weights = std::mem::take(&mut self.sky_weights);
         for (loc, &w) in locs.iter().zip(&weights) {
-            let sample = SectorSample {
-                vertices: loc.vertices,
-                weights: [loc.weights[0] as f32, loc.weights[1] as f32],
-            };
-            self.add_sample(&sample, w);
+            self.add_sample(&SectorSample::of_location(loc), w);
         }
-        self.sky_locs = locs;
-        self.sky_weights = weights;
-        self.sky_weights.clear();
+        weights.clear();
         self.sky_dirs.clear();
+        (self.sky_locs, self.sky_weights) = (locs, weights);
     }
 
     #[inline]

@@ -319,6 +319,14 @@ impl Window {
     }
 }
 
+/// The least `d . c` of a unit direction `d` inside the cone from the
+/// receiver that touches the sphere of centre `c` (`|c| = len`) and
+/// `radius`: `sqrt(len^2 - radius^2)`, 0 from inside the sphere.
+#[inline]
+fn cone_threshold(len: f64, radius: f64) -> f64 {
+    (len * len - radius * radius).max(0.0).sqrt()
+}
+
 /// `floor(x)` as an integer, without a libm call.
 #[inline]
 fn floor_i(x: f64) -> i64 {
@@ -1044,7 +1052,7 @@ impl OcclusionScene {
             // The window is the cone's bounding box in rings and sectors:
             // its corners lie outside the cone, and the cone test costs one
             // dot product where the slab costs one per face.
-            let threshold = (len * len - sr * sr).max(0.0).sqrt();
+            let threshold = cone_threshold(len, sr);
             state.test_candidates_with(&w, |d| d.dot(c) >= threshold && slab_hit(slab, d));
             return;
         }
@@ -1719,7 +1727,7 @@ impl<'a> MaskState<'a> {
         radius: f64,
         out: &mut OpenList,
     ) -> bool {
-        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let threshold = cone_threshold(len, radius);
         let (m, words) = (self.layout.sectors, self.layout.words);
         let dirs = &self.layout.directions;
         // Every open sector is written at the end of the list, which grows
@@ -1821,7 +1829,7 @@ impl<'a> MaskState<'a> {
     /// sector-centre ray can meet the sphere.
     #[inline]
     fn open_in_cone(&self, w: &Window, c: DVec3, len: f64, radius: f64) -> bool {
-        let threshold = (len * len - radius * radius).max(0.0).sqrt();
+        let threshold = cone_threshold(len, radius);
         let (m, words) = (self.layout.sectors, self.layout.words);
         for ring in w.k0..=w.k1 {
             for &(j0, j1) in w.runs.iter().flatten() {

@@ -31,7 +31,7 @@ use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
-use crate::dome::SkyDome;
+use crate::dome::{DomeLocation, SkyDome};
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, to_world, DVec3};
 use crate::polar_plane::PolarPlane;
@@ -228,6 +228,16 @@ impl SectorSample {
         weights: [0.0; 2],
     };
 
+    /// The sky sample of a dome location: its vertices and first two
+    /// weights, rounded to f32.
+    #[inline]
+    pub fn of_location(loc: &DomeLocation) -> SectorSample {
+        SectorSample {
+            vertices: loc.vertices,
+            weights: [loc.weights[0] as f32, loc.weights[1] as f32],
+        }
+    }
+
     /// The three barycentric weights.
     #[inline]
     pub fn weights(&self) -> [f64; 3] {
@@ -273,11 +283,7 @@ fn fill_samples(dome: &SkyDome, local: &[DVec3], normal: DVec3, out: &mut [Secto
     for (sample, &d) in out.iter_mut().zip(local) {
         let w = to_world(d, t, b, normal);
         *sample = if w.z > 0.0 {
-            let loc = dome.locate(w);
-            SectorSample {
-                vertices: loc.vertices,
-                weights: [loc.weights[0] as f32, loc.weights[1] as f32],
-            }
+            SectorSample::of_location(&dome.locate(w))
         } else {
             SectorSample::GROUND
         };
