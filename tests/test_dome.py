@@ -96,3 +96,24 @@ def test_default_level_reproduces_preetham():
     rel = np.abs(dome.interpolate(d, values)[:, 1] / sky.luminance(d) - 1.0)
     assert np.percentile(rel, 99) < 5e-3
     assert np.median(rel) < 1e-3
+
+
+def test_many_skies_are_sampled_as_one_by_one():
+    site = pp.Site(39.28583, -0.26917)
+    skies = [pp.PreethamSky(pp.sun_position(site, 175, t), 3.0) for t in (5.0, 9.0, 12.0, 17.5)]
+    skies.append(pp.calibrate(pp.PreethamSky(pp.sun_position(site, 175, 10.0), 4.0), site))
+    dome = pp.SkyDome(3)
+    many = dome.sample_many(skies)
+    assert many.shape == (len(skies), dome.vertices.shape[0], 3) and many.flags.c_contiguous
+    np.testing.assert_allclose(many, np.stack([dome.sample(s) for s in skies]), rtol=1e-12)
+    with pytest.raises(pp.ParameterError, match="skies"):
+        dome.sample_many([])
+
+
+def test_shared_domes_are_built_once():
+    assert pp.SkyDome.shared(4) is pp.SkyDome.shared(4)
+    assert pp.SkyDome.shared(4).level == 4 and pp.SkyDome.shared().level == 5
+    with pytest.raises(pp.ParameterError, match="level"):
+        pp.SkyDome.shared(True)
+    with pytest.raises(pp.ParameterError, match="level"):
+        pp.SkyDome.shared(11)

@@ -10,6 +10,7 @@ from polarplane.sky import (
     perez_luminous_efficacy,
     sun_spectral_transmittance,
 )
+from polarplane.sky.many import skies_xyz
 
 ZENITH = np.array([[0.0, 0.0, 1.0]])
 VALENCIA = pp.Site(latitude=39.28583, longitude=-0.26917)
@@ -146,20 +147,23 @@ def test_sun_reddens_towards_the_horizon():
 # --- calibration ---
 
 
+class Uniform(pp.SkyModel):
+    """A uniform sky of 1000 cd/m^2, D65-white."""
+
+    sun = pp.Sun(30.0, 180.0)
+    zenith_luminance = 1000.0
+    sun_normal_illuminance = 0.0
+    sun_chromaticity = (0.3127, 0.329)
+
+    def luminance(self, directions):
+        d = np.asarray(directions)
+        return np.where(d[..., 2] > 0, 1000.0, 0.0)
+
+    def chromaticity(self, directions):
+        return np.broadcast_to([0.3127, 0.329], (*np.shape(directions)[:-1], 2))
+
+
 def test_quadrature_of_a_uniform_sky_is_pi_l():
-    class Uniform(pp.SkyModel):
-        sun = pp.Sun(30.0, 180.0)
-        zenith_luminance = 1000.0
-        sun_normal_illuminance = 0.0
-        sun_chromaticity = (0.3127, 0.329)
-
-        def luminance(self, directions):
-            d = np.asarray(directions)
-            return np.where(d[..., 2] > 0, 1000.0, 0.0)
-
-        def chromaticity(self, directions):
-            return np.broadcast_to([0.3127, 0.329], (*np.shape(directions)[:-1], 2))
-
     assert diffuse_horizontal_illuminance(Uniform(), n=8) == pytest.approx(1000.0 * np.pi)
 
 
@@ -243,3 +247,29 @@ def test_a_scenes_skies_are_those_calibrated_hour_by_hour():
         assert cal.mode == alone.mode == "clearsky"
         for name in ("sky_scale", "sun_scale", "target_dhi_lux", "target_dni_lux"):
             assert getattr(cal, name) == pytest.approx(getattr(alone, name), rel=1e-12), name
+
+
+def test_many_skies_at_once_are_each_sky_on_its_own():
+    # skies_xyz evaluates Preetham skies of one turbidity together (the
+    # zenith-angle factor once for all); every row must be that sky's own xyz.
+    day = [sky_at(z, 3.0, a) for z, a in [(95.0, 60.0), (70.0, 90.0), (20.0, 180.0), (45.0, 250.0)]]
+    skies = [
+        *day,
+        pp.calibrate(sky_at(30.0, 3.0), VALENCIA, (15000.0, 80000.0)),
+        sky_at(30.0, 6.0),
+        Uniform(),
+        pp.calibrate(sky_at(60.0, 6.0, 100.0), VALENCIA, (9000.0, 50000.0)),
+    ]
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(500, 3))
+    d[:3] = [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 0.3, -1.0]]  # zenith, horizon, below
+    together = skies_xyz(skies, d)
+    assert together.shape == (len(skies), 500, 3)
+    for h, sky in enumerate(skies):
+        np.testing.assert_allclose(together[h], sky.xyz(d), rtol=1e-12, atol=1e-9, err_msg=str(h))
+    assert np.all(together[0] == 0.0)  # the sun below the horizon: a dark sky
+    assert np.all(together[:, 2] == 0.0)  # below the horizon
+    with pytest.raises(ParameterError, match="turbidity"):
+        pp.PreethamSky.xyz_of_many([day[1], skies[5]], d)
+    with pytest.raises(ParameterError, match="skies"):
+        pp.PreethamSky.xyz_of_many([], d)

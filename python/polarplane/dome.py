@@ -13,6 +13,8 @@ model and passed in. See ``docs/sky-dome.md`` for the accuracy by level.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -20,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from .errors import ParameterError
+from .sky.many import skies_xyz
 
 __all__ = ["DEFAULT_DOME_LEVEL", "MAX_DOME_LEVEL", "SkyDome"]
 
@@ -60,13 +63,16 @@ class SkyDome:
     """
 
     def __init__(self, level: int = DEFAULT_DOME_LEVEL) -> None:
-        if isinstance(level, bool) or not isinstance(level, int | np.integer):
-            raise ParameterError(f"level: must be an integer, got {level!r}")
-        if not 0 <= int(level) <= MAX_DOME_LEVEL:
-            raise ParameterError(f"level: must lie in [0, {MAX_DOME_LEVEL}], got {level}")
-        self._core = _core.SkyDome(int(level))
+        self._core = _core.SkyDome(_checked_level(level))
         self._vertices = self._core.vertices()
         self._vertices.setflags(write=False)
+
+    @classmethod
+    def shared(cls, level: int = DEFAULT_DOME_LEVEL) -> SkyDome:
+        """The dome of ``level``, built once per process and shared (a dome
+        never changes once built): what orientation tables built from a level
+        use. A level-5 dome takes 6-10 ms to build."""
+        return _shared_dome(_checked_level(level))
 
     @property
     def level(self) -> int:
@@ -131,10 +137,25 @@ class SkyDome:
         (z = 0) are evaluated at the limit from above (z = 1e-9); otherwise the
         lowest row of triangles would fade to black.
         """
+        return np.ascontiguousarray(np.asarray(sky.xyz(self._sample_directions), dtype=np.float64))
+
+    def sample_many(self, skies: Sequence[Any]) -> NDArray[np.float64]:
+        """:meth:`sample` of every sky, (H, V, 3) [cd/m^2]: equal to stacking
+        ``sample(sky)`` up to rounding, and faster for Preetham skies of one
+        turbidity (the hours of a day), which are evaluated together
+        (:func:`polarplane.sky.many.skies_xyz`)."""
+        if len(skies) == 0:
+            raise ParameterError("skies: needs at least one sky")
+        return np.ascontiguousarray(skies_xyz(skies, self._sample_directions), dtype=np.float64)
+
+    @cached_property
+    def _sample_directions(self) -> NDArray[np.float64]:
+        """The vertices, those on the horizon raised to z = 1e-9 (see :meth:`sample`)."""
         d = self._vertices.copy()
         d[d[:, 2] <= 0.0, 2] = 1e-9
         d /= np.linalg.norm(d, axis=1, keepdims=True)
-        return np.ascontiguousarray(np.asarray(sky.xyz(d), dtype=np.float64))
+        d.setflags(write=False)
+        return d
 
     def interpolate(self, directions: ArrayLike, values: ArrayLike) -> NDArray[np.float64]:
         """Barycentric interpolation of per-vertex values at ``directions``.
@@ -160,3 +181,17 @@ class SkyDome:
 
     def __repr__(self) -> str:
         return f"SkyDome(level={self.level})"
+
+
+def _checked_level(level: object) -> int:
+    """``level`` as an int in [0, MAX_DOME_LEVEL], or ParameterError."""
+    if isinstance(level, bool) or not isinstance(level, int | np.integer):
+        raise ParameterError(f"level: must be an integer, got {level!r}")
+    if not 0 <= int(level) <= MAX_DOME_LEVEL:
+        raise ParameterError(f"level: must lie in [0, {MAX_DOME_LEVEL}], got {level}")
+    return int(level)
+
+
+@lru_cache(maxsize=MAX_DOME_LEVEL + 1)
+def _shared_dome(level: int) -> SkyDome:
+    return SkyDome(level)

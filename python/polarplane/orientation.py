@@ -103,7 +103,7 @@ class OrientationTable:
         stacks: int = DEFAULT_STACKS,
         slices: int = DEFAULT_SLICES,
     ) -> None:
-        self.dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
+        self.dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
         PolarPlane(rings, sectors)  # validates rings and sectors with the Python messages
         stacks = _count("stacks", stacks, 180)
         slices = _count("slices", slices, 720)
@@ -144,16 +144,16 @@ class OrientationTable:
     ) -> OrientationTable:
         """A table from sky models (one per hour, e.g. :class:`PreethamSky`).
 
-        Each sky is sampled at the dome's vertices (:meth:`SkyDome.sample`). Unless
+        Each sky is sampled at the dome's vertices (:meth:`SkyDome.sample_many`). Unless
         ``ground_illuminance`` [lux] is given, the open ground's horizontal
         illuminance is the sky's diffuse part (a 128 x 256 polar-plane
         quadrature of the model itself) plus the sun's beam,
         ``sky.sun_normal_xyz * max(0, sun z)``.
         """
-        dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
+        dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
         if len(skies) == 0:
             raise ParameterError("skies: needs at least one sky")
-        values = np.stack([dome.sample(s) for s in skies])
+        values = dome.sample_many(skies)
         if ground_illuminance is None:
             ground_illuminance = np.stack([horizontal_illuminance(s) for s in skies])
         return cls(
@@ -235,7 +235,7 @@ class OrientationTable:
     ) -> dict[str, int]:
         """The :attr:`key` a table of these inputs would have, without building it:
         pass it to :meth:`load` as ``expect`` to refuse a file made for another sky."""
-        dome = dome if isinstance(dome, SkyDome) else SkyDome(dome)
+        dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
         values = _vertex_xyz(vertex_xyz, dome.vertices.shape[0])
         ground = _ground(ground_illuminance, values.shape[0])
         albedo = OrientationTable._albedo(albedo)
@@ -355,7 +355,7 @@ class OrientationTable:
         """
         key = expect.key if isinstance(expect, OrientationTable) else expect
         core = _core.OrientationTable.load(os.fspath(path), key)
-        return cls._wrap(SkyDome(core.dome_level), core)
+        return cls._wrap(SkyDome.shared(core.dome_level), core)
 
     def __repr__(self) -> str:
         return (

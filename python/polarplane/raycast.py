@@ -338,7 +338,7 @@ class RayScene:
         u, v = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
         # Bilinear patch p(u, v) = (1-u)(1-v) p0 + u(1-v) p1 + u v p2 + (1-u) v p3.
         w = np.stack([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v], axis=1)
-        pts = np.einsum("kc,lcx->lkx", w, q).reshape(-1, 3)
+        pts = np.matmul(w, q).reshape(-1, 3)  # (L, grid², 3); einsum took 5x longer
         nrm = np.repeat(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]), len(u), axis=0)
         ids = np.arange(len(q)) if leaf_ids is None else _ids("leaf_ids", leaf_ids, len(q))
         assert ids is not None
