@@ -24,9 +24,10 @@ def skies_xyz(skies: Sequence[SkyModel], directions: object) -> np.ndarray:
     d = as_directions(directions)
     out = np.empty((len(skies), *d.shape[:-1], 3))
     groups: dict[float, list[tuple[int, PreethamSky, float]]] = {}
+    together = d.ndim == 2  # xyz_of_many takes (N, 3) directions
     for h, sky in enumerate(skies):
         model, scale = (sky.model, sky.sky_scale) if isinstance(sky, CalibratedSky) else (sky, 1.0)
-        if type(model) is PreethamSky and d.ndim == 2:
+        if together and type(model) is PreethamSky:
             groups.setdefault(model.turbidity, []).append((h, model, scale))
         else:
             out[h] = sky.xyz(d)

@@ -86,12 +86,21 @@ _ZENITH_Y = np.array(
 )
 
 
+def _perez_zenith(coeffs: np.ndarray, cos_theta: np.ndarray) -> np.ndarray:
+    """The zenith-angle factor of F, 1 + A exp(B / cos theta); cos_theta > 0."""
+    a, b, _, _, _ = coeffs
+    return 1.0 + a * np.exp(b / cos_theta)
+
+
+def _perez_sun(coeffs: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+    """The sun-angle factor of F, 1 + C exp(D gamma) + E cos^2 gamma."""
+    _, _, c, d, e = coeffs
+    return 1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2
+
+
 def _perez(coeffs: np.ndarray, cos_theta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
     """F(theta, gamma) for coefficients (A, B, C, D, E); cos_theta > 0."""
-    a, b, c, d, e = coeffs
-    return (1.0 + a * np.exp(b / cos_theta)) * (
-        1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2
-    )
+    return _perez_zenith(coeffs, cos_theta) * _perez_sun(coeffs, gamma)
 
 
 def zenith_luminance_kcd(turbidity: float, sun_zenith_rad: float) -> float:
@@ -286,7 +295,7 @@ class PreethamSky(SkyModel):
         depends on the turbidity alone, so it is evaluated once for all the
         skies; only the factor of the angle to the sun is evaluated per sky.
         (For the 14 hours of a day at the 2113 vertices of a level-5 dome:
-        3 ms instead of 20 ms.)
+        5-6 ms instead of 16-20 ms.)
         """
         if not skies:
             raise ParameterError("skies: needs at least one sky")
@@ -301,20 +310,17 @@ class PreethamSky(SkyModel):
         cos_t = np.where(above, cos_theta, 1.0)
         suns = np.stack([s._sun.direction for s in skies])  # (H, 3)
         gamma = np.arccos(np.clip(suns @ d.T, -1.0, 1.0))  # (H, N)
-        cos2_gamma = np.cos(gamma) ** 2
         theta_s = np.array([s._theta_s for s in skies])
         up = np.array([s._up for s in skies])
         coeffs = skies[0]._coeffs
 
         def relative(key: str) -> np.ndarray:
             """F(theta, gamma) / F(0, theta_s) of channel ``key``, (H, N)."""
-            a, b, c, dd, e = coeffs[key]
-            zenith_part = 1.0 + a * np.exp(b / cos_t)  # (N,)
-            sun_part = 1.0 + c * np.exp(dd * gamma) + e * cos2_gamma  # (H, N)
-            f0 = (1.0 + a * np.exp(b)) * (1.0 + c * np.exp(dd * theta_s) + e * np.cos(theta_s) ** 2)
-            return zenith_part[None, :] * sun_part / f0[:, None]
+            c = coeffs[key]
+            f0 = _perez(c, np.ones_like(theta_s), theta_s)  # (H,)
+            return _perez_zenith(c, cos_t)[None, :] * _perez_sun(c, gamma) / f0[:, None]
 
-        y_z = np.array([s.zenith_luminance if s._up else 0.0 for s in skies])
+        y_z = np.array([s.zenith_luminance for s in skies])  # 0 for a dark sky
         lum = np.where(above[None, :] & up[:, None], y_z[:, None] * relative("Y"), 0.0)
         chroma = np.array([s.zenith_chromaticity for s in skies])  # (H, 2)
         xy = np.stack([chroma[:, 0:1] * relative("x"), chroma[:, 1:2] * relative("y")], axis=-1)
