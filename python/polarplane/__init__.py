@@ -50,7 +50,7 @@ from .sky import (
     clearsky_illuminance,
     diffuse_horizontal_illuminance,
 )
-from .sun import Site, Sun, sun_position, sun_position_at
+from .sun import Site, Sun, apparent_solar_time, sun_position, sun_position_at
 
 __all__ = [
     "METHODS",
@@ -79,6 +79,7 @@ __all__ = [
     "SkyTable",
     "Sun",
     "__version__",
+    "apparent_solar_time",
     "calibrate",
     "clearsky_illuminance",
     "colour",

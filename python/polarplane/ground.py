@@ -20,14 +20,19 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ._checks import number, whole
 from .errors import ParameterError
 
 __all__ = ["Ground"]
 
 
+#: The most cells a ground may have per side.
+MAX_CELLS_PER_SIDE = 4096
+
+
 def _positive(name: str, value: float, unit: str) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v <= 0:
+    v = number(name, value, unit=unit)
+    if v <= 0:
         raise ParameterError(f"{name}: must be > 0 {unit}, got {value!r}")
     return v
 
@@ -68,26 +73,23 @@ class Ground:
         self.extent = _positive("extent", extent, "m")
         self.resolution = _positive("resolution", resolution, "m")
         n = max(1, round(self.extent / self.resolution))
-        if n > 4096:
+        if n > MAX_CELLS_PER_SIDE:
             raise ParameterError(
-                f"resolution: gives {n} cells per side (extent / resolution); at most 4096"
+                f"resolution: gives {n} cells per side (extent / resolution); "
+                f"at most {MAX_CELLS_PER_SIDE}"
             )
         cell = self.extent / n
-        p = float(perturbation)
-        if not np.isfinite(p) or not 0.0 <= p < 0.5 * cell:
+        p = number("perturbation", perturbation, unit="m")
+        if not 0.0 <= p < 0.5 * cell:
             raise ParameterError(
                 f"perturbation: must lie in [0, {0.5 * cell:g}) m (half a cell), "
                 f"got {perturbation!r}"
             )
-        h = float(height_jitter)
-        if not np.isfinite(h) or h < 0:
-            raise ParameterError(f"height_jitter: must be >= 0 m, got {height_jitter!r}")
-        if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-            raise ParameterError(f"seed: must be a whole number >= 0, got {seed!r}")
+        h = number("height_jitter", height_jitter, 0.0, unit="m")
         self.cells = n
         self.perturbation = p
         self.height_jitter = h
-        self.seed = int(seed)
+        self.seed = whole("seed", seed, 0)
 
         # The regular grid, then the random moves of interior vertices.
         t = np.linspace(-0.5 * self.extent, 0.5 * self.extent, n + 1)

@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import lru_cache
+from math import inf
 from pathlib import Path
 from typing import Any
 
@@ -31,11 +32,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._checks import number, whole
 from .colour import illuminance_to_par_umol
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS
 from .plant import Plant
+from .polar_plane import PolarPlane
 from .raycast import RayScene
 from .scene import Scene
 
@@ -70,6 +73,10 @@ GROUND_OFFSET = 1e-4
 #: 32 x 64 plane with 2 x 2 mask samples (docs/accuracy.md).
 DEFAULT_RINGS = 64
 DEFAULT_SECTORS = 128
+#: The most shadow-ray points per side of a leaf (``sun_points``), and the
+#: most ray-cast strata along either axis (``raycast_samples``).
+MAX_SUN_POINTS = 16
+MAX_RAYCAST_STRATA = 4096
 #: ``polar_plane``'s default occlusion rays per sector along each axis.
 DEFAULT_MASK_SAMPLES = 1
 #: The largest ``mask_samples`` accepted (the core's).
@@ -131,7 +138,9 @@ class Illumination:
     XYZ); ``*_xyz`` arrays hold all three tristimulus values [lux].
     """
 
+    #: The scene lit.
     scene: Scene
+    #: The visibility method's name (one of :data:`METHODS`).
     method: str
     #: (L, H) sky illuminance on the front face, occluded [lux].
     sky_illuminance: NDArray[np.float64]
@@ -139,14 +148,19 @@ class Illumination:
     sun_illuminance: NDArray[np.float64]
     #: (L, H) light reflected by the ground onto the front face [lux].
     ground_illuminance: NDArray[np.float64]
-    #: (L, H) the same three for the back face [lux].
+    #: (L, H) sky illuminance on the back face, occluded [lux].
     back_sky_illuminance: NDArray[np.float64]
+    #: (L, H) direct sun on the back face, with shadows [lux].
     back_sun_illuminance: NDArray[np.float64]
+    #: (L, H) light reflected by the ground onto the back face [lux].
     back_ground_illuminance: NDArray[np.float64]
-    #: (L, H, 3) total XYZ illuminance of each face [lux].
+    #: (L, H, 3) total XYZ illuminance of the front face: sky, sun and ground [lux].
     front_xyz: NDArray[np.float64]
+    #: (L, H, 3) total XYZ illuminance of the back face [lux].
     back_xyz: NDArray[np.float64]
-    #: (L,) form factor from the front face to the sky no leaf or branch hides [-].
+    #: (L,) form factor from the front face to the sky no leaf or branch hides
+    #: [-]; for the heuristics, the open form factor times V averaged over the
+    #: hours with the sun up.
     sky_view_factor: NDArray[np.float64]
     #: (L,) the same for the back face [-].
     back_sky_view_factor: NDArray[np.float64]
@@ -403,7 +417,7 @@ def _sunlit(
     progress("shadow rays")
     if plant.leaf_vertices.shape[1] == 4:
         pts, nrm, ids = RayScene.leaf_sun_samples(plant.leaf_vertices, sun_points)
-        k = int(sun_points) ** 2
+        k = sun_points**2
     else:
         pts = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
         nrm = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
@@ -448,7 +462,9 @@ def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
     for k, v in (given or {}).items():
         if k not in p:
             raise ParameterError(f"params: {method} takes {sorted(p)}, got {k!r}")
-        p[k] = float(v)
+        # Finite here (v2's dispersion may be inf: the Poisson limit); the
+        # core checks each one's range.
+        p[k] = inf if k == "dispersion" and v == inf else number(f"params[{k!r}]", v)
     return p
 
 
@@ -533,8 +549,20 @@ def illuminate(
     _check_method(method)
     if not isinstance(scene, Scene):
         raise ParameterError(f"scene: must be a polarplane.Scene, got {type(scene).__name__}")
-    if int(sun_points) < 1:
-        raise ParameterError(f"sun_points: must be >= 1, got {sun_points}")
+    sun_points = whole("sun_points", sun_points, 1, MAX_SUN_POINTS)
+    seed = whole("seed", seed, 0, 2**64 - 1)
+    try:
+        n_theta, n_phi = raycast_samples
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"raycast_samples: must be two whole numbers (strata in sin^2 theta and phi), "
+            f"got {raycast_samples!r}"
+        ) from None
+    raycast_samples = (
+        whole("raycast_samples[0]", n_theta, 1, MAX_RAYCAST_STRATA),
+        whole("raycast_samples[1]", n_phi, 1, MAX_RAYCAST_STRATA),
+    )
+    PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
     if (
         isinstance(mask_samples, bool)
         or int(mask_samples) != mask_samples
@@ -644,13 +672,17 @@ def illuminate(
         with _timed(sec, method):
             factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
         fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
-        fv, bv = fv * factor.mean(axis=1), bv * factor.mean(axis=1)
+        # A view factor cannot depend on the hours chosen: V is averaged over
+        # the hours with the sun up (v1 and v3 follow the sun), all hours if none.
+        up = scene.sun_directions[:, 2] > 0.0
+        day_factor = factor[:, up].mean(axis=1) if up.any() else factor.mean(axis=1)
+        fv, bv = fv * day_factor, bv * day_factor
 
     cos = normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
     if method in ("polar_plane", "raycast"):
         with _timed(sec, "sun"):
             if shadows is not None:
-                sunlit_front = _sunlit(shadows, plant, scene, int(sun_points), say, cos, back_faces)
+                sunlit_front = _sunlit(shadows, plant, scene, sun_points, say, cos, back_faces)
             else:
                 sunlit_front = np.ones((nl, nh))
     else:

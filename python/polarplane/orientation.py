@@ -267,7 +267,10 @@ class OrientationTable:
 
     @property
     def angles_deg(self) -> NDArray[np.float64]:
-        """(theta, phi) of every orientation, (O, 2) [deg]."""
+        """(theta, phi) of every orientation, (O, 2) [deg]: theta from the zenith,
+        phi from east (+x) counter-clockwise towards north (+y), so the normal is
+        (sin theta cos phi, sin theta sin phi, cos theta). Not the sun's azimuth
+        convention (:attr:`Sun.azimuth_deg`: from north, clockwise)."""
         return np.degrees(self._core.angles())
 
     @property

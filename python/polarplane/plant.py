@@ -83,6 +83,7 @@ class PlantStats:
     Attributes:
         leaves: number of leaves.
         branches: number of branch segments.
+        clusters: number of leaf clusters (groups of leaves on one twig or mesh object).
         leaf_area_m2: total one-sided leaf area [m^2].
         height_m: highest point of leaves and branches above the ground [m].
         crown_min, crown_max: (3,) corners of the leaves' bounding box [m].
@@ -176,8 +177,11 @@ class Plant:
         Each polygon's normal follows its vertex order (counter-clockwise seen
         from the front). ``clusters`` gives an integer label per leaf (L,);
         labels are renumbered 0, 1, ... in order of first appearance. Without
-        it all leaves form one cluster. A non-finite vertex or a zero-area leaf
-        raises GeometryError naming the leaf.
+        it all leaves form one cluster. A non-finite vertex, a zero-area leaf,
+        a leaf that is not convex, or one warped out of its plane by more than
+        1 % of its size (the square root of its area) raises GeometryError
+        naming the leaf: the masks cover each leaf's projection as a convex
+        polygon, so split such leaves into triangles first.
         """
         v = np.asarray(leaves, dtype=np.float64)
         if v.ndim != 3 or v.shape[2] != 3 or v.shape[1] < 3:

@@ -161,6 +161,7 @@ def polygon_form_factor(polygon: ArrayLike) -> float:
     ----------
     polygon:
         (K, 3) vertices in the receiver's local frame (receiver at the origin,
-        normal +z), either order; a planar, simple polygon.
+        normal +z) [m, or any length unit: the form factor is scale-free],
+        either order; a planar, simple polygon.
     """
     return _core.polygon_form_factor(_as_polygon(polygon))

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._checks import whole
 from .errors import ParameterError
 
 __all__ = [
@@ -406,9 +407,9 @@ class RayScene:
         return self._scene.hemisphere_visibility(
             p,
             n,
-            int(n_theta),
-            int(n_phi),
-            int(seed),
+            whole("n_theta", n_theta, 1),
+            whole("n_phi", n_phi, 1),
+            whole("seed", seed, 0, 2**64 - 1),
             k,
             _ignore(ignore_id, len(p)),
             _kind_code(ignore_kind),
@@ -433,8 +434,9 @@ class RayScene:
         """
         p, n = _vec3("points", points), _vec3("normals", normals)
         ig = _ignore(ignore_id, len(p))
-        for start in range(0, len(p), max(int(chunk), 1)):
-            sl = slice(start, min(start + int(chunk), len(p)))
+        chunk = whole("chunk", chunk, 1)
+        for start in range(0, len(p), chunk):
+            sl = slice(start, min(start + chunk, len(p)))
             keys = np.arange(sl.start, sl.stop, dtype=np.uint64)
             d, v = self.hemisphere_visibility(
                 p[sl],

@@ -43,6 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core, colour
+from ._checks import number, whole
 from .errors import ParameterError
 from .raycast import RayScene
 from .sky.base import SkyModel
@@ -77,6 +78,9 @@ GROUND_ALBEDO = (0.25, 0.19, 0.13)
 SUN_ANGULAR_RADIUS_DEG = float(np.degrees(_core.SUN_ANGULAR_RADIUS))
 
 #: Kind codes of :attr:`Rendering.kind`.
+#: The largest image side accepted [px].
+MAX_IMAGE_SIDE = 16384
+
 PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3}
 
 # XYZ -> linear sRGB as a right-multiplied matrix, and its inverse.
@@ -144,6 +148,15 @@ class Camera:
     fov_deg: float = 50.0
     width: int = 1024
     height: int = 768
+
+    def __post_init__(self) -> None:
+        # Checked when built, not at the first render: sizes here, then the
+        # core's checks (vectors, fov, a target apart from the position, an
+        # up not along the view) through one ray.
+        for name in ("width", "height"):
+            whole(name, getattr(self, name), 1, MAX_IMAGE_SIDE)
+        number("fov_deg", self.fov_deg, unit="deg")
+        self.directions([[0.5, 0.5]])
 
     def _args(
         self,

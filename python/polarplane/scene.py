@@ -15,19 +15,28 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import days_in_year, number, whole
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
-from .ground import Ground
+from .ground import MAX_CELLS_PER_SIDE, Ground
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horizontal_illuminance
 from .plant import Plant
 from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
-from .sun import Site, Sun, sun_position
+from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, apparent_solar_time, sun_position
 
 __all__ = ["Scene"]
 
+#: The default ground's cell size [m].
+DEFAULT_GROUND_RESOLUTION = 0.5
+
 
 def _hours(solar_times: ArrayLike) -> NDArray[np.float64]:
-    t = np.atleast_1d(np.asarray(solar_times, dtype=np.float64))
+    try:
+        t = np.atleast_1d(np.asarray(solar_times, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"solar_times: must be a non-empty list of hours, got {solar_times!r}"
+        ) from None
     if t.ndim != 1 or len(t) == 0:
         raise ParameterError(f"solar_times: must be a non-empty list of hours, got {solar_times!r}")
     if not np.all(np.isfinite(t)) or t.min() < 0.0 or t.max() > 24.0:
@@ -45,7 +54,7 @@ class Scene:
     plant : Plant
         The leaves and branches [m], z up, standing on z = 0.
     day_of_year : int
-        Day [1, 366].
+        Whole day of the year [1, 365], or 366 in a leap ``year``.
     solar_times : sequence of float
         Local apparent solar times [h], e.g. ``range(6, 20)``.
     turbidity : float
@@ -61,6 +70,9 @@ class Scene:
         0.5 m resolution, seeded, perturbed as in the paper.
     leaf_reflectance : (3,) float
         Linear sRGB reflectance of leaves [-] for rendering (both faces).
+    year : int
+        Calendar year of ``day_of_year`` (the SPA's ephemeris and the year's
+        length), in [1678, 2261]; default 2025.
     """
 
     def __init__(
@@ -74,40 +86,79 @@ class Scene:
         sky_calibration: Any = "clearsky",
         ground: Ground | None = None,
         leaf_reflectance: Sequence[float] = (0.08, 0.20, 0.05),
+        year: int = DEFAULT_YEAR,
     ) -> None:
         if not isinstance(site, Site):
             raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
         if not isinstance(plant, Plant):
             raise ParameterError(f"plant: must be a polarplane.Plant, got {type(plant).__name__}")
-        if isinstance(day_of_year, bool) or not 1 <= int(day_of_year) <= 366:
-            raise ParameterError(f"day_of_year: must lie in [1, 366], got {day_of_year}")
-        if not 1.7 <= float(turbidity) <= 10.0:
-            raise ParameterError(f"turbidity: must lie in [1.7, 10], got {turbidity}")
-        if not 0.0 <= float(ground_albedo) <= 1.0:
-            raise ParameterError(f"ground_albedo: must lie in [0, 1], got {ground_albedo}")
-        refl = np.asarray(leaf_reflectance, dtype=np.float64)
-        if refl.shape != (3,) or refl.min() < 0.0 or refl.max() > 1.0:
+        self.year = whole("year", year, MIN_YEAR, MAX_YEAR)
+        self.day_of_year = whole("day_of_year", day_of_year, 1, days_in_year(self.year))
+        self.turbidity = number("turbidity", turbidity, 1.7, 10.0, "[-]")
+        self.ground_albedo = number("ground_albedo", ground_albedo, 0.0, 1.0, "[-]")
+        try:
+            refl = np.asarray(leaf_reflectance, dtype=np.float64)
+        except (TypeError, ValueError):
+            refl = np.full(1, np.nan)
+        if refl.shape != (3,) or not np.all((refl >= 0.0) & (refl <= 1.0)):
             raise ParameterError(
                 f"leaf_reflectance: must be three values in [0, 1], got {leaf_reflectance!r}"
             )
         self.site = site
         self.plant = plant
-        self.day_of_year = int(day_of_year)
         self.solar_times = _hours(solar_times)
-        self.turbidity = float(turbidity)
-        self.ground_albedo = float(ground_albedo)
         self.sky_calibration = sky_calibration
+        self._calibration_targets = self._targets()
         self.leaf_reflectance = refl
         if ground is None:
             lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
             width = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.0))
             extent = max(10.0, 4.0 * width)
-            ground = Ground(extent=extent, resolution=0.5, perturbation=0.1, seed=1)
+            if round(extent / DEFAULT_GROUND_RESOLUTION) > MAX_CELLS_PER_SIDE:
+                raise ParameterError(
+                    f"ground: the default ground (4 crown widths at "
+                    f"{DEFAULT_GROUND_RESOLUTION} m) would be {extent:g} m wide for this "
+                    f"plant's crown of {width:g} m; are its coordinates in metres? "
+                    f"Pass ground=polarplane.Ground(extent=..., resolution=...) to choose one"
+                )
+            ground = Ground(
+                extent=extent, resolution=DEFAULT_GROUND_RESOLUTION, perturbation=0.1, seed=1
+            )
         elif not isinstance(ground, Ground):
             kind = type(ground).__name__
             raise ParameterError(f"ground: must be a polarplane.Ground, got {kind}")
         self.ground = ground
         self._tables: dict[tuple[int, ...], OrientationTable] = {}
+
+    @classmethod
+    def at_times(cls, site: Site, plant: Plant, times: Any, **kwargs: Any) -> Scene:
+        """The scene lit at timezone-aware instants ``times`` (a weather file's,
+        a sensor's) instead of a day and solar hours: each instant becomes its
+        local apparent solar time (:func:`~polarplane.apparent_solar_time`), so
+        the suns are those of :func:`~polarplane.sun_position_at` at the
+        instants. A scene covers one solar day: instants on different days
+        raise ParameterError. ``kwargs`` are :class:`Scene`'s other parameters
+        (``sky_calibration`` may give one measured (dhi_lux, dni_lux) pair per
+        instant)."""
+        for key in ("day_of_year", "solar_times", "year"):
+            if key in kwargs:
+                raise ParameterError(f"{key}: is given by the times in Scene.at_times")
+        years, days, hours = apparent_solar_time(site, times)
+        if len(hours) == 0:
+            raise ParameterError("times: must hold at least one instant")
+        if len(set(zip(years.tolist(), days.tolist(), strict=True))) != 1:
+            raise ParameterError(
+                "times: a Scene covers one solar day, but these fall on days "
+                f"{sorted(set(days.tolist()))}; make one scene per day"
+            )
+        return cls(
+            site,
+            plant,
+            day_of_year=int(days[0]),
+            solar_times=hours,
+            year=int(years[0]),
+            **kwargs,
+        )
 
     @property
     def hours(self) -> int:
@@ -117,7 +168,7 @@ class Scene:
     @cached_property
     def _sun_hours(self) -> Sun:
         """The suns of all hours as one vectorised Sun (pvlib SPA, one call)."""
-        return sun_position(self.site, self.day_of_year, self.solar_times)
+        return sun_position(self.site, self.day_of_year, self.solar_times, year=self.year)
 
     @cached_property
     def suns(self) -> list[Sun]:
@@ -130,23 +181,49 @@ class Scene:
         return np.array([np.asarray(s.direction, dtype=np.float64) for s in self.suns])
 
     def _targets(self) -> list[Any]:
+        """The calibration target of every hour, checked: "clearsky", "none" or
+        a (dhi_lux, dni_lux) pair of finite illuminances >= 0."""
         cal = self.sky_calibration
-        if isinstance(cal, str) or cal is None:
-            return [cal or "none"] * self.hours
-        pairs = list(cal)
+        if cal is None:
+            return ["none"] * self.hours
+        if isinstance(cal, str):
+            if cal not in ("clearsky", "none"):
+                raise ParameterError(
+                    f"sky_calibration: must be 'clearsky', 'none', a (dhi_lux, dni_lux) "
+                    f"pair or one pair per hour, got {cal!r}"
+                )
+            return [cal] * self.hours
+
+        def pair(p: Any, name: str) -> tuple[float, float]:
+            if np.ndim(p) != 1 or len(p) != 2:
+                raise ParameterError(
+                    f"{name}: must be a (dhi_lux, dni_lux) pair of illuminances, got {p!r}"
+                )
+            return (
+                number(f"{name} dhi_lux", p[0], 0.0, unit="lux"),
+                number(f"{name} dni_lux", p[1], 0.0, unit="lux"),
+            )
+
+        try:
+            pairs = list(cal)
+        except TypeError:
+            raise ParameterError(
+                f"sky_calibration: must be 'clearsky', 'none', a (dhi_lux, dni_lux) pair "
+                f"or one pair per hour, got {cal!r}"
+            ) from None
         if len(pairs) == 2 and all(np.ndim(p) == 0 for p in pairs):
-            return [tuple(float(x) for x in pairs)] * self.hours
+            return [pair(pairs, "sky_calibration")] * self.hours
         if len(pairs) != self.hours:
             raise ParameterError(
                 f"sky_calibration: needs one (dhi_lux, dni_lux) pair per hour "
                 f"({self.hours}), got {len(pairs)}"
             )
-        return [tuple(float(x) for x in p) for p in pairs]
+        return [pair(p, f"sky_calibration[{i}]") for i, p in enumerate(pairs)]
 
     @cached_property
     def skies(self) -> list[CalibratedSky]:
         """The calibrated sky of each hour (dark for a sun below the horizon)."""
-        targets = self._targets()
+        targets = self._calibration_targets
         # The clear-sky targets of all hours from one vectorised pvlib call
         # (one call per hour cost 10 ms each); the same values, elementwise.
         clear: list[tuple[float, float] | None] = [None] * self.hours

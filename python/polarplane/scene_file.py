@@ -488,7 +488,7 @@ def parse_scene(
     site.done(("latitude", "longitude", "elevation"))
 
     time = _Fields(source, "time", section("time"))
-    day = time.integer("day_of_year", 175, 1, 366)
+    day = time.integer("day_of_year", 175, 1, 365)
     hours = _solar_times(time)
     time.done(("day_of_year", "solar_times"))
 

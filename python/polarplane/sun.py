@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._checks import days_in_year, whole
 from .errors import ParameterError
 
 # pandas and pvlib are imported where they are used: importing them costs
@@ -30,10 +31,12 @@ from .errors import ParameterError
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["Site", "Sun", "sun_position", "sun_position_at"]
+__all__ = ["Site", "Sun", "apparent_solar_time", "sun_position", "sun_position_at"]
 
 #: Default calendar year for day-of-year inputs (a common, non-leap year).
 DEFAULT_YEAR = 2025
+#: Calendar years accepted with day-of-year inputs (pandas' nanosecond timestamps).
+MIN_YEAR, MAX_YEAR = 1678, 2261
 
 
 def _check_range(name: str, value: float, low: float, high: float, unit: str) -> float:
@@ -45,6 +48,14 @@ def _check_range(name: str, value: float, low: float, high: float, unit: str) ->
     if not (low <= v <= high):  # also refuses NaN
         raise ParameterError(f"{name} = {value!r} {unit} is outside [{low}, {high}] {unit}")
     return v
+
+
+def _numbers(name: str, values: ArrayLike, unit: str) -> np.ndarray:
+    """``values`` as an at-least-1-d float array, or ParameterError naming them."""
+    try:
+        return np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be numbers [{unit}], got {values!r}") from None
 
 
 def _check_all(name: str, values: np.ndarray, low: float, high: float, unit: str) -> None:
@@ -230,13 +241,15 @@ def sun_position(
     ----------
     site : Site
     day_of_year : int or array
-        Day of the year [1..365/366] of the calendar ``year``; broadcast against
+        Whole day of the year [1..365/366] of the calendar ``year`` (the hour is
+        ``solar_time``'s: a fractional day is refused); broadcast against
         ``solar_time``.
     solar_time : float or array
         Local apparent (true) solar time [h], in [0, 24]: 12 h is the sun's
         transit across the local meridian.
     year : int
-        Calendar year [-] (for the SPA's ephemeris), default 2025.
+        Calendar year (for the SPA's ephemeris and the length of the year),
+        in [1678, 2261]; default 2025.
     pressure : float, optional
         Atmospheric pressure [Pa] for refraction; default from the elevation.
     temperature : float
@@ -262,15 +275,21 @@ def sun_position(
     """
     import pandas as pd
 
+    if not isinstance(site, Site):
+        raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
+    year = whole("year", year, MIN_YEAR, MAX_YEAR)
     scalar = np.ndim(day_of_year) == 0 and np.ndim(solar_time) == 0
     doy, ast = np.broadcast_arrays(
-        np.atleast_1d(np.asarray(day_of_year, dtype=float)),
-        np.atleast_1d(np.asarray(solar_time, dtype=float)),
+        _numbers("day_of_year", day_of_year, "day"), _numbers("solar_time", solar_time, "h")
     )
     doy = doy.ravel()
     ast = ast.ravel()
-    days_in_year = 366 if pd.Timestamp(year=int(year), month=1, day=1).is_leap_year else 365
-    _check_all("day_of_year", doy, 1, days_in_year, "day")
+    _check_all("day_of_year", doy, 1, days_in_year(year), "day")
+    if np.any(doy != np.floor(doy)):
+        first = float(doy[np.argmax(doy != np.floor(doy))])
+        raise ParameterError(
+            f"day_of_year = {first!r} is not a whole day (the hour is solar_time's)"
+        )
     _check_all("solar_time", ast, 0.0, 24.0, "h")
     if pressure is not None:
         _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
@@ -290,6 +309,53 @@ def sun_position(
         if converged:
             break
     return _as_sun(frame, scalar)
+
+
+def _aware_index(times: object) -> pd.DatetimeIndex:
+    """``times`` as a timezone-aware DatetimeIndex, or ParameterError."""
+    import pandas as pd
+
+    if isinstance(times, pd.DatetimeIndex):
+        index = times
+    else:
+        one = isinstance(times, _dt.datetime)
+        try:
+            index = pd.DatetimeIndex([times] if one else list(times))  # type: ignore[call-overload]
+        except (TypeError, ValueError) as e:
+            raise ParameterError(
+                f"times: must be timezone-aware instants, got {times!r} ({e})"
+            ) from None
+    if index.tz is None:
+        raise ParameterError(
+            "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"
+        )
+    return index
+
+
+def apparent_solar_time(
+    site: Site, times: _dt.datetime | pd.DatetimeIndex | Iterable[_dt.datetime]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Calendar year, day of the year and local apparent solar time [h] of
+    timezone-aware instants at the site: ``AST = UTC + longitude/15 + E/60``
+    with E the SPA's equation of time [min] at each instant (the inverse of
+    :func:`sun_position`'s conversion). Returns three (N,) arrays; the day
+    and year are those of the apparent solar date, which near midnight can
+    differ from the civil one."""
+    if not isinstance(site, Site):
+        raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
+    import pandas as pd
+
+    index = _aware_index(times).tz_convert("UTC")
+    eot_min = _spa(site, index, None, 12.0, None)["equation_of_time"].to_numpy(dtype=float)
+    shift = pd.to_timedelta(site.longitude / 15.0 + eot_min / 60.0, unit="h")
+    local = index.tz_localize(None) + shift
+    midnight = local.normalize()
+    hours = (local - midnight) / pd.Timedelta(hours=1)
+    return (
+        local.year.to_numpy(dtype=int),
+        local.day_of_year.to_numpy(dtype=int),
+        np.asarray(hours, dtype=float),
+    )
 
 
 def sun_position_at(
@@ -314,17 +380,9 @@ def sun_position_at(
     delta_t : float, optional
         TT - UT1 [s]; default pvlib's estimate for the year.
     """
-    import pandas as pd
 
     scalar = isinstance(times, _dt.datetime)
-    if isinstance(times, pd.DatetimeIndex):
-        index = times
-    else:
-        index = pd.DatetimeIndex([times] if scalar else list(times))  # type: ignore[arg-type]
-    if index.tz is None:
-        raise ParameterError(
-            "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"
-        )
+    index = _aware_index(times)
     if pressure is not None:
         _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
     _check_range("temperature", temperature, -90.0, 60.0, "degC")

@@ -59,6 +59,18 @@ pub fn visibility_1(
             format!("must be a positive length [m], got {crown_radius}"),
         ));
     }
+    if !(0.0..=1.0).contains(&params.floor) {
+        return Err(Error::parameter(
+            "floor",
+            format!("must lie in [0, 1] (a visibility), got {}", params.floor),
+        ));
+    }
+    if !(params.extinction >= 0.0 && params.extinction.is_finite()) {
+        return Err(Error::parameter(
+            "extinction",
+            format!("must be finite and >= 0, got {}", params.extinction),
+        ));
+    }
     let sun = sun.normalize();
     Ok(centers
         .par_iter()
@@ -229,6 +241,12 @@ pub fn visibility_3(
 ) -> Result<Vec<f64>> {
     check_leaves(centers, normals, areas)?;
     check_pair_law(params.edge_on, params.parallel, params.dispersion)?;
+    if !(params.sun_boost >= 0.0 && params.sun_boost.is_finite()) {
+        return Err(Error::parameter(
+            "sun_boost",
+            format!("must be finite and >= 0, got {}", params.sun_boost),
+        ));
+    }
     let min_d2 = min_distance2(areas);
     let h = suns.len();
     let mut out = vec![0.0; centers.len() * h];
@@ -317,6 +335,30 @@ mod tests {
         assert!((v[1] - (-1.0f64).exp()).abs() < 1e-12); // one radius of path
         assert!((v[2] - (-2.0f64).exp()).abs() < 1e-12); // the whole diameter
         assert!(visibility_1(&[c], c, 0.0, sun, p).is_err());
+    }
+
+    #[test]
+    fn out_of_range_v1_and_v3_parameters_are_refused() {
+        let c = DVec3::ZERO;
+        for (floor, extinction) in [
+            (-0.1, 1.0),
+            (1.5, 1.0),
+            (f64::NAN, 1.0),
+            (0.5, -1.0),
+            (0.5, f64::INFINITY),
+        ] {
+            let p = V1Params { floor, extinction };
+            let e = visibility_1(&[c], c, 1.0, DVec3::Z, p);
+            assert!(matches!(e, Err(Error::Parameter { .. })), "{p:?}");
+        }
+        for sun_boost in [-0.5, f64::NAN, f64::INFINITY] {
+            let p = V3Params {
+                sun_boost,
+                ..V3Params::default()
+            };
+            let e = visibility_3(&[c], &[DVec3::Z], &[1.0], &[DVec3::Z], p);
+            assert!(matches!(e, Err(Error::Parameter { .. })), "{sun_boost}");
+        }
     }
 
     #[test]

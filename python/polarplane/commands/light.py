@@ -63,7 +63,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument("--lat", type=float, default=39.28583, help="latitude [deg] (default Valencia)")
     p.add_argument("--lon", type=float, default=-0.26917, help="longitude [deg], east positive")
-    p.add_argument("--day", type=int, default=175, help="day of the year [1-366] (default 175)")
+    p.add_argument("--day", type=int, default=175, help="day of the year [1-365] (default 175)")
     p.add_argument(
         "--hours", default="6-19", help="local apparent solar times [h]: 6-19 or 7,12,18"
     )

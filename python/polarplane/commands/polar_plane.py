@@ -48,7 +48,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="longitude [deg], east positive (default -0.26917)",
     )
     p.add_argument(
-        "--day", type=int, default=_DEFAULTS["day"], help="day of the year [1-366] (default 175)"
+        "--day", type=int, default=_DEFAULTS["day"], help="day of the year [1-365] (default 175)"
     )
     p.add_argument(
         "--hours",

@@ -88,9 +88,12 @@ def site_from_options(lat: float, lon: float, elevation: float = 0.0) -> Site:
 
 
 def check_day(day: int, option: str = "--day") -> int:
-    """The day of the year [1, 366], or ParameterError naming ``option``."""
-    if not 1 <= int(day) <= 366:
-        raise ParameterError(f"{option}: day of the year = {day} is outside [1, 366]")
+    """The day of the year [1, 365] (of the common year 2025), or
+    ParameterError naming ``option``."""
+    if not 1 <= int(day) <= 365:
+        raise ParameterError(
+            f"{option}: day of the year = {day} is outside [1, 365] (the common year 2025)"
+        )
     return int(day)
 
 
@@ -446,7 +449,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--lat", type=float, required=True, help="latitude [deg], north positive")
     p.add_argument("--lon", type=float, required=True, help="longitude [deg], east positive")
     p.add_argument("--elevation", type=float, default=0.0, help="site elevation [m] (default 0)")
-    p.add_argument("--day", type=int, required=True, help="day of the year [1-366]")
+    p.add_argument("--day", type=int, required=True, help="day of the year [1-365]")
     p.add_argument(
         "--hours",
         default="6-19",

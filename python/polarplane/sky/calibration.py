@@ -23,6 +23,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._checks import number, whole
 from ..errors import ParameterError
 from ..sun import Site, Sun
 from .base import SkyModel
@@ -37,6 +38,9 @@ __all__ = [
 
 #: Solar constant [W/m^2] when the date is unknown (Gueymard 2004, as in ASTM E-490).
 SOLAR_CONSTANT = 1366.1
+
+#: The most precipitable water accepted [cm] (the wettest atmospheres hold about 7).
+MAX_PRECIPITABLE_WATER_CM = 10.0
 
 # Perez, Ineichen, Seals, Michalsky & Stewart (1990), "Modeling daylight
 # availability and irradiance components from direct and global irradiance",
@@ -75,9 +79,7 @@ def diffuse_horizontal_illuminance(sky: SkyModel, n: int = 96) -> float:
     Quadrature: Gauss-Legendre with ``n`` nodes in mu = cos(theta) on [0, 1] times
     the midpoint rule with 2n nodes in azimuth (exact for a uniform sky: pi L).
     """
-    if int(n) < 4:
-        raise ParameterError(f"n = {n!r} must be >= 4 (quadrature nodes)")
-    n = int(n)
+    n = whole("n", n, 4, 4096)
     d, mu_w = _horizontal_quadrature(n)
     lum = sky.luminance(d).reshape(n, 2 * n)
     return float(np.sum(lum * mu_w[:, None]) * (2.0 * np.pi / (2 * n)))
@@ -139,7 +141,7 @@ def perez_luminous_efficacy(
     eps = ((dhi_s + np.maximum(dni, 0.0)) / dhi_s + kz3) / (1.0 + kz3)
     delta = dhi_s * m / e0
     k = np.digitize(eps, _EPSILON_BINS)
-    w = float(precipitable_water_cm)
+    w = number("precipitable_water_cm", precipitable_water_cm, 0.0, MAX_PRECIPITABLE_WATER_CM, "cm")
     a, b, c, d = _DIFFUSE_EFFICACY[k].T
     k_d = a + b * w + c * np.cos(z) + d * np.log(delta)
     a, b, c, d = _DIRECT_EFFICACY[k].T
@@ -162,6 +164,17 @@ def clearsky_illuminance(
     carries no date) and the Linke turbidity; Perez et al.'s (1990) efficacies
     (:func:`perez_luminous_efficacy`) convert them to lux. Zero when the sun is down.
 
+    Parameters
+    ----------
+    site : Site
+        Its elevation [m] and pressure [Pa] set the air mass.
+    sun : Sun
+        One or many positions (zenith [deg], and the UTC instants when known).
+    linke_turbidity : float
+        Linke turbidity T_L [-], in [1, 10].
+    precipitable_water_cm : float
+        Precipitable water W [cm], in [0, 10], for the Perez efficacies.
+
     Returns
     -------
     (dhi_lux, dni_lux) : floats for a single-time Sun, arrays otherwise.
@@ -170,8 +183,8 @@ def clearsky_illuminance(
     import pandas as pd
     import pvlib
 
-    if not (1.0 <= float(linke_turbidity) <= 10.0):
-        raise ParameterError(f"linke_turbidity = {linke_turbidity!r} is outside [1, 10]")
+    t_l = number("linke_turbidity", linke_turbidity, 1.0, 10.0, "[-]")
+    number("precipitable_water_cm", precipitable_water_cm, 0.0, MAX_PRECIPITABLE_WATER_CM, "cm")
     zen = np.atleast_1d(np.asarray(sun.zenith_deg, dtype=float))
     up = zen < 90.0
     zen_up = np.where(up, zen, 0.0)
@@ -185,7 +198,7 @@ def clearsky_illuminance(
     cs = pvlib.clearsky.ineichen(
         pd.Series(zen_up),
         pd.Series(np.asarray(am_abs)),
-        float(linke_turbidity),
+        t_l,
         altitude=site.elevation,
         dni_extra=pd.Series(e0),
     )

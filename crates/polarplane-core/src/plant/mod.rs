@@ -105,6 +105,50 @@ pub fn polygon_area_centroid(v: &[DVec3]) -> (DVec3, DVec3) {
 /// Smallest leaf area accepted [m^2] (below it a leaf counts as degenerate).
 pub const MIN_LEAF_AREA: f64 = 1e-12;
 
+/// Largest distance of a given leaf's vertex from the leaf's plane, as a
+/// fraction of the square root of its area [-] (float32 files stay far below).
+pub const MAX_LEAF_WARP: f64 = 0.01;
+
+/// Refuses a leaf given by the user (not grown: the turtle's polygons are flat
+/// and convex by construction) that is warped out of its plane by more than
+/// [`MAX_LEAF_WARP`] or not convex: the masks cover a leaf's projection with
+/// the arcs of a convex polygon (docs/visibility.md).
+fn check_flat_convex(index: usize, v: &[DVec3], leaf: &Leaf) -> Result<()> {
+    let size = leaf.area.sqrt();
+    for (j, p) in v.iter().enumerate() {
+        let off = (*p - leaf.center).dot(leaf.normal);
+        if off.abs() > MAX_LEAF_WARP * size {
+            return Err(Error::geometry(
+                "leaf",
+                index,
+                format!(
+                    "is not flat: vertex {j} lies {:.3e} m from its plane, more than {} of the \
+                     leaf's size ({size:.3e} m); split it into flat polygons (triangles)",
+                    off.abs(),
+                    MAX_LEAF_WARP
+                ),
+            ));
+        }
+    }
+    let k = v.len();
+    for j in 0..k {
+        let (a, b, c) = (v[j], v[(j + 1) % k], v[(j + 2) % k]);
+        // Turning the wrong way at b (beyond rounding) makes the polygon concave.
+        let turn = (b - a).cross(c - b).dot(leaf.normal);
+        if turn < -1e-9 * leaf.area {
+            return Err(Error::geometry(
+                "leaf",
+                index,
+                format!(
+                    "is not convex at vertex {}; split it into convex polygons (triangles)",
+                    (j + 1) % k
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The [`Leaf`] record of a polygon, refusing non-finite or zero-area ones.
 pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Result<Leaf> {
     if v.len() < 3 {
@@ -127,6 +171,13 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
             "leaf",
             index,
             format!("has zero area ({area:e} m^2)"),
+        ));
+    }
+    if !area.is_finite() {
+        return Err(Error::geometry(
+            "leaf",
+            index,
+            "has an area too large to represent (are its coordinates in metres?)",
         ));
     }
     Ok(Leaf {
@@ -171,11 +222,9 @@ impl Plant {
         let mut leaves = Vec::with_capacity(n);
         let mut dense: std::collections::HashMap<i64, usize> = Default::default();
         for i in 0..n {
-            let mut leaf = leaf_from_polygon(
-                i,
-                &vertices[i * vertices_per_leaf..(i + 1) * vertices_per_leaf],
-                None,
-            )?;
+            let polygon = &vertices[i * vertices_per_leaf..(i + 1) * vertices_per_leaf];
+            let mut leaf = leaf_from_polygon(i, polygon, None)?;
+            check_flat_convex(i, polygon, &leaf)?;
             if let Some(l) = labels {
                 let next = dense.len();
                 leaf.cluster = *dense.entry(l[i]).or_insert(next);
@@ -319,6 +368,42 @@ mod tests {
             Plant::from_leaves(v, 3, None),
             Err(Error::Geometry { index: 0, .. })
         ));
+    }
+
+    #[test]
+    fn warped_concave_and_huge_leaves_are_refused() {
+        let geometry = |v: Vec<DVec3>, k: usize| match Plant::from_leaves(v, k, None) {
+            Err(Error::Geometry { index, message, .. }) => (index, message),
+            other => panic!("{other:?}"),
+        };
+        let square = vec![DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y];
+        // A vertex lifted 5 % of the leaf's size out of the others' plane.
+        let mut warped = square.clone();
+        warped[2].z = 0.05;
+        let mut two = square.clone();
+        two.extend(warped);
+        let (index, message) = geometry(two, 4);
+        assert_eq!(index, 1);
+        assert!(message.contains("not flat"), "{message}");
+        // A dart: the fourth vertex pushed inside the triangle of the others.
+        let dart = vec![
+            DVec3::ZERO,
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(0.0, 2.0, 0.0),
+            DVec3::new(0.5, 0.5, 0.0),
+        ];
+        let (_, message) = geometry(dart, 4);
+        assert!(message.contains("not convex at vertex 3"), "{message}");
+        let huge: Vec<DVec3> = square.iter().map(|p| *p * 1e200).collect();
+        let (_, message) = geometry(huge, 4);
+        assert!(message.contains("too large"), "{message}");
+        // Within the tolerances: a square warped by 0.1 % of its size, and a
+        // quad with three vertices in a line (a triangle), are leaves.
+        let mut slight = square.clone();
+        slight[2].z = 0.001;
+        assert!(Plant::from_leaves(slight, 4, None).is_ok());
+        let collinear = vec![DVec3::ZERO, DVec3::X, DVec3::new(2.0, 0.0, 0.0), DVec3::Y];
+        assert!(Plant::from_leaves(collinear, 4, None).is_ok());
     }
 
     #[test]

@@ -1,0 +1,187 @@
+"""Bad input a user might give: each is refused with the project's error,
+naming the parameter as the user spelled it, before any long computation,
+and never as a bare ValueError, an OverflowError from the core or a silently
+wrong number."""
+
+import math
+
+import numpy as np
+import pytest
+
+import polarplane as pp
+from polarplane import _checks
+from polarplane.sky.calibration import clearsky_illuminance, diffuse_horizontal_illuminance
+
+SITE = pp.Site(39.28583, -0.26917)
+SQUARE = np.array([[[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [0.1, 0.1, 1.0], [0.0, 0.1, 1.0]]])
+
+
+@pytest.fixture(scope="module")
+def plant():
+    return pp.Plant.from_leaves(SQUARE)
+
+
+@pytest.fixture(scope="module")
+def scene(plant):
+    return pp.Scene(SITE, plant, 175, [0, 12])
+
+
+def test_whole_and_number_checks():
+    assert _checks.whole("k", 3.0, 1) == 3
+    assert _checks.whole("k", np.int64(4), 1, 9) == 4
+    for bad in (2.7, True, "3", math.nan, 0, 10):
+        with pytest.raises(pp.ParameterError, match=r"^k: must be a whole number"):
+            _checks.whole("k", bad, 1, 9)
+    assert _checks.number("x", np.float32(1.5), 0.0) == 1.5
+    for bad in (math.nan, math.inf, "1", None, -1.0):
+        with pytest.raises(pp.ParameterError, match=r"^x: must be a finite number >= 0 \[m\]"):
+            _checks.number("x", bad, 0.0, unit="m")
+    assert _checks.days_in_year(2024) == 366
+    assert _checks.days_in_year(1900) == 365
+    assert _checks.days_in_year(2000) == 366
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"day_of_year": 175.5}, "day_of_year: must be a whole number in \\[1, 365\\]"),
+        ({"day_of_year": 366}, "day_of_year: must be a whole number in \\[1, 365\\]"),
+        ({"day_of_year": "x"}, "day_of_year"),
+        ({"year": "x"}, "year"),
+        ({"turbidity": "x"}, "turbidity: must be a number in \\[1.7, 10\\]"),
+        ({"ground_albedo": math.nan}, "ground_albedo"),
+        ({"solar_times": ["a"]}, "solar_times"),
+        ({"sky_calibration": "foo"}, "sky_calibration: must be 'clearsky', 'none'"),
+        ({"sky_calibration": 5}, "sky_calibration: must be"),
+        ({"sky_calibration": (-1.0, 5.0)}, "sky_calibration dhi_lux: must be a finite number >= 0"),
+        ({"sky_calibration": [(1.0, 2.0), (1.0, math.nan)]}, "sky_calibration\\[1\\] dni_lux"),
+    ],
+)
+def test_scene_refuses_bad_input_when_built(plant, kwargs, match):
+    args = {"day_of_year": 175, "solar_times": [6, 12]} | kwargs
+    with pytest.raises(pp.ParameterError, match=match):
+        pp.Scene(SITE, plant, **args)
+
+
+def test_a_leap_day_needs_a_leap_year(plant):
+    scene = pp.Scene(SITE, plant, 366, [12], year=2024)
+    # 31 December 2024 at noon: the sun is low in the south, as on 31 December of any year.
+    december = pp.Scene(SITE, plant, 365, [12], year=2025)
+    assert abs(scene.suns[0].zenith_deg - december.suns[0].zenith_deg) < 0.5
+    assert scene.suns[0].zenith_deg > 60.0
+
+
+def test_sun_position_refuses_a_fractional_day_and_a_bad_site():
+    # Once 175.5 meant midnight of day 176 at "noon": refused, the hour is solar_time's.
+    with pytest.raises(pp.ParameterError, match="not a whole day"):
+        pp.sun_position(SITE, 175.5, 12.0)
+    with pytest.raises(pp.ParameterError, match=r"site: must be a polarplane\.Site"):
+        pp.sun_position((39.0, 0.0), 175, 12.0)
+    with pytest.raises(pp.ParameterError, match="solar_time"):
+        pp.sun_position(SITE, 175, "noon")
+
+
+def test_default_ground_of_a_plant_in_millimetres_says_so():
+    huge = pp.Plant.from_leaves(SQUARE * 1e4)
+    with pytest.raises(pp.ParameterError, match="are its coordinates in metres"):
+        pp.Scene(SITE, huge, 175, [12])
+
+
+@pytest.mark.parametrize(
+    ("method", "kwargs", "match"),
+    [
+        ("raycast", {"seed": -1}, "seed: must be a whole number in \\[0, 2\\^64\\)"),
+        ("raycast", {"raycast_samples": (-1, 4)}, "raycast_samples\\[0\\]"),
+        ("raycast", {"raycast_samples": 8}, "raycast_samples: must be two whole numbers"),
+        ("polar_plane", {"sun_points": 2.7}, "sun_points: must be a whole number"),
+        ("polar_plane", {"rings": 0}, "rings: must lie in \\[1, 4096\\]"),
+        ("polar_plane", {"sectors": 0}, "sectors"),
+        ("v1", {"params": {"floor": math.nan}}, "params\\['floor'\\]: must be a finite number"),
+        ("v1", {"params": {"floor": -5}}, "floor: must lie in \\[0, 1\\]"),
+        ("v1", {"params": {"extinction": -1}}, "extinction"),
+        ("v3", {"params": {"sun_boost": -1}}, "sun_boost"),
+        ("v2", {"params": {"edge_on": "a"}}, "params\\['edge_on'\\]"),
+    ],
+)
+def test_illuminate_refuses_bad_input(scene, method, kwargs, match):
+    with pytest.raises(pp.ParameterError, match=match):
+        pp.illuminate(scene, method, ground=False, **kwargs)
+
+
+def test_v2_takes_an_infinite_dispersion(scene):
+    light = pp.illuminate(scene, "v2", ground=False, params={"dispersion": math.inf})
+    assert np.all(np.isfinite(light.sky_illuminance))
+
+
+def test_heuristic_view_factor_does_not_depend_on_the_hours_asked_for(plant):
+    # V of v1 follows the sun; averaged over the sunlit hours only, adding
+    # midnight (or any night hour) leaves the view factor as it was.
+    for method in ("v1", "v3"):
+        noon = pp.illuminate(pp.Scene(SITE, plant, 175, [12]), method, ground=False)
+        night = pp.illuminate(pp.Scene(SITE, plant, 175, [0, 12]), method, ground=False)
+        np.testing.assert_allclose(night.sky_view_factor, noon.sky_view_factor, rtol=1e-12)
+        assert 0.0 < noon.sky_view_factor[0] <= 1.0
+
+
+def test_camera_is_checked_when_built():
+    with pytest.raises(pp.ParameterError, match="width: must be a whole number"):
+        pp.Camera((0.0, -5.0, 1.0), (0.0, 0.0, 1.0), width=-3)
+    with pytest.raises(pp.ParameterError, match="target: must differ"):
+        pp.Camera((0.0, 0.0, 1.0), (0.0, 0.0, 1.0))
+    with pytest.raises(pp.ParameterError, match="fov_deg"):
+        pp.Camera((0.0, -5.0, 1.0), (0.0, 0.0, 1.0), fov_deg=0.0)
+    assert pp.Camera((0.0, -5.0, 1.0), (0.0, 0.0, 1.0)).width == 1024
+
+
+def test_leaves_that_are_not_flat_convex_polygons_are_refused():
+    concave = [[[0, 0, 1], [2, 0, 1], [0, 2, 1], [0.5, 0.5, 1]]]
+    with pytest.raises(pp.GeometryError, match="leaf 0: is not convex at vertex 3"):
+        pp.Plant.from_leaves(np.array(concave, float))
+    warped = [[[0, 0, 1], [1, 0, 1], [1, 1, 1.2], [0, 1, 1]]]
+    with pytest.raises(pp.GeometryError, match="leaf 0: is not flat"):
+        pp.Plant.from_leaves(np.array(warped, float))
+    with pytest.raises(pp.GeometryError, match="too large"):
+        pp.Plant.from_leaves(SQUARE * 1e200)
+    # Triangles and the presets' leaves pass.
+    assert len(pp.Plant.from_leaves(SQUARE[:, :3])) == 1
+    paper = pp.tree("paper", seed=1)
+    assert len(pp.Plant.from_leaves(paper.leaf_vertices)) == len(paper)
+
+
+def test_sky_inputs_are_checked():
+    sun = pp.sun_position(SITE, 175, 12.0)
+    with pytest.raises(pp.ParameterError, match="precipitable_water_cm"):
+        clearsky_illuminance(SITE, sun, 3.0, math.nan)
+    with pytest.raises(pp.ParameterError, match="linke_turbidity"):
+        clearsky_illuminance(SITE, sun, 0.5)
+    with pytest.raises(pp.ParameterError, match="n: must be a whole number"):
+        diffuse_horizontal_illuminance(pp.PreethamSky(sun, 3.0), n=math.nan)
+
+
+def test_ray_scene_refuses_a_negative_seed():
+    rays = pp.RayScene(polygons=SQUARE)
+    with pytest.raises(pp.ParameterError, match="seed"):
+        rays.hemisphere_visibility(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), seed=-1)
+    with pytest.raises(pp.ParameterError, match="n_theta"):
+        rays.hemisphere_visibility(np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), n_theta=0)
+
+
+def test_a_scene_at_instants_has_the_suns_of_those_instants(plant):
+    import pandas as pd
+
+    times = pd.date_range("2025-06-24 07:00", periods=4, freq="3h", tz="Europe/Madrid")
+    scene = pp.Scene.at_times(SITE, plant, times)
+    direct = pp.sun_position_at(SITE, times)
+    np.testing.assert_allclose(scene._sun_hours.zenith_deg, direct.zenith_deg, atol=1e-3)
+    np.testing.assert_allclose(scene._sun_hours.azimuth_deg, direct.azimuth_deg, atol=1e-3)
+    assert scene.day_of_year == 175
+    # Valencia is 0.27 deg west of Greenwich, in CEST (UTC+2): 7:00 local
+    # civil time is about 4:50 apparent solar time in late June.
+    assert 4.7 < scene.solar_times[0] < 5.0
+    two_days = pd.DatetimeIndex(["2025-06-24 12:00", "2025-06-25 12:00"], tz="UTC")
+    with pytest.raises(pp.ParameterError, match="one solar day"):
+        pp.Scene.at_times(SITE, plant, two_days)
+    with pytest.raises(pp.ParameterError, match="timezone-aware"):
+        pp.Scene.at_times(SITE, plant, [pd.Timestamp("2025-06-24 12:00")])
+    with pytest.raises(pp.ParameterError, match="day_of_year: is given by the times"):
+        pp.Scene.at_times(SITE, plant, times, day_of_year=3)
