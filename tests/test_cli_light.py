@@ -22,8 +22,20 @@ def test_light_writes_the_table(tmp_path, capsys):
     assert set(df["solar_time_h"]) == {8.0, 12.0}
     assert df["leaf"].nunique() == 5 and len(df) == 10
     assert np.all(df["sky_view_factor"].between(0, 1))
-    text = capsys.readouterr().out
-    assert "mean sky view factor" in text and "wrote" in text
+    captured = capsys.readouterr()
+    assert "mean sky view factor" in captured.out and "wrote" in captured.out
+    # Not a terminal: no spinner, so each stage is a line on stderr instead.
+    assert "occlusion masks" in captured.err and " s  " in captured.err
+
+
+def test_light_writes_into_a_new_folder_and_names_a_bad_latitude(tmp_path, capsys):
+    out = tmp_path / "new" / "deeper" / "l.csv"
+    grammar = tmp_path / "t.lsys"
+    grammar.write_text("depth: 0\nleaf: 0.2, 0.1\naxiom: F(1) L\n", encoding="utf-8")
+    assert main(["light", "--grammar", str(grammar), "--hours", "12", "-o", str(out)]) == 0
+    assert out.is_file()
+    assert main(["light", "--lat", "-95", "--hours", "12"]) == 2
+    assert "--lat: latitude" in capsys.readouterr().err
 
 
 def test_light_help_names_units(capsys):

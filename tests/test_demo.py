@@ -134,3 +134,23 @@ def test_run_refuses_a_night_only_scene(tmp_path, capsys):
     )
     assert main(["run", str(scene), "--quiet", "--out", str(tmp_path / "o")]) == 2
     assert "solar_times = [23.0]: must include an hour of daylight" in capsys.readouterr().err
+
+
+def test_a_second_run_removes_what_only_the_first_wrote(tmp_path, capsys):
+    scene = tmp_path / "scene.toml"
+    body = (
+        "[plant]\nlevel = 4\n[ground]\nresolution = 2.0\n[polar_plane]\nrings = 4\n"
+        'sectors = 8\n[illumination]\nmethod = "v1"\ncompare = ["v1"]\nreference = "v1"\n'
+        "[camera]\nwidth = 16\nheight = 16\nspp = 1\n[output]\nstrip = []\nanimation = false\n"
+        "plots = false\ntable = []\ngltf = false\nsky = false\nreport = false\n"
+    )
+    out = tmp_path / "o"
+    scene.write_text("[time]\nsolar_times = [11, 12]\n" + body)
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    assert (out / "frames" / "hour_1100.png").is_file()
+    (out / "mine.txt").write_text("not the run's")
+    scene.write_text("[time]\nsolar_times = [12]\n" + body)
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    assert not (out / "frames" / "hour_1100.png").exists()
+    assert (out / "frames" / "hour_1200.png").is_file() and (out / "mine.txt").is_file()
+    assert "removed 1 of the previous run's" in " ".join(capsys.readouterr().err.split())

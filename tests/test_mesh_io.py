@@ -45,7 +45,7 @@ def test_triangle_leaves_round_trip(tmp_path):
     tris = rng.uniform(-1, 1, size=(50, 3, 3))
     plant = pp.Plant.from_leaves(tris, clusters=np.repeat(np.arange(5), 10))
     for ext in (".obj", ".ply", ".glb"):
-        back = pp.Plant.load(plant.save(tmp_path / f"t{ext}"))
+        back = pp.Plant.load(plant.save(tmp_path / "new" / f"t{ext}"))  # folder created
         assert back.leaf_vertices.shape == (50, 3, 3)
         assert np.allclose(back.leaf_vertices, tris, atol=ATOL)
         assert list(back.clusters.sizes) == [10] * 5

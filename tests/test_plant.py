@@ -328,7 +328,14 @@ def test_tree_command_names_the_grammar_file_in_parse_errors(tmp_path, capsys):
     assert "bad.lsys: line 2, column" in err
 
 
-def test_tree_command_reports_an_unwritable_output(tmp_path, capsys):
+def test_tree_command_creates_folders_and_reports_an_unwritable_output(tmp_path, capsys):
+    # Missing folders are created, as `light -o` and every other writer does.
     out = tmp_path / "no" / "such" / "folder" / "t.obj"
-    assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 1
-    assert "t.obj" in capsys.readouterr().err
+    assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 0
+    assert out.is_file()
+    # Under a file no folder can be: refused before the tree is grown.
+    (tmp_path / "a_file").write_text("")
+    out = tmp_path / "a_file" / "t.obj"
+    assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 2
+    err = capsys.readouterr().err
+    assert "--output: cannot make the folder" in err and "t.obj" in err

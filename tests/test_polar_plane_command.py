@@ -36,6 +36,16 @@ def test_polar_plane_command_writes_figures(tmp_path):
     assert record["illuminance_lux"]["12.0"] > 1000.0
 
 
+def test_polar_plane_defaults_follow_the_hours(tmp_path):
+    # Without --hour and --map-hours, hours 9 and 10 draw the plane at 10 h
+    # (nearest noon) and map both; once the defaults 12 and 8,12,16 refused them.
+    small = ["--stacks", "2", "--slices", "4", "--rings", "4", "--sectors", "8"]
+    argv = ["polar-plane", *small, "--hours", "9,10", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    record = json.loads((tmp_path / "polar_plane.json").read_text())
+    assert set(record["illuminance_lux"]) == {"9.0", "10.0"}
+
+
 def test_polar_plane_command_refuses_unknown_hour(tmp_path, capsys):
     argv = ["polar-plane", "--hours", "9,12", "--hour", "10", "--out", str(tmp_path)]
     assert main(argv) == 2

@@ -139,3 +139,14 @@ def test_plant_from_grammar_and_mesh_files(tmp_path):
     np.testing.assert_allclose(
         np.sort(from_mesh.leaf_centers, axis=0), np.sort(want.leaf_centers, axis=0), atol=1e-9
     )
+
+
+def test_an_unset_strip_follows_the_hours():
+    # Once the default [7, 12, 18] refused a scene of other hours.
+    assert parse_scene({"time": {"solar_times": "12"}}).output.strip == (12.0,)
+    some = parse_scene({"time": {"solar_times": "8-10"}})
+    assert some.output.strip == (8.0, 9.0, 10.0)
+    assert some.reduced().output.strip == (7.0, 12.0, 18.0)
+    assert parse_scene({"time": {"solar_times": "6-19"}}).output.strip == (7.0, 12.0, 18.0)
+    with pytest.raises(ParameterError, match="strip"):
+        parse_scene({"time": {"solar_times": "8-10"}, "output": {"strip": [7]}})

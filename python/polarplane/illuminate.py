@@ -288,14 +288,18 @@ class Illumination:
         return df
 
     def to_csv(self, path: str | Path) -> Path:
-        """Writes :meth:`to_dataframe` as CSV; returns the path."""
+        """Writes :meth:`to_dataframe` as CSV (missing folders are created);
+        returns the path."""
         p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
         self.to_dataframe().to_csv(p, index=False)
         return p
 
     def to_parquet(self, path: str | Path) -> Path:
-        """Writes :meth:`to_dataframe` as Parquet (pyarrow); returns the path."""
+        """Writes :meth:`to_dataframe` as Parquet (pyarrow; missing folders are
+        created); returns the path."""
         p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
         self.to_dataframe().to_parquet(p, index=False)
         return p
 

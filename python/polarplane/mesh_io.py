@@ -80,12 +80,14 @@ def _fan(polygons: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np
 def save_plant(
     plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8
 ) -> Path:
-    """Writes ``plant`` to ``path`` (see the module documentation); returns the path."""
+    """Writes ``plant`` to ``path`` (see the module documentation; missing
+    folders are created); returns the path."""
     path = Path(path)
     ext = _format(path)
     rot = _Z_TO_Y if _up(up, ext) == "y" else np.eye(3)
     if len(plant.leaf_areas) == 0:
         raise GeometryError(f"{path}: the plant has no leaves to write")
+    path.parent.mkdir(parents=True, exist_ok=True)
     k = plant.leaf_vertices.shape[1]
     if ext == ".obj":
         _write_obj(plant, path, rot, branch_segments)

@@ -21,7 +21,10 @@ file, or the demo's embedded one) and writes under its output folder:
 - ``run.json`` and ``index.html``: times, errors per method, the parameters,
   version, seeds and command line.
 
-Progress is shown with rich on stderr throughout.
+Files that the previous run into the folder wrote (as its ``run.json``
+lists them) and this run does not write again are removed, so the folder
+holds one run; nothing else in it is touched. Progress is shown with rich on
+stderr throughout.
 """
 
 from __future__ import annotations
@@ -54,6 +57,15 @@ METHOD_NAMES = {
 }
 
 
+def method_label(method: str) -> str:
+    """A method as plots and captions show it: the name the API, the command
+    line and the tables use, then the paper's, e.g. "v1 (Visibility_1)"."""
+    if method == "raycast":
+        return "raycast (reference)"
+    paper = METHOD_NAMES.get(method)
+    return f"{method} ({paper})" if paper else method
+
+
 @dataclass
 class RunResult:
     """What :func:`run_scene` made: the lights per method, the files, timings [s], errors."""
@@ -66,6 +78,25 @@ class RunResult:
     errors: dict[str, dict[str, Any]] = field(default_factory=dict)
     exposure: float = 0.0
     render_seconds: list[float] = field(default_factory=list)
+    #: Files of the previous run into the folder (its run.json's) that this
+    #: run did not write again, and so removed.
+    removed: list[Path] = field(default_factory=list)
+
+
+def _previous_files(out: Path) -> set[Path]:
+    """The files inside ``out`` that the last run into it recorded in its
+    run.json (none if there is no readable one)."""
+    try:
+        names = list(json.loads((out / "run.json").read_text(encoding="utf-8"))["files"].values())
+    except (OSError, ValueError, KeyError, AttributeError, TypeError):
+        return set()
+    root = out.resolve()
+    found = set()
+    for name in names:
+        p = (out / str(name)).resolve()
+        if p.is_relative_to(root) and p.is_file():
+            found.add(p)
+    return found
 
 
 # --- the scene ---------------------------------------------------------------------------
@@ -294,7 +325,7 @@ def _plots(
     )
     ax.set_xlabel("solar time [h]")
     ax.set_ylabel("illuminance on the leaf front face [lux]")
-    ax.set_title(f"Leaves over the day ({METHOD_NAMES.get(spec.method, spec.method)})")
+    ax.set_title(f"Leaves over the day ({method_label(spec.method)})")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -322,7 +353,7 @@ def _plots(
             if m == spec.reference:
                 continue
             y = np.array([np.nan if v is None else 100 * v for v in err["total_rel_rmse_per_hour"]])
-            ax.plot(hours, y, "o-", label=METHOD_NAMES.get(m, m))
+            ax.plot(hours, y, "o-", label=method_label(m))
             if np.any(np.isfinite(y)):
                 lowest = min(lowest, float(np.nanmin(y)))
         ax.set_xlabel("solar time [h]")
@@ -385,7 +416,7 @@ def _html(result: RunResult, command: str) -> str:
         )
     methods = "".join(
         f"<figure>{img('method_' + m, m)}"
-        f"<figcaption>{html.escape(METHOD_NAMES.get(m, m))}</figcaption></figure>"
+        f"<figcaption>{html.escape(method_label(m))}</figcaption></figure>"
         for m in result.lights
         if "method_" + m in result.files
     )
@@ -495,6 +526,7 @@ def run_scene(
 
     out = Path(spec.output.folder if folder is None else folder)
     o = spec.output
+    previous = _previous_files(out)
     t_start = time.perf_counter()
     methods = list(
         dict.fromkeys([spec.method, *spec.compare, spec.reference] if o.methods else [spec.method])
@@ -604,7 +636,7 @@ def run_scene(
                 cap = _caption(
                     shown[(m, noon)],
                     [
-                        f"{METHOD_NAMES.get(m, m)}. At {_hhmm(hours[noon])} solar time.",
+                        f"{method_label(m)}. At {_hhmm(hours[noon])} solar time.",
                         f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
                         f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
                     ],
@@ -731,6 +763,8 @@ def run_scene(
         render_seconds=render_seconds,
     )
     files["run_json"] = out / "run.json"
+    if o.report:
+        files["report"] = out / "index.html"
     record = {
         "polarplane": __version__,
         "command": command,
@@ -741,8 +775,13 @@ def run_scene(
         "errors_against_" + spec.reference: errors,
         "files": {k: str(p.relative_to(out)) for k, p in files.items()},
     }
+    # What the previous run wrote and this one did not (frames of hours no
+    # longer asked for, say) would otherwise sit beside the new files.
+    written = {p.resolve() for p in files.values()}
+    result.removed = sorted(previous - written)
+    for p in result.removed:
+        p.unlink(missing_ok=True)
     files["run_json"].write_text(json.dumps(_finite(record), indent=2, allow_nan=False) + "\n")
     if o.report:
-        files["report"] = out / "index.html"
         files["report"].write_text(_html(result, command), encoding="utf-8")
     return result

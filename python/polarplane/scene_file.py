@@ -165,7 +165,8 @@ class SceneSpec:
     def reduced(self) -> SceneSpec:
         """The same scene at CI size: 3 hours (7, 12, 18), 160 x 120 px at 1 sample per
         pixel, a 12 x 24 polar plane, 8 x 16 ray-cast strata, level of detail 2, ground
-        cells of at least 1 m, 64 px skies; the strip keeps those of its hours."""
+        cells of at least 1 m, 64 px skies; the strip keeps those of its hours (all
+        three if it had hours but none of these)."""
         return replace(
             self,
             solar_times=(7.0, 12.0, 18.0),
@@ -178,9 +179,20 @@ class SceneSpec:
             output=replace(
                 self.output,
                 sky_size=64,
-                strip=tuple(h for h in self.output.strip if h in (7.0, 12.0, 18.0)),
+                strip=tuple(h for h in self.output.strip if h in (7.0, 12.0, 18.0))
+                or (OutputSpec.strip if self.output.strip else ()),
             ),
         )
+
+
+def default_strip(solar_times: tuple[float, ...]) -> tuple[float, ...]:
+    """The strip's hours when the file names none: those of 7, 12 and 18 h
+    among ``solar_times``; if none is, the first, middle and last hours."""
+    keep = tuple(h for h in OutputSpec.strip if h in solar_times)
+    if keep or not solar_times:
+        return keep
+    picks = sorted({0, len(solar_times) // 2, len(solar_times) - 1})
+    return tuple(solar_times[i] for i in picks)
 
 
 # --- reading ---------------------------------------------------------------------------
@@ -515,6 +527,7 @@ def parse_scene(
         samples = (int(v[0]), int(v[1]))
     ill.done(("method", "compare", "reference", "raycast_samples"))
 
+    given_output = set(section("output"))
     spec = SceneSpec(
         latitude=latitude,
         longitude=longitude,
@@ -535,6 +548,9 @@ def parse_scene(
         output=_output(source, section("output")),
         source=source,
     )
+    if "strip" not in given_output:
+        # The default strip keeps those of its hours the scene has.
+        spec = replace(spec, output=replace(spec.output, strip=default_strip(spec.solar_times)))
     missing = [h for h in spec.output.strip if h not in spec.solar_times]
     if missing:
         raise ParameterError(

@@ -34,8 +34,7 @@ from ..illuminate import (
 )
 from ..plant import Plant, presets, tree
 from ..scene import Scene
-from ..sun import Site
-from .sky import parse_hours
+from .sky import check_day, check_turbidity, parse_hours, site_from_options
 
 __all__ = ["add_parser", "compare_methods", "run"]
 
@@ -157,7 +156,10 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     if n_theta < 1 or n_phi < 1:
         raise ParameterError(f"--raycast-samples: must be positive, got {args.raycast_samples}")
-    site = Site(args.lat, args.lon)
+    # Refused here, before any work, naming the option and the value.
+    site = site_from_options(args.lat, args.lon)
+    check_day(args.day)
+    check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
@@ -177,8 +179,14 @@ def run(args: argparse.Namespace) -> int:
         # The plant and the skies (the first use of the sun imports pvlib).
         setup = {"plant": t_sky - t0, "skies": time.perf_counter() - t_sky}
 
+        log = Console(stderr=True)
+
         def say(msg: str) -> None:
+            # The spinner shows only in a terminal; elsewhere (a log, a pipe)
+            # each stage is a line on stderr, so a long run is never silent.
             status.update(msg)
+            if not console.is_terminal:
+                log.print(f"{time.perf_counter() - t0:7.1f} s  {msg}", highlight=False)
 
         kw = {
             "rings": args.rings,

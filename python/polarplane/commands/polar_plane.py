@@ -58,13 +58,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--hour",
         type=float,
-        default=12.0,
-        help="solar hour [h] of the drawn polar plane (one of --hours; default 12)",
+        default=None,
+        help="solar hour [h] of the drawn polar plane (one of --hours; default 12, "
+        "or the hour of --hours nearest it)",
     )
     p.add_argument(
         "--map-hours",
-        default="8,12,16",
-        help="solar hours [h] of the illuminance maps (default 8,12,16)",
+        default=None,
+        help="solar hours [h] of the illuminance maps (among --hours; default those of "
+        "8,12,16 in --hours, else its first, middle and last)",
     )
     p.add_argument(
         "--turbidity",
@@ -157,10 +159,20 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day)
     check_turbidity(args.turbidity)
     hours = _parse_hours(args.hours)
-    map_hours = _parse_hours(args.map_hours)
-    for h in [args.hour, *map_hours]:
-        if not any(abs(h - x) < 1e-9 for x in hours):
-            raise ParameterError(f"--hour/--map-hours: {h} is not one of --hours {hours}")
+    # Defaults follow --hours; hours given must be among them.
+    if args.hour is None:
+        args.hour = min(hours, key=lambda x: (abs(x - 12.0), x))
+    elif not any(abs(args.hour - x) < 1e-9 for x in hours):
+        raise ParameterError(f"--hour: {args.hour} is not one of --hours {hours}")
+    if args.map_hours is None:
+        map_hours = [h for h in (8.0, 12.0, 16.0) if any(abs(h - x) < 1e-9 for x in hours)]
+        if not map_hours:
+            map_hours = [hours[i] for i in sorted({0, len(hours) // 2, len(hours) - 1})]
+    else:
+        map_hours = _parse_hours(args.map_hours)
+        for h in map_hours:
+            if not any(abs(h - x) < 1e-9 for x in hours):
+                raise ParameterError(f"--map-hours: {h} is not one of --hours {hours}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     with Progress(transient=True) as progress:

@@ -60,9 +60,10 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
         spec, args.out, command=" ".join(["polarplane", *sys.argv[1:]]), quiet=args.quiet
     )
     console = Console(stderr=True, quiet=args.quiet)
+    stale = f", removed {len(result.removed)} of the previous run's" if result.removed else ""
     console.print(
-        f"wrote {len(result.files)} files to {result.folder} in {result.seconds['total']:.1f} s;"
-        f" open {result.folder / 'index.html'}"
+        f"wrote {len(result.files)} files to {result.folder}{stale} in "
+        f"{result.seconds['total']:.1f} s; open {result.folder / 'index.html'}"
     )
     return 0
 

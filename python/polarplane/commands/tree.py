@@ -141,6 +141,13 @@ def run(args: argparse.Namespace) -> int:
         )
     if args.level < 0 or args.level > 16:
         raise ParameterError(f"--level: must be a whole number in [0, 16], got {args.level}")
+    # The folder made (or refused) before the tree is grown.
+    try:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ParameterError(
+            f"--output: cannot make the folder of {str(args.output)!r}: {err.strerror or err}"
+        ) from None
     status = Console(stderr=True)
     if args.grammar is not None:
         try:
