@@ -179,9 +179,47 @@ def test_a_scene_at_instants_has_the_suns_of_those_instants(plant):
     # civil time is about 4:50 apparent solar time in late June.
     assert 4.7 < scene.solar_times[0] < 5.0
     two_days = pd.DatetimeIndex(["2025-06-24 12:00", "2025-06-25 12:00"], tz="UTC")
-    with pytest.raises(pp.ParameterError, match="one solar day"):
+    with pytest.raises(pp.ParameterError, match="one apparent solar day"):
         pp.Scene.at_times(SITE, plant, two_days)
     with pytest.raises(pp.ParameterError, match="timezone-aware"):
         pp.Scene.at_times(SITE, plant, [pd.Timestamp("2025-06-24 12:00")])
     with pytest.raises(pp.ParameterError, match="day_of_year: is given by the times"):
         pp.Scene.at_times(SITE, plant, times, day_of_year=3)
+
+
+def test_instants_are_checked():
+    import pandas as pd
+
+    with pytest.raises(pp.ParameterError, match="at least one instant"):
+        pp.apparent_solar_time(SITE, [])
+    with pytest.raises(pp.ParameterError, match="NaT"):
+        pp.apparent_solar_time(SITE, [pd.Timestamp("2025-06-24 12:00", tz="UTC"), pd.NaT])
+    # One instant as text, and instants in two time zones, are fine.
+    year, day, hour = pp.apparent_solar_time(SITE, "2025-06-24T12:00Z")
+    assert (year[0], day[0]) == (2025, 175) and 11.9 < hour[0] < 12.1
+    mixed = [
+        pd.Timestamp("2025-06-24 14:00", tz="Europe/Madrid"),
+        pd.Timestamp("2025-06-24 13:00", tz="UTC"),
+    ]
+    _, _, hours = pp.apparent_solar_time(SITE, mixed)
+    assert hours[1] - hours[0] == pytest.approx(1.0, abs=1e-3)
+    # A civil day in Valencia in summer begins on the previous solar day.
+    # 2:00 CEST is 0:00 UTC, a few minutes before solar midnight in Valencia.
+    civil = pd.date_range("2025-06-24", periods=24, freq="1h", tz="Europe/Madrid")
+    with pytest.raises(pp.ParameterError, match=r"\(2025, 174\), \(2025, 175\)"):
+        pp.Scene.at_times(SITE, pp.Plant.from_leaves(SQUARE), civil)
+    assert pp.Scene.at_times(SITE, pp.Plant.from_leaves(SQUARE), civil[3:]).hours == 21
+
+
+def test_numpy_booleans_are_not_numbers():
+    with pytest.raises(pp.ParameterError):
+        _checks.whole("k", np.True_, 0)
+    with pytest.raises(pp.ParameterError):
+        _checks.number("x", np.bool_(True))
+
+
+def test_a_star_leaf_is_refused():
+    t = 2 * np.pi * np.arange(0, 10, 2) / 5
+    star = np.stack([np.cos(t), np.sin(t), np.ones(5)], axis=1)
+    with pytest.raises(pp.GeometryError, match="crosses itself"):
+        pp.Plant.from_leaves(star[None])

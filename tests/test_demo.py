@@ -154,3 +154,23 @@ def test_a_second_run_removes_what_only_the_first_wrote(tmp_path, capsys):
     assert not (out / "frames" / "hour_1100.png").exists()
     assert (out / "frames" / "hour_1200.png").is_file() and (out / "mine.txt").is_file()
     assert "removed 1 of the previous run's" in " ".join(capsys.readouterr().err.split())
+    # A run without frames removes them and their emptied folder, but not a
+    # link the record names (nor what it points to).
+    (out / "keep.txt").write_text("a user's file")
+    (out / "link.png").symlink_to(out / "keep.txt")
+    record = json.loads((out / "run.json").read_text())
+    record["files"]["x"] = "link.png"
+    (out / "run.json").write_text(json.dumps(record))
+    scene.write_text(
+        "[time]\nsolar_times = [12]\n" + body.replace("[output]\n", "[output]\nframes = false\n")
+    )
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    assert not (out / "frames").exists()
+    assert (out / "link.png").is_symlink() and (out / "keep.txt").is_file()
+    # A run.json polarplane did not write removes nothing.
+    other = tmp_path / "other"
+    (other / "frames").mkdir(parents=True)
+    (other / "frames" / "hour_0900.png").write_text("")
+    (other / "run.json").write_text(json.dumps({"files": {"a": "frames/hour_0900.png"}}))
+    assert main(["run", str(scene), "--quiet", "--out", str(other)]) == 0
+    assert (other / "frames" / "hour_0900.png").is_file()

@@ -144,3 +144,24 @@ def test_other_readers_read_our_obj(tmp_path):
     assert mesh.area == pytest.approx(
         plant.leaf_areas.sum() + trimesh.Trimesh(*plant.branch_mesh(8)).area, rel=1e-6
     )
+
+
+@pytest.mark.parametrize("ext", [".ply", ".glb", ".obj"])
+def test_triangles_that_make_no_leaf_as_a_quad_load_as_triangles(tmp_path, ext):
+    # A dart (the pair's union is concave) and a bent card (not flat): valid
+    # triangles, so they load back as the triangles they are, not as quads
+    # the plant would refuse.
+    dart = [[[0, 0, 1], [2, 0, 1], [0.5, 0.5, 1]], [[0, 0, 1], [0.5, 0.5, 1], [0, 2, 1]]]
+    card = [[[5, 0, 1], [6, 0, 1], [6, 1, 1.5]], [[5, 0, 1], [6, 1, 1.5], [5, 1, 1]]]
+    flat = [[[9, 0, 1], [10, 0, 1], [10, 1, 1]], [[9, 0, 1], [10, 1, 1], [9, 1, 1]]]
+    plant = pp.Plant.from_leaves(np.array(dart + card + flat, float))
+    back = pp.Plant.load(plant.save(tmp_path / f"t{ext}"))
+    assert np.isclose(back.leaf_areas.sum(), plant.leaf_areas.sum(), rtol=1e-6)
+    assert len(back) in (5, 6)  # the flat square may come back as one quad
+
+
+def test_a_concave_leaf_in_a_file_names_the_file(tmp_path):
+    path = tmp_path / "bad.obj"
+    path.write_text("v 0 0 1\nv 2 0 1\nv 0 2 1\nv 0.5 0.5 1\nf 1 2 4 3\n")
+    with pytest.raises(pp.GeometryError, match=r"bad\.obj: leaf 0: is not convex"):
+        pp.Plant.load(path)

@@ -39,7 +39,7 @@ def number(
     """``value`` as a finite float in [low, high] (refuses NaN, booleans and text);
     ``unit`` is named in the message ("m" or "[m]")."""
     want = f"{name}: must be {_range(low, high)}{_unit(unit)}, got {value!r}"
-    if isinstance(value, bool | str | bytes):
+    if isinstance(value, bool | np.bool_ | str | bytes):
         raise ParameterError(want)
     try:
         v = float(value)
@@ -61,7 +61,7 @@ def whole(name: str, value: Any, low: int, high: int | None = None) -> int:
         bound = f"in [{low}, 2^64)"
     else:
         bound = f"in [{low}, {high}]"
-    if isinstance(value, bool | str | bytes):
+    if isinstance(value, bool | np.bool_ | str | bytes):
         raise ParameterError(f"{name}: must be a whole number {bound}, got {value!r}")
     if isinstance(value, int | np.integer):
         v = int(value)

@@ -468,7 +468,8 @@ def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
             raise ParameterError(f"params: {method} takes {sorted(p)}, got {k!r}")
         # Finite here (v2's dispersion may be inf: the Poisson limit); the
         # core checks each one's range.
-        p[k] = inf if k == "dispersion" and v == inf else number(f"params[{k!r}]", v)
+        infinite = k == "dispersion" and isinstance(v, int | float) and v == inf
+        p[k] = inf if infinite else number(f"params[{k!r}]", v)
     return p
 
 

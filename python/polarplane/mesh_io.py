@@ -36,6 +36,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
+from . import _core
 from .errors import GeometryError, ParameterError
 
 if TYPE_CHECKING:
@@ -278,14 +279,24 @@ def _geometries(
 
 def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[np.float64]]:
     """Polygons from triangles (T, 3, 3): consecutive coplanar pairs sharing an
-    edge in opposite directions become one quad."""
+    edge in opposite directions become one quad, if that quad is a leaf the
+    plant accepts (flat and convex: ``_core.PlantCore.usable_leaves``);
+    otherwise the pair stays two triangles."""
     if len(tri) % 2 == 0 and len(tri):
         a, b = tri[0::2], tri[1::2]
         # The fans this module writes, (0, 1, 2) (0, 2, 3), and trimesh's OBJ
         # quads, (0, 1, 2) (2, 3, 0): all pairs at once.
         for first, second, third in ((0, 1, 2), (2, 0, 1)):
             if np.array_equal(b[:, first], a[:, 0]) and np.array_equal(b[:, second], a[:, 2]):
-                return np.concatenate([a, b[:, third : third + 1]], axis=1)
+                quads = np.concatenate([a, b[:, third : third + 1]], axis=1)
+                ok = _core.PlantCore.usable_leaves(np.ascontiguousarray(quads))
+                if ok.all():
+                    return quads
+                # A dart or a bent card: those pairs stay triangles, in order.
+                out: list[NDArray[np.float64]] = []
+                for k in range(len(quads)):
+                    out.extend([quads[k]] if ok[k] else [a[k], b[k]])
+                return out
     polys: list[NDArray[np.float64]] = []
     normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     lengths = np.linalg.norm(normals, axis=1)
@@ -305,7 +316,7 @@ def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[
                         break
                 if quad is not None:
                     break
-            if quad is not None:
+            if quad is not None and _core.PlantCore.usable_leaves(quad[None])[0]:
                 polys.append(quad)
                 i += 2
                 continue

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from .errors import ParameterError
+from .errors import GeometryError, ParameterError
 
 __all__ = ["Clusters", "Plant", "PlantStats", "preset_text", "presets", "tree"]
 
@@ -211,7 +211,13 @@ class Plant:
         from .mesh_io import load_leaves
 
         leaves, labels = load_leaves(path, up=up)
-        return cls.from_leaves(leaves, labels, source=str(path))
+        try:
+            return cls.from_leaves(leaves, labels, source=str(path))
+        except GeometryError as err:
+            raise GeometryError(
+                f"{path}: {err} (leaves counted as read: by object, faces joined in pairs "
+                f"where they form flat convex quads)"
+            ) from None
 
     def save(self, path: str | Path, up: str | None = None, branch_segments: int = 8) -> Path:
         """Writes the plant to ``path`` (.obj, .ply, .glb by extension) and returns it.

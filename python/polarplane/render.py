@@ -77,10 +77,10 @@ GROUND_ALBEDO = (0.25, 0.19, 0.13)
 #: Angular radius of the sun's disc [deg] (16 arc minutes), drawn when ``sun_disc``.
 SUN_ANGULAR_RADIUS_DEG = float(np.degrees(_core.SUN_ANGULAR_RADIUS))
 
-#: Kind codes of :attr:`Rendering.kind`.
 #: The largest image side accepted [px].
 MAX_IMAGE_SIDE = 16384
 
+#: Kind codes of :attr:`Rendering.kind`.
 PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3}
 
 # XYZ -> linear sRGB as a right-multiplied matrix, and its inverse.

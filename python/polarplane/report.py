@@ -84,18 +84,25 @@ class RunResult:
 
 
 def _previous_files(out: Path) -> set[Path]:
-    """The files inside ``out`` that the last run into it recorded in its
-    run.json (none if there is no readable one)."""
+    """The files inside ``out`` that the last polarplane run into it recorded
+    in its run.json (none without a readable one written by polarplane).
+    Links are skipped, so neither a link nor what it points to is removed."""
     try:
-        names = list(json.loads((out / "run.json").read_text(encoding="utf-8"))["files"].values())
+        record = json.loads((out / "run.json").read_text(encoding="utf-8"))
+        if "polarplane" not in record:
+            return set()
+        names = [*record["files"].values(), *record.get("other_files", [])]
     except (OSError, ValueError, KeyError, AttributeError, TypeError):
         return set()
     root = out.resolve()
     found = set()
     for name in names:
-        p = (out / str(name)).resolve()
-        if p.is_relative_to(root) and p.is_file():
-            found.add(p)
+        p = out / str(name)
+        if p.is_symlink():
+            continue
+        r = p.resolve()
+        if r.is_relative_to(root) and r != root and r.is_file():
+            found.add(r)
     return found
 
 
@@ -544,6 +551,7 @@ def run_scene(
     )
     seconds: dict[str, float] = {}
     files: dict[str, Path] = {}
+    other: list[Path] = []
     with progress:
         t0 = time.perf_counter()
         task = progress.add_task("scene (plant, ground, skies)", total=1)
@@ -749,6 +757,8 @@ def run_scene(
         for p in sky_files:
             if p.name.endswith("_rgb.png") or p.name.endswith("_sky_over_day.png"):
                 files[f"sky_{p.stem}"] = p
+            else:
+                other.append(p)  # written and recorded, not shown in the report
         seconds["sky"] = time.perf_counter() - t0
 
     seconds["total"] = time.perf_counter() - t_start
@@ -774,13 +784,18 @@ def run_scene(
         "render_seconds_per_frame": render_seconds,
         "errors_against_" + spec.reference: errors,
         "files": {k: str(p.relative_to(out)) for k, p in files.items()},
+        "other_files": [str(p.relative_to(out)) for p in other],
     }
     # What the previous run wrote and this one did not (frames of hours no
     # longer asked for, say) would otherwise sit beside the new files.
-    written = {p.resolve() for p in files.values()}
+    written = {p.resolve() for p in [*files.values(), *other]}
     result.removed = sorted(previous - written)
     for p in result.removed:
         p.unlink(missing_ok=True)
+    # Folders the removal emptied (frames/ of a run without frames, say).
+    for folder in sorted({p.parent for p in result.removed}, key=lambda d: -len(d.parts)):
+        if folder != out.resolve() and folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
     files["run_json"].write_text(json.dumps(_finite(record), indent=2, allow_nan=False) + "\n")
     if o.report:
         files["report"].write_text(_html(result, command), encoding="utf-8")

@@ -108,7 +108,7 @@ class Scene:
         self.plant = plant
         self.solar_times = _hours(solar_times)
         self.sky_calibration = sky_calibration
-        self._calibration_targets = self._targets()
+        self._targets()  # checked now, used when the skies are made
         self.leaf_reflectance = refl
         if ground is None:
             lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
@@ -136,20 +136,23 @@ class Scene:
         a sensor's) instead of a day and solar hours: each instant becomes its
         local apparent solar time (:func:`~polarplane.apparent_solar_time`), so
         the suns are those of :func:`~polarplane.sun_position_at` at the
-        instants. A scene covers one solar day: instants on different days
-        raise ParameterError. ``kwargs`` are :class:`Scene`'s other parameters
-        (``sky_calibration`` may give one measured (dhi_lux, dni_lux) pair per
-        instant)."""
+        instants. A scene covers one apparent solar day: instants on different
+        solar days raise ParameterError (in Valencia in summer, civil 00:00 to
+        01:59 is 22:00 to 23:59 of the previous solar day, so a weather file's
+        civil day needs its first night hours dropped). ``kwargs`` are
+        :class:`Scene`'s other parameters (``sky_calibration`` may give one
+        measured (dhi_lux, dni_lux) pair per instant)."""
         for key in ("day_of_year", "solar_times", "year"):
             if key in kwargs:
                 raise ParameterError(f"{key}: is given by the times in Scene.at_times")
         years, days, hours = apparent_solar_time(site, times)
-        if len(hours) == 0:
-            raise ParameterError("times: must hold at least one instant")
-        if len(set(zip(years.tolist(), days.tolist(), strict=True))) != 1:
+        found = sorted(set(zip(years.tolist(), days.tolist(), strict=True)))
+        if len(found) != 1:
             raise ParameterError(
-                "times: a Scene covers one solar day, but these fall on days "
-                f"{sorted(set(days.tolist()))}; make one scene per day"
+                "times: a Scene covers one apparent solar day (solar time 0 to 24 h), but "
+                f"these instants fall on (year, day) {found}: drop the night instants of "
+                "the neighbouring day, or group the instants by "
+                "polarplane.apparent_solar_time and make one scene per day"
             )
         return cls(
             site,
@@ -223,7 +226,7 @@ class Scene:
     @cached_property
     def skies(self) -> list[CalibratedSky]:
         """The calibrated sky of each hour (dark for a sun below the horizon)."""
-        targets = self._calibration_targets
+        targets = self._targets()
         # The clear-sky targets of all hours from one vectorised pvlib call
         # (one call per hour cost 10 ms each); the same values, elementwise.
         clear: list[tuple[float, float] | None] = [None] * self.hours

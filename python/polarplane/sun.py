@@ -312,23 +312,39 @@ def sun_position(
 
 
 def _aware_index(times: object) -> pd.DatetimeIndex:
-    """``times`` as a timezone-aware DatetimeIndex, or ParameterError."""
+    """``times`` (one instant or many, possibly in several time zones) as a
+    non-empty timezone-aware DatetimeIndex, or ParameterError."""
     import pandas as pd
 
+    naive = ParameterError(
+        "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"
+    )
     if isinstance(times, pd.DatetimeIndex):
+        if times.tz is None:
+            raise naive
         index = times
     else:
-        one = isinstance(times, _dt.datetime)
+        one = isinstance(times, _dt.datetime | str | np.datetime64)
         try:
-            index = pd.DatetimeIndex([times] if one else list(times))  # type: ignore[call-overload]
-        except (TypeError, ValueError) as e:
-            raise ParameterError(
-                f"times: must be timezone-aware instants, got {times!r} ({e})"
-            ) from None
-    if index.tz is None:
-        raise ParameterError(
-            "times must be timezone-aware (e.g. pandas.Timestamp(..., tz='UTC')); got naive times"
-        )
+            items = [times] if one else list(times)  # type: ignore[call-overload]
+        except TypeError:
+            raise ParameterError(f"times: must be timezone-aware instants, got {times!r}") from None
+        stamps = []
+        for t in items:
+            try:
+                ts = pd.Timestamp(t)
+            except (TypeError, ValueError) as e:
+                raise ParameterError(f"times: {t!r} is not an instant ({e})") from None
+            if ts is pd.NaT:
+                raise ParameterError("times: NaT is not an instant")
+            if ts.tz is None:
+                raise naive
+            stamps.append(ts.tz_convert("UTC"))
+        index = pd.DatetimeIndex(stamps, tz="UTC")
+    if len(index) == 0:
+        raise ParameterError("times: must hold at least one instant")
+    if index.hasnans:
+        raise ParameterError("times: NaT is not an instant")
     return index
 
 

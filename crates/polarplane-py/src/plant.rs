@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray3};
 use polarplane_core::geometry::DVec3;
-use polarplane_core::plant::{derive, lod, Grammar, Plant};
+use polarplane_core::plant::{derive, lod, usable_leaves, Grammar, Plant};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -30,6 +30,28 @@ fn reshape<'py>(
     shape: Vec<usize>,
 ) -> PyResult<Bound<'py, numpy::PyArrayDyn<f64>>> {
     PyArray1::from_vec(py, v).reshape(shape)
+}
+
+/// The vertices of (L, K, 3) polygons [m], flattened, and K.
+fn polygons(vertices: &PyReadonlyArray3<'_, f64>) -> PyResult<(Vec<DVec3>, usize)> {
+    let a = vertices.as_array();
+    let (_, k, d) = a.dim();
+    if d != 3 {
+        return polarplane_core::Result::Err(polarplane_core::Error::parameter(
+            "leaves",
+            format!("must have shape (L, K, 3), got last axis {d}"),
+        ))
+        .py_err();
+    }
+    let v = a
+        .outer_iter()
+        .flat_map(|leaf| {
+            leaf.outer_iter()
+                .map(|p| DVec3::new(p[0], p[1], p[2]))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    Ok((v, k))
 }
 
 #[pymethods]
@@ -60,26 +82,28 @@ impl PlantCore {
         vertices: PyReadonlyArray3<'_, f64>,
         clusters: Option<PyReadonlyArray1<'_, i64>>,
     ) -> PyResult<Self> {
-        let a = vertices.as_array();
-        let (_, k, d) = a.dim();
-        if d != 3 {
-            return polarplane_core::Result::Err(polarplane_core::Error::parameter(
-                "leaves",
-                format!("must have shape (L, K, 3), got last axis {d}"),
-            ))
-            .py_err();
-        }
-        let v: Vec<DVec3> = a
-            .outer_iter()
-            .flat_map(|leaf| {
-                leaf.outer_iter()
-                    .map(|p| DVec3::new(p[0], p[1], p[2]))
-                    .collect::<Vec<_>>()
-            })
-            .collect();
+        let (v, k) = polygons(&vertices)?;
         let labels: Option<Vec<i64>> = clusters.map(|c| c.as_array().to_vec());
         let plant = Plant::from_leaves(v, k, labels.as_deref()).py_err()?;
         Ok(PlantCore { plant })
+    }
+
+    /// (L,) whether each of the (L, K, 3) polygons [m] is a leaf `from_leaves`
+    /// accepts (finite, nonzero area, flat, convex, winding once).
+    #[staticmethod]
+    fn usable_leaves<'py>(
+        py: Python<'py>,
+        vertices: PyReadonlyArray3<'_, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let (v, k) = polygons(&vertices)?;
+        if k < 3 {
+            // No polygon: none of them is a leaf (and chunks of 0 would lose L).
+            return Ok(PyArray1::from_vec(
+                py,
+                vec![false; vertices.as_array().dim().0],
+            ));
+        }
+        Ok(PyArray1::from_vec(py, usable_leaves(&v, k)))
     }
 
     /// Level of detail `k` (0 = this plant).

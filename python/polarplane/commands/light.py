@@ -27,6 +27,7 @@ from ..illuminate import (
     DEFAULT_RINGS,
     DEFAULT_SECTORS,
     MAX_MASK_SAMPLES,
+    MAX_RAYCAST_STRATA,
     METHODS,
     Illumination,
     illuminate,
@@ -154,8 +155,11 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"--raycast-samples: must be THETAxPHI such as 128x256, got {args.raycast_samples!r}"
         ) from None
-    if n_theta < 1 or n_phi < 1:
-        raise ParameterError(f"--raycast-samples: must be positive, got {args.raycast_samples}")
+    if not (1 <= n_theta <= MAX_RAYCAST_STRATA and 1 <= n_phi <= MAX_RAYCAST_STRATA):
+        raise ParameterError(
+            f"--raycast-samples: each must be in [1, {MAX_RAYCAST_STRATA}], "
+            f"got {args.raycast_samples}"
+        )
     # Refused here, before any work, naming the option and the value.
     site = site_from_options(args.lat, args.lon)
     check_day(args.day)

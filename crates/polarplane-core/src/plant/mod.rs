@@ -106,14 +106,21 @@ pub fn polygon_area_centroid(v: &[DVec3]) -> (DVec3, DVec3) {
 pub const MIN_LEAF_AREA: f64 = 1e-12;
 
 /// Largest distance of a given leaf's vertex from the leaf's plane, as a
-/// fraction of the square root of its area [-] (float32 files stay far below).
+/// fraction of the leaf's size, the square root of its area [-] (float32
+/// files stay far below: 6e-7 m at 10 m from the origin).
 pub const MAX_LEAF_WARP: f64 = 0.01;
 
-/// Refuses a leaf given by the user (not grown: the turtle's polygons are flat
-/// and convex by construction) that is warped out of its plane by more than
-/// [`MAX_LEAF_WARP`] or not convex: the masks cover a leaf's projection with
+/// Largest distance a given leaf's vertex may lie inside the chord of its two
+/// neighbours (a dent), as a fraction of the leaf's size [-]: rounding of
+/// three collinear vertices in float32 or six-decimal text stays below it.
+pub const MAX_LEAF_DENT: f64 = 1e-3;
+
+/// Refuses a leaf given by the user (not grown: the turtle's polygons are
+/// flat and convex by construction) that is warped out of its plane by more
+/// than [`MAX_LEAF_WARP`], dented by more than [`MAX_LEAF_DENT`], or winds
+/// round more than once (a star): the masks cover a leaf's projection with
 /// the arcs of a convex polygon (docs/visibility.md).
-fn check_flat_convex(index: usize, v: &[DVec3], leaf: &Leaf) -> Result<()> {
+pub fn check_flat_convex(index: usize, v: &[DVec3], leaf: &Leaf) -> Result<()> {
     let size = leaf.area.sqrt();
     for (j, p) in v.iter().enumerate() {
         let off = (*p - leaf.center).dot(leaf.normal);
@@ -122,20 +129,23 @@ fn check_flat_convex(index: usize, v: &[DVec3], leaf: &Leaf) -> Result<()> {
                 "leaf",
                 index,
                 format!(
-                    "is not flat: vertex {j} lies {:.3e} m from its plane, more than {} of the \
-                     leaf's size ({size:.3e} m); split it into flat polygons (triangles)",
+                    "is not flat: vertex {j} lies {:.3e} m from its plane, more than {} % of \
+                     the leaf's size ({size:.3e} m); split it into flat polygons (triangles)",
                     off.abs(),
-                    MAX_LEAF_WARP
+                    100.0 * MAX_LEAF_WARP
                 ),
             ));
         }
     }
     let k = v.len();
+    let mut turning = 0.0;
     for j in 0..k {
         let (a, b, c) = (v[j], v[(j + 1) % k], v[(j + 2) % k]);
-        // Turning the wrong way at b (beyond rounding) makes the polygon concave.
-        let turn = (b - a).cross(c - b).dot(leaf.normal);
-        if turn < -1e-9 * leaf.area {
+        let (ab, bc) = (b - a, c - b);
+        // cross . n is |c - a| times b's signed distance from the chord a-c
+        // (positive: bulging out, as a counter-clockwise convex leaf does).
+        let turn = ab.cross(bc).dot(leaf.normal);
+        if turn < -MAX_LEAF_DENT * size * (c - a).length() {
             return Err(Error::geometry(
                 "leaf",
                 index,
@@ -145,8 +155,32 @@ fn check_flat_convex(index: usize, v: &[DVec3], leaf: &Leaf) -> Result<()> {
                 ),
             ));
         }
+        turning += turn.atan2(ab.dot(bc));
+    }
+    // A convex polygon turns once round (2 pi); a star that winds twice, 4 pi.
+    if turning > 3.0 * std::f64::consts::PI {
+        return Err(Error::geometry(
+            "leaf",
+            index,
+            "crosses itself (its edges wind round more than once); split it into convex \
+             polygons (triangles)",
+        ));
     }
     Ok(())
+}
+
+/// Whether each polygon of `vertices` (k per polygon) is a leaf
+/// [`Plant::from_leaves`] accepts: finite, of nonzero area, flat and convex.
+pub fn usable_leaves(vertices: &[DVec3], k: usize) -> Vec<bool> {
+    vertices
+        .chunks_exact(k.max(1))
+        .enumerate()
+        .map(|(i, v)| {
+            leaf_from_polygon(i, v, None)
+                .and_then(|leaf| check_flat_convex(i, v, &leaf))
+                .is_ok()
+        })
+        .collect()
 }
 
 /// The [`Leaf`] record of a polygon, refusing non-finite or zero-area ones.
@@ -403,7 +437,35 @@ mod tests {
         slight[2].z = 0.001;
         assert!(Plant::from_leaves(slight, 4, None).is_ok());
         let collinear = vec![DVec3::ZERO, DVec3::X, DVec3::new(2.0, 0.0, 0.0), DVec3::Y];
-        assert!(Plant::from_leaves(collinear, 4, None).is_ok());
+        assert!(Plant::from_leaves(collinear.clone(), 4, None).is_ok());
+        // The same 5 cm quad 5 m from the origin with its coordinates
+        // rounded to float32 (the middle vertex then leaves the line by a
+        // rounding error): still a leaf.
+        let far: Vec<DVec3> = collinear
+            .iter()
+            .map(|p| {
+                let q = DVec3::new(5.0, 3.0, 2.0) + *p * 0.05;
+                DVec3::new(
+                    q.x as f32 as f64,
+                    (q.y + 1e-7) as f32 as f64,
+                    q.z as f32 as f64,
+                )
+            })
+            .collect();
+        assert!(Plant::from_leaves(far, 4, None).is_ok());
+        // A pentagram: every turn to the left, yet it winds round twice.
+        let star: Vec<DVec3> = (0..5)
+            .map(|i| {
+                let t = std::f64::consts::TAU * (2 * i) as f64 / 5.0;
+                DVec3::new(t.cos(), t.sin(), 0.0)
+            })
+            .collect();
+        let (_, message) = geometry(star.clone(), 5);
+        assert!(message.contains("crosses itself"), "{message}");
+        let mut flags = vec![DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y];
+        flags.extend(star);
+        flags.truncate(8);
+        assert_eq!(usable_leaves(&flags, 4), vec![true, false]);
     }
 
     #[test]
