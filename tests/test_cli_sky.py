@@ -24,6 +24,8 @@ def test_parse_hours():
     for bad in ("19-6", "noon", "25", "6-"):
         with pytest.raises(ParameterError, match="hours"):
             parse_hours(bad)
+    with pytest.raises(ParameterError, match="goes past 24 h"):
+        parse_hours("25-3")
 
 
 def test_fisheye_orientation():

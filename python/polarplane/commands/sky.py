@@ -58,6 +58,10 @@ def parse_hours(text: str) -> list[float]:
         m = re.fullmatch(rf"({_NUMBER})\s*-\s*({_NUMBER})", part)
         if m:
             lo, hi = float(m.group(1)), float(m.group(2))
+            if max(lo, hi) > 24.0:
+                raise ParameterError(
+                    f"hours: range {part!r} goes past 24 h (local apparent solar time)"
+                )
             if hi < lo:
                 raise ParameterError(f"hours: range {part!r} goes backwards")
             hours.update(lo + k for k in range(int(np.floor(hi - lo + 1e-9)) + 1))
