@@ -4,6 +4,7 @@ and never as a bare ValueError, an OverflowError from the core or a silently
 wrong number."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -223,3 +224,14 @@ def test_a_star_leaf_is_refused():
     star = np.stack([np.cos(t), np.sin(t), np.ones(5)], axis=1)
     with pytest.raises(pp.GeometryError, match="crosses itself"):
         pp.Plant.from_leaves(star[None])
+
+
+def test_a_plant_below_the_ground_is_warned_of():
+    sunk = np.asarray(SQUARE, dtype=np.float64).copy()
+    sunk[..., 2] -= 0.5 + sunk[..., 2].max()
+    with pytest.warns(UserWarning, match=r"reach z = -0\.5 m, below the ground"):
+        pp.Scene(SITE, pp.Plant.from_leaves(sunk), 175, [12])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pp.Scene(SITE, pp.Plant.from_leaves(SQUARE), 175, [12])
+        pp.Scene(SITE, pp.tree("shrub", seed=1), 175, [12])

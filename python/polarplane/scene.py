@@ -8,6 +8,7 @@ parameters). It does no lighting itself; :func:`polarplane.illuminate` does.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from functools import cached_property
 from typing import Any
@@ -28,6 +29,9 @@ __all__ = ["Scene"]
 
 #: The default ground's cell size [m].
 DEFAULT_GROUND_RESOLUTION = 0.5
+
+#: How far below the ground (z = 0) a leaf vertex may lie before Scene warns [m].
+BELOW_GROUND_TOLERANCE = 1e-3
 
 
 def _hours(solar_times: ArrayLike) -> NDArray[np.float64]:
@@ -52,7 +56,8 @@ class Scene:
     site : Site
         Latitude and longitude [deg], elevation [m].
     plant : Plant
-        The leaves and branches [m], z up, standing on z = 0.
+        The leaves and branches [m], z up, standing on z = 0 (a UserWarning
+        names leaves more than ``BELOW_GROUND_TOLERANCE`` below it).
     day_of_year : int
         Whole day of the year [1, 365], or 366 in a leap ``year``.
     solar_times : sequence of float
@@ -106,6 +111,15 @@ class Scene:
             )
         self.site = site
         self.plant = plant
+        if len(plant) and float(plant.leaf_vertices[..., 2].min()) < -BELOW_GROUND_TOLERANCE:
+            warnings.warn(
+                f"plant: its leaves reach z = {float(plant.leaf_vertices[..., 2].min()):.3g} m, "
+                "below the ground (z = 0); those leaves are lit as if there were no ground "
+                "above them and cast no shadow on it. Move the plant so that it stands on "
+                "z = 0 (a mesh centred on the origin is the usual cause)",
+                UserWarning,
+                stacklevel=2,
+            )
         self.solar_times = _hours(solar_times)
         self.sky_calibration = sky_calibration
         self._targets()  # checked now, used when the skies are made
