@@ -241,3 +241,74 @@ def test_polar_plane_masks_equal_rays_through_the_sector_centres_on_a_tree():
     differ = int((bits.astype(bool) != hit).sum())
     assert hit.sum() > 0.1 * hit.size  # the crown really occludes
     assert differ <= 1e-4 * hit.size, f"{differ} of {hit.size} sectors differ"
+
+
+def test_sunlit_fractions_faces_and_the_daily_light_integral():
+    # Two lone leaves, one facing up and one facing down (its front is its
+    # lower face), over a clear midsummer day in Valencia, sunrise to sunset.
+    hours = np.arange(5.0, 19.5, 0.5)
+    s = scene_of([quad((0, 0, 2), 0.05), quad((3, 0, 2), 0.05, (0, 0, -1))], hours=hours)
+    light = pp.illuminate(s, "polar_plane", ground=False)
+    up = s.sun_directions[:, 2] > 0
+    # Nothing shades a lone leaf: the face the sun is in front of is fully sunlit.
+    np.testing.assert_array_equal(light.sunlit_fraction[0], up.astype(float))
+    np.testing.assert_array_equal(light.back_sunlit_fraction[0], 0.0)
+    np.testing.assert_array_equal(light.sunlit_fraction[1], 0.0)
+    np.testing.assert_array_equal(light.back_sunlit_fraction[1], up.astype(float))
+    cos = np.maximum(s.sun_directions[:, 2], 0.0)
+    np.testing.assert_allclose(
+        light.sun_illuminance[0], light.sun_normal_illuminance * cos * light.sunlit_fraction[0]
+    )
+    # Upper and lower pick the face by the normal's z, leaf by leaf.
+    np.testing.assert_array_equal(light.par_umol("upper")[0], light.par_umol("front")[0])
+    np.testing.assert_array_equal(light.par_umol("upper")[1], light.par_umol("back")[1])
+    np.testing.assert_array_equal(
+        light.daily_integral("lower"),
+        [light.daily_integral("back")[0], light.daily_integral("front")[1]],
+    )
+    # The open upper face's daily light integral against pvlib's clear-sky
+    # global irradiation of that day (Ineichen-Perez, T_L = the scene's
+    # turbidity 3) times the PAR photons per joule of clear daylight's global
+    # irradiance, about 1.9 to 2.1 umol/J in the literature (McCree 1972;
+    # Alados et al. 1996 for southern Spain). The leaf misses the half hour
+    # after sunrise and before sunset: under 1 % of the day.
+    import pandas as pd
+    import pvlib
+
+    t = pd.date_range("2025-06-24", "2025-06-25", freq="1min", tz="UTC")
+    zen = pvlib.solarposition.get_solarposition(t, SITE.latitude, SITE.longitude)
+    zen = zen["apparent_zenith"]
+    am = pvlib.atmosphere.get_absolute_airmass(pvlib.atmosphere.get_relative_airmass(zen))
+    ghi = pvlib.clearsky.ineichen(zen, am, 3.0, dni_extra=pvlib.irradiance.get_extra_radiation(175))
+    global_mj = ghi["ghi"].sum() * 60 / 1e6  # [MJ m^-2 d^-1]
+    dli = light.daily_integral("upper", "par")
+    assert 1.9 * 0.99 < dli[0] / global_mj < 2.1
+    assert dli[1] == pytest.approx(dli[0], rel=1e-9)  # the same two faces, swapped
+    # ... and equals the integral of the hourly PAR: umol/s over 14.5 h.
+    want = np.trapezoid(light.par_umol("upper")[0], hours) * 3600 / 1e6
+    assert dli[0] == pytest.approx(want, rel=1e-12)
+    # The table carries them, with the leaf's cluster.
+    df = light.to_dataframe()
+    np.testing.assert_array_equal(df["back_sunlit_fraction"], light.back_sunlit_fraction.ravel())
+    np.testing.assert_allclose(
+        df["total_par_umol_m2_s"], df["front_par_umol_m2_s"] + df["back_par_umol_m2_s"]
+    )
+    assert {"cluster", "back_sky_view_factor", "total_lux"} <= set(df.columns)
+    assert df.attrs["day_of_year"] == 175 and df.attrs["method"] == "polar_plane"
+    assert light.hour_index(12.0) == 14
+    with pytest.raises(pp.ParameterError, match="not one of the scene's solar times"):
+        light.hour_index(12.25)
+    with pytest.raises(pp.ParameterError, match="face"):
+        light.daily_integral("top")
+    with pytest.raises(pp.ParameterError, match="quantity"):
+        light.daily_integral("front", "watts")
+
+
+def test_hours_must_increase_and_an_integral_needs_two():
+    leaf = [quad((0, 0, 2), 0.05)]
+    for bad in ([12.0, 7.0, 18.0], [7.0, 12.0, 12.0]):
+        with pytest.raises(pp.ParameterError, match="must increase"):
+            scene_of(leaf, hours=bad)
+    light = pp.illuminate(scene_of(leaf, hours=(12.0,)), "v1")
+    with pytest.raises(pp.ParameterError, match="two solar times"):
+        light.daily_integral()

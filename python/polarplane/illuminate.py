@@ -43,6 +43,7 @@ from .raycast import RayScene
 from .scene import Scene
 
 __all__ = [
+    "FACES",
     "HEURISTIC_DEFAULTS",
     "METHODS",
     "Illumination",
@@ -53,6 +54,10 @@ __all__ = [
 
 #: The visibility methods, by name.
 METHODS = ("polar_plane", "raycast", "v1", "v2", "v3")
+
+#: The leaf faces results are given for: of the normal ("front", "back"), by
+#: which looks up or down per leaf ("upper", "lower"), or both ("total").
+FACES = ("front", "back", "upper", "lower", "total")
 
 #: Heuristic parameters fitted against ``polar_plane`` on the "paper" preset
 #: (bench/fit_heuristics.py; docs/visibility.md gives the fit and the errors).
@@ -135,7 +140,13 @@ class Illumination:
     """The light on every leaf face and ground vertex of a scene, per hour.
 
     L leaves, H hours, G ground vertices. Illuminances are in lux (Y of CIE
-    XYZ); ``*_xyz`` arrays hold all three tristimulus values [lux].
+    XYZ); ``*_xyz`` arrays hold all three tristimulus values [lux]. A leaf's
+    *front* is the side its normal points to (counter-clockwise vertices, the
+    paper's face), not necessarily the upper one: ``Plant.leaf_normals[:, 2]``
+    tells which face looks up, and :meth:`par_umol` and :meth:`daily_integral`
+    take ``face="upper"`` or ``"lower"`` to choose it per leaf. Hours are
+    columns in the order of ``scene.solar_times`` (increasing):
+    :meth:`hour_index` finds one.
     """
 
     #: The scene lit.
@@ -170,6 +181,13 @@ class Illumination:
     ground_sun_illuminance: NDArray[np.float64]
     #: (G,) sky view factor of the ground vertices [-].
     ground_sky_view_factor: NDArray[np.float64]
+    #: (L, H) share of the front face the direct sun reaches [-]: from the
+    #: shadow rays (``sun_points``² per quad, so steps of 1/4 at the default
+    #: 2), the heuristic's factor for ``v1``-``v3``; 0 when the sun is down or
+    #: behind the face.
+    sunlit_fraction: NDArray[np.float64]
+    #: (L, H) the same for the back face [-].
+    back_sunlit_fraction: NDArray[np.float64]
     #: Wall-clock seconds per stage [s]: ``table``, ``bvh`` (``raycast`` only),
     #: ``shadow_scene`` (the sun's projected shadows), ``occluders``, ``ground``,
     #: ``masks``, ``light``, ``sun``, ``rays`` (``raycast`` only), the heuristic
@@ -220,18 +238,43 @@ class Illumination:
         """(G, H, 3) total XYZ on the ground vertices, sky plus sun [lux]."""
         return _sky_plus_sun(self.scene, self.ground_sky_xyz, self.ground_sun_illuminance)
 
-    def par_umol(self, face: str = "front") -> NDArray[np.float64]:
-        """(L, H) PAR photon flux density on a face [umol m^-2 s^-1] ("front", "back", "total").
+    def hour_index(self, hour: float) -> int:
+        """The column of solar time ``hour`` [h] in the (L, H) arrays; ParameterError
+        if the scene has no such hour (within 1e-6 h)."""
+        k = int(np.argmin(np.abs(self.hours - float(hour))))
+        if abs(self.hours[k] - float(hour)) > 1e-6:
+            raise ParameterError(
+                f"hour: {hour!r} h is not one of the scene's solar times {self.hours.tolist()}"
+            )
+        return k
 
-        Converted per hour with the spectra of the sky and the sun
-        (:func:`polarplane.colour.illuminance_to_par_umol` of each XYZ).
+    def _faces(self, face: str) -> tuple[str, ...]:
+        if face not in FACES:
+            names = ", ".join(map(repr, FACES))
+            raise ParameterError(f"face: must be one of {names}, got {face!r}")
+        return ("front", "back") if face == "total" else (face,)
+
+    def _per_face(self, face: str, front: NDArray[Any], back: NDArray[Any]) -> NDArray[Any]:
+        """(L, H) ``front`` or ``back`` values of ``face`` (upper and lower picked per leaf)."""
+        if face in ("front", "back"):
+            return front if face == "front" else back
+        up = self.scene.plant.leaf_normals[:, 2] >= 0.0
+        if face == "lower":
+            up = ~up
+        return np.where(up.reshape((-1,) + (1,) * (front.ndim - 1)), front, back)
+
+    def par_umol(self, face: str = "front") -> NDArray[np.float64]:
+        """(L, H) PAR photon flux density on a face [umol m^-2 s^-1].
+
+        ``face``: "front" or "back" (of the normal), "upper" or "lower" (the
+        face looking up or down, chosen per leaf by its normal's z), or
+        "total" (front plus back). Converted per hour with the spectra of the
+        sky and the sun (:func:`polarplane.colour.illuminance_to_par_umol` of
+        each XYZ).
         """
-        xyz = {"front": self.front_xyz, "back": self.back_xyz}
-        if face == "total":
+        if self._faces(face) == ("front", "back"):
             return self.par_umol("front") + self.par_umol("back")
-        if face not in xyz:
-            raise ParameterError(f"face: must be 'front', 'back' or 'total', got {face!r}")
-        x = xyz[face]
+        x = self._per_face(face, self.front_xyz, self.back_xyz)
         total = x.sum(axis=-1)
         lit = total > 0
         xy = np.empty((*x.shape[:-1], 2))
@@ -239,18 +282,33 @@ class Illumination:
         xy[lit] = x[lit][:, :2] / total[lit][:, None]
         return x[..., 1] * _par_per_lux(xy)
 
-    def daily_integral(self, face: str = "front") -> NDArray[np.float64]:
-        """(L,) the day's light exposure [lux h] by the trapezoidal rule over the hours."""
-        e = {
-            "front": self.front_illuminance,
-            "back": self.back_illuminance,
-            "total": self.total_illuminance,
-        }
-        if face not in e:
-            raise ParameterError(f"face: must be 'front', 'back' or 'total', got {face!r}")
-        if self.scene.hours == 1:
-            return e[face][:, 0].copy()
-        return np.asarray(np.trapezoid(e[face], self.hours, axis=1), dtype=np.float64)
+    def daily_integral(self, face: str = "front", quantity: str = "lux") -> NDArray[np.float64]:
+        """(L,) the light a face receives over the scene's hours, by the
+        trapezoidal rule between its first and last hour.
+
+        ``quantity="lux"``: light exposure [lux h]; ``"par"``: the daily light
+        integral [mol m^-2 d^-1] (PAR photons, :meth:`par_umol` times 3600 s/h
+        over 10^6 umol/mol). ``face`` as in :meth:`par_umol`. Light before
+        the first and after the last hour is not counted: for a whole day give
+        hours from sunrise to sunset (``scene.sun_directions[:, 2] > 0``
+        tells which hours have the sun up); on open ground in Valencia on day
+        175, hours 6 to 19 miss 1.5 % of the day's light. Needs two hours or more.
+        """
+        if quantity not in ("lux", "par"):
+            raise ParameterError(f"quantity: must be 'lux' or 'par', got {quantity!r}")
+        self._faces(face)
+        if self.scene.hours < 2:
+            raise ParameterError(
+                "daily_integral: needs two solar times or more to integrate over, "
+                f"the scene has {self.hours.tolist()} h"
+            )
+        if quantity == "par":
+            e = self.par_umol(face) * (3600.0 / 1e6)  # mol m^-2 per hour of exposure
+        elif face == "total":
+            e = self.total_illuminance
+        else:
+            e = self._per_face(face, self.front_illuminance, self.back_illuminance)
+        return np.asarray(np.trapezoid(e, self.hours, axis=1), dtype=np.float64)
 
     def to_dataframe(self) -> Any:
         """One row per leaf and hour: the leaf's position, normal and area, and its light."""
@@ -262,6 +320,7 @@ class Illumination:
         hour = np.tile(self.hours, nl)
         c, n = plant.leaf_centers[leaf], plant.leaf_normals[leaf]
         par = self.par_umol("front").ravel()
+        back_par = self.par_umol("back").ravel()
         cols = {
             "leaf": leaf,
             "solar_time_h": hour,
@@ -272,7 +331,11 @@ class Illumination:
             "ny": n[:, 1],
             "nz": n[:, 2],
             "area_m2": plant.leaf_areas[leaf],
+            "cluster": plant.leaf_cluster[leaf],
             "sky_view_factor": self.sky_view_factor[leaf],
+            "back_sky_view_factor": self.back_sky_view_factor[leaf],
+            "sunlit_fraction": self.sunlit_fraction.ravel(),
+            "back_sunlit_fraction": self.back_sunlit_fraction.ravel(),
             "sky_lux": self.sky_illuminance.ravel(),
             "sun_lux": self.sun_illuminance.ravel(),
             "ground_lux": self.ground_illuminance.ravel(),
@@ -281,15 +344,33 @@ class Illumination:
             "back_sun_lux": self.back_sun_illuminance.ravel(),
             "back_ground_lux": self.back_ground_illuminance.ravel(),
             "back_lux": self.back_illuminance.ravel(),
+            "total_lux": self.total_illuminance.ravel(),
             "front_par_umol_m2_s": par,
+            "back_par_umol_m2_s": back_par,
+            "total_par_umol_m2_s": par + back_par,
         }
         df = pd.DataFrame(cols)
-        df.attrs["method"] = self.method
+        df.attrs.update(self._metadata())
         return df
+
+    def _metadata(self) -> dict[str, Any]:
+        """The method and the scene's site, day and sky, for the files' metadata."""
+        sc = self.scene
+        return {
+            "method": self.method,
+            "latitude_deg": float(sc.site.latitude),
+            "longitude_deg": float(sc.site.longitude),
+            "elevation_m": float(sc.site.elevation),
+            "year": int(sc.year),
+            "day_of_year": int(sc.day_of_year),
+            "turbidity": float(sc.turbidity),
+            "polarplane": _core.__version__,
+        }
 
     def to_csv(self, path: str | Path) -> Path:
         """Writes :meth:`to_dataframe` as CSV (missing folders are created);
-        returns the path."""
+        returns the path. The columns only: the method, site, day and sky
+        (``DataFrame.attrs``) are kept by :meth:`to_parquet`."""
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
         self.to_dataframe().to_csv(p, index=False)
@@ -297,7 +378,8 @@ class Illumination:
 
     def to_parquet(self, path: str | Path) -> Path:
         """Writes :meth:`to_dataframe` as Parquet (pyarrow; missing folders are
-        created); returns the path."""
+        created), its ``attrs`` (method, site, day, turbidity, version) in the
+        file's metadata, which ``pandas.read_parquet`` restores; returns the path."""
         p = Path(path)
         p.parent.mkdir(parents=True, exist_ok=True)
         self.to_dataframe().to_parquet(p, index=False)
@@ -694,6 +776,10 @@ def illuminate(
         sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
 
     sun_f, sun_b = _sun_parts(scene, cos, sunlit_front, back_faces)
+    # Which face the sun reaches: the front where n . s > 0, the back where < 0.
+    up_h = _sun_up(scene)[None, :]
+    lit_front = np.where((cos > 0.0) & up_h, sunlit_front, 0.0)
+    lit_back = np.where((cos < 0.0) & up_h & back_faces, sunlit_front, 0.0)
     ys = [_y(fs), _y(sun_f), _y(fg)]
     # Totals in place (the components' Y are copies already).
     front = np.asarray(fs)
@@ -724,6 +810,8 @@ def illuminate(
         ground_sky_xyz=gs,
         ground_sun_illuminance=gsun,
         ground_sky_view_factor=np.asarray(gv),
+        sunlit_fraction=lit_front,
+        back_sunlit_fraction=lit_back,
         seconds=sec,
         info=info,
     )

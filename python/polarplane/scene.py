@@ -45,6 +45,12 @@ def _hours(solar_times: ArrayLike) -> NDArray[np.float64]:
         raise ParameterError(f"solar_times: must be a non-empty list of hours, got {solar_times!r}")
     if not np.all(np.isfinite(t)) or t.min() < 0.0 or t.max() > 24.0:
         raise ParameterError(f"solar_times: must lie in [0, 24] h, got {t.tolist()}")
+    if np.any(np.diff(t) <= 0.0):
+        # The results' hour columns, and their integrals over the day, follow
+        # this order.
+        raise ParameterError(
+            f"solar_times: must increase, each hour once (sort them), got {t.tolist()}"
+        )
     return t
 
 
@@ -61,7 +67,7 @@ class Scene:
     day_of_year : int
         Whole day of the year [1, 365], or 366 in a leap ``year``.
     solar_times : sequence of float
-        Local apparent solar times [h], e.g. ``range(6, 20)``.
+        Local apparent solar times [h], increasing, e.g. ``range(6, 20)``.
     turbidity : float
         Preetham turbidity T [-], in [1.7, 10].
     ground_albedo : float
