@@ -128,6 +128,17 @@ def test_ground_under_the_tree_is_darker_at_noon(small_tree):
     assert near.any() and far.any()
     assert total[near].mean() < 0.5 * total[far].mean()
     np.testing.assert_allclose(total[far].mean(), light.open_ground_illuminance[1], rtol=0.05)
+    # The same as a table, one row per vertex and hour, with PAR of daylight
+    # (about 18 umol/s per klx, as for the leaves).
+    df = light.ground_dataframe()
+    assert len(df) == len(g) * small_tree.hours
+    noon = df[df["solar_time_h"] == 12.0]
+    np.testing.assert_allclose(noon["total_lux"], total)
+    np.testing.assert_allclose(noon["x_m"], g[:, 0])
+    lit = noon["total_lux"] > 1000
+    assert 16 < np.median(noon["par_umol_m2_s"][lit] / noon["total_lux"][lit] * 1000) < 21
+    with pytest.raises(pp.ParameterError, match="ground=False"):
+        pp.illuminate(small_tree, "v1", ground=False).ground_dataframe()
 
 
 def test_table_export(tmp_path, small_tree):

@@ -274,13 +274,7 @@ class Illumination:
         """
         if self._faces(face) == ("front", "back"):
             return self.par_umol("front") + self.par_umol("back")
-        x = self._per_face(face, self.front_xyz, self.back_xyz)
-        total = x.sum(axis=-1)
-        lit = total > 0
-        xy = np.empty((*x.shape[:-1], 2))
-        xy[...] = (0.3127, 0.3290)  # D65 where there is no light (the PAR is 0 there)
-        xy[lit] = x[lit][:, :2] / total[lit][:, None]
-        return x[..., 1] * _par_per_lux(xy)
+        return _xyz_to_par(self._per_face(face, self.front_xyz, self.back_xyz))
 
     def daily_integral(self, face: str = "front", quantity: str = "lux") -> NDArray[np.float64]:
         """(L,) the light a face receives over the scene's hours, by the
@@ -367,6 +361,40 @@ class Illumination:
             "polarplane": _core.__version__,
         }
 
+    def ground_dataframe(self) -> Any:
+        """One row per ground vertex and hour: the vertex's position [m], its
+        sky view factor [-], sky, sun and total illuminance [lux] and PAR
+        [umol m^-2 s^-1], the plant's occlusion and shadow included: the data
+        of the tree's shadow. ParameterError if the ground was not lit
+        (``illuminate(..., ground=False)``)."""
+        import pandas as pd
+
+        if not self.info.get("ground", True):
+            raise ParameterError(
+                "ground: this result was computed with ground=False; "
+                "call illuminate(scene, ..., ground=True) for the ground's light"
+            )
+        p = self.scene.ground.vertices
+        ng, nh = self.ground_sun_illuminance.shape
+        g = np.repeat(np.arange(ng), nh)
+        total = self.ground_xyz
+        df = pd.DataFrame(
+            {
+                "vertex": g,
+                "solar_time_h": np.tile(self.hours, ng),
+                "x_m": p[g, 0],
+                "y_m": p[g, 1],
+                "z_m": p[g, 2],
+                "sky_view_factor": self.ground_sky_view_factor[g],
+                "sky_lux": self.ground_sky_xyz[..., 1].ravel(),
+                "sun_lux": self.ground_sun_illuminance.ravel(),
+                "total_lux": total[..., 1].ravel(),
+                "par_umol_m2_s": _xyz_to_par(total).ravel(),
+            }
+        )
+        df.attrs.update(self._metadata())
+        return df
+
     def to_csv(self, path: str | Path) -> Path:
         """Writes :meth:`to_dataframe` as CSV (missing folders are created);
         returns the path. The columns only: the method, site, day and sky
@@ -408,6 +436,16 @@ def _par_table() -> NDArray[np.float64]:
     xy = np.stack([xx.ravel(), yy.ravel()], axis=1)
     r = illuminance_to_par_umol(np.ones(len(xy)), xy)
     return np.asarray(r, dtype=np.float64).reshape(len(_PAR_X), len(_PAR_Y))
+
+
+def _xyz_to_par(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """PAR photon flux density [umol m^-2 s^-1] of daylight XYZ (..., 3) [lux]."""
+    total = x.sum(axis=-1)
+    lit = total > 0
+    xy = np.empty((*x.shape[:-1], 2))
+    xy[...] = (0.3127, 0.3290)  # D65 where there is no light (the PAR is 0 there)
+    xy[lit] = x[lit][:, :2] / total[lit][:, None]
+    return np.asarray(x[..., 1] * _par_per_lux(xy), dtype=np.float64)
 
 
 def _par_per_lux(xy: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -664,7 +702,12 @@ def illuminate(
     plant = scene.plant
     nl, nh = len(plant), scene.hours
     sec: dict[str, float] = {}
-    info: dict[str, Any] = {"rings": rings, "sectors": sectors, "params": hp}
+    info: dict[str, Any] = {
+        "rings": rings,
+        "sectors": sectors,
+        "params": hp,
+        "ground": bool(ground),
+    }
     if method == "polar_plane":
         info["mask_samples"] = ks
 
