@@ -21,7 +21,7 @@ def test_light_writes_the_table(tmp_path, capsys):
     df = pd.read_csv(out)
     assert set(df["solar_time_h"]) == {8.0, 12.0}
     assert df["leaf"].nunique() == 5 and len(df) == 10
-    assert np.all(df["sky_view_factor"].between(0, 1))
+    assert np.all(df["front_sky_view_factor"].between(0, 1))
     captured = capsys.readouterr()
     assert "mean sky view factor" in captured.out and "wrote" in captured.out
     # Not a terminal: no spinner, so each stage is a line on stderr instead.

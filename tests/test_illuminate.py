@@ -152,12 +152,12 @@ def test_table_export(tmp_path, small_tree):
         "x_m",
         "nz",
         "area_m2",
-        "sky_lux",
-        "sun_lux",
+        "front_sky_lux",
+        "front_sun_lux",
         "back_lux",
         "front_par_umol_m2_s",
     } <= set(df.columns)
-    np.testing.assert_allclose(df["sky_lux"].to_numpy(), light.sky_illuminance.ravel())
+    np.testing.assert_allclose(df["front_sky_lux"].to_numpy(), light.sky_illuminance.ravel())
     import pandas as pd
 
     back = pd.read_parquet(light.to_parquet(tmp_path / "l.parquet"))

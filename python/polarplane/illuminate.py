@@ -305,7 +305,11 @@ class Illumination:
         return np.asarray(np.trapezoid(e, self.hours, axis=1), dtype=np.float64)
 
     def to_dataframe(self) -> Any:
-        """One row per leaf and hour: the leaf's position, normal and area, and its light."""
+        """One row per leaf and hour: the leaf's position [m], normal, area [m^2]
+        and cluster, and per face (``front_``, ``back_``, ``total_``) its sky
+        view factor and sunlit fraction [-], sky, sun, ground-reflected and
+        total illuminance [lux] and PAR [umol m^-2 s^-1]; ``attrs`` hold the
+        method, site, day and sky."""
         import pandas as pd
 
         plant = self.scene.plant
@@ -326,13 +330,13 @@ class Illumination:
             "nz": n[:, 2],
             "area_m2": plant.leaf_areas[leaf],
             "cluster": plant.leaf_cluster[leaf],
-            "sky_view_factor": self.sky_view_factor[leaf],
+            "front_sky_view_factor": self.sky_view_factor[leaf],
             "back_sky_view_factor": self.back_sky_view_factor[leaf],
-            "sunlit_fraction": self.sunlit_fraction.ravel(),
+            "front_sunlit_fraction": self.sunlit_fraction.ravel(),
             "back_sunlit_fraction": self.back_sunlit_fraction.ravel(),
-            "sky_lux": self.sky_illuminance.ravel(),
-            "sun_lux": self.sun_illuminance.ravel(),
-            "ground_lux": self.ground_illuminance.ravel(),
+            "front_sky_lux": self.sky_illuminance.ravel(),
+            "front_sun_lux": self.sun_illuminance.ravel(),
+            "front_ground_lux": self.ground_illuminance.ravel(),
             "front_lux": self.front_illuminance.ravel(),
             "back_sky_lux": self.back_sky_illuminance.ravel(),
             "back_sun_lux": self.back_sun_illuminance.ravel(),
