@@ -210,6 +210,8 @@ def test_instants_are_checked():
     with pytest.raises(pp.ParameterError, match=r"\(2025, 174\), \(2025, 175\)"):
         pp.Scene.at_times(SITE, pp.Plant.from_leaves(SQUARE), civil)
     assert pp.Scene.at_times(SITE, pp.Plant.from_leaves(SQUARE), civil[3:]).hours == 21
+    with pytest.raises(pp.ParameterError, match="times: must increase"):
+        pp.Scene.at_times(SITE, pp.Plant.from_leaves(SQUARE), civil[3:][::-1])
 
 
 def test_numpy_booleans_are_not_numbers():

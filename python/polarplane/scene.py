@@ -174,6 +174,11 @@ class Scene:
                 "the neighbouring day, or group the instants by "
                 "polarplane.apparent_solar_time and make one scene per day"
             )
+        if np.any(np.diff(hours) <= 0.0):
+            raise ParameterError(
+                "times: must increase, each instant once (sort them); their solar times "
+                f"are {np.round(hours, 3).tolist()} h"
+            )
         return cls(
             site,
             plant,
