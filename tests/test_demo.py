@@ -67,6 +67,8 @@ def test_demo_table_glb_and_record(demo):
     for hour in ("0700", "1200", "1800"):
         assert leaves.vertex_attributes[f"_COLOR_{hour}"].shape[0] == 4 * n_leaves
     assert "ground" in scene.geometry
+    # Read back as a plant, the lit file gives its leaves only (not the ground's cells).
+    assert len(pp.Plant.load(demo / "tree.glb")) == n_leaves
     raw = (demo / "tree.glb").read_bytes()
     doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
     assert doc["materials"][0]["doubleSided"] is True

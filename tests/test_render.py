@@ -184,7 +184,9 @@ def _golden_scene() -> tuple[pp.RenderGeometry, pp.RenderLight, pp.Camera]:
 
 def _golden_render() -> np.ndarray:
     geom, light, cam = _golden_scene()
-    frame = pp.render(geom, light, cam, spp=4, seed=7)
+    # The leaf albedo the golden was made and reviewed with (the default
+    # LEAF_ALBEDO was (0.06, 0.12, 0.03) then).
+    frame = pp.render(geom, light, cam, spp=4, seed=7, leaf_albedo=(0.06, 0.12, 0.03))
     return pp.tone_map(frame, 1.0 / 12000.0)
 
 
@@ -269,3 +271,18 @@ def test_render_refuses_mismatched_light(tree):
         pp.render(geom, bad, SIDE)
     with pytest.raises(ParameterError, match="spp"):
         pp.render(geom, bad, SIDE, spp=0)
+
+
+def test_cameras_under_the_ground_or_too_large_are_refused(tree):
+    _, _, geom = tree
+    n = geom.n_leaves
+    light = pp.RenderLight.from_sky(
+        _sky(12.0), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((geom.n_ground_vertices, 3))
+    )
+    for z in (0.0, -1.0):
+        low = pp.Camera(position=(0.0, -15.0, z), target=(0.0, 0.0, 3.0), width=8, height=6)
+        with pytest.raises(ParameterError, match="not above the ground"):
+            pp.render(geom, light, low)
+        assert pp.render(geom, light, low, spp=1, ground_plane=False).image.shape[:2] == (6, 8)
+    with pytest.raises(ParameterError, match="Mpx"):
+        pp.Camera(position=(0.0, -15.0, 2.0), target=(0.0, 0.0, 3.0), width=16384, height=16384)

@@ -15,8 +15,14 @@ with three meshes:
 A colour is the displayed value of a Lambertian surface under that hour's
 illuminance with the day's single exposure (``rho E / pi * exposure``,
 then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
-glTF's COLOR_0 prescribes). Every primitive has one double-sided material.
-The scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
+glTF's COLOR_0 prescribes). Every primitive has one double-sided material,
+so a leaf's back shows its front's colour: the back faces' light is in the
+leaf table (``back_lux``, :meth:`Illumination.to_dataframe`). In trimesh
+(``trimesh.load(path).geometry["leaves"]``) COLOR_0 is
+``mesh.visual.vertex_attributes["color"]`` and the hours' attributes are
+``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``, ...;
+``pp.Plant.load`` reads the file's leaves back (not its ground). The
+scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
 [m^2/cd], method and what made it.
 """
 
@@ -30,7 +36,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from . import colour
-from .render import BARK_ALBEDO, LEAF_ALBEDO, filmic
+from .render import BARK_ALBEDO, GROUND_ALBEDO, LEAF_ALBEDO, filmic
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
@@ -74,7 +80,7 @@ def save_lit_glb(
     light: Any,
     exposure: float,
     leaf_albedo: Any = LEAF_ALBEDO,
-    ground_albedo: Any = (0.2, 0.2, 0.2),
+    ground_albedo: Any = GROUND_ALBEDO,
     bark_albedo: Any = BARK_ALBEDO,
     metadata: dict[str, Any] | None = None,
 ) -> Path:

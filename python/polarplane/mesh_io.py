@@ -12,6 +12,7 @@ specification, so .glb files are written Y-up; .obj and .ply Z-up unless
 ``up="y"``.
 
 Reading (:func:`load_leaves`): every face of every object except ``branches``
+and ``ground`` (the ground of a lit scene's .glb, :mod:`polarplane.export`)
 is a leaf. In .ply and .glb two consecutive coplanar triangles that share an
 edge in opposite directions (a quad's fan) are joined back into a quad. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
@@ -49,6 +50,8 @@ FORMATS = (".obj", ".ply", ".glb")
 
 #: The object holding branch cones; skipped when reading leaves.
 BRANCHES = "branches"
+#: The object a lit scene's .glb holds its ground in (polarplane.export): not leaves either.
+GROUND = "ground"
 
 # Z-up (ours) to Y-up (x, z, -y), and back.
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
@@ -263,7 +266,7 @@ def _geometries(
     for node in scene.graph.nodes_geometry:
         transform, geom_name = scene.graph[node]
         geom = scene.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or BRANCHES in (node, geom_name):
+        if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & {BRANCHES, GROUND}:
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
         if not np.allclose(transform, np.eye(4)):

@@ -67,8 +67,9 @@ __all__ = [
     "tone_map",
 ]
 
-#: Default leaf reflectance, linear sRGB [-]: a mid green (luminance factor 0.10).
-LEAF_ALBEDO = (0.06, 0.12, 0.03)
+#: Default leaf reflectance, linear sRGB [-]: a mid green (luminance factor
+#: 0.16), the default of ``Scene.leaf_reflectance`` too.
+LEAF_ALBEDO = (0.08, 0.20, 0.05)
 #: Default bark reflectance, linear sRGB [-]: a grey brown (luminance factor 0.12).
 BARK_ALBEDO = (0.17, 0.11, 0.07)
 #: Default ground reflectance, linear sRGB [-]: dry soil (luminance factor 0.20).
@@ -79,6 +80,9 @@ SUN_ANGULAR_RADIUS_DEG = float(np.degrees(_core.SUN_ANGULAR_RADIUS))
 
 #: The largest image side accepted [px].
 MAX_IMAGE_SIDE = 16384
+#: The most pixels a frame may have [px]: 8K UHD fits (33 Mpx); rendering
+#: holds about 66 bytes per pixel and hour (measured), 2.6 GB at this cap.
+MAX_IMAGE_PIXELS = 40_000_000
 
 #: Kind codes of :attr:`Rendering.kind`.
 PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3}
@@ -131,7 +135,7 @@ class Camera:
     up:
         (3,) world direction that appears upwards in the image (default +z).
     fov_deg:
-        Vertical field of view [deg], in (0, 179].
+        Vertical field of view [deg], in [0.001, 179].
     width, height:
         Image size [px].
 
@@ -155,6 +159,13 @@ class Camera:
         # up not along the view) through one ray.
         for name in ("width", "height"):
             whole(name, getattr(self, name), 1, MAX_IMAGE_SIDE)
+        if int(self.width) * int(self.height) > MAX_IMAGE_PIXELS:
+            mpx = int(self.width) * int(self.height) / 1e6
+            raise ParameterError(
+                f"width x height: {self.width} x {self.height} = {mpx:.0f} Mpx is more than "
+                f"{MAX_IMAGE_PIXELS / 1e6:.0f} Mpx (rendering holds about 66 bytes per pixel "
+                f"and hour: {66 * mpx / 1e3:.1f} GB per hour here); render tiles or a smaller frame"
+            )
         number("fov_deg", self.fov_deg, unit="deg")
         self.directions([[0.5, 0.5]])
 
@@ -563,6 +574,12 @@ def render_hours(
         raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
     if len(lights) == 0:
         raise ParameterError("lights: needs at least one RenderLight")
+    if ground_plane and float(camera.position[2]) <= 0.0:
+        raise ParameterError(
+            f"camera: position z = {float(camera.position[2]):g} m is not above the ground "
+            "(z = 0), which hides everything from it; raise the camera, or pass "
+            "ground_plane=False to look through the ground"
+        )
     n, v = geometry.n_leaves, geometry.n_ground_vertices
     grids = {light.sky.xyz.shape for light in lights}
     if len(grids) != 1:

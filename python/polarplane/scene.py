@@ -80,7 +80,8 @@ class Scene:
         The ground mesh; default a square of 4 crown widths (at least 10 m) at
         0.5 m resolution, seeded, perturbed as in the paper.
     leaf_reflectance : (3,) float
-        Linear sRGB reflectance of leaves [-] for rendering (both faces).
+        Linear sRGB reflectance of leaves [-] for rendering (both faces);
+        the default is ``polarplane.render.LEAF_ALBEDO``.
     year : int
         Calendar year of ``day_of_year`` (the SPA's ephemeris and the year's
         length), in [1678, 2261]; default 2025.

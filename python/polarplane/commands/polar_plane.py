@@ -119,6 +119,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "[deg] (snapped to the grid; default 270 = facing south)",
     )
     p.add_argument(
+        "-o",
         "--out",
         type=Path,
         default=Path("out/polar-plane"),

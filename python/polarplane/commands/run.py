@@ -22,6 +22,7 @@ __all__ = ["add_common_options", "add_parser", "run", "run_spec"]
 def add_common_options(p: argparse.ArgumentParser) -> None:
     """The options ``run`` and ``demo`` share."""
     p.add_argument(
+        "-o",
         "--out",
         type=Path,
         default=None,

@@ -475,7 +475,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--size", type=int, default=320, help="fisheye diameter [px] (default 320)")
     p.add_argument(
-        "--out", type=Path, default=Path("out/sky"), help="output folder (default out/sky)"
+        "-o",
+        "--out",
+        type=Path,
+        default=Path("out/sky"),
+        help="output folder (default out/sky)",
     )
     p.set_defaults(run=run)
 
