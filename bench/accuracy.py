@@ -35,7 +35,7 @@ sys.path.insert(0, str(HERE))
 import polarplane as pp  # noqa: E402
 import reference as R  # noqa: E402
 from common import machine  # noqa: E402
-from polarplane.illuminate import HEURISTIC_DEFAULTS  # noqa: E402
+from polarplane.illuminate import HEURISTIC_DEFAULTS, leaves_inside_branches  # noqa: E402
 from polarplane.illuminate import relative_errors as errors  # noqa: E402
 
 ROOT = HERE.parent
@@ -159,7 +159,7 @@ def main() -> int:
     global OPEN
     estimates: dict[str, Array] = {}
     OPEN, _, _ = run_method(R.scene, "polar_plane", occlusion=False)
-    inside = R.inside_branch(R.scene().plant)
+    inside = leaves_inside_branches(R.scene().plant)
     keep = ~inside
     sky, _, secs = run_method(R.scene, "polar_plane")  # timed in this run, beside the others
     record("polar_plane", sky, secs)

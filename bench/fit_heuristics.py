@@ -46,7 +46,7 @@ sys.path.insert(0, str(HERE))
 import polarplane as pp  # noqa: E402
 import reference as R  # noqa: E402
 from common import best_of, machine, report  # noqa: E402
-from polarplane.illuminate import _heuristic  # noqa: E402
+from polarplane.illuminate import _heuristic, leaves_inside_branches  # noqa: E402
 from polarplane.illuminate import relative_errors as errors  # noqa: E402
 
 DOC = HERE.parent / "docs" / "visibility.md"
@@ -121,7 +121,7 @@ class Case:
         #: Leaves whose centre lies outside every branch: the studied ones
         #: (docs/accuracy.md: a centre inside a branch is no physical leaf, and
         #: the exact methods disagree there).
-        self.keep = ~R.inside_branch(self.scene.plant)
+        self.keep = ~leaves_inside_branches(self.scene.plant)
         pp_sky, self.view, self.pp_seconds = R.cached_polar_plane(preset)
         self.pp = pp_sky[self.keep]
         light = pp.illuminate(self.scene, "polar_plane", occlusion=False, ground=False)

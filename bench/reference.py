@@ -149,16 +149,3 @@ def cached_polar_plane(
     sky, view = light.sky_illuminance, light.sky_view_factor
     np.savez(path, sky=sky, view=view, seconds=dt)
     return sky, view, dt
-
-
-def inside_branch(plant: pp.Plant) -> NDArray[np.bool_]:
-    """(L,) whether each leaf's centre lies inside a branch (a truncated cone)."""
-    c = np.asarray(plant.leaf_centers, dtype=np.float64)
-    out = np.zeros(len(c), bool)
-    for b in branch_cones(plant):
-        base, axis, length, r0, r1 = b[:3], b[3:6], b[6], b[7], b[8]
-        w = c - base
-        z = w @ axis
-        radial = np.linalg.norm(w - z[:, None] * axis, axis=1)
-        out |= (z >= 0) & (z <= length) & (radial < r0 + (r1 - r0) * z / length)
-    return out

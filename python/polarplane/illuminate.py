@@ -49,6 +49,7 @@ __all__ = [
     "Illumination",
     "branch_cones",
     "illuminate",
+    "leaves_inside_branches",
     "relative_errors",
 ]
 
@@ -100,6 +101,24 @@ def branch_cones(plant: Plant) -> NDArray[np.float64]:
     return np.column_stack(
         [base, axis, plant.branch_lengths, plant.branch_base_radii, plant.branch_top_radii]
     )
+
+
+def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
+    """(L,) whether each leaf's centre lies inside a branch's truncated cone.
+
+    Such a leaf (2 of the paper tree's 3268) is not physical: ``raycast``'s
+    rays start inside the wood and ``polar_plane`` sees it fully occluded, so
+    its relative errors are meaningless; comparisons leave them out
+    (docs/accuracy.md)."""
+    c = np.asarray(plant.leaf_centers, dtype=np.float64)
+    out = np.zeros(len(c), bool)
+    for b in branch_cones(plant):
+        base, axis, length, r0, r1 = b[:3], b[3:6], b[6], b[7], b[8]
+        w = c - base
+        z = w @ axis
+        radial = np.linalg.norm(w - z[:, None] * axis, axis=1)
+        out |= (z >= 0) & (z <= length) & (radial < r0 + (r1 - r0) * z / length)
+    return out
 
 
 def relative_errors(

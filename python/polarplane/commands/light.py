@@ -11,7 +11,8 @@ illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
 mean sky view factor, mean illuminance per hour and the time taken.
 
 ``--compare`` runs every method and prints their times and their per-leaf
-error of front sky illuminance against ``raycast`` (the reference).
+error of front sky illuminance against ``raycast`` (the reference), over the
+leaves whose centre is outside every branch (as docs/accuracy.md).
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ import argparse
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..errors import ParameterError
 from ..illuminate import (
@@ -31,6 +34,7 @@ from ..illuminate import (
     METHODS,
     Illumination,
     illuminate,
+    leaves_inside_branches,
     relative_errors,
 )
 from ..plant import Plant, presets, tree
@@ -129,7 +133,9 @@ def _plant(args: argparse.Namespace) -> Plant:
 
 
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
-    """Every method on ``scene``: seconds and errors against raycast."""
+    """Every method on ``scene``: seconds and errors of the front sky
+    illuminance against raycast, over the leaves whose centre is outside
+    every branch (``leaves_inside_branches``; their count is ``"left_out"``)."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
     for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
@@ -138,8 +144,11 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
         t0 = time.perf_counter()
         lights[m] = illuminate(scene, m, ground=False, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
+    keep = ~leaves_inside_branches(scene.plant)
+    ref = lights["raycast"].sky_illuminance[keep]
     for m, light in lights.items():
-        out[m].update(relative_errors(light.sky_illuminance, lights["raycast"].sky_illuminance))
+        out[m].update(relative_errors(light.sky_illuminance[keep], ref))
+        out[m]["left_out"] = float(np.count_nonzero(~keep))
     return out
 
 
@@ -213,6 +222,12 @@ def run(args: argparse.Namespace) -> int:
                     f"{100 * r['bias']:+.2f} %",
                 )
             console.print(table)
+            left_out = int(next(iter(result.values()))["left_out"])
+            if left_out:
+                console.print(
+                    f"({left_out} leaves with their centre inside a branch left out: "
+                    "their reference is inside the wood)"
+                )
             if args.output is None:
                 return 0
         light = illuminate(scene, args.method, progress=say, **kw)
