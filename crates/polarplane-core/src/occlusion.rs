@@ -28,8 +28,9 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, to_local, to_world, DVec3};
-use rayon::prelude::*;
 use std::f64::consts::{PI, TAU};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// Points closer than this to the tangent plane [m] are clipped away: they
 /// project beyond any sector centre (the outermost centre is at radius
@@ -1206,7 +1207,7 @@ impl OcclusionScene {
         let mut out = vec![0u64; points.len() * len];
         // Receivers in space-filling-curve order, so the ones a thread does
         // in turn are neighbours and find the same nodes in cache.
-        let mut work: Vec<(u64, usize, &mut [u64])> = out
+        let mut work: Vec<Work<'_>> = out
             .chunks_mut(len)
             .enumerate()
             .map(|(i, m)| (0, i, m))
@@ -1216,21 +1217,37 @@ impl OcclusionScene {
             w.0 = keys[w.1];
         }
         work.sort_unstable_by_key(|w| w.0);
-        let stats = work
-            .par_iter_mut()
-            .with_min_len(8)
-            .map(|(_, i, m)| {
-                let i = *i;
-                let s = (skip[i] != u32::MAX).then_some(skip[i]);
-                self.mask_into(layout, points[i], normals[i], s, m)
-            })
-            .reduce(MaskStats::default, |mut a, b| {
-                a.add(&b);
-                a
-            });
+        // Blocks of neighbours handed out in curve order from one cursor, so
+        // that the threads work side by side along the curve and share the
+        // last-level cache's nodes, instead of each walking its own half.
+        const BLOCK: usize = 8;
+        let blocks: Vec<Mutex<&mut [Work<'_>]>> = work.chunks_mut(BLOCK).map(Mutex::new).collect();
+        let next = AtomicUsize::new(0);
+        let per_thread = rayon::broadcast(|_| {
+            let mut stats = MaskStats::default();
+            loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(block) = blocks.get(k) else { break };
+                let mut block = block.lock().unwrap_or_else(|e| e.into_inner());
+                for (_, i, m) in block.iter_mut() {
+                    let i = *i;
+                    let s = (skip[i] != u32::MAX).then_some(skip[i]);
+                    stats.add(&self.mask_into(layout, points[i], normals[i], s, m));
+                }
+            }
+            stats
+        });
+        let mut stats = MaskStats::default();
+        for s in &per_thread {
+            stats.add(s);
+        }
         Ok((out, stats))
     }
 }
+
+/// One receiver's work in [`OcclusionScene::masks_with_stats`]: its curve
+/// key, its index and its mask.
+type Work<'a> = (u64, usize, &'a mut [u64]);
 
 /// A 63-bit Morton (Z-order) key of each point within the points' box.
 fn morton_keys(points: &[DVec3]) -> Vec<u64> {
