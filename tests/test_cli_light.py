@@ -24,6 +24,7 @@ def test_light_writes_the_table(tmp_path, capsys):
     assert np.all(df["front_sky_view_factor"].between(0, 1))
     captured = capsys.readouterr()
     assert "mean sky view factor" in captured.out and "wrote" in captured.out
+    assert "daily light integral" in captured.out and "mol m^-2 d^-1" in captured.out
     # Not a terminal: no spinner, so each stage is a line on stderr instead.
     assert "occlusion masks" in captured.err and " s  " in captured.err
 

@@ -8,7 +8,9 @@ sky), lights both faces of every leaf with the chosen visibility method and
 writes one row per leaf and hour (.parquet or .csv): the leaf's position,
 normal, area and sky view factor, and its sky, sun and ground-reflected
 illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
-mean sky view factor, mean illuminance per hour and the time taken.
+mean illuminance per hour, the leaves' daily light integral (both faces,
+leaf-area weighted, against open ground's) [mol m^-2 d^-1], mean sky view
+factor and the time taken.
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
@@ -132,6 +134,14 @@ def _plant(args: argparse.Namespace) -> Plant:
     return tree(args.preset, seed=args.seed)
 
 
+def _open_dli(light: Illumination) -> float:
+    """The open ground's daily light integral over the scene's hours [mol m^-2 d^-1]."""
+    from ..illuminate import _xyz_to_par
+
+    par = _xyz_to_par(np.asarray(light.scene.open_ground_xyz, dtype=np.float64))
+    return float(np.trapezoid(par, light.hours) * 3600 / 1e6)
+
+
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
@@ -252,6 +262,16 @@ def run(args: argparse.Namespace) -> int:
             f"{par[h]:.0f}",
         )
     console.print(table)
+    if scene.hours >= 2:
+        # Area-weighted, as a canopy's interception is.
+        area = plant.leaf_areas
+        dli = light.daily_integral("total", "par")
+        console.print(
+            f"daily light integral, both faces, leaf-area weighted: "
+            f"{float(np.average(dli, weights=area)):.1f} mol m^-2 d^-1 over "
+            f"{scene.solar_times[0]:g}-{scene.solar_times[-1]:g} h "
+            f"(open ground {_open_dli(light):.1f})"
+        )
     console.print(
         f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
         f"{time.perf_counter() - t0:.2f} s in all "
