@@ -294,6 +294,8 @@ def test_sunlit_fractions_faces_and_the_daily_light_integral():
     global_mj = ghi["ghi"].sum() * 60 / 1e6  # [MJ m^-2 d^-1]
     dli = light.daily_integral("upper", "par")
     assert 1.9 * 0.99 < dli[0] / global_mj < 2.1
+    # A lone horizontal leaf's upper face gets what open ground does.
+    assert light.open_daily_integral("par") == pytest.approx(dli[0], rel=0.01)
     assert dli[1] == pytest.approx(dli[0], rel=1e-9)  # the same two faces, swapped
     # ... and equals the integral of the hourly PAR: umol/s over 14.5 h.
     want = np.trapezoid(light.par_umol("upper")[0], hours) * 3600 / 1e6

@@ -307,21 +307,38 @@ class Illumination:
         tells which hours have the sun up); on open ground in Valencia on day
         175, hours 6 to 19 miss 1.5 % of the day's light. Needs two hours or more.
         """
+        self._faces(face)
+        if quantity == "par":
+            return self._over_hours(self.par_umol(face), quantity)
+        if face == "total":
+            return self._over_hours(self.total_illuminance, quantity)
+        return self._over_hours(
+            self._per_face(face, self.front_illuminance, self.back_illuminance), quantity
+        )
+
+    def open_daily_integral(self, quantity: str = "lux") -> float:
+        """The same integral for open horizontal ground (no plant): [lux h] or,
+        with ``quantity="par"``, [mol m^-2 d^-1]; the reference a leaf's
+        :meth:`daily_integral` is compared with."""
+        if quantity == "par":
+            open_ = _xyz_to_par(np.asarray(self.scene.open_ground_xyz, dtype=np.float64))
+        else:
+            open_ = self.open_ground_illuminance
+        return float(self._over_hours(open_, quantity))
+
+    def _over_hours(self, per_hour: NDArray[np.float64], quantity: str) -> NDArray[np.float64]:
+        """Trapezoidal integral over the hours (last axis) of illuminance [lux]
+        or, for "par", of PAR [umol m^-2 s^-1] (then in mol m^-2)."""
         if quantity not in ("lux", "par"):
             raise ParameterError(f"quantity: must be 'lux' or 'par', got {quantity!r}")
-        self._faces(face)
         if self.scene.hours < 2:
             raise ParameterError(
                 "daily_integral: needs two solar times or more to integrate over, "
                 f"the scene has {self.hours.tolist()} h"
             )
-        if quantity == "par":
-            e = self.par_umol(face) * (3600.0 / 1e6)  # mol m^-2 per hour of exposure
-        elif face == "total":
-            e = self.total_illuminance
-        else:
-            e = self._per_face(face, self.front_illuminance, self.back_illuminance)
-        return np.asarray(np.trapezoid(e, self.hours, axis=1), dtype=np.float64)
+        # PAR: umol m^-2 s^-1 times 3600 s/h over 10^6 umol/mol.
+        scale = 3600.0 / 1e6 if quantity == "par" else 1.0
+        return np.asarray(np.trapezoid(per_hour * scale, self.hours, axis=-1), dtype=np.float64)
 
     def to_dataframe(self) -> Any:
         """One row per leaf and hour: the leaf's position [m], normal, area [m^2]
@@ -518,20 +535,21 @@ def _y(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
 def _sun_parts(
     scene: Scene,
     cos: NDArray[np.float64],
-    sunlit: NDArray[np.float64],
-    back: bool = True,
+    lit_front: NDArray[np.float64],
+    lit_back: NDArray[np.float64] | None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """Front and back sun XYZ (L, H, 3) from the cosines ``n . s`` (L, H) and the
-    sunlit fraction (L, H); no back (None) unless ``back``. Few temporaries: at
-    100k leaves each (L, H, 3) array is 34 MB, and fresh memory is slow to touch."""
+    """Front and back sun XYZ (L, H, 3) from the cosines ``n . s`` (L, H) and
+    each face's sunlit fraction (L, H); no back (None) without ``lit_back``.
+    Few temporaries: at 100k leaves each (L, H, 3) array is 34 MB, and fresh
+    memory is slow to touch."""
     e = scene.sun_normal_xyz  # (H, 3)
     f = np.maximum(cos, 0.0)
-    f *= sunlit
+    f *= lit_front
     front = f[:, :, None] * e[None]
-    if not back:
+    if lit_back is None:
         return front, None
     b = np.maximum(-cos, 0.0)
-    b *= sunlit
+    b *= lit_back
     return front, b[:, :, None] * e[None]
 
 
@@ -711,15 +729,7 @@ def illuminate(
         whole("raycast_samples[1]", n_phi, 1, MAX_RAYCAST_STRATA),
     )
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
-    if (
-        isinstance(mask_samples, bool)
-        or int(mask_samples) != mask_samples
-        or not (1 <= int(mask_samples) <= MAX_MASK_SAMPLES)
-    ):
-        raise ParameterError(
-            f"mask_samples: must be a whole number in [1, {MAX_MASK_SAMPLES}], got {mask_samples!r}"
-        )
-    ks = int(mask_samples)
+    ks = whole("mask_samples", mask_samples, 1, MAX_MASK_SAMPLES)
     hp = _params(method, params)
     say = progress or (lambda _msg: None)
     plant = scene.plant
@@ -841,11 +851,11 @@ def illuminate(
     else:
         sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
 
-    sun_f, sun_b = _sun_parts(scene, cos, sunlit_front, back_faces)
     # Which face the sun reaches: the front where n . s > 0, the back where < 0.
     up_h = _sun_up(scene)[None, :]
     lit_front = np.where((cos > 0.0) & up_h, sunlit_front, 0.0)
     lit_back = np.where((cos < 0.0) & up_h & back_faces, sunlit_front, 0.0)
+    sun_f, sun_b = _sun_parts(scene, cos, lit_front, lit_back if back_faces else None)
     ys = [_y(fs), _y(sun_f), _y(fg)]
     # Totals in place (the components' Y are copies already).
     front = np.asarray(fs)

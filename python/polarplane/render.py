@@ -157,10 +157,9 @@ class Camera:
         # Checked when built, not at the first render: sizes here, then the
         # core's checks (vectors, fov, a target apart from the position, an
         # up not along the view) through one ray.
-        for name in ("width", "height"):
-            whole(name, getattr(self, name), 1, MAX_IMAGE_SIDE)
-        if int(self.width) * int(self.height) > MAX_IMAGE_PIXELS:
-            mpx = int(self.width) * int(self.height) / 1e6
+        w, h = (whole(name, getattr(self, name), 1, MAX_IMAGE_SIDE) for name in ("width", "height"))
+        if w * h > MAX_IMAGE_PIXELS:
+            mpx = w * h / 1e6
             raise ParameterError(
                 f"width x height: {self.width} x {self.height} = {mpx:.0f} Mpx is more than "
                 f"{MAX_IMAGE_PIXELS / 1e6:.0f} Mpx (rendering holds about 66 bytes per pixel "
@@ -568,10 +567,8 @@ def render_hours(
     """
     if output not in ("xyz", "rgb"):
         raise ParameterError(f"output: must be 'xyz' or 'rgb', got {output!r}")
-    if isinstance(spp, bool) or int(spp) != spp or not 1 <= spp <= 4096:
-        raise ParameterError(f"spp: must be a whole number in [1, 4096], got {spp!r}")
-    if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < 2**64:
-        raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
+    spp = whole("spp", spp, 1, 4096)
+    seed = whole("seed", seed, 0, 2**64 - 1)
     if len(lights) == 0:
         raise ParameterError("lights: needs at least one RenderLight")
     if ground_plane and float(camera.position[2]) <= 0.0:
@@ -615,8 +612,8 @@ def render_hours(
         _albedo("bark_albedo", bark_albedo, 1)[0],
         _albedo("ground_albedo", ground_albedo, v),
         *camera._args(),
-        int(spp),
-        int(seed),
+        spp,
+        seed,
         bool(jitter),
     )
     seconds = (time.perf_counter() - t0) / len(lights)

@@ -45,13 +45,18 @@ def _hours(solar_times: ArrayLike) -> NDArray[np.float64]:
         raise ParameterError(f"solar_times: must be a non-empty list of hours, got {solar_times!r}")
     if not np.all(np.isfinite(t)) or t.min() < 0.0 or t.max() > 24.0:
         raise ParameterError(f"solar_times: must lie in [0, 24] h, got {t.tolist()}")
-    if np.any(np.diff(t) <= 0.0):
-        # The results' hour columns, and their integrals over the day, follow
-        # this order.
-        raise ParameterError(
-            f"solar_times: must increase, each hour once (sort them), got {t.tolist()}"
-        )
+    _check_increasing("solar_times", "hour", t)
     return t
+
+
+def _check_increasing(name: str, each: str, hours: NDArray[np.float64]) -> None:
+    """ParameterError unless the solar times ``hours`` [h] increase: the
+    results' hour columns, and their integrals over the day, follow them."""
+    if np.any(np.diff(hours) <= 0.0):
+        raise ParameterError(
+            f"{name}: must increase, each {each} once (sort them); their solar times are "
+            f"{np.round(hours, 3).tolist()} h"
+        )
 
 
 class Scene:
@@ -118,9 +123,10 @@ class Scene:
             )
         self.site = site
         self.plant = plant
-        if len(plant) and float(plant.leaf_vertices[..., 2].min()) < -BELOW_GROUND_TOLERANCE:
+        lowest = float(plant.leaf_vertices[..., 2].min()) if len(plant) else 0.0
+        if lowest < -BELOW_GROUND_TOLERANCE:
             warnings.warn(
-                f"plant: its leaves reach z = {float(plant.leaf_vertices[..., 2].min()):.3g} m, "
+                f"plant: its leaves reach z = {lowest:.3g} m, "
                 "below the ground (z = 0); those leaves are lit as if there were no ground "
                 "above them and cast no shadow on it. Move the plant so that it stands on "
                 "z = 0 (a mesh centred on the origin is the usual cause)",
@@ -175,11 +181,7 @@ class Scene:
                 "the neighbouring day, or group the instants by "
                 "polarplane.apparent_solar_time and make one scene per day"
             )
-        if np.any(np.diff(hours) <= 0.0):
-            raise ParameterError(
-                "times: must increase, each instant once (sort them); their solar times "
-                f"are {np.round(hours, 3).tolist()} h"
-            )
+        _check_increasing("times", "instant", hours)
         return cls(
             site,
             plant,

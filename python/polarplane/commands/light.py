@@ -134,14 +134,6 @@ def _plant(args: argparse.Namespace) -> Plant:
     return tree(args.preset, seed=args.seed)
 
 
-def _open_dli(light: Illumination) -> float:
-    """The open ground's daily light integral over the scene's hours [mol m^-2 d^-1]."""
-    from ..illuminate import _xyz_to_par
-
-    par = _xyz_to_par(np.asarray(light.scene.open_ground_xyz, dtype=np.float64))
-    return float(np.trapezoid(par, light.hours) * 3600 / 1e6)
-
-
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
@@ -270,7 +262,7 @@ def run(args: argparse.Namespace) -> int:
             f"daily light integral, both faces, leaf-area weighted: "
             f"{float(np.average(dli, weights=area)):.1f} mol m^-2 d^-1 over "
             f"{scene.solar_times[0]:g}-{scene.solar_times[-1]:g} h "
-            f"(open ground {_open_dli(light):.1f})"
+            f"(open ground {light.open_daily_integral('par'):.1f})"
         )
     console.print(
         f"mean sky view factor {light.sky_view_factor.mean():.3f}; "

@@ -146,6 +146,11 @@ def _parse_hours(text: str) -> list[float]:
     return parse_hours(text)
 
 
+def _among(hour: float, hours: list[float]) -> bool:
+    """Whether ``hour`` [h] is one of ``hours`` (to 1e-9 h)."""
+    return any(abs(hour - x) < 1e-9 for x in hours)
+
+
 def run(args: argparse.Namespace) -> int:
     """Build the table, write the two figures and a JSON record into ``args.out``."""
     import matplotlib
@@ -163,16 +168,16 @@ def run(args: argparse.Namespace) -> int:
     # Defaults follow --hours; hours given must be among them.
     if args.hour is None:
         args.hour = min(hours, key=lambda x: (abs(x - 12.0), x))
-    elif not any(abs(args.hour - x) < 1e-9 for x in hours):
+    elif not _among(args.hour, hours):
         raise ParameterError(f"--hour: {args.hour} is not one of --hours {hours}")
     if args.map_hours is None:
-        map_hours = [h for h in (8.0, 12.0, 16.0) if any(abs(h - x) < 1e-9 for x in hours)]
+        map_hours = [h for h in (8.0, 12.0, 16.0) if _among(h, hours)]
         if not map_hours:
             map_hours = [hours[i] for i in sorted({0, len(hours) // 2, len(hours) - 1})]
     else:
         map_hours = _parse_hours(args.map_hours)
         for h in map_hours:
-            if not any(abs(h - x) < 1e-9 for x in hours):
+            if not _among(h, hours):
                 raise ParameterError(f"--map-hours: {h} is not one of --hours {hours}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
