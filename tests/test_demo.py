@@ -67,11 +67,20 @@ def test_demo_table_glb_and_record(demo):
     for hour in ("0700", "1200", "1800"):
         assert leaves.vertex_attributes[f"_COLOR_{hour}"].shape[0] == 4 * n_leaves
     assert "ground" in scene.geometry
+    # The backs: the same leaves wound the other way, with the back faces' light.
+    backs = scene.geometry["leaf_backs"]
+    assert len(backs.vertices) == 4 * n_leaves
+    assert np.allclose(backs.face_normals, -leaves.face_normals, atol=1e-5)
     # Read back as a plant, the lit file gives its leaves only (not the ground's cells).
     assert len(pp.Plant.load(demo / "tree.glb")) == n_leaves
     raw = (demo / "tree.glb").read_bytes()
     doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
     assert doc["materials"][0]["doubleSided"] is True
+    sides = {
+        m["name"]: doc["materials"][m["primitives"][0]["material"]]["doubleSided"]
+        for m in doc["meshes"]
+    }
+    assert sides == {"leaves": False, "leaf_backs": False, "branches": True, "ground": True}
     assert doc["scenes"][0]["extras"]["polarplane"]["hours_h"] == [7.0, 12.0, 18.0]
     page = (demo / "index.html").read_text()
     for m in METHODS:

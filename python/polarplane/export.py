@@ -1,13 +1,18 @@
 """Exports of a lit scene: the tree and its ground as glTF with per-hour vertex colours.
 
 :func:`save_lit_glb` writes one binary glTF (.glb, Y-up as glTF prescribes)
-with three meshes:
+with up to four meshes:
 
-- ``leaves``: each leaf its own 4 vertices (two triangles), so each leaf has
-  one colour; ``COLOR_0`` is the front faces' colour at the scene's brightest
-  hour, and for every hour ``HH:MM`` the application-specific attributes
+- ``leaves``: each leaf its own 4 vertices (two triangles wound so their
+  normal is the leaf's front normal), so each leaf has one colour;
+  ``COLOR_0`` is the front faces' colour at the scene's brightest hour, and
+  for every hour ``HH:MM`` the application-specific attributes
   ``_COLOR_HHMM`` (RGBA float, the colour at that hour) and ``_LUX_HHMM``
   (float, the leaf front face's total illuminance [lux]);
+- ``leaf_backs``: the same leaves wound the other way, with the back faces'
+  colours and illuminance in the same attributes (only when the lighting
+  computed the back faces, ``pp.illuminate(..., back_faces=True)``, the
+  default);
 - ``branches``: cone meshes in the bark colour;
 - ``ground``: the ground mesh, ``COLOR_0`` and ``_COLOR_HHMM`` from its
   vertices' illuminance (sky with occlusion plus sun with shadow).
@@ -15,15 +20,17 @@ with three meshes:
 A colour is the displayed value of a Lambertian surface under that hour's
 illuminance with the day's single exposure (``rho E / pi * exposure``,
 then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
-glTF's COLOR_0 prescribes). Every primitive has one double-sided material,
-so a leaf's back shows its front's colour: the back faces' light is in the
-leaf table (``back_lux``, :meth:`Illumination.to_dataframe`). In trimesh
-(``trimesh.load(path).geometry["leaves"]``) COLOR_0 is
-``mesh.visual.vertex_attributes["color"]`` and the hours' attributes are
-``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``, ...;
-``pp.Plant.load`` reads the file's leaves back (not its ground). The
-scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
-[m^2/cd], method and what made it.
+glTF's COLOR_0 prescribes). Materials are matte white, so a viewer shows
+the vertex colours as they are: with ``leaf_backs``, ``leaves`` and
+``leaf_backs`` are single-sided (material 1), so a viewer culls whichever
+face looks away and each side of a leaf shows its own light; everything
+else (and the leaves, when the backs were not computed) is double-sided
+(material 0). In trimesh (``trimesh.load(path).geometry["leaves"]``)
+COLOR_0 is ``mesh.visual.vertex_attributes["color"]`` and the hours'
+attributes are ``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``,
+...; ``pp.Plant.load`` reads the file's leaves back (not their backs nor the
+ground). The scene's ``extras`` (key ``polarplane``) record the hours [h],
+exposure [m^2/cd], method and what made it.
 """
 
 from __future__ import annotations
@@ -94,25 +101,31 @@ def save_lit_glb(
     hours = np.asarray(light.hours, dtype=np.float64)
     brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
     front = np.asarray(light.front_xyz, dtype=np.float64)  # (L, H, 3)
-    y_total = front[..., 1]
 
     out = trimesh.Scene()
-    # Leaves: 4 own vertices each (a quad as triangles (0, 1, 2), (0, 2, 3)).
+    # Leaves: 4 own vertices each (a quad as triangles (0, 1, 2), (0, 2, 3)),
+    # and their backs wound the other way.
     quads = np.asarray(plant.leaf_vertices, dtype=np.float64)
     n_leaves, k = quads.shape[:2]
+    backs = bool(light.info.get("back_faces", True)) and n_leaves > 0
     if n_leaves:
         fan = np.array([[0, i, i + 1] for i in range(1, k - 1)])
         faces = (fan[None] + (k * np.arange(n_leaves))[:, None, None]).reshape(-1, 3)
-        leaves = _mesh(quads.reshape(-1, 3), faces)
-        for h, hour in enumerate(hours):
-            c = np.repeat(surface_colours(front[:, h], leaf_albedo, exposure), k, axis=0)
-            leaves.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
-            leaves.vertex_attributes[f"_LUX_{hour_label(hour)}"] = np.repeat(
-                y_total[:, h].astype(np.float32), k
-            )
-            if h == brightest:
-                _colour(leaves, c)
-        out.add_geometry(leaves, node_name="leaves", geom_name="leaves")
+        sides = [("leaves", faces, front)]
+        if backs:
+            back = np.asarray(light.back_xyz, dtype=np.float64)
+            sides.append(("leaf_backs", faces[:, ::-1], back))
+        for name, tris, xyz in sides:
+            mesh = _mesh(quads.reshape(-1, 3), tris)
+            for h, hour in enumerate(hours):
+                c = np.repeat(surface_colours(xyz[:, h], leaf_albedo, exposure), k, axis=0)
+                mesh.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
+                mesh.vertex_attributes[f"_LUX_{hour_label(hour)}"] = np.repeat(
+                    xyz[:, h, 1].astype(np.float32), k
+                )
+                if h == brightest:
+                    _colour(mesh, c)
+            out.add_geometry(mesh, node_name=name, geom_name=name)
     if len(plant.branch_ids):
         bv, bf = plant.branch_mesh(8)
         branches = _mesh(bv, bf)
@@ -147,14 +160,15 @@ def save_lit_glb(
     }
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_bytes(_double_sided(out.export(file_type="glb")))
+    single = {"leaves", "leaf_backs"} if backs else set()
+    p.write_bytes(_materials(out.export(file_type="glb"), single))
     return p
 
 
-def _double_sided(glb: bytes) -> bytes:
-    """The GLB with one double-sided matte white material on every primitive, so
-    viewers show both faces of a leaf and the vertex colours as they are (glTF:
-    base colour x COLOR_0)."""
+def _materials(glb: bytes, single_sided: set[str]) -> bytes:
+    """The GLB with matte white materials (glTF: base colour x COLOR_0, so the
+    vertex colours show as they are): material 0 double-sided, on every mesh
+    but those named in ``single_sided``, which get material 1 (single-sided)."""
     import json
     import struct
 
@@ -164,16 +178,14 @@ def _double_sided(glb: bytes) -> bytes:
         return glb
     doc = json.loads(glb[20 : 20 + json_len])
     rest = glb[20 + json_len :]
+    matte = {"metallicFactor": 0.0, "roughnessFactor": 1.0}
     doc["materials"] = [
-        {
-            "name": "vertex colour",
-            "doubleSided": True,
-            "pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 1.0},
-        }
+        {"name": "vertex colour", "doubleSided": True, "pbrMetallicRoughness": matte},
+        {"name": "vertex colour, one side", "doubleSided": False, "pbrMetallicRoughness": matte},
     ]
     for mesh in doc.get("meshes", []):
         for prim in mesh.get("primitives", []):
-            prim["material"] = 0
+            prim["material"] = int(mesh.get("name") in single_sided)
     text = json.dumps(doc, separators=(",", ":")).encode()
     text += b" " * (-len(text) % 4)
     body = struct.pack("<II", len(text), 0x4E4F534A) + text + rest

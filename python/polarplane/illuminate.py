@@ -740,6 +740,7 @@ def illuminate(
         "sectors": sectors,
         "params": hp,
         "ground": bool(ground),
+        "back_faces": bool(back_faces),
     }
     if method == "polar_plane":
         info["mask_samples"] = ks

@@ -11,10 +11,11 @@ and (0, 2, 3)) and float32 coordinates (about 1e-7 relative). glTF is Y-up by
 specification, so .glb files are written Y-up; .obj and .ply Z-up unless
 ``up="y"``.
 
-Reading (:func:`load_leaves`): every face of every object except ``branches``
-and ``ground`` (the ground of a lit scene's .glb, :mod:`polarplane.export`)
-is a leaf. In .ply and .glb two consecutive coplanar triangles that share an
-edge in opposite directions (a quad's fan) are joined back into a quad. If a
+Reading (:func:`load_leaves`): every face of every object except ``branches``,
+``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
+scene's .glb, :mod:`polarplane.export`) is a leaf. In .ply and .glb two
+consecutive coplanar triangles that share an edge in opposite directions (a
+quad's fan) are joined back into a quad. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
 vertex (area and normal unchanged). Leaves come back grouped by cluster, in
 cluster order. A file with no faces, a non-finite coordinate or a zero-area
@@ -52,6 +53,9 @@ FORMATS = (".obj", ".ply", ".glb")
 BRANCHES = "branches"
 #: The object a lit scene's .glb holds its ground in (polarplane.export): not leaves either.
 GROUND = "ground"
+#: The object a lit scene's .glb holds its leaves' back faces in (the same
+#: leaves as ``leaves``, reversed): skipped too.
+LEAF_BACKS = "leaf_backs"
 
 # Z-up (ours) to Y-up (x, z, -y), and back.
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
@@ -266,7 +270,11 @@ def _geometries(
     for node in scene.graph.nodes_geometry:
         transform, geom_name = scene.graph[node]
         geom = scene.geometry[geom_name]
-        if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & {BRANCHES, GROUND}:
+        if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & {
+            BRANCHES,
+            GROUND,
+            LEAF_BACKS,
+        }:
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
         if not np.allclose(transform, np.eye(4)):

@@ -1,0 +1,72 @@
+"""The lit scene's glTF (polarplane.export): both faces of every leaf, each with its own light."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+import trimesh
+
+import polarplane as pp
+from polarplane.export import save_lit_glb, surface_colours
+from polarplane.render import LEAF_ALBEDO
+
+SITE = pp.Site(39.28583, -0.26917)
+
+
+@pytest.fixture(scope="module")
+def scene() -> pp.Scene:
+    return pp.Scene(SITE, pp.tree("paper", seed=1).level(3), 175, [7, 12])
+
+
+def _materials(path) -> dict[str, bool]:
+    """Each mesh's name and whether its material is double-sided."""
+    raw = path.read_bytes()
+    doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
+    return {
+        m["name"]: doc["materials"][m["primitives"][0]["material"]]["doubleSided"]
+        for m in doc["meshes"]
+    }
+
+
+def test_backs_carry_the_back_faces_light(scene, tmp_path):
+    light = pp.illuminate(scene, "polar_plane", rings=8, sectors=16)
+    path = save_lit_glb(tmp_path / "t.glb", light, 1e-4)
+    geo = trimesh.load(path).geometry
+    fronts, backs = geo["leaves"], geo["leaf_backs"]
+    n = len(scene.plant)
+    # The same corners, wound the other way: each triangle faces away from its front twin.
+    assert np.array_equal(backs.vertices, fronts.vertices)
+    assert np.allclose(backs.face_normals, -fronts.face_normals, atol=1e-5)
+    # Fronts face the leaves' front normals (Y-up: ours (x, y, z) is glTF's (x, z, -y)).
+    normals = np.asarray(scene.plant.leaf_normals)
+    y_up = np.stack([normals[:, 0], normals[:, 2], -normals[:, 1]], axis=1)
+    assert np.all(np.sum(fronts.face_normals[::2] * y_up, axis=1) > 0.999)
+    for h, label in enumerate(("0700", "1200")):
+        lux_f = fronts.vertex_attributes[f"_LUX_{label}"].reshape(n, 4)
+        lux_b = backs.vertex_attributes[f"_LUX_{label}"].reshape(n, 4)
+        assert np.allclose(lux_f[:, 0], light.front_illuminance[:, h], rtol=1e-6)
+        assert np.allclose(lux_b[:, 0], light.back_illuminance[:, h], rtol=1e-6)
+        colour = surface_colours(light.back_xyz[:, h], LEAF_ALBEDO, 1e-4)
+        got = backs.vertex_attributes[f"_COLOR_{label}"].reshape(n, 4, 4)[:, 0]
+        assert np.allclose(got, colour, atol=1e-6)
+    # The backs differ from the fronts (a leaf lit from above is darker below).
+    assert not np.allclose(lux_f, lux_b)
+    # Single-sided leaves, so a viewer shows each side its own colour.
+    assert _materials(path) == {
+        "leaves": False,
+        "leaf_backs": False,
+        "branches": True,
+        "ground": True,
+    }
+    # Loaded back as a plant: the leaves once, not their backs.
+    assert len(pp.Plant.load(path)) == n
+
+
+def test_without_backs_the_leaves_stay_double_sided(scene, tmp_path):
+    light = pp.illuminate(scene, "polar_plane", rings=8, sectors=16, back_faces=False)
+    path = save_lit_glb(tmp_path / "t.glb", light, 1e-4)
+    assert "leaf_backs" not in trimesh.load(path).geometry
+    assert _materials(path) == {"leaves": True, "branches": True, "ground": True}
