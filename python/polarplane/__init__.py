@@ -26,7 +26,7 @@ from .errors import (
 from .ground import Ground
 from .illuminate import METHODS, Illumination, illuminate
 from .orientation import OrientationTable
-from .plant import Plant, presets, tree
+from .plant import Plant, orchard, presets, tree
 from .polar_plane import PolarPlane, polygon_form_factor
 from .raycast import RayHits, RayScene
 from .render import (
@@ -90,6 +90,7 @@ __all__ = [
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
     "illuminate",
+    "orchard",
     "polygon_form_factor",
     "presets",
     "raycast",

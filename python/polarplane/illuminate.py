@@ -20,6 +20,7 @@ receiver (docs/illumination.md), so more hours cost only a product.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -341,9 +342,11 @@ class Illumination:
         return np.asarray(np.trapezoid(per_hour * scale, self.hours, axis=-1), dtype=np.float64)
 
     def to_dataframe(self) -> Any:
-        """One row per leaf and hour: the leaf's position [m], normal, area [m^2]
-        and cluster, and per face (``front_``, ``back_``, ``total_``) its sky
-        view factor and sunlit fraction [-], sky, sun, ground-reflected and
+        """One row per leaf and hour: the leaf's position [m], normal, area [m^2],
+        cluster and tree (``Plant.leaf_tree``: 0 unless the plant is an
+        :func:`~polarplane.orchard` or other combination), and per face
+        (``front_``, ``back_``, ``total_``) its sky view factor and sunlit
+        fraction [-], sky, sun, ground-reflected and
         total illuminance [lux] and PAR [umol m^-2 s^-1]; ``attrs`` hold the
         method, site, day and sky."""
         import pandas as pd
@@ -366,6 +369,7 @@ class Illumination:
             "nz": n[:, 2],
             "area_m2": plant.leaf_areas[leaf],
             "cluster": plant.leaf_cluster[leaf],
+            "tree": plant.leaf_tree[leaf],
             "front_sky_view_factor": self.sky_view_factor[leaf],
             "back_sky_view_factor": self.back_sky_view_factor[leaf],
             "front_sunlit_fraction": self.sunlit_fraction.ravel(),
@@ -731,6 +735,13 @@ def illuminate(
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
     ks = whole("mask_samples", mask_samples, 1, MAX_MASK_SAMPLES)
     hp = _params(method, params)
+    if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
+        warnings.warn(
+            f"{method}: the heuristics take one crown (its centre, its leaves' distances "
+            f"from it); this plant is {scene.plant.trees} trees, which they treat as one. "
+            "polar_plane and raycast see each tree's neighbours exactly",
+            stacklevel=2,
+        )
     say = progress or (lambda _msg: None)
     plant = scene.plant
     nl, nh = len(plant), scene.hours

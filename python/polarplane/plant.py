@@ -12,7 +12,10 @@ A plant comes from an L-system in the project's ``.lsys`` format
 (``docs/lsystem.md``; :meth:`Plant.from_lsystem`, :func:`tree` for the presets
 in ``polarplane/presets/``), from leaf polygons (:meth:`Plant.from_leaves`) or
 from a mesh file (:meth:`Plant.load`, ``.obj`` ``.ply`` ``.glb``; see
-:mod:`polarplane.mesh_io`). The derivation and the turtle run in the Rust core
+:mod:`polarplane.mesh_io`). Several plants make one with
+:meth:`Plant.combine` (each turned and moved; :attr:`Plant.leaf_tree` tells
+them apart), and :func:`orchard` plants a block of preset trees, so that a
+leaf is shaded by the neighbouring trees too. The derivation and the turtle run in the Rust core
 (``crates/polarplane-core/src/plant/``) and are deterministic: the same grammar
 and seed give the same plant bit for bit.
 
@@ -23,6 +26,7 @@ origin on the ground.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -33,7 +37,16 @@ from numpy.typing import NDArray
 from . import _core
 from .errors import GeometryError, ParameterError
 
-__all__ = ["Clusters", "Plant", "PlantStats", "preset_text", "presets", "tree"]
+__all__ = [
+    "MAX_ORCHARD_TREES",
+    "Clusters",
+    "Plant",
+    "PlantStats",
+    "orchard",
+    "preset_text",
+    "presets",
+    "tree",
+]
 
 
 def _preset_folder() -> Any:
@@ -117,6 +130,8 @@ class Plant:
         leaf_areas: (L,) one-sided areas [m^2].
         leaf_branch: (L,) id of the bearing branch (-1 if none, as for meshes).
         leaf_cluster: (L,) index into :attr:`clusters`.
+        leaf_tree: (L,) which plant of a group made by :meth:`combine` (or
+            :func:`orchard`) each leaf belongs to; 0 for a plant on its own.
         branch_ids: (B,) identifiers (kept across levels of detail).
         branch_parents: (B,) id of the branch each grows from (-1 for the root).
         branch_lengths: (B,) cone lengths [m].
@@ -139,6 +154,7 @@ class Plant:
         self.leaf_areas: NDArray[np.float64] = _frozen(a["leaf_areas"])
         self.leaf_branch: NDArray[np.int64] = _frozen(a["leaf_branch"])
         self.leaf_cluster: NDArray[np.int64] = _frozen(a["leaf_cluster"])
+        self.leaf_tree: NDArray[np.int64] = _frozen(a["leaf_tree"])
         self.branch_ids: NDArray[np.int64] = _frozen(a["branch_ids"])
         self.branch_parents: NDArray[np.int64] = _frozen(a["branch_parents"])
         self.branch_lengths: NDArray[np.float64] = _frozen(a["branch_lengths"])
@@ -232,6 +248,55 @@ class Plant:
 
         return save_plant(self, path, up=up, branch_segments=branch_segments)
 
+    @classmethod
+    def combine(cls, plants: Sequence[Plant], offsets: Any = None, rotations: Any = None) -> Plant:
+        """Several plants as one, so that each shades the others: plant ``i`` is
+        turned by ``rotations[i]`` [deg, counter-clockwise seen from above]
+        about the vertical axis through its own origin (an L-system tree's
+        trunk base), then moved by ``offsets[i]`` (N, 3) [m] (default: no
+        turn, no move). Branch ids, clusters and :attr:`leaf_tree` are
+        renumbered so they stay distinct (the trees of ``plants[1]`` follow
+        those of ``plants[0]``, ...); leaves with fewer vertices than the
+        largest are padded by repeating their last vertex. Levels of detail
+        of the result thin each tree on its own. See :func:`orchard`.
+        """
+        parts = list(plants)
+        if not parts or not all(isinstance(p, Plant) for p in parts):
+            raise ParameterError(f"plants: must be a non-empty list of Plant, got {plants!r}")
+        n = len(parts)
+        off = np.zeros((n, 3)) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        if off.shape == (n, 2):
+            off = np.concatenate([off, np.zeros((n, 1))], axis=1)
+        rot = np.zeros(n) if rotations is None else np.asarray(rotations, dtype=np.float64)
+        if off.shape != (n, 3):
+            raise ParameterError(
+                f"offsets: must be {n} (x, y[, z]) in metres, got shape {off.shape}"
+            )
+        if rot.shape != (n,):
+            raise ParameterError(f"rotations: must be {n} angles in degrees, got shape {rot.shape}")
+        if not (np.all(np.isfinite(off)) and np.all(np.isfinite(rot))):
+            raise ParameterError("offsets and rotations must be finite")
+        core = _core.PlantCore.combine(
+            [p._core for p in parts], np.ascontiguousarray(off), np.radians(rot)
+        )
+        seeds = {p.seed for p in parts}
+        names = ", ".join(dict.fromkeys(p.source for p in parts))
+        return cls(
+            core, source=f"combined ({names})", seed=seeds.pop() if len(seeds) == 1 else None
+        )
+
+    def placed(self, offset: Any = (0.0, 0.0, 0.0), rotation: float = 0.0) -> Plant:
+        """This plant turned by ``rotation`` [deg] about the vertical axis
+        through its origin, then moved by ``offset`` (x, y[, z]) [m]."""
+        plant = Plant.combine([self], [offset], [rotation])
+        plant.source = self.source
+        return plant
+
+    @property
+    def trees(self) -> int:
+        """How many plants were combined into this one (1 for a plant on its own)."""
+        return int(self.leaf_tree.max()) + 1 if len(self.leaf_tree) else 1
+
     # --- derived plants and quantities ---
 
     def level(self, k: int) -> Plant:
@@ -324,6 +389,64 @@ def _check_seed(seed: int) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**64:
         raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
     return int(seed)
+
+
+#: The most trees :func:`orchard` plants.
+MAX_ORCHARD_TREES = 400
+
+
+def orchard(
+    preset: str | Callable[[int], Plant] = "paper",
+    rows: int = 3,
+    columns: int = 3,
+    spacing: Any = (5.0, 5.0),
+    seed: int = 1,
+    level: int = 0,
+    turn: bool = True,
+) -> Plant:
+    """A block of ``rows`` x ``columns`` preset trees, so that each leaf is shaded
+    by its neighbours as in an orchard.
+
+    Tree ``(r, c)`` (``leaf_tree = r * columns + c``) is ``tree(preset, seed +
+    r * columns + c)`` at ``level`` of detail (``preset`` may also be a
+    function of that seed returning a Plant: a grammar of one's own, or the
+    same mesh every time), turned about its trunk by an
+    angle drawn from ``seed`` (uniform in [0, 360) deg; none with
+    ``turn=False``), with its trunk at x = (c - (columns - 1) / 2) *
+    spacing[0], y = (r - (rows - 1) / 2) * spacing[1] [m]: rows run along x,
+    the block is centred on the origin, and for odd sizes the middle tree
+    ``(rows // 2) * columns + columns // 2`` stands at the origin, fully
+    surrounded. ``spacing`` (x, y) [m] > 0, or one number for both.
+    """
+    for name, v in (("rows", rows), ("columns", columns)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+            raise ParameterError(f"{name}: must be a whole number >= 1, got {v!r}")
+    if rows * columns > MAX_ORCHARD_TREES:
+        raise ParameterError(
+            f"rows x columns: at most {MAX_ORCHARD_TREES} trees, got {rows} x {columns}"
+        )
+    sp = np.broadcast_to(np.asarray(spacing, dtype=np.float64), (2,))
+    if not np.all(np.isfinite(sp) & (sp > 0)):
+        raise ParameterError(f"spacing: must be one or two distances > 0 [m], got {spacing!r}")
+    seed = _check_seed(seed)
+    n = rows * columns
+    _check_seed(seed + n - 1)
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(0.0, 360.0, n) if turn else np.zeros(n)
+    plants, offsets = [], []
+    for r in range(rows):
+        for c in range(columns):
+            s = seed + r * columns + c
+            plant = tree(preset, s) if isinstance(preset, str) else preset(s)
+            if not isinstance(plant, Plant):
+                raise ParameterError(f"preset: the function returned {plant!r}, not a Plant")
+            plants.append(plant.level(level) if level else plant)
+            offsets.append(((c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1], 0.0))
+    out = Plant.combine(plants, offsets, angles)
+    name = preset if isinstance(preset, str) else plants[0].source
+    out.source = f"orchard of {rows} x {columns} {name}" + (f" level {level}" if level else "")
+    out.seed = seed
+    return out
 
 
 def tree(name: str, seed: int = 1) -> Plant:

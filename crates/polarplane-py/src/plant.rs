@@ -5,7 +5,7 @@
 
 use std::collections::HashMap;
 
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray3};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use polarplane_core::geometry::DVec3;
 use polarplane_core::plant::{derive, lod, usable_leaves, Grammar, Plant};
 use pyo3::prelude::*;
@@ -106,6 +106,37 @@ impl PlantCore {
         Ok(PyArray1::from_vec(py, usable_leaves(&v, k)))
     }
 
+    /// Several plants as one: `parts[i]` turned by `yaws[i]` [rad] about the
+    /// vertical axis through its origin, then moved by `offsets[i]` [m]
+    /// (see `Plant::combine`).
+    #[staticmethod]
+    fn combine(
+        parts: Vec<PyRef<'_, PlantCore>>,
+        offsets: PyReadonlyArray2<'_, f64>,
+        yaws: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let (o, y) = (offsets.as_array(), yaws.as_array());
+        if o.dim() != (parts.len(), 3) || y.len() != parts.len() {
+            return polarplane_core::Result::Err(polarplane_core::Error::parameter(
+                "plants",
+                format!(
+                    "needs an (N, 3) offset and N rotations for N = {} plants, got {:?} and {}",
+                    parts.len(),
+                    o.dim(),
+                    y.len()
+                ),
+            ))
+            .py_err();
+        }
+        let list: Vec<(&Plant, DVec3, f64)> = parts
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (&p.plant, DVec3::new(o[[i, 0]], o[[i, 1]], o[[i, 2]]), y[i]))
+            .collect();
+        let plant = Plant::combine(&list).py_err()?;
+        Ok(PlantCore { plant })
+    }
+
     /// Level of detail `k` (0 = this plant).
     fn level(&self, py: Python<'_>, k: usize) -> PyResult<Self> {
         let plant = py.detach(|| lod::level(&self.plant, k)).py_err()?;
@@ -149,6 +180,10 @@ impl PlantCore {
         d.set_item(
             "leaf_cluster",
             PyArray1::from_vec(py, p.leaves.iter().map(|x| x.cluster as i64).collect()),
+        )?;
+        d.set_item(
+            "leaf_tree",
+            PyArray1::from_vec(py, p.leaves.iter().map(|x| x.tree as i64).collect()),
         )?;
         let b = &p.branches;
         d.set_item(

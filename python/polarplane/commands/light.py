@@ -2,6 +2,7 @@
 
     polarplane light --preset paper --method polar_plane --hours 6-19 -o leaves.parquet
     polarplane light --preset paper --hours 7,12,18 --compare
+    polarplane light --preset paper --orchard 3x3 --spacing 5 -o orchard.parquet
 
 Builds the scene (site, day, hours, Preetham sky calibrated to pvlib's clear
 sky), lights both faces of every leaf with the chosen visibility method and
@@ -11,6 +12,11 @@ illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
 mean illuminance per hour, the leaves' daily light integral (both faces,
 leaf-area weighted, against open ground's) [mol m^-2 d^-1], mean sky view
 factor and the time taken.
+
+``--orchard ROWSxCOLUMNS`` lights a block of such trees (seeds seed, seed +
+1, ..., each turned at random, ``--spacing`` metres apart; pp.orchard), so
+every leaf is shaded by the neighbouring trees too; the table's ``tree``
+column tells them apart and the summary gives each tree's figures.
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
@@ -39,7 +45,7 @@ from ..illuminate import (
     leaves_inside_branches,
     relative_errors,
 )
-from ..plant import Plant, presets, tree
+from ..plant import MAX_ORCHARD_TREES, Plant, orchard, presets, tree
 from ..scene import Scene
 from .sky import check_day, check_turbidity, parse_hours, site_from_options
 
@@ -61,6 +67,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     src.add_argument("--mesh", type=Path, help="a plant mesh (.obj .ply .glb, metres, z up)")
     src.add_argument("--grammar", type=Path, help="an L-system file (.lsys, docs/lsystem.md)")
     p.add_argument("--seed", type=int, default=1, help="L-system seed (default 1)")
+    p.add_argument(
+        "--orchard",
+        default=None,
+        metavar="ROWSxCOLUMNS",
+        help="a block of ROWS x COLUMNS such trees (e.g. 3x3), each shading the others",
+    )
+    p.add_argument(
+        "--spacing",
+        default="5",
+        metavar="X[,Y]",
+        help="--orchard: distance between trees [m] along x and y (default 5)",
+    )
     p.add_argument(
         "--method",
         choices=METHODS,
@@ -126,12 +144,44 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]] | None:
+    """``--orchard`` and ``--spacing`` parsed: rows, columns, spacing [m]; None without."""
+    if args.orchard is None:
+        return None
+    try:
+        rows, columns = (int(x) for x in str(args.orchard).lower().split("x"))
+    except ValueError:
+        raise ParameterError(
+            f"--orchard: must be ROWSxCOLUMNS such as 3x3, got {args.orchard!r}"
+        ) from None
+    try:
+        spacing = tuple(float(x) for x in str(args.spacing).split(","))
+    except ValueError:
+        spacing = ()
+    if len(spacing) not in (1, 2) or not all(np.isfinite(x) and x > 0 for x in spacing):
+        raise ParameterError(f"--spacing: must be X or X,Y in metres > 0, got {args.spacing!r}")
+    if rows < 1 or columns < 1 or rows * columns > MAX_ORCHARD_TREES:
+        raise ParameterError(
+            f"--orchard: rows and columns >= 1, at most {MAX_ORCHARD_TREES} trees, "
+            f"got {args.orchard}"
+        )
+    return rows, columns, spacing
+
+
 def _plant(args: argparse.Namespace) -> Plant:
+    block = _orchard_size(args)
     if args.mesh is not None:
-        return Plant.load(args.mesh)
-    if args.grammar is not None:
-        return Plant.from_lsystem(Path(args.grammar).read_text(encoding="utf-8"), seed=args.seed)
-    return tree(args.preset, seed=args.seed)
+        mesh = Plant.load(args.mesh)
+        grow = lambda _seed: mesh  # noqa: E731 - the same mesh for every tree
+    elif args.grammar is not None:
+        text = Path(args.grammar).read_text(encoding="utf-8")
+        grow = lambda seed: Plant.from_lsystem(text, seed=seed)  # noqa: E731
+    else:
+        grow = lambda seed: tree(args.preset, seed=seed)  # noqa: E731
+    if block is None:
+        return grow(args.seed)
+    rows, columns, spacing = block
+    return orchard(grow, rows, columns, spacing, seed=args.seed)
 
 
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
@@ -176,6 +226,7 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day)
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
+    _orchard_size(args)
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = _plant(args)
@@ -264,9 +315,34 @@ def run(args: argparse.Namespace) -> int:
             f"{scene.solar_times[0]:g}-{scene.solar_times[-1]:g} h "
             f"(open ground {light.open_daily_integral('par'):.1f})"
         )
+    if plant.trees > 1:
+        _print_trees(console, light)
     console.print(
         f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
         f"{time.perf_counter() - t0:.2f} s in all "
         f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {out}"
     )
     return 0
+
+
+def _print_trees(console: Any, light: Illumination) -> None:
+    """Per tree of an orchard: leaves, mean front sky view factor, and the
+    daily light integral (both faces, leaf-area weighted) [mol m^-2 d^-1]."""
+    from rich.table import Table
+
+    plant = light.scene.plant
+    dli = light.daily_integral("total", "par") if light.scene.hours >= 2 else None
+    table = Table(title="per tree (tree = row x columns + column)")
+    for col in ("tree", "leaves", "sky view factor", "DLI [mol/m2/d]"):
+        table.add_column(col, justify="right")
+    for t in range(plant.trees):
+        own = plant.leaf_tree == t
+        table.add_row(
+            str(t),
+            str(int(own.sum())),
+            f"{light.sky_view_factor[own].mean():.3f}" if own.any() else "-",
+            f"{np.average(dli[own], weights=plant.leaf_areas[own]):.1f}"
+            if dli is not None and own.any()
+            else "-",
+        )
+    console.print(table)

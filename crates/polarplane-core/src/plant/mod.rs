@@ -18,7 +18,7 @@ pub mod lod;
 pub mod turtle;
 
 use crate::error::{Error, Result};
-use crate::geometry::{DMat4, DVec3};
+use crate::geometry::{DMat3, DMat4, DVec3};
 
 pub use grammar::Grammar;
 
@@ -56,6 +56,9 @@ pub struct Leaf {
     pub branch: Option<usize>,
     /// Index into the plant's clusters.
     pub cluster: usize,
+    /// Which plant of a [`Plant::combine`]d group the leaf belongs to (0 for
+    /// a plant on its own).
+    pub tree: usize,
 }
 
 /// Branches and leaves; all leaves have the same number of vertices.
@@ -220,6 +223,7 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
         area,
         branch,
         cluster: 0,
+        tree: 0,
     })
 }
 
@@ -293,6 +297,79 @@ impl Plant {
     /// Parses `.lsys` text, derives it with `seed` and interprets it.
     pub fn from_lsystem(text: &str, seed: u64, max_modules: Option<usize>) -> Result<Plant> {
         Plant::from_grammar(&Grammar::parse(text)?, seed, max_modules)
+    }
+
+    /// Several plants as one, each turned by `yaw` [rad] about the vertical
+    /// axis through its own origin and then moved by `offset` [m]: an orchard
+    /// row, a hedge, a plant and its neighbours. Branch ids, clusters and
+    /// trees are renumbered so that they stay distinct (part `i`'s trees
+    /// follow those of the parts before it); leaves with fewer vertices than
+    /// the most of any part are padded by repeating their last vertex (area
+    /// and normal unchanged). Levels of detail of the result thin each tree
+    /// on its own, as branch groups never cross trees.
+    pub fn combine(parts: &[(&Plant, DVec3, f64)]) -> Result<Plant> {
+        if parts.is_empty() {
+            return Err(Error::parameter("plants", "needs at least one plant"));
+        }
+        for (i, &(_, offset, yaw)) in parts.iter().enumerate() {
+            if !offset.is_finite() || !yaw.is_finite() {
+                return Err(Error::parameter(
+                    "plants",
+                    format!(
+                        "part {i}: offset ({}, {}, {}) m and rotation {yaw} rad must be finite",
+                        offset.x, offset.y, offset.z
+                    ),
+                ));
+            }
+        }
+        let k = parts
+            .iter()
+            .map(|(p, ..)| p.vertices_per_leaf)
+            .max()
+            .unwrap_or(4);
+        let mut out = Plant {
+            branches: Vec::new(),
+            leaves: Vec::new(),
+            vertices_per_leaf: k,
+            leaf_vertices: Vec::new(),
+        };
+        let (mut ids, mut clusters, mut trees) = (0usize, 0usize, 0usize);
+        for &(plant, offset, yaw) in parts {
+            let place = DMat4::from_translation(offset) * DMat4::from_rotation_z(yaw);
+            let turn = DMat3::from_rotation_z(yaw);
+            for b in &plant.branches {
+                out.branches.push(Branch {
+                    id: b.id + ids,
+                    parent: b.parent.map(|p| p + ids),
+                    transform: place * b.transform,
+                    ..b.clone()
+                });
+            }
+            for (i, leaf) in plant.leaves.iter().enumerate() {
+                let v = plant.leaf_polygon(i);
+                for j in 0..k {
+                    out.leaf_vertices
+                        .push(place.transform_point3(v[j.min(v.len() - 1)]));
+                }
+                out.leaves.push(Leaf {
+                    center: place.transform_point3(leaf.center),
+                    normal: turn * leaf.normal,
+                    area: leaf.area,
+                    branch: leaf.branch.map(|b| b + ids),
+                    cluster: leaf.cluster + clusters,
+                    tree: leaf.tree + trees,
+                });
+            }
+            ids += plant.branches.iter().map(|b| b.id + 1).max().unwrap_or(0);
+            clusters += plant
+                .leaves
+                .iter()
+                .map(|l| l.cluster + 1)
+                .max()
+                .unwrap_or(0);
+            trees += plant.leaves.iter().map(|l| l.tree + 1).max().unwrap_or(1);
+        }
+        Ok(out)
     }
 
     /// The vertices of leaf `i`.
@@ -490,5 +567,75 @@ mod tests {
         assert_eq!(cl[0].leaves, 2);
         assert_eq!(cl[0].min, DVec3::new(0.0, 0.0, 0.0));
         assert_eq!(cl[0].max, DVec3::new(3.0, 1.0, 0.5));
+    }
+
+    #[test]
+    fn combined_plants_are_placed_and_renumbered() {
+        const TREE: &str = "depth: 4\nangle: 35\nradius: 0.2\nradius_ratio: 0.75\n\
+            axiom: A\nA -> ! F [ & L A ] [ ^ / L A ] L L\n";
+        let a = Plant::from_lsystem(TREE, 1, None).unwrap();
+        let b = Plant::from_lsystem(TREE, 2, None).unwrap();
+        let tri = Plant::from_leaves(
+            vec![DVec3::ZERO, DVec3::X, DVec3::new(0.0, 1.0, 1.0)],
+            3,
+            None,
+        )
+        .unwrap();
+        let yaw = std::f64::consts::FRAC_PI_2;
+        let offset = DVec3::new(5.0, -2.0, 0.0);
+        let c = Plant::combine(&[
+            (&a, DVec3::ZERO, 0.0),
+            (&b, offset, yaw),
+            (&tri, DVec3::new(0.0, 9.0, 0.0), 0.0),
+        ])
+        .unwrap();
+        let (na, nb) = (a.leaves.len(), b.leaves.len());
+        assert_eq!(c.leaves.len(), na + nb + 1);
+        assert_eq!(c.branches.len(), a.branches.len() + b.branches.len());
+        // Part b turned a quarter turn (x -> y, y -> -x), then moved.
+        for i in 0..nb {
+            let (p, q) = (&b.leaves[i], &c.leaves[na + i]);
+            let want = DVec3::new(-p.center.y, p.center.x, p.center.z) + offset;
+            assert!((q.center - want).length() < 1e-12);
+            let n = DVec3::new(-p.normal.y, p.normal.x, p.normal.z);
+            assert!((q.normal - n).length() < 1e-12);
+            assert_eq!(q.area, p.area);
+            // The recomputed normal of the moved polygon is the turned one.
+            let (area, _) = polygon_area_centroid(c.leaf_polygon(na + i));
+            assert!((area.normalize() - n).length() < 1e-9);
+        }
+        // The triangle padded to a quad by repeating its last vertex.
+        let last = c.leaf_polygon(na + nb);
+        assert_eq!(last[3], last[2]);
+        assert!((c.leaves[na + nb].area - tri.leaves[0].area).abs() < 1e-15);
+        // Branch ids distinct, parents inside the same tree, trees in order.
+        let ids: std::collections::HashSet<usize> = c.branches.iter().map(|b| b.id).collect();
+        assert_eq!(ids.len(), c.branches.len());
+        for (i, leaf) in c.leaves.iter().enumerate() {
+            let want = usize::from(i >= na) + usize::from(i >= na + nb);
+            assert_eq!(leaf.tree, want);
+            if let Some(br) = leaf.branch {
+                assert!(ids.contains(&br));
+            }
+        }
+        // Clusters do not cross trees, and levels of detail keep each tree's leaves.
+        let cl = c.clusters();
+        assert_eq!(cl.len(), a.clusters().len() + b.clusters().len() + 1);
+        let lod = crate::plant::lod::level(&c, 2).unwrap();
+        for t in 0..3 {
+            assert!(lod.leaves.iter().any(|l| l.tree == t), "tree {t} lost");
+        }
+        for leaf in &lod.leaves {
+            if let Some(br) = leaf.branch {
+                let tree_of_branch =
+                    usize::from(br >= a.branches.iter().map(|b| b.id + 1).max().unwrap());
+                assert_eq!(leaf.tree, tree_of_branch);
+            }
+        }
+        // Combined again: the trees keep counting.
+        let cc = Plant::combine(&[(&c, DVec3::ZERO, 0.0), (&a, DVec3::X * 20.0, 0.0)]).unwrap();
+        assert_eq!(cc.leaves.last().unwrap().tree, 3);
+        assert!(Plant::combine(&[]).is_err());
+        assert!(Plant::combine(&[(&a, DVec3::new(f64::NAN, 0.0, 0.0), 0.0)]).is_err());
     }
 }

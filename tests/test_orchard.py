@@ -1,0 +1,188 @@
+"""Several plants as one (Plant.combine, pp.orchard): placed exactly, and shading each other."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import polarplane as pp
+from polarplane import _core
+from polarplane.cli import main
+from polarplane.errors import ParameterError
+from polarplane.illuminate import relative_errors
+
+SITE = pp.Site(39.28583, -0.26917)
+
+
+def _turned(v: np.ndarray, degrees: float) -> np.ndarray:
+    a = np.radians(degrees)
+    r = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    return v @ r.T
+
+
+def test_placed_turns_then_moves_everything():
+    p = pp.tree("paper", seed=1).level(3)
+    q = p.placed((3.0, -4.0, 0.5), rotation=30.0)
+    move = np.array([3.0, -4.0, 0.5])
+    assert np.allclose(q.leaf_vertices, _turned(p.leaf_vertices, 30.0) + move, atol=1e-12)
+    assert np.allclose(q.leaf_centers, _turned(p.leaf_centers, 30.0) + move, atol=1e-12)
+    assert np.allclose(q.leaf_normals, _turned(p.leaf_normals, 30.0), atol=1e-12)
+    assert np.allclose(q.branch_tops(), _turned(p.branch_tops(), 30.0) + move, atol=1e-12)
+    assert np.array_equal(q.leaf_areas, p.leaf_areas)
+    assert q.trees == 1 and np.all(q.leaf_tree == 0)
+    assert q.source == p.source
+
+
+def test_combine_renumbers_and_checks_its_input():
+    a, b = pp.tree("paper", seed=1).level(3), pp.tree("shrub", seed=2).level(2)
+    c = pp.Plant.combine([a, b], [(0, 0), (6, 0)])
+    assert len(c) == len(a) + len(b) and c.trees == 2
+    assert np.array_equal(c.leaf_tree, np.repeat([0, 1], [len(a), len(b)]))
+    assert len(set(c.branch_ids)) == len(c.branch_ids)
+    assert len(c.clusters) == len(a.clusters) + len(b.clusters)
+    # A leaf's branch is one of its own tree's branches.
+    first_b = int(a.branch_ids.max()) + 1
+    assert np.all(c.leaf_branch[len(a) :] >= first_b)
+    assert np.all(c.leaf_branch[: len(a)] < first_b)
+    # Combined again, the trees keep counting.
+    assert pp.Plant.combine([c, a]).trees == 3
+    for bad in (
+        lambda: pp.Plant.combine([]),
+        lambda: pp.Plant.combine([a, "tree"]),
+        lambda: pp.Plant.combine([a, b], [(0, 0, 0)]),
+        lambda: pp.Plant.combine([a, b], rotations=[0.0]),
+        lambda: pp.Plant.combine([a, b], [(0, 0), (np.nan, 0)]),
+    ):
+        with pytest.raises(ParameterError):
+            bad()
+
+
+def test_orchard_layout_seeds_and_levels():
+    o = pp.orchard("paper", rows=3, columns=3, spacing=(4.0, 6.0), seed=5, level=3, turn=False)
+    assert o.trees == 9 and o.seed == 5
+    for t in range(9):
+        r, c = divmod(t, 3)
+        lone = pp.tree("paper", seed=5 + t).level(3)
+        own = o.leaf_tree == t
+        want = lone.leaf_centers + np.array([(c - 1) * 4.0, (r - 1) * 6.0, 0.0])
+        assert np.allclose(o.leaf_centers[own], want, atol=1e-12)
+    # Turned trees: the same seeds give the same block, a new seed another.
+    a, b = pp.orchard(rows=1, columns=2, level=3), pp.orchard(rows=1, columns=2, level=3)
+    assert np.array_equal(a.leaf_vertices, b.leaf_vertices)
+    assert not np.array_equal(
+        a.leaf_vertices, pp.orchard(rows=1, columns=2, level=3, seed=9).leaf_vertices
+    )
+    # The middle of an odd block stands at the origin; its level of detail thins each tree.
+    mid = pp.orchard(rows=3, columns=3, level=3, turn=False)
+    lo, hi = (
+        np.min(mid.leaf_vertices[mid.leaf_tree == 4], axis=(0, 1)),
+        np.max(mid.leaf_vertices[mid.leaf_tree == 4], axis=(0, 1)),
+    )
+    assert lo[0] < 0 < hi[0] and lo[1] < 0 < hi[1]
+    thin = pp.orchard(rows=2, columns=2, level=1).level(2)
+    assert thin.trees == 4 and np.all(np.bincount(thin.leaf_tree) > 0)
+    grown = pp.orchard(lambda s: pp.tree("shrub", s).level(2), rows=1, columns=2)
+    assert grown.trees == 2 and grown.source.startswith("orchard of 1 x 2 shrub")
+    for bad in (
+        {"rows": 0},
+        {"columns": 2.5},
+        {"spacing": 0.0},
+        {"spacing": (1.0, -1.0)},
+        {"rows": 30, "columns": 30},
+    ):
+        with pytest.raises(ParameterError):
+            pp.orchard(**{"level": 3, **bad})
+
+
+def _masks(plant: pp.Plant, leaves: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    occ = _core.OcclusionScene(
+        np.ascontiguousarray(plant.leaf_vertices), np.zeros((0, 9)), len(plant)
+    )
+    m, _ = occ.masks(
+        np.ascontiguousarray(plant.leaf_centers[leaves]),
+        np.ascontiguousarray(plant.leaf_normals[leaves]),
+        owner.astype(np.uint32),
+        16,
+        32,
+    )
+    return np.asarray(m)
+
+
+def _bits(mask: np.ndarray) -> int:
+    return int(np.unpackbits(mask.view(np.uint8)).sum())
+
+
+def test_neighbours_only_add_occlusion_and_the_middle_tree_sees_least_sky():
+    o = pp.orchard(rows=3, columns=3, spacing=4.0, level=2)
+    middle = np.flatnonzero(o.leaf_tree == 4)
+    # The middle tree on its own: its leaves, placed where they stand in the block.
+    lone = pp.Plant.from_leaves(o.leaf_vertices[middle])
+    alone = _masks(lone, np.arange(len(middle)), np.arange(len(middle)))
+    among = _masks(o, middle, middle)
+    # Exact masks: every sector hidden by the tree itself is hidden in the block,
+    # and the neighbours hide more.
+    assert np.all(among & alone == alone)
+    assert np.count_nonzero(among) > np.count_nonzero(alone)
+    # And the light: the sky view factors through the whole pipeline.
+    kw = {"rings": 16, "sectors": 32, "ground": False, "back_faces": False}
+    solo = pp.illuminate(pp.Scene(SITE, lone, 175, [12]), **kw)
+    block = pp.illuminate(pp.Scene(SITE, o, 175, [12]), **kw)
+    svf_block = block.sky_view_factor[middle]
+    assert np.all(svf_block <= solo.sky_view_factor + 1e-12)
+    assert svf_block.mean() < solo.sky_view_factor.mean() - 0.02
+    # Sectors the neighbours hide, per leaf of each tree: most for the middle
+    # tree (8 neighbours), more for the edges' (5) than the corners' (3).
+    extra = []
+    for t in range(9):
+        own = np.flatnonzero(o.leaf_tree == t)
+        part = pp.Plant.from_leaves(o.leaf_vertices[own])
+        solo_bits = _bits(_masks(part, np.arange(len(own)), np.arange(len(own))))
+        extra.append((_bits(_masks(o, own, own)) - solo_bits) / len(own))
+    assert extra[4] > max(extra[:4] + extra[5:])
+    assert np.mean([extra[t] for t in (0, 2, 6, 8)]) < np.mean([extra[t] for t in (1, 3, 5, 7)])
+    # The reference agrees on a block as on one tree (polar_plane at its defaults).
+    small = pp.orchard(rows=3, columns=3, spacing=4.0, level=3)
+    noon = pp.Scene(SITE, small, 175, [12])
+    ref = pp.illuminate(noon, "raycast", raycast_samples=(64, 128), ground=False, back_faces=False)
+    pol = pp.illuminate(noon, ground=False, back_faces=False)
+    err = relative_errors(pol.sky_illuminance, ref.sky_illuminance)
+    assert err["mean"] < 0.03 and err["pairs"] > 0.99 * len(small), err
+    # The heuristics take one crown: they say so.
+    with pytest.warns(UserWarning, match="2 trees"):
+        pp.illuminate(pp.Scene(SITE, pp.orchard(rows=1, columns=2, level=3), 175, [12]), "v1")
+    df = block.to_dataframe()
+    assert sorted(df["tree"].unique()) == list(range(9))
+
+
+def test_light_command_lights_an_orchard(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    code = main(
+        [
+            "light",
+            "--orchard",
+            "1x2",
+            "--spacing",
+            "4,5",
+            "--hours",
+            "8,12",
+            "--rings",
+            "8",
+            "--sectors",
+            "16",
+            "--mask-samples",
+            "1",
+            "-o",
+            str(out),
+        ]
+    )
+    assert code == 0
+    table = pd.read_csv(out)
+    assert sorted(table["tree"].unique()) == [0, 1]
+    text = capsys.readouterr().out
+    assert "per tree" in text
+    for bad in ("3", "2x", "0x3"):
+        assert main(["light", "--orchard", bad, "-o", str(out)]) == 2
+        assert "--orchard: " in capsys.readouterr().err
+    assert main(["light", "--orchard", "2x2", "--spacing", "-1", "-o", str(out)]) == 2
+    assert "--spacing: " in capsys.readouterr().err
