@@ -11,6 +11,8 @@ from polarplane import _core
 from polarplane.cli import main
 from polarplane.errors import ParameterError
 from polarplane.illuminate import relative_errors
+from polarplane.report import build_plant
+from polarplane.scene_file import load_scene_file
 
 SITE = pp.Site(39.28583, -0.26917)
 
@@ -186,3 +188,65 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
         assert "--orchard: " in capsys.readouterr().err
     assert main(["light", "--orchard", "2x2", "--spacing", "-1", "-o", str(out)]) == 2
     assert "--spacing: " in capsys.readouterr().err
+
+
+def test_scene_file_plants_an_orchard(tmp_path):
+    scene = tmp_path / "orchard.toml"
+    scene.write_text(
+        """
+[time]
+solar_times = [9, 12]
+[plant]
+preset = "paper"
+level = 3
+orchard = [2, 2]
+spacing = [4.0, 6.0]
+[polar_plane]
+rings = 8
+sectors = 16
+[illumination]
+method = "polar_plane"
+compare = ["polar_plane"]
+reference = "polar_plane"
+[camera]
+width = 160
+height = 100
+spp = 1
+[output]
+folder = "result"
+strip = []
+animation = false
+plots = false
+table = ["csv"]
+gltf = false
+sky = false
+"""
+    )
+    spec = load_scene_file(scene)
+    assert spec.plant.orchard == (2, 2) and spec.plant.spacing == (4.0, 6.0)
+    assert "orchard of 2 x 2" in spec.plant.label
+    plant = build_plant(spec)
+    assert plant.trees == 4
+    lone = pp.tree("paper", seed=2).level(3)
+    assert np.isclose(plant.leaf_areas[plant.leaf_tree == 1].sum(), lone.leaf_areas.sum())
+    out = tmp_path / "result"
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    table = pd.read_csv(out / "leaves.csv")
+    assert sorted(table["tree"].unique()) == [0, 1, 2, 3]
+    assert "orchard of 2 x 2" in (out / "index.html").read_text()
+    # Four crowns in the noon frame: green pixels spread over the width.
+    from PIL import Image
+
+    img = np.asarray(Image.open(out / "frames" / "hour_1200.png").convert("RGB"), dtype=int)
+    green = (img[..., 1] > img[..., 0] + 10) & (img[..., 1] > img[..., 2] + 10)
+    cols = np.flatnonzero(green.any(axis=0))
+    assert cols.size and cols.max() - cols.min() > 0.3 * img.shape[1]
+    for bad in ("orchard = [0, 2]", "orchard = 3", 'orchard = [2, 2]\nspacing = "5"'):
+        bad_file = tmp_path / "bad.toml"
+        bad_file.write_text(f"[plant]\n{bad}\n")
+        with pytest.raises(ParameterError, match=r"\[plant\] (orchard|spacing)"):
+            load_scene_file(bad_file)
+    lonely = tmp_path / "lonely.toml"
+    lonely.write_text("[plant]\nspacing = 4.0\n")
+    with pytest.raises(ParameterError, match="with orchard"):
+        load_scene_file(lonely)

@@ -110,18 +110,27 @@ def _previous_files(out: Path) -> set[Path]:
 
 
 def build_plant(spec: SceneSpec) -> Any:
-    """The plant of ``spec.plant`` (preset, grammar file or mesh), at its level of detail."""
-    from .plant import Plant, tree
+    """The plant of ``spec.plant`` (preset, grammar file or mesh), at its level of
+    detail; an orchard block of them (``pp.orchard``) with ``orchard``."""
+    from .plant import Plant, orchard, tree
 
     p = spec.plant
-    if p.preset is not None:
-        plant = tree(p.preset, seed=p.seed)
-    elif p.grammar is not None:
-        plant = Plant.from_lsystem(p.grammar.read_text(encoding="utf-8"), seed=p.seed)
-        plant.source = str(p.grammar)
-    else:
-        assert p.mesh is not None
-        plant = Plant.load(p.mesh)
+    mesh = Plant.load(p.mesh) if p.mesh is not None else None
+
+    def grow(seed: int) -> Plant:
+        if p.preset is not None:
+            return tree(p.preset, seed=seed)
+        if p.grammar is not None:
+            plant = Plant.from_lsystem(p.grammar.read_text(encoding="utf-8"), seed=seed)
+            plant.source = str(p.grammar)
+            return plant
+        assert mesh is not None
+        return mesh
+
+    if p.orchard is not None:
+        rows, columns = p.orchard
+        return orchard(grow, rows, columns, p.spacing, seed=p.seed, level=p.level)
+    plant = grow(p.seed)
     return plant.level(p.level) if p.level else plant
 
 

@@ -70,15 +70,24 @@ class PlantSpec:
     mesh: Path | None = None
     seed: int = 1
     level: int = 0  # level of detail, 0 = the full plant
+    #: (rows, columns) of an orchard block of such plants (pp.orchard), or None.
+    orchard: tuple[int, int] | None = None
+    #: Distance between the block's trees along x and y [m].
+    spacing: tuple[float, float] = (5.0, 5.0)
 
     @property
     def label(self) -> str:
         """What the plant is, for captions."""
         if self.preset is not None:
-            return f"preset {self.preset!r}, seed {self.seed}"
-        if self.grammar is not None:
-            return f"grammar {self.grammar.name}, seed {self.seed}"
-        return f"mesh {self.mesh.name if self.mesh else ''}"
+            what = f"preset {self.preset!r}, seed {self.seed}"
+        elif self.grammar is not None:
+            what = f"grammar {self.grammar.name}, seed {self.seed}"
+        else:
+            what = f"mesh {self.mesh.name if self.mesh else ''}"
+        if self.orchard is None:
+            return what
+        (rows, columns), (sx, sy) = self.orchard, self.spacing
+        return f"orchard of {rows} x {columns} ({what}), {sx:g} x {sy:g} m apart"
 
 
 @dataclass(frozen=True)
@@ -357,14 +366,51 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
         f.fail("mesh", mesh, "a .obj, .ply or .glb file")
     seed = f.integer("seed", 1, 0, 2**63 - 1)
     level = f.integer("level", 0, 0, 16)
-    f.done(("preset", "grammar", "mesh", "seed", "level"))
+    orchard, spacing = _orchard(f)
+    f.done(("preset", "grammar", "mesh", "seed", "level", "orchard", "spacing"))
     return PlantSpec(
         preset=preset,
         grammar=None if grammar is None else base / grammar,
         mesh=None if mesh is None else base / mesh,
         seed=seed,
         level=level,
+        orchard=orchard,
+        spacing=spacing,
     )
+
+
+def _orchard(f: _Fields) -> tuple[tuple[int, int] | None, tuple[float, float]]:
+    """``orchard = [rows, columns]`` and ``spacing = x`` or ``[x, y]`` [m] of ``[plant]``."""
+    from .plant import MAX_ORCHARD_TREES
+
+    block = None
+    if f.has("orchard"):
+        v = f.table.pop("orchard")
+        ok = (
+            isinstance(v, list)
+            and len(v) == 2
+            and all(isinstance(x, int) and not isinstance(x, bool) and x >= 1 for x in v)
+            and v[0] * v[1] <= MAX_ORCHARD_TREES
+        )
+        if not ok:
+            f.fail(
+                "orchard",
+                v,
+                f"[rows, columns], whole numbers >= 1, at most {MAX_ORCHARD_TREES} trees",
+            )
+        block = (int(v[0]), int(v[1]))
+    spacing = (5.0, 5.0)
+    if f.has("spacing"):
+        v = f.table.pop("spacing")
+        vals = v if isinstance(v, list) else [v]
+        ok = len(vals) in (1, 2) and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+            for x in vals
+        )
+        if not ok or block is None:
+            f.fail("spacing", v, "a distance > 0 or [x, y] [m], with orchard")
+        spacing = (float(vals[0]), float(vals[-1]))
+    return block, spacing
 
 
 def _ground(source: str, table: Any) -> GroundSpec:
