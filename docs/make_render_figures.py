@@ -4,7 +4,9 @@ Run ``polarplane demo --out out`` first, then
 ``.venv/bin/python docs/make_render_figures.py out``: writes
 docs/figures/render_strip.png (7:00, 12:00 and 18:00 side by side, Fig. 7)
 and docs/figures/render_methods.png (noon with each method, Figs. 2 to 6),
-both scaled down from the demo's images (nothing is re-rendered).
+both scaled down from the demo's images (nothing is re-rendered); and,
+when ``out/orchard`` exists (``polarplane run examples/orchard.toml``),
+docs/figures/orchard_strip.png from its strip (docs/lsystem.md).
 """
 
 from __future__ import annotations
@@ -18,14 +20,21 @@ FIGURES = Path(__file__).resolve().parent / "figures"
 METHODS = ("v1", "v2", "v3", "polar_plane", "raycast")
 
 
+def _strip(src: Path, dst: Path, width: int = 1536) -> None:
+    """``src`` scaled to ``width`` pixels wide, into ``dst``."""
+    with Image.open(src) as strip:
+        strip.convert("RGB").resize(
+            (width, round(strip.height * width / strip.width)), Image.Resampling.LANCZOS
+        ).save(dst)
+
+
 def main() -> None:
     out = Path(sys.argv[1] if len(sys.argv) > 1 else "out")
     FIGURES.mkdir(exist_ok=True)
-    with Image.open(out / "fig7_strip.png") as strip:
-        w = 1536
-        strip.convert("RGB").resize(
-            (w, round(strip.height * w / strip.width)), Image.Resampling.LANCZOS
-        ).save(FIGURES / "render_strip.png")
+    _strip(out / "fig7_strip.png", FIGURES / "render_strip.png")
+    if (out / "orchard" / "fig7_strip.png").is_file():
+        _strip(out / "orchard" / "fig7_strip.png", FIGURES / "orchard_strip.png")
+        print(f"wrote {FIGURES / 'orchard_strip.png'}")
     panels = []
     for m in METHODS:
         with Image.open(out / "methods" / f"noon_{m}.png") as im:

@@ -250,3 +250,11 @@ sky = false
     lonely.write_text("[plant]\nspacing = 4.0\n")
     with pytest.raises(ParameterError, match="with orchard"):
         load_scene_file(lonely)
+
+
+def test_the_orchard_example_parses():
+    from pathlib import Path
+
+    spec = load_scene_file(Path(__file__).resolve().parents[1] / "examples" / "orchard.toml")
+    assert spec.plant.orchard == (3, 3) and spec.plant.spacing == (5.0, 5.0)
+    assert spec.plant.level == 1
