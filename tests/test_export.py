@@ -61,6 +61,10 @@ def test_backs_carry_the_back_faces_light(scene, tmp_path):
         "branches": True,
         "ground": True,
     }
+    raw = path.read_bytes()
+    doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
+    assert "KHR_materials_unlit" in doc["extensionsUsed"]
+    assert all("KHR_materials_unlit" in m["extensions"] for m in doc["materials"])
     # Loaded back as a plant: the leaves once, not their backs.
     assert len(pp.Plant.load(path)) == n
 

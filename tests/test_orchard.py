@@ -188,6 +188,20 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
         assert "--orchard: " in capsys.readouterr().err
     assert main(["light", "--orchard", "2x2", "--spacing", "-1", "-o", str(out)]) == 2
     assert "--spacing: " in capsys.readouterr().err
+    for lone in (["--spacing", "3"], ["--row-azimuth", "0"]):
+        assert main(["light", *lone, "-o", str(out)]) == 2
+        assert "only with --orchard" in capsys.readouterr().err
+    assert main(["light", "--level", "17", "-o", str(out)]) == 2
+    assert "--level: " in capsys.readouterr().err
+    # North-south rows of thinned trees; the heuristics' warning as one line.
+    args = ["light", "--orchard", "1x2", "--row-azimuth", "0", "--level", "3", "--hours", "12"]
+    small = ["--rings", "8", "--sectors", "16", "--method", "v1", "-o", str(out)]
+    assert main(args + small) == 0
+    table = pd.read_csv(out)
+    assert table["leaf"].nunique() == len(pp.orchard(rows=1, columns=2, level=3))
+    trunk = [table[table["tree"] == k][["x_m", "y_m"]].mean() for k in (0, 1)]
+    assert abs(trunk[1]["y_m"] - trunk[0]["y_m"]) > 3.0 > abs(trunk[1]["x_m"] - trunk[0]["x_m"])
+    assert "polarplane light: warning: v1: the heuristics take one crown" in capsys.readouterr().err
 
 
 def test_scene_file_plants_an_orchard(tmp_path):
@@ -241,10 +255,19 @@ sky = false
     green = (img[..., 1] > img[..., 0] + 10) & (img[..., 1] > img[..., 2] + 10)
     cols = np.flatnonzero(green.any(axis=0))
     assert cols.size and cols.max() - cols.min() > 0.3 * img.shape[1]
-    for bad in ("orchard = [0, 2]", "orchard = 3", 'orchard = [2, 2]\nspacing = "5"'):
+    turned = tmp_path / "turned.toml"
+    turned.write_text("[plant]\norchard = [1, 3]\nrow_azimuth = 0\n")
+    assert load_scene_file(turned).plant.row_azimuth == 0.0
+    assert "rows towards 0 deg" in load_scene_file(turned).plant.label
+    for bad in (
+        "orchard = [0, 2]",
+        "orchard = 3",
+        'orchard = [2, 2]\nspacing = "5"',
+        "row_azimuth = 0",
+    ):
         bad_file = tmp_path / "bad.toml"
         bad_file.write_text(f"[plant]\n{bad}\n")
-        with pytest.raises(ParameterError, match=r"\[plant\] (orchard|spacing)"):
+        with pytest.raises(ParameterError, match=r"\[plant\] (orchard|spacing|row_azimuth)"):
             load_scene_file(bad_file)
     lonely = tmp_path / "lonely.toml"
     lonely.write_text("[plant]\nspacing = 4.0\n")
@@ -258,3 +281,71 @@ def test_the_orchard_example_parses():
     spec = load_scene_file(Path(__file__).resolve().parents[1] / "examples" / "orchard.toml")
     assert spec.plant.orchard == (3, 3) and spec.plant.spacing == (5.0, 5.0)
     assert spec.plant.level == 1
+
+
+def test_levels_of_a_block_thin_each_tree_as_on_its_own():
+    # Two presets of different thinnest branches: each keeps its own cut.
+    a, b = pp.tree("paper", seed=1), pp.tree("shrub", seed=2)
+    c = pp.Plant.combine([a, b], [(0, 0), (8, 0)])
+    for k in (1, 2, 3):
+        thin = c.level(k)
+        for t, part in enumerate((a, b)):
+            own = part.level(k)
+            assert np.count_nonzero(thin.leaf_tree == t) == len(own)
+            assert np.count_nonzero(thin.branch_tree == t) == len(own.branch_ids)
+            assert np.isclose(thin.leaf_areas[thin.leaf_tree == t].sum(), own.leaf_areas.sum())
+    block, direct = pp.orchard(rows=2, columns=2).level(2), pp.orchard(rows=2, columns=2, level=2)
+    assert np.array_equal(block.leaf_tree, direct.leaf_tree)
+    assert np.allclose(block.leaf_vertices, direct.leaf_vertices, atol=1e-9)
+
+
+def test_a_leafless_tree_still_counts():
+    t = pp.tree("paper", seed=1).level(3)
+    bare = pp.Plant.from_lsystem(
+        "depth: 3\nangle: 30\nradius: 0.1\nradius_ratio: 0.8\naxiom: A\nA -> ! F [ & A ] [ ^ A ]\n"
+    )
+    assert len(bare) == 0 and len(bare.branch_ids) > 0 and bare.trees == 1
+    three = pp.Plant.combine([t, bare, t])
+    assert three.trees == 3 and sorted(set(three.leaf_tree)) == [0, 2]
+    assert set(three.branch_tree) == {0, 1, 2}
+    # Combined in steps, the numbering is the same.
+    steps = pp.Plant.combine([pp.Plant.combine([t, bare]), t])
+    assert np.array_equal(steps.leaf_tree, three.leaf_tree) and steps.trees == 3
+
+
+def test_rows_turn_to_their_azimuth():
+    east = pp.orchard(rows=1, columns=3, spacing=(5.0, 7.0), level=3, turn=False)
+    north = pp.orchard(rows=1, columns=3, spacing=(5.0, 7.0), level=3, turn=False, row_azimuth=0.0)
+    # North-south rows: the block turned a quarter turn counter-clockwise (x -> y).
+    assert np.allclose(north.leaf_centers, _turned(east.leaf_centers, 90.0), atol=1e-9)
+    trunks = [north.leaf_centers[north.leaf_tree == k, :2].mean(axis=0) for k in range(3)]
+    assert trunks[2][1] - trunks[0][1] > 9.0  # the row runs north
+    for bad in (
+        {"spacing": (1.0, 2.0, 3.0)},
+        {"spacing": []},
+        {"spacing": "wide"},
+        {"row_azimuth": "north"},
+        {"row_azimuth": np.nan},
+    ):
+        with pytest.raises(ParameterError):
+            pp.orchard(**{"level": 3, **bad})
+    t = pp.tree("paper", seed=1).level(3)
+    for bad_call in (
+        lambda: pp.Plant.combine([t, t], [(0, 0), (6, 0, 0)]),
+        lambda: pp.Plant.combine([t, t], rotations=["x", "y"]),
+        lambda: t.placed(rotation="a"),
+    ):
+        with pytest.raises(ParameterError):
+            bad_call()
+
+
+def test_a_ground_too_small_for_the_block_is_warned_of():
+    block = pp.orchard(rows=3, columns=3, spacing=8.0, level=3)
+    with pytest.warns(UserWarning, match="past the ground mesh's edge"):
+        pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=20.0, resolution=1.0))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pp.Scene(SITE, block, 175, [12])  # the default ground: 4 crown widths
+        pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=50.0, resolution=2.0))

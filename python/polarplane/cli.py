@@ -11,7 +11,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from . import __version__
 from .errors import PolarPlaneError
@@ -41,8 +43,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+
+    def show(message: Any, category: Any, *_: Any, **__: Any) -> None:
+        # The library's warnings as one line each, as the errors are.
+        print(f"polarplane {args.command}: warning: {message}", file=sys.stderr)
+
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default")
+            warnings.showwarning = show
+            return int(args.run(args) or 0)
     except PolarPlaneError as err:
         print(f"polarplane {args.command}: error: {err}", file=sys.stderr)
         return 2

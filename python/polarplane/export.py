@@ -20,12 +20,14 @@ with up to four meshes:
 A colour is the displayed value of a Lambertian surface under that hour's
 illuminance with the day's single exposure (``rho E / pi * exposure``,
 then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
-glTF's COLOR_0 prescribes). Materials are matte white, so a viewer shows
-the vertex colours as they are: with ``leaf_backs``, ``leaves`` and
+glTF's COLOR_0 prescribes). Materials are white and unlit
+(``KHR_materials_unlit``, with a matte fallback), so a viewer shows the
+vertex colours as they are instead of shading them again: with ``leaf_backs``, ``leaves`` and
 ``leaf_backs`` are single-sided (material 1), so a viewer culls whichever
 face looks away and each side of a leaf shows its own light; everything
 else (and the leaves, when the backs were not computed) is double-sided
-(material 0). In trimesh (``trimesh.load(path).geometry["leaves"]``)
+(material 0); a viewer that ignores ``doubleSided`` shows both coincident
+faces and they flicker. In trimesh (``trimesh.load(path).geometry["leaves"]``)
 COLOR_0 is ``mesh.visual.vertex_attributes["color"]`` and the hours'
 attributes are ``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``,
 ...; ``pp.Plant.load`` reads the file's leaves back (not their backs nor the
@@ -178,11 +180,28 @@ def _materials(glb: bytes, single_sided: set[str]) -> bytes:
         return glb
     doc = json.loads(glb[20 : 20 + json_len])
     rest = glb[20 + json_len :]
+    # Unlit (KHR_materials_unlit): the colours are the light already, so a
+    # viewer that knows the extension adds no shading of its own; one that
+    # does not falls back to the matte white material.
     matte = {"metallicFactor": 0.0, "roughnessFactor": 1.0}
+    unlit: dict[str, dict[str, Any]] = {"KHR_materials_unlit": {}}
     doc["materials"] = [
-        {"name": "vertex colour", "doubleSided": True, "pbrMetallicRoughness": matte},
-        {"name": "vertex colour, one side", "doubleSided": False, "pbrMetallicRoughness": matte},
+        {
+            "name": "vertex colour",
+            "doubleSided": True,
+            "pbrMetallicRoughness": matte,
+            "extensions": unlit,
+        },
+        {
+            "name": "vertex colour, one side",
+            "doubleSided": False,
+            "pbrMetallicRoughness": matte,
+            "extensions": unlit,
+        },
     ]
+    used = doc.setdefault("extensionsUsed", [])
+    if "KHR_materials_unlit" not in used:
+        used.append("KHR_materials_unlit")
     for mesh in doc.get("meshes", []):
         for prim in mesh.get("primitives", []):
             prim["material"] = int(mesh.get("name") in single_sided)

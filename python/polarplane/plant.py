@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._checks import number
 from .errors import GeometryError, ParameterError
 
 __all__ = [
@@ -139,6 +140,7 @@ class Plant:
         branch_transforms: (B, 4, 4) local-to-world matrices; the cone runs
             along local +z from z = 0 to z = length.
         branch_bears_leaves: (B,) whether any leaf hangs on the branch.
+        branch_tree: (B,) the tree of each branch, as ``leaf_tree``.
         source: what made the plant (preset name, "lsystem", a file, "leaves").
         seed: the L-system seed, or None.
     """
@@ -155,6 +157,8 @@ class Plant:
         self.leaf_branch: NDArray[np.int64] = _frozen(a["leaf_branch"])
         self.leaf_cluster: NDArray[np.int64] = _frozen(a["leaf_cluster"])
         self.leaf_tree: NDArray[np.int64] = _frozen(a["leaf_tree"])
+        self.branch_tree: NDArray[np.int64] = _frozen(a["branch_tree"])
+        self._trees = int(a["trees"])
         self.branch_ids: NDArray[np.int64] = _frozen(a["branch_ids"])
         self.branch_parents: NDArray[np.int64] = _frozen(a["branch_parents"])
         self.branch_lengths: NDArray[np.float64] = _frozen(a["branch_lengths"])
@@ -264,10 +268,20 @@ class Plant:
         if not parts or not all(isinstance(p, Plant) for p in parts):
             raise ParameterError(f"plants: must be a non-empty list of Plant, got {plants!r}")
         n = len(parts)
-        off = np.zeros((n, 3)) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        try:
+            off = np.zeros((n, 3)) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"offsets: must be {n} (x, y[, z]) in metres, got {offsets!r}"
+            ) from None
         if off.shape == (n, 2):
             off = np.concatenate([off, np.zeros((n, 1))], axis=1)
-        rot = np.zeros(n) if rotations is None else np.asarray(rotations, dtype=np.float64)
+        try:
+            rot = np.zeros(n) if rotations is None else np.asarray(rotations, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"rotations: must be {n} angles in degrees, got {rotations!r}"
+            ) from None
         if off.shape != (n, 3):
             raise ParameterError(
                 f"offsets: must be {n} (x, y[, z]) in metres, got shape {off.shape}"
@@ -295,7 +309,7 @@ class Plant:
     @property
     def trees(self) -> int:
         """How many plants were combined into this one (1 for a plant on its own)."""
-        return int(self.leaf_tree.max()) + 1 if len(self.leaf_tree) else 1
+        return self._trees
 
     # --- derived plants and quantities ---
 
@@ -403,6 +417,7 @@ def orchard(
     seed: int = 1,
     level: int = 0,
     turn: bool = True,
+    row_azimuth: float = 90.0,
 ) -> Plant:
     """A block of ``rows`` x ``columns`` preset trees, so that each leaf is shaded
     by its neighbours as in an orchard.
@@ -410,13 +425,18 @@ def orchard(
     Tree ``(r, c)`` (``leaf_tree = r * columns + c``) is ``tree(preset, seed +
     r * columns + c)`` at ``level`` of detail (``preset`` may also be a
     function of that seed returning a Plant: a grammar of one's own, or the
-    same mesh every time), turned about its trunk by an
-    angle drawn from ``seed`` (uniform in [0, 360) deg; none with
-    ``turn=False``), with its trunk at x = (c - (columns - 1) / 2) *
-    spacing[0], y = (r - (rows - 1) / 2) * spacing[1] [m]: rows run along x,
-    the block is centred on the origin, and for odd sizes the middle tree
-    ``(rows // 2) * columns + columns // 2`` stands at the origin, fully
-    surrounded. ``spacing`` (x, y) [m] > 0, or one number for both.
+    same mesh every time), turned about its trunk by an angle drawn from
+    ``seed`` (uniform in [0, 360) deg; none with ``turn=False``), with its
+    trunk at u = (c - (columns - 1) / 2) * spacing[0] along the row and v =
+    (r - (rows - 1) / 2) * spacing[1] across it [m]. Rows run towards the
+    compass direction ``row_azimuth`` [deg, clockwise from north]: 90 (the
+    default) is east-west, along x (u = x, v = y); 0 is north-south (u = y,
+    v = -x), the whole block (and every tree with it) turned about the
+    origin. The block is centred on the origin; when rows and columns are
+    both odd the middle tree ``(rows // 2) * columns + columns // 2`` stands
+    at the origin, surrounded. ``spacing`` (within a row, between rows) [m]
+    > 0, or one number for both. Mind the crowns' width: the paper tree's is
+    about 6.4 m, so at 5 m neighbours' crowns interlock (a hedgerow).
     """
     for name, v in (("rows", rows), ("columns", columns)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
@@ -425,9 +445,18 @@ def orchard(
         raise ParameterError(
             f"rows x columns: at most {MAX_ORCHARD_TREES} trees, got {rows} x {columns}"
         )
-    sp = np.broadcast_to(np.asarray(spacing, dtype=np.float64), (2,))
-    if not np.all(np.isfinite(sp) & (sp > 0)):
-        raise ParameterError(f"spacing: must be one or two distances > 0 [m], got {spacing!r}")
+    bad = f"spacing: must be one or two distances > 0 [m], got {spacing!r}"
+    try:
+        sp = np.atleast_1d(np.asarray(spacing, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise ParameterError(bad) from None
+    if sp.shape not in ((1,), (2,)) or not np.all(np.isfinite(sp) & (sp > 0)):
+        raise ParameterError(bad)
+    sp = np.broadcast_to(sp, (2,))
+    az = number("row_azimuth", row_azimuth, -360.0, 360.0, "deg")
+    # The block's counter-clockwise turn from x (east) to the rows' direction.
+    turn_all = 90.0 - az
+    cos_b, sin_b = np.cos(np.radians(turn_all)), np.sin(np.radians(turn_all))
     seed = _check_seed(seed)
     n = rows * columns
     _check_seed(seed + n - 1)
@@ -441,8 +470,9 @@ def orchard(
             if not isinstance(plant, Plant):
                 raise ParameterError(f"preset: the function returned {plant!r}, not a Plant")
             plants.append(plant.level(level) if level else plant)
-            offsets.append(((c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1], 0.0))
-    out = Plant.combine(plants, offsets, angles)
+            u, v = (c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1]
+            offsets.append((cos_b * u - sin_b * v, sin_b * u + cos_b * v, 0.0))
+    out = Plant.combine(plants, offsets, np.mod(angles + turn_all, 360.0))
     name = preset if isinstance(preset, str) else plants[0].source
     out.source = f"orchard of {rows} x {columns} {name}" + (f" level {level}" if level else "")
     out.seed = seed

@@ -129,7 +129,9 @@ def build_plant(spec: SceneSpec) -> Any:
 
     if p.orchard is not None:
         rows, columns = p.orchard
-        return orchard(grow, rows, columns, p.spacing, seed=p.seed, level=p.level)
+        return orchard(
+            grow, rows, columns, p.spacing, seed=p.seed, level=p.level, row_azimuth=p.row_azimuth
+        )
     plant = grow(p.seed)
     return plant.level(p.level) if p.level else plant
 

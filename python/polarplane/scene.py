@@ -155,6 +155,19 @@ class Scene:
             kind = type(ground).__name__
             raise ParameterError(f"ground: must be a polarplane.Ground, got {kind}")
         self.ground = ground
+        if len(plant) and len(ground.vertices):
+            # Past the mesh the ground is open ground (unshaded, seen by no one).
+            reach = float(np.abs(plant.leaf_vertices[..., :2]).max())
+            edge = float(np.abs(ground.vertices[:, :2]).max(axis=0).min())
+            if reach > edge:
+                warnings.warn(
+                    f"ground: the plant's leaves reach {reach:.3g} m from the origin, past the "
+                    f"ground mesh's edge at {edge:.3g} m; beyond it the leaves see open, "
+                    "unshaded ground and the plant's shadow falls on nothing. Pass "
+                    f"ground=polarplane.Ground(extent=...) of at least {2 * reach:.3g} m",
+                    UserWarning,
+                    stacklevel=2,
+                )
         self._tables: dict[tuple[int, ...], OrientationTable] = {}
 
     @classmethod

@@ -72,8 +72,10 @@ class PlantSpec:
     level: int = 0  # level of detail, 0 = the full plant
     #: (rows, columns) of an orchard block of such plants (pp.orchard), or None.
     orchard: tuple[int, int] | None = None
-    #: Distance between the block's trees along x and y [m].
+    #: Distance between the block's trees within a row and between rows [m].
     spacing: tuple[float, float] = (5.0, 5.0)
+    #: Compass direction of the rows [deg from north]: 90 is east-west.
+    row_azimuth: float = 90.0
 
     @property
     def label(self) -> str:
@@ -87,7 +89,10 @@ class PlantSpec:
         if self.orchard is None:
             return what
         (rows, columns), (sx, sy) = self.orchard, self.spacing
-        return f"orchard of {rows} x {columns} ({what}), {sx:g} x {sy:g} m apart"
+        return (
+            f"orchard of {rows} x {columns} ({what}), {sx:g} m x {sy:g} m apart, "
+            f"rows towards {self.row_azimuth:g} deg"
+        )
 
 
 @dataclass(frozen=True)
@@ -367,7 +372,11 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
     seed = f.integer("seed", 1, 0, 2**63 - 1)
     level = f.integer("level", 0, 0, 16)
     orchard, spacing = _orchard(f)
-    f.done(("preset", "grammar", "mesh", "seed", "level", "orchard", "spacing"))
+    row_azimuth = f.number("row_azimuth", 90.0, -360.0, 360.0, "[deg]")
+    if orchard is None and row_azimuth != 90.0:
+        f.fail("row_azimuth", row_azimuth, "absent without orchard")
+    keys = ("preset", "grammar", "mesh", "seed", "level", "orchard", "spacing", "row_azimuth")
+    f.done(keys)
     return PlantSpec(
         preset=preset,
         grammar=None if grammar is None else base / grammar,
@@ -376,6 +385,7 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
         level=level,
         orchard=orchard,
         spacing=spacing,
+        row_azimuth=row_azimuth,
     )
 
 

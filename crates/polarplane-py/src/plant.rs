@@ -185,6 +185,7 @@ impl PlantCore {
             "leaf_tree",
             PyArray1::from_vec(py, p.leaves.iter().map(|x| x.tree as i64).collect()),
         )?;
+        d.set_item("trees", p.trees())?;
         let b = &p.branches;
         d.set_item(
             "branch_ids",
@@ -215,6 +216,10 @@ impl PlantCore {
             })
             .collect();
         d.set_item("branch_transforms", reshape(py, mats, vec![b.len(), 4, 4])?)?;
+        d.set_item(
+            "branch_tree",
+            PyArray1::from_vec(py, b.iter().map(|x| x.tree as i64).collect()),
+        )?;
         d.set_item(
             "branch_bears_leaves",
             PyArray1::from_vec(py, b.iter().map(|x| x.bears_leaves).collect()),

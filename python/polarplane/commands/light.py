@@ -2,7 +2,7 @@
 
     polarplane light --preset paper --method polar_plane --hours 6-19 -o leaves.parquet
     polarplane light --preset paper --hours 7,12,18 --compare
-    polarplane light --preset paper --orchard 3x3 --spacing 5 -o orchard.parquet
+    polarplane light --preset paper --orchard 3x3 --spacing 5 --level 1 -o orchard.parquet
 
 Builds the scene (site, day, hours, Preetham sky calibrated to pvlib's clear
 sky), lights both faces of every leaf with the chosen visibility method and
@@ -14,9 +14,10 @@ leaf-area weighted, against open ground's) [mol m^-2 d^-1], mean sky view
 factor and the time taken.
 
 ``--orchard ROWSxCOLUMNS`` lights a block of such trees (seeds seed, seed +
-1, ..., each turned at random, ``--spacing`` metres apart; pp.orchard), so
-every leaf is shaded by the neighbouring trees too; the table's ``tree``
-column tells them apart and the summary gives each tree's figures.
+1, ..., each turned at random, ``--spacing`` metres apart, rows towards
+``--row-azimuth``; pp.orchard), so every leaf is shaded by the neighbouring
+trees too; the table's ``tree`` column tells them apart and the summary gives
+each tree's figures. ``--level`` thins the plant (each tree) first.
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
@@ -75,9 +76,21 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--spacing",
-        default="5",
-        metavar="X[,Y]",
-        help="--orchard: distance between trees [m] along x and y (default 5)",
+        default=None,
+        metavar="U[,V]",
+        help="--orchard: distance between trees [m] within a row and between rows (default 5)",
+    )
+    p.add_argument(
+        "--row-azimuth",
+        type=float,
+        default=None,
+        help="--orchard: compass direction of the rows [deg from north] (default 90, east-west)",
+    )
+    p.add_argument(
+        "--level",
+        type=int,
+        default=0,
+        help="level of detail of the plant (each tree of an orchard), 0 to 16 (default 0)",
     )
     p.add_argument(
         "--method",
@@ -146,7 +159,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]] | None:
     """``--orchard`` and ``--spacing`` parsed: rows, columns, spacing [m]; None without."""
+    if isinstance(args.level, bool) or not 0 <= args.level <= 16:
+        raise ParameterError(f"--level: must be a whole number in [0, 16], got {args.level}")
     if args.orchard is None:
+        for name, value in (("--spacing", args.spacing), ("--row-azimuth", args.row_azimuth)):
+            if value is not None:
+                raise ParameterError(f"{name}: only with --orchard, got {value}")
         return None
     try:
         rows, columns = (int(x) for x in str(args.orchard).lower().split("x"))
@@ -155,7 +173,7 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
             f"--orchard: must be ROWSxCOLUMNS such as 3x3, got {args.orchard!r}"
         ) from None
     try:
-        spacing = tuple(float(x) for x in str(args.spacing).split(","))
+        spacing = tuple(float(x) for x in str(args.spacing or "5").split(","))
     except ValueError:
         spacing = ()
     if len(spacing) not in (1, 2) or not all(np.isfinite(x) and x > 0 for x in spacing):
@@ -179,9 +197,13 @@ def _plant(args: argparse.Namespace) -> Plant:
     else:
         grow = lambda seed: tree(args.preset, seed=seed)  # noqa: E731
     if block is None:
-        return grow(args.seed)
+        plant = grow(args.seed)
+        return plant.level(args.level) if args.level else plant
     rows, columns, spacing = block
-    return orchard(grow, rows, columns, spacing, seed=args.seed)
+    azimuth = 90.0 if args.row_azimuth is None else args.row_azimuth
+    return orchard(
+        grow, rows, columns, spacing, seed=args.seed, level=args.level, row_azimuth=azimuth
+    )
 
 
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
@@ -332,9 +354,12 @@ def _print_trees(console: Any, light: Illumination) -> None:
 
     plant = light.scene.plant
     dli = light.daily_integral("total", "par") if light.scene.hours >= 2 else None
-    table = Table(title="per tree (tree = row x columns + column)")
-    for col in ("tree", "leaves", "sky view factor", "DLI [mol/m2/d]"):
-        table.add_column(col, justify="right")
+    table = Table(
+        title="per tree (row x columns + column): front sky view factor [-], "
+        "daily light integral of both faces [mol m^-2 d^-1]"
+    )
+    for col in ("tree", "leaves", "SVF", "DLI"):
+        table.add_column(col, justify="right", no_wrap=True)
     for t in range(plant.trees):
         own = plant.leaf_tree == t
         table.add_row(

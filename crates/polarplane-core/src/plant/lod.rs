@@ -88,13 +88,15 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
     }
     kept.sort_unstable_by_key(|&(i, _)| i);
 
-    // Step 2: drop thin branches (and all they carry).
-    let r_min = plant
-        .branches
-        .iter()
-        .map(|b| b.base_radius)
-        .fold(f64::INFINITY, f64::min);
-    let threshold = r_min * 2f64.powi(k as i32);
+    // Step 2: drop thin branches (and all they carry): thinner than 2^k
+    // times the thinnest of their own tree, so each tree of a combined
+    // plant is thinned as it would be on its own.
+    let mut r_min: HashMap<usize, f64> = HashMap::new();
+    for b in &plant.branches {
+        let r = r_min.entry(b.tree).or_insert(f64::INFINITY);
+        *r = r.min(b.base_radius);
+    }
+    let threshold = |tree: usize| r_min[&tree] * 2f64.powi(k as i32);
     let mut alive: Vec<bool> = Vec::with_capacity(plant.branches.len());
     for b in &plant.branches {
         // Parents precede children in turtle order; fall back to a lookup otherwise.
@@ -102,7 +104,7 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
             Some(&pi) if pi < alive.len() => alive[pi],
             _ => true,
         };
-        alive.push(parent_alive && b.base_radius >= threshold);
+        alive.push(parent_alive && b.base_radius >= threshold(b.tree));
     }
     let nearest_alive = |mut b: Option<usize>| {
         while let Some(id) = b {

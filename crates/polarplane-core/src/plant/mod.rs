@@ -40,6 +40,9 @@ pub struct Branch {
     /// the base point, so local +z is the branch axis.
     pub transform: DMat4,
     pub bears_leaves: bool,
+    /// Which plant of a [`Plant::combine`]d group the branch belongs to (0
+    /// for a plant on its own).
+    pub tree: usize,
 }
 
 /// One leaf: a planar polygon whose normal follows its vertex order
@@ -342,6 +345,7 @@ impl Plant {
                     id: b.id + ids,
                     parent: b.parent.map(|p| p + ids),
                     transform: place * b.transform,
+                    tree: b.tree + trees,
                     ..b.clone()
                 });
             }
@@ -367,9 +371,17 @@ impl Plant {
                 .map(|l| l.cluster + 1)
                 .max()
                 .unwrap_or(0);
-            trees += plant.leaves.iter().map(|l| l.tree + 1).max().unwrap_or(1);
+            trees += plant.trees();
         }
         Ok(out)
+    }
+
+    /// How many plants were combined into this one (1 for a plant on its
+    /// own, leafless or not).
+    pub fn trees(&self) -> usize {
+        let leaves = self.leaves.iter().map(|l| l.tree + 1);
+        let branches = self.branches.iter().map(|b| b.tree + 1);
+        leaves.chain(branches).max().unwrap_or(1)
     }
 
     /// The vertices of leaf `i`.
@@ -408,7 +420,8 @@ impl Plant {
     }
 
     /// Groups leaves into clusters by branch: cluster ids dense in order of
-    /// first appearance; leaves with no branch form one more cluster, last.
+    /// first appearance; leaves with no branch follow, one cluster per tree
+    /// and former cluster.
     /// Also sets each branch's `bears_leaves`.
     pub(crate) fn cluster_by_branch(&mut self) {
         let mut dense: std::collections::HashMap<usize, usize> = Default::default();
@@ -430,10 +443,14 @@ impl Plant {
                 }
             }
         }
+        // Leaves without a branch keep their groups apart, per tree and
+        // former cluster (one group for a plant of its own), after all others.
         let offset = dense.len();
+        let mut loose: std::collections::HashMap<(usize, usize), usize> = Default::default();
         for leaf in &mut self.leaves {
             if leaf.branch.is_none() {
-                leaf.cluster = offset;
+                let next = offset + loose.len();
+                leaf.cluster = *loose.entry((leaf.tree, leaf.cluster)).or_insert(next);
             }
         }
     }
@@ -635,7 +652,92 @@ mod tests {
         // Combined again: the trees keep counting.
         let cc = Plant::combine(&[(&c, DVec3::ZERO, 0.0), (&a, DVec3::X * 20.0, 0.0)]).unwrap();
         assert_eq!(cc.leaves.last().unwrap().tree, 3);
+        assert_eq!(cc.trees(), 4);
+        // A leafless plant is a tree too.
+        let bare = Plant {
+            leaves: Vec::new(),
+            leaf_vertices: Vec::new(),
+            ..a.clone()
+        };
+        let with_bare = Plant::combine(&[(&a, DVec3::ZERO, 0.0), (&bare, DVec3::X, 0.0)]).unwrap();
+        assert_eq!(with_bare.trees(), 2);
+        let again = Plant::combine(&[(&with_bare, DVec3::ZERO, 0.0), (&a, DVec3::Y, 0.0)]).unwrap();
+        assert_eq!(again.leaves.last().unwrap().tree, 2);
         assert!(Plant::combine(&[]).is_err());
         assert!(Plant::combine(&[(&a, DVec3::new(f64::NAN, 0.0, 0.0), 0.0)]).is_err());
+    }
+
+    #[test]
+    fn levels_of_a_combined_plant_are_those_of_its_parts() {
+        // Two grammars of different thinnest branches, and two leaf-only plants.
+        let tree = |radius: f64| {
+            format!(
+                "depth: 5\nangle: 35\nradius: {radius}\nradius_ratio: 0.75\n\
+                 axiom: A\nA -> ! F [ & L A ] [ ^ / L A ] L L\n"
+            )
+        };
+        let a = Plant::from_lsystem(&tree(0.2), 1, None).unwrap();
+        let b = Plant::from_lsystem(&tree(0.03), 2, None).unwrap();
+        let quads = |n: usize, x: f64| {
+            let mut v = Vec::new();
+            for i in 0..n {
+                let y = i as f64;
+                v.extend([
+                    DVec3::new(x, y, 1.0),
+                    DVec3::new(x + 0.5, y, 1.0),
+                    DVec3::new(x + 0.5, y + 0.5, 1.2),
+                    DVec3::new(x, y + 0.5, 1.2),
+                ]);
+            }
+            Plant::from_leaves(v, 4, None).unwrap()
+        };
+        let (m1, m2) = (quads(7, 0.0), quads(3, 4.0));
+        let offsets = [DVec3::ZERO, DVec3::X * 6.0, DVec3::Y * 9.0, DVec3::Y * 12.0];
+        let parts = [&a, &b, &m1, &m2];
+        let whole = Plant::combine(
+            &parts
+                .iter()
+                .zip(offsets)
+                .map(|(p, o)| (*p, o, 0.3))
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let per_tree = |p: &Plant, t: usize| {
+            let leaves: Vec<&Leaf> = p.leaves.iter().filter(|l| l.tree == t).collect();
+            let area: f64 = leaves.iter().map(|l| l.area).sum();
+            let branches = p.branches.iter().filter(|b| b.tree == t).count();
+            (leaves.len(), branches, area)
+        };
+        for k in 1..=3 {
+            let thinned = crate::plant::lod::level(&whole, k).unwrap();
+            for (t, part) in parts.iter().enumerate() {
+                let own = crate::plant::lod::level(part, k).unwrap();
+                let (n, nb, area) = per_tree(&thinned, t);
+                assert_eq!(
+                    (n, nb),
+                    (own.leaves.len(), own.branches.len()),
+                    "level {k}, tree {t}"
+                );
+                assert!((area - own.leaf_area()).abs() < 1e-12 * own.leaf_area().max(1.0));
+            }
+            // Levels of levels too: no leaf area moves between trees.
+            let twice = crate::plant::lod::level(&thinned, 1).unwrap();
+            for (t, part) in parts.iter().enumerate() {
+                let want = part.leaf_area();
+                assert!((per_tree(&twice, t).2 - want).abs() < 1e-12 * want.max(1.0));
+            }
+        }
+        // The leaf-only trees keep clusters of their own.
+        let thinned = crate::plant::lod::level(&whole, 1).unwrap();
+        let cluster_of = |t: usize| {
+            let c: std::collections::HashSet<usize> = thinned
+                .leaves
+                .iter()
+                .filter(|l| l.tree == t)
+                .map(|l| l.cluster)
+                .collect();
+            c
+        };
+        assert!(cluster_of(2).is_disjoint(&cluster_of(3)));
     }
 }

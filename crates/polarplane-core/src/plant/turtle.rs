@@ -106,6 +106,7 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
                         DVec4::new(s.pos.x, s.pos.y, s.pos.z, 1.0),
                     ),
                     bears_leaves: false,
+                    tree: 0,
                 });
                 s.pos += s.h * len;
                 s.last = Some(id);
