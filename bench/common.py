@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 import polarplane as pp
@@ -57,9 +58,9 @@ def machine() -> dict[str, Any]:
 
 def report(name: str, title: str, columns: list[str], rows: list[list[Any]], **extra: Any) -> Path:
     """Prints ``rows`` as a table and writes them, with ``extra``, to results/<name>.json."""
-    table = Table(title=title)
+    table = Table(title=escape(title))
     for col in columns:
-        table.add_column(col)
+        table.add_column(escape(col))
     for row in rows:
         table.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row])
     Console().print(table)

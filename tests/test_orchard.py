@@ -183,6 +183,8 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
     assert sorted(table["tree"].unique()) == [0, 1]
     text = capsys.readouterr().out
     assert "per tree" in text
+    # Units in the headers survive rich's markup.
+    assert "sky [lux]" in text and "[mol m^-2 d^-1]" in text
     for bad in ("3", "2x", "0x3"):
         assert main(["light", "--orchard", bad, "-o", str(out)]) == 2
         assert "--orchard: " in capsys.readouterr().err
@@ -349,3 +351,29 @@ def test_a_ground_too_small_for_the_block_is_warned_of():
         warnings.simplefilter("error")
         pp.Scene(SITE, block, 175, [12])  # the default ground: 4 crown widths
         pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=50.0, resolution=2.0))
+
+
+def test_tree_table_sums_each_trees_leaves():
+    block = pp.orchard(rows=1, columns=2, spacing=4.0, level=3)
+    light = pp.illuminate(pp.Scene(SITE, block, 175, [9, 12, 15]), rings=8, sectors=16)
+    trees = light.tree_dataframe()
+    assert list(trees["tree"]) == [0, 1]
+    assert trees["leaves"].sum() == len(block)
+    assert np.isclose(trees["leaf_area_m2"].sum(), block.leaf_areas.sum())
+    dli = light.daily_integral("total", "par")
+    for t in (0, 1):
+        own = block.leaf_tree == t
+        a = block.leaf_areas[own]
+        row = trees.iloc[t]
+        assert np.isclose(
+            row["front_sky_view_factor"], np.sum(a * light.sky_view_factor[own]) / a.sum()
+        )
+        assert np.isclose(row["intercepted_mol_d"], np.sum(a * dli[own]))
+        assert np.isclose(row["dli_mol_m2_d"], row["intercepted_mol_d"] / a.sum())
+        # Shaded leaves: each tree's mean integral is below open ground's.
+        assert 0 < row["dli_mol_m2_d"] < row["open_dli_mol_m2_d"]
+    one = pp.illuminate(
+        pp.Scene(SITE, pp.tree("paper", 1).level(3), 175, [12]), rings=8, sectors=16
+    )
+    single = one.tree_dataframe()
+    assert len(single) == 1 and np.isnan(single["dli_mol_m2_d"][0])

@@ -405,6 +405,47 @@ class Illumination:
             "polarplane": _core.__version__,
         }
 
+    def tree_dataframe(self) -> Any:
+        """One row per tree of the plant (``Plant.leaf_tree``; one row for a plant
+        on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], the front
+        faces' ``front_sky_view_factor`` [-] and both faces' daily light
+        integral ``dli_mol_m2_d`` [mol m^-2 d^-1], each a leaf-area-weighted
+        mean over the tree's leaves, the PAR the tree's leaves intercept over
+        the hours ``intercepted_mol_d`` [mol d^-1] (both faces: the sum of
+        area times integral), and ``open_dli_mol_m2_d``, open ground's integral
+        for comparison. The integrals are NaN with fewer than two hours;
+        ``attrs`` as :meth:`to_dataframe`'s."""
+        import pandas as pd
+
+        plant = self.scene.plant
+        area = np.asarray(plant.leaf_areas, dtype=np.float64)
+        two = self.scene.hours >= 2
+        dli = self.daily_integral("total", "par") if two else np.full(len(plant), np.nan)
+        open_dli = self.open_daily_integral("par") if two else float("nan")
+        rows = []
+        for t in range(plant.trees):
+            own = plant.leaf_tree == t
+            a = area[own]
+            weighted = a.sum() > 0
+            rows.append(
+                {
+                    "tree": t,
+                    "leaves": int(own.sum()),
+                    "leaf_area_m2": float(a.sum()),
+                    "front_sky_view_factor": float(np.average(self.sky_view_factor[own], weights=a))
+                    if weighted
+                    else float("nan"),
+                    "dli_mol_m2_d": float(np.average(dli[own], weights=a))
+                    if weighted
+                    else float("nan"),
+                    "intercepted_mol_d": float(np.sum(a * dli[own])),
+                    "open_dli_mol_m2_d": open_dli,
+                }
+            )
+        df = pd.DataFrame(rows)
+        df.attrs.update(self._metadata())
+        return df
+
     def ground_dataframe(self) -> Any:
         """One row per ground vertex and hour: the vertex's position [m], its
         sky view factor [-], sky, sun and total illuminance [lux] and PAR

@@ -229,6 +229,7 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
 def run(args: argparse.Namespace) -> int:
     """Run ``polarplane light``."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
@@ -287,7 +288,7 @@ def run(args: argparse.Namespace) -> int:
             result = compare_methods(scene, say=lambda m: say(f"method {m}"), **kw)
             table = Table(title=f"{len(plant)} leaves, {len(hours)} hours: errors vs raycast")
             for col in ("method", "time [s]", "mean |err|", "p95 |err|", "bias"):
-                table.add_column(col, justify="right")
+                table.add_column(escape(col), justify="right")
             for m, r in result.items():
                 table.add_row(
                     m,
@@ -316,7 +317,7 @@ def run(args: argparse.Namespace) -> int:
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face)")
     for col in ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]"):
-        table.add_column(col, justify="right")
+        table.add_column(escape(col), justify="right")
     par = light.par_umol().mean(axis=0)
     for h, t in enumerate(scene.solar_times):
         table.add_row(
@@ -348,26 +349,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_trees(console: Any, light: Illumination) -> None:
-    """Per tree of an orchard: leaves, mean front sky view factor, and the
-    daily light integral (both faces, leaf-area weighted) [mol m^-2 d^-1]."""
+    """Per tree of an orchard (``Illumination.tree_dataframe``): leaves, front
+    sky view factor and daily light integral of both faces, leaf-area weighted."""
+    from rich.markup import escape
     from rich.table import Table
 
-    plant = light.scene.plant
-    dli = light.daily_integral("total", "par") if light.scene.hours >= 2 else None
+    trees = light.tree_dataframe()
     table = Table(
-        title="per tree (row x columns + column): front sky view factor [-], "
-        "daily light integral of both faces [mol m^-2 d^-1]"
+        title=escape(
+            "per tree (row x columns + column), leaf-area weighted: front sky view "
+            "factor [-], daily light integral of both faces [mol m^-2 d^-1], PAR the "
+            "leaves intercept [mol d^-1]"
+        )
     )
-    for col in ("tree", "leaves", "SVF", "DLI"):
+    for col in ("tree", "leaves", "SVF", "DLI", "intercepted"):
         table.add_column(col, justify="right", no_wrap=True)
-    for t in range(plant.trees):
-        own = plant.leaf_tree == t
+    for r in trees.itertuples():
         table.add_row(
-            str(t),
-            str(int(own.sum())),
-            f"{light.sky_view_factor[own].mean():.3f}" if own.any() else "-",
-            f"{np.average(dli[own], weights=plant.leaf_areas[own]):.1f}"
-            if dli is not None and own.any()
-            else "-",
+            str(r.tree),
+            str(r.leaves),
+            f"{r.front_sky_view_factor:.3f}",
+            f"{r.dli_mol_m2_d:.1f}",
+            f"{r.intercepted_mol_d:.1f}",
         )
     console.print(table)
