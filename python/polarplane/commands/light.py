@@ -343,7 +343,7 @@ def run(args: argparse.Namespace) -> int:
     console.print(
         f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
         f"{time.perf_counter() - t0:.2f} s in all "
-        f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {out}"
+        f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {escape(str(out))}"
     )
     return 0
 

@@ -187,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
     console.print(table)
     with status.status(f"writing {escape(str(args.output))}"):
         out = plant.save(args.output)
-    console.print(f"wrote {out}")
+    console.print(f"wrote {escape(str(out))}")
     if not args.no_preview:
         with status.status("drawing the preview"):
             png = draw_preview(plant, out.with_suffix(".png"), title=f"{name}, seed {args.seed}")
