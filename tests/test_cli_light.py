@@ -44,3 +44,18 @@ def test_light_help_names_units(capsys):
         build_parser().parse_args(["light", "--help"])
     text = capsys.readouterr().out
     assert "[deg]" in text and "[h]" in text and "--compare" in text
+
+
+def test_a_mistyped_choice_gets_one_line_and_the_nearest_name(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["light", "--method", "polarplane"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert "did you mean 'polar_plane'?" in err and "usage:" not in err
+    assert "(see polarplane light --help)" in err
+    with pytest.raises(SystemExit):
+        main(["lihgt"])
+    assert "did you mean 'light'?" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["light", "--method", "zzz"])
+    assert "did you mean" not in capsys.readouterr().err

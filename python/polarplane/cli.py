@@ -9,11 +9,13 @@ collects them, so adding a command touches one new file and the list below.
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
+import re
 import sys
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from . import __version__
 from .errors import PolarPlaneError
@@ -22,9 +24,23 @@ from .errors import PolarPlaneError
 COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "run", "demo")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose errors are one line (and a pointer to ``--help``)
+    instead of the whole usage, with the nearest choice for a mistyped one."""
+
+    def error(self, message: str) -> NoReturn:
+        bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if bad:
+            choices = re.findall(r"'([^']*)'", bad.group(2))
+            near = difflib.get_close_matches(bad.group(1), choices, n=1, cutoff=0.6)
+            if near:
+                message += f"; did you mean '{near[0]}'?"
+        self.exit(2, f"{self.prog}: error: {message}\n(see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="polarplane",
         description="Natural illumination of plants and trees with the polar-plane method.",
     )
