@@ -405,6 +405,39 @@ class Illumination:
             "polarplane": _core.__version__,
         }
 
+    def star(self, per_tree: bool = True) -> NDArray[np.float64]:
+        """(T, H) silhouette to total area ratio of each tree's leaves per hour [-];
+        ``per_tree=False``: (H,) of all the plant's leaves together.
+
+        STAR (Oker-Blom and Smolander 1988; Sinoquet et al. 1998): the area
+        of the tree's leaves' shadow cast on a plane perpendicular to the sun
+        over their total one-sided area, i.e. the sunlit leaf area projected
+        on that plane: ``sum(area * (f_front * max(cos, 0) + f_back *
+        max(-cos, 0))) / sum(area)`` with ``cos = normal . sun`` and the
+        faces' sunlit fractions (:attr:`sunlit_fraction`; shadows of branches
+        included when they occlude, of other trees in an orchard too). 0 with
+        the sun down; a lone flat leaf gives cos(zenith) for a horizontal one,
+        a spherical crown of leaves of random normals about 0.5 times its
+        self-shading. The back faces count only when they were lit
+        (``illuminate(..., back_faces=True)``, the default). T as
+        :attr:`Plant.trees`.
+        """
+        plant = self.scene.plant
+        cos = np.asarray(plant.leaf_normals) @ np.asarray(self.scene.sun_directions).T
+        lit = self.sunlit_fraction * np.maximum(cos, 0.0)
+        lit += self.back_sunlit_fraction * np.maximum(-cos, 0.0)
+        projected = np.asarray(plant.leaf_areas)[:, None] * lit
+        if not per_tree:
+            total = float(plant.leaf_areas.sum())
+            return projected.sum(axis=0) / total if total > 0 else np.zeros(self.scene.hours)
+        out = np.zeros((plant.trees, self.scene.hours))
+        for t in range(plant.trees):
+            own = plant.leaf_tree == t
+            total = float(plant.leaf_areas[own].sum())
+            if total > 0:
+                out[t] = projected[own].sum(axis=0) / total
+        return out
+
     def tree_dataframe(self) -> Any:
         """One row per tree of the plant (``Plant.leaf_tree``; one row for a plant
         on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], the front

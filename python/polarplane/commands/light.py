@@ -9,9 +9,10 @@ sky), lights both faces of every leaf with the chosen visibility method and
 writes one row per leaf and hour (.parquet or .csv): the leaf's position,
 normal, area and sky view factor, and its sky, sun and ground-reflected
 illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
-mean illuminance per hour, the leaves' daily light integral (both faces,
-leaf-area weighted, against open ground's) [mol m^-2 d^-1], mean sky view
-factor and the time taken.
+mean illuminance per hour and the leaves' silhouette to total area ratio
+(STAR: their sunlit area projected towards the sun over their area), the
+leaves' daily light integral (both faces, leaf-area weighted, against open
+ground's) [mol m^-2 d^-1], mean sky view factor and the time taken.
 
 ``--orchard ROWSxCOLUMNS`` lights a block of such trees (seeds seed, seed +
 1, ..., each turned at random, ``--spacing`` metres apart, rows towards
@@ -316,9 +317,11 @@ def run(args: argparse.Namespace) -> int:
     (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face)")
-    for col in ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]"):
+    cols = ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]", "STAR")
+    for col in cols:
         table.add_column(escape(col), justify="right")
     par = light.par_umol().mean(axis=0)
+    star = light.star(per_tree=False)
     for h, t in enumerate(scene.solar_times):
         table.add_row(
             f"{t:g}",
@@ -326,6 +329,7 @@ def run(args: argparse.Namespace) -> int:
             f"{light.sun_illuminance[:, h].mean():.0f}",
             f"{light.ground_illuminance[:, h].mean():.0f}",
             f"{par[h]:.0f}",
+            f"{star[h]:.3f}",
         )
     console.print(table)
     if scene.hours >= 2:
