@@ -121,7 +121,7 @@ def run_method(sc_factory: Any, method: str, **kw: Any) -> tuple[Array, Array, f
     sc = sc_factory()
     _ = sc.skies
     t0 = time.perf_counter()
-    light = pp.illuminate(sc, method=method, ground=False, **kw)
+    light = pp.illuminate(sc, method=method, ground=False, reuse_masks=False, **kw)
     return light.sky_illuminance, light.sky_view_factor, time.perf_counter() - t0
 
 

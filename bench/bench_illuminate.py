@@ -166,6 +166,7 @@ def paper_scope(
         branches=False,
         back_faces=False,
         ground=False,
+        reuse_masks=False,  # every run computes its masks (they are what is timed)
     )
 
 
@@ -196,7 +197,7 @@ def one_size(preset: str, level: int, quick: bool) -> dict[str, Any]:
         row[f"mean_occluded_{key}"] = float(1 - light.sky_view_factor.mean())
     if len(plant) <= FULL_MAX_LEAVES:
         t0 = time.perf_counter()
-        full = pp.illuminate(scene, "polar_plane")
+        full = pp.illuminate(scene, "polar_plane", reuse_masks=False)
         row["polar_plane_full_s"] = time.perf_counter() - t0
         row["stages_full"] = full.seconds
     else:

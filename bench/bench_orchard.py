@@ -32,7 +32,7 @@ def lit(plant: pp.Plant) -> tuple[float, pp.Illumination]:
     scene = pp.Scene(SITE, plant, 175, HOURS)
     _ = scene.skies, scene.open_ground_xyz
     t0 = time.perf_counter()
-    light = pp.illuminate(scene)
+    light = pp.illuminate(scene, reuse_masks=False)
     return time.perf_counter() - t0, light
 
 

@@ -325,3 +325,23 @@ def test_hours_must_increase_and_an_integral_needs_two():
     light = pp.illuminate(scene_of(leaf, hours=(12.0,)), "v1")
     with pytest.raises(pp.ParameterError, match="two solar times"):
         light.daily_integral()
+
+
+def test_masks_are_reused_across_days_and_match_fresh_ones():
+    plant = pp.tree("paper", seed=1).level(3)
+    kw = {"rings": 16, "sectors": 32}
+    first = pp.illuminate(pp.Scene(SITE, plant, 100, [9, 12]), **kw)
+    assert "masks_reused" not in first.info and "masks" in first.seconds
+    # Another day and other hours: the same masks, taken from the plant.
+    june = pp.Scene(SITE, plant, 175, [8, 13, 17])
+    again = pp.illuminate(june, **kw)
+    assert again.info["masks_reused"] == ["ground", "front", "back"]
+    assert "masks" not in again.seconds
+    fresh = pp.illuminate(june, reuse_masks=False, **kw)
+    for name in ("sky_illuminance", "back_sky_illuminance", "ground_sky_xyz", "sky_view_factor"):
+        assert np.array_equal(getattr(again, name), getattr(fresh, name)), name
+    # Another plane, other branches or another ground: computed afresh.
+    assert "masks_reused" not in pp.illuminate(june, rings=8, sectors=16).info
+    assert "masks_reused" not in pp.illuminate(june, branches=False, **kw).info
+    other = pp.Scene(SITE, plant, 175, [12], ground=pp.Ground(extent=12.0, resolution=1.0))
+    assert pp.illuminate(other, **kw).info["masks_reused"] == ["front", "back"]

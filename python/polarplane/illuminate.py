@@ -19,6 +19,7 @@ receiver (docs/illumination.md), so more hours cost only a product.
 
 from __future__ import annotations
 
+import hashlib
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -84,6 +85,9 @@ DEFAULT_SECTORS = 128
 #: most ray-cast strata along either axis (``raycast_samples``).
 MAX_SUN_POINTS = 16
 MAX_RAYCAST_STRATA = 4096
+#: The most bytes of occlusion masks ``illuminate(..., reuse_masks=True)``
+#: keeps on one plant (the paper tree's at the defaults take 3.3 MB per face).
+MASK_CACHE_BYTES = 1 << 30
 #: ``polar_plane``'s default occlusion rays per sector along each axis.
 DEFAULT_MASK_SAMPLES = 1
 #: The largest ``mask_samples`` accepted (the core's).
@@ -732,6 +736,7 @@ def illuminate(
     seed: int = 0,
     params: dict[str, float] | None = None,
     progress: Callable[[str], None] | None = None,
+    reuse_masks: bool = True,
 ) -> Illumination:
     """Light every leaf (both faces) and ground vertex of ``scene`` for each hour.
 
@@ -785,6 +790,15 @@ def illuminate(
         Heuristic parameters overriding :data:`HEURISTIC_DEFAULTS`.
     progress : callable, optional
         Called with a short message at each stage.
+    reuse_masks : bool
+        True (default): the occlusion masks (which depend on the plant, the
+        plane, ``mask_samples``, ``branches`` and the ground mesh, not on the
+        sky, the day or the hours) are kept on the plant and reused when the
+        same plant is lit again with those settings: a season of days costs
+        the masks once (up to :data:`MASK_CACHE_BYTES` per plant; the
+        ``masks`` stage is then absent from ``seconds`` and ``info
+        ["masks_reused"]`` names the reused ones). False computes them
+        afresh (the benchmarks do, to time them).
 
     Returns
     -------
@@ -849,27 +863,52 @@ def illuminate(
         with _timed(sec, "shadow_scene"):
             shadows = _core.SunShadows(polygons=polygons, cones=cones if len(cones) else None)
 
-    occ = None
-    if occlusion and nl and (method == "polar_plane" or ground):
-        with _timed(sec, "occluders"):
-            occ = _core.OcclusionScene(polygons, cones, nl)
-
-    def masks_of(points: Any, nrm: Any, skip: Any) -> Any:
-        if occ is None:
-            return None
-        m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
-        info.setdefault("mask_work", []).append(stats)
-        return m
-
     # The ground's vertices: sky through the plant, and the sun with its shadow.
     g = scene.ground
     gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
     gn = np.ascontiguousarray(g.normals)
+
+    # The masks this call needs, and those an earlier call left on the plant.
+    cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {}) if reuse_masks else {}
+    setting = (rings, sectors, ks, bool(branches))
+    ground_key = hashlib.sha1(gp.tobytes() + gn.tobytes()).hexdigest()
+    keys = {"ground": ("ground", *setting, ground_key), "front": ("front", *setting)}
+    keys["back"] = ("back", *setting)
+    wanted = []
+    if occlusion and nl:
+        if ground:
+            wanted.append("ground")
+        if method == "polar_plane":
+            wanted += ["front", "back"] if back_faces else ["front"]
+
+    occ = None
+    if any(keys[w] not in cache for w in wanted):
+        with _timed(sec, "occluders"):
+            occ = _core.OcclusionScene(polygons, cones, nl)
+
+    def masks_of(kind: str, points: Any, nrm: Any, skip: Any) -> Any:
+        if kind not in wanted:
+            return None
+        key = keys[kind]
+        if key in cache:
+            m, stats = cache[key]
+            info.setdefault("masks_reused", []).append(kind)
+        else:
+            assert occ is not None
+            m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
+            if reuse_masks:
+                held = sum(v[0].nbytes for v in cache.values())
+                if held + m.nbytes <= MASK_CACHE_BYTES:
+                    m.flags.writeable = False
+                    cache[key] = (m, stats)
+        info.setdefault("mask_work", []).append(stats)
+        return m
+
     ground_grid = None
     if ground:
         with _timed(sec, "ground"):
             say("ground")
-            gm = masks_of(gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
+            gm = masks_of("ground", gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
             gsun = _ground_sun(shadows, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
@@ -894,10 +933,14 @@ def illuminate(
 
     dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
     if method == "polar_plane":
-        with _timed(sec, "masks"):
-            say("occlusion masks (front and back)")
-            fm = masks_of(centers, normals, leaf_ids) if occlusion else None
-            bm = masks_of(centers, -normals, leaf_ids) if occlusion and back_faces else None
+        if all(keys[w] in cache for w in wanted if w != "ground"):
+            fm = masks_of("front", centers, normals, leaf_ids)
+            bm = masks_of("back", centers, -normals, leaf_ids)
+        else:
+            with _timed(sec, "masks"):
+                say("occlusion masks (front and back)")
+                fm = masks_of("front", centers, normals, leaf_ids)
+                bm = masks_of("back", centers, -normals, leaf_ids)
         with _timed(sec, "light"):
             fs, fg, fv = light_of(normals, fm)
             bs, bg, bv = light_of(-normals, bm) if back_faces else dark

@@ -165,7 +165,8 @@ def build_scene(spec: SceneSpec, plant: Any = None) -> Any:
 def _illuminate(
     scene: Any, method: str, spec: SceneSpec, progress: Callable[[str], None] | None = None
 ) -> Any:
-    """``pp.illuminate`` with the scene file's polar plane and ray-cast strata."""
+    """``pp.illuminate`` with the scene file's polar plane and ray-cast strata;
+    each method computes its own masks, so the report's times compare."""
     from .illuminate import illuminate
 
     return illuminate(
@@ -176,6 +177,7 @@ def _illuminate(
         mask_samples=spec.mask_samples,
         raycast_samples=spec.raycast_samples,
         progress=progress,
+        reuse_masks=False,
     )
 
 
