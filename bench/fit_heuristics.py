@@ -216,7 +216,7 @@ def main() -> int:
     sc = R.scene("paper")
     _ = sc.skies
     t0 = time.perf_counter()
-    light = pp.illuminate(sc, "polar_plane", ground=False)
+    light = pp.illuminate(sc, "polar_plane", ground=False, reuse_masks=False)
     seconds["polar_plane: illuminate, both faces, table, sun rays"] = time.perf_counter() - t0
     seconds["polar_plane: its masks alone (both faces)"] = light.seconds["masks"]
     t0 = time.perf_counter()

@@ -59,3 +59,14 @@ def test_a_mistyped_choice_gets_one_line_and_the_nearest_name(capsys):
     with pytest.raises(SystemExit):
         main(["light", "--method", "zzz"])
     assert "did you mean" not in capsys.readouterr().err
+
+
+def test_the_nearest_choice_also_from_newer_pythons_unquoted_list(capsys):
+    # Python 3.12.8+ prints the choices bare: (choose from a, b, c).
+    parser = build_parser()
+    with pytest.raises(SystemExit):
+        parser.error(
+            "argument --method: invalid choice: 'polarplane' "
+            "(choose from polar_plane, raycast, v1, v2, v3)"
+        )
+    assert "did you mean 'polar_plane'?" in capsys.readouterr().err

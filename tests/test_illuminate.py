@@ -344,4 +344,22 @@ def test_masks_are_reused_across_days_and_match_fresh_ones():
     assert "masks_reused" not in pp.illuminate(june, rings=8, sectors=16).info
     assert "masks_reused" not in pp.illuminate(june, branches=False, **kw).info
     other = pp.Scene(SITE, plant, 175, [12], ground=pp.Ground(extent=12.0, resolution=1.0))
-    assert pp.illuminate(other, **kw).info["masks_reused"] == ["front", "back"]
+    reused = pp.illuminate(other, **kw)
+    assert reused.info["masks_reused"] == ["front", "back"]
+    # Only the masks computed by the call are counted as its work.
+    assert len(reused.info["mask_work"]) == 1
+    # Without occlusion there are no masks to reuse, and the stage is timed as before.
+    assert "masks" in pp.illuminate(june, occlusion=False, **kw).seconds
+    # Threads lighting one plant at once share the store safely.
+    from concurrent.futures import ThreadPoolExecutor
+
+    fresh_plant = pp.tree("paper", seed=2).level(3)
+    scenes = [pp.Scene(SITE, fresh_plant, 175, [12]) for _ in range(4)]
+    with ThreadPoolExecutor(4) as pool:
+        lights = list(
+            pool.map(
+                lambda sc_n: pp.illuminate(sc_n[0], rings=sc_n[1], sectors=16, ground=False),
+                zip(scenes, (8, 8, 12, 16), strict=True),
+            )
+        )
+    assert np.array_equal(lights[0].sky_illuminance, lights[1].sky_illuminance)

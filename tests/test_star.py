@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import polarplane as pp
+from polarplane.errors import ParameterError
 
 SITE = pp.Site(39.28583, -0.26917)
 
@@ -57,3 +59,12 @@ def test_neighbours_lower_each_trees_star():
     # In the morning (sun low in the east) the neighbour to the east shades it.
     assert star[1, 0] < solo.star()[0, 0] - 0.01
     assert np.all(star[1] <= solo.star()[0] + 1e-12)
+
+
+def test_star_refuses_a_result_without_back_faces():
+    plant = pp.tree("paper", seed=1).level(3)
+    light = pp.illuminate(
+        pp.Scene(SITE, plant, 175, [12]), rings=8, sectors=16, back_faces=False, ground=False
+    )
+    with pytest.raises(ParameterError, match="back_faces"):
+        light.star()

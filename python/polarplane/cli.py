@@ -31,7 +31,8 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         bad = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
         if bad:
-            choices = re.findall(r"'([^']*)'", bad.group(2))
+            # Quoted ('a', 'b') up to Python 3.11, bare (a, b) after.
+            choices = [c.strip().strip("'\"") for c in bad.group(2).split(",")]
             near = difflib.get_close_matches(bad.group(1), choices, n=1, cutoff=0.6)
             if near:
                 message += f"; did you mean '{near[0]}'?"

@@ -20,6 +20,7 @@ receiver (docs/illumination.md), so more hours cost only a product.
 from __future__ import annotations
 
 import hashlib
+import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator
@@ -422,10 +423,15 @@ class Illumination:
         included when they occlude, of other trees in an orchard too). 0 with
         the sun down; a lone flat leaf gives cos(zenith) for a horizontal one,
         a spherical crown of leaves of random normals about 0.5 times its
-        self-shading. The back faces count only when they were lit
-        (``illuminate(..., back_faces=True)``, the default). T as
+        self-shading. Needs the back faces lit (``illuminate(...,
+        back_faces=True)``, the default; else ParameterError). T as
         :attr:`Plant.trees`.
         """
+        if not self.info.get("back_faces", True):
+            raise ParameterError(
+                "star: needs both faces' sunlit fractions (a leaf may turn its back to "
+                "the sun); this result was lit with back_faces=False"
+            )
         plant = self.scene.plant
         cos = np.asarray(plant.leaf_normals) @ np.asarray(self.scene.sun_directions).T
         lit = self.sunlit_fraction * np.maximum(cos, 0.0)
@@ -795,10 +801,15 @@ def illuminate(
         plane, ``mask_samples``, ``branches`` and the ground mesh, not on the
         sky, the day or the hours) are kept on the plant and reused when the
         same plant is lit again with those settings: a season of days costs
-        the masks once (up to :data:`MASK_CACHE_BYTES` per plant; the
-        ``masks`` stage is then absent from ``seconds`` and ``info
-        ["masks_reused"]`` names the reused ones). False computes them
-        afresh (the benchmarks do, to time them).
+        the masks once (up to :data:`MASK_CACHE_BYTES` per plant, never
+        evicted: past it, new masks are not kept and ``info
+        ["masks_not_kept"]`` says so; the ``masks`` stage is absent from
+        ``seconds`` when the leaves' masks were reused, ``info
+        ["masks_reused"]`` names the reused ones, and ``info["mask_work"]``
+        counts only the masks computed by this call). False computes them
+        afresh and keeps nothing (the benchmarks do, to time them). The
+        masks stay alive with the plant: about 1 KiB per leaf and face at
+        64 x 128.
 
     Returns
     -------
@@ -868,40 +879,48 @@ def illuminate(
     gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
     gn = np.ascontiguousarray(g.normals)
 
-    # The masks this call needs, and those an earlier call left on the plant.
-    cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {}) if reuse_masks else {}
-    setting = (rings, sectors, ks, bool(branches))
-    ground_key = hashlib.sha1(gp.tobytes() + gn.tobytes()).hexdigest()
-    keys = {"ground": ("ground", *setting, ground_key), "front": ("front", *setting)}
-    keys["back"] = ("back", *setting)
+    # The masks this call needs, and those an earlier call left on the plant
+    # (keyed by all they depend on: never the sky, the day or the hours).
     wanted = []
     if occlusion and nl:
         if ground:
             wanted.append("ground")
         if method == "polar_plane":
             wanted += ["front", "back"] if back_faces else ["front"]
+    setting = (rings, sectors, ks, bool(branches))
+    keys: dict[str, tuple[Any, ...]] = {"front": ("front", *setting), "back": ("back", *setting)}
+    if "ground" in wanted:
+        keys["ground"] = ("ground", *setting, hashlib.sha1(gp.tobytes() + gn.tobytes()).hexdigest())
+    if reuse_masks:
+        cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {})
+        lock = plant.__dict__.setdefault("_mask_lock", threading.Lock())
+    else:
+        cache, lock = {}, threading.Lock()
+    with lock:
+        reusable = {w: cache[keys[w]] for w in wanted if keys[w] in cache}
 
     occ = None
-    if any(keys[w] not in cache for w in wanted):
+    if len(reusable) < len(wanted):
         with _timed(sec, "occluders"):
             occ = _core.OcclusionScene(polygons, cones, nl)
 
     def masks_of(kind: str, points: Any, nrm: Any, skip: Any) -> Any:
         if kind not in wanted:
             return None
-        key = keys[kind]
-        if key in cache:
-            m, stats = cache[key]
+        if kind in reusable:
             info.setdefault("masks_reused", []).append(kind)
-        else:
-            assert occ is not None
-            m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
-            if reuse_masks:
-                held = sum(v[0].nbytes for v in cache.values())
+            return reusable[kind]
+        assert occ is not None
+        m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
+        info.setdefault("mask_work", []).append(stats)
+        if reuse_masks:
+            with lock:
+                held = sum(v.nbytes for v in cache.values())
                 if held + m.nbytes <= MASK_CACHE_BYTES:
                     m.flags.writeable = False
-                    cache[key] = (m, stats)
-        info.setdefault("mask_work", []).append(stats)
+                    cache[keys[kind]] = m
+                else:
+                    info.setdefault("masks_not_kept", []).append(kind)
         return m
 
     ground_grid = None
@@ -933,7 +952,8 @@ def illuminate(
 
     dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
     if method == "polar_plane":
-        if all(keys[w] in cache for w in wanted if w != "ground"):
+        leaf_kinds = [w for w in wanted if w != "ground"]
+        if leaf_kinds and all(w in reusable for w in leaf_kinds):
             fm = masks_of("front", centers, normals, leaf_ids)
             bm = masks_of("back", centers, -normals, leaf_ids)
         else:

@@ -217,7 +217,8 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
         if say:
             say(m)
         t0 = time.perf_counter()
-        lights[m] = illuminate(scene, m, ground=False, **kw)
+        # Each method pays for its own masks, so the times compare.
+        lights[m] = illuminate(scene, m, ground=False, reuse_masks=False, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
     keep = ~leaves_inside_branches(scene.plant)
     ref = lights["raycast"].sky_illuminance[keep]
@@ -316,7 +317,10 @@ def run(args: argparse.Namespace) -> int:
     t_out = time.perf_counter()
     (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
-    table = Table(title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face)")
+    table = Table(
+        title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face); "
+        "STAR of all leaves (both faces, area weighted)"
+    )
     cols = ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]", "STAR")
     for col in cols:
         table.add_column(escape(col), justify="right")
@@ -368,12 +372,16 @@ def _print_trees(console: Any, light: Illumination) -> None:
     )
     for col in ("tree", "leaves", "SVF", "DLI", "intercepted"):
         table.add_column(col, justify="right", no_wrap=True)
+
+    def shown(x: float, fmt: str) -> str:
+        return "-" if np.isnan(x) else format(x, fmt)
+
     for r in trees.itertuples():
         table.add_row(
             str(r.tree),
             str(r.leaves),
-            f"{r.front_sky_view_factor:.3f}",
-            f"{r.dli_mol_m2_d:.1f}",
-            f"{r.intercepted_mol_d:.1f}",
+            shown(r.front_sky_view_factor, ".3f"),
+            shown(r.dli_mol_m2_d, ".1f"),
+            shown(r.intercepted_mol_d, ".1f"),
         )
     console.print(table)

@@ -62,9 +62,11 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
     )
     console = Console(stderr=True, quiet=args.quiet)
     stale = f", removed {len(result.removed)} of the previous run's" if result.removed else ""
+    from rich.markup import escape
+
     console.print(
-        f"wrote {len(result.files)} files to {result.folder}{stale} in "
-        f"{result.seconds['total']:.1f} s; open {result.folder / 'index.html'}"
+        f"wrote {len(result.files)} files to {escape(str(result.folder))}{stale} in "
+        f"{result.seconds['total']:.1f} s; open {escape(str(result.folder / 'index.html'))}"
     )
     return 0
 

@@ -439,7 +439,9 @@ def run_sky_job(
         )
         task2 = bar.add_task("images", total=len(hours))
         paths = write_sky_day(day, out, size, command, progress=lambda: bar.advance(task2))
-    console.print(f"wrote {len(paths)} files to {out}")
+    from rich.markup import escape
+
+    console.print(f"wrote {len(paths)} files to {escape(str(out))}")
     return paths
 
 

@@ -171,7 +171,7 @@ def run(args: argparse.Namespace) -> int:
         with status.status(f"level of detail {args.level}"):
             plant = plant.level(args.level)
     s = plant.stats()
-    table = Table(title=f"{name}, seed {args.seed}, level {args.level}")
+    table = Table(title=escape(f"{name}, seed {args.seed}, level {args.level}"))
     table.add_column("quantity")
     table.add_column("value", justify="right")
     table.add_row("leaves", f"{s.leaves}")
@@ -191,5 +191,5 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_preview:
         with status.status("drawing the preview"):
             png = draw_preview(plant, out.with_suffix(".png"), title=f"{name}, seed {args.seed}")
-        console.print(f"wrote {png}")
+        console.print(f"wrote {escape(str(png))}")
     return 0
