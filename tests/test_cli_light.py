@@ -70,3 +70,16 @@ def test_the_nearest_choice_also_from_newer_pythons_unquoted_list(capsys):
             "(choose from polar_plane, raycast, v1, v2, v3)"
         )
     assert "did you mean 'polar_plane'?" in capsys.readouterr().err
+
+
+def test_an_unknown_option_points_to_the_subcommand_and_its_nearest_option(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["light", "--hourz", "12"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("polarplane light: error: unrecognized arguments: --hourz 12")
+    assert "did you mean '--hours'?" in err and "(see polarplane light --help)" in err
+    with pytest.raises(SystemExit):
+        main(["polar-plane", "--bogus"])
+    err = capsys.readouterr().err
+    assert "polarplane polar-plane: error" in err and "did you mean" not in err

@@ -39,6 +39,22 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n(see {self.prog} --help)\n")
 
 
+def _unrecognized(parser: argparse.ArgumentParser, command: str | None, extra: list[str]) -> None:
+    """Exits naming the unknown arguments, from the subcommand's parser (so the
+    message points to its ``--help``) and with its nearest option."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            parser = action.choices[command]
+    message = f"unrecognized arguments: {' '.join(extra)}"
+    # Compared without their dashes, which every option shares.
+    flags = {s.lstrip("-"): s for a in parser._actions for s in a.option_strings}
+    first = next((x.split("=")[0].lstrip("-") for x in extra if x.startswith("-")), None)
+    near = difflib.get_close_matches(first, list(flags), n=1, cutoff=0.7) if first else []
+    if near:
+        message += f"; did you mean '{flags[near[0]]}'?"
+    parser.exit(2, f"{parser.prog}: error: {message}\n(see {parser.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = _Parser(
@@ -56,7 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``polarplane`` script; returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        _unrecognized(parser, args.command, extra)
     if args.command is None:
         parser.print_help()
         return 2
