@@ -33,13 +33,20 @@ class _Parser(argparse.ArgumentParser):
         if bad:
             # Quoted ('a', 'b') up to Python 3.11, bare (a, b) after.
             choices = [c.strip().strip("'\"") for c in bad.group(2).split(",")]
-            near = difflib.get_close_matches(bad.group(1), choices, n=1, cutoff=0.6)
-            if near:
-                message += f"; did you mean '{near[0]}'?"
+            message += _nearest(bad.group(1), {c: c for c in choices}, 0.6)
         self.exit(2, f"{self.prog}: error: {message}\n(see {self.prog} --help)\n")
 
 
-def _unrecognized(parser: argparse.ArgumentParser, command: str | None, extra: list[str]) -> None:
+def _nearest(word: str, names: dict[str, str], cutoff: float) -> str:
+    """``"; did you mean 'x'?"`` for the value of the key of ``names`` nearest
+    ``word`` (difflib, ratio at least ``cutoff``), else ``""``."""
+    near = difflib.get_close_matches(word, list(names), n=1, cutoff=cutoff)
+    return f"; did you mean '{names[near[0]]}'?" if near else ""
+
+
+def _unrecognized(
+    parser: argparse.ArgumentParser, command: str | None, extra: list[str]
+) -> NoReturn:
     """Exits naming the unknown arguments, from the subcommand's parser (so the
     message points to its ``--help``) and with its nearest option."""
     for action in parser._actions:
@@ -49,10 +56,9 @@ def _unrecognized(parser: argparse.ArgumentParser, command: str | None, extra: l
     # Compared without their dashes, which every option shares.
     flags = {s.lstrip("-"): s for a in parser._actions for s in a.option_strings}
     first = next((x.split("=")[0].lstrip("-") for x in extra if x.startswith("-")), None)
-    near = difflib.get_close_matches(first, list(flags), n=1, cutoff=0.7) if first else []
-    if near:
-        message += f"; did you mean '{flags[near[0]]}'?"
-    parser.exit(2, f"{parser.prog}: error: {message}\n(see {parser.prog} --help)\n")
+    if first:
+        message += _nearest(first, flags, 0.7)
+    parser.error(message)
 
 
 def build_parser() -> argparse.ArgumentParser:

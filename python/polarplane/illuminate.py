@@ -24,7 +24,7 @@ import threading
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import lru_cache
 from math import inf
@@ -953,14 +953,13 @@ def illuminate(
     dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
     if method == "polar_plane":
         leaf_kinds = [w for w in wanted if w != "ground"]
-        if leaf_kinds and all(w in reusable for w in leaf_kinds):
+        reused = bool(leaf_kinds) and all(w in reusable for w in leaf_kinds)
+        # A stage only when the leaves' masks are computed here.
+        with nullcontext() if reused else _timed(sec, "masks"):
+            if not reused:
+                say("occlusion masks (front and back)")
             fm = masks_of("front", centers, normals, leaf_ids)
             bm = masks_of("back", centers, -normals, leaf_ids)
-        else:
-            with _timed(sec, "masks"):
-                say("occlusion masks (front and back)")
-                fm = masks_of("front", centers, normals, leaf_ids)
-                bm = masks_of("back", centers, -normals, leaf_ids)
         with _timed(sec, "light"):
             fs, fg, fv = light_of(normals, fm)
             bs, bg, bv = light_of(-normals, bm) if back_faces else dark

@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 
 from . import __version__
 from .errors import ParameterError
-from .scene_file import SceneSpec
+from .scene_file import PlantSpec, SceneSpec
 
 __all__ = ["RunResult", "build_plant", "build_scene", "method_errors", "run_scene"]
 
@@ -110,11 +110,15 @@ def _previous_files(out: Path) -> set[Path]:
 
 
 def build_plant(spec: SceneSpec) -> Any:
-    """The plant of ``spec.plant`` (preset, grammar file or mesh), at its level of
+    """The plant of ``spec.plant``: see :func:`plant_of`."""
+    return plant_of(spec.plant)
+
+
+def plant_of(p: PlantSpec) -> Any:
+    """The plant of ``p`` (preset, grammar file or mesh), at its level of
     detail; an orchard block of them (``pp.orchard``) with ``orchard``."""
     from .plant import Plant, orchard, tree
 
-    p = spec.plant
     mesh = Plant.load(p.mesh) if p.mesh is not None else None
 
     def grow(seed: int) -> Plant:

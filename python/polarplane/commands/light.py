@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +48,7 @@ from ..illuminate import (
     leaves_inside_branches,
     relative_errors,
 )
-from ..plant import MAX_ORCHARD_TREES, Plant, orchard, presets, tree
+from ..plant import MAX_ORCHARD_TREES, Plant, presets
 from ..scene import Scene
 from .sky import check_day, check_turbidity, parse_hours, site_from_options
 
@@ -158,6 +159,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _pair(option: str, value: str, form: str) -> tuple[int, int]:
+    """Two whole numbers written ``AxB`` (``form`` names them, e.g. ``ROWSxCOLUMNS
+    such as 3x3``), or ParameterError naming ``option``."""
+    try:
+        a, b = (int(x) for x in str(value).lower().split("x"))
+    except ValueError:
+        raise ParameterError(f"{option}: must be {form}, got {value!r}") from None
+    return a, b
+
+
 def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]] | None:
     """``--orchard`` and ``--spacing`` parsed: rows, columns, spacing [m]; None without."""
     if isinstance(args.level, bool) or not 0 <= args.level <= 16:
@@ -167,12 +178,7 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
             if value is not None:
                 raise ParameterError(f"{name}: only with --orchard, got {value}")
         return None
-    try:
-        rows, columns = (int(x) for x in str(args.orchard).lower().split("x"))
-    except ValueError:
-        raise ParameterError(
-            f"--orchard: must be ROWSxCOLUMNS such as 3x3, got {args.orchard!r}"
-        ) from None
+    rows, columns = _pair("--orchard", args.orchard, "ROWSxCOLUMNS such as 3x3")
     try:
         spacing = tuple(float(x) for x in str(args.spacing or "5").split(","))
     except ValueError:
@@ -187,24 +193,28 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
     return rows, columns, spacing
 
 
-def _plant(args: argparse.Namespace) -> Plant:
-    block = _orchard_size(args)
-    if args.mesh is not None:
-        mesh = Plant.load(args.mesh)
-        grow = lambda _seed: mesh  # noqa: E731 - the same mesh for every tree
-    elif args.grammar is not None:
-        text = Path(args.grammar).read_text(encoding="utf-8")
-        grow = lambda seed: Plant.from_lsystem(text, seed=seed)  # noqa: E731
-    else:
-        grow = lambda seed: tree(args.preset, seed=seed)  # noqa: E731
-    if block is None:
-        plant = grow(args.seed)
-        return plant.level(args.level) if args.level else plant
-    rows, columns, spacing = block
-    azimuth = 90.0 if args.row_azimuth is None else args.row_azimuth
-    return orchard(
-        grow, rows, columns, spacing, seed=args.seed, level=args.level, row_azimuth=azimuth
+def _plant(args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] | None) -> Plant:
+    """The plant the options name, as a scene file's ``[plant]`` would build it;
+    ``block`` from :func:`_orchard_size`."""
+    from ..report import plant_of
+    from ..scene_file import PlantSpec
+
+    given = args.mesh is not None or args.grammar is not None
+    spec = PlantSpec(
+        preset=None if given else args.preset,
+        grammar=None if args.grammar is None else Path(args.grammar),
+        mesh=None if args.mesh is None else Path(args.mesh),
+        seed=args.seed,
+        level=args.level,
     )
+    if block is not None:
+        rows, columns, spacing = block
+        azimuth = 90.0 if args.row_azimuth is None else args.row_azimuth
+        spec = replace(
+            spec, orchard=(rows, columns), spacing=(spacing[0], spacing[-1]), row_azimuth=azimuth
+        )
+    plant: Plant = plant_of(spec)
+    return plant
 
 
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
@@ -235,12 +245,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console()
-    try:
-        n_theta, n_phi = (int(x) for x in str(args.raycast_samples).lower().split("x"))
-    except ValueError:
-        raise ParameterError(
-            f"--raycast-samples: must be THETAxPHI such as 128x256, got {args.raycast_samples!r}"
-        ) from None
+    n_theta, n_phi = _pair("--raycast-samples", args.raycast_samples, "THETAxPHI such as 128x256")
     if not (1 <= n_theta <= MAX_RAYCAST_STRATA and 1 <= n_phi <= MAX_RAYCAST_STRATA):
         raise ParameterError(
             f"--raycast-samples: each must be in [1, {MAX_RAYCAST_STRATA}], "
@@ -251,10 +256,10 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day)
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
-    _orchard_size(args)
+    block = _orchard_size(args)
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
-        plant = _plant(args)
+        plant = _plant(args, block)
         scene = Scene(
             site,
             plant,
