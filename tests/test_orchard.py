@@ -377,3 +377,43 @@ def test_tree_table_sums_each_trees_leaves():
     )
     single = one.tree_dataframe()
     assert len(single) == 1 and np.isnan(single["dli_mol_m2_d"][0])
+
+
+@pytest.mark.parametrize("ext", [".obj", ".ply", ".glb"])
+def test_a_saved_block_loads_back_with_its_trees(tmp_path, ext):
+    block = pp.orchard(rows=1, columns=3, spacing=5.0, level=3)
+    back = pp.Plant.load(block.save(tmp_path / f"block{ext}"))
+    assert back.trees == 3 and len(back) == len(block)
+    # Leaves come back in cluster order: match them by centroid.
+    c0 = block.leaf_vertices.mean(axis=1)
+    c1 = back.leaf_vertices.mean(axis=1)
+    nearest = np.argmin(((c1[:, None, :] - c0[None, :, :]) ** 2).sum(axis=2), axis=1)
+    assert np.abs(c1 - c0[nearest]).max() < 1e-5  # float32 in .ply and .glb
+    assert np.array_equal(back.leaf_tree, block.leaf_tree[nearest])
+    # Clusters stay within their trees and keep their leaves.
+    pairs = set(zip(back.leaf_cluster.tolist(), block.leaf_cluster[nearest].tolist(), strict=True))
+    assert len(pairs) == len(np.unique(block.leaf_cluster)) == len(np.unique(back.leaf_cluster))
+    # The trees' light is told apart again.
+    light = pp.illuminate(pp.Scene(SITE, back, 175, [12]), rings=8, sectors=16, back_faces=False)
+    assert list(light.tree_dataframe()["tree"]) == [0, 1, 2]
+
+
+def test_tree_labels_of_leaves(tmp_path):
+    quad = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
+    leaves = np.stack([quad + np.array([3.0 * i, 0, 1]) for i in range(4)])
+    p = pp.Plant.from_leaves(leaves, clusters=[5, 5, 6, 5], trees=[9, 2, 9, 2])
+    assert list(p.leaf_tree) == [0, 1, 0, 1] and p.trees == 2
+    # Cluster 5 is in both trees: a cluster in each.
+    assert list(p.leaf_cluster) == [0, 1, 2, 1]
+    with pytest.raises(ParameterError, match="trees: must be 4 integer labels"):
+        pp.Plant.from_leaves(leaves, trees=[0, 1])
+    with pytest.raises(ParameterError, match="trees: must be 4 integer labels"):
+        pp.Plant.from_leaves(leaves, trees=[0.5, 1, 1, 1])
+    # One tree: the file's names stay cluster_<i>; names without trees give none.
+    one = pp.Plant.from_leaves(leaves, clusters=[0, 0, 1, 1])
+    text = one.save(tmp_path / "one.obj").read_text()
+    assert "o cluster_0" in text and "tree_" not in text
+    mixed = tmp_path / "mixed.obj"
+    mixed.write_text(text.replace("o cluster_0", "o tree_0_cluster_0"))
+    loaded = pp.Plant.load(mixed)
+    assert loaded.trees == 1 and len(np.unique(loaded.leaf_cluster)) == 2

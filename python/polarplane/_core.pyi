@@ -120,7 +120,9 @@ class PlantCore:
     def from_lsystem(text: str, seed: int, max_modules: int | None = None) -> PlantCore: ...
     @staticmethod
     def from_leaves(
-        vertices: NDArray[np.float64], clusters: NDArray[np.int64] | None = None
+        vertices: NDArray[np.float64],
+        clusters: NDArray[np.int64] | None = None,
+        trees: NDArray[np.int64] | None = None,
     ) -> PlantCore: ...
     @staticmethod
     def usable_leaves(vertices: NDArray[np.float64]) -> NDArray[np.bool_]: ...

@@ -2,7 +2,10 @@
 
 Writing (:func:`save_plant`): leaves are grouped by cluster: objects
 ``cluster_<i>`` in .obj, scene nodes ``cluster_<i>`` in .glb, a per-face
-integer property ``cluster`` in .ply. Branches are written as truncated-cone
+integer property ``cluster`` in .ply. A plant of several trees
+(``Plant.combine``, ``orchard``) names them ``tree_<t>_cluster_<i>`` and
+gives .ply faces a property ``tree`` as well, so that reading it back
+restores ``Plant.leaf_tree``. Branches are written as truncated-cone
 meshes in one more object or node named ``branches`` (.obj, .glb); .ply holds
 the leaves only. In .obj each leaf is one polygon face (``f`` with K
 vertices) with its own vertices, written with 17 significant digits (exact);
@@ -18,7 +21,9 @@ consecutive coplanar triangles that share an edge in opposite directions (a
 quad's fan) are joined back into a quad. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
 vertex (area and normal unchanged). Leaves come back grouped by cluster, in
-cluster order. A file with no faces, a non-finite coordinate or a zero-area
+cluster order; their trees come from the names ``tree_<t>_cluster_<i>``
+(when every leaf object is so named) or a .ply face property ``tree``
+(:func:`load_leaves_and_trees`). A file with no faces, a non-finite coordinate or a zero-area
 face raises GeometryError naming the file, the object and the face.
 
 .obj is read and written here with numpy (the format is a few line types:
@@ -44,10 +49,19 @@ from .errors import GeometryError, ParameterError
 if TYPE_CHECKING:
     from .plant import Plant
 
-__all__ = ["FORMATS", "load_leaves", "save_plant"]
+__all__ = ["FORMATS", "load_leaves", "load_leaves_and_trees", "save_plant"]
 
 #: The file extensions read and written.
 FORMATS = (".obj", ".ply", ".glb")
+
+#: A leaf object's name in a file of several trees: tree, then cluster.
+_TREE_CLUSTER = re.compile(r"^tree_(\d+)_cluster_\d+$")
+
+
+def _group_name(plant: Plant, cluster: int, tree: int) -> str:
+    """The object or node name of one cluster's leaves."""
+    return f"tree_{tree}_cluster_{cluster}" if plant.trees > 1 else f"cluster_{cluster}"
+
 
 #: The object holding branch cones; skipped when reading leaves.
 BRANCHES = "branches"
@@ -104,6 +118,8 @@ def save_plant(
         vertices, faces = _fan(np.asarray(plant.leaf_vertices))
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
         mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, k - 2).astype(np.int64)
+        if plant.trees > 1:
+            mesh.face_attributes["tree"] = np.repeat(plant.leaf_tree, k - 2).astype(np.int64)
         mesh.export(path)
         return path
     from . import __version__
@@ -122,7 +138,7 @@ def save_plant(
     ends = np.r_[starts[1:], len(order)]
     for s, e in zip(starts, ends, strict=True):
         vertices, faces = _fan(np.asarray(plant.leaf_vertices[order[s:e]]))
-        name = f"cluster_{int(clusters[s])}"
+        name = _group_name(plant, int(clusters[s]), int(plant.leaf_tree[order[s]]))
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
         scene.add_geometry(mesh, geom_name=name, node_name=name)
     if len(plant.branch_ids):
@@ -158,7 +174,7 @@ def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segmen
     starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
     ends = np.r_[starts[1:], n]
     for s, e in zip(starts, ends, strict=True):
-        parts.append(f"o cluster_{int(clusters[s])}\n")
+        parts.append(f"o {_group_name(plant, int(clusters[s]), int(plant.leaf_tree[order[s]]))}\n")
         parts.append(_vertex_lines(vertices[s * k : e * k]))
         parts.append(_face_lines(faces[s:e]))
     if len(plant.branch_ids):
@@ -256,7 +272,8 @@ def _natural_key(name: str) -> tuple[Any, ...]:
 def _geometries(
     path: Path, ext: str
 ) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
-    """(name, world vertices, triangles, cluster labels or None) per object of the file."""
+    """(name, world vertices, triangles, (cluster labels, tree labels) or None)
+    per object of the file (labels from a .ply's face properties)."""
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
@@ -281,8 +298,10 @@ def _geometries(
             v = v @ transform[:3, :3].T + transform[:3, 3]
         labels = None
         raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
-        if raw is not None and raw.dtype.names and "cluster" in raw.dtype.names:
-            labels = np.asarray(raw["cluster"], dtype=np.int64)
+        names = (raw.dtype.names or ()) if raw is not None else ()
+        if "cluster" in names:
+            trees = np.asarray(raw["tree"], np.int64) if "tree" in names else None
+            labels = (np.asarray(raw["cluster"], dtype=np.int64), trees)
         out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), labels))
     out.sort(key=lambda t: _natural_key(t[0]))
     return out
@@ -380,46 +399,72 @@ def load_leaves(
     path: str | Path, up: str | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
+    polygons, labels, _ = load_leaves_and_trees(path, up)
+    return polygons, labels
+
+
+def load_leaves_and_trees(
+    path: str | Path, up: str | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64] | None]:
+    """:func:`load_leaves` and the tree label of each leaf (L,), or None when
+    the file does not say (no ``tree`` .ply property; some leaf object not
+    named ``tree_<t>_cluster_<i>``)."""
     path = Path(path)
     ext = _format(path)
     if not path.is_file():
         raise ParameterError(f"path: no such file {str(path)!r}")
     rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
-    parts: list[tuple[str, int, NDArray[np.float64]]] = []  # (object, label, polygons)
+    # (object, cluster label, tree label or None, polygons)
+    parts: list[tuple[str, int, int | None, NDArray[np.float64]]] = []
     if ext == ".obj":
         v, objects = _read_obj(path)
         v = v @ rot.T
         for index, (name, faces) in enumerate(objects):
             if isinstance(faces, np.ndarray):
-                parts.append((name, index, v[faces]))
+                parts.append((name, index, None, v[faces]))
             else:
-                parts.append((name, index, _pad([v[f] for f in faces])))
+                parts.append((name, index, None, _pad([v[f] for f in faces])))
         if parts:
-            _check_faces(path, [(name, a) for name, _, a in parts])
+            _check_faces(path, [(name, a) for name, _, _, a in parts])
     else:
         triangles: list[tuple[str, NDArray[np.float64]]] = []
-        runs: list[tuple[str, int, NDArray[np.float64]]] = []
+        runs: list[tuple[str, int, int | None, NDArray[np.float64]]] = []
         for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
             if len(faces) == 0:
                 continue
             tri = v[faces] @ rot.T  # (T, 3, 3)
             triangles.append((name, tri))
             if face_labels is not None:
-                # One cluster per run of equal labels (PLY: a face property).
-                starts = np.flatnonzero(np.r_[True, face_labels[1:] != face_labels[:-1]])
-                ends = np.r_[starts[1:], len(face_labels)]
+                # One cluster per run of equal labels (PLY: face properties).
+                clusters, trees = face_labels
+                change = clusters[1:] != clusters[:-1]
+                if trees is not None:
+                    change |= trees[1:] != trees[:-1]
+                starts = np.flatnonzero(np.r_[True, change])
+                ends = np.r_[starts[1:], len(clusters)]
                 for s, e in zip(starts, ends, strict=True):
-                    runs.append((name, int(face_labels[s]), tri[s:e]))
+                    tree = None if trees is None else int(trees[s])
+                    runs.append((name, int(clusters[s]), tree, tri[s:e]))
             else:
-                runs.append((name, index, tri))
+                runs.append((name, index, None, tri))
         if triangles:
             _check_faces(path, triangles)
-        for name, label, tri in runs:
+        for name, label, tree, tri in runs:
             joined = _join_quads(tri)
-            parts.append((name, label, joined if isinstance(joined, np.ndarray) else _pad(joined)))
+            polygons = joined if isinstance(joined, np.ndarray) else _pad(joined)
+            parts.append((name, label, tree, polygons))
     if not parts:
         raise GeometryError(f"{path}: the file has no faces (leaves)")
-    k = max(a.shape[1] for _, _, a in parts)
-    polygons = np.concatenate([_pad_to(a, k) for _, _, a in parts])
-    labels = np.repeat([label for _, label, _ in parts], [len(a) for _, _, a in parts])
-    return polygons, labels.astype(np.int64)
+    k = max(a.shape[1] for *_, a in parts)
+    polygons = np.concatenate([_pad_to(a, k) for *_, a in parts])
+    counts = [len(a) for *_, a in parts]
+    labels = np.repeat([label for _, label, _, _ in parts], counts).astype(np.int64)
+    # Trees: from the .ply property, else from the names when all carry one.
+    per_part: list[int | None] = [tree for _, _, tree, _ in parts]
+    if any(t is None for t in per_part):
+        named = [_TREE_CLUSTER.match(name) for name, *_ in parts]
+        per_part = [int(m.group(1)) if m else None for m in named]
+    trees = [t for t in per_part if t is not None]
+    if len(trees) < len(per_part):
+        return polygons, labels, None
+    return polygons, labels, np.repeat(trees, counts).astype(np.int64)

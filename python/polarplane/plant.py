@@ -191,31 +191,43 @@ class Plant:
         return cls(core, source="lsystem", seed=seed)
 
     @classmethod
-    def from_leaves(cls, leaves: Any, clusters: Any = None, source: str = "leaves") -> Plant:
+    def from_leaves(
+        cls, leaves: Any, clusters: Any = None, source: str = "leaves", trees: Any = None
+    ) -> Plant:
         """A plant of leaves only, from polygons ``leaves`` (L, K, 3) [m], K >= 3.
 
         Each polygon's normal follows its vertex order (counter-clockwise seen
         from the front). ``clusters`` gives an integer label per leaf (L,);
         labels are renumbered 0, 1, ... in order of first appearance. Without
-        it all leaves form one cluster. A non-finite vertex, a zero-area leaf,
-        a leaf that is not convex, or one warped out of its plane by more than
-        1 % of its size (the square root of its area) raises GeometryError
-        naming the leaf: the masks cover each leaf's projection as a convex
-        polygon, so split such leaves into triangles first.
+        it all leaves form one cluster. ``trees`` (L,) likewise says which
+        tree of a group each leaf belongs to (:attr:`leaf_tree`, renumbered
+        the same way; default: all in tree 0); clusters never cross trees, so
+        a cluster label met in two trees makes a cluster in each. A
+        non-finite vertex, a zero-area leaf, a leaf that is not convex, or
+        one warped out of its plane by more than 1 % of its size (the square
+        root of its area) raises GeometryError naming the leaf: the masks
+        cover each leaf's projection as a convex polygon, so split such leaves
+        into triangles first.
         """
         v = np.asarray(leaves, dtype=np.float64)
         if v.ndim != 3 or v.shape[2] != 3 or v.shape[1] < 3:
             raise ParameterError(f"leaves: must have shape (L, K, 3) with K >= 3, got {v.shape}")
-        labels = None
-        if clusters is not None:
-            labels = np.asarray(clusters)
-            if labels.shape != (v.shape[0],) or not np.issubdtype(labels.dtype, np.integer):
+
+        def integer_labels(name: str, given: Any) -> NDArray[np.int64] | None:
+            if given is None:
+                return None
+            a = np.asarray(given)
+            if a.shape != (v.shape[0],) or not np.issubdtype(a.dtype, np.integer):
                 raise ParameterError(
-                    f"clusters: must be {v.shape[0]} integer labels, got shape {labels.shape}"
-                    f" of {labels.dtype}"
+                    f"{name}: must be {v.shape[0]} integer labels, got shape {a.shape} of {a.dtype}"
                 )
-            labels = labels.astype(np.int64)
-        core = _core.PlantCore.from_leaves(np.ascontiguousarray(v), labels)
+            return np.ascontiguousarray(a, dtype=np.int64)
+
+        core = _core.PlantCore.from_leaves(
+            np.ascontiguousarray(v),
+            integer_labels("clusters", clusters),
+            integer_labels("trees", trees),
+        )
         return cls(core, source=source)
 
     @classmethod
@@ -224,15 +236,16 @@ class Plant:
 
         Every face is a leaf; objects, groups or nodes become clusters. The
         ``branches`` object that :meth:`save` writes is skipped, so a saved
-        plant loads back as its leaves. ``up`` is the file's up axis, "z" or
-        "y" (default "y" for .glb, as glTF prescribes, else "z"). See
-        :func:`polarplane.mesh_io.load_leaves`.
+        plant loads back as its leaves, and a saved group of trees
+        (:meth:`combine`, :func:`orchard`) with its :attr:`leaf_tree`. ``up``
+        is the file's up axis, "z" or "y" (default "y" for .glb, as glTF
+        prescribes, else "z"). See :func:`polarplane.mesh_io.load_leaves`.
         """
-        from .mesh_io import load_leaves
+        from .mesh_io import load_leaves_and_trees
 
-        leaves, labels = load_leaves(path, up=up)
+        leaves, labels, trees = load_leaves_and_trees(path, up=up)
         try:
-            return cls.from_leaves(leaves, labels, source=str(path))
+            return cls.from_leaves(leaves, labels, source=str(path), trees=trees)
         except GeometryError as err:
             raise GeometryError(
                 f"{path}: {err} (leaves counted as read: by object, faces joined in pairs "
@@ -243,7 +256,9 @@ class Plant:
         """Writes the plant to ``path`` (.obj, .ply, .glb by extension) and returns it.
 
         Leaves are faces grouped by cluster (objects ``cluster_<i>`` in .obj
-        and nodes in .glb; a face property ``cluster`` in .ply); branches are
+        and nodes in .glb; a face property ``cluster`` in .ply; for a group of
+        several trees ``tree_<t>_cluster_<i>`` and a property ``tree``, so
+        :meth:`load` gives back :attr:`leaf_tree`); branches are
         cone meshes of ``branch_segments`` sides in a separate ``branches``
         object (.obj, .glb; .ply holds leaves only). See
         :func:`polarplane.mesh_io.save_plant`.

@@ -75,16 +75,20 @@ impl PlantCore {
         Ok(PlantCore { plant })
     }
 
-    /// Leaves only, from (L, K, 3) polygons [m] and optional (L,) cluster labels.
+    /// Leaves only, from (L, K, 3) polygons [m] and optional (L,) cluster
+    /// and tree labels.
     #[staticmethod]
-    #[pyo3(signature = (vertices, clusters=None))]
+    #[pyo3(signature = (vertices, clusters=None, trees=None))]
     fn from_leaves(
         vertices: PyReadonlyArray3<'_, f64>,
         clusters: Option<PyReadonlyArray1<'_, i64>>,
+        trees: Option<PyReadonlyArray1<'_, i64>>,
     ) -> PyResult<Self> {
         let (v, k) = polygons(&vertices)?;
         let labels: Option<Vec<i64>> = clusters.map(|c| c.as_array().to_vec());
-        let plant = Plant::from_leaves(v, k, labels.as_deref()).py_err()?;
+        let trees: Option<Vec<i64>> = trees.map(|t| t.as_array().to_vec());
+        let plant =
+            Plant::from_leaves_in_trees(v, k, labels.as_deref(), trees.as_deref()).py_err()?;
         Ok(PlantCore { plant })
     }
 

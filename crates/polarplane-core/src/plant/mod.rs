@@ -239,6 +239,20 @@ impl Plant {
         vertices_per_leaf: usize,
         labels: Option<&[i64]>,
     ) -> Result<Plant> {
+        Plant::from_leaves_in_trees(vertices, vertices_per_leaf, labels, None)
+    }
+
+    /// [`Plant::from_leaves`] with an optional tree label per leaf (any
+    /// integers, renumbered densely in order of first appearance; without
+    /// them every leaf is in tree 0), as a saved orchard block holds them.
+    /// Clusters never cross trees: a cluster label met in two trees makes a
+    /// cluster in each.
+    pub fn from_leaves_in_trees(
+        vertices: Vec<DVec3>,
+        vertices_per_leaf: usize,
+        labels: Option<&[i64]>,
+        trees: Option<&[i64]>,
+    ) -> Result<Plant> {
         if vertices_per_leaf < 3 {
             return Err(Error::parameter(
                 "leaves",
@@ -260,15 +274,29 @@ impl Plant {
                 ));
             }
         }
+        if let Some(t) = trees {
+            if t.len() != n {
+                return Err(Error::parameter(
+                    "trees",
+                    format!("needs one label per leaf ({n}), got {}", t.len()),
+                ));
+            }
+        }
         let mut leaves = Vec::with_capacity(n);
-        let mut dense: std::collections::HashMap<i64, usize> = Default::default();
+        let mut dense: std::collections::HashMap<(usize, i64), usize> = Default::default();
+        let mut dense_trees: std::collections::HashMap<i64, usize> = Default::default();
         for i in 0..n {
             let polygon = &vertices[i * vertices_per_leaf..(i + 1) * vertices_per_leaf];
             let mut leaf = leaf_from_polygon(i, polygon, None)?;
             check_flat_convex(i, polygon, &leaf)?;
-            if let Some(l) = labels {
+            if let Some(t) = trees {
+                let next = dense_trees.len();
+                leaf.tree = *dense_trees.entry(t[i]).or_insert(next);
+            }
+            if labels.is_some() || trees.is_some() {
+                let label = labels.map_or(0, |l| l[i]);
                 let next = dense.len();
-                leaf.cluster = *dense.entry(l[i]).or_insert(next);
+                leaf.cluster = *dense.entry((leaf.tree, label)).or_insert(next);
             }
             leaves.push(leaf);
         }
@@ -584,6 +612,40 @@ mod tests {
         assert_eq!(cl[0].leaves, 2);
         assert_eq!(cl[0].min, DVec3::new(0.0, 0.0, 0.0));
         assert_eq!(cl[0].max, DVec3::new(3.0, 1.0, 0.5));
+    }
+
+    #[test]
+    fn tree_labels_become_dense_trees_and_split_clusters() {
+        let mut v = Vec::new();
+        for x in [0.0, 5.0, 2.0, 9.0] {
+            v.extend([
+                DVec3::new(x, 0.0, 0.0),
+                DVec3::new(x + 1.0, 0.0, 0.0),
+                DVec3::new(x + 1.0, 1.0, 0.0),
+                DVec3::new(x, 1.0, 0.0),
+            ]);
+        }
+        let p = Plant::from_leaves_in_trees(v.clone(), 4, Some(&[7, 7, 3, 7]), Some(&[4, 2, 4, 4]))
+            .unwrap();
+        let t: Vec<usize> = p.leaves.iter().map(|l| l.tree).collect();
+        assert_eq!(t, vec![0, 1, 0, 0]);
+        assert_eq!(p.trees(), 2);
+        // Label 7 in tree 4 and in tree 2 are two clusters.
+        let c: Vec<usize> = p.leaves.iter().map(|l| l.cluster).collect();
+        assert_eq!(c, vec![0, 1, 2, 0]);
+        // Trees alone: one cluster per tree.
+        let q = Plant::from_leaves_in_trees(v.clone(), 4, None, Some(&[1, 0, 1, 0])).unwrap();
+        let c: Vec<usize> = q.leaves.iter().map(|l| l.cluster).collect();
+        assert_eq!(c, vec![0, 1, 0, 1]);
+        // Levels of detail keep each tree's leaves in their tree.
+        for k in 1..3 {
+            let lod = crate::plant::lod::level(&p, k).unwrap();
+            assert_eq!(lod.trees(), 2, "level {k}");
+        }
+        match Plant::from_leaves_in_trees(v, 4, None, Some(&[0, 1])) {
+            Err(e) => assert!(e.to_string().contains("trees"), "{e}"),
+            Ok(_) => panic!("a short tree list must be refused"),
+        }
     }
 
     #[test]
