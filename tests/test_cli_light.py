@@ -83,3 +83,26 @@ def test_an_unknown_option_points_to_the_subcommand_and_its_nearest_option(capsy
         main(["polar-plane", "--bogus"])
     err = capsys.readouterr().err
     assert "polarplane polar-plane: error" in err and "did you mean" not in err
+
+
+def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
+    def error(*argv):
+        assert main(["light", *argv]) == 2
+        err = capsys.readouterr().err
+        # Refused at once: no stage ran.
+        assert "occlusion masks" not in err and "sky of each hour" not in err
+        return err
+
+    assert "--output: must end in .parquet or .csv" in error("--hours", "12", "-o", "t.txt")
+    missing = str(tmp_path / "missing.lsys")
+    assert f"--grammar: cannot read {missing!r}" in error("--grammar", missing)
+    assert "--mesh: cannot read" in error("--mesh", str(tmp_path / "missing.obj"))
+    # The library's parameter names come out as the command's options.
+    assert "error: --hours: [25.0] outside" in error("--hours", "25")
+    assert main(["light", "--albedo", "2", "--hours", "12", "--level", "4"]) == 2
+    assert "error: --albedo: must be a number in [0, 1]" in capsys.readouterr().err
+    args = ["--mask-samples", "5", "--hours", "12", "--level", "4", "-o", str(tmp_path / "x.csv")]
+    assert main(["light", *args]) == 2
+    assert "error: --mask-samples: must be a whole number" in capsys.readouterr().err
+    assert main(["light", "--preset", "papr"]) == 2
+    assert "did you mean 'paper'?" in capsys.readouterr().err

@@ -66,7 +66,8 @@ def test_backs_carry_the_back_faces_light(scene, tmp_path):
     assert "KHR_materials_unlit" in doc["extensionsUsed"]
     assert all("KHR_materials_unlit" in m["extensions"] for m in doc["materials"])
     # Loaded back as a plant: the leaves once, not their backs.
-    assert len(pp.Plant.load(path)) == n
+    with pytest.warns(UserWarning, match="'branches' object is not read"):
+        assert len(pp.Plant.load(path)) == n
 
 
 def test_without_backs_the_leaves_stay_double_sided(scene, tmp_path):

@@ -363,3 +363,12 @@ def test_masks_are_reused_across_days_and_match_fresh_ones():
             )
         )
     assert np.array_equal(lights[0].sky_illuminance, lights[1].sky_illuminance)
+
+
+def test_an_illumination_prints_as_one_line():
+    plant = pp.Plant.from_leaves(quad((0.0, 0.0, 1.0), 0.1)[None])
+    light = pp.illuminate(pp.Scene(SITE, plant, 175, [9, 12]), rings=8, sectors=16)
+    text = repr(light)
+    assert "\n" not in text and len(text) < 400, text
+    assert text.startswith("Illumination(method='polar_plane', leaves=1, hours=2 (9..12 h)")
+    assert "mean front sky view factor=1.000" in text and "masks" in text

@@ -25,7 +25,12 @@ def same_partition(a, b):
 def test_round_trip_keeps_leaves_and_clusters(tmp_path, ext):
     plant = pp.tree("shrub", seed=4)
     path = plant.save(tmp_path / f"shrub{ext}")
-    back = pp.Plant.load(path)
+    if ext == ".ply":  # leaves only: nothing left out
+        back = pp.Plant.load(path)
+    else:
+        # The branch cones are not read back, and loading says so.
+        with pytest.warns(UserWarning, match="'branches' object is not read"):
+            back = pp.Plant.load(path)
     vertices, clusters = grouped(plant)
     # Only the leaves come back (the branch cones are skipped), with their vertex order.
     assert back.leaf_vertices.shape == vertices.shape

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -249,7 +251,10 @@ sky = false
     assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
     table = pd.read_csv(out / "leaves.csv")
     assert sorted(table["tree"].unique()) == [0, 1, 2, 3]
-    assert "orchard of 2 x 2" in (out / "index.html").read_text()
+    page = (out / "index.html").read_text()
+    assert "orchard of 2 x 2" in page
+    # One method lit: no table of errors of polar_plane against itself.
+    assert "Times and errors per method" not in page and "illumination [s]" in page
     # Four crowns in the noon frame: green pixels spread over the width.
     from PIL import Image
 
@@ -382,7 +387,10 @@ def test_tree_table_sums_each_trees_leaves():
 @pytest.mark.parametrize("ext", [".obj", ".ply", ".glb"])
 def test_a_saved_block_loads_back_with_its_trees(tmp_path, ext):
     block = pp.orchard(rows=1, columns=3, spacing=5.0, level=3)
-    back = pp.Plant.load(block.save(tmp_path / f"block{ext}"))
+    path = block.save(tmp_path / f"block{ext}")
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "(?s).*'branches' object is not read")
+        back = pp.Plant.load(path)
     assert back.trees == 3 and len(back) == len(block)
     # Leaves come back in cluster order: match them by centroid.
     c0 = block.leaf_vertices.mean(axis=1)
@@ -417,3 +425,17 @@ def test_tree_labels_of_leaves(tmp_path):
     mixed.write_text(text.replace("o cluster_0", "o tree_0_cluster_0"))
     loaded = pp.Plant.load(mixed)
     assert loaded.trees == 1 and len(np.unique(loaded.leaf_cluster)) == 2
+
+
+def test_an_orchard_of_one_plant_and_refused_presets():
+    plant = pp.tree("paper", seed=3, level=3)
+    assert len(plant) == len(pp.tree("paper", seed=3).level(3))
+    block = pp.orchard(plant, rows=1, columns=2, spacing=8.0, turn=False)
+    assert block.trees == 2 and len(block) == 2 * len(plant)
+    # The same plant twice, the second 8 m along x.
+    two = block.leaf_vertices[block.leaf_tree == 1] - block.leaf_vertices[block.leaf_tree == 0]
+    assert np.allclose(two, [8.0, 0.0, 0.0])
+    with pytest.raises(ParameterError, match="preset: must be a preset name"):
+        pp.orchard(42, rows=1, columns=2)
+    with pytest.raises(ParameterError, match="did you mean 'paper'"):
+        pp.orchard("papr", rows=1, columns=2)

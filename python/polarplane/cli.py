@@ -44,14 +44,32 @@ def _nearest(word: str, names: dict[str, str], cutoff: float) -> str:
     return f"; did you mean '{names[near[0]]}'?" if near else ""
 
 
+def _subparser(parser: argparse.ArgumentParser, command: str | None) -> argparse.ArgumentParser:
+    """The parser of subcommand ``command`` (``parser`` itself if there is none)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            return action.choices[command]  # type: ignore[no-any-return]
+    return parser
+
+
+def _as_option(parser: argparse.ArgumentParser, message: str, aliases: dict[str, str]) -> str:
+    """``message`` with a leading library parameter name (``mask_samples: ...``)
+    replaced by the command's option for it (``--mask-samples: ...``): the
+    option whose destination has that name, or ``aliases`` (parameter -> option)."""
+    head = re.match(r"([a-z][a-z_]*): ", message)
+    if not head:
+        return message
+    options = {a.dest: max(a.option_strings, key=len) for a in parser._actions if a.option_strings}
+    option = aliases.get(head.group(1)) or options.get(head.group(1))
+    return f"{option}{message[len(head.group(1)) :]}" if option else message
+
+
 def _unrecognized(
     parser: argparse.ArgumentParser, command: str | None, extra: list[str]
 ) -> NoReturn:
     """Exits naming the unknown arguments, from the subcommand's parser (so the
     message points to its ``--help``) and with its nearest option."""
-    for action in parser._actions:
-        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
-            parser = action.choices[command]
+    parser = _subparser(parser, command)
     message = f"unrecognized arguments: {' '.join(extra)}"
     # Compared without their dashes, which every option shares.
     flags = {s.lstrip("-"): s for a in parser._actions for s in a.option_strings}
@@ -95,7 +113,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.showwarning = show
             return int(args.run(args) or 0)
     except PolarPlaneError as err:
-        print(f"polarplane {args.command}: error: {err}", file=sys.stderr)
+        # Named as the user wrote it: the option, not the library's parameter.
+        module = importlib.import_module(f"polarplane.commands.{args.command.replace('-', '_')}")
+        aliases = getattr(module, "PARAMETER_OPTIONS", {})
+        message = _as_option(_subparser(parser, args.command), str(err), aliases)
+        print(f"polarplane {args.command}: error: {message}", file=sys.stderr)
         return 2
     except OSError as err:  # a file that cannot be read or written
         print(f"polarplane {args.command}: error: {err}", file=sys.stderr)

@@ -221,6 +221,18 @@ class Illumination:
     #: Method parameters and work counters.
     info: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in self.seconds.items())
+        t = self.scene.solar_times
+        svf = float(np.mean(self.sky_view_factor)) if self.sky_view_factor.size else float("nan")
+        return (
+            f"Illumination(method={self.method!r}, leaves={self.sky_illuminance.shape[0]}, "
+            f"hours={len(t)} ({t.min():g}..{t.max():g} h), "
+            f"ground_vertices={self.ground_sky_view_factor.shape[0]}, "
+            f"mean front sky view factor={svf:.3f}, "
+            f"seconds={{{stages}}})"
+        )
+
     # --- views ------------------------------------------------------------
 
     @property

@@ -16,7 +16,8 @@ specification, so .glb files are written Y-up; .obj and .ply Z-up unless
 
 Reading (:func:`load_leaves`): every face of every object except ``branches``,
 ``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
-scene's .glb, :mod:`polarplane.export`) is a leaf. In .ply and .glb two
+scene's .glb, :mod:`polarplane.export`) is a leaf; a skipped ``branches``
+object is warned of, since the loaded plant's leaves are then unshaded by wood. In .ply and .glb two
 consecutive coplanar triangles that share an edge in opposite directions (a
 quad's fan) are joined back into a quad. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
@@ -36,6 +37,7 @@ go through trimesh.
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -211,6 +213,7 @@ def _read_obj(
         body = text[begin:stop]
         if name == skip:
             # Count its vertices (later objects' indices count them), parse nothing.
+            _branches_not_read(path)
             n = len(_VERTEX.findall(body))
             blocks.append(np.zeros((n, 3)))
             defined += n
@@ -265,6 +268,15 @@ def _read_obj(
     return vertices, objects
 
 
+def _branches_not_read(path: Path) -> None:
+    """Warns that the file's ``branches`` object is not read back."""
+    warnings.warn(
+        f"{path}: its {BRANCHES!r} object is not read (a loaded plant is its leaves only, "
+        "so no wood occludes them: the sky it hid is counted as open)",
+        stacklevel=4,
+    )
+
+
 def _natural_key(name: str) -> tuple[Any, ...]:
     return tuple(int(t) if t.isdigit() else t for t in re.split(r"(\d+)", name))
 
@@ -287,6 +299,8 @@ def _geometries(
     for node in scene.graph.nodes_geometry:
         transform, geom_name = scene.graph[node]
         geom = scene.geometry[geom_name]
+        if BRANCHES in (node, geom_name):
+            _branches_not_read(path)
         if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & {
             BRANCHES,
             GROUND,

@@ -26,6 +26,7 @@ origin on the ground.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
@@ -67,7 +68,11 @@ def preset_text(name: str) -> str:
     """The ``.lsys`` text of preset ``name``; unknown names raise ParameterError listing them."""
     names = presets()
     if name not in names:
-        raise ParameterError(f"preset: unknown tree {name!r}; the presets are {', '.join(names)}")
+        near = difflib.get_close_matches(str(name), names, n=1, cutoff=0.6)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise ParameterError(
+            f"preset: unknown tree {name!r}; the presets are {', '.join(names)}{hint}"
+        )
     return _preset_folder().joinpath(f"{name}.lsys").read_text(encoding="utf-8")
 
 
@@ -425,7 +430,7 @@ MAX_ORCHARD_TREES = 400
 
 
 def orchard(
-    preset: str | Callable[[int], Plant] = "paper",
+    preset: str | Plant | Callable[[int], Plant] = "paper",
     rows: int = 3,
     columns: int = 3,
     spacing: Any = (5.0, 5.0),
@@ -439,11 +444,12 @@ def orchard(
 
     Tree ``(r, c)`` (``leaf_tree = r * columns + c``) is ``tree(preset, seed +
     r * columns + c)`` at ``level`` of detail (``preset`` may also be a
-    function of that seed returning a Plant: a grammar of one's own, or the
-    same mesh every time), turned about its trunk by an angle drawn from
-    ``seed`` (uniform in [0, 360) deg; none with ``turn=False``), with its
-    trunk at u = (c - (columns - 1) / 2) * spacing[0] along the row and v =
-    (r - (rows - 1) / 2) * spacing[1] across it [m]. Rows run towards the
+    Plant, used for every tree, such as a loaded mesh, or a function of that
+    seed returning a Plant, such as a grammar of one's own), turned about its
+    trunk by an angle drawn from ``seed`` (uniform in [0, 360) deg; none with
+    ``turn=False``), with its trunk at u = (c - (columns - 1) / 2) *
+    spacing[0] along the row and v = (r - (rows - 1) / 2) * spacing[1]
+    across it [m]. Rows run towards the
     compass direction ``row_azimuth`` [deg, clockwise from north]: 90 (the
     default) is east-west, along x (u = x, v = y); 0 is north-south (u = y,
     v = -x), the whole block (and every tree with it) turned about the
@@ -472,6 +478,11 @@ def orchard(
     # The block's counter-clockwise turn from x (east) to the rows' direction.
     turn_all = 90.0 - az
     cos_b, sin_b = np.cos(np.radians(turn_all)), np.sin(np.radians(turn_all))
+    if not (isinstance(preset, str | Plant) or callable(preset)):
+        raise ParameterError(
+            f"preset: must be a preset name ({', '.join(presets())}), a Plant or a function "
+            f"of the seed returning a Plant, got {preset!r}"
+        )
     seed = _check_seed(seed)
     n = rows * columns
     _check_seed(seed + n - 1)
@@ -481,7 +492,10 @@ def orchard(
     for r in range(rows):
         for c in range(columns):
             s = seed + r * columns + c
-            plant = tree(preset, s) if isinstance(preset, str) else preset(s)
+            if isinstance(preset, Plant):
+                plant = preset
+            else:
+                plant = tree(preset, s) if isinstance(preset, str) else preset(s)
             if not isinstance(plant, Plant):
                 raise ParameterError(f"preset: the function returned {plant!r}, not a Plant")
             plants.append(plant.level(level) if level else plant)
@@ -494,9 +508,11 @@ def orchard(
     return out
 
 
-def tree(name: str, seed: int = 1) -> Plant:
+def tree(name: str, seed: int = 1, level: int = 0) -> Plant:
     """The preset tree ``name`` (see :func:`presets`: "paper", "conifer",
-    "shrub", "big") grown with ``seed``; unknown names raise ParameterError."""
+    "shrub", "big") grown with ``seed``, at ``level`` of detail
+    (:meth:`Plant.level`; 0, the default, is the tree as grown); unknown
+    names raise ParameterError."""
     plant = Plant.from_lsystem(preset_text(name), seed=seed)
     plant.source = name
-    return plant
+    return plant.level(level) if level else plant

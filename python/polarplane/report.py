@@ -418,7 +418,7 @@ def _html(result: RunResult, command: str) -> str:
             f'<img src="{rel(p)}" alt="{html.escape(alt)}" style="max-width:{width}">' if p else ""
         )
 
-    rows = []
+    rows, timed = [], []  # per method: with the errors; the name and time only
     for m, light in result.lights.items():
         err = result.errors.get(m, {})
 
@@ -432,10 +432,12 @@ def _html(result: RunResult, command: str) -> str:
                 else f"{100 * v:.2f} %"
             )
 
-        rows.append(
+        timed.append(
             f"<tr><td>{html.escape(METHOD_NAMES.get(m, m))}</td><td><code>{m}</code></td>"
             f"<td>{result.seconds.get('illuminate_' + m, _light_seconds(light)):.2f}</td>"
-            f"<td>{pct('total_rel_rmse')}</td><td>{pct('total_rel_bias')}</td>"
+        )
+        rows.append(
+            f"{timed[-1]}<td>{pct('total_rel_rmse')}</td><td>{pct('total_rel_bias')}</td>"
             f"<td>{pct('sky_rel_rmse')}</td><td>{pct('sun_rel_rmse')}</td></tr>"
         )
     methods = "".join(
@@ -495,18 +497,30 @@ def _html(result: RunResult, command: str) -> str:
         "than noon.</p>",
         f"<h2>The day</h2>{img('gif', 'the day')}",
         f"<h2>Side by side (Fig. 7)</h2>{img('strip', 'strip')}",
-        f"<h2>Noon, lit with each method (Figs. 2 to 6)</h2>{methods}",
-        "<h2>Times and errors per method</h2>",
-        "<p>Errors of the total (sky + sun + ground-reflected), sky and sun illuminance on the",
-        f"leaves' front faces against <code>{spec.reference}</code>, over all leaves and",
-        "daylight hours: relative RMS error sqrt(mean((E &minus; E<sub>ref</sub>)&sup2;)) /",
-        "mean(E<sub>ref</sub>) and relative bias mean(E &minus; E<sub>ref</sub>) /",
-        "mean(E<sub>ref</sub>).</p>",
-        "<table><tr><th>method</th><th>name</th><th>illumination [s]</th><th>total RMSE</th>",
-        "<th>total bias</th><th>sky RMSE</th><th>sun RMSE</th></tr>",
-        "".join(rows),
-        "</table>",
-        per_hour,
+        *(
+            [
+                f"<h2>Noon, lit with each method (Figs. 2 to 6)</h2>{methods}",
+                "<h2>Times and errors per method</h2>",
+                "<p>Errors of the total (sky + sun + ground-reflected), sky and sun illuminance",
+                f"on the leaves' front faces against <code>{spec.reference}</code>, over all",
+                "leaves and daylight hours: relative RMS error sqrt(mean((E &minus;",
+                "E<sub>ref</sub>)&sup2;)) / mean(E<sub>ref</sub>) and relative bias mean(E",
+                "&minus; E<sub>ref</sub>) / mean(E<sub>ref</sub>).</p>",
+                "<table><tr><th>method</th><th>name</th><th>illumination [s]</th>",
+                "<th>total RMSE</th><th>total bias</th><th>sky RMSE</th><th>sun RMSE</th></tr>",
+                "".join(rows),
+                "</table>",
+                per_hour,
+            ]
+            if compared
+            else [
+                # One method lit: nothing to compare, only its time.
+                f"<h2>Noon</h2>{methods}",
+                "<table><tr><th>method</th><th>name</th><th>illumination [s]</th></tr>",
+                "".join(f"{r}</tr>" for r in timed),
+                "</table>",
+            ]
+        ),
         "<h2>Plots</h2>",
         img("plot_day", "day", "49%"),
         img("plot_errors", "errors", "49%"),

@@ -268,6 +268,13 @@ class Scene:
     def skies(self) -> list[CalibratedSky]:
         """The calibrated sky of each hour (dark for a sun below the horizon)."""
         targets = self._targets()
+        if not np.any(self.sun_directions[:, 2] > 0):
+            warnings.warn(
+                f"the sun is below the horizon at every solar time given "
+                f"({', '.join(f'{t:g}' for t in self.solar_times)} h) at latitude "
+                f"{self.site.latitude:g} on day {self.day_of_year}: every illuminance is 0",
+                stacklevel=3,
+            )
         # The clear-sky targets of all hours from one vectorised pvlib call
         # (one call per hour cost 10 ms each); the same values, elementwise.
         clear: list[tuple[float, float] | None] = [None] * self.hours

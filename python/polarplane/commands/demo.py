@@ -1,6 +1,6 @@
 """``polarplane demo``: the paper's experiment, written under ``--out`` (default out/).
 
-It runs the embedded default scene (``polarplane/scenes/demo.toml``, shipped
+Runs the embedded default scene (``polarplane/scenes/demo.toml``, shipped
 as examples/demo.toml) exactly as ``polarplane run examples/demo.toml`` would:
 the "paper" preset tree (seed 1) on a 20 m perturbed ground in Valencia
 (39.28583 N, 0.26917 W) on day 175, solar hours 6 to 19, a clear Preetham sky

@@ -52,7 +52,11 @@ from ..plant import MAX_ORCHARD_TREES, Plant, presets
 from ..scene import Scene
 from .sky import check_day, check_turbidity, parse_hours, site_from_options
 
-__all__ = ["add_parser", "compare_methods", "run"]
+__all__ = ["PARAMETER_OPTIONS", "add_parser", "compare_methods", "run"]
+
+#: The library's parameter names that errors may start with, as this
+#: command's options (the others share their option's name).
+PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -100,13 +104,24 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default="polar_plane",
         help="visibility method (default polar_plane; docs/visibility.md)",
     )
-    p.add_argument("--lat", type=float, default=39.28583, help="latitude [deg] (default Valencia)")
-    p.add_argument("--lon", type=float, default=-0.26917, help="longitude [deg], east positive")
+    p.add_argument(
+        "--lat", type=float, default=39.28583, help="latitude [deg] (default 39.28583, Valencia)"
+    )
+    p.add_argument(
+        "--lon",
+        type=float,
+        default=-0.26917,
+        help="longitude [deg], east positive (default -0.26917, Valencia)",
+    )
     p.add_argument("--day", type=int, default=175, help="day of the year [1-365] (default 175)")
     p.add_argument(
-        "--hours", default="6-19", help="local apparent solar times [h]: 6-19 or 7,12,18"
+        "--hours",
+        default="6-19",
+        help="local apparent solar times [h]: 6-19 or 7,12,18 (default 6-19)",
     )
-    p.add_argument("--turbidity", type=float, default=3.0, help="Preetham turbidity T [-]")
+    p.add_argument(
+        "--turbidity", type=float, default=3.0, help="Preetham turbidity T [-] (default 3)"
+    )
     p.add_argument("--albedo", type=float, default=0.2, help="ground reflectance [-] (default 0.2)")
     p.add_argument(
         "--calibration",
@@ -257,6 +272,14 @@ def run(args: argparse.Namespace) -> int:
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     block = _orchard_size(args)
+    for option, path in (("--grammar", args.grammar), ("--mesh", args.mesh)):
+        if path is not None and not Path(path).is_file():
+            raise ParameterError(f"{option}: cannot read {str(path)!r}: no such file")
+    out = None
+    if args.output is not None or not args.compare:
+        out = args.output or Path("leaves.parquet")
+        if out.suffix.lower() not in (".parquet", ".csv"):
+            raise ParameterError(f"--output: must end in .parquet or .csv, got {out}")
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = _plant(args, block)
@@ -293,7 +316,10 @@ def run(args: argparse.Namespace) -> int:
         }
         if args.compare:
             result = compare_methods(scene, say=lambda m: say(f"method {m}"), **kw)
-            table = Table(title=f"{len(plant)} leaves, {len(hours)} hours: errors vs raycast")
+            table = Table(
+                title=f"{len(plant)} leaves, {len(hours)} hours: per-leaf error of the front "
+                "sky illuminance against raycast"
+            )
             for col in ("method", "time [s]", "mean |err|", "p95 |err|", "bias"):
                 table.add_column(escape(col), justify="right")
             for m, r in result.items():
@@ -311,13 +337,11 @@ def run(args: argparse.Namespace) -> int:
                     f"({left_out} leaves with their centre inside a branch left out: "
                     "their reference is inside the wood)"
                 )
-            if args.output is None:
+            if out is None:
                 return 0
         light = illuminate(scene, args.method, progress=say, **kw)
-    out = args.output or Path("leaves.parquet")
+    assert out is not None
     suffix = out.suffix.lower()
-    if suffix not in (".parquet", ".csv"):
-        raise ParameterError(f"--output: must end in .parquet or .csv, got {out}")
     out.parent.mkdir(parents=True, exist_ok=True)
     t_out = time.perf_counter()
     (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
@@ -369,14 +393,11 @@ def _print_trees(console: Any, light: Illumination) -> None:
 
     trees = light.tree_dataframe()
     table = Table(
-        title=escape(
-            "per tree (row x columns + column), leaf-area weighted: front sky view "
-            "factor [-], daily light integral of both faces [mol m^-2 d^-1], PAR the "
-            "leaves intercept [mol d^-1]"
-        )
+        title="per tree (tree = row x columns + column), leaf-area weighted: front sky view "
+        "factor, daily light integral of both faces, PAR the leaves intercept"
     )
-    for col in ("tree", "leaves", "SVF", "DLI", "intercepted"):
-        table.add_column(col, justify="right", no_wrap=True)
+    for col in ("tree", "leaves", "SVF [-]", "DLI [mol m^-2 d^-1]", "intercepted [mol d^-1]"):
+        table.add_column(escape(col), justify="right", no_wrap=True)
 
     def shown(x: float, fmt: str) -> str:
         return "-" if np.isnan(x) else format(x, fmt)
