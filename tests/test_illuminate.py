@@ -372,3 +372,28 @@ def test_an_illumination_prints_as_one_line():
     assert "\n" not in text and len(text) < 400, text
     assert text.startswith("Illumination(method='polar_plane', leaves=1, hours=2 (9..12 h)")
     assert "mean front sky view factor=1.000" in text and "masks" in text
+
+
+@pytest.mark.parametrize("method", ["polar_plane", "raycast"])
+def test_progress_hears_the_stages_and_the_share_done(method):
+    plant = pp.tree("paper", seed=1, level=3)
+    scene = pp.Scene(SITE, plant, 175, [12])
+    heard: list[tuple[str, float | None]] = []
+
+    def progress(message, done=None):
+        heard.append((message, done))
+
+    kw = {"raycast_samples": (8, 16)} if method == "raycast" else {"rings": 8, "sectors": 16}
+    light = pp.illuminate(scene, method, progress=progress, reuse_masks=False, **kw)
+    stages = [m for m, d in heard if d is None]
+    long = "occlusion masks (front and back)" if method == "polar_plane" else "ray casting"
+    assert any(s.startswith(long) for s in stages), stages
+    shares = [d for m, d in heard if d is not None and m.startswith(long)]
+    # Rising to the whole stage, front and back counted as one.
+    assert shares and shares == sorted(shares) and shares[-1] == 1.0
+    assert all(0.0 <= d <= 1.0 for d in shares)
+    # A one-argument callable hears the stages only; the light is the same.
+    said: list[str] = []
+    again = pp.illuminate(scene, method, progress=said.append, reuse_masks=False, **kw)
+    assert said == stages
+    assert np.array_equal(again.sky_illuminance, light.sky_illuminance)

@@ -310,7 +310,14 @@ class OcclusionScene:
         skip: NDArray[np.uint32],
         rings: int,
         sectors: int,
+        counter: Counter | None = None,
     ) -> tuple[NDArray[np.uint64], dict[str, int]]: ...
+
+@final
+class Counter:
+    def __new__(cls) -> Counter: ...
+    @property
+    def value(self) -> int: ...
 
 def face_light(
     table: OrientationTable,

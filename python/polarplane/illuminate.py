@@ -19,7 +19,9 @@ receiver (docs/illumination.md), so more hours cost only a product.
 
 from __future__ import annotations
 
+import concurrent.futures
 import hashlib
+import inspect
 import threading
 import time
 import warnings
@@ -807,7 +809,10 @@ def illuminate(
     params : dict, optional
         Heuristic parameters overriding :data:`HEURISTIC_DEFAULTS`.
     progress : callable, optional
-        Called with a short message at each stage.
+        Called with a short message at each stage; if it also takes a second
+        argument, it is called about ten times a second during the long
+        stages (the occlusion masks, the ground's, the ray casting) with the
+        stage's message and the share of it done, in [0, 1].
     reuse_masks : bool
         True (default): the occlusion masks (which depend on the plant, the
         plane, ``mask_samples``, ``branches`` and the ground mesh, not on the
@@ -853,7 +858,7 @@ def illuminate(
             "polar_plane and raycast see each tree's neighbours exactly",
             stacklevel=2,
         )
-    say = progress or (lambda _msg: None)
+    say, tick = _progress_calls(progress)
     plant = scene.plant
     nl, nh = len(plant), scene.hours
     sec: dict[str, float] = {}
@@ -916,14 +921,20 @@ def illuminate(
         with _timed(sec, "occluders"):
             occ = _core.OcclusionScene(polygons, cones, nl)
 
-    def masks_of(kind: str, points: Any, nrm: Any, skip: Any) -> Any:
+    def masks_of(kind: str, points: Any, nrm: Any, skip: Any, share: tuple[str, int, int]) -> Any:
+        """``kind``'s masks, reused or computed; ``share`` = (the stage's
+        message, receivers of the stage before these, receivers in it)."""
         if kind not in wanted:
             return None
         if kind in reusable:
             info.setdefault("masks_reused", []).append(kind)
             return reusable[kind]
         assert occ is not None
-        m, stats = occ.masks(points, nrm, skip, ks * rings, ks * sectors)
+        m, stats = _counted(
+            lambda counter: occ.masks(points, nrm, skip, ks * rings, ks * sectors, counter),
+            tick,
+            *share,
+        )
         info.setdefault("mask_work", []).append(stats)
         if reuse_masks:
             with lock:
@@ -939,7 +950,13 @@ def illuminate(
     if ground:
         with _timed(sec, "ground"):
             say("ground")
-            gm = masks_of("ground", gp, gn, np.full(len(gp), np.iinfo(np.uint32).max, np.uint32))
+            gm = masks_of(
+                "ground",
+                gp,
+                gn,
+                np.full(len(gp), np.iinfo(np.uint32).max, np.uint32),
+                ("ground", 0, len(gp)),
+            )
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
             gsun = _ground_sun(shadows, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
@@ -968,22 +985,50 @@ def illuminate(
         reused = bool(leaf_kinds) and all(w in reusable for w in leaf_kinds)
         # A stage only when the leaves' masks are computed here.
         with nullcontext() if reused else _timed(sec, "masks"):
+            stage = "occlusion masks (front and back)" if back_faces else "occlusion masks"
             if not reused:
-                say("occlusion masks (front and back)")
-            fm = masks_of("front", centers, normals, leaf_ids)
-            bm = masks_of("back", centers, -normals, leaf_ids)
+                say(stage)
+            faces = nl * (2 if back_faces else 1)
+            fm = masks_of("front", centers, normals, leaf_ids, (stage, 0, faces))
+            bm = masks_of("back", centers, -normals, leaf_ids, (stage, nl, faces))
         with _timed(sec, "light"):
             fs, fg, fv = light_of(normals, fm)
             bs, bg, bv = light_of(-normals, bm) if back_faces else dark
     elif method == "raycast":
         assert rays is not None
-        say("ray casting the sky (front and back)")
+        stage = "ray casting the sky" + (" (front and back)" if back_faces else "")
+        say(stage)
+        faces = nl * (2 if back_faces else 1)
+
+        def shares(before: int) -> Callable[[int], None] | None:
+            # The receivers a face's ray casting has done, as the stage's share.
+            if tick is None:
+                return None
+            t = tick
+            return lambda done: t(stage, (before + done) / faces)
+
         with _timed(sec, "rays"):
             fs, fg, fv = _raycast_faces(
-                rays, scene, centers, normals, raycast_samples, seed, ground_grid
+                rays,
+                scene,
+                centers,
+                normals,
+                raycast_samples,
+                seed,
+                ground_grid,
+                shares(0),
             )
             bs, bg, bv = (
-                _raycast_faces(rays, scene, centers, -normals, raycast_samples, seed, ground_grid)
+                _raycast_faces(
+                    rays,
+                    scene,
+                    centers,
+                    -normals,
+                    raycast_samples,
+                    seed,
+                    ground_grid,
+                    shares(nl),
+                )
                 if back_faces
                 else dark
             )
@@ -1119,6 +1164,46 @@ def _ground_rays(
     return out * (np.pi / samples)
 
 
+def _progress_calls(
+    progress: Callable[..., Any] | None,
+) -> tuple[Callable[[str], Any], Callable[[str, float], Any] | None]:
+    """The stage call of ``progress`` (``progress(message)``), and its share
+    call (``progress(message, done)``) if it takes a second argument."""
+    if progress is None:
+        return (lambda _msg: None), None
+    try:
+        inspect.signature(progress).bind("stage", 0.5)
+    except TypeError:
+        return progress, None
+    except ValueError:  # no signature to read (some builtins)
+        return progress, None
+    return progress, progress
+
+
+def _counted(
+    call: Callable[[Any], Any],
+    tick: Callable[[str, float], Any] | None,
+    message: str,
+    before: int,
+    total: int,
+) -> Any:
+    """``call(counter)``, where the core adds the receivers it finishes to
+    ``counter``; without ``tick`` directly, else in a worker thread (the core
+    releases the GIL) while this one calls ``tick(message, share done)``
+    every 0.1 s, the share counting ``before`` receivers already done out of
+    ``total``."""
+    if tick is None or total <= 0:
+        return call(None)
+    counter = _core.Counter()
+    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="polarplane") as pool:
+        job = pool.submit(call, counter)
+        while not concurrent.futures.wait([job], timeout=0.1).done:
+            tick(message, min(1.0, (before + counter.value) / total))
+        out = job.result()
+    tick(message, min(1.0, (before + counter.value) / total))
+    return out
+
+
 def _raycast_faces(
     rays: RayScene,
     scene: Scene,
@@ -1127,12 +1212,14 @@ def _raycast_faces(
     samples: tuple[int, int],
     seed: int,
     ground_grid: tuple[float, float, float, int, NDArray[np.float64]] | None = None,
+    done: Callable[[int], None] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The reference: sky XYZ (R, H, 3) from the sky model itself on visible
     stratified cosine-weighted rays; ground-reflected XYZ (R, H, 3) from
     visible rays below the horizon, each seeing the ground's luminance where
     it meets z = 0 (``ground_grid`` as for ``_core.face_light``; the open
-    ground beyond it, or everywhere without a grid); sky view factor (R,)."""
+    ground beyond it, or everywhere without a grid); sky view factor (R,).
+    ``done`` is told the receivers finished after each chunk."""
     nr, nh = len(points), scene.hours
     sky = np.zeros((nr, nh, 3))
     grd = np.zeros((nr, nh, 3))
@@ -1144,6 +1231,8 @@ def _raycast_faces(
     for sl, dirs, vis in rays.iter_hemisphere_visibility(
         points, normals, n_theta, n_phi, seed, ids, "leaf", chunk=256
     ):
+        if done is not None and sl.start:
+            done(sl.start)
         up = vis & (dirs[..., 2] > 0)
         down = vis & (dirs[..., 2] <= 0)
         view[sl] = up.sum(axis=1) / s
@@ -1159,4 +1248,6 @@ def _raycast_faces(
             for k in range(3):
                 sums = np.bincount(rows, xyz[:, k], minlength=sl.stop - sl.start)
                 sky[sl, h, k] = np.pi / s * sums
+    if done is not None:
+        done(nr)
     return sky, grd, view

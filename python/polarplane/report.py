@@ -167,7 +167,7 @@ def build_scene(spec: SceneSpec, plant: Any = None) -> Any:
 
 
 def _illuminate(
-    scene: Any, method: str, spec: SceneSpec, progress: Callable[[str], None] | None = None
+    scene: Any, method: str, spec: SceneSpec, progress: Callable[..., None] | None = None
 ) -> Any:
     """``pp.illuminate`` with the scene file's polar plane and ray-cast strata;
     each method computes its own masks, so the report's times compare."""
@@ -596,8 +596,9 @@ def run_scene(
             progress.update(task, description=f"illumination: {m}")
             t0 = time.perf_counter()
 
-            def say(msg: str, m: str = m, task: Any = task) -> None:
-                progress.update(task, description=f"illumination: {m}: {msg}")
+            def say(msg: str, done: float | None = None, m: str = m, task: Any = task) -> None:
+                share = "" if done is None else f" {100 * done:.0f} %"
+                progress.update(task, description=f"illumination: {m}: {msg}{share}")
 
             lights[m] = _illuminate(scene, m, spec, say)
             seconds[f"illuminate_{m}"] = time.perf_counter() - t0

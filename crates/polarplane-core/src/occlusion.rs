@@ -1180,6 +1180,20 @@ impl OcclusionScene {
         normals: &[DVec3],
         skip: &[u32],
     ) -> Result<(Vec<u64>, MaskStats)> {
+        self.masks_counted(layout, points, normals, skip, &AtomicUsize::new(0))
+    }
+
+    /// [`Self::masks_with_stats`], adding to `done` the receivers finished as
+    /// it goes (blocks of a few at a time), so another thread can show the
+    /// progress of a long run.
+    pub fn masks_counted(
+        &self,
+        layout: &MaskLayout,
+        points: &[DVec3],
+        normals: &[DVec3],
+        skip: &[u32],
+        done: &AtomicUsize,
+    ) -> Result<(Vec<u64>, MaskStats)> {
         if points.len() != normals.len() || points.len() != skip.len() {
             return Err(Error::parameter(
                 "normals",
@@ -1234,6 +1248,7 @@ impl OcclusionScene {
                     let s = (skip[i] != u32::MAX).then_some(skip[i]);
                     stats.add(&self.mask_into(layout, points[i], normals[i], s, m));
                 }
+                done.fetch_add(block.len(), Ordering::Relaxed);
             }
             stats
         });
@@ -2531,6 +2546,36 @@ mod tests {
             // Ties on polygon edges only: essentially never for random input.
             assert!(differ <= 2, "{n}x{m}: {differ} sectors differ");
         }
+    }
+
+    #[test]
+    fn counted_masks_count_every_receiver_and_equal_the_others() {
+        let mut rnd = xorshift(0x9E3779B97F4A7C15u64);
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let mut occ = Occluders::new();
+        for i in 0..200 {
+            let c = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0;
+            let u = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize() * 0.1;
+            let w = u.cross(DVec3::new(rnd(), rnd(), rnd())).normalize() * 0.1;
+            occ.push_polygon(&[c - u - w, c + u - w, c + u + w, c - u + w], i)
+                .unwrap();
+        }
+        let scene = OcclusionScene::new(occ);
+        let n = 101; // not a multiple of the blocks
+        let pts: Vec<DVec3> = (0..n)
+            .map(|_| DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 2.0)
+            .collect();
+        let nrm: Vec<DVec3> = (0..n)
+            .map(|_| DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize())
+            .collect();
+        let skip: Vec<u32> = (0..n as u32).collect();
+        let done = AtomicUsize::new(5);
+        let (counted, _) = scene
+            .masks_counted(&layout, &pts, &nrm, &skip, &done)
+            .unwrap();
+        assert_eq!(done.load(Ordering::Relaxed), 5 + n);
+        let (plain, _) = scene.masks_with_stats(&layout, &pts, &nrm, &skip).unwrap();
+        assert_eq!(counted, plain);
     }
 
     #[test]

@@ -10,6 +10,8 @@ use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene};
 use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use polarplane_core::illumination::{
     face_light as core_face_light, GroundGrid, LightOptions, Sampling,
@@ -89,10 +91,34 @@ fn occlusion_masks<'py>(
 ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
     let occ = occluders(&polygons, &cones, cone_owner_offset, cone_segments)?;
     let scene = py.detach(|| OcclusionScene::new(occ));
-    scene_masks(py, &scene, points, normals, skip, rings, sectors)
+    scene_masks(py, &scene, points, normals, skip, rings, sectors, None)
+}
+
+/// A count another thread can read while a long computation adds to it
+/// (the receivers done so far), for progress bars.
+#[pyclass(name = "Counter", module = "polarplane._core", frozen)]
+pub struct PyCounter {
+    inner: Arc<AtomicUsize>,
+}
+
+#[pymethods]
+impl PyCounter {
+    #[new]
+    fn new() -> Self {
+        PyCounter {
+            inner: Arc::new(AtomicUsize::new(0)),
+        }
+    }
+
+    /// The count so far.
+    #[getter]
+    fn value(&self) -> usize {
+        self.inner.load(Ordering::Relaxed)
+    }
 }
 
 /// Masks of receivers against `scene`, as NumPy (R, words) and the work counters.
+#[allow(clippy::too_many_arguments)]
 fn scene_masks<'py>(
     py: Python<'py>,
     scene: &OcclusionScene,
@@ -101,6 +127,7 @@ fn scene_masks<'py>(
     skip: PyReadonlyArray1<u32>,
     rings: usize,
     sectors: usize,
+    counter: Option<&PyCounter>,
 ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
     let layout = MaskLayout::new(rings, sectors).py_err()?;
     let pts = vec3_rows(&points, "points")?;
@@ -108,7 +135,10 @@ fn scene_masks<'py>(
     let skip = skip.as_array().to_vec();
     let words = layout.mask_len();
     let (masks, stats) = py
-        .detach(|| scene.masks_with_stats(&layout, &pts, &nrm, &skip))
+        .detach(|| match counter {
+            Some(c) => scene.masks_counted(&layout, &pts, &nrm, &skip, &c.inner),
+            None => scene.masks_with_stats(&layout, &pts, &nrm, &skip),
+        })
         .py_err()?;
     let d = PyDict::new(py);
     d.set_item("nodes", stats.nodes)?;
@@ -150,7 +180,10 @@ impl PyOcclusionScene {
         self.inner.occluders().len()
     }
 
-    /// Masks (R, rings * ceil(sectors / 64)) uint64 and the work counters.
+    /// Masks (R, rings * ceil(sectors / 64)) uint64 and the work counters;
+    /// `counter` (a `Counter`) counts the receivers done as it goes.
+    #[pyo3(signature = (points, normals, skip, rings, sectors, counter=None))]
+    #[allow(clippy::too_many_arguments)]
     fn masks<'py>(
         &self,
         py: Python<'py>,
@@ -159,8 +192,19 @@ impl PyOcclusionScene {
         skip: PyReadonlyArray1<u32>,
         rings: usize,
         sectors: usize,
+        counter: Option<PyRef<'_, PyCounter>>,
     ) -> PyResult<(Bound<'py, PyArray2<u64>>, Bound<'py, PyDict>)> {
-        scene_masks(py, &self.inner, points, normals, skip, rings, sectors)
+        let counter = counter.as_deref();
+        scene_masks(
+            py,
+            &self.inner,
+            points,
+            normals,
+            skip,
+            rings,
+            sectors,
+            counter,
+        )
     }
 }
 
@@ -330,6 +374,7 @@ fn visibility_3<'py>(
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyCounter>()?;
     m.add_class::<PyOcclusionScene>()?;
     m.add_function(wrap_pyfunction!(face_light, m)?)?;
     m.add_function(wrap_pyfunction!(occlusion_masks, m)?)?;

@@ -174,6 +174,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _bar(done: float, width: int = 30) -> str:
+    """A text progress bar of ``width`` cells, ``done`` in [0, 1] of them full."""
+    full = round(max(0.0, min(1.0, done)) * width)
+    return "━" * full + "─" * (width - full)
+
+
 def _pair(option: str, value: str, form: str) -> tuple[int, int]:
     """Two whole numbers written ``AxB`` (``form`` names them, e.g. ``ROWSxCOLUMNS
     such as 3x3``), or ParameterError naming ``option``."""
@@ -235,15 +241,23 @@ def _plant(args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] |
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
-    every branch (``leaves_inside_branches``; their count is ``"left_out"``)."""
+    every branch (``leaves_inside_branches``; their count is ``"left_out"``).
+    ``say(message, done=None)`` hears each method's stages as ``illuminate``'s
+    ``progress`` does, prefixed with the method."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
     for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
+
+        def stage(msg: str, done: float | None = None, m: str = m) -> None:
+            say(f"method {m}: {msg}", done)
+
         if say:
-            say(m)
+            say(f"method {m}")
         t0 = time.perf_counter()
         # Each method pays for its own masks, so the times compare.
-        lights[m] = illuminate(scene, m, ground=False, reuse_masks=False, **kw)
+        lights[m] = illuminate(
+            scene, m, ground=False, reuse_masks=False, progress=stage if say else None, **kw
+        )
         out[m] = {"seconds": time.perf_counter() - t0}
     keep = ~leaves_inside_branches(scene.plant)
     ref = lights["raycast"].sky_illuminance[keep]
@@ -300,9 +314,13 @@ def run(args: argparse.Namespace) -> int:
 
         log = Console(stderr=True)
 
-        def say(msg: str) -> None:
-            # The spinner shows only in a terminal; elsewhere (a log, a pipe)
-            # each stage is a line on stderr, so a long run is never silent.
+        def say(msg: str, done: float | None = None) -> None:
+            # The spinner (with a bar through the long stages) shows only in a
+            # terminal; elsewhere (a log, a pipe) each stage is a line on
+            # stderr, so a long run is never silent.
+            if done is not None:
+                status.update(f"{msg} {_bar(done)} {100 * done:3.0f} %")
+                return
             status.update(msg)
             if not console.is_terminal:
                 log.print(f"{time.perf_counter() - t0:7.1f} s  {msg}", highlight=False)
@@ -315,7 +333,7 @@ def run(args: argparse.Namespace) -> int:
             "raycast_samples": (n_theta, n_phi),
         }
         if args.compare:
-            result = compare_methods(scene, say=lambda m: say(f"method {m}"), **kw)
+            result = compare_methods(scene, say=say, **kw)
             table = Table(
                 title=f"{len(plant)} leaves, {len(hours)} hours: per-leaf error of the front "
                 "sky illuminance against raycast"
