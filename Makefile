@@ -17,6 +17,7 @@ RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml
 $(VENV)/.deps: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	@echo "installing the dependencies and compiling the Rust core once (a few minutes, quiet)"
 	$(PY) -m pip install --quiet -e '.[dev]'
 	touch $@
 

@@ -91,7 +91,7 @@ def test_demo_table_glb_and_record(demo):
         assert f'src="{rel}"' in page
 
 
-def test_run_scene_file_with_some_outputs(tmp_path):
+def test_run_scene_file_with_some_outputs(tmp_path, capsys):
     scene = tmp_path / "scene.toml"
     scene.write_text(
         """
@@ -128,6 +128,14 @@ sky = false
     assert (out / "leaves.csv").is_file() and not (out / "leaves.parquet").exists()
     assert not (out / "tree.glb").exists() and not (out / "day.gif").exists()
     assert (out / "index.html").is_file()
+    assert "illumination time" not in capsys.readouterr().out  # quiet
+    # Not quiet: the method's time (alone, without the other methods' images:
+    # no errors to show).
+    alone = tmp_path / "alone.toml"
+    alone.write_text(scene.read_text().replace("[output]\n", "[output]\nmethods = false\n"))
+    assert main(["run", str(alone), "--out", str(tmp_path / "again")]) == 0
+    text = capsys.readouterr().out
+    assert "illumination time" in text and "polar_plane" in text and "RMSE" not in text
 
 
 def test_run_reports_bad_fields(tmp_path, capsys):

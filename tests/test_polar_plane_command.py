@@ -66,6 +66,8 @@ def test_polar_plane_help_names_units(capsys):
         (["--lat", "-95"], ["--lat", "-95"]),
         (["--day", "0"], ["--day", "0"]),
         (["--turbidity", "1"], ["--turbidity", "1"]),
+        (["--theta-deg", "200"], ["--theta-deg", "[0, 180]", "200"]),
+        (["--stacks", "0"], ["--stacks", "0"]),
     ],
 )
 def test_polar_plane_command_names_the_bad_option(tmp_path, capsys, argv, words):

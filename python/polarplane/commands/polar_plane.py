@@ -165,6 +165,10 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day)
     check_turbidity(args.turbidity)
     hours = _parse_hours(args.hours)
+    if not (np.isfinite(args.theta_deg) and 0.0 <= args.theta_deg <= 180.0):
+        raise ParameterError(f"--theta-deg: must lie in [0, 180], got {args.theta_deg}")
+    if not np.isfinite(args.phi_deg):
+        raise ParameterError(f"--phi-deg: must be a finite angle [deg], got {args.phi_deg}")
     # Defaults follow --hours; hours given must be among them.
     if args.hour is None:
         args.hour = min(hours, key=lambda x: (abs(x - 12.0), x))
@@ -180,7 +184,6 @@ def run(args: argparse.Namespace) -> int:
             if not _among(h, hours):
                 raise ParameterError(f"--map-hours: {h} is not one of --hours {hours}")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     with Progress(transient=True) as progress:
         task = progress.add_task("skies", total=len(hours) + 3)
         skies = []
@@ -203,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
         if not 0 <= i <= 2 * table.stacks:
             raise ParameterError(f"--theta-deg: must lie in [0, 180], got {args.theta_deg}")
         index = table.index(i, j)
+        out.mkdir(parents=True, exist_ok=True)  # once the options proved good
         hour_index = next(k for k, x in enumerate(hours) if abs(x - args.hour) < 1e-9)
         progress.update(task, description="figures")
         plane_png = out / "polar_plane.png"

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 from ..scene_file import SceneSpec, load_scene_file
 
@@ -64,11 +65,39 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
     stale = f", removed {len(result.removed)} of the previous run's" if result.removed else ""
     from rich.markup import escape
 
+    if not args.quiet:
+        _print_methods(result)
     console.print(
         f"wrote {len(result.files)} files to {escape(str(result.folder))}{stale} in "
         f"{result.seconds['total']:.1f} s; open {escape(str(result.folder / 'index.html'))}"
     )
     return 0
+
+
+def _print_methods(result: Any) -> None:
+    """Each method's illumination time and, against the scene's reference,
+    its errors of the front faces' total illuminance (as the report's table)."""
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    ref = result.spec.reference
+    compared = bool(result.errors) and len(result.lights) > 1
+    title = f"methods: time, and error of the front faces' total against {ref}"
+    table = Table(title=escape(title if compared else "illumination time"))
+    cols = ["method", "time [s]"] + (["RMSE", "bias"] if compared else [])
+    for col in cols:
+        table.add_column(escape(col), justify="right")
+    for m in result.lights:
+        row = [m, f"{result.seconds.get('illuminate_' + m, float('nan')):.2f}"]
+        if compared:
+            err = result.errors.get(m, {})
+            row += [
+                f"{100 * err.get('total_rel_rmse', float('nan')):.2f} %",
+                f"{100 * err.get('total_rel_bias', float('nan')):+.2f} %",
+            ]
+        table.add_row(*row)
+    Console().print(table)
 
 
 def run(args: argparse.Namespace) -> int:
