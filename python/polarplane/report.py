@@ -373,11 +373,15 @@ def _plots(
     if len(errors) > 1:
         fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
         lowest = np.inf
+        # Marker and line style differ per method: the heuristics' curves lie
+        # within a few per cent of each other and would hide one another.
+        styles = iter([("o", "-"), ("s", "--"), ("^", ":"), ("D", "-."), ("v", "-")] * 4)
         for m, err in errors.items():
             if m == spec.reference:
                 continue
             y = np.array([np.nan if v is None else 100 * v for v in err["total_rel_rmse_per_hour"]])
-            ax.plot(hours, y, "o-", label=method_label(m))
+            marker, line = next(styles)
+            ax.plot(hours, y, marker=marker, linestyle=line, markersize=5, label=method_label(m))
             if np.any(np.isfinite(y)):
                 lowest = min(lowest, float(np.nanmin(y)))
         ax.set_xlabel("solar time [h]")
