@@ -397,3 +397,12 @@ def test_progress_hears_the_stages_and_the_share_done(method):
     again = pp.illuminate(scene, method, progress=said.append, reuse_masks=False, **kw)
     assert said == stages
     assert np.array_equal(again.sky_illuminance, light.sky_illuminance)
+
+
+def test_a_night_only_scene_is_warned_of():
+    plant = pp.Plant.from_leaves(quad((0.0, 0.0, 1.0), 0.1)[None])
+    # Polar night at 70 N in late December: the sun never rises.
+    scene = pp.Scene(pp.Site(70.0, 0.0), plant, 355, [11, 12, 13])
+    with pytest.warns(UserWarning, match="sun is below the horizon at every solar time"):
+        light = pp.illuminate(scene, rings=8, sectors=16)
+    assert np.all(light.sky_illuminance == 0) and np.all(light.sun_illuminance == 0)
