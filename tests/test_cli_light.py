@@ -106,3 +106,16 @@ def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
     assert "error: --mask-samples: must be a whole number" in capsys.readouterr().err
     assert main(["light", "--preset", "papr"]) == 2
     assert "did you mean 'paper'?" in capsys.readouterr().err
+
+
+def test_compare_methods_takes_a_one_argument_say():
+    import polarplane as pp
+    from polarplane.commands.light import compare_methods
+
+    leaves = np.array([[[0.0, 0, 1], [0.2, 0, 1], [0.2, 0.2, 1], [0, 0.2, 1]]])
+    leaves = np.concatenate([leaves, leaves + np.array([0.05, 0.05, 0.5])])
+    scene = pp.Scene(pp.Site(39.28583, -0.26917), pp.Plant.from_leaves(leaves), 175, [12])
+    said: list[str] = []
+    out = compare_methods(scene, say=said.append, rings=8, sectors=16, raycast_samples=(8, 16))
+    assert set(out) == {"raycast", "polar_plane", "v1", "v2", "v3"}
+    assert "method raycast" in said and all("None" not in s for s in said)

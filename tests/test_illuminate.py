@@ -406,3 +406,18 @@ def test_a_night_only_scene_is_warned_of():
     with pytest.warns(UserWarning, match="sun is below the horizon at every solar time"):
         light = pp.illuminate(scene, rings=8, sectors=16)
     assert np.all(light.sky_illuminance == 0) and np.all(light.sun_illuminance == 0)
+
+
+def test_progress_shares_are_opt_in_and_sub_sector_planes_are_checked_first():
+    plant = pp.Plant.from_leaves(quad((0.0, 0.0, 1.0), 0.1)[None])
+    scene = pp.Scene(SITE, plant, 175, [12])
+    heard: list[tuple] = []
+
+    def anything(*args):  # like print or logging.info: no parameter named done
+        heard.append(args)
+
+    pp.illuminate(scene, rings=8, sectors=16, progress=anything, reuse_masks=False)
+    assert heard and all(len(a) == 1 for a in heard)
+    # 4 x 4 sub-sectors of a 2000-ring plane: named as mask_samples, before any work.
+    with pytest.raises(pp.errors.ParameterError, match="mask_samples: 4 x 4 sub-sectors"):
+        pp.illuminate(scene, rings=2000, sectors=16, mask_samples=4)

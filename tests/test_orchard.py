@@ -439,3 +439,28 @@ def test_an_orchard_of_one_plant_and_refused_presets():
         pp.orchard(42, rows=1, columns=2)
     with pytest.raises(ParameterError, match="did you mean 'paper'"):
         pp.orchard("papr", rows=1, columns=2)
+
+
+def test_an_orchard_refuses_a_block_as_its_tree_and_seeds_past_the_range(tmp_path):
+    block = pp.orchard(rows=1, columns=2, level=3)
+    with pytest.raises(ParameterError, match="holds 2 trees"):
+        pp.orchard(block, rows=1, columns=2)
+    with pytest.raises(ParameterError, match="next 8 seeds"):
+        pp.orchard(rows=3, columns=3, seed=2**64 - 5)
+
+
+def test_tree_labels_from_odd_files(tmp_path):
+    # A tree number too large to be one of ours: the names are not tree labels.
+    big = tmp_path / "big.obj"
+    big.write_text("o tree_99999999999999999999_cluster_0\nv 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n")
+    assert pp.Plant.load(big).trees == 1
+    # A .ply with a tree property and no cluster: one cluster per tree.
+    import trimesh
+
+    tris = np.array([[[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[5, 0, 0], [6, 0, 0], [5, 1, 0]]], float)
+    mesh = trimesh.Trimesh(tris.reshape(-1, 3), np.arange(6).reshape(2, 3), process=False)
+    mesh.face_attributes["tree"] = np.array([3, 7], dtype=np.int64)
+    mesh.export(tmp_path / "t.ply")
+    plant = pp.Plant.load(tmp_path / "t.ply")
+    assert plant.trees == 2 and list(plant.leaf_tree) == [0, 1]
+    assert len(np.unique(plant.leaf_cluster)) == 2

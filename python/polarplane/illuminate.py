@@ -43,7 +43,7 @@ from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS
 from .plant import Plant
-from .polar_plane import PolarPlane
+from .polar_plane import MAX_CELLS, MAX_RINGS, PolarPlane
 from .raycast import RayScene
 from .scene import Scene
 
@@ -809,10 +809,11 @@ def illuminate(
     params : dict, optional
         Heuristic parameters overriding :data:`HEURISTIC_DEFAULTS`.
     progress : callable, optional
-        Called with a short message at each stage; if it also takes a second
-        argument, it is called about ten times a second during the long
-        stages (the occlusion masks, the ground's, the ray casting) with the
-        stage's message and the share of it done, in [0, 1].
+        Called with a short message at each stage; if it has a parameter
+        named ``done``, it is also called during the long stages with the
+        stage's message and ``done``, the share of it done in [0, 1]: about
+        ten times a second through the occlusion masks (the leaves' and the
+        ground's), after every 256 receivers of the ray casting.
     reuse_masks : bool
         True (default): the occlusion masks (which depend on the plant, the
         plane, ``mask_samples``, ``branches`` and the ground mesh, not on the
@@ -850,6 +851,15 @@ def illuminate(
     )
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
     ks = whole("mask_samples", mask_samples, 1, MAX_MASK_SAMPLES)
+    if method == "polar_plane" and ks > 1:
+        try:
+            PolarPlane(ks * rings, ks * sectors)  # the sub-sectors' plane the masks use
+        except ParameterError:
+            raise ParameterError(
+                f"mask_samples: {ks} x {ks} sub-sectors of the {rings} x {sectors} plane make a "
+                f"{ks * rings} x {ks * sectors} plane, more than the masks take (rings and "
+                f"sectors at most {MAX_RINGS}, {MAX_CELLS} cells): lower it or the plane"
+            ) from None
     hp = _params(method, params)
     if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
         warnings.warn(
@@ -1168,16 +1178,19 @@ def _progress_calls(
     progress: Callable[..., Any] | None,
 ) -> tuple[Callable[[str], Any], Callable[[str, float], Any] | None]:
     """The stage call of ``progress`` (``progress(message)``), and its share
-    call (``progress(message, done)``) if it takes a second argument."""
+    call (``progress(message, done=share)``) if it has a parameter named
+    ``done`` (opt-in: ``print`` or ``logging.info`` take more arguments too,
+    but mean something else by them)."""
     if progress is None:
         return (lambda _msg: None), None
     try:
-        inspect.signature(progress).bind("stage", 0.5)
-    except TypeError:
+        takes = "done" in inspect.signature(progress).parameters
+    except (TypeError, ValueError):  # no signature to read (some builtins)
+        takes = False
+    if not takes:
         return progress, None
-    except ValueError:  # no signature to read (some builtins)
-        return progress, None
-    return progress, progress
+    shares = progress
+    return progress, lambda message, done: shares(message, done=done)
 
 
 def _counted(

@@ -57,7 +57,7 @@ __all__ = ["FORMATS", "load_leaves", "load_leaves_and_trees", "save_plant"]
 FORMATS = (".obj", ".ply", ".glb")
 
 #: A leaf object's name in a file of several trees: tree, then cluster.
-_TREE_CLUSTER = re.compile(r"^tree_(\d+)_cluster_\d+$")
+_TREE_CLUSTER = re.compile(r"^tree_(\d{1,9})_cluster_\d+$")
 
 
 def _group_name(plant: Plant, cluster: int, tree: int) -> str:
@@ -273,7 +273,7 @@ def _branches_not_read(path: Path) -> None:
     warnings.warn(
         f"{path}: its {BRANCHES!r} object is not read (a loaded plant is its leaves only, "
         "so no wood occludes them: the sky it hid is counted as open)",
-        stacklevel=4,
+        stacklevel=5,
     )
 
 
@@ -313,9 +313,14 @@ def _geometries(
         labels = None
         raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
         names = (raw.dtype.names or ()) if raw is not None else ()
-        if "cluster" in names:
+        if "cluster" in names or "tree" in names:
             trees = np.asarray(raw["tree"], np.int64) if "tree" in names else None
-            labels = (np.asarray(raw["cluster"], dtype=np.int64), trees)
+            clusters = (
+                np.asarray(raw["cluster"], dtype=np.int64)
+                if "cluster" in names
+                else np.zeros(len(raw), dtype=np.int64)  # one cluster per tree
+            )
+            labels = (clusters, trees)
         out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), labels))
     out.sort(key=lambda t: _natural_key(t[0]))
     return out

@@ -485,7 +485,10 @@ def orchard(
         )
     seed = _check_seed(seed)
     n = rows * columns
-    _check_seed(seed + n - 1)
+    if seed + n - 1 >= 2**64:
+        raise ParameterError(
+            f"seed: {seed} and the next {n - 1} seeds (one per tree) must stay below 2^64"
+        )
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0.0, 360.0, n) if turn else np.zeros(n)
     plants, offsets = [], []
@@ -498,6 +501,11 @@ def orchard(
                 plant = tree(preset, s) if isinstance(preset, str) else preset(s)
             if not isinstance(plant, Plant):
                 raise ParameterError(f"preset: the function returned {plant!r}, not a Plant")
+            if plant.trees > 1:
+                raise ParameterError(
+                    f"preset: {plant.source!r} holds {plant.trees} trees; an orchard places one "
+                    "tree at each position (leaf_tree = row * columns + column)"
+                )
             plants.append(plant.level(level) if level else plant)
             u, v = (c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1]
             offsets.append((cos_b * u - sin_b * v, sin_b * u + cos_b * v, 0.0))

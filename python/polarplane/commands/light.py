@@ -28,6 +28,7 @@ leaves whose centre is outside every branch (as docs/accuracy.md).
 from __future__ import annotations
 
 import argparse
+import inspect
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -242,22 +243,29 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
     every branch (``leaves_inside_branches``; their count is ``"left_out"``).
-    ``say(message, done=None)`` hears each method's stages as ``illuminate``'s
-    ``progress`` does, prefixed with the method."""
+    ``say(message)`` hears each method's stages, prefixed with the method,
+    and, if it has a parameter ``done``, their shares as ``illuminate``'s
+    ``progress`` does."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
+    try:
+        shares = say is not None and "done" in inspect.signature(say).parameters
+    except (TypeError, ValueError):  # no signature to read
+        shares = False
     for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
 
-        def stage(msg: str, done: float | None = None, m: str = m) -> None:
-            say(f"method {m}: {msg}", done)
+        def stage(msg: str, m: str = m) -> None:
+            say(f"method {m}: {msg}")
+
+        def stage_share(msg: str, done: float | None = None, m: str = m) -> None:
+            say(f"method {m}: {msg}", done=done)
 
         if say:
             say(f"method {m}")
         t0 = time.perf_counter()
         # Each method pays for its own masks, so the times compare.
-        lights[m] = illuminate(
-            scene, m, ground=False, reuse_masks=False, progress=stage if say else None, **kw
-        )
+        progress = (stage_share if shares else stage) if say else None
+        lights[m] = illuminate(scene, m, ground=False, reuse_masks=False, progress=progress, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
     keep = ~leaves_inside_branches(scene.plant)
     ref = lights["raycast"].sky_illuminance[keep]

@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..scene_file import SceneSpec, load_scene_file
 
 __all__ = ["add_common_options", "add_parser", "run", "run_spec"]
@@ -88,14 +90,17 @@ def _print_methods(result: Any) -> None:
     cols = ["method", "time [s]"] + (["RMSE", "bias"] if compared else [])
     for col in cols:
         table.add_column(escape(col), justify="right")
+
+    def pct(v: Any, fmt: str) -> str:
+        return "" if v is None or not np.isfinite(v) else f"{100 * v:{fmt}} %"
+
     for m in result.lights:
         row = [m, f"{result.seconds.get('illuminate_' + m, float('nan')):.2f}"]
-        if compared:
+        if compared and m == ref:
+            row += ["(reference)", ""]
+        elif compared:
             err = result.errors.get(m, {})
-            row += [
-                f"{100 * err.get('total_rel_rmse', float('nan')):.2f} %",
-                f"{100 * err.get('total_rel_bias', float('nan')):+.2f} %",
-            ]
+            row += [pct(err.get("total_rel_rmse"), ".2f"), pct(err.get("total_rel_bias"), "+.2f")]
         table.add_row(*row)
     Console().print(table)
 
