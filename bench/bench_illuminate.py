@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -34,7 +33,7 @@ from typing import Any
 import numpy as np
 
 import polarplane as pp
-from common import best_of, best_run, report
+from common import best_of, best_run, child_json, report
 from polarplane import _core
 from polarplane.illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS
 
@@ -251,13 +250,7 @@ def main() -> None:
         sizes = sizes[:-1]
     rows, records = [], []
     for preset, level in sizes:
-        out = subprocess.run(
-            [sys.executable, __file__, "--child", preset, str(level)],
-            check=True,
-            capture_output=True,
-            text=True,
-        ).stdout
-        r = json.loads(out.strip().splitlines()[-1])
+        r = child_json(__file__, "--child", preset, str(level))
         records.append(r)
         row: list[Any] = [r["leaves"]]
         for key in CONFIGS:

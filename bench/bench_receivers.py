@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
 from typing import Any
@@ -25,7 +24,7 @@ import numpy as np
 
 import polarplane as pp
 from bench_illuminate import sector_rays
-from common import report
+from common import child_json, report
 from polarplane import _core
 
 RINGS, SECTORS = 32, 64
@@ -98,14 +97,7 @@ def main() -> None:
     env = {**os.environ, "RAYON_NUM_THREADS": "1"}
     rows, records = [], []
     for level in (3, 0):
-        out = subprocess.run(
-            [sys.executable, __file__, "--child", str(level)],
-            check=True,
-            capture_output=True,
-            text=True,
-            env=env,
-        ).stdout
-        r = json.loads(out.strip().splitlines()[-1])
+        r = child_json(__file__, "--child", str(level), env=env)
         records.append(r)
         ours_mean = sum(c["share"] * c["ours_us"] for c in r["classes"])
         embree_mean = sum(c["share"] * c["embree_us"] for c in r["classes"])

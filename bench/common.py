@@ -10,6 +10,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -44,6 +46,16 @@ def best_run(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> tuple[f
 def best_of(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
     """The fastest of ``repeat`` wall-clock timings of ``fn()`` [s], after ``warmup`` calls."""
     return best_run(fn, repeat, warmup)[0]
+
+
+def child_json(script: str, *args: str, env: dict[str, str] | None = None) -> Any:
+    """Runs ``script`` (a benchmark's own file) in a fresh Python process with
+    ``args`` and returns the JSON object its last line of output prints (the
+    benchmarks time each size in a child, so sizes share no caches)."""
+    out = subprocess.run(
+        [sys.executable, script, *args], check=True, capture_output=True, text=True, env=env
+    ).stdout
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def machine() -> dict[str, Any]:

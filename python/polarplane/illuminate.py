@@ -990,15 +990,17 @@ def illuminate(
         return sky, grd, view
 
     dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
+    # The receivers of a leaf stage, front and back faces as one.
+    faces = nl * (2 if back_faces else 1)
+    both = " (front and back)" if back_faces else ""
     if method == "polar_plane":
         leaf_kinds = [w for w in wanted if w != "ground"]
         reused = bool(leaf_kinds) and all(w in reusable for w in leaf_kinds)
         # A stage only when the leaves' masks are computed here.
         with nullcontext() if reused else _timed(sec, "masks"):
-            stage = "occlusion masks (front and back)" if back_faces else "occlusion masks"
+            stage = "occlusion masks" + both
             if not reused:
                 say(stage)
-            faces = nl * (2 if back_faces else 1)
             fm = masks_of("front", centers, normals, leaf_ids, (stage, 0, faces))
             bm = masks_of("back", centers, -normals, leaf_ids, (stage, nl, faces))
         with _timed(sec, "light"):
@@ -1006,9 +1008,8 @@ def illuminate(
             bs, bg, bv = light_of(-normals, bm) if back_faces else dark
     elif method == "raycast":
         assert rays is not None
-        stage = "ray casting the sky" + (" (front and back)" if back_faces else "")
+        stage = "ray casting the sky" + both
         say(stage)
-        faces = nl * (2 if back_faces else 1)
 
         def shares(before: int) -> Callable[[int], None] | None:
             # The receivers a face's ray casting has done, as the stage's share.

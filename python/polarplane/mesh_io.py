@@ -17,7 +17,8 @@ specification, so .glb files are written Y-up; .obj and .ply Z-up unless
 Reading (:func:`load_leaves`): every face of every object except ``branches``,
 ``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
 scene's .glb, :mod:`polarplane.export`) is a leaf; a skipped ``branches``
-object is warned of, since the loaded plant's leaves are then unshaded by wood. In .ply and .glb two
+object is warned of, since the loaded plant's leaves are then unshaded by
+wood. In .ply and .glb two
 consecutive coplanar triangles that share an edge in opposite directions (a
 quad's fan) are joined back into a quad. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last

@@ -449,8 +449,8 @@ def orchard(
     trunk by an angle drawn from ``seed`` (uniform in [0, 360) deg; none with
     ``turn=False``), with its trunk at u = (c - (columns - 1) / 2) *
     spacing[0] along the row and v = (r - (rows - 1) / 2) * spacing[1]
-    across it [m]. Rows run towards the
-    compass direction ``row_azimuth`` [deg, clockwise from north]: 90 (the
+    across it [m]. Rows run towards the compass direction ``row_azimuth``
+    [deg, clockwise from north]: 90 (the
     default) is east-west, along x (u = x, v = y); 0 is north-south (u = y,
     v = -x), the whole block (and every tree with it) turned about the
     origin. The block is centred on the origin; when rows and columns are

@@ -410,6 +410,14 @@ _CSS = (
 )
 
 
+def percent(v: Any, signed: bool = False) -> str:
+    """The fraction ``v`` as a percentage to two decimals (with its sign when
+    ``signed``), or "" when there is none (None or not finite)."""
+    if v is None or not np.isfinite(v):
+        return ""
+    return f"{100 * v:+.2f} %" if signed else f"{100 * v:.2f} %"
+
+
 def _html(result: RunResult, command: str) -> str:
     spec, folder = result.spec, result.folder
 
@@ -427,14 +435,7 @@ def _html(result: RunResult, command: str) -> str:
         err = result.errors.get(m, {})
 
         def pct(key: str, err: dict[str, Any] = err) -> str:
-            v = err.get(key)
-            return (
-                ""
-                if v is None or not np.isfinite(v)
-                else f"{100 * v:+.2f} %"
-                if "bias" in key
-                else f"{100 * v:.2f} %"
-            )
+            return percent(err.get(key), signed="bias" in key)
 
         timed.append(
             f"<tr><td>{html.escape(METHOD_NAMES.get(m, m))}</td><td><code>{m}</code></td>"

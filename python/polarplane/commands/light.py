@@ -28,7 +28,6 @@ leaves whose centre is outside every branch (as docs/accuracy.md).
 from __future__ import annotations
 
 import argparse
-import inspect
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -45,6 +44,7 @@ from ..illuminate import (
     MAX_RAYCAST_STRATA,
     METHODS,
     Illumination,
+    _progress_calls,
     illuminate,
     leaves_inside_branches,
     relative_errors,
@@ -248,10 +248,7 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
     ``progress`` does."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
-    try:
-        shares = say is not None and "done" in inspect.signature(say).parameters
-    except (TypeError, ValueError):  # no signature to read
-        shares = False
+    shares = say is not None and _progress_calls(say)[1] is not None
     for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
 
         def stage(msg: str, m: str = m) -> None:

@@ -15,8 +15,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..scene_file import SceneSpec, load_scene_file
 
 __all__ = ["add_common_options", "add_parser", "run", "run_spec"]
@@ -83,6 +81,8 @@ def _print_methods(result: Any) -> None:
     from rich.markup import escape
     from rich.table import Table
 
+    from ..report import percent
+
     ref = result.spec.reference
     compared = bool(result.errors) and len(result.lights) > 1
     title = f"methods: time, and error of the front faces' total against {ref}"
@@ -91,16 +91,13 @@ def _print_methods(result: Any) -> None:
     for col in cols:
         table.add_column(escape(col), justify="right")
 
-    def pct(v: Any, fmt: str) -> str:
-        return "" if v is None or not np.isfinite(v) else f"{100 * v:{fmt}} %"
-
     for m in result.lights:
         row = [m, f"{result.seconds.get('illuminate_' + m, float('nan')):.2f}"]
         if compared and m == ref:
             row += ["(reference)", ""]
         elif compared:
             err = result.errors.get(m, {})
-            row += [pct(err.get("total_rel_rmse"), ".2f"), pct(err.get("total_rel_bias"), "+.2f")]
+            row += [percent(err.get("total_rel_rmse")), percent(err.get("total_rel_bias"), True)]
         table.add_row(*row)
     Console().print(table)
 
