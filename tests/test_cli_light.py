@@ -119,3 +119,17 @@ def test_compare_methods_takes_a_one_argument_say():
     out = compare_methods(scene, say=said.append, rings=8, sectors=16, raycast_samples=(8, 16))
     assert set(out) == {"raycast", "polar_plane", "v1", "v2", "v3"}
     assert "method raycast" in said and all("None" not in s for s in said)
+
+
+def test_a_saved_plant_warns_of_its_lost_branches_unless_they_are_off(tmp_path, capsys):
+    import polarplane as pp
+
+    saved = tmp_path / "tree.obj"
+    pp.tree("paper", seed=1, level=3).save(saved)
+    out = str(tmp_path / "l.csv")
+    base = ["light", "--mesh", str(saved), "--hours", "12", "--rings", "8", "--sectors", "16"]
+    assert main([*base, "-o", out]) == 0
+    assert "'branches' object is not read" in capsys.readouterr().err
+    # --no-branches: the wood would not occlude anyway, so nothing is lost.
+    assert main([*base, "--no-branches", "-o", out]) == 0
+    assert "warning" not in capsys.readouterr().err

@@ -153,7 +153,9 @@ def test_run_refuses_a_night_only_scene(tmp_path, capsys):
         '[illumination]\ncompare = ["v1"]\nmethod = "v1"\n[output]\nstrip = []\nsky = false\n'
     )
     assert main(["run", str(scene), "--quiet", "--out", str(tmp_path / "o")]) == 2
-    assert "solar_times = [23.0]: must include an hour of daylight" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "solar_times = [23.0]: must include an hour of daylight" in err
+    assert "warning" not in err and "illumination" not in err  # refused before that work
 
 
 def test_a_second_run_removes_what_only_the_first_wrote(tmp_path, capsys):

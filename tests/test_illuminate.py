@@ -164,6 +164,14 @@ def test_table_export(tmp_path, small_tree):
     assert back.shape == df.shape
     csv = pd.read_csv(light.to_csv(tmp_path / "l.csv"))
     np.testing.assert_allclose(csv["front_lux"], df["front_lux"], rtol=1e-9)
+    zipped = pd.read_csv(light.to_csv(tmp_path / "l.csv.gz"))  # compressed as pandas infers
+    np.testing.assert_allclose(zipped["front_lux"], df["front_lux"], rtol=1e-9)
+    # A name of the other format is refused before anything is written.
+    with pytest.raises(pp.errors.ParameterError, match=r"names a \.csv file.*use to_csv"):
+        light.to_parquet(tmp_path / "no" / "wrong.CSV")
+    with pytest.raises(pp.errors.ParameterError, match=r"names a \.parquet file.*use to_parquet"):
+        light.to_csv(tmp_path / "no" / "wrong.parquet")
+    assert not (tmp_path / "no").exists()
     # PAR per lux of daylight: about 18 umol/s per klx (issue 2's figure).
     lit = light.front_illuminance > 1000
     ratio = light.par_umol()[lit] / light.front_illuminance[lit] * 1000
@@ -421,3 +429,53 @@ def test_progress_shares_are_opt_in_and_sub_sector_planes_are_checked_first():
     # 4 x 4 sub-sectors of a 2000-ring plane: named as mask_samples, before any work.
     with pytest.raises(pp.errors.ParameterError, match="mask_samples: 4 x 4 sub-sectors"):
         pp.illuminate(scene, rings=2000, sectors=16, mask_samples=4)
+
+
+def test_ctrl_c_stops_the_masks_at_once():
+    # Ctrl-C during a long mask stage raises within a few receivers, rather
+    # than after the whole stage (the core runs with the GIL released).
+    import os
+    import signal
+    import threading
+    import time
+
+    from polarplane import _core
+    from polarplane.illuminate import _counted
+
+    rng = np.random.default_rng(1)
+    u, v = rng.normal(size=(2, 3000, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    v = np.cross(u, v)
+    v /= np.linalg.norm(v, axis=1)[:, None]
+    corners = np.stack([-u - v, u - v, u + v, -u + v], axis=1) * 0.05
+    polygons = np.ascontiguousarray(rng.uniform(-1, 1, (3000, 1, 3)) + corners)
+    occ = _core.OcclusionScene(polygons, np.zeros((0, 8)), len(polygons))
+    n = 40_000
+    points = np.ascontiguousarray(rng.uniform(-1, 1, (n, 3)))
+    normals = rng.normal(size=(n, 3))
+    normals = np.ascontiguousarray(normals / np.linalg.norm(normals, axis=1)[:, None])
+    skip = np.full(n, np.iinfo(np.uint32).max, np.uint32)
+    start = time.perf_counter()
+    occ.masks(points[:1000], normals[:1000], skip[:1000], 64, 128)
+    whole = (time.perf_counter() - start) * n / 1000  # the stage's time, estimated
+    assert whole > 2.0  # else the test would prove nothing
+
+    def masks(counter):
+        return occ.masks(points, normals, skip, 64, 128, counter)
+
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    start = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        _counted(masks, None, "masks", 0, n)
+    assert time.perf_counter() - start < min(1.0, whole / 2)
+    timer.join()
+
+    # A progress callable's own error stops the core just as soon.
+    def failing(message, done):
+        raise RuntimeError("the display went away")
+
+    start = time.perf_counter()
+    with pytest.raises(RuntimeError, match="display"):
+        _counted(masks, failing, "masks", 0, n)
+    assert time.perf_counter() - start < min(1.0, whole / 2)

@@ -538,20 +538,22 @@ class Illumination:
         return df
 
     def to_csv(self, path: str | Path) -> Path:
-        """Writes :meth:`to_dataframe` as CSV (missing folders are created);
-        returns the path. The columns only: the method, site, day and sky
-        (``DataFrame.attrs``) are kept by :meth:`to_parquet`."""
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
+        """Writes :meth:`to_dataframe` as CSV (missing folders are created;
+        ``.csv.gz`` and other compressed names as pandas infers them); returns
+        the path. The columns only: the method, site, day and sky
+        (``DataFrame.attrs``) are kept by :meth:`to_parquet`. A Parquet name
+        (``.parquet``, ``.pq``) is refused: it would hold CSV text."""
+        p = _table_path(path, "CSV", "to_parquet", (".parquet", ".pq"))
         self.to_dataframe().to_csv(p, index=False)
         return p
 
     def to_parquet(self, path: str | Path) -> Path:
         """Writes :meth:`to_dataframe` as Parquet (pyarrow; missing folders are
         created), its ``attrs`` (method, site, day, turbidity, version) in the
-        file's metadata, which ``pandas.read_parquet`` restores; returns the path."""
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
+        file's metadata, which ``pandas.read_parquet`` restores; returns the
+        path. A text table's name (``.csv``, ``.tsv``, ``.txt``) is refused:
+        it would hold binary Parquet."""
+        p = _table_path(path, "Parquet", "to_csv", (".csv", ".tsv", ".txt"))
         self.to_dataframe().to_parquet(p, index=False)
         return p
 
@@ -564,6 +566,20 @@ class Illumination:
             "mean_front_lux": self.front_illuminance.mean(axis=0).tolist(),
             "seconds": float(sum(self.seconds.values())),
         }
+
+
+def _table_path(path: str | Path, kind: str, other: str, refused: tuple[str, ...]) -> Path:
+    """``path`` with its folders made, unless its extension names another
+    format than ``kind`` (one of ``refused``, which ``other`` writes)."""
+    p = Path(path)
+    ext = "".join(p.suffixes[-2:]).lower() if p.suffix.lower() == ".gz" else p.suffix.lower()
+    if ext.removesuffix(".gz") in refused:
+        raise ParameterError(
+            f"path: {str(p)!r} names a {ext} file, but this writes {kind}; "
+            f"use {other}, or a name that ends in {'.csv' if kind == 'CSV' else '.parquet'}"
+        )
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p
 
 
 #: Chromaticity grids of the PAR-per-lux table: x in [0.20, 0.52], y in
@@ -1202,19 +1218,27 @@ def _counted(
     total: int,
 ) -> Any:
     """``call(counter)``, where the core adds the receivers it finishes to
-    ``counter``; without ``tick`` directly, else in a worker thread (the core
-    releases the GIL) while this one calls ``tick(message, share done)``
-    every 0.1 s, the share counting ``before`` receivers already done out of
-    ``total``."""
-    if tick is None or total <= 0:
-        return call(None)
+    ``counter``, run in a worker thread (the core releases the GIL) while
+    this one waits: it calls ``tick(message, share done)`` every 0.1 s if
+    given, the share counting ``before`` receivers already done out of
+    ``total``, and on Ctrl-C (or any error of ``tick``) asks the core to stop
+    after its current few receivers and re-raises at once, instead of
+    waiting for the whole stage."""
     counter = _core.Counter()
-    with concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="polarplane") as pool:
+    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="polarplane")
+    try:
         job = pool.submit(call, counter)
         while not concurrent.futures.wait([job], timeout=0.1).done:
-            tick(message, min(1.0, (before + counter.value) / total))
+            if tick is not None and total > 0:
+                tick(message, min(1.0, (before + counter.value) / total))
         out = job.result()
-    tick(message, min(1.0, (before + counter.value) / total))
+    except BaseException:
+        counter.stop()
+        raise
+    finally:
+        pool.shutdown(wait=True)
+    if tick is not None and total > 0:
+        tick(message, min(1.0, (before + counter.value) / total))
     return out
 
 

@@ -36,7 +36,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from numpy.typing import NDArray
@@ -544,6 +544,14 @@ def _html(result: RunResult, command: str) -> str:
     return "\n".join(parts) + "\n"
 
 
+def _no_daylight(spec: SceneSpec) -> NoReturn:
+    """Refuses a scene whose solar times are all at night: nothing to see."""
+    raise ParameterError(
+        f"{spec.source}: [time] solar_times = {list(spec.solar_times)!r}: must include"
+        f" an hour of daylight (the sun is down at every one on day {spec.day_of_year})"
+    )
+
+
 def run_scene(
     spec: SceneSpec, folder: Path | None = None, command: str = "", quiet: bool = False
 ) -> RunResult:
@@ -592,6 +600,8 @@ def run_scene(
         t0 = time.perf_counter()
         task = progress.add_task("scene (plant, ground, skies)", total=1)
         scene = build_scene(spec)
+        if not np.any(scene.sun_directions[:, 2] > 0):  # before any sky or light work
+            _no_daylight(spec)
         progress.update(task, completed=1)
         seconds["scene"] = time.perf_counter() - t0
 
@@ -627,10 +637,7 @@ def run_scene(
         render_seconds: list[float] = []
         brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
         if not np.asarray(light.open_ground_illuminance)[brightest] > 0:
-            raise ParameterError(
-                f"{spec.source}: [time] solar_times = {list(spec.solar_times)!r}: must include"
-                f" an hour of daylight (the sun is down at every one on day {spec.day_of_year})"
-            )
+            _no_daylight(spec)
         noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
         # The frames to make: the method's hours (the brightest first, to fix the day's one
         # exposure), then the other methods at noon. The main method's noon image is its

@@ -29,7 +29,7 @@
 use crate::error::{Error, Result};
 use crate::geometry::{tangent_frame, to_local, to_world, DVec3};
 use std::f64::consts::{PI, TAU};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Points closer than this to the tangent plane [m] are clipped away: they
@@ -1180,19 +1180,21 @@ impl OcclusionScene {
         normals: &[DVec3],
         skip: &[u32],
     ) -> Result<(Vec<u64>, MaskStats)> {
-        self.masks_counted(layout, points, normals, skip, &AtomicUsize::new(0))
+        self.masks_counted(layout, points, normals, skip, &Progress::new())
     }
 
-    /// [`Self::masks_with_stats`], adding to `done` the receivers finished as
-    /// it goes (blocks of a few at a time), so another thread can show the
-    /// progress of a long run.
+    /// [`Self::masks_with_stats`], adding to `progress` the receivers
+    /// finished as it goes (blocks of a few at a time), so another thread can
+    /// show the progress of a long run; when that thread calls
+    /// [`Progress::stop`], the threads stop after their current block and
+    /// the call returns [`Error::Interrupted`].
     pub fn masks_counted(
         &self,
         layout: &MaskLayout,
         points: &[DVec3],
         normals: &[DVec3],
         skip: &[u32],
-        done: &AtomicUsize,
+        progress: &Progress,
     ) -> Result<(Vec<u64>, MaskStats)> {
         if points.len() != normals.len() || points.len() != skip.len() {
             return Err(Error::parameter(
@@ -1240,6 +1242,9 @@ impl OcclusionScene {
         let per_thread = rayon::broadcast(|_| {
             let mut stats = MaskStats::default();
             loop {
+                if progress.stopped() {
+                    break;
+                }
                 let k = next.fetch_add(1, Ordering::Relaxed);
                 let Some(block) = blocks.get(k) else { break };
                 let mut block = block.lock().unwrap_or_else(|e| e.into_inner());
@@ -1248,10 +1253,13 @@ impl OcclusionScene {
                     let s = (skip[i] != u32::MAX).then_some(skip[i]);
                     stats.add(&self.mask_into(layout, points[i], normals[i], s, m));
                 }
-                done.fetch_add(block.len(), Ordering::Relaxed);
+                progress.done.fetch_add(block.len(), Ordering::Relaxed);
             }
             stats
         });
+        if progress.stopped() {
+            return Err(Error::Interrupted);
+        }
         let mut stats = MaskStats::default();
         for s in &per_thread {
             stats.add(s);
@@ -1556,6 +1564,38 @@ impl OpenList {
             hits[p] = u64::from(lo[p]) | u64::from(hi[p]) << 32;
         }
         (hits, near)
+    }
+}
+
+/// Work shared with another thread: the receivers finished so far (for a
+/// progress bar), and a request to stop (Ctrl-C), both read and written
+/// without locks.
+#[derive(Debug, Default)]
+pub struct Progress {
+    done: AtomicUsize,
+    stop: AtomicBool,
+}
+
+impl Progress {
+    /// Nothing done, not stopped.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Receivers finished so far.
+    pub fn done(&self) -> usize {
+        self.done.load(Ordering::Relaxed)
+    }
+
+    /// Asks the computation to stop as soon as its threads finish their
+    /// current block of receivers.
+    pub fn stop(&self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`Self::stop`] was called.
+    pub fn stopped(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
     }
 }
 
@@ -2569,13 +2609,20 @@ mod tests {
             .map(|_| DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize())
             .collect();
         let skip: Vec<u32> = (0..n as u32).collect();
-        let done = AtomicUsize::new(5);
+        let progress = Progress::new();
+        progress.done.store(5, Ordering::Relaxed);
         let (counted, _) = scene
-            .masks_counted(&layout, &pts, &nrm, &skip, &done)
+            .masks_counted(&layout, &pts, &nrm, &skip, &progress)
             .unwrap();
-        assert_eq!(done.load(Ordering::Relaxed), 5 + n);
+        assert_eq!(progress.done(), 5 + n);
         let (plain, _) = scene.masks_with_stats(&layout, &pts, &nrm, &skip).unwrap();
         assert_eq!(counted, plain);
+        // Stopped before it starts: no receiver done, and the call says so.
+        let stopped = Progress::new();
+        stopped.stop();
+        let r = scene.masks_counted(&layout, &pts, &nrm, &skip, &stopped);
+        assert_eq!(r.map(|_| ()), Err(Error::Interrupted));
+        assert_eq!(stopped.done(), 0);
     }
 
     #[test]

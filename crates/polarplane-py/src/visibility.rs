@@ -6,11 +6,10 @@ use numpy::{
 };
 use polarplane_core::geometry::DVec3;
 use polarplane_core::heuristics::{self, V1Params, V2Params, V3Params};
-use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene};
+use polarplane_core::occlusion::{MaskLayout, Occluders, OcclusionScene, Progress};
 use polarplane_core::Error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use polarplane_core::illumination::{
@@ -95,10 +94,11 @@ fn occlusion_masks<'py>(
 }
 
 /// A count another thread can read while a long computation adds to it
-/// (the receivers done so far), for progress bars.
+/// (the receivers done so far), for progress bars; `stop()` asks that
+/// computation to end early (it then raises KeyboardInterrupt).
 #[pyclass(name = "Counter", module = "polarplane._core", frozen)]
 pub struct PyCounter {
-    inner: Arc<AtomicUsize>,
+    inner: Arc<Progress>,
 }
 
 #[pymethods]
@@ -106,14 +106,20 @@ impl PyCounter {
     #[new]
     fn new() -> Self {
         PyCounter {
-            inner: Arc::new(AtomicUsize::new(0)),
+            inner: Arc::new(Progress::new()),
         }
     }
 
     /// The count so far.
     #[getter]
     fn value(&self) -> usize {
-        self.inner.load(Ordering::Relaxed)
+        self.inner.done()
+    }
+
+    /// Asks the computation counting here to stop after its current block
+    /// of receivers; it raises KeyboardInterrupt.
+    fn stop(&self) {
+        self.inner.stop();
     }
 }
 

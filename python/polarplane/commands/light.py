@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import time
+import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -235,7 +236,10 @@ def _plant(args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] |
         spec = replace(
             spec, orchard=(rows, columns), spacing=(spacing[0], spacing[-1]), row_azimuth=azimuth
         )
-    plant: Plant = plant_of(spec)
+    with warnings.catch_warnings():
+        if args.no_branches:  # the wood a loaded file loses would not occlude anyway
+            warnings.filterwarnings("ignore", message=r".*'branches' object is not read")
+        plant: Plant = plant_of(spec)
     return plant
 
 
