@@ -632,6 +632,11 @@ NOTES = """## Reading the numbers
 - The heuristics estimate occlusion from a few scalars per leaf or pair; their
   error is an order of magnitude above polar_plane's; see docs/visibility.md
   for their held-out errors on the other presets.
+- A receiver centred under a round occluder (a disc or square coaxial with
+  its normal) sees the sky view factor quantised to whole rings, up to about
+  `1 / (2 n)` off: docs/polar-plane.md, "Receivers on the axis of a round
+  occluder", measures it. In a crown, where occluders are not coaxial, it
+  averages out, as the per-leaf errors above show.
 """
 
 

@@ -479,3 +479,36 @@ def test_ctrl_c_stops_the_masks_at_once():
     with pytest.raises(RuntimeError, match="display"):
         _counted(masks, failing, "masks", 0, n)
     assert time.perf_counter() - start < min(1.0, whole / 2)
+
+
+def test_a_coaxial_disc_quantises_the_view_to_whole_rings():
+    # docs/polar-plane.md: every sector centre of a ring is at one polar
+    # angle, so a disc centred above the receiver hides whole rings, and the
+    # sky view factor is a whole number of rings, within 1/(2n) of the exact
+    # 1 - R^2/(R^2 + h^2); moved sideways the disc cuts rings unevenly and
+    # the error falls well below that quantum.
+    t = np.arange(96) * 2 * np.pi / 96
+    ring = np.column_stack([np.cos(t), np.sin(t), np.zeros(96)])
+    receiver = 0.002 * ring + [0.0, 0.0, 0.5]
+    radius, height = 1.0, 0.25
+    exact = 1 - radius**2 / (radius**2 + height**2)
+    n = 64
+    for shift, bound in (((0.0, 0.0, 0.0), 0.5 / n), ((0.4, 0.3, 0.0), 2e-3)):
+        disc = radius * ring + [0.0, 0.0, 0.5 + height] + np.asarray(shift)
+        # The polygon's own view factor (Lambert), for the shifted disc.
+        v = disc - receiver.mean(axis=0)
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        w = np.roll(v, -1, axis=0)
+        c = np.cross(v, w)
+        angles = np.arccos(np.sum(v * w, axis=1))
+        hidden = abs(np.sum(c[:, 2] / np.linalg.norm(c, axis=1) * angles)) / (2 * np.pi)
+        if shift == (0.0, 0.0, 0.0):
+            assert hidden == pytest.approx(1 - exact, abs=2e-3)  # the 96-gon is a disc
+        plant = pp.Plant.from_leaves(np.array([receiver, disc]))
+        scene = pp.Scene(SITE, plant, 175, [12], sky_calibration="none")
+        light = pp.illuminate(scene, rings=n, sectors=2 * n, back_faces=False, ground=False)
+        view = light.sky_view_factor[0]
+        assert abs(view - (1 - hidden)) <= bound
+        if shift == (0.0, 0.0, 0.0):
+            assert view * n == pytest.approx(round(view * n), abs=1e-9)  # whole rings
+            assert abs(view - (1 - hidden)) > 0.2 / n  # and visibly so here

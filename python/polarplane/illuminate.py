@@ -269,7 +269,9 @@ class Illumination:
 
     @property
     def total_illuminance(self) -> NDArray[np.float64]:
-        """(L, H) both faces together [lux]: what the leaf intercepts per unit area."""
+        """(L, H) both faces together [lux]: the light incident on the leaf's
+        front and back faces per unit leaf area, summed (incident, not
+        absorbed: no leaf absorptance or transmittance is applied)."""
         return self.front_illuminance + self.back_illuminance
 
     @property
@@ -323,9 +325,12 @@ class Illumination:
         integral [mol m^-2 d^-1] (PAR photons, :meth:`par_umol` times 3600 s/h
         over 10^6 umol/mol). ``face`` as in :meth:`par_umol`. Light before
         the first and after the last hour is not counted: for a whole day give
-        hours from sunrise to sunset (``scene.sun_directions[:, 2] > 0``
-        tells which hours have the sun up); on open ground in Valencia on day
-        175, hours 6 to 19 miss 1.5 % of the day's light. Needs two hours or more.
+        hours from sunrise to sunset, closely spaced
+        (``scene.sun_directions[:, 2] > 0`` tells which hours have the sun
+        up). On open ground in Valencia on day 175 the hourly 6 to 19 h give
+        1.50 % less than the day's light: 1.16 % falls outside 6 to 19 h
+        (sunrise 4.6 h, sunset 19.4 h) and 0.34 % is the trapezoidal rule's
+        underestimate at hourly spacing. Needs two hours or more.
         """
         self._faces(face)
         if quantity == "par":
@@ -467,11 +472,14 @@ class Illumination:
         on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], the front
         faces' ``front_sky_view_factor`` [-] and both faces' daily light
         integral ``dli_mol_m2_d`` [mol m^-2 d^-1], each a leaf-area-weighted
-        mean over the tree's leaves, the PAR the tree's leaves intercept over
-        the hours ``intercepted_mol_d`` [mol d^-1] (both faces: the sum of
-        area times integral), and ``open_dli_mol_m2_d``, open ground's integral
-        for comparison. The integrals are NaN with fewer than two hours;
-        ``attrs`` as :meth:`to_dataframe`'s."""
+        mean over the tree's leaves, the PAR incident on the tree's leaves
+        ``intercepted_mol_d`` [mol d^-1] (both faces: the sum of area times
+        integral), and ``open_dli_mol_m2_d``, open ground's integral for
+        comparison. All three integrate over the scene's solar times only,
+        by the trapezoidal rule from the first to the last
+        (:meth:`daily_integral`), not over a whole day: light before the first
+        and after the last solar time is not counted. They are NaN with fewer
+        than two solar times; ``attrs`` as :meth:`to_dataframe`'s."""
         import pandas as pd
 
         plant = self.scene.plant
@@ -610,8 +618,10 @@ def _par_per_lux(xy: NDArray[np.float64]) -> NDArray[np.float64]:
     """PAR per lux [umol m^-2 s^-1 lx^-1] of daylight of chromaticity ``xy`` (..., 2).
 
     The ratio depends on chromaticity alone, smoothly: bilinear interpolation
-    in a table of :func:`illuminance_to_par_umol` (error below 0.05 % on the
-    daylight locus; chromaticities outside the grid are clamped to it).
+    in a table of :func:`illuminance_to_par_umol`: at most 0.010 % from the
+    direct conversion, measured along the CIE daylight locus (4000 to 25 000 K)
+    and on a lit tree's leaves; tests/test_illuminate.py asserts 0.1 %.
+    Chromaticities outside the grid are clamped to it.
     """
     t = _par_table()
     gx, gy = _PAR_X, _PAR_Y
