@@ -46,7 +46,7 @@ def test_whole_and_number_checks():
     ("kwargs", "match"),
     [
         ({"day_of_year": 175.5}, "day_of_year: must be a whole number in \\[1, 365\\]"),
-        ({"day_of_year": 366}, "day_of_year: must be a whole number in \\[1, 365\\]"),
+        ({"day_of_year": 366}, "day_of_year: 366 needs a leap year; year = 2025 has 365 days"),
         ({"day_of_year": "x"}, "day_of_year"),
         ({"year": "x"}, "year"),
         ({"turbidity": "x"}, "turbidity: must be a number in \\[1.7, 10\\]"),

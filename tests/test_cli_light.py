@@ -93,7 +93,14 @@ def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
         assert "occlusion masks" not in err and "sky of each hour" not in err
         return err
 
-    assert "--output: must end in .parquet or .csv" in error("--hours", "12", "-o", "t.txt")
+    assert "--output: must end in .parquet, .csv or .csv.gz" in error("-o", "t.txt")
+    stl = tmp_path / "tree.stl"
+    stl.write_text("solid\n")
+    assert "--mesh: " + repr(str(stl)) + " is not one of .obj, .ply, .glb" in error(
+        "--mesh", str(stl)
+    )
+    assert "366 is outside [1, 365]; 2025 is not a leap year (--year)" in error("--day", "366")
+    assert "--hours: range '6.5-9' does not end" in error("--hours", "6.5-9")
     missing = str(tmp_path / "missing.lsys")
     assert f"--grammar: cannot read {missing!r}" in error("--grammar", missing)
     assert "--mesh: cannot read" in error("--mesh", str(tmp_path / "missing.obj"))
@@ -106,6 +113,11 @@ def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
     assert "error: --mask-samples: must be a whole number" in capsys.readouterr().err
     assert main(["light", "--preset", "papr"]) == 2
     assert "did you mean 'paper'?" in capsys.readouterr().err
+    # Day 366 of a leap year, and a compressed CSV.
+    out = tmp_path / "leap.csv.gz"
+    argv = ["--day", "366", "--year", "2024", "--hours", "12", "--level", "4", "-o", str(out)]
+    assert main(["light", *argv]) == 0
+    assert len(pd.read_csv(out)) > 0
 
 
 def test_compare_methods_takes_a_one_argument_say():

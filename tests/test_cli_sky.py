@@ -26,6 +26,13 @@ def test_parse_hours():
             parse_hours(bad)
     with pytest.raises(ParameterError, match="goes past 24 h"):
         parse_hours("25-3")
+    # A step; and a range that its steps do not end is refused, not cut short.
+    assert parse_hours("6-8/0.5") == [6.0, 6.5, 7.0, 7.5, 8.0]
+    assert parse_hours("6-7/0.1") == pytest.approx([6 + k / 10 for k in range(11)])
+    with pytest.raises(ParameterError, match=r"'6.5-9' does not end .* give 6.5-8.5, or 6.5-9/0.5"):
+        parse_hours("6.5-9")
+    with pytest.raises(ParameterError, match="needs a step > 0 h"):
+        parse_hours("6-9/0")
 
 
 def test_fisheye_orientation():

@@ -186,13 +186,13 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "per tree" in text
     # Units in the headers survive rich's markup.
-    assert "sky [lux]" in text and "[mol m^-2 d^-1]" in text
+    assert "sky [lux]" in text and "DLI [mol/m2/d]" in text and "x [m]" in text
     for bad in ("3", "2x", "0x3"):
         assert main(["light", "--orchard", bad, "-o", str(out)]) == 2
         assert "--orchard: " in capsys.readouterr().err
     assert main(["light", "--orchard", "2x2", "--spacing", "-1", "-o", str(out)]) == 2
     assert "--spacing: " in capsys.readouterr().err
-    for lone in (["--spacing", "3"], ["--row-azimuth", "0"]):
+    for lone in (["--spacing", "3"], ["--row-azimuth", "0"], ["--identical"]):
         assert main(["light", *lone, "-o", str(out)]) == 2
         assert "only with --orchard" in capsys.readouterr().err
     assert main(["light", "--level", "17", "-o", str(out)]) == 2
@@ -206,6 +206,16 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
     trunk = [table[table["tree"] == k][["x_m", "y_m"]].mean() for k in (0, 1)]
     assert abs(trunk[1]["y_m"] - trunk[0]["y_m"]) > 3.0 > abs(trunk[1]["x_m"] - trunk[0]["x_m"])
     assert "polarplane light: warning: v1: the heuristics take one crown" in capsys.readouterr().err
+    # --identical: one plant, unturned, at every position; the trees differ by place only.
+    same = ["light", "--orchard", "1x2", "--identical", "--level", "3", "--hours", "12"]
+    assert main(same + small) == 0
+    table = pd.read_csv(out)
+    one = table[table["tree"] == 0].sort_values("leaf")
+    two = table[table["tree"] == 1].sort_values("leaf")
+    assert len(one) == len(two) == len(pp.tree("paper", seed=1, level=3))
+    shift = two["x_m"].to_numpy() - one["x_m"].to_numpy()
+    assert np.allclose(shift, 5.0) and np.allclose(two["z_m"].to_numpy(), one["z_m"].to_numpy())
+    assert "x [m]" in capsys.readouterr().out
 
 
 def test_scene_file_plants_an_orchard(tmp_path):
@@ -247,6 +257,15 @@ sky = false
     assert plant.trees == 4
     lone = pp.tree("paper", seed=2).level(3)
     assert np.isclose(plant.leaf_areas[plant.leaf_tree == 1].sum(), lone.leaf_areas.sum())
+    # identical = true: the seed's one tree at every position, unturned.
+    twin = tmp_path / "identical.toml"
+    twin.write_text(scene.read_text().replace("level = 3", "level = 3\nidentical = true"))
+    same = load_scene_file(twin)
+    assert "identical trees" in same.plant.label
+    block = build_plant(same)
+    one = pp.tree("paper", seed=1).level(3)
+    for t in range(4):
+        assert np.isclose(block.leaf_areas[block.leaf_tree == t].sum(), one.leaf_areas.sum())
     out = tmp_path / "result"
     assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
     table = pd.read_csv(out / "leaves.csv")
@@ -464,3 +483,12 @@ def test_tree_labels_from_odd_files(tmp_path):
     plant = pp.Plant.load(tmp_path / "t.ply")
     assert plant.trees == 2 and list(plant.leaf_tree) == [0, 1]
     assert len(np.unique(plant.leaf_cluster)) == 2
+
+
+def test_crowns_standing_inside_each_other_are_warned_of():
+    with pytest.warns(UserWarning, match=r"1 m apart within a row, under half the crowns' width"):
+        pp.orchard("paper", 1, 2, 1.0, level=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pp.orchard("paper", 1, 2, 5.0, level=4)  # interlocking, a hedgerow: nothing to say
+        pp.orchard("paper", 2, 1, (1.0, 5.0), level=4)  # one tree per row: no row spacing

@@ -10,6 +10,7 @@ bad value never surfaces as a bare ``ValueError`` from ``float()``, or as an
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -81,3 +82,58 @@ def whole(name: str, value: Any, low: int, high: int | None = None) -> int:
 def days_in_year(year: int) -> int:
     """365 or 366 (Gregorian calendar)."""
     return 366 if (year % 4 == 0 and year % 100 != 0) or year % 400 == 0 else 365
+
+
+_NUMBER = r"\d+(?:\.\d*)?"
+
+
+def _whole(x: float) -> bool:
+    return abs(x - round(x)) <= 1e-6
+
+
+def parse_hours(text: str) -> list[float]:
+    """Solar hours [h] from text: a range "6-19" (every whole hour, both ends
+    included), a range with a step "6-19/0.5" [h], a list "7,12,18", or all
+    of them "6-9,12,17.5"; sorted, repeats dropped (the text names a set of
+    hours). A range whose end is not a whole number of steps from its start
+    ("6.5-9") is refused rather than cut short."""
+    hours: set[float] = set()
+    for part in str(text).split(","):
+        part = part.strip()
+        m = re.fullmatch(rf"({_NUMBER})\s*-\s*({_NUMBER})(?:\s*/\s*({_NUMBER}))?", part)
+        if m:
+            lo, hi = float(m.group(1)), float(m.group(2))
+            step = 1.0 if m.group(3) is None else float(m.group(3))
+            if max(lo, hi) > 24.0:
+                raise ParameterError(
+                    f"hours: range {part!r} goes past 24 h (local apparent solar time)"
+                )
+            if hi < lo:
+                raise ParameterError(f"hours: range {part!r} goes backwards")
+            if not step > 0.0:
+                raise ParameterError(f"hours: range {part!r} needs a step > 0 h")
+            steps = (hi - lo) / step
+            whole = round(steps)
+            if not _whole(steps):
+                last = lo + int(steps) * step
+                fits = [f for f in (0.5, 0.25, 0.1) if f < step and _whole((hi - lo) / f)]
+                other = f", or {lo:g}-{hi:g}/{fits[0]:g}" if fits else ""
+                raise ParameterError(
+                    f"hours: range {part!r} does not end a whole number of {step:g} h steps "
+                    f"from {lo:g}; give {lo:g}-{last:g}{other}"
+                )
+            if whole > 24 * 60:
+                raise ParameterError(f"hours: range {part!r} makes {whole + 1} hours; at most 1441")
+            hours.update(round(lo + k * step, 9) for k in range(whole + 1))
+        elif re.fullmatch(_NUMBER, part):
+            hours.add(float(part))
+        else:
+            raise ParameterError(
+                f"hours: cannot read {part!r}; use a range like 6-19 (or 6-19/0.5), "
+                "or a list like 7,12,18"
+            )
+    out = sorted(hours)
+    bad = [h for h in out if not 0.0 <= h <= 24.0]
+    if bad:
+        raise ParameterError(f"hours: {bad} outside [0, 24] h (local apparent solar time)")
+    return out

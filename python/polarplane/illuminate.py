@@ -368,11 +368,15 @@ class Illumination:
     def to_dataframe(self) -> Any:
         """One row per leaf and hour: the leaf's position [m], normal, area [m^2],
         cluster and tree (``Plant.leaf_tree``: 0 unless the plant is an
-        :func:`~polarplane.orchard` or other combination), and per face
-        (``front_``, ``back_``, ``total_``) its sky view factor and sunlit
-        fraction [-], sky, sun, ground-reflected and
-        total illuminance [lux] and PAR [umol m^-2 s^-1]; ``attrs`` hold the
-        method, site, day and sky."""
+        :func:`~polarplane.orchard` or other combination). Columns: ``leaf``,
+        ``solar_time_h`` [h], ``x_m y_m z_m`` [m], ``nx ny nz``, ``area_m2``
+        [m^2], ``cluster``, ``tree``; per face (``front_``, ``back_``) its
+        ``sky_view_factor`` and ``sunlit_fraction`` [-], ``sky_lux``,
+        ``sun_lux``, ``ground_lux`` and their sum ``lux`` [lux], and
+        ``par_umol_m2_s`` [umol m^-2 s^-1]; both faces summed, ``total_lux``
+        and ``total_par_umol_m2_s``. ``attrs`` hold what made it (method and
+        plane, site, year, day, solar times, sky, ground albedo, plant,
+        version), which :meth:`to_parquet` keeps in the file."""
         import pandas as pd
 
         plant = self.scene.plant
@@ -416,18 +420,32 @@ class Illumination:
         return df
 
     def _metadata(self) -> dict[str, Any]:
-        """The method and the scene's site, day and sky, for the files' metadata."""
+        """What made the result, for the files' metadata: the method and its
+        plane, the scene's site, day, hours, sky, ground and plant."""
         sc = self.scene
-        return {
+        cal = sc.sky_calibration
+        out = {
             "method": self.method,
             "latitude_deg": float(sc.site.latitude),
             "longitude_deg": float(sc.site.longitude),
             "elevation_m": float(sc.site.elevation),
             "year": int(sc.year),
             "day_of_year": int(sc.day_of_year),
+            "solar_times_h": [float(h) for h in self.hours],
             "turbidity": float(sc.turbidity),
+            "sky_calibration": cal if isinstance(cal, str) or cal is None else repr(cal),
+            "ground_albedo": float(sc.ground_albedo),
+            "plant": str(sc.plant.source),
+            "plant_seed": sc.plant.seed,
+            "leaves": len(sc.plant),
+            "trees": int(sc.plant.trees),
             "polarplane": _core.__version__,
         }
+        for key in ("rings", "sectors", "mask_samples", "ground", "back_faces"):
+            if key in self.info:
+                value = self.info[key]
+                out[key] = bool(value) if isinstance(value, bool) else int(value)
+        return out
 
     def star(self, per_tree: bool = True) -> NDArray[np.float64]:
         """(T, H) silhouette to total area ratio of each tree's leaves per hour [-];
@@ -469,7 +487,9 @@ class Illumination:
 
     def tree_dataframe(self) -> Any:
         """One row per tree of the plant (``Plant.leaf_tree``; one row for a plant
-        on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], the front
+        on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], where the
+        crown stands, ``x_m`` and ``y_m`` [m] (x east, y north: the
+        leaf-area-weighted centre of its leaves), the front
         faces' ``front_sky_view_factor`` [-] and both faces' daily light
         integral ``dli_mol_m2_d`` [mol m^-2 d^-1], each a leaf-area-weighted
         mean over the tree's leaves, the PAR incident on the tree's leaves
@@ -487,6 +507,7 @@ class Illumination:
         two = self.scene.hours >= 2
         dli = self.daily_integral("total", "par") if two else np.full(len(plant), np.nan)
         open_dli = self.open_daily_integral("par") if two else float("nan")
+        centers, nan = np.asarray(plant.leaf_centers, dtype=np.float64), float("nan")
         rows = []
         for t in range(plant.trees):
             own = plant.leaf_tree == t
@@ -497,6 +518,8 @@ class Illumination:
                     "tree": t,
                     "leaves": int(own.sum()),
                     "leaf_area_m2": float(a.sum()),
+                    "x_m": float(np.average(centers[own, 0], weights=a)) if weighted else nan,
+                    "y_m": float(np.average(centers[own, 1], weights=a)) if weighted else nan,
                     "front_sky_view_factor": float(np.average(self.sky_view_factor[own], weights=a))
                     if weighted
                     else float("nan"),
@@ -557,7 +580,7 @@ class Illumination:
 
     def to_parquet(self, path: str | Path) -> Path:
         """Writes :meth:`to_dataframe` as Parquet (pyarrow; missing folders are
-        created), its ``attrs`` (method, site, day, turbidity, version) in the
+        created), its ``attrs`` (what made it: :meth:`to_dataframe`) in the
         file's metadata, which ``pandas.read_parquet`` restores; returns the
         path. A text table's name (``.csv``, ``.tsv``, ``.txt``) is refused:
         it would hold binary Parquet."""

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import warnings
 from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
@@ -509,11 +510,37 @@ def orchard(
             plants.append(plant.level(level) if level else plant)
             u, v = (c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1]
             offsets.append((cos_b * u - sin_b * v, sin_b * u + cos_b * v, 0.0))
+    # Crowns that would mostly stand inside each other: a likely slip of units
+    # or of rows and columns; neighbouring crowns that interlock are a hedgerow.
+    width = float(np.median([_crown_width(p) for p in plants]))
+    close = [
+        f"{d:g} m apart {what}"
+        for d, what, many in (
+            (sp[0], "within a row", columns > 1),
+            (sp[1], "between rows", rows > 1),
+        )
+        if many and d < 0.5 * width
+    ]
+    if close:
+        warnings.warn(
+            f"orchard: the trees stand {' and '.join(close)}, under half the crowns' "
+            f"width ({width:.1f} m): the crowns stand mostly inside each other",
+            stacklevel=2,
+        )
     out = Plant.combine(plants, offsets, np.mod(angles + turn_all, 360.0))
     name = preset if isinstance(preset, str) else plants[0].source
     out.source = f"orchard of {rows} x {columns} {name}" + (f" level {level}" if level else "")
     out.seed = seed
     return out
+
+
+def _crown_width(plant: Plant) -> float:
+    """The crown's width [m]: the mean of its leaves' extents along x and y."""
+    v = np.asarray(plant.leaf_vertices, dtype=np.float64).reshape(-1, 3)
+    if len(v) == 0:
+        return 0.0
+    span = v[:, :2].max(axis=0) - v[:, :2].min(axis=0)
+    return float(span.mean())
 
 
 def tree(name: str, seed: int = 1, level: int = 0) -> Plant:

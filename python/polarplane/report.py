@@ -133,6 +133,18 @@ def plant_of(p: PlantSpec) -> Any:
 
     if p.orchard is not None:
         rows, columns = p.orchard
+        if p.identical:  # one plant for every tree, unturned
+            one = grow(p.seed)
+            return orchard(
+                one,
+                rows,
+                columns,
+                p.spacing,
+                p.seed,
+                p.level,
+                turn=False,
+                row_azimuth=p.row_azimuth,
+            )
         return orchard(
             grow, rows, columns, p.spacing, seed=p.seed, level=p.level, row_azimuth=p.row_azimuth
         )
@@ -316,15 +328,25 @@ def _plots(
     folder.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     hours = np.asarray(light.hours, dtype=np.float64)
-    total = _total_front(light)
     noon = int(np.argmin(np.abs(hours - 12.0)))
-    sunlit = np.asarray(light.sun_illuminance)[:, noon] > 0
+    # What each leaf receives: both faces (a leaf's front is only its vertex
+    # order), and sunlit when the sun reaches either face.
+    both = light.info.get("back_faces", True)
+    total = np.asarray(light.total_illuminance if both else _total_front(light))
+    sun = np.asarray(light.sun_illuminance)[:, noon]
+    if both:
+        sun = sun + np.asarray(light.back_sun_illuminance)[:, noon]
+    sunlit = sun > 0
 
     # Illuminance over the day: the crown part sunlit at noon against the shaded part.
-    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    fig, ax = plt.subplots(figsize=(7, 5.0), dpi=110)
     for mask, name, col in (
         (sunlit, "sunlit at noon", "#d98c1a"),
-        (~sunlit, "shaded at noon", "#2a6f97"),
+        (
+            ~sunlit,
+            "no sun at noon on either face" if both else "shaded at noon",
+            "#2a6f97",
+        ),
     ):
         if not mask.any():
             continue
@@ -348,9 +370,13 @@ def _plots(
         label="open horizontal ground",
     )
     ax.set_xlabel("solar time [h]")
-    ax.set_ylabel("illuminance on the leaf front face [lux]")
+    ax.set_ylabel(
+        "illuminance on both leaf faces, summed [lux]"
+        if both
+        else "illuminance on the leaf front face [lux]"
+    )
     ax.set_title(f"Leaves over the day ({method_label(spec.method)})")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     files["plot_day"] = folder / "illuminance_day.png"

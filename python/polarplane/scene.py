@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._checks import days_in_year, number, whole
+from ._checks import days_in_year, number, parse_hours, whole
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .ground import MAX_CELLS_PER_SIDE, Ground
@@ -34,12 +34,17 @@ DEFAULT_GROUND_RESOLUTION = 0.5
 BELOW_GROUND_TOLERANCE = 1e-3
 
 
-def _hours(solar_times: ArrayLike) -> NDArray[np.float64]:
+def _hours(solar_times: ArrayLike | str) -> NDArray[np.float64]:
+    if isinstance(solar_times, str):  # "6-19", "6-19/0.5", "7,12,18", as the CLI takes
+        try:
+            return np.asarray(parse_hours(solar_times), dtype=np.float64)
+        except ParameterError as err:
+            raise ParameterError(f"solar_times: {str(err).removeprefix('hours: ')}") from None
     try:
         t = np.atleast_1d(np.asarray(solar_times, dtype=np.float64))
     except (TypeError, ValueError):
         raise ParameterError(
-            f"solar_times: must be a non-empty list of hours, got {solar_times!r}"
+            f"solar_times: must be a list of hours [h] or a text like '6-19', got {solar_times!r}"
         ) from None
     if t.ndim != 1 or len(t) == 0:
         raise ParameterError(f"solar_times: must be a non-empty list of hours, got {solar_times!r}")
@@ -71,8 +76,10 @@ class Scene:
         names leaves more than ``BELOW_GROUND_TOLERANCE`` below it).
     day_of_year : int
         Whole day of the year [1, 365], or 366 in a leap ``year``.
-    solar_times : sequence of float
-        Local apparent solar times [h], increasing, e.g. ``range(6, 20)``.
+    solar_times : sequence of float or str
+        Local apparent solar times [h], increasing, e.g. ``range(6, 20)``; or
+        a text as the command line takes: ``"6-19"`` (every whole hour),
+        ``"6-19/0.5"`` (every half hour), ``"7,12,18"``.
     turbidity : float
         Preetham turbidity T [-], in [1.7, 10].
     ground_albedo : float
@@ -97,7 +104,7 @@ class Scene:
         site: Site,
         plant: Plant,
         day_of_year: int = 175,
-        solar_times: Sequence[float] | ArrayLike = tuple(range(6, 20)),
+        solar_times: Sequence[float] | ArrayLike | str = tuple(range(6, 20)),
         turbidity: float = 3.0,
         ground_albedo: float = 0.2,
         sky_calibration: Any = "clearsky",
@@ -110,7 +117,12 @@ class Scene:
         if not isinstance(plant, Plant):
             raise ParameterError(f"plant: must be a polarplane.Plant, got {type(plant).__name__}")
         self.year = whole("year", year, MIN_YEAR, MAX_YEAR)
-        self.day_of_year = whole("day_of_year", day_of_year, 1, days_in_year(self.year))
+        last = days_in_year(self.year)
+        if last == 365 and isinstance(day_of_year, int | np.integer) and day_of_year == 366:
+            raise ParameterError(
+                f"day_of_year: 366 needs a leap year; year = {self.year} has 365 days"
+            )
+        self.day_of_year = whole("day_of_year", day_of_year, 1, last)
         self.turbidity = number("turbidity", turbidity, 1.7, 10.0, "[-]")
         self.ground_albedo = number("ground_albedo", ground_albedo, 0.0, 1.0, "[-]")
         try:

@@ -76,6 +76,9 @@ class PlantSpec:
     spacing: tuple[float, float] = (5.0, 5.0)
     #: Compass direction of the rows [deg from north]: 90 is east-west.
     row_azimuth: float = 90.0
+    #: Every tree of the block the same plant (``seed``), unturned, so that
+    #: trees differ only by where they stand; else each its own seed and turn.
+    identical: bool = False
 
     @property
     def label(self) -> str:
@@ -89,8 +92,9 @@ class PlantSpec:
         if self.orchard is None:
             return what
         (rows, columns), (sx, sy) = self.orchard, self.spacing
+        same = ", identical trees" if self.identical else ""
         return (
-            f"orchard of {rows} x {columns} ({what}), {sx:g} m x {sy:g} m apart, "
+            f"orchard of {rows} x {columns} ({what}{same}), {sx:g} m x {sy:g} m apart, "
             f"rows towards {self.row_azimuth:g} deg"
         )
 
@@ -301,7 +305,10 @@ def _solar_times(f: _Fields) -> tuple[float, ...]:
     if not f.has("solar_times"):
         return default
     v = f.table.pop("solar_times")
-    allowed = 'a list of hours in [0, 24] [h] (local apparent solar time) or a range like "6-19"'
+    allowed = (
+        'a list of hours in [0, 24] [h] (local apparent solar time) or a range like "6-19" '
+        '(every hour) or "6-19/0.5" (every half hour)'
+    )
     if isinstance(v, str):
         from .commands.sky import parse_hours
 
@@ -375,7 +382,20 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
     row_azimuth = f.number("row_azimuth", 90.0, -360.0, 360.0, "[deg]")
     if orchard is None and row_azimuth != 90.0:
         f.fail("row_azimuth", row_azimuth, "absent without orchard")
-    keys = ("preset", "grammar", "mesh", "seed", "level", "orchard", "spacing", "row_azimuth")
+    identical = f.boolean("identical", False)
+    if orchard is None and identical:
+        f.fail("identical", identical, "absent without orchard")
+    keys = (
+        "preset",
+        "grammar",
+        "mesh",
+        "seed",
+        "level",
+        "orchard",
+        "spacing",
+        "row_azimuth",
+        "identical",
+    )
     f.done(keys)
     return PlantSpec(
         preset=preset,
@@ -386,6 +406,7 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
         orchard=orchard,
         spacing=spacing,
         row_azimuth=row_azimuth,
+        identical=identical,
     )
 
 

@@ -50,8 +50,10 @@ from ..illuminate import (
     leaves_inside_branches,
     relative_errors,
 )
+from ..mesh_io import FORMATS
 from ..plant import MAX_ORCHARD_TREES, Plant, presets
 from ..scene import Scene
+from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
 from .sky import check_day, check_turbidity, parse_hours, site_from_options
 
 __all__ = ["PARAMETER_OPTIONS", "add_parser", "compare_methods", "run"]
@@ -59,6 +61,17 @@ __all__ = ["PARAMETER_OPTIONS", "add_parser", "compare_methods", "run"]
 #: The library's parameter names that errors may start with, as this
 #: command's options (the others share their option's name).
 PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
+
+
+def _table_kind(path: Path) -> str | None:
+    """ "parquet" or "csv" by ``path``'s extension (``.csv.gz`` is CSV,
+    compressed), None for any other."""
+    name = path.name.lower()
+    if name.endswith(".parquet"):
+        return "parquet"
+    if name.endswith((".csv", ".csv.gz")):
+        return "csv"
+    return None
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -95,6 +108,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="--orchard: compass direction of the rows [deg from north] (default 90, east-west)",
     )
     p.add_argument(
+        "--identical",
+        action="store_true",
+        help="--orchard: every tree the same plant (--seed), unturned, so trees differ only "
+        "by where they stand (default: tree t grown from seed + t and turned at random)",
+    )
+    p.add_argument(
         "--level",
         type=int,
         default=0,
@@ -115,11 +134,23 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=-0.26917,
         help="longitude [deg], east positive (default -0.26917, Valencia)",
     )
-    p.add_argument("--day", type=int, default=175, help="day of the year [1-365] (default 175)")
+    p.add_argument(
+        "--day",
+        type=int,
+        default=175,
+        help="day of the year [1-365, 366 in a leap year] (default 175)",
+    )
+    p.add_argument(
+        "--year",
+        type=int,
+        default=DEFAULT_YEAR,
+        help=f"calendar year of the day (the sun's ephemeris; default {DEFAULT_YEAR})",
+    )
     p.add_argument(
         "--hours",
         default="6-19",
-        help="local apparent solar times [h]: 6-19 or 7,12,18 (default 6-19)",
+        help="local apparent solar times [h]: a range 6-19 (every hour), 6-19/0.5 (a step [h]), "
+        "a list 7,12,18, or both; sorted, repeats dropped (default 6-19)",
     )
     p.add_argument(
         "--turbidity", type=float, default=3.0, help="Preetham turbidity T [-] (default 3)"
@@ -170,7 +201,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--output",
         type=Path,
         default=None,
-        help="table to write, .parquet or .csv (default leaves.parquet; none with --compare)",
+        help="table to write, .parquet, .csv or .csv.gz; missing folders are made "
+        "(default leaves.parquet; none with --compare)",
     )
     p.set_defaults(run=run)
     return p
@@ -200,6 +232,8 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
         for name, value in (("--spacing", args.spacing), ("--row-azimuth", args.row_azimuth)):
             if value is not None:
                 raise ParameterError(f"{name}: only with --orchard, got {value}")
+        if args.identical:
+            raise ParameterError("--identical: only with --orchard")
         return None
     rows, columns = _pair("--orchard", args.orchard, "ROWSxCOLUMNS such as 3x3")
     try:
@@ -234,7 +268,11 @@ def _plant(args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] |
         rows, columns, spacing = block
         azimuth = 90.0 if args.row_azimuth is None else args.row_azimuth
         spec = replace(
-            spec, orchard=(rows, columns), spacing=(spacing[0], spacing[-1]), row_azimuth=azimuth
+            spec,
+            orchard=(rows, columns),
+            spacing=(spacing[0], spacing[-1]),
+            row_azimuth=azimuth,
+            identical=args.identical,
         )
     with warnings.catch_warnings():
         if args.no_branches:  # the wood a loaded file loses would not occlude anyway
@@ -291,18 +329,26 @@ def run(args: argparse.Namespace) -> int:
         )
     # Refused here, before any work, naming the option and the value.
     site = site_from_options(args.lat, args.lon)
-    check_day(args.day)
+    if not MIN_YEAR <= args.year <= MAX_YEAR:
+        raise ParameterError(f"--year: {args.year} is outside [{MIN_YEAR}, {MAX_YEAR}]")
+    check_day(args.day, year=args.year)
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     block = _orchard_size(args)
     for option, path in (("--grammar", args.grammar), ("--mesh", args.mesh)):
         if path is not None and not Path(path).is_file():
             raise ParameterError(f"{option}: cannot read {str(path)!r}: no such file")
+    if args.mesh is not None and Path(args.mesh).suffix.lower() not in FORMATS:
+        raise ParameterError(
+            f"--mesh: {str(args.mesh)!r} is not one of {', '.join(FORMATS)} (by its extension)"
+        )
     out = None
     if args.output is not None or not args.compare:
         out = args.output or Path("leaves.parquet")
-        if out.suffix.lower() not in (".parquet", ".csv"):
-            raise ParameterError(f"--output: must end in .parquet or .csv, got {out}")
+        if _table_kind(out) is None:
+            raise ParameterError(
+                f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"
+            )
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = _plant(args, block)
@@ -311,6 +357,7 @@ def run(args: argparse.Namespace) -> int:
             plant,
             args.day,
             hours,
+            year=args.year,
             turbidity=args.turbidity,
             ground_albedo=args.albedo,
             sky_calibration=args.calibration,
@@ -368,26 +415,28 @@ def run(args: argparse.Namespace) -> int:
                 return 0
         light = illuminate(scene, args.method, progress=say, **kw)
     assert out is not None
-    suffix = out.suffix.lower()
     out.parent.mkdir(parents=True, exist_ok=True)
     t_out = time.perf_counter()
-    (light.to_parquet if suffix == ".parquet" else light.to_csv)(out)
+    (light.to_parquet if _table_kind(out) == "parquet" else light.to_csv)(out)
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(
-        title=f"{args.method}: {len(plant)} leaves, mean over leaves (front face); "
-        "STAR of all leaves (both faces, area weighted)"
+        title=f"{args.method}: {len(plant)} leaves, mean over leaves of both faces summed "
+        "(a leaf's front is only its vertex order); STAR of all leaves (area weighted)"
     )
     cols = ("solar time [h]", "sky [lux]", "sun [lux]", "ground [lux]", "PAR [umol/m2/s]", "STAR")
     for col in cols:
         table.add_column(escape(col), justify="right")
-    par = light.par_umol().mean(axis=0)
+    par = light.par_umol("total").mean(axis=0)
     star = light.star(per_tree=False)
+    sky = (light.sky_illuminance + light.back_sky_illuminance).mean(axis=0)
+    sun = (light.sun_illuminance + light.back_sun_illuminance).mean(axis=0)
+    ground = (light.ground_illuminance + light.back_ground_illuminance).mean(axis=0)
     for h, t in enumerate(scene.solar_times):
         table.add_row(
             f"{t:g}",
-            f"{light.sky_illuminance[:, h].mean():.0f}",
-            f"{light.sun_illuminance[:, h].mean():.0f}",
-            f"{light.ground_illuminance[:, h].mean():.0f}",
+            f"{sky[h]:.0f}",
+            f"{sun[h]:.0f}",
+            f"{ground[h]:.0f}",
             f"{par[h]:.0f}",
             f"{star[h]:.3f}",
         )
@@ -405,7 +454,8 @@ def run(args: argparse.Namespace) -> int:
     if plant.trees > 1:
         _print_trees(console, light)
     console.print(
-        f"mean sky view factor {light.sky_view_factor.mean():.3f}; "
+        f"mean sky view factor {light.sky_view_factor.mean():.3f} (front faces), "
+        f"{light.back_sky_view_factor.mean():.3f} (back faces); "
         f"{time.perf_counter() - t0:.2f} s in all "
         f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {escape(str(out))}"
     )
@@ -420,11 +470,13 @@ def _print_trees(console: Any, light: Illumination) -> None:
 
     trees = light.tree_dataframe()
     table = Table(
-        title="per tree (tree = row x columns + column), leaf-area weighted: front sky view "
-        "factor, daily light integral of both faces, PAR the leaves intercept"
+        title="per tree (tree = row x columns + column; x, y: its crown's centre, x east, "
+        "y north), leaf-area weighted: front sky view factor, daily light integral of both "
+        "faces, PAR incident on the tree's leaves (PAR in)"
     )
-    for col in ("tree", "leaves", "SVF [-]", "DLI [mol m^-2 d^-1]", "intercepted [mol d^-1]"):
-        table.add_column(escape(col), justify="right", no_wrap=True)
+    cols = ("tree", "x [m]", "y [m]", "leaves", "SVF [-]", "DLI [mol/m2/d]", "PAR in [mol/d]")
+    for col in cols:
+        table.add_column(escape(col), justify="right")
 
     def shown(x: float, fmt: str) -> str:
         return "-" if np.isnan(x) else format(x, fmt)
@@ -432,6 +484,8 @@ def _print_trees(console: Any, light: Illumination) -> None:
     for r in trees.itertuples():
         table.add_row(
             str(r.tree),
+            shown(r.x_m, ".1f"),
+            shown(r.y_m, ".1f"),
             str(r.leaves),
             shown(r.front_sky_view_factor, ".3f"),
             shown(r.dli_mol_m2_d, ".1f"),

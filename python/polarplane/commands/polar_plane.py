@@ -53,7 +53,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--hours",
         default="6-19",
-        help="solar hours of the table [h], e.g. 6-19 or 8,12,16 (default 6-19)",
+        help="solar hours of the table [h]: 6-19 (every hour), 6-19/0.5 (a step [h]) "
+        "or 8,12,16 (default 6-19)",
     )
     p.add_argument(
         "--hour",

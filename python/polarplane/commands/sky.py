@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
+from .._checks import parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
@@ -46,38 +46,6 @@ __all__ = [
     "write_sky_day",
 ]
 
-_NUMBER = r"\d+(?:\.\d*)?"
-
-
-def parse_hours(text: str) -> list[float]:
-    """Solar hours [h] from text: a range "6-19" (every whole hour, both ends
-    included), a list "7,12,18", or both "6-9,12,17.5"; sorted, no repeats."""
-    hours: set[float] = set()
-    for part in str(text).split(","):
-        part = part.strip()
-        m = re.fullmatch(rf"({_NUMBER})\s*-\s*({_NUMBER})", part)
-        if m:
-            lo, hi = float(m.group(1)), float(m.group(2))
-            if max(lo, hi) > 24.0:
-                raise ParameterError(
-                    f"hours: range {part!r} goes past 24 h (local apparent solar time)"
-                )
-            if hi < lo:
-                raise ParameterError(f"hours: range {part!r} goes backwards")
-            hours.update(lo + k for k in range(int(np.floor(hi - lo + 1e-9)) + 1))
-        elif re.fullmatch(_NUMBER, part):
-            hours.add(float(part))
-        else:
-            raise ParameterError(
-                f"hours: cannot read {part!r}; use a range like 6-19 or a list like 7,12,18"
-            )
-    out = sorted(hours)
-    bad = [h for h in out if not 0.0 <= h <= 24.0]
-    if bad:
-        raise ParameterError(f"hours: {bad} outside [0, 24] h (local apparent solar time)")
-    return out
-
-
 _OPTIONS = {"latitude": "--lat", "longitude": "--lon", "elevation": "--elevation"}
 
 
@@ -91,13 +59,22 @@ def site_from_options(lat: float, lon: float, elevation: float = 0.0) -> Site:
         raise ParameterError(f"{_OPTIONS.get(field, field)}: {err}") from None
 
 
-def check_day(day: int, option: str = "--day") -> int:
-    """The day of the year [1, 365] (of the common year 2025), or
+def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
+    """The day of the year, in [1, 365] or [1, 366] in a leap ``year`` (None:
+    the common year 2025, for commands without a ``--year``), or
     ParameterError naming ``option``."""
-    if not 1 <= int(day) <= 365:
-        raise ParameterError(
-            f"{option}: day of the year = {day} is outside [1, 365] (the common year 2025)"
-        )
+    from .._checks import days_in_year
+
+    if year is None:
+        if not 1 <= int(day) <= 365:
+            raise ParameterError(
+                f"{option}: day of the year = {day} is outside [1, 365] (the common year 2025)"
+            )
+        return int(day)
+    last = days_in_year(int(year))
+    if not 1 <= int(day) <= last:
+        leap = "" if last == 366 else f"; {year} is not a leap year (--year)"
+        raise ParameterError(f"{option}: day of the year = {day} is outside [1, {last}]{leap}")
     return int(day)
 
 
@@ -459,8 +436,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--hours",
         default="6-19",
-        help="local apparent solar times [h]: a range 6-19 (whole hours) or a list 7,12,18 "
-        "(default 6-19)",
+        help="local apparent solar times [h]: a range 6-19 (every hour), 6-19/0.5 (a step [h]), "
+        "a list 7,12,18, or both; sorted, repeats dropped (default 6-19)",
     )
     p.add_argument(
         "--turbidity",
