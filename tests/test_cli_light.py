@@ -145,3 +145,22 @@ def test_a_saved_plant_warns_of_its_lost_branches_unless_they_are_off(tmp_path, 
     # --no-branches: the wood would not occlude anyway, so nothing is lost.
     assert main([*base, "--no-branches", "-o", out]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def test_light_writes_a_daily_table_per_leaf(tmp_path, capsys):
+    import polarplane as pp
+
+    daily = tmp_path / "days" / "daily.csv"
+    argv = ["light", "--level", "4", "--hours", "6-19/0.5", "--rings", "8", "--sectors", "16"]
+    argv += ["--raycast-samples", "8x16"]
+    assert main([*argv, "--compare", "--daily", str(daily)]) == 0  # with --compare: no -o needed
+    df = pd.read_csv(daily)
+    assert len(df) == len(pp.tree("paper", seed=1, level=4))
+    # The day's integrals per leaf: both faces sum, and hours of sun within the day's span.
+    np.testing.assert_allclose(
+        df["total_dli_mol_m2_d"], df["front_dli_mol_m2_d"] + df["back_dli_mol_m2_d"], rtol=1e-12
+    )
+    assert df["sun_h"].between(0, 13).all() and df["sun_h"].max() > 6
+    assert str(daily) in capsys.readouterr().out.replace("\n", "")
+    assert main([*argv[:3], "--hours", "12", "--daily", str(daily)]) == 2
+    assert "--daily: needs two hours or more" in capsys.readouterr().err

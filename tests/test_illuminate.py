@@ -512,3 +512,16 @@ def test_a_coaxial_disc_quantises_the_view_to_whole_rings():
         if shift == (0.0, 0.0, 0.0):
             assert view * n == pytest.approx(round(view * n), abs=1e-9)  # whole rings
             assert abs(view - (1 - hidden)) > 0.2 / n  # and visibly so here
+
+
+def test_daily_table_of_a_lone_leaf_is_the_open_days():
+    # A lone horizontal leaf facing up: the sun on it at every hour from 6 to
+    # 19 h (sunrise 4.6 h, sunset 19.4 h in Valencia on day 175), so 13 h of
+    # sun, and its front's daily light integral that of open ground.
+    leaf = quad((0.0, 0.0, 1.0), 0.01)
+    light = pp.illuminate(scene_of([leaf], hours=range(6, 20)), rings=16, sectors=32)
+    day = light.daily_dataframe()
+    assert len(day) == 1 and day["sun_h"].iloc[0] == pytest.approx(13.0)
+    open_dli = light.open_daily_integral("par")
+    assert day["front_dli_mol_m2_d"].iloc[0] == pytest.approx(open_dli, rel=2e-3)
+    assert day.attrs["solar_times_h"] == [float(h) for h in range(6, 20)]

@@ -419,6 +419,60 @@ class Illumination:
         df.attrs.update(self._metadata())
         return df
 
+    def daily_dataframe(self) -> Any:
+        """One row per leaf, over the scene's solar times: ``leaf``, its
+        position ``x_m y_m z_m`` [m], normal ``nx ny nz``, ``area_m2`` [m^2],
+        ``cluster``, ``tree``, the faces' ``front_sky_view_factor`` and
+        ``back_sky_view_factor`` [-], the daily light integrals of PAR
+        ``front_dli_mol_m2_d``, ``back_dli_mol_m2_d`` and
+        ``total_dli_mol_m2_d`` [mol m^-2 d^-1] (:meth:`daily_integral`:
+        trapezoidal over the solar times only, not a whole day), the daily
+        illuminance ``total_lux_h`` [lx h], and ``sun_h`` [h], the time in
+        direct sun (the sunlit fraction of whichever face the sun reaches,
+        integrated the same way). Integrals are NaN with fewer than two
+        solar times, and those of back faces and totals when the result was
+        lit with ``back_faces=False`` (``sun_h`` then counts front faces
+        only). ``attrs`` as :meth:`to_dataframe`'s."""
+        import pandas as pd
+
+        plant = self.scene.plant
+        nl = len(plant)
+        two = self.scene.hours >= 2
+
+        backs = self.info.get("back_faces", True)
+
+        def daily(face: str, quantity: str) -> NDArray[np.float64]:
+            if not two or (face != "front" and not backs):  # no backs lit: NaN, not 0
+                return np.full(nl, np.nan)
+            return self.daily_integral(face, quantity)
+
+        sunlit = np.maximum(self.sunlit_fraction, self.back_sunlit_fraction)
+        sun_h = np.trapezoid(sunlit, self.hours, axis=-1) if two else np.full(nl, np.nan)
+        c, n = plant.leaf_centers, plant.leaf_normals
+        df = pd.DataFrame(
+            {
+                "leaf": np.arange(nl),
+                "x_m": c[:, 0],
+                "y_m": c[:, 1],
+                "z_m": c[:, 2],
+                "nx": n[:, 0],
+                "ny": n[:, 1],
+                "nz": n[:, 2],
+                "area_m2": plant.leaf_areas,
+                "cluster": plant.leaf_cluster,
+                "tree": plant.leaf_tree,
+                "front_sky_view_factor": self.sky_view_factor,
+                "back_sky_view_factor": self.back_sky_view_factor,
+                "front_dli_mol_m2_d": daily("front", "par"),
+                "back_dli_mol_m2_d": daily("back", "par"),
+                "total_dli_mol_m2_d": daily("total", "par"),
+                "total_lux_h": daily("total", "lux"),
+                "sun_h": np.asarray(sun_h, dtype=np.float64),
+            }
+        )
+        df.attrs.update(self._metadata())
+        return df
+
     def _metadata(self) -> dict[str, Any]:
         """What made the result, for the files' metadata: the method and its
         plane, the scene's site, day, hours, sky, ground and plant."""

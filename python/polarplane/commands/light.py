@@ -204,6 +204,13 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="table to write, .parquet, .csv or .csv.gz; missing folders are made "
         "(default leaves.parquet; none with --compare)",
     )
+    p.add_argument(
+        "--daily",
+        type=Path,
+        default=None,
+        help="also write one row per leaf over the day (daily light integrals [mol m^-2 d^-1], "
+        "hours of direct sun [h], sky view factors): .parquet, .csv or .csv.gz",
+    )
     p.set_defaults(run=run)
     return p
 
@@ -349,6 +356,13 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(
                 f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"
             )
+    if args.daily is not None:
+        if _table_kind(args.daily) is None:
+            raise ParameterError(
+                f"--daily: must end in .parquet, .csv or .csv.gz, got {str(args.daily)!r}"
+            )
+        if len(hours) < 2:
+            raise ParameterError(f"--daily: needs two hours or more to integrate, got {hours}")
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = _plant(args, block)
@@ -411,13 +425,23 @@ def run(args: argparse.Namespace) -> int:
                     f"({left_out} leaves with their centre inside a branch left out: "
                     "their reference is inside the wood)"
                 )
-            if out is None:
+            if out is None and args.daily is None:
                 return 0
         light = illuminate(scene, args.method, progress=say, **kw)
-    assert out is not None
-    out.parent.mkdir(parents=True, exist_ok=True)
     t_out = time.perf_counter()
-    (light.to_parquet if _table_kind(out) == "parquet" else light.to_csv)(out)
+    wrote = []
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        (light.to_parquet if _table_kind(out) == "parquet" else light.to_csv)(out)
+        wrote.append(str(out))
+    if args.daily is not None:
+        wrote.append(str(args.daily))
+        args.daily.parent.mkdir(parents=True, exist_ok=True)
+        daily = light.daily_dataframe()
+        if _table_kind(args.daily) == "parquet":
+            daily.to_parquet(args.daily, index=False)
+        else:
+            daily.to_csv(args.daily, index=False)
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(
         title=f"{args.method}: {len(plant)} leaves, mean over leaves of both faces summed "
@@ -457,7 +481,8 @@ def run(args: argparse.Namespace) -> int:
         f"mean sky view factor {light.sky_view_factor.mean():.3f} (front faces), "
         f"{light.back_sky_view_factor.mean():.3f} (back faces); "
         f"{time.perf_counter() - t0:.2f} s in all "
-        f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); wrote {escape(str(out))}"
+        f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); "
+        f"wrote {escape(' and '.join(wrote))}"
     )
     return 0
 
