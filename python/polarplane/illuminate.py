@@ -379,25 +379,15 @@ class Illumination:
         version), which :meth:`to_parquet` keeps in the file."""
         import pandas as pd
 
-        plant = self.scene.plant
         nl, nh = self.sky_illuminance.shape
         leaf = np.repeat(np.arange(nl), nh)
         hour = np.tile(self.hours, nl)
-        c, n = plant.leaf_centers[leaf], plant.leaf_normals[leaf]
         par = self.par_umol("front").ravel()
         back_par = self.par_umol("back").ravel()
         cols = {
             "leaf": leaf,
             "solar_time_h": hour,
-            "x_m": c[:, 0],
-            "y_m": c[:, 1],
-            "z_m": c[:, 2],
-            "nx": n[:, 0],
-            "ny": n[:, 1],
-            "nz": n[:, 2],
-            "area_m2": plant.leaf_areas[leaf],
-            "cluster": plant.leaf_cluster[leaf],
-            "tree": plant.leaf_tree[leaf],
+            **self._leaf_columns(leaf),
             "front_sky_view_factor": self.sky_view_factor[leaf],
             "back_sky_view_factor": self.back_sky_view_factor[leaf],
             "front_sunlit_fraction": self.sunlit_fraction.ravel(),
@@ -448,19 +438,10 @@ class Illumination:
 
         sunlit = np.maximum(self.sunlit_fraction, self.back_sunlit_fraction)
         sun_h = np.trapezoid(sunlit, self.hours, axis=-1) if two else np.full(nl, np.nan)
-        c, n = plant.leaf_centers, plant.leaf_normals
         df = pd.DataFrame(
             {
                 "leaf": np.arange(nl),
-                "x_m": c[:, 0],
-                "y_m": c[:, 1],
-                "z_m": c[:, 2],
-                "nx": n[:, 0],
-                "ny": n[:, 1],
-                "nz": n[:, 2],
-                "area_m2": plant.leaf_areas,
-                "cluster": plant.leaf_cluster,
-                "tree": plant.leaf_tree,
+                **self._leaf_columns(np.arange(nl)),
                 "front_sky_view_factor": self.sky_view_factor,
                 "back_sky_view_factor": self.back_sky_view_factor,
                 "front_dli_mol_m2_d": daily("front", "par"),
@@ -472,6 +453,23 @@ class Illumination:
         )
         df.attrs.update(self._metadata())
         return df
+
+    def _leaf_columns(self, leaf: NDArray[np.int64]) -> dict[str, Any]:
+        """The tables' columns of leaves ``leaf`` (indices, repeats allowed):
+        centre [m], normal, area [m^2], cluster and tree."""
+        plant = self.scene.plant
+        c, n = plant.leaf_centers[leaf], plant.leaf_normals[leaf]
+        return {
+            "x_m": c[:, 0],
+            "y_m": c[:, 1],
+            "z_m": c[:, 2],
+            "nx": n[:, 0],
+            "ny": n[:, 1],
+            "nz": n[:, 2],
+            "area_m2": plant.leaf_areas[leaf],
+            "cluster": plant.leaf_cluster[leaf],
+            "tree": plant.leaf_tree[leaf],
+        }
 
     def _metadata(self) -> dict[str, Any]:
         """What made the result, for the files' metadata: the method and its
