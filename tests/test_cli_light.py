@@ -164,3 +164,6 @@ def test_light_writes_a_daily_table_per_leaf(tmp_path, capsys):
     assert str(daily) in capsys.readouterr().out.replace("\n", "")
     assert main([*argv[:3], "--hours", "12", "--daily", str(daily)]) == 2
     assert "--daily: needs two hours or more" in capsys.readouterr().err
+    same = str(tmp_path / "t.parquet")
+    assert main([*argv[:3], "--hours", "11,12", "-o", same, "--daily", same]) == 2
+    assert "is the -o table too" in capsys.readouterr().err

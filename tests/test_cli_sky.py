@@ -33,6 +33,17 @@ def test_parse_hours():
         parse_hours("6.5-9")
     with pytest.raises(ParameterError, match="needs a step > 0 h"):
         parse_hours("6-9/0")
+    # Ends are exact and never dropped: a step larger than the range, or one
+    # that misses the end, is refused; minutes make 1441 hours, ending at 24.
+    for bad in ("6-19/100000000", "6-7/2000000", "6-19/7"):
+        with pytest.raises(ParameterError, match="does not end"):
+            parse_hours(bad)
+    minutes = parse_hours("0-24/0.01666666667")
+    assert len(minutes) == 1441 and minutes[-1] == 24.0
+    assert parse_hours("6-19/0.3333333")[-1] == 19.0 and len(parse_hours("6-19/0.3333333")) == 40
+    assert parse_hours(" 6 - 8 / 1 , 7 ") == [6.0, 7.0, 8.0]
+    with pytest.raises(ParameterError, match="at most 1441"):
+        parse_hours("0-24/0.001")
 
 
 def test_fisheye_orientation():
@@ -89,6 +100,8 @@ def test_sky_command_rejects_bad_turbidity(tmp_path, capsys):
         ("--elevation", "20000", ["--elevation", "20000"]),
         ("--day", "400", ["--day", "400"]),
         ("--turbidity", "12", ["--turbidity", "12"]),
+        ("--day", "366", ["--day", "366", "2025 is not a leap year"]),
+        ("--year", "1500", ["--year", "1500"]),
     ],
 )
 def test_sky_command_names_the_bad_option_and_value(tmp_path, capsys, option, value, words):

@@ -171,6 +171,11 @@ def test_table_export(tmp_path, small_tree):
         light.to_parquet(tmp_path / "no" / "wrong.CSV")
     with pytest.raises(pp.errors.ParameterError, match=r"names a \.parquet file.*use to_parquet"):
         light.to_csv(tmp_path / "no" / "wrong.parquet")
+    for compressed in ("wrong.csv.bz2", "wrong.csv.zip"):
+        with pytest.raises(pp.errors.ParameterError, match="use to_csv"):
+            light.to_parquet(tmp_path / "no" / compressed)
+    with pytest.raises(pp.errors.ParameterError, match="use to_parquet"):
+        light.to_csv(tmp_path / "no" / "wrong.parquet.xz")
     assert not (tmp_path / "no").exists()
     # PAR per lux of daylight: about 18 umol/s per klx (issue 2's figure).
     lit = light.front_illuminance > 1000
@@ -458,7 +463,8 @@ def test_ctrl_c_stops_the_masks_at_once():
     start = time.perf_counter()
     occ.masks(points[:1000], normals[:1000], skip[:1000], 64, 128)
     whole = (time.perf_counter() - start) * n / 1000  # the stage's time, estimated
-    assert whole > 2.0  # else the test would prove nothing
+    if whole < 2.0:  # a machine so fast that the stage would end before the signal
+        pytest.skip(f"the mask stage takes {whole:.1f} s here, too short to interrupt")
 
     def masks(counter):
         return occ.masks(points, normals, skip, 64, 128, counter)
@@ -514,7 +520,7 @@ def test_a_coaxial_disc_quantises_the_view_to_whole_rings():
             assert abs(view - (1 - hidden)) > 0.2 / n  # and visibly so here
 
 
-def test_daily_table_of_a_lone_leaf_is_the_open_days():
+def test_daily_table_of_a_lone_leaf_is_the_open_days(tmp_path):
     # A lone horizontal leaf facing up: the sun on it at every hour from 6 to
     # 19 h (sunrise 4.6 h, sunset 19.4 h in Valencia on day 175), so 13 h of
     # sun, and its front's daily light integral that of open ground.
@@ -525,3 +531,18 @@ def test_daily_table_of_a_lone_leaf_is_the_open_days():
     open_dli = light.open_daily_integral("par")
     assert day["front_dli_mol_m2_d"].iloc[0] == pytest.approx(open_dli, rel=2e-3)
     assert day.attrs["solar_times_h"] == [float(h) for h in range(6, 20)]
+    # What made it travels with the Parquet file.
+    import pandas as pd
+
+    back = pd.read_parquet(light.to_parquet(tmp_path / "l.parquet")).attrs
+    assert back["solar_times_h"] == [float(h) for h in range(6, 20)]
+    assert back["rings"] == 16 and back["sectors"] == 32 and back["ground_albedo"] == 0.2
+    assert back["sky_calibration"] == "clearsky" and back["leaves"] == 1
+    # Not lit on their backs: the back and total columns are unknown, not dark.
+    front_only = pp.illuminate(
+        scene_of([leaf], hours=range(6, 20)), rings=16, sectors=32, back_faces=False
+    )
+    table = front_only.to_dataframe()
+    assert table["back_lux"].isna().all() and table["total_lux"].isna().all()
+    assert table["front_lux"].notna().all()
+    assert front_only.daily_dataframe()["back_sky_view_factor"].isna().all()

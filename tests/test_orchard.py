@@ -216,6 +216,18 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
     shift = two["x_m"].to_numpy() - one["x_m"].to_numpy()
     assert np.allclose(shift, 5.0) and np.allclose(two["z_m"].to_numpy(), one["z_m"].to_numpy())
     assert "x [m]" in capsys.readouterr().out
+    # One plant for every position needs one seed, even the last one.
+    top = ["--seed", str(2**64 - 1), "--orchard", "1x2", "--identical", "--level", "3"]
+    assert main(["light", *top, "--hours", "12", *small]) == 0
+    capsys.readouterr()
+    # Each crown's centre, as the table's leaves give it (5 m apart along x).
+    trees = pp.illuminate(
+        pp.Scene(SITE, pp.orchard(pp.tree("paper", 1, 3), 1, 2, 5.0, turn=False), 175, [12]),
+        rings=8,
+        sectors=16,
+    ).tree_dataframe()
+    assert trees["x_m"].diff().iloc[1] == pytest.approx(5.0)
+    assert trees["y_m"].iloc[0] == pytest.approx(trees["y_m"].iloc[1])
 
 
 def test_scene_file_plants_an_orchard(tmp_path):

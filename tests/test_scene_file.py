@@ -60,6 +60,16 @@ def test_calibration_table_and_hour_list():
         ({"sky": {"model": "cie"}}, r"\[sky\] model = 'cie': must be one of 'preetham'"),
         ({"sky": {"calibration": "sunny"}}, r"\[sky\] calibration = 'sunny': must be 'clearsky'"),
         ({"time": {"day_of_year": 0}}, r"\[time\] day_of_year = 0: must be a whole number in"),
+        (
+            {"time": {"day_of_year": 366}},
+            r"day_of_year = 366: must be a whole number in \[1, 365\]",
+        ),
+        ({"time": {"year": 1500}}, r"\[time\] year = 1500: must be a whole number in \[1678"),
+        (
+            {"time": {"solar_times": "6-19/7"}},
+            r"'6-19/7': range '6-19/7' does not end .* give 6-13",
+        ),
+        ({"plant": {"identical": True}}, r"\[plant\] identical = True: must be absent without"),
         ({"time": {"solar_times": [12, 7]}}, r"solar_times = \[12, 7\]: must be increasing"),
         ({"time": {"solar_times": [25]}}, r"solar_times = \[25\]: must be a list of hours in"),
         ({"plant": {"preset": "oak"}}, r"\[plant\] preset = 'oak': must be one of .*'paper'"),
@@ -151,3 +161,12 @@ def test_an_unset_strip_follows_the_hours():
     assert parse_scene({"time": {"solar_times": "6-19"}}).output.strip == (7.0, 12.0, 18.0)
     with pytest.raises(ParameterError, match="strip"):
         parse_scene({"time": {"solar_times": "8-10"}, "output": {"strip": [7]}})
+
+
+def test_a_leap_day_needs_its_year():
+    spec = parse_scene({"time": {"day_of_year": 366, "year": 2024}}, source="s.toml")
+    assert (spec.day_of_year, spec.year) == (366, 2024)
+    from polarplane.report import build_scene
+
+    scene = build_scene(spec, plant=__import__("polarplane").tree("paper", 1, 5))
+    assert (scene.day_of_year, scene.year) == (366, 2024)

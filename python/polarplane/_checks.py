@@ -112,10 +112,10 @@ def parse_hours(text: str) -> list[float]:
                 raise ParameterError(f"hours: range {part!r} goes backwards")
             if not step > 0.0:
                 raise ParameterError(f"hours: range {part!r} needs a step > 0 h")
-            steps = (hi - lo) / step
-            whole = round(steps)
-            if not _whole(steps):
-                last = lo + int(steps) * step
+            whole = round((hi - lo) / step)
+            # The last step must land on the end (to 1e-4 h, 0.36 s): never cut short.
+            if abs(lo + whole * step - hi) > 1e-4:
+                last = lo + int((hi - lo) / step + 1e-9) * step
                 fits = [f for f in (0.5, 0.25, 0.1) if f < step and _whole((hi - lo) / f)]
                 other = f", or {lo:g}-{hi:g}/{fits[0]:g}" if fits else ""
                 raise ParameterError(
@@ -124,7 +124,11 @@ def parse_hours(text: str) -> list[float]:
                 )
             if whole > 24 * 60:
                 raise ParameterError(f"hours: range {part!r} makes {whole + 1} hours; at most 1441")
-            hours.update(round(lo + k * step, 9) for k in range(whole + 1))
+            # Evenly from the start to the end itself, so the end is exact.
+            span = hi - lo
+            hours.update(
+                hi if k == whole else round(lo + k * span / whole, 9) for k in range(whole + 1)
+            )
         elif re.fullmatch(_NUMBER, part):
             hours.add(float(part))
         else:

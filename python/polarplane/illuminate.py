@@ -376,7 +376,8 @@ class Illumination:
         ``par_umol_m2_s`` [umol m^-2 s^-1]; both faces summed, ``total_lux``
         and ``total_par_umol_m2_s``. ``attrs`` hold what made it (method and
         plane, site, year, day, solar times, sky, ground albedo, plant,
-        version), which :meth:`to_parquet` keeps in the file."""
+        version), which :meth:`to_parquet` keeps in the file. Lit with
+        ``back_faces=False``, the ``back_`` and ``total_`` columns are NaN."""
         import pandas as pd
 
         nl, nh = self.sky_illuminance.shape
@@ -406,6 +407,9 @@ class Illumination:
             "total_par_umol_m2_s": par + back_par,
         }
         df = pd.DataFrame(cols)
+        if not self.info.get("back_faces", True):  # backs not lit: unknown, not dark
+            unknown = [c for c in df.columns if c.startswith(("back_", "total_"))]
+            df[unknown] = np.nan
         df.attrs.update(self._metadata())
         return df
 
@@ -421,8 +425,9 @@ class Illumination:
         direct sun (the sunlit fraction of whichever face the sun reaches,
         integrated the same way). Integrals are NaN with fewer than two
         solar times, and those of back faces and totals when the result was
-        lit with ``back_faces=False`` (``sun_h`` then counts front faces
-        only). ``attrs`` as :meth:`to_dataframe`'s."""
+        lit with ``back_faces=False`` (as is the back sky view factor;
+        ``sun_h`` then counts front faces only). ``attrs`` as
+        :meth:`to_dataframe`'s."""
         import pandas as pd
 
         plant = self.scene.plant
@@ -443,7 +448,7 @@ class Illumination:
                 "leaf": np.arange(nl),
                 **self._leaf_columns(np.arange(nl)),
                 "front_sky_view_factor": self.sky_view_factor,
-                "back_sky_view_factor": self.back_sky_view_factor,
+                "back_sky_view_factor": self.back_sky_view_factor if backs else np.full(nl, np.nan),
                 "front_dli_mol_m2_d": daily("front", "par"),
                 "back_dli_mol_m2_d": daily("back", "par"),
                 "total_dli_mol_m2_d": daily("total", "par"),
@@ -485,7 +490,9 @@ class Illumination:
             "day_of_year": int(sc.day_of_year),
             "solar_times_h": [float(h) for h in self.hours],
             "turbidity": float(sc.turbidity),
-            "sky_calibration": cal if isinstance(cal, str) or cal is None else repr(cal),
+            "sky_calibration": cal
+            if isinstance(cal, str) or cal is None
+            else np.asarray(cal, dtype=np.float64).tolist(),
             "ground_albedo": float(sc.ground_albedo),
             "plant": str(sc.plant.source),
             "plant_seed": sc.plant.seed,
@@ -651,12 +658,18 @@ class Illumination:
         }
 
 
+#: The compressions pandas infers from a file name's last suffix.
+COMPRESSIONS = (".gz", ".bz2", ".zip", ".xz", ".zst", ".tar")
+
+
 def _table_path(path: str | Path, kind: str, other: str, refused: tuple[str, ...]) -> Path:
-    """``path`` with its folders made, unless its extension names another
-    format than ``kind`` (one of ``refused``, which ``other`` writes)."""
+    """``path`` with its folders made, unless its extension (under a
+    compression's, :data:`COMPRESSIONS`) names another format than ``kind``
+    (one of ``refused``, which ``other`` writes)."""
     p = Path(path)
-    ext = "".join(p.suffixes[-2:]).lower() if p.suffix.lower() == ".gz" else p.suffix.lower()
-    if ext.removesuffix(".gz") in refused:
+    compressed = p.suffix.lower() in COMPRESSIONS
+    ext = "".join(p.suffixes[-2:]).lower() if compressed else p.suffix.lower()
+    if (Path(p.stem).suffix.lower() if compressed else ext) in refused:
         raise ParameterError(
             f"path: {str(p)!r} names a {ext} file, but this writes {kind}; "
             f"use {other}, or a name that ends in {'.csv' if kind == 'CSV' else '.parquet'}"

@@ -486,7 +486,7 @@ def orchard(
         )
     seed = _check_seed(seed)
     n = rows * columns
-    if seed + n - 1 >= 2**64:
+    if not isinstance(preset, Plant) and seed + n - 1 >= 2**64:  # one seed per tree grown
         raise ParameterError(
             f"seed: {seed} and the next {n - 1} seeds (one per tree) must stay below 2^64"
         )
@@ -524,7 +524,8 @@ def orchard(
     if close:
         warnings.warn(
             f"orchard: the trees stand {' and '.join(close)}, under half the crowns' "
-            f"width ({width:.1f} m): the crowns stand mostly inside each other",
+            f"width ({width:.1f} m wide, so {width / 2:.2f} m): the crowns stand mostly inside "
+            "each other",
             stacklevel=2,
         )
     out = Plant.combine(plants, offsets, np.mod(angles + turn_all, 360.0))
@@ -535,7 +536,9 @@ def orchard(
 
 
 def _crown_width(plant: Plant) -> float:
-    """The crown's width [m]: the mean of its leaves' extents along x and y."""
+    """The crown's width [m]: the mean of its leaves' extents along x and y
+    (a round crown's diameter; for a crown much longer one way, such as a
+    hedge's, between its length and its width)."""
     v = np.asarray(plant.leaf_vertices, dtype=np.float64).reshape(-1, 3)
     if len(v) == 0:
         return 0.0

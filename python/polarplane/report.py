@@ -171,6 +171,7 @@ def build_scene(spec: SceneSpec, plant: Any = None) -> Any:
         plant=build_plant(spec) if plant is None else plant,
         ground=ground,
         day_of_year=spec.day_of_year,
+        year=spec.year,
         solar_times=list(spec.solar_times),
         turbidity=spec.sky.turbidity,
         ground_albedo=g.albedo,
@@ -823,6 +824,7 @@ def run_scene(
             out / "sky",
             command=command,
             quiet=quiet,
+            year=spec.year,
         )
         for p in sky_files:
             if p.name.endswith("_rgb.png") or p.name.endswith("_sky_over_day.png"):

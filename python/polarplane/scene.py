@@ -118,7 +118,7 @@ class Scene:
             raise ParameterError(f"plant: must be a polarplane.Plant, got {type(plant).__name__}")
         self.year = whole("year", year, MIN_YEAR, MAX_YEAR)
         last = days_in_year(self.year)
-        if last == 365 and isinstance(day_of_year, int | np.integer) and day_of_year == 366:
+        if last == 365 and isinstance(day_of_year, int | float | np.number) and day_of_year == 366:
             raise ParameterError(
                 f"day_of_year: 366 needs a leap year; year = {self.year} has 365 days"
             )

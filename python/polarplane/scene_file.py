@@ -21,8 +21,10 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ._checks import days_in_year
 from .errors import ParameterError
 from .illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS, MAX_MASK_SAMPLES
+from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -149,6 +151,7 @@ class SceneSpec:
     longitude: float = -0.26917  # [deg] east
     elevation: float = 0.0  # [m]
     day_of_year: int = 175
+    year: int = DEFAULT_YEAR  # calendar year of day_of_year
     solar_times: tuple[float, ...] = tuple(float(h) for h in range(6, 20))  # [h]
     sky: SkySpec = field(default_factory=SkySpec)
     plant: PlantSpec = field(default_factory=PlantSpec)
@@ -310,12 +313,15 @@ def _solar_times(f: _Fields) -> tuple[float, ...]:
         '(every hour) or "6-19/0.5" (every half hour)'
     )
     if isinstance(v, str):
-        from .commands.sky import parse_hours
+        from ._checks import parse_hours
 
         try:
             hours = parse_hours(v)
-        except ParameterError:
-            f.fail("solar_times", v, allowed)
+        except ParameterError as err:  # its own reason: what to give instead
+            reason = str(err).removeprefix("hours: ")
+            raise ParameterError(
+                f"{f.source}: {f.where('solar_times')} = {v!r}: {reason}"
+            ) from None
     elif isinstance(v, list) and v:
         if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
             f.fail("solar_times", v, allowed)
@@ -577,9 +583,10 @@ def parse_scene(
     site.done(("latitude", "longitude", "elevation"))
 
     time = _Fields(source, "time", section("time"))
-    day = time.integer("day_of_year", 175, 1, 365)
+    year = time.integer("year", DEFAULT_YEAR, MIN_YEAR, MAX_YEAR)
+    day = time.integer("day_of_year", 175, 1, days_in_year(year))
     hours = _solar_times(time)
-    time.done(("day_of_year", "solar_times"))
+    time.done(("day_of_year", "year", "solar_times"))
 
     pp_ = _Fields(source, "polar_plane", section("polar_plane"))
     rings = pp_.integer("rings", DEFAULT_RINGS, 1, 1024)
@@ -610,6 +617,7 @@ def parse_scene(
         longitude=longitude,
         elevation=elevation,
         day_of_year=day,
+        year=year,
         solar_times=hours,
         sky=_sky(source, section("sky")),
         plant=_plant(source, section("plant"), base),

@@ -3,22 +3,27 @@
     polarplane light --preset paper --method polar_plane --hours 6-19 -o leaves.parquet
     polarplane light --preset paper --hours 7,12,18 --compare
     polarplane light --preset paper --orchard 3x3 --spacing 5 --level 1 -o orchard.parquet
+    polarplane light --preset paper --hours 6-19/0.5 --daily daily.csv
 
-Builds the scene (site, day, hours, Preetham sky calibrated to pvlib's clear
-sky), lights both faces of every leaf with the chosen visibility method and
-writes one row per leaf and hour (.parquet or .csv): the leaf's position,
-normal, area and sky view factor, and its sky, sun and ground-reflected
-illuminance [lux] on each face and PAR [umol m^-2 s^-1]. Prints a summary:
-mean illuminance per hour and the leaves' silhouette to total area ratio
+Builds the scene (site, day of --year, hours, Preetham sky calibrated to
+pvlib's clear sky), lights both faces of every leaf with the chosen
+visibility method and writes one row per leaf and hour (.parquet, or .csv,
+compressed as .csv.gz and the like): the leaf's position, normal, area and
+sky view factor, and its sky, sun and ground-reflected illuminance [lux] on
+each face and PAR [umol m^-2 s^-1]; ``--daily`` also one row per leaf over
+the day (daily light integrals [mol m^-2 d^-1], hours of direct sun).
+Prints a summary: mean illuminance per hour (both faces summed) and the
+leaves' silhouette to total area ratio
 (STAR: their sunlit area projected towards the sun over their area), the
 leaves' daily light integral (both faces, leaf-area weighted, against open
 ground's) [mol m^-2 d^-1], mean sky view factor and the time taken.
 
 ``--orchard ROWSxCOLUMNS`` lights a block of such trees (seeds seed, seed +
-1, ..., each turned at random, ``--spacing`` metres apart, rows towards
-``--row-azimuth``; pp.orchard), so every leaf is shaded by the neighbouring
-trees too; the table's ``tree`` column tells them apart and the summary gives
-each tree's figures. ``--level`` thins the plant (each tree) first.
+1, ..., each turned at random, or with ``--identical`` one plant unturned,
+``--spacing`` metres apart, rows towards ``--row-azimuth``; pp.orchard), so
+every leaf is shaded by the neighbouring trees too; the table's ``tree``
+column tells them apart and the summary gives each tree's figures and where
+its crown stands. ``--level`` thins the plant (each tree) first.
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
@@ -38,6 +43,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..illuminate import (
+    COMPRESSIONS,
     DEFAULT_MASK_SAMPLES,
     DEFAULT_RINGS,
     DEFAULT_SECTORS,
@@ -53,8 +59,14 @@ from ..illuminate import (
 from ..mesh_io import FORMATS
 from ..plant import MAX_ORCHARD_TREES, Plant, presets
 from ..scene import Scene
-from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
-from .sky import check_day, check_turbidity, parse_hours, site_from_options
+from .sky import (
+    add_year_option,
+    check_day,
+    check_turbidity,
+    check_year,
+    parse_hours,
+    site_from_options,
+)
 
 __all__ = ["PARAMETER_OPTIONS", "add_parser", "compare_methods", "run"]
 
@@ -69,7 +81,7 @@ def _table_kind(path: Path) -> str | None:
     name = path.name.lower()
     if name.endswith(".parquet"):
         return "parquet"
-    if name.endswith((".csv", ".csv.gz")):
+    if name.endswith(tuple(".csv" + z for z in ("", *COMPRESSIONS))):
         return "csv"
     return None
 
@@ -140,12 +152,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=175,
         help="day of the year [1-365, 366 in a leap year] (default 175)",
     )
-    p.add_argument(
-        "--year",
-        type=int,
-        default=DEFAULT_YEAR,
-        help=f"calendar year of the day (the sun's ephemeris; default {DEFAULT_YEAR})",
-    )
+    add_year_option(p)
     p.add_argument(
         "--hours",
         default="6-19",
@@ -201,7 +208,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--output",
         type=Path,
         default=None,
-        help="table to write, .parquet, .csv or .csv.gz; missing folders are made "
+        help="table to write, .parquet or .csv (.csv.gz and other compressions too); "
+        "missing folders are made "
         "(default leaves.parquet; none with --compare)",
     )
     p.add_argument(
@@ -336,9 +344,7 @@ def run(args: argparse.Namespace) -> int:
         )
     # Refused here, before any work, naming the option and the value.
     site = site_from_options(args.lat, args.lon)
-    if not MIN_YEAR <= args.year <= MAX_YEAR:
-        raise ParameterError(f"--year: {args.year} is outside [{MIN_YEAR}, {MAX_YEAR}]")
-    check_day(args.day, year=args.year)
+    check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     block = _orchard_size(args)
@@ -363,6 +369,8 @@ def run(args: argparse.Namespace) -> int:
             )
         if len(hours) < 2:
             raise ParameterError(f"--daily: needs two hours or more to integrate, got {hours}")
+        if out is not None and args.daily.resolve() == out.resolve():
+            raise ParameterError(f"--daily: {str(args.daily)!r} is the -o table too; name another")
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = _plant(args, block)

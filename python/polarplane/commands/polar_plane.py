@@ -22,6 +22,7 @@ from .. import __version__
 from ..dome import DEFAULT_DOME_LEVEL, SkyDome
 from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
+from .sky import add_year_option
 
 __all__ = ["add_parser", "run"]
 
@@ -48,8 +49,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="longitude [deg], east positive (default -0.26917)",
     )
     p.add_argument(
-        "--day", type=int, default=_DEFAULTS["day"], help="day of the year [1-365] (default 175)"
+        "--day",
+        type=int,
+        default=_DEFAULTS["day"],
+        help="day of the year [1-365, 366 in a leap year] (default 175)",
     )
+    add_year_option(p)
     p.add_argument(
         "--hours",
         default="6-19",
@@ -137,7 +142,7 @@ def _skies(args: argparse.Namespace, hours: list[float]) -> list:
     site = site_from_options(args.lat, args.lon)
     return [
         calibrate(PreethamSky(sun, args.turbidity), site, args.calibration)
-        for sun in sun_position(site, args.day, hours)
+        for sun in sun_position(site, args.day, hours, year=args.year)
     ]
 
 
@@ -159,11 +164,11 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     from rich.progress import Progress
 
-    from .sky import check_day, check_turbidity, site_from_options
+    from .sky import check_day, check_turbidity, check_year, site_from_options
 
     # Refused here, before any work, naming the option and the value.
     site_from_options(args.lat, args.lon)
-    check_day(args.day)
+    check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = _parse_hours(args.hours)
     if not (np.isfinite(args.theta_deg) and 0.0 <= args.theta_deg <= 180.0):

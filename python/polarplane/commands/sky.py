@@ -31,7 +31,7 @@ from .._checks import parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
-from ..sun import Site, sun_position
+from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, sun_position
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -76,6 +76,23 @@ def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
         leap = "" if last == 366 else f"; {year} is not a leap year (--year)"
         raise ParameterError(f"{option}: day of the year = {day} is outside [1, {last}]{leap}")
     return int(day)
+
+
+def add_year_option(p: argparse.ArgumentParser) -> None:
+    """``--year``: the calendar year of ``--day``."""
+    p.add_argument(
+        "--year",
+        type=int,
+        default=DEFAULT_YEAR,
+        help=f"calendar year of the day (the sun's ephemeris; default {DEFAULT_YEAR})",
+    )
+
+
+def check_year(year: int, option: str = "--year") -> int:
+    """The calendar year in the ephemeris' range, or ParameterError naming ``option``."""
+    if not MIN_YEAR <= int(year) <= MAX_YEAR:
+        raise ParameterError(f"{option}: {year} is outside [{MIN_YEAR}, {MAX_YEAR}]")
+    return int(year)
 
 
 def check_turbidity(turbidity: float, option: str = "--turbidity") -> float:
@@ -140,11 +157,13 @@ def compute_sky_day(
     turbidity: float,
     calibration: str,
     progress: Callable[[], None] | None = None,
+    year: int = DEFAULT_YEAR,
 ) -> SkyDay:
     """The calibrated skies at ``hours`` and the day's series (every 0.25 h):
     sun zenith [deg], zenith luminance [cd/m^2], diffuse horizontal and direct
-    normal illuminance [lux], model and calibrated."""
-    suns = sun_position(site, day_of_year, hours)
+    normal illuminance [lux], model and calibrated; ``year`` the calendar
+    year of ``day_of_year`` (the sun's ephemeris)."""
+    suns = sun_position(site, day_of_year, hours, year=year)
     skies = []
     for sun in suns:
         skies.append(_calibrated(PreethamSky(sun, turbidity), site, calibration))
@@ -159,7 +178,7 @@ def compute_sky_day(
     ]
     series = {name: np.zeros(fine.size) for name in names}
     clear = "clearsky" if calibration == "none" else calibration
-    for i, sun in enumerate(sun_position(site, day_of_year, fine)):
+    for i, sun in enumerate(sun_position(site, day_of_year, fine, year=year)):
         model = PreethamSky(sun, turbidity)
         cal = calibrate(model, site, clear, n=32)
         series["sun_zenith_deg"][i] = sun.zenith_deg
@@ -397,9 +416,10 @@ def run_sky_job(
     out: Path,
     command: str = "",
     quiet: bool = False,
+    year: int = DEFAULT_YEAR,
 ) -> list[Path]:
-    """Compute and write the sky of a day, with a rich progress bar (none when ``quiet``);
-    returns the paths."""
+    """Compute and write the sky of a day (of ``year``), with a rich progress
+    bar (none when ``quiet``); returns the paths."""
     from rich.console import Console
     from rich.progress import Progress
 
@@ -413,6 +433,7 @@ def run_sky_job(
             turbidity,
             calibration,
             progress=lambda: bar.advance(task),
+            year=year,
         )
         task2 = bar.add_task("images", total=len(hours))
         paths = write_sky_day(day, out, size, command, progress=lambda: bar.advance(task2))
@@ -432,7 +453,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--lat", type=float, required=True, help="latitude [deg], north positive")
     p.add_argument("--lon", type=float, required=True, help="longitude [deg], east positive")
     p.add_argument("--elevation", type=float, default=0.0, help="site elevation [m] (default 0)")
-    p.add_argument("--day", type=int, required=True, help="day of the year [1-365]")
+    p.add_argument(
+        "--day", type=int, required=True, help="day of the year [1-365, 366 in a leap year]"
+    )
+    add_year_option(p)
     p.add_argument(
         "--hours",
         default="6-19",
@@ -468,7 +492,7 @@ def run(args: argparse.Namespace) -> int:
     if not 16 <= args.size <= 4096:
         raise ParameterError(f"--size = {args.size} px is outside [16, 4096] px")
     site = site_from_options(args.lat, args.lon, args.elevation)
-    check_day(args.day)
+    check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     run_sky_job(
@@ -480,5 +504,6 @@ def run(args: argparse.Namespace) -> int:
         args.size,
         args.out,
         command=" ".join(["polarplane", *sys.argv[1:]]),
+        year=args.year,
     )
     return 0
