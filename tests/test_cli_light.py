@@ -25,6 +25,12 @@ def test_light_writes_the_table(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "mean sky view factor" in captured.out and "wrote" in captured.out
     assert "daily light integral" in captured.out and "mol m^-2 d^-1" in captured.out
+    # The hourly table sums both faces: its sky column is the leaves' mean of
+    # front plus back sky illuminance.
+    at8 = df[df["solar_time_h"] == 8.0]
+    both = (at8["front_sky_lux"] + at8["back_sky_lux"]).mean()
+    front = at8["front_sky_lux"].mean()
+    assert f" {both:.0f} " in captured.out and f" {front:.0f} " not in captured.out
     # Not a terminal: no spinner, so each stage is a line on stderr instead.
     assert "occlusion masks" in captured.err and " s  " in captured.err
 
