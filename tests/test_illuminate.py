@@ -546,3 +546,15 @@ def test_daily_table_of_a_lone_leaf_is_the_open_days(tmp_path):
     assert table["back_lux"].isna().all() and table["total_lux"].isna().all()
     assert table["front_lux"].notna().all()
     assert front_only.daily_dataframe()["back_sky_view_factor"].isna().all()
+
+
+def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):
+    import pandas as pd
+
+    light = pp.illuminate(scene_of([quad((0.0, 0.0, 1.0), 0.01)]), rings=8, sectors=16)
+    back = pd.read_parquet(light.to_parquet(tmp_path / "d.parquet", table="daily"))
+    assert len(back) == 1 and back.attrs["leaves"] == 1
+    assert list(pd.read_csv(light.to_csv(tmp_path / "d.csv.gz", "daily"))) == list(back)
+    with pytest.raises(pp.errors.ParameterError, match="table: must be 'leaves' or 'daily'"):
+        light.to_csv(tmp_path / "no" / "x.csv", table="weekly")
+    assert not (tmp_path / "no").exists()

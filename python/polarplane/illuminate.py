@@ -581,10 +581,8 @@ class Illumination:
                     "y_m": float(np.average(centers[own, 1], weights=a)) if weighted else nan,
                     "front_sky_view_factor": float(np.average(self.sky_view_factor[own], weights=a))
                     if weighted
-                    else float("nan"),
-                    "dli_mol_m2_d": float(np.average(dli[own], weights=a))
-                    if weighted
-                    else float("nan"),
+                    else nan,
+                    "dli_mol_m2_d": float(np.average(dli[own], weights=a)) if weighted else nan,
                     "intercepted_mol_d": float(np.sum(a * dli[own])),
                     "open_dli_mol_m2_d": open_dli,
                 }
@@ -627,25 +625,38 @@ class Illumination:
         df.attrs.update(self._metadata())
         return df
 
-    def to_csv(self, path: str | Path) -> Path:
-        """Writes :meth:`to_dataframe` as CSV (missing folders are created;
-        ``.csv.gz`` and other compressed names as pandas infers them); returns
-        the path. The columns only: the method, site, day and sky
-        (``DataFrame.attrs``) are kept by :meth:`to_parquet`. A Parquet name
-        (``.parquet``, ``.pq``) is refused: it would hold CSV text."""
+    def to_csv(self, path: str | Path, table: str = "leaves") -> Path:
+        """Writes :meth:`to_dataframe` (``table="leaves"``, one row per leaf
+        and hour) or :meth:`daily_dataframe` (``"daily"``, one row per leaf)
+        as CSV (missing folders are created; ``.csv.gz`` and other compressed
+        names as pandas infers them); returns the path. The columns only: the
+        method, site, day and sky (``DataFrame.attrs``) are kept by
+        :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
+        refused: it would hold CSV text."""
+        make = self._table(table)
         p = _table_path(path, "CSV", "to_parquet", (".parquet", ".pq"))
-        self.to_dataframe().to_csv(p, index=False)
+        make().to_csv(p, index=False)
         return p
 
-    def to_parquet(self, path: str | Path) -> Path:
-        """Writes :meth:`to_dataframe` as Parquet (pyarrow; missing folders are
+    def to_parquet(self, path: str | Path, table: str = "leaves") -> Path:
+        """Writes :meth:`to_dataframe` or :meth:`daily_dataframe` (``table``
+        as in :meth:`to_csv`) as Parquet (pyarrow; missing folders are
         created), its ``attrs`` (what made it: :meth:`to_dataframe`) in the
         file's metadata, which ``pandas.read_parquet`` restores; returns the
         path. A text table's name (``.csv``, ``.tsv``, ``.txt``) is refused:
         it would hold binary Parquet."""
+        make = self._table(table)
         p = _table_path(path, "Parquet", "to_csv", (".csv", ".tsv", ".txt"))
-        self.to_dataframe().to_parquet(p, index=False)
+        make().to_parquet(p, index=False)
         return p
+
+    def _table(self, table: str) -> Callable[[], Any]:
+        """What makes the DataFrame ``table`` names: "leaves" or "daily"."""
+        if table == "leaves":
+            return self.to_dataframe
+        if table == "daily":
+            return self.daily_dataframe
+        raise ParameterError(f"table: must be 'leaves' or 'daily', got {table!r}")
 
     def summary(self) -> dict[str, Any]:
         """Mean sky view factor, mean front illuminance per hour [lux], time [s]."""
@@ -662,14 +673,24 @@ class Illumination:
 COMPRESSIONS = (".gz", ".bz2", ".zip", ".xz", ".zst", ".tar")
 
 
+def table_extension(path: str | Path) -> tuple[str, bool]:
+    """The table format's extension of ``path``, lower case, under a
+    compression's (:data:`COMPRESSIONS`), and whether there is one:
+    ``"x.CSV.gz"`` gives ``(".csv", True)``."""
+    p = Path(path)
+    if p.suffix.lower() in COMPRESSIONS:
+        return Path(p.stem).suffix.lower(), True
+    return p.suffix.lower(), False
+
+
 def _table_path(path: str | Path, kind: str, other: str, refused: tuple[str, ...]) -> Path:
     """``path`` with its folders made, unless its extension (under a
     compression's, :data:`COMPRESSIONS`) names another format than ``kind``
     (one of ``refused``, which ``other`` writes)."""
     p = Path(path)
-    compressed = p.suffix.lower() in COMPRESSIONS
-    ext = "".join(p.suffixes[-2:]).lower() if compressed else p.suffix.lower()
-    if (Path(p.stem).suffix.lower() if compressed else ext) in refused:
+    fmt, compressed = table_extension(p)
+    ext = "".join(p.suffixes[-2:]).lower() if compressed else fmt
+    if fmt in refused:
         raise ParameterError(
             f"path: {str(p)!r} names a {ext} file, but this writes {kind}; "
             f"use {other}, or a name that ends in {'.csv' if kind == 'CSV' else '.parquet'}"

@@ -43,7 +43,6 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..illuminate import (
-    COMPRESSIONS,
     DEFAULT_MASK_SAMPLES,
     DEFAULT_RINGS,
     DEFAULT_SECTORS,
@@ -55,11 +54,13 @@ from ..illuminate import (
     illuminate,
     leaves_inside_branches,
     relative_errors,
+    table_extension,
 )
 from ..mesh_io import FORMATS
 from ..plant import MAX_ORCHARD_TREES, Plant, presets
 from ..scene import Scene
 from .sky import (
+    add_hours_option,
     add_year_option,
     check_day,
     check_turbidity,
@@ -76,14 +77,12 @@ PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
 
 
 def _table_kind(path: Path) -> str | None:
-    """ "parquet" or "csv" by ``path``'s extension (``.csv.gz`` is CSV,
-    compressed), None for any other."""
-    name = path.name.lower()
-    if name.endswith(".parquet"):
+    """By ``path``'s extension: "parquet", "csv" (which may be compressed,
+    ``.csv.gz`` and pandas' others) or None for any other."""
+    ext, compressed = table_extension(path)
+    if ext == ".parquet" and not compressed:
         return "parquet"
-    if name.endswith(tuple(".csv" + z for z in ("", *COMPRESSIONS))):
-        return "csv"
-    return None
+    return "csv" if ext == ".csv" else None
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -153,12 +152,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="day of the year [1-365, 366 in a leap year] (default 175)",
     )
     add_year_option(p)
-    p.add_argument(
-        "--hours",
-        default="6-19",
-        help="local apparent solar times [h]: a range 6-19 (every hour), 6-19/0.5 (a step [h]), "
-        "a list 7,12,18, or both; sorted, repeats dropped (default 6-19)",
-    )
+    add_hours_option(p)
     p.add_argument(
         "--turbidity", type=float, default=3.0, help="Preetham turbidity T [-] (default 3)"
     )
@@ -438,18 +432,10 @@ def run(args: argparse.Namespace) -> int:
         light = illuminate(scene, args.method, progress=say, **kw)
     t_out = time.perf_counter()
     wrote = []
-    if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        (light.to_parquet if _table_kind(out) == "parquet" else light.to_csv)(out)
-        wrote.append(str(out))
-    if args.daily is not None:
-        wrote.append(str(args.daily))
-        args.daily.parent.mkdir(parents=True, exist_ok=True)
-        daily = light.daily_dataframe()
-        if _table_kind(args.daily) == "parquet":
-            daily.to_parquet(args.daily, index=False)
-        else:
-            daily.to_csv(args.daily, index=False)
+    for path, kind in ((out, "leaves"), (args.daily, "daily")):
+        if path is not None:
+            (light.to_parquet if _table_kind(path) == "parquet" else light.to_csv)(path, kind)
+            wrote.append(str(path))
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(
         title=f"{args.method}: {len(plant)} leaves, mean over leaves of both faces summed "

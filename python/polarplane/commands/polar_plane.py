@@ -22,7 +22,7 @@ from .. import __version__
 from ..dome import DEFAULT_DOME_LEVEL, SkyDome
 from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
-from .sky import add_year_option
+from .sky import add_hours_option, add_year_option
 
 __all__ = ["add_parser", "run"]
 
@@ -55,12 +55,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         help="day of the year [1-365, 366 in a leap year] (default 175)",
     )
     add_year_option(p)
-    p.add_argument(
-        "--hours",
-        default="6-19",
-        help="solar hours of the table [h]: 6-19 (every hour), 6-19/0.5 (a step [h]) "
-        "or 8,12,16 (default 6-19)",
-    )
+    add_hours_option(p, "solar hours of the table")
     p.add_argument(
         "--hour",
         type=float,

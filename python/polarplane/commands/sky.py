@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
-from .._checks import parse_hours
+from .._checks import days_in_year, parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
@@ -63,8 +63,6 @@ def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
     """The day of the year, in [1, 365] or [1, 366] in a leap ``year`` (None:
     the common year 2025, for commands without a ``--year``), or
     ParameterError naming ``option``."""
-    from .._checks import days_in_year
-
     if year is None:
         if not 1 <= int(day) <= 365:
             raise ParameterError(
@@ -76,6 +74,16 @@ def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
         leap = "" if last == 366 else f"; {year} is not a leap year (--year)"
         raise ParameterError(f"{option}: day of the year = {day} is outside [1, {last}]{leap}")
     return int(day)
+
+
+def add_hours_option(p: argparse.ArgumentParser, what: str = "local apparent solar times") -> None:
+    """``--hours``: ``what`` they are [h], as :func:`parse_hours` reads them."""
+    p.add_argument(
+        "--hours",
+        default="6-19",
+        help=f"{what} [h]: a range 6-19 (every hour), 6-19/0.5 (a step [h]), "
+        "a list 7,12,18, or both; sorted, repeats dropped (default 6-19)",
+    )
 
 
 def add_year_option(p: argparse.ArgumentParser) -> None:
@@ -457,12 +465,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "--day", type=int, required=True, help="day of the year [1-365, 366 in a leap year]"
     )
     add_year_option(p)
-    p.add_argument(
-        "--hours",
-        default="6-19",
-        help="local apparent solar times [h]: a range 6-19 (every hour), 6-19/0.5 (a step [h]), "
-        "a list 7,12,18, or both; sorted, repeats dropped (default 6-19)",
-    )
+    add_hours_option(p)
     p.add_argument(
         "--turbidity",
         type=float,
