@@ -23,6 +23,7 @@ from .errors import (
     ParameterError,
     PolarPlaneError,
 )
+from .gaps import GapFraction, gap_fraction
 from .ground import Ground
 from .illuminate import METHODS, Illumination, illuminate
 from .orientation import OrientationTable
@@ -56,6 +57,7 @@ __all__ = [
     "METHODS",
     "CalibratedSky",
     "Camera",
+    "GapFraction",
     "GeometryError",
     "Ground",
     "Illumination",
@@ -87,6 +89,7 @@ __all__ = [
     "diffuse_horizontal_illuminance",
     "errors",
     "exposure_for",
+    "gap_fraction",
     "illuminance_to_par_umol",
     "illuminance_to_w_m2",
     "illuminate",

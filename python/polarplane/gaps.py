@@ -1,0 +1,116 @@
+"""Gap fractions: what a point sees of the sky through a plant, ring by ring.
+
+The occlusion masks of ``polar_plane`` (docs/visibility.md) at any points,
+read as a virtual hemispherical photograph or plant canopy analyser: for each
+ring of the polar plane (equal form factor, so rings are not equally wide in
+zenith angle) the share of its sector-centre rays that leave the plant
+without meeting a leaf or a branch. Under a random canopy it follows Beer's
+law, which is how it is checked (docs/visibility.md, "A random canopy").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import _core
+from ._checks import whole
+from .errors import ParameterError
+from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones
+from .plant import Plant
+from .polar_plane import PolarPlane
+
+__all__ = ["GapFraction", "gap_fraction"]
+
+
+@dataclass(frozen=True)
+class GapFraction:
+    """Gap fractions at P points through a plant, on an n x m polar plane.
+
+    Attributes
+    ----------
+    zenith_deg : (n,) float
+        Each ring's centre angle from the points' normal [deg] (the zenith
+        angle for an upward normal): ``asin(sqrt((k + 1/2) / n))``.
+    open : (P, n, m) bool
+        Whether the ray through each sector centre leaves the plant. Sector
+        j's centre lies ``(j + 1/2) 360 / m`` degrees round from the point's
+        local +x axis towards its +y (docs/polar-plane.md); for an upward
+        normal those are east (+x) and north (+y), so the angle runs
+        counter-clockwise seen from above.
+    """
+
+    zenith_deg: NDArray[np.float64]
+    open: NDArray[np.bool_]
+
+    @property
+    def gap(self) -> NDArray[np.float64]:
+        """(P, n) share of each ring's sector-centre rays that meet nothing [-]."""
+        return np.asarray(self.open.mean(axis=2), dtype=np.float64)
+
+    @property
+    def sky_view_factor(self) -> NDArray[np.float64]:
+        """(P,) form factor of the open sky [-]: the rings' mean gap, as every
+        ring holds the same share of the cosine-weighted hemisphere."""
+        return np.asarray(self.open.mean(axis=(1, 2)), dtype=np.float64)
+
+    def __repr__(self) -> str:
+        p, n, m = self.open.shape
+        svf = self.sky_view_factor.mean()
+        return f"GapFraction({p} points, {n} x {m} plane, mean sky view factor {svf:.3f})"
+
+
+def gap_fraction(
+    plant: Plant,
+    points: ArrayLike,
+    normals: ArrayLike = (0.0, 0.0, 1.0),
+    *,
+    rings: int = DEFAULT_RINGS,
+    sectors: int = DEFAULT_SECTORS,
+    branches: bool = True,
+) -> GapFraction:
+    """The plant's gap fraction seen from ``points`` (P, 3) [m], ring by ring.
+
+    ``normals`` is one unit direction (default straight up, a camera looking
+    at the zenith) or one per point (P, 3); each point sees the hemisphere on
+    its normal's side, through the sector centres of a ``rings`` x
+    ``sectors`` polar plane. The rays are exact (the ``polar_plane`` masks,
+    equal to ray casting through the same centres); leaves and, unless
+    ``branches=False``, branches occlude, and a point skips nothing, so put
+    it off the leaves (a point inside a branch sees nothing, as a ray
+    leaving the wood would). The ground does not occlude: rings reaching below the
+    horizon (for a tilted normal) count as open unless the plant hides them.
+    """
+    if not isinstance(plant, Plant):
+        raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
+    rings = whole("rings", rings, 1)
+    sectors = whole("sectors", sectors, 1)
+    PolarPlane(rings, sectors)  # refuses a plane the masks cannot take
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 1 and p.shape == (3,):
+        p = p[None, :]
+    if p.ndim != 2 or p.shape[1] != 3 or not np.isfinite(p).all():
+        raise ParameterError(f"points: must be finite, of shape (P, 3) [m], got {p.shape}")
+    n = np.asarray(normals, dtype=np.float64)
+    if n.shape == (3,):
+        n = np.broadcast_to(n, p.shape)
+    if n.shape != p.shape or not np.isfinite(n).all():
+        raise ParameterError(
+            f"normals: must be one direction (3,) or one per point {p.shape}, got {n.shape}"
+        )
+    length = np.linalg.norm(n, axis=1)
+    if (length < 1e-12).any():
+        raise ParameterError(f"normals: a zero vector at point {int(np.argmin(length))}")
+    n = np.ascontiguousarray(n / length[:, None])
+    cones = branch_cones(plant) if branches else np.zeros((0, 9))
+    polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
+    occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
+    skip = np.full(len(p), np.iinfo(np.uint32).max, np.uint32)
+    masks, _ = occ.masks(np.ascontiguousarray(p), n, skip, rings, sectors)
+    words = -(-sectors // 64)
+    bits = np.unpackbits(masks.view(np.uint8), axis=1, bitorder="little")
+    hidden = bits.reshape(len(p), rings, 64 * words)[:, :, :sectors].astype(bool)
+    zenith = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
+    return GapFraction(zenith_deg=zenith, open=~hidden)
