@@ -27,6 +27,7 @@ BASE = 0.2  # [m] its lowest leaf centres above the points
 SIDE = 0.05  # [m] the leaves' side
 LAI = 1.5  # one-sided leaf area per ground area [-]
 SPREAD = 2.5  # [m] the points' grid reaches +-SPREAD in x and y
+SITE = pp.Site(39.28583, -0.26917)
 
 
 def g_function(kind: str, theta: np.ndarray) -> np.ndarray:
@@ -39,10 +40,10 @@ def g_function(kind: str, theta: np.ndarray) -> np.ndarray:
     return 2.0 / np.pi * np.sin(theta)
 
 
-def canopy(kind: str, seed: int) -> pp.Plant:
-    """A slab of LAI x WIDTH^2 / SIDE^2 square leaves, centres uniform in it."""
+def canopy(kind: str, seed: int, side: float = SIDE) -> pp.Plant:
+    """A slab of LAI x WIDTH^2 / side^2 square leaves, centres uniform in it."""
     rng = np.random.default_rng(seed)
-    n = round(LAI * WIDTH**2 / SIDE**2)
+    n = round(LAI * WIDTH**2 / side**2)
     c = np.column_stack(
         [
             rng.uniform(-WIDTH / 2, WIDTH / 2, n),
@@ -61,7 +62,7 @@ def canopy(kind: str, seed: int) -> pp.Plant:
     u = np.cross(normal, rng.normal(size=(n, 3)))  # a random axis in the leaf's plane
     u /= np.linalg.norm(u, axis=1)[:, None]
     v = np.cross(normal, u)
-    h = SIDE / 2
+    h = side / 2
     quads = np.stack(
         [c - h * u - h * v, c + h * u - h * v, c + h * u + h * v, c - h * u + h * v], 1
     )
@@ -94,6 +95,63 @@ def test_gap_fraction_under_a_random_canopy_follows_beers_law(kind):
     each = (gaps[:, inside] - want).mean(axis=1)
     assert abs(each.mean()) < 4.0 * each.std(ddof=1) / np.sqrt(len(each))
     np.testing.assert_allclose(got, want, rtol=0.08)
+
+
+def path_in_slab(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(P, D) length [m] of each ray from ``points`` along ``directions``
+    inside the box of the leaf centres: Beer's law's path through the slab,
+    also for rays that leave it through a side."""
+    lo = np.array([-WIDTH / 2, -WIDTH / 2, BASE])
+    hi = np.array([WIDTH / 2, WIDTH / 2, BASE + DEPTH])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0 = (lo - points[:, None, :]) / directions[None, :, :]
+        t1 = (hi - points[:, None, :]) / directions[None, :, :]
+    parallel = np.isnan(t0)  # along a face of the box: never inside it
+    enter = np.where(parallel, -np.inf, np.minimum(t0, t1)).max(axis=2)
+    leave = np.where(parallel, np.inf, np.maximum(t0, t1)).min(axis=2)
+    return np.maximum(leave - np.maximum(enter, 0.0), 0.0)
+
+
+@pytest.mark.slow
+def test_the_ground_under_a_random_canopy_gets_beers_law_sun_and_sky():
+    # The whole pipeline (masks, daylight coefficients, dome, calibrated sky;
+    # shadow rays for the sun) on the ground under spherical canopies of
+    # 10 cm leaves, against Beer's law with each ray's path through the slab:
+    # the sunlit share of the ground, and its sky illuminance against the sky
+    # model integrated over a fine grid with the probability of a gap.
+    ground = pp.Ground(extent=10.0, resolution=0.2, perturbation=0.0)
+    v = ground.vertices
+    hours = [8.0, 12.0, 16.0]
+    sun_share, sky_ratio = [], []
+    for seed in range(3):
+        with pytest.warns(UserWarning, match="past the ground"):
+            scene = pp.Scene(SITE, canopy("spherical", seed, 0.1), 175, hours, ground=ground)
+        light = pp.illuminate(scene, rings=32, sectors=64, back_faces=False)
+        cos = scene.sun_directions[:, 2]
+        lit = light.ground_sun_illuminance / (light.sun_normal_illuminance * cos)
+        assert np.isin(np.round(lit, 9), [0.0, 1.0]).all()  # one shadow ray per vertex
+        sun_share.append(lit.mean(axis=0))
+        sky_ratio.append(light.ground_sky_xyz[..., 1].mean(axis=0))
+    # The references, from the formulas alone.
+    sun_want = [
+        np.exp(-0.5 * LAI / DEPTH * path_in_slab(v, scene.sun_directions[h : h + 1])).mean()
+        for h in range(len(hours))
+    ]
+    s2 = (np.arange(96) + 0.5) / 96
+    phi = (np.arange(192) + 0.5) * 2 * np.pi / 192
+    st, ct = np.sqrt(s2)[:, None], np.sqrt(1 - s2)[:, None]
+    d = np.stack(
+        [st * np.cos(phi), st * np.sin(phi), np.broadcast_to(ct, (96, 192))], axis=-1
+    ).reshape(-1, 3)
+    some = v[np.random.default_rng(0).choice(len(v), 400, replace=False)]
+    gap = np.exp(-0.5 * LAI / DEPTH * path_in_slab(some, d)).mean(axis=0)
+    sky_want = [np.pi / len(d) * (sky.luminance(d) * gap).sum() for sky in scene.skies]
+    ratio = np.array(sky_ratio) / np.array(sky_want)
+    # Measured: sunlit shares within 0.02 of Beer's law canopy by canopy,
+    # sky illuminance 0.99-1.003 of the reference (the canopies' own spread).
+    np.testing.assert_allclose(np.mean(sun_share, axis=0), sun_want, atol=0.025)
+    assert np.abs(ratio.mean(axis=0) - 1).max() < 0.015, ratio
+    assert np.abs(ratio - 1).max() < 0.03, ratio
 
 
 def test_gap_fraction_of_one_leaf_is_its_solid_angle_in_sectors():
