@@ -21,7 +21,7 @@ from . import __version__
 from .errors import PolarPlaneError
 
 #: The subcommand modules, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "run", "demo")
+COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "gaps", "run", "demo")
 
 
 class _Parser(argparse.ArgumentParser):

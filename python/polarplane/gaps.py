@@ -10,6 +10,7 @@ law, which is how it is checked (docs/visibility.md, "A random canopy").
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import _core
 from ._checks import whole
 from .errors import ParameterError
-from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones
+from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones, inside_branches
 from .plant import Plant
 from .polar_plane import PolarPlane
 
@@ -80,8 +81,9 @@ def gap_fraction(
     equal to ray casting through the same centres); leaves and, unless
     ``branches=False``, branches occlude, and a point skips nothing, so put
     it off the leaves (a point inside a branch sees nothing, as a ray
-    leaving the wood would). The ground does not occlude: rings reaching below the
-    horizon (for a tilted normal) count as open unless the plant hides them.
+    leaving the wood would, and a warning names them). The ground does not
+    occlude: rings reaching below the horizon (for a tilted normal) count as
+    open unless the plant hides them.
     """
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
@@ -105,6 +107,15 @@ def gap_fraction(
         raise ParameterError(f"normals: a zero vector at point {int(np.argmin(length))}")
     n = np.ascontiguousarray(n / length[:, None])
     cones = branch_cones(plant) if branches else np.zeros((0, 9))
+    if branches:
+        wood = np.flatnonzero(inside_branches(plant, p))
+        if len(wood):
+            shown = ", ".join(str(i) for i in wood[:5]) + (", ..." if len(wood) > 5 else "")
+            warnings.warn(
+                f"points: {len(wood)} of {len(p)} lie inside a branch (point {shown}) and "
+                "see nothing; move them out of the wood, or pass branches=False",
+                stacklevel=2,
+            )
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
     occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
     skip = np.full(len(p), np.iinfo(np.uint32).max, np.uint32)

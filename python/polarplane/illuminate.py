@@ -111,14 +111,10 @@ def branch_cones(plant: Plant) -> NDArray[np.float64]:
     )
 
 
-def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
-    """(L,) whether each leaf's centre lies inside a branch's truncated cone.
-
-    Such a leaf (2 of the paper tree's 3268) is not physical: ``raycast``'s
-    rays start inside the wood and ``polar_plane`` sees it fully occluded, so
-    its relative errors are meaningless; comparisons leave them out
-    (docs/accuracy.md)."""
-    c = np.asarray(plant.leaf_centers, dtype=np.float64)
+def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
+    """(P,) whether each of ``points`` (P, 3) [m] lies inside one of the plant's
+    branches (truncated cones); a ray leaving such a point starts in the wood."""
+    c = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.zeros(len(c), bool)
     for b in branch_cones(plant):
         base, axis, length, r0, r1 = b[:3], b[3:6], b[6], b[7], b[8]
@@ -127,6 +123,16 @@ def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
         radial = np.linalg.norm(w - z[:, None] * axis, axis=1)
         out |= (z >= 0) & (z <= length) & (radial < r0 + (r1 - r0) * z / length)
     return out
+
+
+def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
+    """(L,) whether each leaf's centre lies inside a branch's truncated cone.
+
+    Such a leaf (2 of the paper tree's 3268) is not physical: ``raycast``'s
+    rays start inside the wood and ``polar_plane`` sees it fully occluded, so
+    its relative errors are meaningless; comparisons leave them out
+    (docs/accuracy.md)."""
+    return inside_branches(plant, plant.leaf_centers)
 
 
 def relative_errors(

@@ -69,7 +69,15 @@ from .sky import (
     site_from_options,
 )
 
-__all__ = ["PARAMETER_OPTIONS", "add_parser", "compare_methods", "run"]
+__all__ = [
+    "PARAMETER_OPTIONS",
+    "add_parser",
+    "add_plant_options",
+    "check_plant_options",
+    "compare_methods",
+    "plant_from_options",
+    "run",
+]
 
 #: The library's parameter names that errors may start with, as this
 #: command's options (the others share their option's name).
@@ -93,43 +101,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    src = p.add_mutually_exclusive_group()
-    src.add_argument(
-        "--preset", default="paper", help=f"preset tree: {', '.join(presets())} (default paper)"
-    )
-    src.add_argument("--mesh", type=Path, help="a plant mesh (.obj .ply .glb, metres, z up)")
-    src.add_argument("--grammar", type=Path, help="an L-system file (.lsys, docs/lsystem.md)")
-    p.add_argument("--seed", type=int, default=1, help="L-system seed (default 1)")
-    p.add_argument(
-        "--orchard",
-        default=None,
-        metavar="ROWSxCOLUMNS",
-        help="a block of ROWS x COLUMNS such trees (e.g. 3x3), each shading the others",
-    )
-    p.add_argument(
-        "--spacing",
-        default=None,
-        metavar="U[,V]",
-        help="--orchard: distance between trees [m] within a row and between rows (default 5)",
-    )
-    p.add_argument(
-        "--row-azimuth",
-        type=float,
-        default=None,
-        help="--orchard: compass direction of the rows [deg from north] (default 90, east-west)",
-    )
-    p.add_argument(
-        "--identical",
-        action="store_true",
-        help="--orchard: every tree the same plant (--seed), unturned, so trees differ only "
-        "by where they stand (default: tree t grown from seed + t and turned at random)",
-    )
-    p.add_argument(
-        "--level",
-        type=int,
-        default=0,
-        help="level of detail of the plant (each tree of an orchard), 0 to 16 (default 0)",
-    )
+    add_plant_options(p)
     p.add_argument(
         "--method",
         choices=METHODS,
@@ -184,9 +156,6 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "k x k sub-sector rays)",
     )
     p.add_argument(
-        "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
-    )
-    p.add_argument(
         "--raycast-samples",
         default="128x256",
         help="strata per leaf of the raycast reference, THETAxPHI (default 128x256: "
@@ -215,6 +184,68 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     p.set_defaults(run=run)
     return p
+
+
+def add_plant_options(p: argparse.ArgumentParser) -> None:
+    """The plant's options, shared by ``light`` and ``gaps``: its source
+    (``--preset``, ``--mesh``, ``--grammar``), ``--seed``, an ``--orchard``
+    block of it, ``--level`` and ``--no-branches``; read back by
+    :func:`plant_from_options`."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument(
+        "--preset", default="paper", help=f"preset tree: {', '.join(presets())} (default paper)"
+    )
+    src.add_argument("--mesh", type=Path, help="a plant mesh (.obj .ply .glb, metres, z up)")
+    src.add_argument("--grammar", type=Path, help="an L-system file (.lsys, docs/lsystem.md)")
+    p.add_argument("--seed", type=int, default=1, help="L-system seed (default 1)")
+    p.add_argument(
+        "--orchard",
+        default=None,
+        metavar="ROWSxCOLUMNS",
+        help="a block of ROWS x COLUMNS such trees (e.g. 3x3), each shading the others",
+    )
+    p.add_argument(
+        "--spacing",
+        default=None,
+        metavar="U[,V]",
+        help="--orchard: distance between trees [m] within a row and between rows (default 5)",
+    )
+    p.add_argument(
+        "--row-azimuth",
+        type=float,
+        default=None,
+        help="--orchard: compass direction of the rows [deg from north] (default 90, east-west)",
+    )
+    p.add_argument(
+        "--identical",
+        action="store_true",
+        help="--orchard: every tree the same plant (--seed), unturned, so trees differ only "
+        "by where they stand (default: tree t grown from seed + t and turned at random)",
+    )
+    p.add_argument(
+        "--level",
+        type=int,
+        default=0,
+        help="level of detail of the plant (each tree of an orchard), 0 to 16 (default 0)",
+    )
+    p.add_argument(
+        "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
+    )
+
+
+def check_plant_options(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]] | None:
+    """:func:`add_plant_options`' options checked before any work (ParameterError
+    naming the option for a bad value or a missing file); returns the
+    ``--orchard`` block for :func:`plant_from_options` (None without)."""
+    block = _orchard_size(args)
+    for option, path in (("--grammar", args.grammar), ("--mesh", args.mesh)):
+        if path is not None and not Path(path).is_file():
+            raise ParameterError(f"{option}: cannot read {str(path)!r}: no such file")
+    if args.mesh is not None and Path(args.mesh).suffix.lower() not in FORMATS:
+        raise ParameterError(
+            f"--mesh: {str(args.mesh)!r} is not one of {', '.join(FORMATS)} (by its extension)"
+        )
+    return block
 
 
 def _bar(done: float, width: int = 30) -> str:
@@ -259,9 +290,11 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
     return rows, columns, spacing
 
 
-def _plant(args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] | None) -> Plant:
+def plant_from_options(
+    args: argparse.Namespace, block: tuple[int, int, tuple[float, ...]] | None
+) -> Plant:
     """The plant the options name, as a scene file's ``[plant]`` would build it;
-    ``block`` from :func:`_orchard_size`."""
+    ``block`` from :func:`check_plant_options`."""
     from ..report import plant_of
     from ..scene_file import PlantSpec
 
@@ -341,14 +374,7 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
-    block = _orchard_size(args)
-    for option, path in (("--grammar", args.grammar), ("--mesh", args.mesh)):
-        if path is not None and not Path(path).is_file():
-            raise ParameterError(f"{option}: cannot read {str(path)!r}: no such file")
-    if args.mesh is not None and Path(args.mesh).suffix.lower() not in FORMATS:
-        raise ParameterError(
-            f"--mesh: {str(args.mesh)!r} is not one of {', '.join(FORMATS)} (by its extension)"
-        )
+    block = check_plant_options(args)
     out = None
     if args.output is not None or not args.compare:
         out = args.output or Path("leaves.parquet")
@@ -367,7 +393,7 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"--daily: {str(args.daily)!r} is the -o table too; name another")
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
-        plant = _plant(args, block)
+        plant = plant_from_options(args, block)
         scene = Scene(
             site,
             plant,
