@@ -112,17 +112,46 @@ def path_in_slab(points: np.ndarray, directions: np.ndarray) -> np.ndarray:
     return np.maximum(leave - np.maximum(enter, 0.0), 0.0)
 
 
+def cosine_grid(n: int, m: int) -> np.ndarray:
+    """(n m, 3) unit directions of equal share of the cosine-weighted
+    hemisphere round +z: cells uniform in sin^2(theta) and in phi, centres."""
+    s2 = (np.arange(n) + 0.5) / n
+    phi = (np.arange(m) + 0.5) * 2 * np.pi / m
+    st, ct = np.sqrt(s2)[:, None], np.sqrt(1 - s2)[:, None]
+    z = np.broadcast_to(ct, (n, m))
+    return np.stack([st * np.cos(phi), st * np.sin(phi), z], axis=-1).reshape(-1, 3)
+
+
+def leaf_sky_view_expected(centers: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """(L,) expected front sky view factor [-] of leaves of the canopy itself:
+    by Slivnyak's theorem the other leaves of a Poisson canopy seen from one
+    of its leaves are the same Poisson canopy, so each direction above the
+    horizon on the front side is open with Beer's probability along its path
+    to the slab's top or side; integrated over a 48 x 96 cosine-weighted grid."""
+    local = cosine_grid(48, 96)
+    out = np.empty(len(centers))
+    for i, (c, n) in enumerate(zip(centers, normals, strict=True)):
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        d = local @ np.array([a, np.cross(n, a), n])
+        sky = d[d[:, 2] > 0]
+        gap = np.exp(-0.5 * LAI / DEPTH * path_in_slab(c[None], sky)[0])
+        out[i] = gap.sum() / len(local)
+    return out
+
+
 @pytest.mark.slow
-def test_the_ground_under_a_random_canopy_gets_beers_law_sun_and_sky():
+def test_a_random_canopy_lit_whole_follows_beers_law():
     # The whole pipeline (masks, daylight coefficients, dome, calibrated sky;
-    # shadow rays for the sun) on the ground under spherical canopies of
-    # 10 cm leaves, against Beer's law with each ray's path through the slab:
-    # the sunlit share of the ground, and its sky illuminance against the sky
-    # model integrated over a fine grid with the probability of a gap.
+    # shadow rays for the sun) under and inside spherical canopies of 10 cm
+    # leaves, against Beer's law with each ray's path through the slab: the
+    # sunlit share of the ground, its sky illuminance against the sky model
+    # integrated over a fine grid with the probability of a gap, and the
+    # leaves' own sky view factors, depth by depth.
     ground = pp.Ground(extent=10.0, resolution=0.2, perturbation=0.0)
     v = ground.vertices
     hours = [8.0, 12.0, 16.0]
-    sun_share, sky_ratio = [], []
+    sun_share, sky_ratio, leaf_diff = [], [], []
     for seed in range(3):
         with pytest.warns(UserWarning, match="past the ground"):
             scene = pp.Scene(SITE, canopy("spherical", seed, 0.1), 175, hours, ground=ground)
@@ -132,17 +161,20 @@ def test_the_ground_under_a_random_canopy_gets_beers_law_sun_and_sky():
         assert np.isin(np.round(lit, 9), [0.0, 1.0]).all()  # one shadow ray per vertex
         sun_share.append(lit.mean(axis=0))
         sky_ratio.append(light.ground_sky_xyz[..., 1].mean(axis=0))
+        plant = scene.plant
+        some = np.random.default_rng(seed).choice(len(plant), 1500, replace=False)
+        expected = leaf_sky_view_expected(plant.leaf_centers[some], plant.leaf_normals[some])
+        leaf_diff.append(
+            np.column_stack(
+                [plant.leaf_centers[some, 2], light.sky_view_factor[some] - expected, expected]
+            )
+        )
     # The references, from the formulas alone.
     sun_want = [
         np.exp(-0.5 * LAI / DEPTH * path_in_slab(v, scene.sun_directions[h : h + 1])).mean()
         for h in range(len(hours))
     ]
-    s2 = (np.arange(96) + 0.5) / 96
-    phi = (np.arange(192) + 0.5) * 2 * np.pi / 192
-    st, ct = np.sqrt(s2)[:, None], np.sqrt(1 - s2)[:, None]
-    d = np.stack(
-        [st * np.cos(phi), st * np.sin(phi), np.broadcast_to(ct, (96, 192))], axis=-1
-    ).reshape(-1, 3)
+    d = cosine_grid(96, 192)
     some = v[np.random.default_rng(0).choice(len(v), 400, replace=False)]
     gap = np.exp(-0.5 * LAI / DEPTH * path_in_slab(some, d)).mean(axis=0)
     sky_want = [np.pi / len(d) * (sky.luminance(d) * gap).sum() for sky in scene.skies]
@@ -152,6 +184,15 @@ def test_the_ground_under_a_random_canopy_gets_beers_law_sun_and_sky():
     np.testing.assert_allclose(np.mean(sun_share, axis=0), sun_want, atol=0.025)
     assert np.abs(ratio.mean(axis=0) - 1).max() < 0.015, ratio
     assert np.abs(ratio - 1).max() < 0.03, ratio
+    # The leaves: the mean difference from the expected view factor within
+    # 4 of its standard errors, over all and in each fifth of the depth.
+    z, diff, expected = np.concatenate(leaf_diff).T
+    for part in [np.ones(len(z), bool)] + [
+        (z >= BASE + k * DEPTH / 5) & (z < BASE + (k + 1) * DEPTH / 5) for k in range(5)
+    ]:
+        se = diff[part].std(ddof=1) / np.sqrt(part.sum())
+        assert abs(diff[part].mean()) < 4 * se, (diff[part].mean(), se)
+    assert 0.15 < expected.mean() < 0.35 and abs(diff.mean()) < 0.01 * expected.mean()
 
 
 def test_gap_fraction_of_one_leaf_is_its_solid_angle_in_sectors():
