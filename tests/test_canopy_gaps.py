@@ -77,11 +77,10 @@ def test_gap_fraction_under_a_random_canopy_follows_beers_law(kind):
     gaps = np.concatenate(
         [pp.gap_fraction(canopy(kind, seed), points, rings=32, sectors=64).gap for seed in range(4)]
     )
-    theta = np.radians(
-        pp.gap_fraction(canopy(kind, 0), points[:1], rings=32, sectors=64).zenith_deg
-    )
-    # Rings whose rays cross the whole depth before leaving the slab's side.
-    inside = SPREAD + DEPTH * np.tan(theta) < WIDTH / 2 - SIDE
+    theta = np.radians(pp.gap_fraction(canopy(kind, 0), points[:1], rings=32, sectors=64).angle_deg)
+    # Rings whose rays cross the whole depth before leaving the slab's side
+    # (from the points up to the slab's top, BASE + DEPTH above them).
+    inside = SPREAD + (BASE + DEPTH) * np.tan(theta) < WIDTH / 2 - SIDE
     assert inside.sum() >= 24  # zenith angles 0-70 deg
     want = np.exp(-g_function(kind, theta) * LAI / np.cos(theta))[inside]
     got = gaps.mean(axis=0)[inside]
@@ -215,14 +214,48 @@ def test_gap_fraction_of_one_leaf_is_its_solid_angle_in_sectors():
     assert down.open.all()
 
 
+def test_sky_view_factor_counts_the_sky_above_the_horizon_only():
+    # Nothing in the way: looking up sees the whole sky, a vertical normal
+    # half of it (as pp.illuminate's open vertical leaf), looking down none,
+    # and a normal tilted by beta (1 + cos beta) / 2, to the plane's
+    # quadrature; the rays below the horizon are open all the same.
+    plant = pp.Plant.from_leaves([[[50, 50, 1], [51, 50, 1], [51, 51, 1], [50, 51, 1.0]]])
+    tilted = np.array([1.0, 1.0, 1.0]) / np.sqrt(3)
+    normals = [(0, 0, 1.0), (1.0, 0, 0), (0, 0, -1.0), tuple(tilted)]
+    gf = pp.gap_fraction(plant, np.zeros((4, 3)), normals, rings=32, sectors=64)
+    assert gf.open.all()
+    np.testing.assert_allclose(gf.sky_view_factor[:3], [1.0, 0.5, 0.0])
+    assert gf.sky_view_factor[3] == pytest.approx((1 + tilted[2]) / 2, abs=2e-3)
+    np.testing.assert_allclose(gf.normals, [*normals[:3], tilted])
+    # above_horizon is the sector centres' world height, through the core's
+    # tangent frame: right-handed, +x east and +y north looking up.
+    from polarplane import _core
+
+    t, b = _core.tangent_frames(gf.normals)
+    np.testing.assert_allclose(np.cross(t, b), gf.normals, atol=1e-12)
+    np.testing.assert_allclose([t[0], b[0]], [[1, 0, 0], [0, 1, 0]], atol=1e-12)
+    d = pp.PolarPlane(32, 64).sector_directions
+    world = d @ np.array([t[3], b[3], gf.normals[3]])
+    np.testing.assert_array_equal(gf.above_horizon[3].ravel(), world[:, 2] > 0)
+
+
 def test_gap_fraction_refuses_bad_input():
     plant = pp.tree("paper").level(3)
     with pytest.raises(pp.ParameterError, match="points"):
         pp.gap_fraction(plant, [[0.0, 0.0]])
     with pytest.raises(pp.ParameterError, match="normals"):
         pp.gap_fraction(plant, [[0.0, 0.0, 0.0]] * 2, [[0.0, 0.0, 1.0]] * 3)
-    with pytest.raises(pp.ParameterError, match="normals"):
+    with pytest.raises(pp.ParameterError, match="normals: must be finite and not zero"):
         pp.gap_fraction(plant, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0))
+    with pytest.raises(pp.ParameterError, match="normals: must be finite and not zero"):
+        pp.gap_fraction(plant, [0.0, 0.0, 0.0], (0.0, 0.0, np.nan))
+    with pytest.raises(pp.ParameterError, match="P >= 1"):
+        pp.gap_fraction(plant, np.zeros((0, 3)))
+    with pytest.raises(pp.ParameterError, match="points: must be finite"):
+        pp.gap_fraction(plant, [0.0, np.inf, 0.0])
+    with pytest.warns(UserWarning, match="inside a branch.*--no-branches"):
+        gf = pp.gap_fraction(plant, [0.0, 0.0, 0.05], rings=4, sectors=8)
+    assert not gf.open.any()
     with pytest.raises(pp.ParameterError, match="rings"):
         pp.gap_fraction(plant, [0.0, 0.0, 0.0], rings=0)
     with pytest.raises(pp.ParameterError, match="plant"):

@@ -7,7 +7,7 @@ from PIL import Image
 
 import polarplane as pp
 from polarplane.cli import main
-from polarplane.commands.gaps import BANDS_DEG, band_gaps, draw_photos
+from polarplane.commands.gaps import BANDS_DEG, band_gaps, draw_photos, photo_path
 
 
 def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
@@ -17,14 +17,15 @@ def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
     assert code == 0
     df = pd.read_csv(out)
     assert list(df.columns) == [
-        "point", "x_m", "y_m", "z_m", "ring", "zenith_deg", "gap_fraction"
+        "point", "x_m", "y_m", "z_m", "normal_x", "normal_y", "normal_z", "ring", "angle_deg",
+        "gap_fraction"
     ]  # fmt: skip
     assert len(df) == 2 * 16
     want = pp.gap_fraction(
         pp.tree("paper", seed=1).level(3), [[1, 0, 0.05], [-3, 0.5, 1]], rings=16, sectors=32
     )
     np.testing.assert_allclose(df["gap_fraction"].to_numpy().reshape(2, 16), want.gap)
-    np.testing.assert_allclose(df["zenith_deg"][:16], want.zenith_deg)
+    np.testing.assert_allclose(df["angle_deg"][:16], want.angle_deg)
     assert (tmp_path / "g" / "gaps.png").is_file()
     printed = capsys.readouterr().out
     assert f"{want.sky_view_factor[0]:.3f}" in printed and "75-90" in printed
@@ -56,6 +57,30 @@ def test_gaps_refuses_bad_options(tmp_path, capsys, argv, says):
     assert says in capsys.readouterr().err
 
 
+def test_photo_beside_the_table_in_any_case(tmp_path):
+    assert photo_path(tmp_path / "d.CSV.GZ") == tmp_path / "d.png"
+    assert photo_path(tmp_path / "gaps.v2.parquet") == tmp_path / "gaps.v2.png"
+    assert photo_path(tmp_path / "a.csv") == tmp_path / "a.png"
+
+
+def test_tilted_view_counts_no_ground_as_sky_and_labels_its_axes(tmp_path, capsys):
+    out = tmp_path / "down.csv"
+    argv = ["gaps", "--preset", "paper", "--level", "3", "--at", "1,0,1", "--normal=0,0,-1"]
+    assert main([*argv, "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "angle from the normal" in printed and "0.000" in printed  # no sky looking down
+    df = pd.read_csv(out)
+    assert (df["normal_z"] == -1.0).all() and df["gap_fraction"].max() == 1.0
+    assert (tmp_path / "down.png").is_file()
+
+
+def test_default_point_warns_when_the_plant_reaches_below_it(tmp_path, capsys):
+    mesh = tmp_path / "low.obj"
+    mesh.write_text("v -1 -1 -0.5\nv 1 -1 -0.5\nv 1 1 -0.5\nv -1 1 -0.5\nf 1 2 3 4\n")
+    assert main(["gaps", "--mesh", str(mesh), "--no-photo", "-o", str(tmp_path / "l.csv")]) == 0
+    assert "default point" in capsys.readouterr().err
+
+
 def test_photo_puts_east_on_the_left_and_north_at_the_top(tmp_path):
     # A camera on the ground looking up sees a leaf standing east of it on
     # the left of the picture, one north of it at the top (north up, east
@@ -74,7 +99,7 @@ def test_photo_puts_east_on_the_left_and_north_at_the_top(tmp_path):
         plant = pp.Plant.from_leaves([wall(center, normal)])
         gaps = pp.gap_fraction(plant, [[0.0, 0.0, 0.0]], rings=32, sectors=64)
         assert 0.0 < gaps.sky_view_factor[0] < 1.0
-        path = draw_photos(gaps, np.zeros((1, 3)), tmp_path / "p.png", np.array([0.0, 0.0, 1.0]))
+        path = draw_photos(gaps, np.zeros((1, 3)), tmp_path / "p.png")
         img = np.asarray(Image.open(path).convert("L"), float)
         h, w = img.shape
         dark = np.argwhere(img < 40)  # the leaf: black (the axes' lines are grey or red)
@@ -83,21 +108,23 @@ def test_photo_puts_east_on_the_left_and_north_at_the_top(tmp_path):
         assert check(x, y, w, h), (center, x / w, y / h)
 
 
-def test_band_gaps_weigh_rings_by_solid_angle():
-    n, m = 16, 8
-    zen = np.degrees(np.arcsin(np.sqrt((np.arange(n) + 0.5) / n)))
-    open_ = np.random.default_rng(3).random((2, n, m)) < np.linspace(0.1, 0.9, n)[:, None]
-    got = band_gaps(pp.GapFraction(zenith_deg=zen, open=open_))
-    # Each ring's solid angle over 2 pi: cos of its inner edge minus its outer.
-    edges = np.radians(np.degrees(np.arcsin(np.sqrt(np.arange(n + 1) / n))))
-    solid = np.cos(edges[:-1]) - np.cos(edges[1:])
+@pytest.mark.parametrize("n", [2, 5, 16, 64])
+def test_band_gaps_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
+    # A band's gap is the mean over its solid angle of the gap of the ring
+    # each direction falls in: here by a fine grid, uniform in cos(theta)
+    # (uniform in solid angle), each direction's ring from sin^2 theta.
+    m = 8
+    angle = np.degrees(np.arcsin(np.sqrt((np.arange(n) + 0.5) / n)))
+    open_ = np.random.default_rng(n).random((2, n, m)) < np.linspace(0.1, 0.9, n)[:, None]
+    up = np.tile([0.0, 0.0, 1.0], (2, 1))
+    gaps = pp.GapFraction(
+        angle_deg=angle, open=open_, above_horizon=np.ones_like(open_), normals=up
+    )
+    got = band_gaps(gaps)
     share = open_.mean(axis=2)
-    several = 0
     for b in range(len(BANDS_DEG) - 1):
-        inside = (zen >= BANDS_DEG[b]) & (zen < BANDS_DEG[b + 1])
-        w = solid[inside]
-        np.testing.assert_allclose(got[:, b], share[:, inside] @ w / w.sum())
-        if inside.sum() > 1:
-            several += 1
-            assert not np.allclose(got[:, b], share[:, inside].mean(axis=1))  # not unweighted
-    assert several >= 3
+        lo, hi = np.cos(np.radians(BANDS_DEG[b : b + 2]))
+        cos = hi + (lo - hi) * (np.arange(20000) + 0.5) / 20000
+        ring = np.minimum((n * (1 - cos**2)).astype(int), n - 1)
+        np.testing.assert_allclose(got[:, b], share[:, ring].mean(axis=1), atol=2e-4)
+    assert np.isfinite(got).all()  # a ring wider than a band counts in it

@@ -28,7 +28,7 @@ import polarplane as pp
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "tests"))
-from test_canopy_gaps import DEPTH, LAI, SIDE, SPREAD, WIDTH, canopy, g_function  # noqa: E402
+from test_canopy_gaps import BASE, DEPTH, LAI, SIDE, SPREAD, WIDTH, canopy, g_function  # noqa: E402
 
 KINDS = {
     "spherical": "spherical",
@@ -57,8 +57,8 @@ def main() -> None:
             for s in range(SEEDS)
         ]
         gaps = np.concatenate([f.gap for f in found])
-        theta = np.radians(found[0].zenith_deg)
-        inside = SPREAD + DEPTH * np.tan(theta) < WIDTH / 2 - SIDE
+        theta = np.radians(found[0].angle_deg)
+        inside = SPREAD + (BASE + DEPTH) * np.tan(theta) < WIDTH / 2 - SIDE
         g = g_function(kind, theta)
         want = np.exp(-g * LAI / np.cos(theta))
         got = gaps.mean(axis=0)

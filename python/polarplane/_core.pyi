@@ -46,6 +46,9 @@ class PolarPlane:
     def cover(self, polygon: NDArray[np.float64], mask: NDArray[np.bool_]) -> int: ...
 
 def polygon_form_factor(polygon: NDArray[np.float64]) -> float: ...
+def tangent_frames(
+    normals: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
 # --- orientation ---
 @final

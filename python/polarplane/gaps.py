@@ -3,8 +3,8 @@
 The occlusion masks of ``polar_plane`` (docs/visibility.md) at any points,
 read as a virtual hemispherical photograph or plant canopy analyser: for each
 ring of the polar plane (equal form factor, so rings are not equally wide in
-zenith angle) the share of its sector-centre rays that leave the plant
-without meeting a leaf or a branch. Under a random canopy it follows Beer's
+angle) the share of its sector-centre rays that leave the plant without
+meeting a leaf or a branch. Under a random canopy it follows Beer's
 law, which is how it is checked (docs/visibility.md, "A random canopy").
 """
 
@@ -32,30 +32,43 @@ class GapFraction:
 
     Attributes
     ----------
-    zenith_deg : (n,) float
-        Each ring's centre angle from the points' normal [deg] (the zenith
-        angle for an upward normal): ``asin(sqrt((k + 1/2) / n))``.
+    angle_deg : (n,) float
+        Each ring's centre angle from the points' normal [deg],
+        ``asin(sqrt((k + 1/2) / n))``: the zenith angle when the normal is up.
     open : (P, n, m) bool
-        Whether the ray through each sector centre leaves the plant. Sector
-        j's centre lies ``(j + 1/2) 360 / m`` degrees round from the point's
-        local +x axis towards its +y (docs/polar-plane.md); for an upward
-        normal those are east (+x) and north (+y), so the angle runs
+        Whether the ray through each sector centre meets no leaf or branch
+        (whatever it reaches beyond: sky, or ground for a tilted normal).
+        Sector j's centre lies ``(j + 1/2) 360 / m`` degrees round from the
+        point's local +x axis towards its +y (docs/polar-plane.md); for an
+        upward normal those are east (+x) and north (+y), so the angle runs
         counter-clockwise seen from above.
+    above_horizon : (P, n, m) bool
+        Whether each sector centre's direction points above the horizon
+        (world z > 0); all True for an upward normal.
+    normals : (P, 3) float
+        The unit normal of each point.
     """
 
-    zenith_deg: NDArray[np.float64]
+    angle_deg: NDArray[np.float64]
     open: NDArray[np.bool_]
+    above_horizon: NDArray[np.bool_]
+    normals: NDArray[np.float64]
 
     @property
     def gap(self) -> NDArray[np.float64]:
-        """(P, n) share of each ring's sector-centre rays that meet nothing [-]."""
+        """(P, n) share of each ring's sector-centre rays that meet nothing [-]
+        (the gap fraction of the plant, below the horizon too)."""
         return np.asarray(self.open.mean(axis=2), dtype=np.float64)
 
     @property
     def sky_view_factor(self) -> NDArray[np.float64]:
-        """(P,) form factor of the open sky [-]: the rings' mean gap, as every
-        ring holds the same share of the cosine-weighted hemisphere."""
-        return np.asarray(self.open.mean(axis=(1, 2)), dtype=np.float64)
+        """(P,) form factor from the point to the sky the plant leaves open [-]:
+        the share of sector centres open and above the horizon, as every
+        sector holds the same share of the cosine-weighted hemisphere (1 in
+        the open looking up, 0.5 for a vertical normal, as ``pp.illuminate``'s
+        ``sky_view_factor``)."""
+        sky = self.open & self.above_horizon
+        return np.asarray(sky.mean(axis=(1, 2)), dtype=np.float64)
 
     def __repr__(self) -> str:
         p, n, m = self.open.shape
@@ -74,16 +87,16 @@ def gap_fraction(
 ) -> GapFraction:
     """The plant's gap fraction seen from ``points`` (P, 3) [m], ring by ring.
 
-    ``normals`` is one unit direction (default straight up, a camera looking
-    at the zenith) or one per point (P, 3); each point sees the hemisphere on
-    its normal's side, through the sector centres of a ``rings`` x
-    ``sectors`` polar plane. The rays are exact (the ``polar_plane`` masks,
-    equal to ray casting through the same centres); leaves and, unless
-    ``branches=False``, branches occlude, and a point skips nothing, so put
-    it off the leaves (a point inside a branch sees nothing, as a ray
-    leaving the wood would, and a warning names them). The ground does not
-    occlude: rings reaching below the horizon (for a tilted normal) count as
-    open unless the plant hides them.
+    ``normals`` is one direction (default straight up, a camera looking at
+    the zenith) or one per point (P, 3), normalised here; each point sees
+    the hemisphere on its normal's side, through the sector centres of a
+    ``rings`` x ``sectors`` polar plane. The rays are exact (the
+    ``polar_plane`` masks, equal to ray casting through the same centres);
+    leaves and, unless ``branches=False``, branches occlude, and a point
+    skips nothing, so put it off the leaves (a point inside a branch sees
+    nothing, as a ray leaving the wood would, and a warning names it). The
+    ground does not occlude: rays below the horizon (for a tilted normal)
+    are open unless the plant hides them, and do not count as sky.
     """
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
@@ -93,18 +106,22 @@ def gap_fraction(
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1 and p.shape == (3,):
         p = p[None, :]
-    if p.ndim != 2 or p.shape[1] != 3 or not np.isfinite(p).all():
-        raise ParameterError(f"points: must be finite, of shape (P, 3) [m], got {p.shape}")
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
+        raise ParameterError(f"points: must have shape (P, 3) with P >= 1 [m], got {p.shape}")
+    if not np.isfinite(p).all():
+        raise ParameterError(f"points: must be finite, got {p[~np.isfinite(p).all(axis=1)][0]}")
     n = np.asarray(normals, dtype=np.float64)
     if n.shape == (3,):
         n = np.broadcast_to(n, p.shape)
-    if n.shape != p.shape or not np.isfinite(n).all():
+    if n.shape != p.shape:
         raise ParameterError(
             f"normals: must be one direction (3,) or one per point {p.shape}, got {n.shape}"
         )
     length = np.linalg.norm(n, axis=1)
-    if (length < 1e-12).any():
-        raise ParameterError(f"normals: a zero vector at point {int(np.argmin(length))}")
+    bad = ~np.isfinite(length) | (length < 1e-12)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError(f"normals: must be finite and not zero, got {n[i]} at point {i}")
     n = np.ascontiguousarray(n / length[:, None])
     cones = branch_cones(plant) if branches else np.zeros((0, 9))
     if branches:
@@ -113,7 +130,8 @@ def gap_fraction(
             shown = ", ".join(str(i) for i in wood[:5]) + (", ..." if len(wood) > 5 else "")
             warnings.warn(
                 f"points: {len(wood)} of {len(p)} lie inside a branch (point {shown}) and "
-                "see nothing; move them out of the wood, or pass branches=False",
+                "see nothing; move them out of the wood, or let branches not occlude "
+                "(branches=False, --no-branches)",
                 stacklevel=2,
             )
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
@@ -123,5 +141,20 @@ def gap_fraction(
     words = -(-sectors // 64)
     bits = np.unpackbits(masks.view(np.uint8), axis=1, bitorder="little")
     hidden = bits.reshape(len(p), rings, 64 * words)[:, :, :sectors].astype(bool)
-    zenith = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
-    return GapFraction(zenith_deg=zenith, open=~hidden)
+    # Each sector centre's world height: local (x, y, z) along the core's
+    # tangent frame (t, b) and the normal (by blocks of points, to bound the
+    # float array).
+    local = PolarPlane(rings, sectors).sector_directions
+    t, b = _core.tangent_frames(n)
+    above = np.empty((len(p), rings * sectors), bool)
+    for i in range(0, len(p), 1024):
+        s = slice(i, i + 1024)
+        height = local[None, :, 0] * t[s, None, 2] + local[None, :, 1] * b[s, None, 2]
+        above[s] = height + local[None, :, 2] * n[s, None, 2] > 0.0
+    angle = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
+    return GapFraction(
+        angle_deg=angle,
+        open=~hidden,
+        above_horizon=above.reshape(len(p), rings, sectors),
+        normals=n,
+    )

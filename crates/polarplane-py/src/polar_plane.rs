@@ -92,8 +92,30 @@ fn polygon_form_factor(polygon: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
     polar_plane::polygon_form_factor(&poly).py_err()
 }
 
+/// Two (N, 3) arrays of directions.
+type TwoRows<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// The tangent frames `(t, b)` of unit normals (N, 3): the local +x and +y
+/// axes that sector angles are measured in (`geometry::tangent_frame`).
+#[pyfunction]
+fn tangent_frames<'py>(
+    py: Python<'py>,
+    normals: PyReadonlyArray2<'_, f64>,
+) -> PyResult<TwoRows<'py>> {
+    let n = vec3_rows(&normals, "normals")?;
+    let (t, b): (Vec<[f64; 3]>, Vec<[f64; 3]>) = n
+        .iter()
+        .map(|&v| {
+            let (t, b) = polarplane_core::geometry::tangent_frame(v);
+            (t.to_array(), b.to_array())
+        })
+        .unzip();
+    Ok((triples_to_array(py, &t), triples_to_array(py, &b)))
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyPolarPlane>()?;
     m.add_function(wrap_pyfunction!(polygon_form_factor, m)?)?;
+    m.add_function(wrap_pyfunction!(tangent_frames, m)?)?;
     Ok(())
 }
