@@ -637,6 +637,11 @@ NOTES = """## Reading the numbers
   `1 / (2 n)` off: docs/polar-plane.md, "Receivers on the axis of a round
   occluder", measures it. In a crown, where occluders are not coaxial, it
   averages out, as the per-leaf errors above show.
+- Against an analytic value rather than the ray-cast reference: under random
+  canopies (a Boolean model of leaves, for which Beer's law is exact) the
+  masks' gap fractions, the ground's sunlit share and sky illuminance, and
+  the leaves' own sky view factors agree with Beer's law within the
+  canopies' sampling noise (docs/visibility.md, "A random canopy").
 """
 
 
