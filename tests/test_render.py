@@ -18,7 +18,7 @@ from PIL import Image
 
 import polarplane as pp
 from polarplane.errors import ParameterError
-from polarplane.render import PIXEL_KINDS, branch_cones, open_sky_xyz
+from polarplane.render import LEAF_ALBEDO, PIXEL_KINDS, branch_cones, open_sky_xyz
 
 SITE = pp.Site(latitude=39.28583, longitude=-0.26917)
 GOLDEN = Path(__file__).resolve().parent / "data" / "render_golden.png"
@@ -239,6 +239,28 @@ def test_from_illumination_takes_the_hour_columns():
     assert rl.sky_illuminance_xyz[1] == pytest.approx(skies[2].target_dhi_lux, rel=0.01)
     with pytest.raises(ParameterError, match="hour_index"):
         pp.RenderLight.from_illumination(light, 4)
+    assert rl.leaf_reflectance is None  # a scene without one: LEAF_ALBEDO
+    light.scene.leaf_reflectance = (0.3, 0.1, 0.05)
+    rl = pp.RenderLight.from_illumination(light, 2)
+    np.testing.assert_array_equal(rl.leaf_reflectance, [0.3, 0.1, 0.05])
+
+
+def test_render_uses_the_lights_leaf_reflectance_unless_given_one(tree):
+    import dataclasses
+
+    plant, _, geom = tree
+    light = _raycast_light(geom, plant, 12.0)
+    cam = pp.Camera(position=(4.0, -17.0, 4.5), target=(0.0, 0.0, 3.2), fov_deg=36.0,
+                    width=32, height=24)  # fmt: skip
+    red = dataclasses.replace(light, leaf_reflectance=np.array([0.4, 0.05, 0.05]))
+    default = pp.render(geom, light, cam, spp=1, jitter=False).image
+    given = pp.render(geom, light, cam, spp=1, jitter=False, leaf_albedo=[0.4, 0.05, 0.05]).image
+    scenes = pp.render(geom, red, cam, spp=1, jitter=False).image
+    np.testing.assert_array_equal(scenes, given)
+    assert not np.array_equal(scenes, default)
+    np.testing.assert_array_equal(
+        pp.render(geom, red, cam, spp=1, jitter=False, leaf_albedo=LEAF_ALBEDO).image, default
+    )
 
 
 def test_render_hours_equals_render_of_each_hour(tree):

@@ -19,7 +19,7 @@ with up to four meshes:
 
 A colour is the displayed value of a Lambertian surface under that hour's
 illuminance with the day's single exposure (``rho E / pi * exposure``,
-then the filmic curve of :func:`polarplane.render.filmic`, linear RGB as
+then the filmic curve of ``filmic`` (``from polarplane.render import filmic``), linear RGB as
 glTF's COLOR_0 prescribes). Materials are white and unlit
 (``KHR_materials_unlit``, with a matte fallback), so a viewer shows the
 vertex colours as they are instead of shading them again: with ``leaf_backs``, ``leaves`` and
@@ -45,7 +45,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from . import colour
-from .render import BARK_ALBEDO, GROUND_ALBEDO, LEAF_ALBEDO, filmic
+from .render import BARK_ALBEDO, GROUND_ALBEDO, filmic
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
@@ -66,7 +66,7 @@ def surface_colours(
 
     ``illuminance_xyz`` (N, 3) [lux]; ``albedo`` linear sRGB (3,) or (N, 3)
     [-]; ``exposure`` [m^2/cd]. Radiance ``rho E / pi`` in linear sRGB,
-    times the exposure, through :func:`polarplane.render.filmic`.
+    times the exposure, through ``polarplane.render``'s ``filmic``.
     """
     rgb_e = colour.xyz_to_linear_srgb(np.asarray(illuminance_xyz, dtype=np.float64))
     lin = filmic(np.asarray(albedo, dtype=np.float64) * np.maximum(rgb_e, 0.0) / np.pi * exposure)
@@ -88,7 +88,7 @@ def save_lit_glb(
     path: str | Path,
     light: Any,
     exposure: float,
-    leaf_albedo: Any = LEAF_ALBEDO,
+    leaf_albedo: Any = None,
     ground_albedo: Any = GROUND_ALBEDO,
     bark_albedo: Any = BARK_ALBEDO,
     metadata: dict[str, Any] | None = None,
@@ -96,9 +96,12 @@ def save_lit_glb(
     """Writes the lit plant and ground of ``light`` (a ``pp.illuminate`` result) to ``path``.
 
     ``exposure`` [m^2/cd] is the day's (the frames'); albedos are linear
-    sRGB [-]. See the module docstring for the file's layout.
+    sRGB [-], the leaves' by default the scene's (``Scene.leaf_reflectance``).
+    See the module docstring for the file's layout.
     """
     scene = light.scene
+    if leaf_albedo is None:
+        leaf_albedo = np.asarray(scene.leaf_reflectance, dtype=np.float64)
     plant, ground = scene.plant, scene.ground
     hours = np.asarray(light.hours, dtype=np.float64)
     brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))

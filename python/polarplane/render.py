@@ -33,6 +33,7 @@ before the core sees it; a grey albedo rho gives exactly ``Y = rho E_Y / pi``.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -364,6 +365,10 @@ class RenderLight:
         (3,) XYZ direct beam illuminance [lux] on a plane facing the sun.
     sky:
         The sky's radiance table (:meth:`SkyTable.from_sky`).
+    leaf_reflectance:
+        (3,) linear sRGB reflectance of the leaves [-] that :func:`render`
+        uses when not given one: the scene's (``Scene.leaf_reflectance``) for
+        :meth:`from_illumination`; None: :data:`LEAF_ALBEDO`.
     """
 
     leaf_front_xyz: NDArray[np.float64]
@@ -373,6 +378,7 @@ class RenderLight:
     sun_direction: NDArray[np.float64]
     sun_normal_xyz: NDArray[np.float64]
     sky: SkyTable
+    leaf_reflectance: NDArray[np.float64] | None = None
 
     @classmethod
     def from_sky(
@@ -426,7 +432,8 @@ class RenderLight:
         ground vertices ``light.ground_sky_xyz`` (G, H, 3) [lux] (the sky with
         the tree's occlusion; the renderer adds the sun per pixel with a
         shadow ray); the sky table and sun from ``light.scene.skies[h]`` with
-        the beam ``light.sun_normal_illuminance[h]`` [lux].
+        the beam ``light.sun_normal_illuminance[h]`` [lux]; the leaves'
+        reflectance for rendering from ``light.scene.leaf_reflectance``.
         """
         hours = len(light.scene.skies)
         if (
@@ -438,7 +445,7 @@ class RenderLight:
                 f"hour_index: must be a whole number in [0, {hours}), got {hour_index!r}"
             )
         h = int(hour_index) % hours
-        return cls.from_sky(
+        lit = cls.from_sky(
             light.scene.skies[h],
             np.asarray(light.front_xyz)[:, h],
             np.asarray(light.back_xyz)[:, h],
@@ -447,6 +454,10 @@ class RenderLight:
             n_elevation=n_elevation,
             n_azimuth=n_azimuth,
         )
+        leaves = getattr(light.scene, "leaf_reflectance", None)  # None: LEAF_ALBEDO
+        if leaves is None:
+            return lit
+        return dataclasses.replace(lit, leaf_reflectance=np.asarray(leaves, dtype=np.float64))
 
 
 def open_sky_xyz(sky: SkyModel, rings: int = 64, sectors: int = 128) -> NDArray[np.float64]:
@@ -492,7 +503,7 @@ def render(
     camera: Camera,
     spp: int = 4,
     seed: int = 0,
-    leaf_albedo: ArrayLike = LEAF_ALBEDO,
+    leaf_albedo: ArrayLike | None = None,
     bark_albedo: ArrayLike = BARK_ALBEDO,
     ground_albedo: ArrayLike = GROUND_ALBEDO,
     output: str = "xyz",
@@ -512,7 +523,8 @@ def render(
         image does not depend on the number of threads.
     leaf_albedo, ground_albedo:
         Linear sRGB reflectance [-]: (3,) for all, or (L, 3) per leaf / (V, 3)
-        per ground vertex (interpolated).
+        per ground vertex (interpolated). ``leaf_albedo`` None (default): the
+        light's ``leaf_reflectance`` (the scene's), else :data:`LEAF_ALBEDO`.
     bark_albedo:
         (3,) linear sRGB reflectance of the branches [-].
     output:
@@ -542,13 +554,21 @@ def render(
     )[0]
 
 
+def _leaf_albedo(given: ArrayLike | None, light: RenderLight) -> ArrayLike:
+    """The leaves' reflectance: ``given``, else the light's (its scene's), else
+    :data:`LEAF_ALBEDO`."""
+    if given is not None:
+        return given
+    return LEAF_ALBEDO if light.leaf_reflectance is None else light.leaf_reflectance
+
+
 def render_hours(
     geometry: RenderGeometry,
     lights: Sequence[RenderLight],
     camera: Camera,
     spp: int = 4,
     seed: int = 0,
-    leaf_albedo: ArrayLike = LEAF_ALBEDO,
+    leaf_albedo: ArrayLike | None = None,
     bark_albedo: ArrayLike = BARK_ALBEDO,
     ground_albedo: ArrayLike = GROUND_ALBEDO,
     output: str = "xyz",
@@ -608,7 +628,7 @@ def render_hours(
         _to_rgb(np.stack(sky)),
         bool(sun_disc),
         bool(ground_plane),
-        _albedo("leaf_albedo", leaf_albedo, n),
+        _albedo("leaf_albedo", _leaf_albedo(leaf_albedo, lights[0]), n),
         _albedo("bark_albedo", bark_albedo, 1)[0],
         _albedo("ground_albedo", ground_albedo, v),
         *camera._args(),

@@ -593,7 +593,6 @@ def run_scene(
     from .export import hour_label, save_lit_glb
     from .render import (
         GROUND_ALBEDO,
-        LEAF_ALBEDO,
         RenderGeometry,
         RenderLight,
         exposure_for,
@@ -658,7 +657,7 @@ def run_scene(
         camera = camera_for(spec, scene.plant)
         ground_rgb = np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2)
         ground_rgb = np.clip(ground_rgb, 0.0, 1.0)
-        leaf_rgb = np.asarray(getattr(scene, "leaf_reflectance", LEAF_ALBEDO), dtype=float)
+        leaf_rgb = np.asarray(scene.leaf_reflectance, dtype=float)
         seconds["render_geometry"] = time.perf_counter() - t0
         c = spec.camera
         render_seconds: list[float] = []

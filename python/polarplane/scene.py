@@ -22,6 +22,7 @@ from .errors import ParameterError
 from .ground import MAX_CELLS_PER_SIDE, Ground
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horizontal_illuminance
 from .plant import Plant
+from .render import LEAF_ALBEDO
 from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, apparent_solar_time, sun_position
 
@@ -92,8 +93,11 @@ class Scene:
         The ground mesh; default a square of 4 crown widths (at least 10 m) at
         0.5 m resolution, seeded, perturbed as in the paper.
     leaf_reflectance : (3,) float
-        Linear sRGB reflectance of leaves [-] for rendering (both faces);
-        the default is ``polarplane.render.LEAF_ALBEDO``.
+        Linear sRGB reflectance of leaves [-] for rendering (both faces): what
+        ``pp.render`` and ``render_hours`` use for a light made by
+        ``RenderLight.from_illumination`` when given no ``leaf_albedo``, and
+        the lit ``.glb``'s leaf colours; the default is ``LEAF_ALBEDO`` of
+        ``polarplane.render`` (``from polarplane.render import LEAF_ALBEDO``).
     year : int
         Calendar year of ``day_of_year`` (the SPA's ephemeris and the year's
         length), in [1678, 2261]; default 2025.
@@ -109,7 +113,7 @@ class Scene:
         ground_albedo: float = 0.2,
         sky_calibration: Any = "clearsky",
         ground: Ground | None = None,
-        leaf_reflectance: Sequence[float] = (0.08, 0.20, 0.05),
+        leaf_reflectance: Sequence[float] = LEAF_ALBEDO,
         year: int = DEFAULT_YEAR,
     ) -> None:
         if not isinstance(site, Site):
