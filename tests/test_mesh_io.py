@@ -170,3 +170,18 @@ def test_a_concave_leaf_in_a_file_names_the_file(tmp_path):
     path.write_text("v 0 0 1\nv 2 0 1\nv 0 2 1\nv 0.5 0.5 1\nf 1 2 4 3\n")
     with pytest.raises(pp.GeometryError, match=r"bad\.obj: leaf 0: is not convex"):
         pp.Plant.load(path)
+
+
+@pytest.mark.parametrize("name", ["ground", "leaf_backs"])
+def test_an_obj_reads_a_lit_scenes_ground_and_backs_as_no_leaves(tmp_path, name):
+    # The objects a lit scene's files hold besides the leaves are skipped in
+    # .obj as in .ply and .glb; the indices after them still count their
+    # vertices.
+    path = tmp_path / "lit.obj"
+    path.write_text(
+        f"o {name}\nv -5 -5 0\nv 5 -5 0\nv 5 5 0\nv -5 5 0\nf 1 2 3 4\n"
+        "o leaves\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\nf 5 6 7 8\n"
+    )
+    plant = pp.Plant.load(path)
+    assert len(plant) == 1 and plant.leaf_areas.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(plant.leaf_centers, [[0.5, 0.5, 1.0]])

@@ -73,6 +73,9 @@ GROUND = "ground"
 #: The object a lit scene's .glb holds its leaves' back faces in (the same
 #: leaves as ``leaves``, reversed): skipped too.
 LEAF_BACKS = "leaf_backs"
+#: Objects that are not leaves: a plant's wood (warned of: it does not occlude
+#: once loaded), a lit scene's ground and the leaves' back faces.
+NOT_LEAVES = (BRANCHES, GROUND, LEAF_BACKS)
 
 # Z-up (ours) to Y-up (x, z, -y), and back.
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
@@ -192,11 +195,10 @@ _OBJECT = re.compile(r"^[og](?:[ \t]+(.*))?$", re.MULTILINE)
 _VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
 
 
-def _read_obj(
-    path: Path, skip: str = BRANCHES
-) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
-    """Vertices and, per object but ``skip``, (name, faces): faces as an (F, K)
-    array of 0-based vertex indices, or a list of index arrays of any lengths."""
+def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
+    """Vertices and, per object but :data:`NOT_LEAVES`, (name, faces): faces as
+    an (F, K) array of 0-based vertex indices, or a list of index arrays of
+    any lengths."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
@@ -212,9 +214,10 @@ def _read_obj(
     objects: list[tuple[str, list[NDArray[np.int64]]]] = []
     for (begin, name), stop in zip(bounds, ends, strict=True):
         body = text[begin:stop]
-        if name == skip:
+        if name in NOT_LEAVES:
             # Count its vertices (later objects' indices count them), parse nothing.
-            _branches_not_read(path)
+            if name == BRANCHES:
+                _branches_not_read(path)
             n = len(_VERTEX.findall(body))
             blocks.append(np.zeros((n, 3)))
             defined += n
@@ -302,11 +305,7 @@ def _geometries(
         geom = scene.geometry[geom_name]
         if BRANCHES in (node, geom_name):
             _branches_not_read(path)
-        if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & {
-            BRANCHES,
-            GROUND,
-            LEAF_BACKS,
-        }:
+        if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & set(NOT_LEAVES):
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
         if not np.allclose(transform, np.eye(4)):
