@@ -237,3 +237,32 @@ def test_a_plant_below_the_ground_is_warned_of():
         warnings.simplefilter("error")
         pp.Scene(SITE, pp.Plant.from_leaves(SQUARE), 175, [12])
         pp.Scene(SITE, pp.tree("shrub", seed=1), 175, [12])
+
+
+def _calls_with_bad_values():
+    from polarplane.render import SkyTable, exposure_for, tone_map
+
+    frame = np.ones((4, 4, 3))
+    quad = np.zeros((1, 4, 3))
+    return {
+        "sun_position_at site": lambda: pp.sun_position_at(None, []),
+        "Site latitude True": lambda: pp.Site(True, 0.0),
+        "Site latitude text": lambda: pp.Site("45", "0"),
+        "branch_mesh segments": lambda: pp.tree("shrub").branch_mesh(2),
+        "from_lsystem max_modules": lambda: pp.Plant.from_lsystem("axiom: F", max_modules="x"),
+        "leaf_sun_samples grid": lambda: pp.RayScene.leaf_sun_samples(quad, grid="a"),
+        "SkyTable.directions": lambda: SkyTable.directions("a"),
+        "exposure_for percentile": lambda: exposure_for(frame, percentile="90"),
+        "tone_map exposure": lambda: tone_map(frame, exposure="1"),
+        "xyz_to_srgb exposure": lambda: pp.xyz_to_srgb(np.ones(3), exposure=None),
+        "par shapes": lambda: pp.illuminance_to_par_umol(np.ones(3), np.full((2, 2), 0.33)),
+        "par illuminance": lambda: pp.illuminance_to_par_umol("x", (0.33, 0.33)),
+    }
+
+
+@pytest.mark.parametrize("call", sorted(_calls_with_bad_values()))
+def test_public_calls_refuse_bad_values_with_a_parameter_error(call):
+    # Each used to leak a raw TypeError, ValueError or AttributeError (or,
+    # for the sites, to accept a boolean or text as a latitude).
+    with pytest.raises(pp.ParameterError):
+        _calls_with_bad_values()[call]()

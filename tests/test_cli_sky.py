@@ -79,6 +79,7 @@ def test_sky_command_writes_images_plot_and_table(tmp_path):
     assert float(noon["dhi_target_lux"]) < float(noon["dhi_model_lux"])
     info = json.loads((out / "sky_info.json").read_text())
     assert info["calibration"] == "clearsky" and info["solar_hours"] == [6.0, 12.0]
+    assert info["year"] == 2025 and info["day_of_year"] == 175
     # Dawn is darker than noon in the true-colour images (one exposure for the day).
     dawn = np.asarray(Image.open(out / "day175_0600_rgb.png").convert("L"), dtype=float)
     noon_img = np.asarray(Image.open(out / "day175_1200_rgb.png").convert("L"), dtype=float)

@@ -19,6 +19,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ._checks import number
 from ._tables import read_table
 from .errors import ParameterError
 
@@ -191,7 +192,7 @@ def xyz_to_srgb(xyz: np.ndarray, exposure: float = 1.0) -> np.ndarray:
     """Display sRGB in [0, 1] of XYZ [cd/m^2]: the XYZ are multiplied by ``exposure``
     [m^2/cd] (so Y * exposure = 1 is full white), converted and gamma-encoded.
     Colours out of the sRGB gamut are clipped per channel."""
-    if not (np.isfinite(exposure) and exposure > 0):
+    if not number("exposure", exposure, 0.0, unit="m^2/cd") > 0:
         raise ParameterError(f"exposure = {exposure!r} m^2/cd must be finite and > 0")
     return linear_srgb_to_srgb(xyz_to_linear_srgb(np.asarray(xyz, dtype=float) * exposure))
 
@@ -199,11 +200,21 @@ def xyz_to_srgb(xyz: np.ndarray, exposure: float = 1.0) -> np.ndarray:
 def _absolute_daylight(illuminance: object, chromaticity: object) -> tuple[np.ndarray, np.ndarray]:
     """Daylight spectral irradiance [W m^-2 nm^-1] (..., K) with the given illuminance [lux]."""
     wl, rel = daylight_spectrum(chromaticity)
-    lux = np.asarray(illuminance, dtype=float)
+    try:
+        lux = np.asarray(illuminance, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"illuminance: must be numbers [lux], got {illuminance!r}") from None
     if not np.all(np.isfinite(lux)) or np.any(lux < 0):
         raise ParameterError("illuminance must be finite and >= 0 lux")
     per_unit = spectrum_to_xyz(wl, rel)[..., 1]  # lux of the relative spectrum
-    return wl, rel * (lux / per_unit)[..., None]
+    try:
+        scale = lux / per_unit
+    except ValueError:
+        raise ParameterError(
+            f"illuminance, chromaticity: shapes {lux.shape} and {(*per_unit.shape, 2)} "
+            "do not broadcast (one (x, y) pair per illuminance, or one for all)"
+        ) from None
+    return wl, rel * scale[..., None]
 
 
 def _band(wl: np.ndarray, values: np.ndarray, band_nm: tuple[float, float]) -> float | np.ndarray:

@@ -288,8 +288,9 @@ class Illumination:
     def hour_index(self, hour: float) -> int:
         """The column of solar time ``hour`` [h] in the (L, H) arrays; ParameterError
         if the scene has no such hour (within 1e-6 h)."""
-        k = int(np.argmin(np.abs(self.hours - float(hour))))
-        if abs(self.hours[k] - float(hour)) > 1e-6:
+        hour = number("hour", hour, unit="h")
+        k = int(np.argmin(np.abs(self.hours - hour)))
+        if abs(self.hours[k] - hour) > 1e-6:
             raise ParameterError(
                 f"hour: {hour!r} h is not one of the scene's solar times {self.hours.tolist()}"
             )

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
+from ._checks import number
 from .dome import DEFAULT_DOME_LEVEL, SkyDome, as_directions
 from .errors import ParameterError
 from .polar_plane import PolarPlane, _count
@@ -124,10 +125,7 @@ class OrientationTable:
 
     @staticmethod
     def _albedo(albedo: float) -> float:
-        a = float(albedo)
-        if not 0.0 <= a <= 1.0:
-            raise ParameterError(f"albedo: must lie in [0, 1], got {albedo}")
-        return a
+        return number("albedo", albedo, 0.0, 1.0, "[-]")
 
     @classmethod
     def from_skies(

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._checks import number
+from ._checks import number, whole
 from .errors import GeometryError, ParameterError
 
 __all__ = [
@@ -191,8 +191,8 @@ class Plant:
         with line and column.
         """
         seed = _check_seed(seed)
-        if max_modules is not None and (int(max_modules) != max_modules or max_modules < 1):
-            raise ParameterError(f"max_modules: must be a whole number >= 1, got {max_modules!r}")
+        if max_modules is not None:
+            max_modules = whole("max_modules", max_modules, 1)
         core = _core.PlantCore.from_lsystem(str(text), seed, max_modules)
         return cls(core, source="lsystem", seed=seed)
 
@@ -386,8 +386,7 @@ class Plant:
     def branch_mesh(self, segments: int = 8) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """The branches as open truncated-cone meshes: vertices (V, 3) [m] and
         triangles (T, 3), ``segments`` sides each, outward-facing."""
-        if int(segments) != segments or segments < 3:
-            raise ParameterError(f"segments: must be a whole number >= 3, got {segments!r}")
+        segments = whole("segments", segments, 3)
         n = len(self.branch_ids)
         phi = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
         ring = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (S, 2)

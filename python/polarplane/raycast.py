@@ -327,20 +327,21 @@ class RayScene:
         """The shadow-ray origins of :meth:`sunlit_fraction`, computed once for many suns.
 
         Returns points (L * grid², 3) [m] (the centres of the ``grid × grid``
-        cells of each quad's bilinear patch, leaf-major), the leaf normals
-        repeated per point, and the leaf id of each point.
+        cells of each quad's bilinear patch, leaf-major), the unit leaf
+        normals repeated per point, and the leaf id of each point.
         """
         q = np.ascontiguousarray(leaves, dtype=np.float64)
         if q.ndim != 3 or q.shape[1:] != (4, 3):
             raise ParameterError(f"leaves: must have shape (L, 4, 3) [m], got {q.shape}")
-        if int(grid) < 1:
-            raise ParameterError(f"grid: must be >= 1, got {grid}")
-        g = (np.arange(int(grid)) + 0.5) / int(grid)
+        grid = whole("grid", grid, 1)
+        g = (np.arange(grid) + 0.5) / grid
         u, v = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
         # Bilinear patch p(u, v) = (1-u)(1-v) p0 + u(1-v) p1 + u v p2 + (1-u) v p3.
         w = np.stack([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v], axis=1)
         pts = np.matmul(w, q).reshape(-1, 3)  # (L, grid², 3); einsum took 5x longer
-        nrm = np.repeat(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]), len(u), axis=0)
+        nrm = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1])  # 2 x area along the normal
+        length = np.linalg.norm(nrm, axis=1, keepdims=True)
+        nrm = np.repeat(nrm / np.where(length > 0.0, length, 1.0), len(u), axis=0)
         ids = np.arange(len(q)) if leaf_ids is None else _ids("leaf_ids", leaf_ids, len(q))
         assert ids is not None
         return pts, nrm, np.repeat(ids, len(u))

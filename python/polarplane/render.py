@@ -227,11 +227,9 @@ class SkyTable:
     @staticmethod
     def directions(n_elevation: int = 128, n_azimuth: int = 512) -> NDArray[np.float64]:
         """Unit directions (E, A, 3) of the table's entries."""
-        if not (1 <= n_elevation <= 8192 and 1 <= n_azimuth <= 8192):
-            raise ParameterError(
-                f"n_elevation, n_azimuth: must lie in [1, 8192], got {n_elevation}, {n_azimuth}"
-            )
-        return _grid_directions(int(n_elevation), int(n_azimuth))
+        n_elevation = whole("n_elevation", n_elevation, 1, 8192)
+        n_azimuth = whole("n_azimuth", n_azimuth, 1, 8192)
+        return _grid_directions(n_elevation, n_azimuth)
 
     @classmethod
     def from_sky(cls, sky: SkyModel, n_elevation: int = 128, n_azimuth: int = 512) -> SkyTable:
@@ -436,15 +434,7 @@ class RenderLight:
         reflectance for rendering from ``light.scene.leaf_reflectance``.
         """
         hours = len(light.scene.skies)
-        if (
-            isinstance(hour_index, bool)
-            or int(hour_index) != hour_index
-            or not (-hours <= hour_index < hours)
-        ):
-            raise ParameterError(
-                f"hour_index: must be a whole number in [0, {hours}), got {hour_index!r}"
-            )
-        h = int(hour_index) % hours
+        h = whole("hour_index", hour_index, -hours, hours - 1) % hours
         lit = cls.from_sky(
             light.scene.skies[h],
             np.asarray(light.front_xyz)[:, h],
@@ -665,7 +655,7 @@ def exposure_for(
     :class:`Rendering` or an (H, W) luminance array [cd/m^2].
     """
     lum = frame.luminance if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
-    if not 0.0 < percentile <= 100.0:
+    if not 0.0 < number("percentile", percentile, 0.0, 100.0) <= 100.0:
         raise ParameterError(f"percentile: must lie in (0, 100], got {percentile!r}")
     if not (np.isfinite(white) and white > 0):
         raise ParameterError(f"white: must be > 0, got {white!r}")
@@ -682,7 +672,7 @@ def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]
     ``frame`` is a :class:`Rendering` or (H, W, 3) CIE XYZ [cd/m^2];
     ``exposure`` [m^2/cd] from :func:`exposure_for` (the same for every hour).
     """
-    if not (np.isfinite(exposure) and exposure > 0):
+    if not number("exposure", exposure, 0.0, unit="m^2/cd") > 0:
         raise ParameterError(f"exposure: must be finite and > 0 m^2/cd, got {exposure!r}")
     xyz = frame.xyz if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
     if xyz.ndim != 3 or xyz.shape[2] != 3:

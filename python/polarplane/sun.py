@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._checks import days_in_year, whole
+from ._checks import days_in_year, number, whole
 from .errors import ParameterError
 
 # pandas and pvlib are imported where they are used: importing them costs
@@ -37,17 +37,6 @@ __all__ = ["Site", "Sun", "apparent_solar_time", "sun_position", "sun_position_a
 DEFAULT_YEAR = 2025
 #: Calendar years accepted with day-of-year inputs (pandas' nanosecond timestamps).
 MIN_YEAR, MAX_YEAR = 1678, 2261
-
-
-def _check_range(name: str, value: float, low: float, high: float, unit: str) -> float:
-    """Return ``value`` as a float, or raise ParameterError naming it and the range."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number [{unit}], got {value!r}") from None
-    if not (low <= v <= high):  # also refuses NaN
-        raise ParameterError(f"{name} = {value!r} {unit} is outside [{low}, {high}] {unit}")
-    return v
 
 
 def _numbers(name: str, values: ArrayLike, unit: str) -> np.ndarray:
@@ -86,14 +75,12 @@ class Site:
     elevation: float = 0.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "latitude", number("latitude", self.latitude, -90.0, 90.0, "deg"))
         object.__setattr__(
-            self, "latitude", _check_range("latitude", self.latitude, -90.0, 90.0, "deg")
+            self, "longitude", number("longitude", self.longitude, -180.0, 180.0, "deg")
         )
         object.__setattr__(
-            self, "longitude", _check_range("longitude", self.longitude, -180.0, 180.0, "deg")
-        )
-        object.__setattr__(
-            self, "elevation", _check_range("elevation", self.elevation, -500.0, 9000.0, "m")
+            self, "elevation", number("elevation", self.elevation, -500.0, 9000.0, "m")
         )
 
     @property
@@ -292,8 +279,8 @@ def sun_position(
         )
     _check_all("solar_time", ast, 0.0, 24.0, "h")
     if pressure is not None:
-        _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
-    _check_range("temperature", temperature, -90.0, 60.0, "degC")
+        number("pressure", pressure, 1.0e4, 1.2e5, "Pa")
+    number("temperature", temperature, -90.0, 60.0, "degC")
 
     # Apparent solar time -> UTC, iterating on the SPA's equation of time.
     start = pd.Timestamp(year=int(year), month=1, day=1, tz="UTC")
@@ -396,10 +383,11 @@ def sun_position_at(
     delta_t : float, optional
         TT - UT1 [s]; default pvlib's estimate for the year.
     """
-
+    if not isinstance(site, Site):
+        raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
     scalar = isinstance(times, _dt.datetime)
     index = _aware_index(times)
     if pressure is not None:
-        _check_range("pressure", pressure, 1.0e4, 1.2e5, "Pa")
-    _check_range("temperature", temperature, -90.0, 60.0, "degC")
+        number("pressure", pressure, 1.0e4, 1.2e5, "Pa")
+    number("temperature", temperature, -90.0, 60.0, "degC")
     return _as_sun(_spa(site, index, pressure, temperature, delta_t), scalar)

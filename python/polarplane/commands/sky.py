@@ -55,7 +55,7 @@ def site_from_options(lat: float, lon: float, elevation: float = 0.0) -> Site:
     try:
         return Site(lat, lon, elevation)
     except ParameterError as err:
-        field = str(err).split(" ", 1)[0]
+        field = str(err).split(":", 1)[0]
         raise ParameterError(f"{_OPTIONS.get(field, field)}: {err}") from None
 
 
@@ -152,6 +152,7 @@ class SkyDay:
     skies: list[CalibratedSky]
     series_hours: np.ndarray
     series: dict[str, np.ndarray]
+    year: int = DEFAULT_YEAR
 
 
 def _calibrated(sky: PreethamSky, site: Site, calibration: str) -> CalibratedSky:
@@ -196,7 +197,7 @@ def compute_sky_day(
         series["dhi_calibrated"][i] = diffuse_horizontal_illuminance(cal, n=32)
         series["dni_model"][i] = model.sun_normal_illuminance
         series["dni_calibrated"][i] = cal.sun_normal_illuminance
-    return SkyDay(site, day_of_year, turbidity, calibration, list(hours), skies, fine, series)
+    return SkyDay(site, day_of_year, turbidity, calibration, list(hours), skies, fine, series, year)
 
 
 def _hour_label(h: float) -> str:
@@ -317,6 +318,7 @@ def write_sky_day(
             "elevation_m": day.site.elevation,
         },
         "day_of_year": day.day_of_year,
+        "year": day.year,
         "solar_hours": day.hours,
         "turbidity": day.turbidity,
         "sky_model": "Preetham, Shirley & Smits 1999",
