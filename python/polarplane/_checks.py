@@ -91,6 +91,13 @@ def _whole(x: float) -> bool:
     return abs(x - round(x)) <= 1e-6
 
 
+def hour_label(hour: float) -> str:
+    """``HHMM`` of a solar time [h] (e.g. 7.5 -> ``0730``): the hours' names in
+    files (the sky's images, the lit glb's attributes)."""
+    minutes = round(float(hour) * 60.0)
+    return f"{minutes // 60:02d}{minutes % 60:02d}"
+
+
 def parse_hours(text: str) -> list[float]:
     """Solar hours [h] from text: a range "6-19" (every whole hour, both ends
     included), a range with a step "6-19/0.5" [h], a list "7,12,18", or all

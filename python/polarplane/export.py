@@ -45,18 +45,13 @@ import trimesh
 from numpy.typing import NDArray
 
 from . import colour
+from ._checks import hour_label
 from .render import BARK_ALBEDO, GROUND_ALBEDO, filmic
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
 # Z-up (ours) to Y-up (glTF): (x, y, z) -> (x, z, -y).
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
-
-
-def hour_label(hour: float) -> str:
-    """``HHMM`` of a solar time [h] (e.g. 7.5 -> ``0730``)."""
-    minutes = round(float(hour) * 60.0)
-    return f"{minutes // 60:02d}{minutes % 60:02d}"
 
 
 def surface_colours(

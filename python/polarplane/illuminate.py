@@ -54,8 +54,10 @@ __all__ = [
     "Illumination",
     "branch_cones",
     "illuminate",
+    "inside_branches",
     "leaves_inside_branches",
     "relative_errors",
+    "table_extension",
 ]
 
 #: The visibility methods, by name.

@@ -45,7 +45,18 @@ from . import __version__
 from .errors import ParameterError
 from .scene_file import PlantSpec, SceneSpec
 
-__all__ = ["RunResult", "build_plant", "build_scene", "method_errors", "run_scene"]
+__all__ = [
+    "METHOD_NAMES",
+    "RunResult",
+    "build_plant",
+    "build_scene",
+    "camera_for",
+    "method_errors",
+    "method_label",
+    "percent",
+    "plant_of",
+    "run_scene",
+]
 
 #: Display names of the methods, as the paper calls them.
 METHOD_NAMES = {
@@ -255,13 +266,6 @@ def _finite(v: Any) -> Any:
     return v
 
 
-def _light_seconds(light: Any) -> float:
-    s = getattr(light, "seconds", {}) or {}
-    if "total" in s:
-        return float(s["total"])
-    return float(sum(float(v) for v in s.values()))
-
-
 # --- images ---------------------------------------------------------------------------------
 
 
@@ -318,9 +322,7 @@ def camera_for(spec: SceneSpec, plant: Any) -> Any:
 # --- plots ----------------------------------------------------------------------------------
 
 
-def _plots(
-    folder: Path, spec: SceneSpec, light: Any, lights: dict[str, Any], errors: dict[str, Any]
-) -> dict[str, Path]:
+def _plots(folder: Path, spec: SceneSpec, light: Any, errors: dict[str, Any]) -> dict[str, Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -458,7 +460,7 @@ def _html(result: RunResult, command: str) -> str:
         )
 
     rows, timed = [], []  # per method: with the errors; the name and time only
-    for m, light in result.lights.items():
+    for m in result.lights:
         err = result.errors.get(m, {})
 
         def pct(key: str, err: dict[str, Any] = err) -> str:
@@ -466,7 +468,7 @@ def _html(result: RunResult, command: str) -> str:
 
         timed.append(
             f"<tr><td>{html.escape(METHOD_NAMES.get(m, m))}</td><td><code>{m}</code></td>"
-            f"<td>{result.seconds.get('illuminate_' + m, _light_seconds(light)):.2f}</td>"
+            f"<td>{result.seconds['illuminate_' + m]:.2f}</td>"
         )
         rows.append(
             f"{timed[-1]}<td>{pct('total_rel_rmse')}</td><td>{pct('total_rel_bias')}</td>"
@@ -777,7 +779,7 @@ def run_scene(
 
         t0 = time.perf_counter()
         if o.plots:
-            files.update(_plots(out / "plots", spec, light, lights, errors))
+            files.update(_plots(out / "plots", spec, light, errors))
         seconds["plots"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

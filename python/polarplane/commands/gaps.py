@@ -37,7 +37,7 @@ from ..errors import ParameterError
 from ..gaps import GapFraction, gap_fraction
 from ..illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, table_extension
 from ..plant import Plant
-from .light import _table_kind, add_plant_options, check_plant_options, plant_from_options
+from .light import add_plant_options, check_plant_options, plant_from_options, table_kind
 
 __all__ = [
     "BANDS_DEG",
@@ -249,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
 
     console = Console()
     block = check_plant_options(args)
-    kind = _table_kind(args.output)
+    kind = table_kind(args.output)
     if kind is None:
         raise ParameterError(
             f"--output: must end in .csv, .csv.gz or .parquet, got {str(args.output)!r}"

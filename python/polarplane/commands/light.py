@@ -77,6 +77,7 @@ __all__ = [
     "compare_methods",
     "plant_from_options",
     "run",
+    "table_kind",
 ]
 
 #: The library's parameter names that errors may start with, as this
@@ -84,7 +85,7 @@ __all__ = [
 PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
 
 
-def _table_kind(path: Path) -> str | None:
+def table_kind(path: Path) -> str | None:
     """By ``path``'s extension: "parquet", "csv" (which may be compressed,
     ``.csv.gz`` and pandas' others) or None for any other."""
     ext, compressed = table_extension(path)
@@ -378,12 +379,12 @@ def run(args: argparse.Namespace) -> int:
     out = None
     if args.output is not None or not args.compare:
         out = args.output or Path("leaves.parquet")
-        if _table_kind(out) is None:
+        if table_kind(out) is None:
             raise ParameterError(
                 f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"
             )
     if args.daily is not None:
-        if _table_kind(args.daily) is None:
+        if table_kind(args.daily) is None:
             raise ParameterError(
                 f"--daily: must end in .parquet, .csv or .csv.gz, got {str(args.daily)!r}"
             )
@@ -460,7 +461,7 @@ def run(args: argparse.Namespace) -> int:
     wrote = []
     for path, kind in ((out, "leaves"), (args.daily, "daily")):
         if path is not None:
-            (light.to_parquet if _table_kind(path) == "parquet" else light.to_csv)(path, kind)
+            (light.to_parquet if table_kind(path) == "parquet" else light.to_csv)(path, kind)
             wrote.append(str(path))
     stages = {**setup, **light.seconds, "export": time.perf_counter() - t_out}
     table = Table(

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
-from .._checks import days_in_year, parse_hours
+from .._checks import days_in_year, hour_label, parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
@@ -38,11 +38,21 @@ if TYPE_CHECKING:
 
 __all__ = [
     "SkyDay",
+    "add_hours_option",
     "add_parser",
+    "add_year_option",
+    "check_day",
+    "check_turbidity",
+    "check_year",
     "compute_sky_day",
+    "day_exposure",
     "fisheye_directions",
+    "fisheye_position",
     "parse_hours",
+    "render_true_colour",
     "run",
+    "run_sky_job",
+    "site_from_options",
     "write_sky_day",
 ]
 
@@ -200,11 +210,6 @@ def compute_sky_day(
     return SkyDay(site, day_of_year, turbidity, calibration, list(hours), skies, fine, series, year)
 
 
-def _hour_label(h: float) -> str:
-    minutes = round(h * 60)
-    return f"{minutes // 60:02d}{minutes % 60:02d}"
-
-
 def _label_compass(ax: Axes, colour: str) -> None:
     for text, (x, y) in (("N", (0, 1.08)), ("S", (0, -1.08)), ("E", (-1.08, 0)), ("W", (1.08, 0))):
         ax.text(x, y, text, ha="center", va="center", color=colour, fontsize=9)
@@ -263,7 +268,7 @@ def write_sky_day(
     )
     inch = max(size, 160) / 100.0
     for h, sky, m in zip(day.hours, day.skies, lum, strict=True):
-        base = f"day{day.day_of_year:03d}_{_hour_label(h)}"
+        base = f"day{day.day_of_year:03d}_{hour_label(h)}"
         title = (
             f"solar time {h:05.2f} h, day {day.day_of_year}, T={day.turbidity:g}\n"
             f"sun zenith {float(sky.sun.zenith_deg):.1f} deg, azimuth "
