@@ -186,6 +186,10 @@ def test_seed_is_checked():
         pp.tree("paper", seed=-1)
     with pytest.raises(pp.ParameterError, match="seed"):
         pp.tree("paper", seed=1.5)
+    # A whole float is a seed, as everywhere else in the API (illuminate's).
+    np.testing.assert_array_equal(
+        pp.tree("shrub", seed=2.0).leaf_vertices, pp.tree("shrub", seed=2).leaf_vertices
+    )
 
 
 # --- clusters and levels of detail ---

@@ -420,9 +420,8 @@ class Plant:
 
 
 def _check_seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or not 0 <= seed < 2**64:
-        raise ParameterError(f"seed: must be a whole number in [0, 2^64), got {seed!r}")
-    return int(seed)
+    """A seed in [0, 2^64), as every seed of the API takes it (``3`` or ``3.0``)."""
+    return whole("seed", seed, 0, 2**64 - 1)
 
 
 #: The most trees :func:`orchard` plants.
