@@ -45,8 +45,7 @@ _H, _C, _NA = 6.62607015e-34, 299792458.0, 6.02214076e23
 
 
 def trapezoid(y: np.ndarray, x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Trapezoidal rule of ``y`` along ``axis`` on abscissae ``x`` (numpy 1 and 2:
-    ``np.trapezoid`` is numpy 2 only, ``np.trapz`` gone from it)."""
+    """Trapezoidal rule of ``y`` along ``axis`` on abscissae ``x``."""
     y = np.moveaxis(np.asarray(y, dtype=float), axis, -1)
     return np.sum(0.5 * (y[..., 1:] + y[..., :-1]) * np.diff(x), axis=-1)
 
