@@ -23,7 +23,13 @@ from typing import Any
 
 from ._checks import days_in_year
 from .errors import ParameterError
-from .illuminate import DEFAULT_MASK_SAMPLES, DEFAULT_RINGS, DEFAULT_SECTORS, MAX_MASK_SAMPLES
+from .illuminate import (
+    DEFAULT_MASK_SAMPLES,
+    DEFAULT_RINGS,
+    DEFAULT_SECTORS,
+    MAX_MASK_SAMPLES,
+    METHODS,
+)
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
 
 if sys.version_info >= (3, 11):
@@ -32,6 +38,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 __all__ = [
+    "DEFAULT_COMPARE",
     "DEFAULT_SCENE_PATH",
     "METHODS",
     "CameraSpec",
@@ -48,8 +55,9 @@ __all__ = [
 #: The demo's scene (the paper's experiment), shipped inside the package.
 DEFAULT_SCENE_PATH = Path(__file__).resolve().parent / "scenes" / "demo.toml"
 
-#: Visibility methods ``pp.illuminate`` accepts (``raycast`` is the reference).
-METHODS = ("v1", "v2", "v3", "polar_plane", "raycast")
+#: The methods a scene compares by default, in the paper's order (its Figs. 2
+#: to 6: the three heuristics, then the exact method), then the reference.
+DEFAULT_COMPARE = ("v1", "v2", "v3", "polar_plane", "raycast")
 
 
 @dataclass(frozen=True)
@@ -161,7 +169,7 @@ class SceneSpec:
     #: ``polar_plane``'s occlusion rays per sector along each axis.
     mask_samples: int = DEFAULT_MASK_SAMPLES
     method: str = "polar_plane"
-    compare: tuple[str, ...] = METHODS
+    compare: tuple[str, ...] = DEFAULT_COMPARE
     reference: str = "raycast"
     #: Strata in sin^2(theta) and phi per receiver of the ``raycast`` method.
     raycast_samples: tuple[int, int] = (128, 256)
@@ -596,7 +604,7 @@ def parse_scene(
 
     ill = _Fields(source, "illumination", section("illumination"))
     method = ill.choice("method", "polar_plane", METHODS)
-    compare = _methods(ill, "compare", METHODS)
+    compare = _methods(ill, "compare", DEFAULT_COMPARE)
     reference = ill.choice("reference", "raycast", METHODS)
     samples: tuple[int, int] = SceneSpec.raycast_samples
     if ill.has("raycast_samples"):
