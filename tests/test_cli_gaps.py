@@ -7,7 +7,8 @@ from PIL import Image
 
 import polarplane as pp
 from polarplane.cli import main
-from polarplane.commands.gaps import BANDS_DEG, band_gaps, draw_photos, photo_path
+from polarplane.commands.gaps import photo_path
+from polarplane.gaps import BANDS_DEG
 
 
 def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
@@ -99,7 +100,7 @@ def test_photo_puts_east_on_the_left_and_north_at_the_top(tmp_path):
         plant = pp.Plant.from_leaves([wall(center, normal)])
         gaps = pp.gap_fraction(plant, [[0.0, 0.0, 0.0]], rings=32, sectors=64)
         assert 0.0 < gaps.sky_view_factor[0] < 1.0
-        path = draw_photos(gaps, np.zeros((1, 3)), tmp_path / "p.png")
+        path = gaps.save_photos(tmp_path / "p.png")
         img = np.asarray(Image.open(path).convert("L"), float)
         h, w = img.shape
         dark = np.argwhere(img < 40)  # the leaf: black (the axes' lines are grey or red)
@@ -118,9 +119,13 @@ def test_band_gaps_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
     open_ = np.random.default_rng(n).random((2, n, m)) < np.linspace(0.1, 0.9, n)[:, None]
     up = np.tile([0.0, 0.0, 1.0], (2, 1))
     gaps = pp.GapFraction(
-        angle_deg=angle, open=open_, above_horizon=np.ones_like(open_), normals=up
+        angle_deg=angle,
+        open=open_,
+        above_horizon=np.ones_like(open_),
+        normals=up,
+        points=np.zeros((2, 3)),
     )
-    got = band_gaps(gaps)
+    got = gaps.bands()
     share = open_.mean(axis=2)
     for b in range(len(BANDS_DEG) - 1):
         lo, hi = np.cos(np.radians(BANDS_DEG[b : b + 2]))
@@ -128,3 +133,17 @@ def test_band_gaps_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
         ring = np.minimum((n * (1 - cos**2)).astype(int), n - 1)
         np.testing.assert_allclose(got[:, b], share[:, ring].mean(axis=1), atol=2e-4)
     assert np.isfinite(got).all()  # a ring wider than a band counts in it
+    # One band over the hemisphere: the rings' gaps weighted by solid angle
+    # (not by form factor: that mean is the sky view factor).
+    cos_edges = np.sqrt(1 - np.arange(n + 1) / n)
+    whole = share @ (cos_edges[:-1] - cos_edges[1:])
+    np.testing.assert_allclose(gaps.bands([0, 90])[:, 0], whole, atol=1e-12)
+    with pytest.raises(pp.ParameterError, match="edges_deg"):
+        gaps.bands([30, 10])
+    # One band over the hemisphere: the rings' gaps weighted by solid angle
+    # (not by form factor: that mean is the sky view factor).
+    cos_edges = np.sqrt(1 - np.arange(n + 1) / n)
+    whole = share @ (cos_edges[:-1] - cos_edges[1:])
+    np.testing.assert_allclose(gaps.bands([0, 90])[:, 0], whole, atol=1e-12)
+    with pytest.raises(pp.ParameterError, match="edges_deg"):
+        gaps.bands([30, 10])

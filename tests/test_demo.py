@@ -40,6 +40,13 @@ def test_demo_writes_every_output(demo):
     for name in ("illuminance_day", "sky_view_factor", "method_errors"):
         assert (demo / "plots" / f"{name}.png").stat().st_size > 1000
     assert (demo / "sky" / "day175_sky_hours.csv").is_file()
+    # The gaps seen from the ground east of the trunk: under the crown less sky
+    # than beyond it, each of the scene's rings once per point.
+    gaps = pd.read_csv(demo / "gaps.csv")
+    assert sorted(set(gaps["x_m"])) == [1.0, 2.5, 4.0] and len(gaps) == 3 * gaps["ring"].nunique()
+    mean = gaps.groupby("x_m")["gap_fraction"].mean()
+    assert 0.0 < mean[1.0] < mean[4.0] <= 1.0
+    assert _image(demo / "gaps.png")[0][0] > 3 * 300
 
 
 def test_demo_frames_one_exposure_noon_brighter_than_seven(demo):
@@ -87,7 +94,13 @@ def test_demo_table_glb_and_record(demo):
     for m in METHODS:
         assert f"<code>{m}</code>" in page
     assert pp.__version__ in page and "plant seed 1" in page
-    for rel in ("day.gif", "fig7_strip.png", "methods/noon_v1.png", "plots/method_errors.png"):
+    for rel in (
+        "day.gif",
+        "fig7_strip.png",
+        "methods/noon_v1.png",
+        "plots/method_errors.png",
+        "gaps.png",
+    ):
         assert f'src="{rel}"' in page
 
 

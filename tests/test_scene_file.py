@@ -170,3 +170,20 @@ def test_a_leap_day_needs_its_year():
 
     scene = build_scene(spec, plant=__import__("polarplane").tree("paper", 1, 5))
     assert (scene.day_of_year, scene.year) == (366, 2024)
+
+
+def test_output_gaps_are_points(tmp_path):
+    from polarplane.scene_file import load_scene_file
+
+    def spec(text: str):
+        (tmp_path / "s.toml").write_text(text)
+        return load_scene_file(tmp_path / "s.toml")
+
+    assert spec("[output]\ngaps = [[1, 0, 0.05], [2.5, -1, 0]]\n").output.gaps == (
+        (1.0, 0.0, 0.05),
+        (2.5, -1.0, 0.0),
+    )
+    assert spec("").output.gaps == ()
+    for bad in ("[1, 0, 0]", "[[1, 0]]", "[[1, 0, true]]", '"here"'):
+        with pytest.raises(ParameterError, match="gaps"):
+            spec(f"[output]\ngaps = {bad}\n")

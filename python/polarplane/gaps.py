@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from itertools import pairwise
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,7 +26,12 @@ from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones, inside_bra
 from .plant import Plant
 from .polar_plane import PolarPlane
 
-__all__ = ["GapFraction", "gap_fraction"]
+__all__ = ["BANDS_DEG", "MAX_PHOTOS", "GapFraction", "gap_fraction"]
+
+#: Edges of the default bands of angle from the normal [deg]: 15 degrees each.
+BANDS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)
+#: Points drawn in one photographs file by default.
+MAX_PHOTOS = 6
 
 
 @dataclass(frozen=True)
@@ -47,12 +55,15 @@ class GapFraction:
         (world z > 0); all True for an upward normal.
     normals : (P, 3) float
         The unit normal of each point.
+    points : (P, 3) float
+        The points [m].
     """
 
     angle_deg: NDArray[np.float64]
     open: NDArray[np.bool_]
     above_horizon: NDArray[np.bool_]
     normals: NDArray[np.float64]
+    points: NDArray[np.float64]
 
     @property
     def gap(self) -> NDArray[np.float64]:
@@ -69,6 +80,112 @@ class GapFraction:
         ``sky_view_factor``)."""
         sky = self.open & self.above_horizon
         return np.asarray(sky.mean(axis=(1, 2)), dtype=np.float64)
+
+    def bands(self, edges_deg: ArrayLike = BANDS_DEG) -> NDArray[np.float64]:
+        """(P, B) gap fraction [-] in each band between ``edges_deg`` (B + 1
+        increasing angles from the normal, in [0, 90] [deg]; default 15-degree
+        bands), each ring weighted by the solid angle it shares with the band
+        (a ring wider than a band counts in every band it reaches)."""
+        e = np.asarray(edges_deg, dtype=np.float64)
+        if e.ndim != 1 or len(e) < 2 or not (np.diff(e) > 0).all() or e[0] < 0 or e[-1] > 90:
+            raise ParameterError(
+                "edges_deg: must be two or more increasing angles in [0, 90] deg, "
+                f"got {edges_deg!r}"
+            )
+        n = len(self.angle_deg)
+        ring = np.degrees(np.arcsin(np.sqrt(np.arange(n + 1) / n)))  # the rings' edges
+        out = np.empty((self.open.shape[0], len(e) - 1))
+        for b, (lo, hi) in enumerate(pairwise(e)):
+            a = np.radians(np.clip(ring[:-1], lo, hi))
+            z = np.radians(np.clip(ring[1:], lo, hi))
+            w = np.cos(a) - np.cos(z)  # each ring's solid angle inside the band / 2 pi [sr]
+            out[:, b] = self.gap @ w / w.sum()
+        return out
+
+    def to_dataframe(self) -> Any:
+        """One row per point and ring: ``point``, its position ``x_m``, ``y_m``,
+        ``z_m`` [m] and normal ``normal_x``, ``normal_y``, ``normal_z``, the
+        ``ring``, its centre ``angle_deg`` from the normal [deg] and its
+        ``gap_fraction`` [-]."""
+        import pandas as pd
+
+        p, n = self.gap.shape
+        i = np.repeat(np.arange(p), n)
+        return pd.DataFrame(
+            {
+                "point": i,
+                "x_m": self.points[i, 0],
+                "y_m": self.points[i, 1],
+                "z_m": self.points[i, 2],
+                "normal_x": self.normals[i, 0],
+                "normal_y": self.normals[i, 1],
+                "normal_z": self.normals[i, 2],
+                "ring": np.tile(np.arange(n), p),
+                "angle_deg": np.tile(self.angle_deg, p),
+                "gap_fraction": self.gap.ravel(),
+            }
+        )
+
+    def save_photos(self, path: str | Path, max_points: int = MAX_PHOTOS) -> Path:
+        """The first ``max_points`` points' planes as fisheye pictures in one PNG
+        at ``path``, seen from behind the plane, looking along the normal:
+        plant black, open sky white, open directions below the horizon grey
+        (the distance from the centre is the sine of the angle from the
+        normal). For an upward normal north is at the top and east on the
+        left, as a camera on the ground sees the sky; otherwise the plane's
+        local axes are labelled with their world directions (compass azimuth
+        and elevation)."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.colors import ListedColormap
+
+        shown = min(len(self.points), whole("max_points", max_points, 1))
+        fig, axes = plt.subplots(
+            1,
+            shown,
+            figsize=(max(3.4 * shown, 5.0), 4.1),
+            subplot_kw={"projection": "polar"},
+            squeeze=False,
+        )
+        _, n, m = self.open.shape
+        radius = np.sqrt(np.arange(n + 1) / n)
+        # Sector j's edges, from local +x counter-clockwise seen from the front,
+        # placed so that looking along the normal +x is on the left and +y at
+        # the top (for an upward normal: east left, north up).
+        theta = np.radians(90.0 - np.arange(m + 1) * 360.0 / m)
+        colours = ListedColormap(["black", "0.62", "white"])
+        t, b = _core.tangent_frames(np.ascontiguousarray(self.normals[:shown]))
+        for ax, i in zip(axes[0], range(shown), strict=True):
+            ax.set_theta_zero_location("N")
+            ax.set_theta_direction(1)
+            seen = np.where(self.open[i], np.where(self.above_horizon[i], 2, 1), 0)
+            ax.pcolormesh(theta, radius, seen, cmap=colours, vmin=-0.5, vmax=2.5, shading="flat")
+            ax.set_ylim(0, 1)
+            ax.set_yticks([np.sin(np.radians(a)) for a in (30, 60)])
+            ax.set_yticklabels(["30°", "60°"], fontsize=7, color="tab:red")
+            ax.set_xticks(np.radians([0, 90, 180, 270]))
+            if np.allclose(self.normals[i], (0.0, 0.0, 1.0)):
+                ax.set_xticklabels(["N", "E", "S", "W"], fontsize=8)
+            else:
+                axes_world = (b[i], t[i], -b[i], -t[i])  # at the top, left, bottom, right
+                ax.set_xticklabels([_direction_name(v) for v in axes_world], fontsize=6)
+            ax.grid(color="tab:red", alpha=0.4, lw=0.5)
+            x, y, z = self.points[i]
+            nx, ny, nz = self.normals[i]
+            ax.set_title(
+                f"({x:.2f}, {y:.2f}, {z:.2f}) m, looking along ({nx:.2f}, {ny:.2f}, {nz:.2f})\n"
+                f"sky view factor {self.sky_view_factor[i]:.3f}",
+                fontsize=7,
+            )
+        fig.suptitle("plant black, open sky white, open below the horizon grey", fontsize=8)
+        fig.tight_layout()
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+        plt.close(fig)
+        return out
 
     def __repr__(self) -> str:
         p, n, m = self.open.shape
@@ -157,4 +274,14 @@ def gap_fraction(
         open=~hidden,
         above_horizon=above.reshape(len(p), rings, sectors),
         normals=n,
+        points=p,
     )
+
+
+def _direction_name(v: NDArray[np.float64]) -> str:
+    """A world direction as compass azimuth and elevation, or up / down."""
+    elevation = np.degrees(np.arcsin(np.clip(v[2], -1.0, 1.0)))
+    if abs(elevation) > 85.0:
+        return "up" if elevation > 0 else "down"
+    azimuth = np.degrees(np.arctan2(v[0], v[1])) % 360.0
+    return f"az {round(azimuth) % 360}°, el {round(elevation)}°"

@@ -487,7 +487,7 @@ def _html(result: RunResult, command: str) -> str:
     )
     downloads = "".join(
         f'<li><a href="{rel(result.files[k])}">{rel(result.files[k])}</a></li>'
-        for k in ("table_parquet", "table_csv", "gltf", "run_json")
+        for k in ("table_parquet", "table_csv", "gaps_table", "gltf", "run_json")
         if k in result.files
     )
     timing = "".join(
@@ -559,6 +559,18 @@ def _html(result: RunResult, command: str) -> str:
         img("plot_day", "day", "49%"),
         img("plot_errors", "errors", "49%"),
         img("plot_svf", "svf", "49%"),
+        *(
+            [
+                "<h2>Gaps: the sky seen through the tree</h2><p>Virtual hemispherical",
+                "photographs (<code>pp.gap_fraction</code>, the exact polar-plane rays)",
+                "looking up from the points of <code>[output] gaps</code>: plant black, sky",
+                "white, north at the top and east on the left; per ring in",
+                "<code>gaps.csv</code> (docs/visibility.md).</p>",
+                img("gaps_photos", "gaps"),
+            ]
+            if "gaps_photos" in result.files
+            else []
+        ),
         f"<h2>Every hour</h2><p>{frames}</p>",
         "<h2>The sky</h2><p>Fisheye skies looking up (north top, east left), one exposure for",
         f"the day, and the sky's illuminance over the day (docs/sky.md).</p><p>{skies}</p>",
@@ -790,6 +802,14 @@ def run_scene(
         if "csv" in o.table:
             files["table_csv"] = out / "leaves.csv"
             light.to_csv(files["table_csv"])
+        if o.gaps:
+            # Virtual hemispherical photographs from the ground points asked for.
+            from .gaps import gap_fraction
+
+            gaps = gap_fraction(scene.plant, o.gaps, rings=spec.rings, sectors=spec.sectors)
+            files["gaps_table"] = out / "gaps.csv"
+            gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
+            files["gaps_photos"] = gaps.save_photos(out / "gaps.png")
         if o.gltf:
             files["gltf"] = save_lit_glb(
                 out / "tree.glb",

@@ -149,6 +149,8 @@ class OutputSpec:
     sky: bool = True  # the sky job (fisheyes, day plot) into <folder>/sky
     sky_size: int = 320  # fisheye diameter [px]
     report: bool = True  # index.html
+    #: Points [m] to look up from for gap fractions (gaps.csv, gaps.png); none by default.
+    gaps: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -227,6 +229,17 @@ def default_strip(solar_times: tuple[float, ...]) -> tuple[float, ...]:
 # --- reading ---------------------------------------------------------------------------
 
 
+def _is_triple(v: Any) -> bool:
+    """Whether ``v`` is a list of three finite numbers (not booleans)."""
+    return (
+        isinstance(v, list)
+        and len(v) == 3
+        and all(
+            isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in v
+        )
+    )
+
+
 class _Fields:
     """The keys of one table, consumed one by one; leftovers are unknown keys."""
 
@@ -294,17 +307,18 @@ class _Fields:
         if key not in self.table:
             return None
         v = self.table.pop(key)
-        ok = (
-            isinstance(v, list)
-            and len(v) == 3
-            and all(
-                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
-                for x in v
-            )
-        )
-        if not ok:
+        if not _is_triple(v):
             self.fail(key, v, f"a list of 3 finite numbers [x, y, z] {unit}")
         return (float(v[0]), float(v[1]), float(v[2]))
+
+    def vectors(self, key: str, unit: str) -> tuple[tuple[float, float, float], ...]:
+        """A list of [x, y, z] (empty when the key is absent)."""
+        if key not in self.table:
+            return ()
+        v = self.table.pop(key)
+        if not (isinstance(v, list) and all(_is_triple(p) for p in v)):
+            self.fail(key, v, f"a list of points [[x, y, z], ...] {unit}")
+        return tuple((float(p[0]), float(p[1]), float(p[2])) for p in v)
 
     def done(self, allowed: tuple[str, ...]) -> None:
         for key, value in self.table.items():
@@ -535,6 +549,7 @@ def _output(source: str, table: Any) -> OutputSpec:
         sky=f.boolean("sky", True),
         sky_size=f.integer("sky_size", 320, 16, 4096, "[px]"),
         report=f.boolean("report", True),
+        gaps=f.vectors("gaps", "[m]"),
     )
     f.done(
         (
@@ -549,6 +564,7 @@ def _output(source: str, table: Any) -> OutputSpec:
             "sky",
             "sky_size",
             "report",
+            "gaps",
         )
     )
     return out
