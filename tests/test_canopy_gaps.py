@@ -178,8 +178,9 @@ def test_a_random_canopy_lit_whole_follows_beers_law():
     gap = np.exp(-0.5 * LAI / DEPTH * path_in_slab(some, d)).mean(axis=0)
     sky_want = [np.pi / len(d) * (sky.luminance(d) * gap).sum() for sky in scene.skies]
     ratio = np.array(sky_ratio) / np.array(sky_want)
-    # Measured: sunlit shares within 0.02 of Beer's law canopy by canopy,
-    # sky illuminance 0.99-1.003 of the reference (the canopies' own spread).
+    # Measured: the three canopies' mean sunlit share within 0.010 of Beer's
+    # law, sky illuminance 0.987-1.002 of the reference canopy by canopy (the
+    # canopies' own spread).
     np.testing.assert_allclose(np.mean(sun_share, axis=0), sun_want, atol=0.025)
     assert np.abs(ratio.mean(axis=0) - 1).max() < 0.015, ratio
     assert np.abs(ratio - 1).max() < 0.03, ratio
@@ -253,7 +254,7 @@ def test_gap_fraction_refuses_bad_input():
         pp.gap_fraction(plant, np.zeros((0, 3)))
     with pytest.raises(pp.ParameterError, match="points: must be finite"):
         pp.gap_fraction(plant, [0.0, np.inf, 0.0])
-    with pytest.warns(UserWarning, match="inside a branch.*--no-branches"):
+    with pytest.warns(UserWarning, match="inside a branch.*out of the wood"):
         gf = pp.gap_fraction(plant, [0.0, 0.0, 0.05], rings=4, sectors=8)
     assert not gf.open.any()
     with pytest.raises(pp.ParameterError, match="rings"):

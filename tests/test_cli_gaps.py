@@ -110,7 +110,7 @@ def test_photo_puts_east_on_the_left_and_north_at_the_top(tmp_path):
 
 
 @pytest.mark.parametrize("n", [2, 5, 16, 64])
-def test_band_gaps_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
+def test_bands_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
     # A band's gap is the mean over its solid angle of the gap of the ring
     # each direction falls in: here by a fine grid, uniform in cos(theta)
     # (uniform in solid angle), each direction's ring from sin^2 theta.
@@ -140,10 +140,5 @@ def test_band_gaps_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
     np.testing.assert_allclose(gaps.bands([0, 90])[:, 0], whole, atol=1e-12)
     with pytest.raises(pp.ParameterError, match="edges_deg"):
         gaps.bands([30, 10])
-    # One band over the hemisphere: the rings' gaps weighted by solid angle
-    # (not by form factor: that mean is the sky view factor).
-    cos_edges = np.sqrt(1 - np.arange(n + 1) / n)
-    whole = share @ (cos_edges[:-1] - cos_edges[1:])
-    np.testing.assert_allclose(gaps.bands([0, 90])[:, 0], whole, atol=1e-12)
     with pytest.raises(pp.ParameterError, match="edges_deg"):
-        gaps.bands([30, 10])
+        gaps.bands("x")

@@ -42,7 +42,7 @@ def test_light_writes_into_a_new_folder_and_names_a_bad_latitude(tmp_path, capsy
     assert main(["light", "--grammar", str(grammar), "--hours", "12", "-o", str(out)]) == 0
     assert out.is_file()
     assert main(["light", "--lat", "-95", "--hours", "12"]) == 2
-    assert "--lat: latitude" in capsys.readouterr().err
+    assert "--lat: must be a number in [-90, 90] [deg], got -95.0" in capsys.readouterr().err
 
 
 def test_light_help_names_units(capsys):

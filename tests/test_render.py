@@ -261,6 +261,12 @@ def test_render_uses_the_lights_leaf_reflectance_unless_given_one(tree):
     np.testing.assert_array_equal(
         pp.render(geom, red, cam, spp=1, jitter=False, leaf_albedo=LEAF_ALBEDO).image, default
     )
+    # Hours rendered together share one leaf colour: lights that differ are
+    # refused unless the call names the colour.
+    with pytest.raises(ParameterError, match="leaf_reflectance differ"):
+        pp.render_hours(geom, [red, light], cam, spp=1, jitter=False)
+    both = pp.render_hours(geom, [red, light], cam, spp=1, jitter=False, leaf_albedo=LEAF_ALBEDO)
+    np.testing.assert_array_equal(both[1].image, default)
 
 
 def test_render_hours_equals_render_of_each_hour(tree):

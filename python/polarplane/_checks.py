@@ -24,29 +24,35 @@ def _unit(unit: str) -> str:
     return f" {unit}" if unit.startswith("[") else f" [{unit}]"
 
 
-def _range(low: float, high: float) -> str:
+def _range(low: float, high: float, above: bool = False) -> str:
     if math.isinf(low) and math.isinf(high):
         return "a finite number"
     if math.isinf(high):
-        return f"a finite number >= {low:g}"
+        return f"a finite number {'>' if above else '>='} {low:g}"
     if math.isinf(low):
         return f"a finite number <= {high:g}"
-    return f"a number in [{low:g}, {high:g}]"
+    return f"a number in {'(' if above else '['}{low:g}, {high:g}]"
 
 
 def number(
-    name: str, value: Any, low: float = -math.inf, high: float = math.inf, unit: str = ""
+    name: str,
+    value: Any,
+    low: float = -math.inf,
+    high: float = math.inf,
+    unit: str = "",
+    above: bool = False,
 ) -> float:
-    """``value`` as a finite float in [low, high] (refuses NaN, booleans and text);
-    ``unit`` is named in the message ("m" or "[m]")."""
-    want = f"{name}: must be {_range(low, high)}{_unit(unit)}, got {value!r}"
+    """``value`` as a finite float in [low, high], or (low, high] with ``above``
+    (refuses NaN, booleans and text); ``unit`` is named in the message ("m"
+    or "[m]")."""
+    want = f"{name}: must be {_range(low, high, above)}{_unit(unit)}, got {value!r}"
     if isinstance(value, bool | np.bool_ | str | bytes):
         raise ParameterError(want)
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise ParameterError(want) from None
-    if not math.isfinite(v) or not low <= v <= high:
+    if not math.isfinite(v) or not low <= v <= high or (above and v == low):
         raise ParameterError(want)
     return v
 

@@ -191,8 +191,7 @@ def xyz_to_srgb(xyz: np.ndarray, exposure: float = 1.0) -> np.ndarray:
     """Display sRGB in [0, 1] of XYZ [cd/m^2]: the XYZ are multiplied by ``exposure``
     [m^2/cd] (so Y * exposure = 1 is full white), converted and gamma-encoded.
     Colours out of the sRGB gamut are clipped per channel."""
-    if not number("exposure", exposure, 0.0, unit="m^2/cd") > 0:
-        raise ParameterError(f"exposure = {exposure!r} m^2/cd must be finite and > 0")
+    exposure = number("exposure", exposure, 0.0, unit="m^2/cd", above=True)
     return linear_srgb_to_srgb(xyz_to_linear_srgb(np.asarray(xyz, dtype=float) * exposure))
 
 

@@ -32,6 +32,8 @@ __all__ = ["BANDS_DEG", "MAX_PHOTOS", "GapFraction", "gap_fraction"]
 BANDS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)
 #: Points drawn in one photographs file by default.
 MAX_PHOTOS = 6
+#: Points unpacked at a time.
+BLOCK = 1024
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,10 @@ class GapFraction:
         increasing angles from the normal, in [0, 90] [deg]; default 15-degree
         bands), each ring weighted by the solid angle it shares with the band
         (a ring wider than a band counts in every band it reaches)."""
-        e = np.asarray(edges_deg, dtype=np.float64)
+        try:
+            e = np.asarray(edges_deg, dtype=np.float64)
+        except (TypeError, ValueError):
+            e = np.zeros(0)
         if e.ndim != 1 or len(e) < 2 or not (np.diff(e) > 0).all() or e[0] < 0 or e[-1] > 90:
             raise ParameterError(
                 "edges_deg: must be two or more increasing angles in [0, 90] deg, "
@@ -213,7 +218,10 @@ def gap_fraction(
     skips nothing, so put it off the leaves (a point inside a branch sees
     nothing, as a ray leaving the wood would, and a warning names it). The
     ground does not occlude: rays below the horizon (for a tilted normal)
-    are open unless the plant hides them, and do not count as sky.
+    are open unless the plant hides them, and do not count as sky. The
+    result holds ``rings * sectors`` bytes per point (8 kB at 64 x 128;
+    twice that when some normal is not straight up), so a million points
+    take 8 GB: light them in parts.
     """
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
@@ -247,32 +255,40 @@ def gap_fraction(
             shown = ", ".join(str(i) for i in wood[:5]) + (", ..." if len(wood) > 5 else "")
             warnings.warn(
                 f"points: {len(wood)} of {len(p)} lie inside a branch (point {shown}) and "
-                "see nothing; move them out of the wood, or let branches not occlude "
-                "(branches=False, --no-branches)",
+                "see nothing; move them out of the wood",
                 stacklevel=2,
             )
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
     occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
     skip = np.full(len(p), np.iinfo(np.uint32).max, np.uint32)
     masks, _ = occ.masks(np.ascontiguousarray(p), n, skip, rings, sectors)
+    # Unpacked by blocks of points into one array (one byte per ray), so no
+    # (P, n, m) temporaries; the masks' bit set means hidden.
     words = -(-sectors // 64)
-    bits = np.unpackbits(masks.view(np.uint8), axis=1, bitorder="little")
-    hidden = bits.reshape(len(p), rings, 64 * words)[:, :, :sectors].astype(bool)
-    # Each sector centre's world height: local (x, y, z) along the core's
-    # tangent frame (t, b) and the normal (by blocks of points, to bound the
-    # float array).
-    local = PolarPlane(rings, sectors).sector_directions
-    t, b = _core.tangent_frames(n)
-    above = np.empty((len(p), rings * sectors), bool)
-    for i in range(0, len(p), 1024):
-        s = slice(i, i + 1024)
-        height = local[None, :, 0] * t[s, None, 2] + local[None, :, 1] * b[s, None, 2]
-        above[s] = height + local[None, :, 2] * n[s, None, 2] > 0.0
+    open_ = np.empty((len(p), rings, sectors), bool)
+    for i in range(0, len(p), BLOCK):
+        bits = np.unpackbits(masks[i : i + BLOCK].view(np.uint8), axis=1, bitorder="little")
+        open_[i : i + BLOCK] = bits.reshape(-1, rings, 64 * words)[:, :, :sectors] == 0
+    del masks
+    # Each sector centre's height in the world: local (x, y, z) along the
+    # core's tangent frame (t, b) and the normal. All above the horizon for
+    # upward normals, which share one read-only array of the plane's shape.
+    if np.all(n[:, 2] == 1.0):
+        above = np.broadcast_to(np.ones((1, rings, sectors), bool), open_.shape)
+    else:
+        local = PolarPlane(rings, sectors).sector_directions
+        t, b = _core.tangent_frames(n)
+        above = np.empty((len(p), rings * sectors), bool)
+        for i in range(0, len(p), BLOCK):
+            s = slice(i, i + BLOCK)
+            height = local[None, :, 0] * t[s, None, 2] + local[None, :, 1] * b[s, None, 2]
+            above[s] = height + local[None, :, 2] * n[s, None, 2] > 0.0
+        above = above.reshape(len(p), rings, sectors)
     angle = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
     return GapFraction(
         angle_deg=angle,
-        open=~hidden,
-        above_horizon=above.reshape(len(p), rings, sectors),
+        open=open_,
+        above_horizon=above,
         normals=n,
         points=p,
     )

@@ -118,12 +118,26 @@ def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
     branches (truncated cones); a ray leaving such a point starts in the wood."""
     c = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     out = np.zeros(len(c), bool)
-    for b in branch_cones(plant):
-        base, axis, length, r0, r1 = b[:3], b[3:6], b[6], b[7], b[8]
-        w = c - base
-        z = w @ axis
-        radial = np.linalg.norm(w - z[:, None] * axis, axis=1)
-        out |= (z >= 0) & (z <= length) & (radial < r0 + (r1 - r0) * z / length)
+    cones = branch_cones(plant)
+    if not len(cones) or not len(c):
+        return out
+    base, axis, length = cones[:, :3], cones[:, 3:6], cones[:, 6]
+    r0, r1 = cones[:, 7], cones[:, 8]
+    # Each branch's bounding box first (its axis' ends padded by its largest
+    # radius), then the cone test for the pairs inside it, by blocks of points.
+    reach = np.maximum(r0, r1)[:, None]
+    lo = np.minimum(base, base + axis * length[:, None]) - reach
+    hi = np.maximum(base, base + axis * length[:, None]) + reach
+    for i in range(0, len(c), 4096):
+        block = c[i : i + 4096]
+        near = np.all((block[:, None, :] >= lo) & (block[:, None, :] <= hi), axis=2)
+        pi, bi = np.nonzero(near)
+        w = block[pi] - base[bi]
+        z = np.einsum("ij,ij->i", w, axis[bi])
+        radial = np.linalg.norm(w - z[:, None] * axis[bi], axis=1)
+        zl = np.clip(z / length[bi], 0.0, 1.0)
+        inside = (z >= 0) & (z <= length[bi]) & (radial < r0[bi] + (r1[bi] - r0[bi]) * zl)
+        out[i + pi[inside]] = True
     return out
 
 

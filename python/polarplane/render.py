@@ -544,12 +544,22 @@ def render(
     )[0]
 
 
-def _leaf_albedo(given: ArrayLike | None, light: RenderLight) -> ArrayLike:
-    """The leaves' reflectance: ``given``, else the light's (its scene's), else
-    :data:`LEAF_ALBEDO`."""
+def _leaf_albedo(given: ArrayLike | None, lights: Sequence[RenderLight]) -> ArrayLike:
+    """The leaves' reflectance: ``given``, else the lights' (their scene's), else
+    :data:`LEAF_ALBEDO`; ParameterError if the lights differ (one batch of
+    hours renders its leaves in one colour)."""
     if given is not None:
         return given
-    return LEAF_ALBEDO if light.leaf_reflectance is None else light.leaf_reflectance
+    chosen = {
+        None if light.leaf_reflectance is None else tuple(np.asarray(light.leaf_reflectance))
+        for light in lights
+    }
+    if len(chosen) > 1:
+        raise ParameterError(
+            "lights: their leaf_reflectance differ; render them apart, or pass leaf_albedo"
+        )
+    one = chosen.pop()
+    return LEAF_ALBEDO if one is None else one
 
 
 def render_hours(
@@ -618,7 +628,7 @@ def render_hours(
         _to_rgb(np.stack(sky)),
         bool(sun_disc),
         bool(ground_plane),
-        _albedo("leaf_albedo", _leaf_albedo(leaf_albedo, lights[0]), n),
+        _albedo("leaf_albedo", _leaf_albedo(leaf_albedo, lights), n),
         _albedo("bark_albedo", bark_albedo, 1)[0],
         _albedo("ground_albedo", ground_albedo, v),
         *camera._args(),
@@ -655,8 +665,7 @@ def exposure_for(
     :class:`Rendering` or an (H, W) luminance array [cd/m^2].
     """
     lum = frame.luminance if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
-    if not 0.0 < number("percentile", percentile, 0.0, 100.0) <= 100.0:
-        raise ParameterError(f"percentile: must lie in (0, 100], got {percentile!r}")
+    percentile = number("percentile", percentile, 0.0, 100.0, above=True)
     if not (np.isfinite(white) and white > 0):
         raise ParameterError(f"white: must be > 0, got {white!r}")
     y = float(np.percentile(lum, percentile))
@@ -672,8 +681,7 @@ def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]
     ``frame`` is a :class:`Rendering` or (H, W, 3) CIE XYZ [cd/m^2];
     ``exposure`` [m^2/cd] from :func:`exposure_for` (the same for every hour).
     """
-    if not number("exposure", exposure, 0.0, unit="m^2/cd") > 0:
-        raise ParameterError(f"exposure: must be finite and > 0 m^2/cd, got {exposure!r}")
+    exposure = number("exposure", exposure, 0.0, unit="m^2/cd", above=True)
     xyz = frame.xyz if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
     if xyz.ndim != 3 or xyz.shape[2] != 3:
         raise ParameterError(f"frame: must have shape (H, W, 3) XYZ [cd/m^2], got {xyz.shape}")

@@ -563,9 +563,10 @@ def _html(result: RunResult, command: str) -> str:
             [
                 "<h2>Gaps: the sky seen through the tree</h2><p>Virtual hemispherical",
                 "photographs (<code>pp.gap_fraction</code>, the exact polar-plane rays)",
-                "looking up from the points of <code>[output] gaps</code>: plant black, sky",
-                "white, north at the top and east on the left; per ring in",
-                "<code>gaps.csv</code> (docs/visibility.md).</p>",
+                "looking up from the points of <code>[output] gaps</code> (the first six",
+                "pictured): plant black, sky white, north at the top and east on the left;",
+                "every point's gap fraction per ring in <code>gaps.csv</code>",
+                "(docs/visibility.md).</p>",
                 img("gaps_photos", "gaps"),
             ]
             if "gaps_photos" in result.files
@@ -604,7 +605,8 @@ def run_scene(
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .export import hour_label, save_lit_glb
+    from ._checks import hour_label
+    from .export import save_lit_glb
     from .render import (
         GROUND_ALBEDO,
         RenderGeometry,
@@ -794,6 +796,18 @@ def run_scene(
             files.update(_plots(out / "plots", spec, light, errors))
         seconds["plots"] = time.perf_counter() - t0
 
+        if o.gaps:
+            # Virtual hemispherical photographs from the ground points asked for.
+            from .gaps import MAX_PHOTOS, gap_fraction
+
+            t0 = time.perf_counter()
+            gaps = gap_fraction(scene.plant, o.gaps, rings=spec.rings, sectors=spec.sectors)
+            out.mkdir(parents=True, exist_ok=True)
+            files["gaps_table"] = out / "gaps.csv"
+            gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
+            files["gaps_photos"] = gaps.save_photos(out / "gaps.png", MAX_PHOTOS)
+            seconds["gaps"] = time.perf_counter() - t0
+
         t0 = time.perf_counter()
         out.mkdir(parents=True, exist_ok=True)
         if "parquet" in o.table:
@@ -802,14 +816,6 @@ def run_scene(
         if "csv" in o.table:
             files["table_csv"] = out / "leaves.csv"
             light.to_csv(files["table_csv"])
-        if o.gaps:
-            # Virtual hemispherical photographs from the ground points asked for.
-            from .gaps import gap_fraction
-
-            gaps = gap_fraction(scene.plant, o.gaps, rings=spec.rings, sectors=spec.sectors)
-            files["gaps_table"] = out / "gaps.csv"
-            gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
-            files["gaps_photos"] = gaps.save_photos(out / "gaps.png")
         if o.gltf:
             files["gltf"] = save_lit_glb(
                 out / "tree.glb",

@@ -55,6 +55,9 @@ __all__ = [
 #: The demo's scene (the paper's experiment), shipped inside the package.
 DEFAULT_SCENE_PATH = Path(__file__).resolve().parent / "scenes" / "demo.toml"
 
+#: The most points ``[output] gaps`` takes (8 kB each at 64 x 128).
+MAX_GAP_POINTS = 10_000
+
 #: The methods a scene compares by default, in the paper's order (its Figs. 2
 #: to 6: the three heuristics, then the exact method), then the reference.
 DEFAULT_COMPARE = ("v1", "v2", "v3", "polar_plane", "raycast")
@@ -311,13 +314,13 @@ class _Fields:
             self.fail(key, v, f"a list of 3 finite numbers [x, y, z] {unit}")
         return (float(v[0]), float(v[1]), float(v[2]))
 
-    def vectors(self, key: str, unit: str) -> tuple[tuple[float, float, float], ...]:
-        """A list of [x, y, z] (empty when the key is absent)."""
+    def vectors(self, key: str, unit: str, most: int) -> tuple[tuple[float, float, float], ...]:
+        """A list of at most ``most`` [x, y, z] (empty when the key is absent)."""
         if key not in self.table:
             return ()
         v = self.table.pop(key)
-        if not (isinstance(v, list) and all(_is_triple(p) for p in v)):
-            self.fail(key, v, f"a list of points [[x, y, z], ...] {unit}")
+        if not (isinstance(v, list) and len(v) <= most and all(_is_triple(p) for p in v)):
+            self.fail(key, v, f"a list of at most {most} points [[x, y, z], ...] {unit}")
         return tuple((float(p[0]), float(p[1]), float(p[2])) for p in v)
 
     def done(self, allowed: tuple[str, ...]) -> None:
@@ -549,7 +552,7 @@ def _output(source: str, table: Any) -> OutputSpec:
         sky=f.boolean("sky", True),
         sky_size=f.integer("sky_size", 320, 16, 4096, "[px]"),
         report=f.boolean("report", True),
-        gaps=f.vectors("gaps", "[m]"),
+        gaps=f.vectors("gaps", "[m]", MAX_GAP_POINTS),
     )
     f.done(
         (

@@ -33,10 +33,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._checks import whole
 from ..errors import ParameterError
 from ..gaps import BANDS_DEG, MAX_PHOTOS, gap_fraction
 from ..illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, table_extension
 from ..plant import Plant
+from ..polar_plane import MAX_CELLS, MAX_RINGS, MAX_SECTORS
 from .light import add_plant_options, check_plant_options, plant_from_options, table_kind
 
 __all__ = [
@@ -140,6 +142,15 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"--output: must end in .csv, .csv.gz or .parquet, got {str(args.output)!r}"
         )
+    for option, value, most in (
+        ("--rings", args.rings, MAX_RINGS),
+        ("--sectors", args.sectors, MAX_SECTORS),
+    ):
+        whole(option, value, 1, most)
+    if args.rings * args.sectors > MAX_CELLS:
+        raise ParameterError(
+            f"--rings, --sectors: {args.rings} x {args.sectors} cells, more than {MAX_CELLS}"
+        )
     normal = _triple("--normal", args.normal)
     if np.linalg.norm(normal) < 1e-12:
         raise ParameterError(f"--normal: must not be zero, got {args.normal!r}")
@@ -149,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
         plant = plant_from_options(args, block)
     points = np.array(given) if given else _default_point(plant)[None, :]
     lowest = float(plant.leaf_vertices[..., 2].min()) if len(plant) else 0.0
-    if not given and lowest < DEFAULT_HEIGHT:
+    if not given and len(plant) and lowest < DEFAULT_HEIGHT:
         warnings.warn(
             f"--at: the default point at z = {DEFAULT_HEIGHT} m is above the plant's lowest "
             f"leaf (z = {lowest:.3g} m), so it may stand inside the crown; give --at",

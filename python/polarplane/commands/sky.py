@@ -65,8 +65,8 @@ def site_from_options(lat: float, lon: float, elevation: float = 0.0) -> Site:
     try:
         return Site(lat, lon, elevation)
     except ParameterError as err:
-        field = str(err).split(":", 1)[0]
-        raise ParameterError(f"{_OPTIONS.get(field, field)}: {err}") from None
+        field, _, rest = str(err).partition(":")
+        raise ParameterError(f"{_OPTIONS.get(field, field)}:{rest}") from None
 
 
 def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
