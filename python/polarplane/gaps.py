@@ -36,7 +36,7 @@ MAX_PHOTOS = 6
 BLOCK = 1024
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays: compared by identity, not elementwise
 class GapFraction:
     """Gap fractions at P points through a plant, on an n x m polar plane.
 
