@@ -227,7 +227,7 @@ def gap_fraction(
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
     rings = whole("rings", rings, 1)
     sectors = whole("sectors", sectors, 1)
-    PolarPlane(rings, sectors)  # refuses a plane the masks cannot take
+    plane = PolarPlane(rings, sectors)  # refuses a plane the masks cannot take
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1 and p.shape == (3,):
         p = p[None, :]
@@ -276,13 +276,12 @@ def gap_fraction(
     if np.all(n[:, 2] == 1.0):
         above = np.broadcast_to(np.ones((1, rings, sectors), bool), open_.shape)
     else:
-        local = PolarPlane(rings, sectors).sector_directions
+        local = plane.sector_directions  # (n m, 3)
         t, b = _core.tangent_frames(n)
+        heights = np.column_stack([t[:, 2], b[:, 2], n[:, 2]])  # each local axis' world z
         above = np.empty((len(p), rings * sectors), bool)
         for i in range(0, len(p), BLOCK):
-            s = slice(i, i + BLOCK)
-            height = local[None, :, 0] * t[s, None, 2] + local[None, :, 1] * b[s, None, 2]
-            above[s] = height + local[None, :, 2] * n[s, None, 2] > 0.0
+            above[i : i + BLOCK] = heights[i : i + BLOCK] @ local.T > 0.0
         above = above.reshape(len(p), rings, sectors)
     angle = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
     return GapFraction(

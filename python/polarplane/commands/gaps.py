@@ -33,13 +33,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._checks import whole
 from ..errors import ParameterError
 from ..gaps import BANDS_DEG, MAX_PHOTOS, gap_fraction
-from ..illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, table_extension
+from ..illuminate import table_extension
 from ..plant import Plant
-from ..polar_plane import MAX_CELLS, MAX_RINGS, MAX_SECTORS
-from .light import add_plant_options, check_plant_options, plant_from_options, table_kind
+from ..polar_plane import PolarPlane
+from .light import (
+    add_plane_options,
+    add_plant_options,
+    check_plant_options,
+    plant_from_options,
+    table_kind,
+)
 
 __all__ = [
     "DEFAULT_HEIGHT",
@@ -76,15 +81,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="the direction the points look towards (default 0,0,1: the zenith; "
         "--normal=-1,0,0 when X is negative)",
     )
-    p.add_argument(
-        "--rings", type=int, default=DEFAULT_RINGS, help=f"rings n (default {DEFAULT_RINGS})"
-    )
-    p.add_argument(
-        "--sectors",
-        type=int,
-        default=DEFAULT_SECTORS,
-        help=f"sectors per ring m (default {DEFAULT_SECTORS})",
-    )
+    add_plane_options(p)
     p.add_argument(
         "-o",
         "--output",
@@ -142,15 +139,7 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(
             f"--output: must end in .csv, .csv.gz or .parquet, got {str(args.output)!r}"
         )
-    for option, value, most in (
-        ("--rings", args.rings, MAX_RINGS),
-        ("--sectors", args.sectors, MAX_SECTORS),
-    ):
-        whole(option, value, 1, most)
-    if args.rings * args.sectors > MAX_CELLS:
-        raise ParameterError(
-            f"--rings, --sectors: {args.rings} x {args.sectors} cells, more than {MAX_CELLS}"
-        )
+    PolarPlane(args.rings, args.sectors)  # the plane refused before any work
     normal = _triple("--normal", args.normal)
     if np.linalg.norm(normal) < 1e-12:
         raise ParameterError(f"--normal: must not be zero, got {args.normal!r}")
@@ -159,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
     with console.status("growing the plant"):
         plant = plant_from_options(args, block)
     points = np.array(given) if given else _default_point(plant)[None, :]
-    lowest = float(plant.leaf_vertices[..., 2].min()) if len(plant) else 0.0
+    lowest = float(plant.crown_bounds()[0][2])  # the lowest leaf's, when it has leaves
     if not given and len(plant) and lowest < DEFAULT_HEIGHT:
         warnings.warn(
             f"--at: the default point at z = {DEFAULT_HEIGHT} m is above the plant's lowest "

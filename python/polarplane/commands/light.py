@@ -72,6 +72,7 @@ from .sky import (
 __all__ = [
     "PARAMETER_OPTIONS",
     "add_parser",
+    "add_plane_options",
     "add_plant_options",
     "check_plant_options",
     "compare_methods",
@@ -136,18 +137,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default="clearsky",
         help="scale the sky to pvlib's clear sky (default) or keep the model's values",
     )
-    p.add_argument(
-        "--rings",
-        type=int,
-        default=DEFAULT_RINGS,
-        help=f"polar-plane rings n (default {DEFAULT_RINGS})",
-    )
-    p.add_argument(
-        "--sectors",
-        type=int,
-        default=DEFAULT_SECTORS,
-        help=f"sectors per ring m (default {DEFAULT_SECTORS})",
-    )
+    add_plane_options(p)
     p.add_argument(
         "--mask-samples",
         type=int,
@@ -231,6 +221,22 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--no-branches", action="store_true", help="branches do not occlude (as in the paper)"
+    )
+
+
+def add_plane_options(p: argparse.ArgumentParser) -> None:
+    """``--rings`` and ``--sectors``, the polar plane of ``light`` and ``gaps``."""
+    p.add_argument(
+        "--rings",
+        type=int,
+        default=DEFAULT_RINGS,
+        help=f"polar-plane rings n (default {DEFAULT_RINGS})",
+    )
+    p.add_argument(
+        "--sectors",
+        type=int,
+        default=DEFAULT_SECTORS,
+        help=f"sectors per ring m (default {DEFAULT_SECTORS})",
     )
 
 
