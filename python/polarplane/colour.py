@@ -31,7 +31,6 @@ __all__ = [
     "illuminance_to_w_m2",
     "linear_srgb_to_srgb",
     "spectrum_to_xyz",
-    "trapezoid",
     "xyY_to_xyz",
     "xyz_to_chromaticity",
     "xyz_to_linear_srgb",
@@ -42,12 +41,6 @@ __all__ = [
 K_M = 683.0
 #: Planck constant [J s], speed of light [m/s], Avogadro constant [1/mol] (SI 2019, exact).
 _H, _C, _NA = 6.62607015e-34, 299792458.0, 6.02214076e23
-
-
-def trapezoid(y: np.ndarray, x: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Trapezoidal rule of ``y`` along ``axis`` on abscissae ``x``."""
-    y = np.moveaxis(np.asarray(y, dtype=float), axis, -1)
-    return np.sum(0.5 * (y[..., 1:] + y[..., :-1]) * np.diff(x), axis=-1)
 
 
 #: sRGB (IEC 61966-2-1) matrix from CIE XYZ (D65 white, Y = 1) to linear RGB.
@@ -149,7 +142,7 @@ def spectrum_to_xyz(wavelengths: np.ndarray, spectrum: np.ndarray) -> np.ndarray
     s = np.asarray(spectrum, dtype=float)
     wl_c, cmf = cie_cmfs()
     bars = np.stack([np.interp(wl, wl_c, cmf[:, k], left=0.0, right=0.0) for k in range(3)])
-    return K_M * trapezoid(s[..., None, :] * bars, wl, axis=-1)
+    return K_M * np.trapezoid(s[..., None, :] * bars, wl, axis=-1)
 
 
 def xyz_to_chromaticity(xyz: np.ndarray) -> np.ndarray:
@@ -221,7 +214,7 @@ def _band(wl: np.ndarray, values: np.ndarray, band_nm: tuple[float, float]) -> f
         raise ParameterError(f"band_nm = {band_nm!r} must lie within [{wl[0]}, {wl[-1]}] nm")
     fine = np.arange(lo, hi + 0.5, 1.0)
     interp = np.stack([np.interp(fine, wl, v) for v in values.reshape(-1, wl.size)])
-    out = trapezoid(interp, fine, axis=-1).reshape(values.shape[:-1])
+    out = np.trapezoid(interp, fine, axis=-1).reshape(values.shape[:-1])
     return float(out) if out.ndim == 0 else out
 
 

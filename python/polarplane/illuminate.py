@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._checks import number, whole
-from .colour import illuminance_to_par_umol, trapezoid
+from .colour import illuminance_to_par_umol
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS
@@ -386,7 +386,7 @@ class Illumination:
             )
         # PAR: umol m^-2 s^-1 times 3600 s/h over 10^6 umol/mol.
         scale = 3600.0 / 1e6 if quantity == "par" else 1.0
-        return np.asarray(trapezoid(per_hour * scale, self.hours, axis=-1), dtype=np.float64)
+        return np.asarray(np.trapezoid(per_hour * scale, self.hours, axis=-1), dtype=np.float64)
 
     def to_dataframe(self) -> Any:
         """One row per leaf and hour: the leaf's position [m], normal, area [m^2],
@@ -465,7 +465,7 @@ class Illumination:
             return self.daily_integral(face, quantity)
 
         sunlit = np.maximum(self.sunlit_fraction, self.back_sunlit_fraction)
-        sun_h = trapezoid(sunlit, self.hours, axis=-1) if two else np.full(nl, np.nan)
+        sun_h = np.trapezoid(sunlit, self.hours, axis=-1) if two else np.full(nl, np.nan)
         df = pd.DataFrame(
             {
                 "leaf": np.arange(nl),
