@@ -361,8 +361,8 @@ def test_masks_are_reused_across_days_and_match_fresh_ones():
     assert reused.info["masks_reused"] == ["front", "back"]
     # Only the masks computed by the call are counted as its work.
     assert len(reused.info["mask_work"]) == 1
-    # Without occlusion there are no masks to reuse, and the stage is timed as before.
-    assert "masks" in pp.illuminate(june, occlusion=False, **kw).seconds
+    # Without occlusion there are no masks, and no masks stage.
+    assert "masks" not in pp.illuminate(june, occlusion=False, **kw).seconds
     # Threads lighting one plant at once share the store safely.
     from concurrent.futures import ThreadPoolExecutor
 
@@ -558,3 +558,57 @@ def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):
     with pytest.raises(pp.errors.ParameterError, match="table: must be 'leaves' or 'daily'"):
         light.to_csv(tmp_path / "no" / "x.csv", table="weekly")
     assert not (tmp_path / "no").exists()
+
+
+def _meets_trunk(p, d, radius, height):
+    """Whether rays ``p + t d`` (t > 0) meet the solid vertical cylinder of
+    ``radius`` round the z axis between z = 0 and ``height`` (analytic)."""
+    a = d[..., 0] ** 2 + d[..., 1] ** 2
+    b = 2.0 * (p[..., 0] * d[..., 0] + p[..., 1] * d[..., 1])
+    c = p[..., 0] ** 2 + p[..., 1] ** 2 - radius**2
+    disc = b * b - 4.0 * a * c
+    root = np.sqrt(np.maximum(disc, 0.0))
+    enter = np.maximum((-b - root) / np.maximum(2.0 * a, 1e-300), 0.0)
+    leave = (-b + root) / np.maximum(2.0 * a, 1e-300)
+    up = d[..., 2] > 0
+    dz = np.where(up, d[..., 2], 1.0)
+    enter = np.maximum(enter, np.where(up, -p[..., 2] / dz, -np.inf))
+    leave = np.minimum(leave, np.where(up, (height - p[..., 2]) / dz, np.inf))
+    return (disc >= 0) & (leave > enter)
+
+
+def test_a_leafless_trunk_shades_the_ground():
+    # A plant of wood alone (a winter tree) still hides sky and sun from the
+    # ground: a 1 m trunk of radius 0.3 m, a prism of six sides whose
+    # silhouette lies between the cylinders of radius r cos 30 deg and r.
+    # Shadow and sky view factor of each ground vertex against the two
+    # cylinders, ray by ray in numpy.
+    trunk = pp.Plant.from_lsystem("depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n")
+    assert len(trunk) == 0
+    ground = pp.Ground(extent=6.0, resolution=0.1, perturbation=0.02)
+    s = pp.Scene(SITE, trunk, 175, (9.0, 12.0, 15.0), ground=ground)
+    r = pp.illuminate(s, rings=64, sectors=128)
+    p = ground.vertices + 1e-4 * ground.normals
+    outside = np.hypot(p[:, 0], p[:, 1]) > 0.3
+    inner, outer = 0.3 * np.cos(np.pi / 6), 0.3
+    for h, sun in enumerate(s.sun_directions):
+        d = np.broadcast_to(sun, p.shape)
+        shaded = r.ground_sun_illuminance[:, h] == 0.0
+        assert shaded[outside & _meets_trunk(p, d, inner, 1.0)].all()
+        assert not shaded[outside & ~_meets_trunk(p, d, outer, 1.0)].any()
+        assert shaded[outside].sum() >= 12
+    # Sky view factors between those of the two cylinders, from a fine
+    # equal-form-factor grid (512 x 1024 directions), up to the 64 x 128
+    # plane's sampling.
+    sin2 = (np.arange(512) + 0.5) / 512
+    phi = (np.arange(1024) + 0.5) * 2 * np.pi / 1024
+    st, ct = np.sqrt(sin2)[:, None], np.sqrt(1 - sin2)[:, None]
+    dirs = np.stack(np.broadcast_arrays(st * np.cos(phi), st * np.sin(phi), ct), -1).reshape(-1, 3)
+    ray = pp.illuminate(s, "raycast", raycast_samples=(64, 128))
+    for dist in (0.45, 0.6, 1.0, 2.0):
+        i = int(np.argmin(np.abs(np.hypot(p[:, 0], p[:, 1]) - dist)))
+        q = np.broadcast_to(p[i], dirs.shape)
+        low = 1.0 - _meets_trunk(q, dirs, outer, 1.0).mean()
+        high = 1.0 - _meets_trunk(q, dirs, inner, 1.0).mean()
+        for got in (r.ground_sky_view_factor[i], ray.ground_sky_view_factor[i]):
+            assert low - 0.004 <= got <= high + 0.004, (dist, low, got, high)

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from math import inf
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -996,28 +996,9 @@ def illuminate(
         raise ParameterError(f"scene: must be a polarplane.Scene, got {type(scene).__name__}")
     sun_points = whole("sun_points", sun_points, 1, MAX_SUN_POINTS)
     seed = whole("seed", seed, 0, 2**64 - 1)
-    try:
-        n_theta, n_phi = raycast_samples
-    except (TypeError, ValueError):
-        raise ParameterError(
-            f"raycast_samples: must be two whole numbers (strata in sin^2 theta and phi), "
-            f"got {raycast_samples!r}"
-        ) from None
-    raycast_samples = (
-        whole("raycast_samples[0]", n_theta, 1, MAX_RAYCAST_STRATA),
-        whole("raycast_samples[1]", n_phi, 1, MAX_RAYCAST_STRATA),
-    )
+    raycast_samples = _checked_strata(raycast_samples)
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
-    ks = whole("mask_samples", mask_samples, 1, MAX_MASK_SAMPLES)
-    if method == "polar_plane" and ks > 1:
-        try:
-            PolarPlane(ks * rings, ks * sectors)  # the sub-sectors' plane the masks use
-        except ParameterError:
-            raise ParameterError(
-                f"mask_samples: {ks} x {ks} sub-sectors of the {rings} x {sectors} plane make a "
-                f"{ks * rings} x {ks * sectors} plane, more than the masks take (rings and "
-                f"sectors at most {MAX_RINGS}, {MAX_CELLS} cells): lower it or the plane"
-            ) from None
+    ks = _checked_mask_samples(method, rings, sectors, mask_samples)
     hp = _params(method, params)
     if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
         warnings.warn(
@@ -1043,88 +1024,40 @@ def illuminate(
     with _timed(sec, "table"):
         say("orientation table")
         table = scene.table(rings, sectors, stacks, slices, dome_level)
-    cones = branch_cones(plant) if branches else np.zeros((0, 9))
-    normals = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
-    centers = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
-    polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
-    leaf_ids = np.arange(nl, dtype=np.uint32)
-
+    leaves = _Leaves.of(plant, branches)
+    # Anything to hide the sky: leaves, or a leafless plant's branches.
+    solid = bool(nl or len(leaves.cones))
     # The BVH only for the ray-cast sky; shadows of the sun need none.
     rays: RayScene | None = None
-    if nl and method == "raycast":
+    if solid and method == "raycast":
         with _timed(sec, "bvh"):
-            rays = RayScene(polygons=polygons, cones=cones if len(cones) else None)
+            rays = RayScene(polygons=leaves.polygons, cones=leaves.some_cones)
     shadows: _core.SunShadows | None = None
-    if nl and occlusion and (method in ("polar_plane", "raycast") or ground):
+    if solid and occlusion and (method in ("polar_plane", "raycast") or ground):
         with _timed(sec, "shadow_scene"):
-            shadows = _core.SunShadows(polygons=polygons, cones=cones if len(cones) else None)
+            shadows = _core.SunShadows(polygons=leaves.polygons, cones=leaves.some_cones)
 
     # The ground's vertices: sky through the plant, and the sun with its shadow.
     g = scene.ground
     gp = np.ascontiguousarray(g.vertices + GROUND_OFFSET * g.normals)
     gn = np.ascontiguousarray(g.normals)
 
-    # The masks this call needs, and those an earlier call left on the plant
-    # (keyed by all they depend on: never the sky, the day or the hours).
+    # The masks this call needs: the ground's, and the leaves' for polar_plane.
     wanted = []
-    if occlusion and nl:
+    if occlusion and solid:
         if ground:
             wanted.append("ground")
         if method == "polar_plane":
             wanted += ["front", "back"] if back_faces else ["front"]
     setting = (rings, sectors, ks, bool(branches))
-    keys: dict[str, tuple[Any, ...]] = {"front": ("front", *setting), "back": ("back", *setting)}
-    if "ground" in wanted:
-        keys["ground"] = ("ground", *setting, hashlib.sha1(gp.tobytes() + gn.tobytes()).hexdigest())
-    if reuse_masks:
-        cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {})
-        lock = plant.__dict__.setdefault("_mask_lock", threading.Lock())
-    else:
-        cache, lock = {}, threading.Lock()
-    with lock:
-        reusable = {w: cache[keys[w]] for w in wanted if keys[w] in cache}
-
-    occ = None
-    if len(reusable) < len(wanted):
-        with _timed(sec, "occluders"):
-            occ = _core.OcclusionScene(polygons, cones, nl)
-
-    def masks_of(kind: str, points: Any, nrm: Any, skip: Any, share: tuple[str, int, int]) -> Any:
-        """``kind``'s masks, reused or computed; ``share`` = (the stage's
-        message, receivers of the stage before these, receivers in it)."""
-        if kind not in wanted:
-            return None
-        if kind in reusable:
-            info.setdefault("masks_reused", []).append(kind)
-            return reusable[kind]
-        assert occ is not None
-        m, stats = _counted(
-            lambda counter: occ.masks(points, nrm, skip, ks * rings, ks * sectors, counter),
-            tick,
-            *share,
-        )
-        info.setdefault("mask_work", []).append(stats)
-        if reuse_masks:
-            with lock:
-                held = sum(v.nbytes for v in cache.values())
-                if held + m.nbytes <= MASK_CACHE_BYTES:
-                    m.flags.writeable = False
-                    cache[keys[kind]] = m
-                else:
-                    info.setdefault("masks_not_kept", []).append(kind)
-        return m
+    store = _MaskStore(plant, leaves, wanted, setting, (gp, gn), reuse_masks, sec, info, tick)
 
     ground_grid = None
     if ground:
         with _timed(sec, "ground"):
             say("ground")
-            gm = masks_of(
-                "ground",
-                gp,
-                gn,
-                np.full(len(gp), np.iinfo(np.uint32).max, np.uint32),
-                ("ground", 0, len(gp)),
-            )
+            skip = np.full(len(gp), np.iinfo(np.uint32).max, np.uint32)
+            gm = store.masks("ground", gp, gn, skip, ("ground", 0, len(gp)))
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
             gsun = _ground_sun(shadows, scene, gp, gn)
         # What the ground reflects: its own luminance, shadow included, where a
@@ -1135,115 +1068,292 @@ def illuminate(
     else:
         gs, gv, gsun = np.zeros((len(gp), nh, 3)), np.zeros(len(gp)), np.zeros((len(gp), nh))
 
-    def light_of(nrm: Any, masks: Any) -> tuple[Any, Any, Any]:
+    def light_of(nrm: NDArray[np.float64], masks: Any) -> _Face:
+        """A face's sky and ground-reflected light through its masks (None: open)."""
         sky, grd, view, _ = _core.face_light(
-            table._core,
-            nrm,
-            masks,
-            own_plane,
-            centers,
-            ground_grid,
-            mask_samples=ks,
+            table._core, nrm, masks, own_plane, leaves.centers, ground_grid, mask_samples=ks
         )
-        return sky, grd, view
+        return _Face(sky, grd, view)
 
-    dark = (np.zeros((nl, nh, 3)), np.zeros((nl, nh, 3)), np.zeros(nl))
+    dark = _Face.dark(nl, nh)
     # The receivers of a leaf stage, front and back faces as one.
     faces = nl * (2 if back_faces else 1)
     both = " (front and back)" if back_faces else ""
+    factor = None  # the heuristics' visibility factor (L, H)
     if method == "polar_plane":
-        leaf_kinds = [w for w in wanted if w != "ground"]
-        reused = bool(leaf_kinds) and all(w in reusable for w in leaf_kinds)
+        computed = store.computes_leaves()
         # A stage only when the leaves' masks are computed here.
-        with nullcontext() if reused else _timed(sec, "masks"):
+        with _timed(sec, "masks") if computed else nullcontext():
             stage = "occlusion masks" + both
-            if not reused:
+            if computed:
                 say(stage)
-            fm = masks_of("front", centers, normals, leaf_ids, (stage, 0, faces))
-            bm = masks_of("back", centers, -normals, leaf_ids, (stage, nl, faces))
+            c, n, ids = leaves.centers, leaves.normals, leaves.ids
+            fm = store.masks("front", c, n, ids, (stage, 0, faces))
+            bm = store.masks("back", c, -n, ids, (stage, nl, faces))
         with _timed(sec, "light"):
-            fs, fg, fv = light_of(normals, fm)
-            bs, bg, bv = light_of(-normals, bm) if back_faces else dark
+            front = light_of(leaves.normals, fm)
+            back = light_of(-leaves.normals, bm) if back_faces else dark
     elif method == "raycast":
-        assert rays is not None
         stage = "ray casting the sky" + both
         say(stage)
 
-        def shares(before: int) -> Callable[[int], None] | None:
-            # The receivers a face's ray casting has done, as the stage's share.
-            if tick is None:
-                return None
-            t = tick
-            return lambda done: t(stage, (before + done) / faces)
-
-        with _timed(sec, "rays"):
-            fs, fg, fv = _raycast_faces(
-                rays,
-                scene,
-                centers,
-                normals,
-                raycast_samples,
-                seed,
-                ground_grid,
-                shares(0),
-            )
-            bs, bg, bv = (
-                _raycast_faces(
+        def cast(sign: float, before: int) -> _Face:
+            """A face's light from the sky model on rays; ``before``: the
+            stage's receivers done before it, for the progress share."""
+            if rays is None:  # no leaves and no branches
+                return dark
+            done = None
+            if tick is not None and faces:
+                t = tick
+                done = lambda k: t(stage, (before + k) / faces)  # noqa: E731
+            return _Face(
+                *_raycast_faces(
                     rays,
                     scene,
-                    centers,
-                    -normals,
+                    leaves.centers,
+                    sign * leaves.normals,
                     raycast_samples,
                     seed,
                     ground_grid,
-                    shares(nl),
+                    done,
                 )
-                if back_faces
-                else dark
             )
+
+        with _timed(sec, "rays"):
+            front = cast(1.0, 0)
+            back = cast(-1.0, nl) if back_faces else dark
     else:
         say(f"heuristic {method}")
         with _timed(sec, "light"):
-            fs, fg, fv = light_of(normals, None)
-            bs, bg, bv = light_of(-normals, None) if back_faces else dark
+            front = light_of(leaves.normals, None)
+            back = light_of(-leaves.normals, None) if back_faces else dark
         with _timed(sec, method):
             factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
-        fs, fg, bs, bg = (a * factor[:, :, None] for a in (fs, fg, bs, bg))
-        # A view factor cannot depend on the hours chosen: V is averaged over
-        # the hours with the sun up (v1 and v3 follow the sun), all hours if none.
-        up = scene.sun_directions[:, 2] > 0.0
-        day_factor = factor[:, up].mean(axis=1) if up.any() else factor.mean(axis=1)
-        fv, bv = fv * day_factor, bv * day_factor
+        front, back = front.hidden_by(factor, scene), back.hidden_by(factor, scene)
 
-    cos = normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
-    if method in ("polar_plane", "raycast"):
+    cos = leaves.normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
+    if factor is not None:
+        sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
+    else:
         with _timed(sec, "sun"):
             if shadows is not None:
                 sunlit_front = _sunlit(shadows, plant, scene, sun_points, say, cos, back_faces)
             else:
                 sunlit_front = np.ones((nl, nh))
-    else:
-        sunlit_front = factor  # the heuristics' factor stands in for shadow rays too
+    return _assembled(
+        scene,
+        method,
+        front,
+        back if back_faces else None,
+        cos,
+        sunlit_front,
+        (gs, gsun, gv),
+        sec,
+        info,
+    )
 
+
+def _checked_strata(raycast_samples: Any) -> tuple[int, int]:
+    """``raycast_samples`` as two whole numbers of strata, or a ParameterError."""
+    try:
+        n_theta, n_phi = raycast_samples
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"raycast_samples: must be two whole numbers (strata in sin^2 theta and phi), "
+            f"got {raycast_samples!r}"
+        ) from None
+    return (
+        whole("raycast_samples[0]", n_theta, 1, MAX_RAYCAST_STRATA),
+        whole("raycast_samples[1]", n_phi, 1, MAX_RAYCAST_STRATA),
+    )
+
+
+def _checked_mask_samples(method: str, rings: int, sectors: int, mask_samples: Any) -> int:
+    """``mask_samples`` checked, and for ``polar_plane`` its sub-sectors' plane too."""
+    ks = whole("mask_samples", mask_samples, 1, MAX_MASK_SAMPLES)
+    if method == "polar_plane" and ks > 1:
+        try:
+            PolarPlane(ks * rings, ks * sectors)  # the sub-sectors' plane the masks use
+        except ParameterError:
+            raise ParameterError(
+                f"mask_samples: {ks} x {ks} sub-sectors of the {rings} x {sectors} plane make a "
+                f"{ks * rings} x {ks * sectors} plane, more than the masks take (rings and "
+                f"sectors at most {MAX_RINGS}, {MAX_CELLS} cells): lower it or the plane"
+            ) from None
+    return ks
+
+
+@dataclass(frozen=True)
+class _Leaves:
+    """The plant's leaves as the core takes them (contiguous float64; ids to
+    skip a receiver's own leaf), and the branches' cones (none without
+    ``branches``)."""
+
+    normals: NDArray[np.float64]
+    centers: NDArray[np.float64]
+    polygons: NDArray[np.float64]
+    ids: NDArray[np.uint32]
+    cones: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, plant: Plant, branches: bool) -> _Leaves:
+        return cls(
+            normals=np.ascontiguousarray(plant.leaf_normals, dtype=np.float64),
+            centers=np.ascontiguousarray(plant.leaf_centers, dtype=np.float64),
+            polygons=np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64),
+            ids=np.arange(len(plant), dtype=np.uint32),
+            cones=branch_cones(plant) if branches else np.zeros((0, 9)),
+        )
+
+    @property
+    def some_cones(self) -> NDArray[np.float64] | None:
+        """The cones, or None when there are none (as the ray scenes take them)."""
+        return self.cones if len(self.cones) else None
+
+
+class _MaskStore:
+    """The occlusion masks one call of :func:`illuminate` needs (``wanted``:
+    any of "ground", "front", "back"), reused from the plant where an earlier
+    call left them, else computed (and kept, with ``reuse``). They are keyed
+    by all they depend on: the plane, ``mask_samples`` and ``branches``
+    (``setting``), and the ground mesh for the ground's; never the sky, the
+    day or the hours. ``info`` gets the work counters (``mask_work``) and
+    what was reused or not kept; ``tick`` the stages' progress."""
+
+    def __init__(
+        self,
+        plant: Plant,
+        leaves: _Leaves,
+        wanted: list[str],
+        setting: tuple[int, int, int, bool],
+        ground: tuple[NDArray[np.float64], NDArray[np.float64]],
+        reuse: bool,
+        seconds: dict[str, float],
+        info: dict[str, Any],
+        tick: Callable[[str, float], Any] | None,
+    ) -> None:
+        rings, sectors, ks, _ = setting
+        self.wanted, self.reuse, self.info, self.tick = wanted, reuse, info, tick
+        self.plane = (ks * rings, ks * sectors)  # the (sub-)sectors the masks test
+        self.keys: dict[str, tuple[Any, ...]] = {w: (w, *setting) for w in ("front", "back")}
+        if "ground" in wanted:
+            mesh = hashlib.sha1(ground[0].tobytes() + ground[1].tobytes()).hexdigest()
+            self.keys["ground"] = ("ground", *setting, mesh)
+        if reuse:
+            self.cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {})
+            self.lock = plant.__dict__.setdefault("_mask_lock", threading.Lock())
+        else:
+            self.cache, self.lock = {}, threading.Lock()
+        with self.lock:
+            self.reusable = {
+                w: self.cache[self.keys[w]] for w in wanted if self.keys[w] in self.cache
+            }
+        self.occ = None
+        if len(self.reusable) < len(wanted):
+            with _timed(seconds, "occluders"):
+                self.occ = _core.OcclusionScene(leaves.polygons, leaves.cones, len(leaves.ids))
+
+    def computes_leaves(self) -> bool:
+        """Whether some of the leaves' masks are wanted and not reused."""
+        return any(w != "ground" and w not in self.reusable for w in self.wanted)
+
+    def masks(
+        self,
+        kind: str,
+        points: NDArray[np.float64],
+        normals: NDArray[np.float64],
+        skip: NDArray[np.uint32],
+        share: tuple[str, int, int],
+    ) -> Any:
+        """``kind``'s masks, reused or computed (None if not wanted); ``share``
+        = (the stage's message, receivers of the stage before these,
+        receivers in it)."""
+        if kind not in self.wanted:
+            return None
+        if kind in self.reusable:
+            self.info.setdefault("masks_reused", []).append(kind)
+            return self.reusable[kind]
+        occ = self.occ
+        assert occ is not None
+        m, stats = _counted(
+            lambda counter: occ.masks(points, normals, skip, *self.plane, counter),
+            self.tick,
+            *share,
+        )
+        self.info.setdefault("mask_work", []).append(stats)
+        if self.reuse:
+            with self.lock:
+                held = sum(v.nbytes for v in self.cache.values())
+                if held + m.nbytes <= MASK_CACHE_BYTES:
+                    m.flags.writeable = False
+                    self.cache[self.keys[kind]] = m
+                else:
+                    self.info.setdefault("masks_not_kept", []).append(kind)
+        return m
+
+
+class _Face(NamedTuple):
+    """One face's light from the sky and the ground, per receiver."""
+
+    sky: NDArray[np.float64]  # (R, H, 3) XYZ [lux]
+    ground: NDArray[np.float64]  # (R, H, 3) XYZ [lux], reflected by the ground
+    view: NDArray[np.float64]  # (R,) sky view factor [-]
+
+    @staticmethod
+    def dark(receivers: int, hours: int) -> _Face:
+        """No light (a face not lit)."""
+        return _Face(
+            np.zeros((receivers, hours, 3)), np.zeros((receivers, hours, 3)), np.zeros(receivers)
+        )
+
+    def hidden_by(self, factor: NDArray[np.float64], scene: Scene) -> _Face:
+        """The heuristics' face: the open face's light times their factor V
+        (R, H). A view factor cannot depend on the hours chosen: it is the
+        open one times V averaged over the hours with the sun up (v1 and v3
+        follow the sun), over all hours if none."""
+        up = scene.sun_directions[:, 2] > 0.0
+        day = factor[:, up].mean(axis=1) if up.any() else factor.mean(axis=1)
+        per_hour = factor[:, :, None]
+        return _Face(self.sky * per_hour, self.ground * per_hour, self.view * day)
+
+
+def _assembled(
+    scene: Scene,
+    method: str,
+    front: _Face,
+    back: _Face | None,
+    cos: NDArray[np.float64],
+    sunlit_front: NDArray[np.float64],
+    ground: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+    seconds: dict[str, float],
+    info: dict[str, Any],
+) -> Illumination:
+    """The result: each face's sky and ground light with the sun added where
+    it reaches the face (``cos = n . s`` (L, H), the share sunlit), totals in
+    XYZ; ``back`` None when the back faces were not lit; ``ground`` = the
+    ground's sky XYZ, sun and view factor."""
     # Which face the sun reaches: the front where n . s > 0, the back where < 0.
     up_h = _sun_up(scene)[None, :]
     lit_front = np.where((cos > 0.0) & up_h, sunlit_front, 0.0)
-    lit_back = np.where((cos < 0.0) & up_h & back_faces, sunlit_front, 0.0)
-    sun_f, sun_b = _sun_parts(scene, cos, lit_front, lit_back if back_faces else None)
-    ys = [_y(fs), _y(sun_f), _y(fg)]
+    lit_back = np.where((cos < 0.0) & up_h & (back is not None), sunlit_front, 0.0)
+    sun_f, sun_b = _sun_parts(scene, cos, lit_front, None if back is None else lit_back)
+    nl, nh = cos.shape
+    ys = [_y(front.sky), _y(sun_f), _y(front.ground)]
     # Totals in place (the components' Y are copies already).
-    front = np.asarray(fs)
-    front += fg
-    front += sun_f
-    if sun_b is not None:
-        ys += [_y(bs), _y(sun_b), _y(bg)]
-        back = np.asarray(bs)
-        back += bg
-        back += sun_b
+    total_front = np.asarray(front.sky)
+    total_front += front.ground
+    total_front += sun_f
+    if back is not None and sun_b is not None:
+        ys += [_y(back.sky), _y(sun_b), _y(back.ground)]
+        total_back = np.asarray(back.sky)
+        total_back += back.ground
+        total_back += sun_b
+        back_view = back.view
     else:
         ys += [np.zeros((nl, nh)) for _ in range(3)]
-        back = np.zeros((nl, nh, 3))
-
+        total_back = np.zeros((nl, nh, 3))
+        back_view = np.zeros(nl)
+    gs, gsun, gv = ground
     return Illumination(
         scene=scene,
         method=method,
@@ -1253,16 +1363,16 @@ def illuminate(
         back_sky_illuminance=ys[3],
         back_sun_illuminance=ys[4],
         back_ground_illuminance=ys[5],
-        front_xyz=front,
-        back_xyz=back,
-        sky_view_factor=np.asarray(fv),
-        back_sky_view_factor=np.asarray(bv),
+        front_xyz=total_front,
+        back_xyz=total_back,
+        sky_view_factor=np.asarray(front.view),
+        back_sky_view_factor=np.asarray(back_view),
         ground_sky_xyz=gs,
         ground_sun_illuminance=gsun,
         ground_sky_view_factor=np.asarray(gv),
         sunlit_fraction=lit_front,
         back_sunlit_fraction=lit_back,
-        seconds=sec,
+        seconds=seconds,
         info=info,
     )
 
