@@ -594,6 +594,275 @@ def _no_daylight(spec: SceneSpec) -> NoReturn:
     )
 
 
+# --- the run's stages ----------------------------------------------------------------------
+
+
+@dataclass
+class _Frames:
+    """The rendered frames: the day's one exposure [m^2 cd^-1], the main
+    method's tone-mapped image per hour index, and seconds per frame."""
+
+    exposure: float
+    hour_images: dict[int, NDArray[np.uint8]]
+    render_seconds: list[float]
+
+
+def _light_methods(
+    scene: Any, spec: SceneSpec, methods: list[str], progress: Any, seconds: dict[str, float]
+) -> dict[str, Any]:
+    """Each method's light of ``scene``, timed into ``seconds["illuminate_<m>"]``."""
+    task = progress.add_task("illumination per method", total=len(methods))
+    lights: dict[str, Any] = {}
+    for m in methods:
+        progress.update(task, description=f"illumination: {m}")
+        t0 = time.perf_counter()
+
+        def say(msg: str, done: float | None = None, m: str = m) -> None:
+            share = "" if done is None else f" {100 * done:.0f} %"
+            progress.update(task, description=f"illumination: {m}: {msg}{share}")
+
+        lights[m] = _illuminate(scene, m, spec, say)
+        seconds[f"illuminate_{m}"] = time.perf_counter() - t0
+        progress.advance(task)
+    progress.update(task, description="illumination per method")
+    return lights
+
+
+def _frame_jobs(
+    spec: SceneSpec, methods: list[str], brightest: int, noon: int, n_frames: int
+) -> list[tuple[str, int]]:
+    """The (method, hour index) frames to make: the method's hours (the
+    brightest first, to fix the day's one exposure), then the other methods
+    at noon; the main method's noon image is its noon frame."""
+    jobs: list[tuple[str, int]] = [(spec.method, brightest)]
+    if n_frames:
+        jobs += [(spec.method, h) for h in range(n_frames) if h != brightest]
+    if spec.output.methods:
+        if not n_frames and noon != brightest:
+            jobs.append((spec.method, noon))
+        jobs += [(m, noon) for m in methods if m != spec.method]
+    return jobs
+
+
+def _render_frames(
+    spec: SceneSpec,
+    scene: Any,
+    lights: dict[str, Any],
+    methods: list[str],
+    out: Path,
+    progress: Any,
+    seconds: dict[str, float],
+    files: dict[str, Path],
+) -> _Frames:
+    """Renders the frames and the methods' captioned noon images, saving
+    them under ``out`` (named in ``files``), in batches that trace each
+    camera ray once (``render_hours``), all at the brightest hour's exposure."""
+    from ._checks import hour_label
+    from .render import RenderGeometry, RenderLight, exposure_for, render_hours, save_png, tone_map
+
+    o, hours = spec.output, list(spec.solar_times)
+    n_frames = len(hours) if o.frames or o.animation or o.strip else 0
+    t0 = time.perf_counter()
+    geometry = RenderGeometry.from_plant(scene.plant, scene.ground)
+    camera = camera_for(spec, scene.plant)
+    ground_rgb, leaf_rgb = _albedos(spec, scene)
+    seconds["render_geometry"] = time.perf_counter() - t0
+    open_ground = np.asarray(lights[spec.method].open_ground_illuminance)
+    brightest = int(np.argmax(open_ground))
+    if not open_ground[brightest] > 0:
+        _no_daylight(spec)
+    noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
+    jobs = _frame_jobs(spec, methods, brightest, noon, n_frames)
+    task = progress.add_task("frames", total=len(jobs))
+    t0 = time.perf_counter()
+    exposure = 0.0
+    shown: dict[tuple[str, int], NDArray[np.uint8]] = {}
+    frame_seconds: dict[tuple[str, int], float] = {}
+    batch = 6
+    for start in range(0, len(jobs), batch):
+        part = jobs[start : start + batch]
+        frames = render_hours(
+            geometry,
+            [RenderLight.from_illumination(lights[m], h) for m, h in part],
+            camera,
+            spp=spec.camera.spp,
+            seed=spec.camera.seed,
+            ground_albedo=ground_rgb,
+            leaf_albedo=leaf_rgb,
+        )
+        for job, f in zip(part, frames, strict=True):
+            if exposure == 0.0:
+                exposure = exposure_for(f)  # the brightest hour's frame
+            frame_seconds[job] = f.seconds
+            shown[job] = tone_map(f, exposure)
+            m, h = job
+            if m == spec.method and o.frames and n_frames:
+                label = hour_label(hours[h])
+                files[f"frame_{label}"] = save_png(out / "frames" / f"hour_{label}.png", shown[job])
+            progress.advance(task)
+    if o.methods:
+        for m in methods:
+            cap = _caption(
+                shown[(m, noon)],
+                [
+                    f"{method_label(m)}. At {_hhmm(hours[noon])} solar time.",
+                    f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
+                    f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
+                ],
+            )
+            p = out / "methods" / f"noon_{m}.png"
+            p.parent.mkdir(parents=True, exist_ok=True)
+            cap.save(p)
+            files[f"method_{m}"] = p
+    seconds["render"] = time.perf_counter() - t0
+    return _Frames(
+        exposure,
+        {h: img for (m, h), img in shown.items() if m == spec.method},
+        list(frame_seconds.values()),
+    )
+
+
+def _albedos(spec: SceneSpec, scene: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The ground's and the leaves' RGB reflectances [-] for images and the .glb."""
+    from .render import GROUND_ALBEDO
+
+    ground_rgb = np.clip(np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2), 0.0, 1.0)
+    return ground_rgb, np.asarray(scene.leaf_reflectance, dtype=float)
+
+
+def _save_strip(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
+    """The ``strip`` hours' frames side by side, captioned, at most 2048 px wide (Fig. 7)."""
+    from PIL import Image
+
+    hours = list(spec.solar_times)
+    idx = [hours.index(h) for h in spec.output.strip]
+    panels = [_caption(frames.hour_images[i], [f"{_hhmm(hours[i])} solar time"]) for i in idx]
+    w = sum(p.width for p in panels)
+    strip = Image.new("RGB", (w, panels[0].height))
+    x = 0
+    for p in panels:
+        strip.paste(p, (x, 0))
+        x += p.width
+    scale = min(1.0, 2048 / w)
+    if scale < 1:
+        size = (round(w * scale), round(strip.height * scale))
+        strip = strip.resize(size, Image.Resampling.LANCZOS)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    strip.save(path)
+    return path
+
+
+def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
+    """Every hour's frame, captioned, as a GIF at most 640 px wide, half a second each."""
+    from PIL import Image
+
+    hours = list(spec.solar_times)
+    gif = [
+        _caption(
+            frames.hour_images[i],
+            [f"day {spec.day_of_year}, {_hhmm(hours[i])} solar time ({spec.method})"],
+        )
+        for i in range(len(hours))
+    ]
+    scale = min(1.0, 640 / gif[0].width)
+    if scale < 1:
+        gif = [
+            g.resize((round(g.width * scale), round(g.height * scale)), Image.Resampling.LANCZOS)
+            for g in gif
+        ]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    gif[0].save(path, save_all=True, append_images=gif[1:], duration=500, loop=0, optimize=True)
+    return path
+
+
+def _save_gaps(spec: SceneSpec, scene: Any, out: Path, files: dict[str, Path]) -> None:
+    """Virtual hemispherical photographs from the ground points asked for."""
+    from .gaps import MAX_PHOTOS, gap_fraction
+
+    gaps = gap_fraction(scene.plant, spec.output.gaps, rings=spec.rings, sectors=spec.sectors)
+    out.mkdir(parents=True, exist_ok=True)
+    files["gaps_table"] = out / "gaps.csv"
+    gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
+    files["gaps_photos"] = gaps.save_photos(out / "gaps.png", MAX_PHOTOS)
+
+
+def _save_exports(
+    spec: SceneSpec, scene: Any, light: Any, exposure: float, out: Path, command: str
+) -> dict[str, Path]:
+    """The per-leaf tables and the lit .glb the output asks for."""
+    from .export import save_lit_glb
+
+    o, files = spec.output, {}
+    out.mkdir(parents=True, exist_ok=True)
+    if "parquet" in o.table:
+        files["table_parquet"] = out / "leaves.parquet"
+        light.to_parquet(files["table_parquet"])
+    if "csv" in o.table:
+        files["table_csv"] = out / "leaves.csv"
+        light.to_csv(files["table_csv"])
+    if o.gltf:
+        ground_rgb, leaf_rgb = _albedos(spec, scene)
+        files["gltf"] = save_lit_glb(
+            out / "tree.glb",
+            light,
+            exposure,
+            ground_albedo=ground_rgb,
+            leaf_albedo=leaf_rgb,
+            metadata={
+                "generator": f"polarplane {__version__}",
+                "method": spec.method,
+                "command": command,
+            },
+        )
+    return files
+
+
+def _sky_job(
+    spec: SceneSpec, out: Path, command: str, quiet: bool, files: dict[str, Path]
+) -> list[Path]:
+    """``polarplane sky``'s job for the scene's site and day under ``out/sky``;
+    the images the report shows go into ``files``, the rest are returned."""
+    from .commands.sky import run_sky_job
+    from .sun import Site
+
+    if not isinstance(spec.sky.calibration, str):
+        raise ParameterError(
+            f"{spec.source}: [output] sky = true needs [sky] calibration 'clearsky' or"
+            f" 'none', got {spec.sky.calibration!r}"
+        )
+    sky_files = run_sky_job(
+        Site(spec.latitude, spec.longitude, spec.elevation),
+        spec.day_of_year,
+        list(spec.solar_times),
+        spec.sky.turbidity,
+        spec.sky.calibration,
+        spec.output.sky_size,
+        out / "sky",
+        command=command,
+        quiet=quiet,
+        year=spec.year,
+    )
+    other = []
+    for p in sky_files:
+        if p.name.endswith("_rgb.png") or p.name.endswith("_sky_over_day.png"):
+            files[f"sky_{p.stem}"] = p
+        else:
+            other.append(p)  # written and recorded, not shown in the report
+    return other
+
+
+def _remove_stale(out: Path, previous: set[Path], written: set[Path]) -> list[Path]:
+    """Removes what the previous run wrote and this one did not (frames of
+    hours no longer asked for, say), and the folders that left empty."""
+    removed = sorted(previous - written)
+    for p in removed:
+        p.unlink(missing_ok=True)
+    for folder in sorted({p.parent for p in removed}, key=lambda d: -len(d.parts)):
+        if folder != out.resolve() and folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    return removed
+
+
 def run_scene(
     spec: SceneSpec, folder: Path | None = None, command: str = "", quiet: bool = False
 ) -> RunResult:
@@ -605,18 +874,6 @@ def run_scene(
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ._checks import hour_label
-    from .export import save_lit_glb
-    from .render import (
-        GROUND_ALBEDO,
-        RenderGeometry,
-        RenderLight,
-        exposure_for,
-        render_hours,
-        save_png,
-        tone_map,
-    )
-
     out = Path(spec.output.folder if folder is None else folder)
     o = spec.output
     previous = _previous_files(out)
@@ -624,15 +881,13 @@ def run_scene(
     methods = list(
         dict.fromkeys([spec.method, *spec.compare, spec.reference] if o.methods else [spec.method])
     )
-    hours = list(spec.solar_times)
-    n_frames = len(hours) if o.frames or o.animation or o.strip else 0
-    console = Console(stderr=True, quiet=quiet)
+    images = bool(o.frames or o.animation or o.strip)
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(),
-        console=console,
+        console=Console(stderr=True, quiet=quiet),
         transient=False,
     )
     seconds: dict[str, float] = {}
@@ -647,148 +902,19 @@ def run_scene(
         progress.update(task, completed=1)
         seconds["scene"] = time.perf_counter() - t0
 
-        task = progress.add_task("illumination per method", total=len(methods))
-        lights: dict[str, Any] = {}
-        for m in methods:
-            progress.update(task, description=f"illumination: {m}")
-            t0 = time.perf_counter()
-
-            def say(msg: str, done: float | None = None, m: str = m, task: Any = task) -> None:
-                share = "" if done is None else f" {100 * done:.0f} %"
-                progress.update(task, description=f"illumination: {m}: {msg}{share}")
-
-            lights[m] = _illuminate(scene, m, spec, say)
-            seconds[f"illuminate_{m}"] = time.perf_counter() - t0
-            progress.advance(task)
-        progress.update(task, description="illumination per method")
+        lights = _light_methods(scene, spec, methods, progress, seconds)
         light = lights[spec.method]
-
         errors: dict[str, Any] = {}
         if spec.reference in lights:
             errors = {m: method_errors(lights[m], lights[spec.reference]) for m in lights}
 
-        # Geometry once; the brightest hour first, to fix the day's one exposure.
-        t0 = time.perf_counter()
-        geometry = RenderGeometry.from_plant(scene.plant, scene.ground)
-        camera = camera_for(spec, scene.plant)
-        ground_rgb = np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2)
-        ground_rgb = np.clip(ground_rgb, 0.0, 1.0)
-        leaf_rgb = np.asarray(scene.leaf_reflectance, dtype=float)
-        seconds["render_geometry"] = time.perf_counter() - t0
-        c = spec.camera
-        render_seconds: list[float] = []
-        brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
-        if not np.asarray(light.open_ground_illuminance)[brightest] > 0:
-            _no_daylight(spec)
-        noon = int(np.argmin(np.abs(np.asarray(hours) - 12.0)))
-        # The frames to make: the method's hours (the brightest first, to fix the day's one
-        # exposure), then the other methods at noon. The main method's noon image is its
-        # noon frame. Rendered in batches that trace each camera ray once (render_hours).
-        jobs: list[tuple[str, int]] = []
-        if n_frames:
-            jobs += [
-                (spec.method, h)
-                for h in [brightest, *(h for h in range(len(hours)) if h != brightest)]
-            ]
-        else:
-            jobs.append((spec.method, brightest))
-        if o.methods:
-            if not n_frames and noon != brightest:
-                jobs.append((spec.method, noon))
-            jobs += [(m, noon) for m in methods if m != spec.method]
-        task = progress.add_task("frames", total=len(jobs))
-        t0 = time.perf_counter()
-        exposure = 0.0
-        shown: dict[tuple[str, int], NDArray[np.uint8]] = {}
-        frame_seconds: dict[tuple[str, int], float] = {}
-        batch = 6
-        for start in range(0, len(jobs), batch):
-            part = jobs[start : start + batch]
-            frames = render_hours(
-                geometry,
-                [RenderLight.from_illumination(lights[m], h) for m, h in part],
-                camera,
-                spp=c.spp,
-                seed=c.seed,
-                ground_albedo=ground_rgb,
-                leaf_albedo=leaf_rgb,
-            )
-            for job, f in zip(part, frames, strict=True):
-                if exposure == 0.0:
-                    exposure = exposure_for(f)  # the brightest hour's frame
-                render_seconds.append(f.seconds)
-                frame_seconds[job] = f.seconds
-                shown[job] = tone_map(f, exposure)
-                m, h = job
-                if m == spec.method and o.frames and n_frames:
-                    files[f"frame_{hour_label(hours[h])}"] = save_png(
-                        out / "frames" / f"hour_{hour_label(hours[h])}.png", shown[job]
-                    )
-                progress.advance(task)
-        if o.methods:
-            for m in methods:
-                cap = _caption(
-                    shown[(m, noon)],
-                    [
-                        f"{method_label(m)}. At {_hhmm(hours[noon])} solar time.",
-                        f"Illumination: {seconds[f'illuminate_{m}']:.2f} s;"
-                        f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
-                    ],
-                )
-                p = out / "methods" / f"noon_{m}.png"
-                p.parent.mkdir(parents=True, exist_ok=True)
-                cap.save(p)
-                files[f"method_{m}"] = p
-        hour_images = {h: img for (m, h), img in shown.items() if m == spec.method}
-        seconds["render"] = time.perf_counter() - t0
+        frames = _render_frames(spec, scene, lights, methods, out, progress, seconds, files)
 
         t0 = time.perf_counter()
-        if o.strip and n_frames:
-            from PIL import Image
-
-            idx = [hours.index(h) for h in o.strip]
-            panels = [_caption(hour_images[i], [f"{_hhmm(hours[i])} solar time"]) for i in idx]
-            w = sum(p.width for p in panels)
-            strip = Image.new("RGB", (w, panels[0].height))
-            x = 0
-            for p in panels:
-                strip.paste(p, (x, 0))
-                x += p.width
-            scale = min(1.0, 2048 / w)
-            if scale < 1:
-                strip = strip.resize(
-                    (round(w * scale), round(strip.height * scale)), Image.Resampling.LANCZOS
-                )
-            files["strip"] = out / "fig7_strip.png"
-            strip.save(files["strip"])
-        if o.animation and n_frames:
-            from PIL import Image
-
-            gif = [
-                _caption(
-                    hour_images[i],
-                    [f"day {spec.day_of_year}, {_hhmm(hours[i])} solar time ({spec.method})"],
-                )
-                for i in range(len(hours))
-            ]
-            scale = min(1.0, 640 / gif[0].width)
-            if scale < 1:
-                gif = [
-                    g.resize(
-                        (round(g.width * scale), round(g.height * scale)), Image.Resampling.LANCZOS
-                    )
-                    for g in gif
-                ]
-            files["gif"] = out / "day.gif"
-            out.mkdir(parents=True, exist_ok=True)
-            gif[0].save(
-                files["gif"],
-                save_all=True,
-                append_images=gif[1:],
-                duration=500,
-                loop=0,
-                optimize=True,
-            )
+        if o.strip and images:
+            files["strip"] = _save_strip(spec, frames, out / "fig7_strip.png")
+        if o.animation and images:
+            files["gif"] = _save_animation(spec, frames, out / "day.gif")
         seconds["images"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -797,67 +923,17 @@ def run_scene(
         seconds["plots"] = time.perf_counter() - t0
 
         if o.gaps:
-            # Virtual hemispherical photographs from the ground points asked for.
-            from .gaps import MAX_PHOTOS, gap_fraction
-
             t0 = time.perf_counter()
-            gaps = gap_fraction(scene.plant, o.gaps, rings=spec.rings, sectors=spec.sectors)
-            out.mkdir(parents=True, exist_ok=True)
-            files["gaps_table"] = out / "gaps.csv"
-            gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
-            files["gaps_photos"] = gaps.save_photos(out / "gaps.png", MAX_PHOTOS)
+            _save_gaps(spec, scene, out, files)
             seconds["gaps"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
-        out.mkdir(parents=True, exist_ok=True)
-        if "parquet" in o.table:
-            files["table_parquet"] = out / "leaves.parquet"
-            light.to_parquet(files["table_parquet"])
-        if "csv" in o.table:
-            files["table_csv"] = out / "leaves.csv"
-            light.to_csv(files["table_csv"])
-        if o.gltf:
-            files["gltf"] = save_lit_glb(
-                out / "tree.glb",
-                light,
-                exposure,
-                ground_albedo=ground_rgb,
-                leaf_albedo=leaf_rgb,
-                metadata={
-                    "generator": f"polarplane {__version__}",
-                    "method": spec.method,
-                    "command": command,
-                },
-            )
+        files.update(_save_exports(spec, scene, light, frames.exposure, out, command))
         seconds["exports"] = time.perf_counter() - t0
 
     if o.sky:
-        from .commands.sky import run_sky_job
-        from .sun import Site
-
         t0 = time.perf_counter()
-        if not isinstance(spec.sky.calibration, str):
-            raise ParameterError(
-                f"{spec.source}: [output] sky = true needs [sky] calibration 'clearsky' or"
-                f" 'none', got {spec.sky.calibration!r}"
-            )
-        sky_files = run_sky_job(
-            Site(spec.latitude, spec.longitude, spec.elevation),
-            spec.day_of_year,
-            hours,
-            spec.sky.turbidity,
-            spec.sky.calibration,
-            o.sky_size,
-            out / "sky",
-            command=command,
-            quiet=quiet,
-            year=spec.year,
-        )
-        for p in sky_files:
-            if p.name.endswith("_rgb.png") or p.name.endswith("_sky_over_day.png"):
-                files[f"sky_{p.stem}"] = p
-            else:
-                other.append(p)  # written and recorded, not shown in the report
+        other += _sky_job(spec, out, command, quiet, files)
         seconds["sky"] = time.perf_counter() - t0
 
     seconds["total"] = time.perf_counter() - t_start
@@ -868,8 +944,8 @@ def run_scene(
         files=files,
         seconds=seconds,
         errors=errors,
-        exposure=exposure,
-        render_seconds=render_seconds,
+        exposure=frames.exposure,
+        render_seconds=frames.render_seconds,
     )
     files["run_json"] = out / "run.json"
     if o.report:
@@ -878,23 +954,15 @@ def run_scene(
         "polarplane": __version__,
         "command": command,
         "scene": spec.to_dict(),
-        "exposure_m2_per_cd": exposure,
+        "exposure_m2_per_cd": frames.exposure,
         "seconds": seconds,
-        "render_seconds_per_frame": render_seconds,
+        "render_seconds_per_frame": frames.render_seconds,
         "errors_against_" + spec.reference: errors,
         "files": {k: str(p.relative_to(out)) for k, p in files.items()},
         "other_files": [str(p.relative_to(out)) for p in other],
     }
-    # What the previous run wrote and this one did not (frames of hours no
-    # longer asked for, say) would otherwise sit beside the new files.
     written = {p.resolve() for p in [*files.values(), *other]}
-    result.removed = sorted(previous - written)
-    for p in result.removed:
-        p.unlink(missing_ok=True)
-    # Folders the removal emptied (frames/ of a run without frames, say).
-    for folder in sorted({p.parent for p in result.removed}, key=lambda d: -len(d.parts)):
-        if folder != out.resolve() and folder.is_dir() and not any(folder.iterdir()):
-            folder.rmdir()
+    result.removed = _remove_stale(out, previous, written)
     files["run_json"].write_text(json.dumps(_finite(record), indent=2, allow_nan=False) + "\n")
     if o.report:
         files["report"].write_text(_html(result, command), encoding="utf-8")
