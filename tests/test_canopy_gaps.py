@@ -16,6 +16,8 @@ own code: the geometry is drawn in numpy and the reference is the formula.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -28,6 +30,9 @@ SIDE = 0.05  # [m] the leaves' side
 LAI = 1.5  # one-sided leaf area per ground area [-]
 SPREAD = 2.5  # [m] the points' grid reaches +-SPREAD in x and y
 SITE = pp.Site(39.28583, -0.26917)
+GRID = np.linspace(-SPREAD, SPREAD, 5)
+POINTS = np.array([(x, y, 0.0) for x in GRID for y in GRID])  # 25 points 1.25 m apart
+RINGS, SECTORS = 32, 64
 
 
 def g_function(kind: str, theta: np.ndarray) -> np.ndarray:
@@ -69,18 +74,39 @@ def canopy(kind: str, seed: int, side: float = SIDE) -> pp.Plant:
     return pp.Plant.from_leaves(quads)
 
 
+@functools.cache
+def slab_gaps(
+    kind: str, seeds: int = 4, rings: int = RINGS, sectors: int = SECTORS
+) -> pp.GapFraction:
+    """The gaps under ``seeds`` canopies of ``kind`` (seeds 0, 1, ...) from
+    the 25 POINTS each, as one GapFraction of 25 ``seeds`` points (computed
+    once)."""
+    found = [
+        pp.gap_fraction(canopy(kind, seed), POINTS, rings=rings, sectors=sectors)
+        for seed in range(seeds)
+    ]
+    return pp.GapFraction(
+        angle_deg=found[0].angle_deg,
+        open=np.concatenate([f.open for f in found]),
+        above_horizon=np.concatenate([f.above_horizon for f in found]),
+        normals=np.concatenate([f.normals for f in found]),
+        points=np.concatenate([f.points for f in found]),
+    )
+
+
+def crosses_the_depth(theta: np.ndarray) -> np.ndarray:
+    """Rings at zenith ``theta`` [rad] whose rays from every point cross the
+    slab's whole depth before leaving its side (from the points up to the
+    slab's top, BASE + DEPTH above them): to 70.8 deg."""
+    return SPREAD + (BASE + DEPTH) * np.tan(theta) < WIDTH / 2 - SIDE
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["spherical", "horizontal", "vertical"])
 def test_gap_fraction_under_a_random_canopy_follows_beers_law(kind):
-    g = np.linspace(-SPREAD, SPREAD, 5)
-    points = np.array([(x, y, 0.0) for x in g for y in g])
-    gaps = np.concatenate(
-        [pp.gap_fraction(canopy(kind, seed), points, rings=32, sectors=64).gap for seed in range(4)]
-    )
-    theta = np.radians(pp.gap_fraction(canopy(kind, 0), points[:1], rings=32, sectors=64).angle_deg)
-    # Rings whose rays cross the whole depth before leaving the slab's side
-    # (from the points up to the slab's top, BASE + DEPTH above them).
-    inside = SPREAD + (BASE + DEPTH) * np.tan(theta) < WIDTH / 2 - SIDE
+    gaps = slab_gaps(kind).gap
+    theta = np.radians(slab_gaps(kind).angle_deg)
+    inside = crosses_the_depth(theta)
     assert inside.sum() >= 24  # zenith angles 0-70 deg
     want = np.exp(-g_function(kind, theta) * LAI / np.cos(theta))[inside]
     got = gaps.mean(axis=0)[inside]

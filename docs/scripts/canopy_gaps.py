@@ -24,11 +24,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-import polarplane as pp
-
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "tests"))
-from test_canopy_gaps import BASE, DEPTH, LAI, SIDE, SPREAD, WIDTH, canopy, g_function  # noqa: E402
+from test_canopy_gaps import (  # noqa: E402
+    DEPTH,
+    LAI,
+    POINTS,
+    SIDE,
+    WIDTH,
+    crosses_the_depth,
+    g_function,
+    slab_gaps,
+)
 
 KINDS = {
     "spherical": "spherical",
@@ -40,8 +47,6 @@ RINGS, SECTORS = 64, 128
 
 
 def main() -> None:
-    grid = np.linspace(-SPREAD, SPREAD, 5)
-    points = np.array([(x, y, 0.0) for x in grid for y in grid])
     fig, ax = plt.subplots(figsize=(7.0, 4.4))
     out: dict[str, object] = {
         "slab_m": [WIDTH, WIDTH, DEPTH],
@@ -49,16 +54,13 @@ def main() -> None:
         "lai": LAI,
         "plane": [RINGS, SECTORS],
         "canopies": SEEDS,
-        "points": len(points) * SEEDS,
+        "points": len(POINTS) * SEEDS,
     }
     for colour, (kind, label) in zip(("C0", "C1", "C2"), KINDS.items(), strict=True):
-        found = [
-            pp.gap_fraction(canopy(kind, s), points, rings=RINGS, sectors=SECTORS)
-            for s in range(SEEDS)
-        ]
-        gaps = np.concatenate([f.gap for f in found])
-        theta = np.radians(found[0].angle_deg)
-        inside = SPREAD + (BASE + DEPTH) * np.tan(theta) < WIDTH / 2 - SIDE
+        found = slab_gaps(kind, SEEDS, RINGS, SECTORS)
+        gaps = found.gap
+        theta = np.radians(found.angle_deg)
+        inside = crosses_the_depth(theta)
         g = g_function(kind, theta)
         want = np.exp(-g * LAI / np.cos(theta))
         got = gaps.mean(axis=0)
