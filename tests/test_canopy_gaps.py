@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import polarplane as pp
+from polarplane.gaps import lai_weights
 
 WIDTH = 12.0  # [m] the slab's side
 DEPTH = 1.0  # [m] its thickness
@@ -120,6 +121,195 @@ def test_gap_fraction_under_a_random_canopy_follows_beers_law(kind):
     each = (gaps[:, inside] - want).mean(axis=1)
     assert abs(each.mean()) < 4.0 * each.std(ddof=1) / np.sqrt(len(each))
     np.testing.assert_allclose(got, want, rtol=0.08)
+
+
+# The effective LAI from the rings below 70 deg: every ring whose centre lies
+# below it crosses the slab's whole depth (crosses_the_depth reaches 70.8
+# deg), while past it rays leave through the slab's side and see too little
+# foliage; 28 of the 32 rings.
+LAI_MAX_DEG = 70.0
+
+
+def miller_weights(theta_deg: np.ndarray, max_deg: float) -> np.ndarray:
+    """Each ring's solid angle / 2 pi, cos(lo) - cos(hi) of its edges (ring
+    k spans sin^2 in [k/n, (k+1)/n)), for the rings centred below
+    ``max_deg``, normalised to sum 1: Miller's (1967) integral
+    LAI = 2 int K(theta) sin(theta) dtheta truncated."""
+    n = len(theta_deg)
+    cos_edges = np.sqrt(1.0 - np.arange(n + 1) / n)
+    w = np.where(theta_deg < max_deg, cos_edges[:-1] - cos_edges[1:], 0.0)
+    return w / w.sum()
+
+
+def expected_lai(kind: str, theta_deg: np.ndarray, max_deg: float) -> float:
+    """The effective LAI a random canopy of true LAI gives in expectation:
+    with K(theta) = G(theta) LAI, 2 sum_k w_k G(theta_k) LAI (Ross's G)."""
+    w = miller_weights(theta_deg, max_deg)
+    return float(2.0 * (w * g_function(kind, np.radians(theta_deg))).sum() * LAI)
+
+
+@pytest.mark.slow
+def test_effective_lai_of_a_random_canopy_of_spherical_leaves_is_its_lai():
+    gf = slab_gaps("spherical")
+    used = gf.angle_deg < LAI_MAX_DEG
+    assert used.sum() == 28 and crosses_the_depth(np.radians(gf.angle_deg[used])).all()
+    each = gf.effective_lai(LAI_MAX_DEG)
+    pooled = gf.effective_lai(LAI_MAX_DEG, pooled=True)
+    assert each.shape == (100,) and isinstance(pooled, float)
+    # The points' LAI spread by 0.067 (measured): their mean's standard
+    # error, and (to first order in the gaps) the pooled value's.
+    se = each.std(ddof=1) / np.sqrt(len(each))
+    assert 0.003 < se < 0.015
+    # Log of the mean over the 100 points: the true LAI (G = 1/2 at every
+    # angle, so truncation costs nothing). Measured 1.4996, 0.05 s.e. off.
+    assert abs(pooled - LAI) < 4.0 * se, (pooled, se)
+    # A reference 3 % off fails (by 6-7 standard errors).
+    for wrong in (0.97 * LAI, 1.03 * LAI):
+        assert abs(pooled - wrong) > 4.0 * se
+    # The mean of the points' own logs lies above: -ln of a ring's sampled
+    # gap is biased up by var / (2 P^2) about Beer's P (Jensen; the rays of
+    # one ring at one point meet few leaves near the zenith). Measured
+    # 1.5310, the prediction from the rings' spread 1.5299, and 4.6
+    # standard errors above the true LAI, so the bias is real.
+    theta = np.radians(gf.angle_deg)
+    beer = np.exp(-0.5 * LAI / np.cos(theta))
+    w = miller_weights(gf.angle_deg, LAI_MAX_DEG)
+    jensen = 2.0 * (w * np.cos(theta) * gf.gap.var(axis=0, ddof=1) / (2.0 * beer**2)).sum()
+    assert jensen > 3.0 * se
+    assert abs(each.mean() - (LAI + jensen)) < 4.0 * se, (each.mean(), LAI + jensen, se)
+    # To 90 deg the rings past the slab's side see too little foliage
+    # (1.347: the slab is finite).
+    assert gf.effective_lai(90.0, pooled=True) < LAI - 4.0 * se
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("kind", "bias"), [("horizontal", 0.354), ("vertical", -0.134)])
+def test_effective_lai_of_flat_and_upright_leaves_carries_the_truncation_bias(kind, bias):
+    # To 90 deg Miller's integral holds for any leaf angle distribution
+    # (int G sin = 1/2); truncated at 70 deg horizontal leaves (G = cos)
+    # read too much and vertical ones (G = 2/pi sin) too little, by the
+    # bias 2 sum w_k G(theta_k) - 1 of the rings used: +35.4 % and -13.4 %
+    # at 32 rings (+34.2 % and -12.9 % in the limit of fine rings).
+    gf = slab_gaps(kind)
+    want = expected_lai(kind, gf.angle_deg, LAI_MAX_DEG)
+    assert want / LAI - 1 == pytest.approx(bias, abs=5e-4)
+    pooled = gf.effective_lai(LAI_MAX_DEG, pooled=True)
+    with pytest.warns(UserWarning, match="1 ring.* at 1 of 100 points"):  # one ray-poor ring
+        each = gf.effective_lai(LAI_MAX_DEG)
+    se = each.std(ddof=1) / np.sqrt(len(each))
+    # Measured: 2.0314 against 2.0308 (horizontal), 1.2985 against 1.2984.
+    assert abs(pooled - want) < 4.0 * se, (pooled, want, se)
+    assert abs(pooled - LAI) > 10.0 * se  # the bias is seen, far past the noise
+    # Rings weighted otherwise, e.g. each by its form factor 1/n (the sky
+    # view factor's weights), would miss: 2.185 and 1.192.
+    theta = np.radians(gf.angle_deg[gf.angle_deg < LAI_MAX_DEG])
+    equal = 2.0 * g_function(kind, theta).mean() * LAI
+    assert abs(pooled - equal) > 4.0 * se
+
+
+def up_gaps(theta_deg: np.ndarray, open_: np.ndarray) -> pp.GapFraction:
+    """A GapFraction of points at the origin looking up, its rays ``open_``
+    (P, n, m) on rings centred at ``theta_deg``."""
+    p = len(open_)
+    up = np.tile([0.0, 0.0, 1.0], (p, 1))
+    return pp.GapFraction(theta_deg, open_, np.ones_like(open_), up, np.zeros((p, 3)))
+
+
+def test_effective_lai_inverts_beers_law_ring_by_ring():
+    # Each ring's gap set to Beer's exp(-G LAI / cos), to 1/65536: the LAI
+    # comes back as the rings' quadrature expects, for spherical leaves at
+    # any truncation, and to 90 deg for horizontal ones too (0.7 % high at
+    # 64 rings: the quadrature, not the physics). Vertical leaves shut the
+    # rings near the horizon (gap 1e-7), so they stop at 75 deg.
+    n, m = 64, 65536
+    theta_deg = np.degrees(np.arcsin(np.sqrt((np.arange(n) + 0.5) / n)))
+    theta = np.radians(theta_deg)
+    for kind, angles in (
+        ("spherical", (30.0, 75.0, 90.0)),
+        ("horizontal", (30.0, 75.0, 90.0)),
+        ("vertical", (30.0, 75.0)),
+    ):
+        share = np.exp(-g_function(kind, theta) * LAI / np.cos(theta))
+        gf = up_gaps(theta_deg, (np.arange(m) < np.round(share * m)[:, None])[None])
+        for a in angles:
+            got = gf.effective_lai(a)[0]
+            assert got == pytest.approx(expected_lai(kind, theta_deg, a), rel=1e-3), (kind, a)
+            if kind == "spherical":
+                assert got == pytest.approx(LAI, rel=1e-3)
+        assert gf.effective_lai(angles[-1], pooled=True) == gf.effective_lai(angles[-1])[0]
+    assert expected_lai("horizontal", theta_deg, 90.0) == pytest.approx(1.007 * LAI, abs=1e-3)
+    np.testing.assert_allclose(lai_weights(n, 75.0), miller_weights(theta_deg, 75.0), atol=1e-15)
+
+
+def test_effective_lai_refuses_what_it_cannot_read():
+    n, m = 8, 16
+    theta_deg = np.degrees(np.arcsin(np.sqrt((np.arange(n) + 0.5) / n)))
+    wide_open = up_gaps(theta_deg, np.ones((1, n, m), bool))
+    # Looking up only: within 1 deg of +z.
+    for tilt, up in ((0.9, True), (1.1, False), (180.0, False)):
+        a = np.radians(tilt)
+        gf = pp.GapFraction(
+            theta_deg, wide_open.open, wide_open.above_horizon,
+            np.array([[np.sin(a), 0.0, np.cos(a)]]), np.zeros((1, 3)),
+        )  # fmt: skip
+        assert gf.looking_up[0] == up
+        if up:
+            assert gf.effective_lai()[0] == 0.0
+        else:
+            with pytest.raises(pp.ParameterError, match=r"looking up \(normal within 1 deg"):
+                gf.effective_lai(pooled=True)
+    for bad in (0.0, 90.5, -10.0, np.nan, "75", True, None):
+        with pytest.raises(
+            pp.ParameterError, match=r"max_angle_deg: must be a number in \(0, 90\]"
+        ):
+            wide_open.effective_lai(bad)
+    assert wide_open.effective_lai(90.0)[0] == 0.0
+    # A coarse plane: one ring, centred at 45 deg.
+    one = up_gaps(np.array([45.0]), np.ones((1, 1, 4), bool))
+    assert one.effective_lai(50.0)[0] == 0.0
+    with pytest.raises(pp.ParameterError, match=r"no ring of a 1-ring plane .* below 40 deg"):
+        one.effective_lai(40.0)
+    # Saturation: no open ray in a ring used. Its gap is taken as half a
+    # ray, 0.5 / m (of the 2 m rays of both points when pooled), with a warning.
+    assert (theta_deg < 70).sum() == 7
+    shut = np.ones((2, n, m), bool)
+    shut[0, :7] = False  # point 0: the 7 rings below 70 deg all shut
+    shut[1, :2] = False
+    shut[1, 2:7, : m // 2] = False
+    gf = up_gaps(theta_deg, shut)
+    w = miller_weights(theta_deg, 70.0)
+    cos = np.cos(np.radians(theta_deg))
+    with pytest.warns(
+        UserWarning,
+        match=r"9 ring\(s\) below 70 deg at 2 of 2 points .* among their 16;.*lower bound",
+    ):
+        each = gf.effective_lai(70.0)
+    k = 2 * w * cos
+    want = [k.sum() * np.log(2 * m), k[:2].sum() * np.log(2 * m) + k[2:].sum() * np.log(2)]
+    np.testing.assert_allclose(each, want)
+    with pytest.warns(
+        UserWarning, match="2 of 7 rings below 70 deg have no open ray among the 32 of all points"
+    ):
+        pooled = gf.effective_lai(70.0, pooled=True)
+    gap = np.where(np.arange(n) < 2, 0.5 / (2 * m), np.where(np.arange(n) < 7, 0.25, 1.0))
+    assert pooled == pytest.approx((k * -np.log(gap)).sum())
+
+
+def test_effective_lai_under_an_opaque_roof_warns_it_is_a_lower_bound():
+    # A 10 m square 1 m over the point hides every ray to 78.7 deg: the 15
+    # rings below 75 deg of a 16-ring plane read half a ray of their 32.
+    roof = np.array([[[-5.0, -5.0, 1.0], [5.0, -5.0, 1.0], [5.0, 5.0, 1.0], [-5.0, 5.0, 1.0]]])
+    gf = pp.gap_fraction(pp.Plant.from_leaves(roof), [0.0, 0.0, 0.0], rings=16, sectors=32)
+    assert not gf.open[0, gf.angle_deg < 78].any()
+    with pytest.warns(
+        UserWarning,
+        match=r"15 ring\(s\) below 75 deg at 1 of 1 points .* among their 32;.*lower bound",
+    ):
+        lai = gf.effective_lai()
+    cos = np.cos(np.radians(gf.angle_deg))
+    assert lai[0] == pytest.approx(
+        2 * np.log(64) * (miller_weights(gf.angle_deg, 75.0) * cos).sum()
+    )
 
 
 def path_in_slab(points: np.ndarray, directions: np.ndarray) -> np.ndarray:

@@ -5,7 +5,9 @@ read as a virtual hemispherical photograph or plant canopy analyser: for each
 ring of the polar plane (equal form factor, so rings are not equally wide in
 angle) the share of its sector-centre rays that leave the plant without
 meeting a leaf or a branch. Under a random canopy it follows Beer's
-law, which is how it is checked (docs/visibility.md, "A random canopy").
+law, which is how it is checked (docs/visibility.md, "A random canopy"),
+and inverted it gives the effective leaf area index, as hemispherical
+photographs and the LAI-2000/2200 canopy analysers read it.
 """
 
 from __future__ import annotations
@@ -14,22 +16,34 @@ import warnings
 from dataclasses import dataclass
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._checks import whole
+from ._checks import number, whole
 from .errors import ParameterError
 from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones, inside_branches
 from .plant import Plant
 from .polar_plane import PolarPlane
 
-__all__ = ["BANDS_DEG", "MAX_PHOTOS", "GapFraction", "gap_fraction"]
+__all__ = [
+    "BANDS_DEG",
+    "LAI_MAX_ANGLE_DEG",
+    "MAX_PHOTOS",
+    "GapFraction",
+    "gap_fraction",
+    "lai_weights",
+]
 
 #: Edges of the default bands of angle from the normal [deg]: 15 degrees each.
 BANDS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0)
+#: Rings whose centre lies below this zenith angle make the effective LAI by
+#: default [deg] (the LAI-2000's fifth and lowest ring ends at 74 deg).
+LAI_MAX_ANGLE_DEG = 75.0
+#: Normals within this angle of the zenith count as looking up [deg].
+UP_TOLERANCE_DEG = 1.0
 #: Points drawn in one photographs file by default.
 MAX_PHOTOS = 6
 #: Points unpacked at a time.
@@ -83,6 +97,14 @@ class GapFraction:
         sky = self.open & self.above_horizon
         return np.asarray(sky.mean(axis=(1, 2)), dtype=np.float64)
 
+    @property
+    def looking_up(self) -> NDArray[np.bool_]:
+        """(P,) whether each point looks up: its normal within 1 deg of +z, so
+        the rings' angles are zenith angles (what ``effective_lai`` needs)."""
+        n = np.asarray(self.normals, dtype=np.float64)
+        cos = np.cos(np.radians(UP_TOLERANCE_DEG))
+        return np.asarray(n[:, 2] >= cos * np.linalg.norm(n, axis=1), dtype=np.bool_)
+
     def bands(self, edges_deg: ArrayLike = BANDS_DEG) -> NDArray[np.float64]:
         """(P, B) gap fraction [-] in each band between ``edges_deg`` (B + 1
         increasing angles from the normal, in [0, 90] [deg]; default 15-degree
@@ -106,6 +128,100 @@ class GapFraction:
             w = np.cos(a) - np.cos(z)  # each ring's solid angle inside the band / 2 pi [sr]
             out[:, b] = self.gap @ w / w.sum()
         return out
+
+    @overload
+    def effective_lai(
+        self, max_angle_deg: float = ..., *, pooled: Literal[False] = ...
+    ) -> NDArray[np.float64]: ...
+    @overload
+    def effective_lai(self, max_angle_deg: float = ..., *, pooled: Literal[True]) -> float: ...
+    @overload
+    def effective_lai(
+        self, max_angle_deg: float = ..., *, pooled: bool
+    ) -> NDArray[np.float64] | float: ...
+
+    def effective_lai(
+        self, max_angle_deg: float = LAI_MAX_ANGLE_DEG, *, pooled: bool = False
+    ) -> NDArray[np.float64] | float:
+        """The effective leaf area index above the points [m² m⁻²], read from
+        the gaps as hemispherical photographs and the LAI-2000/2200 read it:
+        Miller's (1967) integral truncated at ``max_angle_deg`` (zenith
+        angle [deg], in (0, 90]), as the LAI-2000's (Welles & Norman 1991).
+
+        Each ring k whose centre angle θ_k (``angle_deg``) lies below
+        ``max_angle_deg`` gives a contact number K_k = -ln(gap_k) cos θ_k,
+        and LAI = 2 Σ K_k w_k with w_k = cos θ_lo - cos θ_hi of the ring's
+        own edges (sin² θ in [k/n, (k+1)/n)), normalised to sum 1 over the
+        rings used (:func:`lai_weights`). Under a random canopy K(θ) =
+        G(θ) LAI and ∫ G sin θ dθ = 1/2 over the hemisphere, so to 90 deg it
+        holds for any leaf angle distribution (to the rings' quadrature:
+        horizontal leaves read +0.7 % at 64 rings); truncated, only for
+        leaves spread over the sphere (G = 1/2). Truncation biases the rest:
+        at 75 deg and 64 rings horizontal leaves read 1.250 times their LAI
+        (1 + cos 75° = 1.259 in the limit of fine rings) and vertical ones
+        0.913 times (0.910).
+
+        ``pooled=False`` gives one value per point, (P,), each from its own
+        rings; ``pooled=True`` one float, the log of each ring's gap averaged
+        over all points first (the LAI-2200's "log of the mean" over
+        readings), so the gaps between points' views count and clumping
+        between them lowers it. The mean of the per-point values lies above
+        it even under a random canopy: the log of a ring's sampled gap is
+        biased up by about its variance / (2 gap²) (1-3 % for the random
+        canopies of docs/visibility.md).
+
+        It is the effective LAI: clumping is not corrected for, and branches
+        count as leaves when they occlude (a plant area index). For an
+        isolated plant it is the LAI of the view, the sky past the crown
+        counting as gap, not the plant's leaf area over its ground area:
+        that needs a canopy wider than the view (or a view cap).
+
+        A ring with no open ray (of its m, or of the P m of all points when
+        pooled) saturates: its gap is taken as half a ray (0.5 / m or
+        0.5 / (P m)) and a warning says how many, the LAI being then a lower
+        bound. Raises ParameterError unless every normal lies within 1 deg
+        of +z (the zenith angles are the rings' angles only looking up), for
+        ``max_angle_deg`` outside (0, 90] or when no ring's centre lies
+        below it.
+        """
+        p, n, m = self.open.shape
+        w = lai_weights(n, max_angle_deg)
+        up = self.looking_up
+        if not up.all():
+            i = int(np.argmin(up))
+            raise ParameterError(
+                f"normals: the effective LAI needs points looking up (normal within "
+                f"{UP_TOLERANCE_DEG:g} deg of +z); point {i} looks along {self.normals[i]}"
+            )
+        if pooled:
+            gap = np.asarray(self.open.mean(axis=(0, 2)), dtype=np.float64)
+            rays = p * m
+        else:
+            gap = self.gap
+            rays = m
+        used = w > 0
+        saturated = gap[..., used] == 0.0
+        if saturated.any():
+            below = f"below {float(max_angle_deg):g} deg"
+            if pooled:
+                which = (
+                    f"{int(saturated.sum())} of {int(used.sum())} rings {below} have no open "
+                    f"ray among the {rays} of all points"
+                )
+            else:
+                points = int(saturated.any(axis=1).sum())
+                which = (
+                    f"{int(saturated.sum())} ring(s) {below} at {points} of {p} points have no "
+                    f"open ray among their {rays}"
+                )
+            warnings.warn(
+                f"effective_lai: {which}; their gap is taken as half a ray, so the LAI is a "
+                "lower bound",
+                stacklevel=2,
+            )
+        contact = -np.log(np.maximum(gap, 0.5 / rays)) * np.cos(np.radians(self.angle_deg))
+        lai = 2.0 * contact @ w
+        return float(lai) if pooled else np.asarray(lai, dtype=np.float64)
 
     def to_dataframe(self) -> Any:
         """One row per point and ring: ``point``, its position ``x_m``, ``y_m``,
@@ -283,14 +399,38 @@ def gap_fraction(
         for i in range(0, len(p), BLOCK):
             above[i : i + BLOCK] = heights[i : i + BLOCK] @ local.T > 0.0
         above = above.reshape(len(p), rings, sectors)
-    angle = np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
     return GapFraction(
-        angle_deg=angle,
+        angle_deg=_ring_centres_deg(rings),
         open=open_,
         above_horizon=above,
         normals=n,
         points=p,
     )
+
+
+def lai_weights(rings: int, max_angle_deg: float = LAI_MAX_ANGLE_DEG) -> NDArray[np.float64]:
+    """(rings,) weight of each ring of the polar plane in the effective LAI
+    [-] (``GapFraction.effective_lai``): cos θ_lo - cos θ_hi of its edges
+    (ring k spans sin² θ in [k/n, (k+1)/n)) for the rings whose centre
+    angle lies below ``max_angle_deg`` [deg], in (0, 90], zero beyond,
+    normalised to sum 1. ParameterError when no ring's centre lies below it."""
+    n = whole("rings", rings, 1)
+    top = number("max_angle_deg", max_angle_deg, 0.0, 90.0, "deg", above=True)
+    centre = _ring_centres_deg(n)
+    used = centre < top
+    if not used.any():
+        raise ParameterError(
+            f"max_angle_deg: no ring of a {n}-ring plane has its centre below {top:g} deg "
+            f"(the first is at {centre[0]:.1f} deg); raise it or use more rings"
+        )
+    cos_edges = np.sqrt(1.0 - np.arange(n + 1) / n)
+    w = np.where(used, cos_edges[:-1] - cos_edges[1:], 0.0)
+    return np.asarray(w / w.sum(), dtype=np.float64)
+
+
+def _ring_centres_deg(rings: int) -> NDArray[np.float64]:
+    """(rings,) each ring's centre angle from the normal [deg]: asin(sqrt((k + 1/2) / n))."""
+    return np.degrees(np.arcsin(np.sqrt((np.arange(rings) + 0.5) / rings)))
 
 
 def _direction_name(v: NDArray[np.float64]) -> str:
