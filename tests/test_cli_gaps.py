@@ -19,7 +19,7 @@ def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
     df = pd.read_csv(out)
     assert list(df.columns) == [
         "point", "x_m", "y_m", "z_m", "normal_x", "normal_y", "normal_z", "ring", "angle_deg",
-        "gap_fraction"
+        "gap_fraction", "effective_lai"
     ]  # fmt: skip
     assert len(df) == 2 * 16
     want = pp.gap_fraction(
@@ -27,9 +27,30 @@ def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
     )
     np.testing.assert_allclose(df["gap_fraction"].to_numpy().reshape(2, 16), want.gap)
     np.testing.assert_allclose(df["angle_deg"][:16], want.angle_deg)
+    # Each point's effective LAI on all its rows, from the rings below 75 deg.
+    lai = want.effective_lai(75.0)
+    assert (lai > 0).all()
+    np.testing.assert_allclose(df["effective_lai"], np.repeat(lai, 16))
     assert (tmp_path / "g" / "gaps.png").is_file()
     printed = capsys.readouterr().out
     assert f"{want.sky_view_factor[0]:.3f}" in printed and "75-90" in printed
+    assert f"{lai[0]:.3f}" in printed and f"{lai[1]:.3f}" in printed and "below 75°" in printed
+
+
+def test_gaps_lai_max_angle_chooses_the_rings(tmp_path, capsys):
+    # --lai-max-angle 40 keeps the rings centred below 40 deg: the LAI the
+    # library reads from them.
+    out = tmp_path / "lai.csv"
+    argv = ["gaps", "--preset", "paper", "--level", "3", "--rings", "16", "--sectors", "32"]
+    assert (
+        main([*argv, "--at", "1,0,0.05", "--lai-max-angle", "40", "--no-photo", "-o", str(out)])
+        == 0
+    )
+    want = pp.gap_fraction(pp.tree("paper", seed=1).level(3), [1, 0, 0.05], rings=16, sectors=32)
+    df = pd.read_csv(out)
+    np.testing.assert_allclose(df["effective_lai"], want.effective_lai(40.0)[0])
+    assert want.effective_lai(40.0)[0] != pytest.approx(want.effective_lai(75.0)[0], rel=1e-3)
+    assert "below 40°" in capsys.readouterr().out
 
 
 def test_gaps_default_point_misses_the_trunk_and_no_photo(tmp_path, capsys):
@@ -49,6 +70,9 @@ def test_gaps_default_point_misses_the_trunk_and_no_photo(tmp_path, capsys):
         (["-o", "gaps.txt"], "--output: must end in .csv"),
         (["--level", "20"], "--level"),
         (["--rings", "0"], "rings"),
+        (["--lai-max-angle", "95"], "--lai-max-angle: must be a number in (0, 90] [deg]"),
+        (["--lai-max-angle", "0"], "--lai-max-angle: must be a number in (0, 90]"),
+        (["--rings", "1", "--lai-max-angle", "30"], "--lai-max-angle: no ring of a 1-ring plane"),
     ],
 )
 def test_gaps_refuses_bad_options(tmp_path, capsys, argv, says):
@@ -70,8 +94,10 @@ def test_tilted_view_counts_no_ground_as_sky_and_labels_its_axes(tmp_path, capsy
     assert main([*argv, "-o", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "angle from the normal" in printed and "0.000" in printed  # no sky looking down
+    assert "LAI" not in printed  # the effective LAI looks up only: the column is empty
     df = pd.read_csv(out)
     assert (df["normal_z"] == -1.0).all() and df["gap_fraction"].max() == 1.0
+    assert df["effective_lai"].isna().all()
     assert (tmp_path / "down.png").is_file()
 
 

@@ -9,11 +9,16 @@ whole block's) looks out over the hemisphere round ``--normal`` (default
 straight up) through the sector centres of the polar plane, with the exact
 ``polar_plane`` rays (leaves and, unless ``--no-branches``, branches
 occlude; pp.gap_fraction). Prints each point's sky view factor (the open
-sky above the horizon) and its gap fraction in bands of 15 deg from the
-normal (zenith bands when looking up; each ring weighted by the solid angle
-it shares with the band), writes one row per point and ring (.csv, .csv.gz
-or .parquet: the point, its normal, the ring's centre angle from the normal
-[deg] and its gap fraction [-]) and, beside it, the photographs
+sky above the horizon), its effective leaf area index [m2 m-2] when looking
+up (Miller's integral over the rings whose centre lies below
+--lai-max-angle, default 75 deg, as the LAI-2000: GapFraction.effective_lai;
+for a lone plant the LAI of the view, the sky past the crown counting as
+gap) and its gap fraction in bands of 15 deg from the normal (zenith bands
+when looking up; each ring weighted by the solid angle it shares with the
+band), writes one row per point and ring (.csv, .csv.gz or .parquet: the
+point, its normal, the ring's centre angle from the normal [deg], its gap
+fraction [-] and the point's effective LAI, repeated on its rows and empty
+when not looking up) and, beside it, the photographs
 (``gaps.png`` for ``gaps.csv``, the first six points): the polar plane of
 each point seen looking along the normal, plant black, open sky white and
 open directions below the horizon grey; looking up, north is at the top and
@@ -34,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ParameterError
-from ..gaps import BANDS_DEG, MAX_PHOTOS, gap_fraction
+from ..gaps import BANDS_DEG, LAI_MAX_ANGLE_DEG, MAX_PHOTOS, gap_fraction, lai_weights
 from ..illuminate import table_extension
 from ..plant import Plant
 from ..polar_plane import PolarPlane
@@ -48,6 +53,7 @@ from .light import (
 
 __all__ = [
     "DEFAULT_HEIGHT",
+    "PARAMETER_OPTIONS",
     "add_parser",
     "photo_path",
     "run",
@@ -55,6 +61,8 @@ __all__ = [
 
 #: Height of the default point above the ground [m].
 DEFAULT_HEIGHT = 0.05
+#: The library's parameters named as this command's options in its errors.
+PARAMETER_OPTIONS = {"max_angle_deg": "--lai-max-angle"}
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -82,6 +90,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--normal=-1,0,0 when X is negative)",
     )
     add_plane_options(p)
+    p.add_argument(
+        "--lai-max-angle",
+        type=float,
+        default=LAI_MAX_ANGLE_DEG,
+        metavar="DEG",
+        help="the effective LAI from the rings whose centre lies below this zenith angle "
+        f"[deg], in (0, 90] (default {LAI_MAX_ANGLE_DEG:g}, as the LAI-2000)",
+    )
     p.add_argument(
         "-o",
         "--output",
@@ -140,6 +156,7 @@ def run(args: argparse.Namespace) -> int:
             f"--output: must end in .csv, .csv.gz or .parquet, got {str(args.output)!r}"
         )
     PolarPlane(args.rings, args.sectors)  # the plane refused before any work
+    lai_weights(args.rings, args.lai_max_angle)  # and the LAI's rings
     normal = _triple("--normal", args.normal)
     if np.linalg.norm(normal) < 1e-12:
         raise ParameterError(f"--normal: must not be zero, got {args.normal!r}")
@@ -164,22 +181,30 @@ def run(args: argparse.Namespace) -> int:
             sectors=args.sectors,
             branches=not args.no_branches,
         )
+    up = bool(gaps.looking_up.all())  # one --normal for all points
+    lai = gaps.effective_lai(args.lai_max_angle) if up else np.full(len(points), np.nan)
     args.output.parent.mkdir(parents=True, exist_ok=True)
     df = gaps.to_dataframe()
+    df["effective_lai"] = np.repeat(lai, len(gaps.angle_deg))
     if kind == "parquet":
         df.to_parquet(args.output, index=False)
     else:
         df.to_csv(args.output, index=False)
-    up = np.allclose(gaps.normals, (0.0, 0.0, 1.0))
     bands_of = "zenith band" if up else "band of angle from the normal"
+    lai_note = (
+        f"; effective LAI [m² m⁻²] from the rings below {args.lai_max_angle:g}°" if up else ""
+    )
     table = Table(
         title=f"gap fraction [-] by {bands_of} \\[deg] ({len(plant)} leaves, "
-        f"{args.rings} x {args.sectors} plane)",
+        f"{args.rings} x {args.sectors} plane{lai_note})",
         box=box.SIMPLE_HEAD,
         pad_edge=False,
         collapse_padding=True,
     )
-    for name in (r"x \[m]", r"y \[m]", r"z \[m]", "sky view"):
+    columns = [r"x \[m]", r"y \[m]", r"z \[m]", "sky view"]
+    if up:
+        columns.append("eff. LAI")
+    for name in columns:
         table.add_column(name, justify="right")
     bands = gaps.bands(BANDS_DEG)
     for lo, hi in pairwise(BANDS_DEG):
@@ -187,7 +212,8 @@ def run(args: argparse.Namespace) -> int:
     for i, (x, y, z) in enumerate(points):
         cells = [f"{g:.3f}" for g in bands[i]]
         xyz = (f"{v:.3g}" for v in (x, y, z))
-        table.add_row(*xyz, f"{gaps.sky_view_factor[i]:.3f}", *cells)
+        lai_cell = [f"{lai[i]:.3f}"] if up else []
+        table.add_row(*xyz, f"{gaps.sky_view_factor[i]:.3f}", *lai_cell, *cells)
     console.print(table)
     console.print(f"wrote {args.output}", highlight=False)
     if not args.no_photo:
