@@ -6,16 +6,20 @@ distributions, 8 canopies each, seen from 25 points on the ground 1.25 m
 apart through the default 64 x 128 polar plane with ``pp.gap_fraction``.
 Per ring: the mean gap fraction, its standard error over the 200 points,
 and Beer's law exp(-G(theta) LAI / cos(theta)). Also each distribution's
-LAI recovered from the rings (their mean of -ln(gap) cos(theta) / G(theta))
-and the bias over the rings in standard errors. Writes
-docs/figures/canopy_gaps.png and .json. Run:
-``.venv/bin/python docs/scripts/canopy_gaps.py`` (about 15 s).
+LAI recovered from the rings (their mean of -ln(gap) cos(theta) / G(theta),
+knowing G), the bias over the rings in standard errors, and the effective
+LAI ``GapFraction.effective_lai`` reads without knowing G from the rings
+below 70 deg (those that cross the slab's depth): pooled over the points,
+the mean of the points' own values and its standard error, against the
+expectation 2 sum_k w_k G(theta_k) LAI. Writes docs/figures/canopy_gaps.png
+and .json. Run: ``.venv/bin/python docs/scripts/canopy_gaps.py`` (about 15 s).
 """
 
 from __future__ import annotations
 
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -29,10 +33,12 @@ sys.path.insert(0, str(HERE.parents[1] / "tests"))
 from test_canopy_gaps import (  # noqa: E402
     DEPTH,
     LAI,
+    LAI_MAX_DEG,
     POINTS,
     SIDE,
     WIDTH,
     crosses_the_depth,
+    expected_lai,
     g_function,
     slab_gaps,
 )
@@ -55,6 +61,7 @@ def main() -> None:
         "plane": [RINGS, SECTORS],
         "canopies": SEEDS,
         "points": len(POINTS) * SEEDS,
+        "lai_max_angle_deg": LAI_MAX_DEG,
     }
     for colour, (kind, label) in zip(("C0", "C1", "C2"), KINDS.items(), strict=True):
         found = slab_gaps(kind, SEEDS, RINGS, SECTORS)
@@ -68,6 +75,9 @@ def main() -> None:
         each = (gaps[:, inside] - want[inside]).mean(axis=1)
         lai = (-np.log(got) * np.cos(theta) / g)[inside]
         z = ((got - want) / se)[inside]
+        with warnings.catch_warnings(record=True) as saturated:
+            warnings.simplefilter("always")
+            per_point = found.effective_lai(LAI_MAX_DEG)
         out[kind] = {
             "rings_compared": int(inside.sum()),
             "max_zenith_deg": float(np.degrees(theta[inside].max())),
@@ -76,6 +86,11 @@ def main() -> None:
             "bias_z": float(each.mean() / (each.std(ddof=1) / np.sqrt(len(each)))),
             "mean_abs_relative_error": float(np.abs(got / want - 1)[inside].mean()),
             "lai_recovered": float(lai.mean()),
+            "effective_lai_pooled": found.effective_lai(LAI_MAX_DEG, pooled=True),
+            "effective_lai_mean_of_points": float(per_point.mean()),
+            "effective_lai_se": float(per_point.std(ddof=1) / np.sqrt(len(per_point))),
+            "effective_lai_expected": expected_lai(kind, found.angle_deg, LAI_MAX_DEG),
+            "effective_lai_saturation_warnings": [str(w.message) for w in saturated],
         }
         deg = np.degrees(theta)
         ax.plot(deg, want, color=colour, lw=1.2, label=f"Beer's law, {label}")
