@@ -18,8 +18,8 @@ def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
     assert code == 0
     df = pd.read_csv(out)
     assert list(df.columns) == [
-        "point", "x_m", "y_m", "z_m", "normal_x", "normal_y", "normal_z", "ring", "angle_deg",
-        "gap_fraction", "effective_lai"
+        "point", "x_m", "y_m", "z_m", "normal_x", "normal_y", "normal_z", "sky_view_factor",
+        "effective_lai", "ring", "angle_deg", "gap_fraction"
     ]  # fmt: skip
     assert len(df) == 2 * 16
     want = pp.gap_fraction(
@@ -35,6 +35,7 @@ def test_gaps_writes_the_table_and_the_photographs(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert f"{want.sky_view_factor[0]:.3f}" in printed and "75-90" in printed
     assert f"{lai[0]:.3f}" in printed and f"{lai[1]:.3f}" in printed and "below 75°" in printed
+    assert "[m² m⁻²]" in printed  # the unit, not taken for rich markup
 
 
 def test_gaps_lai_max_angle_chooses_the_rings(tmp_path, capsys):
@@ -168,3 +169,27 @@ def test_bands_weigh_rings_by_the_solid_angle_they_share_with_the_band(n):
         gaps.bands([30, 10])
     with pytest.raises(pp.ParameterError, match="edges_deg"):
         gaps.bands("x")
+
+
+def test_gap_fraction_reports_progress_and_tables_each_points_values():
+    plant = pp.tree("paper", seed=1).level(3)
+    calls = []
+
+    def progress(message, done=None):
+        calls.append((message, done))
+
+    points = [[1.0, 0.0, 0.05], [0.5, 0.5, 0.05], [-1.0, 0.0, 0.5]]
+    normals = [[0, 0, 1], [0, 0, 1], [1, 0, 0]]
+    g = pp.gap_fraction(plant, points, normals, rings=16, sectors=32, progress=progress)
+    assert calls[0] == ("gaps seen from 3 point(s)", None)
+    shares = [d for _, d in calls if d is not None]
+    assert shares and shares[-1] == 1.0 and shares == sorted(shares)
+    # The table's per-point columns: the sky view factor, and the effective
+    # LAI of the points looking up (the third looks east: empty).
+    each = g.to_dataframe().groupby("point").first()
+    np.testing.assert_allclose(each["sky_view_factor"], g.sky_view_factor)
+    up = pp.gap_fraction(plant, points[:2], rings=16, sectors=32)
+    np.testing.assert_allclose(each["effective_lai"].iloc[:2], up.effective_lai())
+    assert np.isnan(each["effective_lai"].iloc[2])
+    with pytest.raises(pp.ParameterError, match="max_angle_deg"):
+        g.to_dataframe(lai_max_angle_deg=95.0)

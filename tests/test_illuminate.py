@@ -445,7 +445,7 @@ def test_ctrl_c_stops_the_masks_at_once():
     import time
 
     from polarplane import _core
-    from polarplane.illuminate import _counted
+    from polarplane._progress import counted
 
     rng = np.random.default_rng(1)
     u, v = rng.normal(size=(2, 3000, 3))
@@ -473,7 +473,7 @@ def test_ctrl_c_stops_the_masks_at_once():
     timer.start()
     start = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
-        _counted(masks, None, "masks", 0, n)
+        counted(masks, None, "masks", 0, n)
     assert time.perf_counter() - start < min(1.0, whole / 2)
     timer.join()
 
@@ -483,7 +483,7 @@ def test_ctrl_c_stops_the_masks_at_once():
 
     start = time.perf_counter()
     with pytest.raises(RuntimeError, match="display"):
-        _counted(masks, failing, "masks", 0, n)
+        counted(masks, failing, "masks", 0, n)
     assert time.perf_counter() - start < min(1.0, whole / 2)
 
 

@@ -13,7 +13,8 @@ photographs and the LAI-2000/2200 canopy analysers read it.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from itertools import pairwise
 from pathlib import Path
 from typing import Any, Literal, overload
@@ -23,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._checks import number, whole
+from ._progress import counted, progress_calls
 from .errors import ParameterError
 from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones, inside_branches
 from .plant import Plant
@@ -223,14 +225,24 @@ class GapFraction:
         lai = 2.0 * contact @ w
         return float(lai) if pooled else np.asarray(lai, dtype=np.float64)
 
-    def to_dataframe(self) -> Any:
+    def to_dataframe(self, lai_max_angle_deg: float = LAI_MAX_ANGLE_DEG) -> Any:
         """One row per point and ring: ``point``, its position ``x_m``, ``y_m``,
         ``z_m`` [m] and normal ``normal_x``, ``normal_y``, ``normal_z``, the
-        ``ring``, its centre ``angle_deg`` from the normal [deg] and its
-        ``gap_fraction`` [-]."""
+        point's ``sky_view_factor`` [-] and ``effective_lai`` [m² m⁻²]
+        (:meth:`effective_lai` from the rings centred below
+        ``lai_max_angle_deg`` [deg]; empty, NaN, for a point not looking up)
+        repeated on its rows, the ``ring``, its centre ``angle_deg`` from the
+        normal [deg] and its ``gap_fraction`` [-]."""
         import pandas as pd
 
         p, n = self.gap.shape
+        up = self.looking_up
+        lai = np.full(p, np.nan)
+        if up.any():
+            some = self if up.all() else self._subset(up)
+            lai[up] = some.effective_lai(lai_max_angle_deg)
+        else:
+            lai_weights(n, lai_max_angle_deg)  # its argument checked all the same
         i = np.repeat(np.arange(p), n)
         return pd.DataFrame(
             {
@@ -241,10 +253,22 @@ class GapFraction:
                 "normal_x": self.normals[i, 0],
                 "normal_y": self.normals[i, 1],
                 "normal_z": self.normals[i, 2],
+                "sky_view_factor": self.sky_view_factor[i],
+                "effective_lai": lai[i],
                 "ring": np.tile(np.arange(n), p),
                 "angle_deg": np.tile(self.angle_deg, p),
                 "gap_fraction": self.gap.ravel(),
             }
+        )
+
+    def _subset(self, rows: NDArray[np.bool_]) -> GapFraction:
+        """The points where ``rows`` (P,) is True."""
+        return replace(
+            self,
+            open=self.open[rows],
+            above_horizon=self.above_horizon[rows],
+            normals=self.normals[rows],
+            points=self.points[rows],
         )
 
     def save_photos(self, path: str | Path, max_points: int = MAX_PHOTOS) -> Path:
@@ -322,6 +346,7 @@ def gap_fraction(
     rings: int = DEFAULT_RINGS,
     sectors: int = DEFAULT_SECTORS,
     branches: bool = True,
+    progress: Callable[..., Any] | None = None,
 ) -> GapFraction:
     """The plant's gap fraction seen from ``points`` (P, 3) [m], ring by ring.
 
@@ -337,7 +362,13 @@ def gap_fraction(
     are open unless the plant hides them, and do not count as sky. The
     result holds ``rings * sectors`` bytes per point (8 kB at 64 x 128;
     twice that when some normal is not straight up), so a million points
-    take 8 GB: light them in parts.
+    take 8 GB: light them in parts. The rays take about 1 ms per point
+    under the paper tree at 64 x 128 on 2 cores.
+
+    ``progress``, if given, is called as :func:`polarplane.illuminate`'s:
+    with a message, and, if it has a parameter named ``done``, about ten
+    times a second with the message and the share of the points done in
+    [0, 1]. Ctrl-C stops the rays within a few points.
     """
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
@@ -377,7 +408,16 @@ def gap_fraction(
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
     occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
     skip = np.full(len(p), np.iinfo(np.uint32).max, np.uint32)
-    masks, _ = occ.masks(np.ascontiguousarray(p), n, skip, rings, sectors)
+    say, tick = progress_calls(progress)
+    stage = f"gaps seen from {len(p)} point(s)"
+    say(stage)
+    masks, _ = counted(
+        lambda counter: occ.masks(np.ascontiguousarray(p), n, skip, rings, sectors, counter),
+        tick,
+        stage,
+        0,
+        len(p),
+    )
     # Unpacked by blocks of points into one array (one byte per ray), so no
     # (P, n, m) temporaries; the masks' bit set means hidden.
     words = -(-sectors // 64)

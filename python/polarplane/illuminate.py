@@ -19,9 +19,7 @@ receiver (docs/illumination.md), so more hours cost only a product.
 
 from __future__ import annotations
 
-import concurrent.futures
 import hashlib
-import inspect
 import threading
 import time
 import warnings
@@ -38,6 +36,7 @@ from numpy.typing import NDArray
 
 from . import _core
 from ._checks import number, whole
+from ._progress import counted, progress_calls
 from .colour import illuminance_to_par_umol
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
@@ -1007,7 +1006,7 @@ def illuminate(
             "polar_plane and raycast see each tree's neighbours exactly",
             stacklevel=2,
         )
-    say, tick = _progress_calls(progress)
+    say, tick = progress_calls(progress)
     plant = scene.plant
     nl, nh = len(plant), scene.hours
     sec: dict[str, float] = {}
@@ -1275,7 +1274,7 @@ class _MaskStore:
             return self.reusable[kind]
         occ = self.occ
         assert occ is not None
-        m, stats = _counted(
+        m, stats = counted(
             lambda counter: occ.masks(points, normals, skip, *self.plane, counter),
             self.tick,
             *share,
@@ -1441,57 +1440,6 @@ def _ground_rays(
     for c in range(flat.shape[1]):
         out.reshape(len(points), -1)[:, c] = np.bincount(rows, vals[:, c], minlength=len(points))
     return out * (np.pi / samples)
-
-
-def _progress_calls(
-    progress: Callable[..., Any] | None,
-) -> tuple[Callable[[str], Any], Callable[[str, float], Any] | None]:
-    """The stage call of ``progress`` (``progress(message)``), and its share
-    call (``progress(message, done=share)``) if it has a parameter named
-    ``done`` (opt-in: ``print`` or ``logging.info`` take more arguments too,
-    but mean something else by them)."""
-    if progress is None:
-        return (lambda _msg: None), None
-    try:
-        takes = "done" in inspect.signature(progress).parameters
-    except (TypeError, ValueError):  # no signature to read (some builtins)
-        takes = False
-    if not takes:
-        return progress, None
-    shares = progress
-    return progress, lambda message, done: shares(message, done=done)
-
-
-def _counted(
-    call: Callable[[Any], Any],
-    tick: Callable[[str, float], Any] | None,
-    message: str,
-    before: int,
-    total: int,
-) -> Any:
-    """``call(counter)``, where the core adds the receivers it finishes to
-    ``counter``, run in a worker thread (the core releases the GIL) while
-    this one waits: it calls ``tick(message, share done)`` every 0.1 s if
-    given, the share counting ``before`` receivers already done out of
-    ``total``, and on Ctrl-C (or any error of ``tick``) asks the core to stop
-    after its current few receivers and re-raises at once, instead of
-    waiting for the whole stage."""
-    counter = _core.Counter()
-    pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="polarplane")
-    try:
-        job = pool.submit(call, counter)
-        while not concurrent.futures.wait([job], timeout=0.1).done:
-            if tick is not None and total > 0:
-                tick(message, min(1.0, (before + counter.value) / total))
-        out = job.result()
-    except BaseException:
-        counter.stop()
-        raise
-    finally:
-        pool.shutdown(wait=True)
-    if tick is not None and total > 0:
-        tick(message, min(1.0, (before + counter.value) / total))
-    return out
 
 
 def _raycast_faces(

@@ -775,11 +775,21 @@ def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
     return path
 
 
-def _save_gaps(spec: SceneSpec, scene: Any, out: Path, files: dict[str, Path]) -> None:
+def _save_gaps(
+    spec: SceneSpec, scene: Any, out: Path, files: dict[str, Path], progress: Any
+) -> None:
     """Virtual hemispherical photographs from the ground points asked for."""
     from .gaps import MAX_PHOTOS, gap_fraction
 
-    gaps = gap_fraction(scene.plant, spec.output.gaps, rings=spec.rings, sectors=spec.sectors)
+    task = progress.add_task("gaps", total=len(spec.output.gaps))
+
+    def say(msg: str, done: float | None = None) -> None:
+        if done is not None:
+            progress.update(task, completed=round(done * len(spec.output.gaps)))
+
+    gaps = gap_fraction(
+        scene.plant, spec.output.gaps, rings=spec.rings, sectors=spec.sectors, progress=say
+    )
     out.mkdir(parents=True, exist_ok=True)
     files["gaps_table"] = out / "gaps.csv"
     gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
@@ -924,7 +934,7 @@ def run_scene(
 
         if o.gaps:
             t0 = time.perf_counter()
-            _save_gaps(spec, scene, out, files)
+            _save_gaps(spec, scene, out, files, progress)
             seconds["gaps"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

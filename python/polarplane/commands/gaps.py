@@ -49,6 +49,7 @@ from .light import (
     check_plant_options,
     plant_from_options,
     table_kind,
+    text_bar,
 )
 
 __all__ = [
@@ -172,7 +173,11 @@ def run(args: argparse.Namespace) -> int:
             f"leaf (z = {lowest:.3g} m), so it may stand inside the crown; give --at",
             stacklevel=1,
         )
-    with console.status(f"gaps seen from {len(points)} point(s)"):
+    with console.status("gaps") as status:
+
+        def say(msg: str, done: float | None = None) -> None:
+            status.update(msg if done is None else f"{msg} {text_bar(done)} {100 * done:3.0f} %")
+
         gaps = gap_fraction(
             plant,
             points,
@@ -180,19 +185,19 @@ def run(args: argparse.Namespace) -> int:
             rings=args.rings,
             sectors=args.sectors,
             branches=not args.no_branches,
+            progress=say,
         )
     up = bool(gaps.looking_up.all())  # one --normal for all points
-    lai = gaps.effective_lai(args.lai_max_angle) if up else np.full(len(points), np.nan)
+    df = gaps.to_dataframe(args.lai_max_angle)
+    lai = df["effective_lai"].to_numpy()[:: len(gaps.angle_deg)]  # one per point
     args.output.parent.mkdir(parents=True, exist_ok=True)
-    df = gaps.to_dataframe()
-    df["effective_lai"] = np.repeat(lai, len(gaps.angle_deg))
     if kind == "parquet":
         df.to_parquet(args.output, index=False)
     else:
         df.to_csv(args.output, index=False)
     bands_of = "zenith band" if up else "band of angle from the normal"
     lai_note = (
-        f"; effective LAI [m² m⁻²] from the rings below {args.lai_max_angle:g}°" if up else ""
+        f"; effective LAI \\[m² m⁻²] from the rings below {args.lai_max_angle:g}°" if up else ""
     )
     table = Table(
         title=f"gap fraction [-] by {bands_of} \\[deg] ({len(plant)} leaves, "

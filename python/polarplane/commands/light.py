@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .._progress import progress_calls
 from ..errors import ParameterError
 from ..illuminate import (
     DEFAULT_MASK_SAMPLES,
@@ -50,7 +51,6 @@ from ..illuminate import (
     MAX_RAYCAST_STRATA,
     METHODS,
     Illumination,
-    _progress_calls,
     illuminate,
     leaves_inside_branches,
     relative_errors,
@@ -79,6 +79,7 @@ __all__ = [
     "plant_from_options",
     "run",
     "table_kind",
+    "text_bar",
 ]
 
 #: The library's parameter names that errors may start with, as this
@@ -255,7 +256,7 @@ def check_plant_options(args: argparse.Namespace) -> tuple[int, int, tuple[float
     return block
 
 
-def _bar(done: float, width: int = 30) -> str:
+def text_bar(done: float, width: int = 30) -> str:
     """A text progress bar of ``width`` cells, ``done`` in [0, 1] of them full."""
     full = round(max(0.0, min(1.0, done)) * width)
     return "━" * full + "─" * (width - full)
@@ -339,7 +340,7 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
     ``progress`` does."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
-    shares = say is not None and _progress_calls(say)[1] is not None
+    shares = say is not None and progress_calls(say)[1] is not None
     for m in ("raycast", *[x for x in METHODS if x != "raycast"]):
 
         def stage(msg: str, m: str = m) -> None:
@@ -424,7 +425,7 @@ def run(args: argparse.Namespace) -> int:
             # terminal; elsewhere (a log, a pipe) each stage is a line on
             # stderr, so a long run is never silent.
             if done is not None:
-                status.update(f"{msg} {_bar(done)} {100 * done:3.0f} %")
+                status.update(f"{msg} {text_bar(done)} {100 * done:3.0f} %")
                 return
             status.update(msg)
             if not console.is_terminal:
