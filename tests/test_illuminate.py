@@ -612,3 +612,30 @@ def test_a_leafless_trunk_shades_the_ground():
         high = 1.0 - _meets_trunk(q, dirs, inner, 1.0).mean()
         for got in (r.ground_sky_view_factor[i], ray.ground_sky_view_factor[i]):
             assert low - 0.004 <= got <= high + 0.004, (dist, low, got, high)
+
+
+def test_without_back_faces_what_needs_them_refuses_or_is_unknown():
+    # Lit with back_faces=False the backs' arrays are zero, but a leaf's
+    # upper face is its back wherever its normal points down (most of the
+    # paper tree's): every quantity that needs the backs refuses, or is NaN
+    # in the tables, instead of counting them dark.
+    plant = pp.tree("paper", seed=1).level(4)
+    scene = pp.Scene(SITE, plant, 175, [10.0, 12.0])
+    both = pp.illuminate(scene, rings=8, sectors=16)
+    front = pp.illuminate(scene, rings=8, sectors=16, back_faces=False)
+    assert both.has_back_faces and not front.has_back_faces
+    np.testing.assert_array_equal(front.par_umol("front"), both.par_umol("front"))
+    for face in ("back", "upper", "lower", "total"):
+        with pytest.raises(pp.ParameterError, match="back_faces=False"):
+            front.par_umol(face)
+        with pytest.raises(pp.ParameterError, match="back_faces=False"):
+            front.daily_integral(face, "par")
+    trees = front.tree_dataframe()
+    assert trees[["dli_mol_m2_d", "intercepted_mol_d"]].isna().all().all()
+    assert both.tree_dataframe()["intercepted_mol_d"].gt(0).all()
+    np.testing.assert_allclose(
+        trees["front_sky_view_factor"], both.tree_dataframe()["front_sky_view_factor"]
+    )
+    assert front.to_dataframe()["back_par_umol_m2_s"].isna().all()
+    with pytest.raises(pp.ParameterError, match="back_faces=False"):
+        pp.RenderLight.from_illumination(front, 1)

@@ -311,10 +311,24 @@ class Illumination:
             )
         return k
 
+    @property
+    def has_back_faces(self) -> bool:
+        """Whether the back faces were lit (``illuminate(..., back_faces=True)``,
+        the default); without them their arrays are zero, and what needs them
+        (faces "back", "upper", "lower", "total", :meth:`star`, rendering)
+        refuses, or is NaN in the tables."""
+        return bool(self.info.get("back_faces", True))
+
     def _faces(self, face: str) -> tuple[str, ...]:
         if face not in FACES:
             names = ", ".join(map(repr, FACES))
             raise ParameterError(f"face: must be one of {names}, got {face!r}")
+        if face != "front" and not self.has_back_faces:
+            raise ParameterError(
+                f"face: {face!r} needs the back faces' light (the upper or lower face of a "
+                "leaf is its back where it faces the other way), but this result was lit "
+                "with back_faces=False; use face='front' or light with back_faces=True"
+            )
         return ("front", "back") if face == "total" else (face,)
 
     def _per_face(self, face: str, front: NDArray[Any], back: NDArray[Any]) -> NDArray[Any]:
@@ -406,7 +420,9 @@ class Illumination:
         leaf = np.repeat(np.arange(nl), nh)
         hour = np.tile(self.hours, nl)
         par = self.par_umol("front").ravel()
-        back_par = self.par_umol("back").ravel()
+        back_par = (
+            self.par_umol("back").ravel() if self.has_back_faces else np.full_like(par, np.nan)
+        )
         cols = {
             "leaf": leaf,
             "solar_time_h": hour,
@@ -429,7 +445,7 @@ class Illumination:
             "total_par_umol_m2_s": par + back_par,
         }
         df = pd.DataFrame(cols)
-        if not self.info.get("back_faces", True):  # backs not lit: unknown, not dark
+        if not self.has_back_faces:  # backs not lit: unknown, not dark
             unknown = [c for c in df.columns if c.startswith(("back_", "total_"))]
             df[unknown] = np.nan
         df.attrs.update(self._metadata())
@@ -456,7 +472,7 @@ class Illumination:
         nl = len(plant)
         two = self.scene.hours >= 2
 
-        backs = self.info.get("back_faces", True)
+        backs = self.has_back_faces
 
         def daily(face: str, quantity: str) -> NDArray[np.float64]:
             if not two or (face != "front" and not backs):  # no backs lit: NaN, not 0
@@ -545,7 +561,7 @@ class Illumination:
         back_faces=True)``, the default; else ParameterError). T as
         :attr:`Plant.trees`.
         """
-        if not self.info.get("back_faces", True):
+        if not self.has_back_faces:
             raise ParameterError(
                 "star: needs both faces' sunlit fractions (a leaf may turn its back to "
                 "the sun); this result was lit with back_faces=False"
@@ -580,13 +596,15 @@ class Illumination:
         by the trapezoidal rule from the first to the last
         (:meth:`daily_integral`), not over a whole day: light before the first
         and after the last solar time is not counted. They are NaN with fewer
-        than two solar times; ``attrs`` as :meth:`to_dataframe`'s."""
+        than two solar times, and the two of both faces without the back
+        faces (``back_faces=False``); ``attrs`` as :meth:`to_dataframe`'s."""
         import pandas as pd
 
         plant = self.scene.plant
         area = np.asarray(plant.leaf_areas, dtype=np.float64)
+        both = self.scene.hours >= 2 and self.has_back_faces
+        dli = self.daily_integral("total", "par") if both else np.full(len(plant), np.nan)
         two = self.scene.hours >= 2
-        dli = self.daily_integral("total", "par") if two else np.full(len(plant), np.nan)
         open_dli = self.open_daily_integral("par") if two else float("nan")
         centers, nan = np.asarray(plant.leaf_centers, dtype=np.float64), float("nan")
         rows = []

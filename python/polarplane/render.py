@@ -432,7 +432,14 @@ class RenderLight:
         shadow ray); the sky table and sun from ``light.scene.skies[h]`` with
         the beam ``light.sun_normal_illuminance[h]`` [lux]; the leaves'
         reflectance for rendering from ``light.scene.leaf_reflectance``.
+        ParameterError for a light without back faces (``back_faces=False``).
         """
+        if not getattr(light, "info", {}).get("back_faces", True):
+            raise ParameterError(
+                "light: was lit with back_faces=False, so its leaves' back faces have no "
+                "light, and the camera sees many of them (they would render black): light "
+                "with back_faces=True (the default) to render"
+            )
         hours = len(light.scene.skies)
         h = whole("hour_index", hour_index, -hours, hours - 1) % hours
         lit = cls.from_sky(
