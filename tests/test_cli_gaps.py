@@ -1,5 +1,7 @@
 """``polarplane gaps``: virtual hemispherical photographs, end to end."""
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -193,3 +195,23 @@ def test_gap_fraction_reports_progress_and_tables_each_points_values():
     assert np.isnan(each["effective_lai"].iloc[2])
     with pytest.raises(pp.ParameterError, match="max_angle_deg"):
         g.to_dataframe(lai_max_angle_deg=95.0)
+
+
+def test_gaps_default_point_stands_clear_of_a_leafless_trunk(tmp_path, capsys):
+    # A leafless plant's crown is its wood's axes: a quarter of its width
+    # from the centre is inside the trunk, so the point moves east clear of it.
+    grammar = tmp_path / "bare.lsys"
+    grammar.write_text("depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n")
+    out = tmp_path / "gaps.csv"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["gaps", "--grammar", str(grammar), "--rings", "16", "--sectors", "32",
+                     "-o", str(out)]) == 0  # fmt: skip
+    df = pd.read_csv(out)
+    x = df["x_m"].iloc[0]
+    assert 0.33 <= x <= 0.41 and (df["x_m"] == x).all()  # 3-11 cm off the bark
+    # Beside a 1 m trunk the wood hides much of the western sky (from 5 cm
+    # off, a third of the hemisphere's form factor or so), and at most the
+    # near-zenith rays heading west (ring 0 reaches 10 deg from the zenith).
+    assert 0.5 < df["sky_view_factor"].iloc[0] < 0.9
+    assert df["gap_fraction"].iloc[0] >= 0.5

@@ -173,3 +173,16 @@ def test_light_writes_a_daily_table_per_leaf(tmp_path, capsys):
     same = str(tmp_path / "t.parquet")
     assert main([*argv[:3], "--hours", "11,12", "-o", same, "--daily", same]) == 2
     assert "is the -o table too" in capsys.readouterr().err
+
+
+BARE_TRUNK = "depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n"
+
+
+def test_light_refuses_a_plant_without_leaves(tmp_path, capsys):
+    grammar = tmp_path / "bare.lsys"
+    grammar.write_text(BARE_TRUNK)
+    out = tmp_path / "x.csv"
+    argv = ["light", "--grammar", str(grammar), "--hours", "10,12", "-o", str(out)]
+    assert main([*argv, "--rings", "8", "--sectors", "16"]) == 2
+    assert "no leaves to light" in capsys.readouterr().err
+    assert not out.exists()

@@ -639,3 +639,33 @@ def test_without_back_faces_what_needs_them_refuses_or_is_unknown():
     assert front.to_dataframe()["back_par_umol_m2_s"].isna().all()
     with pytest.raises(pp.ParameterError, match="back_faces=False"):
         pp.RenderLight.from_illumination(front, 1)
+
+
+def test_points_on_the_bark_see_the_half_space_the_wood_leaves_open():
+    # Looking up from the foot of the bare trunk (a six-sided prism of
+    # circumradius 0.3 m): from a point on one of its faces every ray into
+    # the wood meets it at once and every ray out escapes (the prism is
+    # convex), so exactly half the sector centres are open, ring by ring;
+    # from a point on a vertical edge the wood fills the 120 deg wedge of
+    # the inner angle: 21 or 22 of each ring's 64 sectors (by where their
+    # centres fall), the same in every ring. Points a hair off the surface
+    # see the same; the masks once lost the wood there (a point on an edge
+    # saw the whole sky, one 1e-9 m off it 13 % too much).
+    trunk = pp.Plant.from_lsystem("depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n")
+    radius = 0.3
+    on_edges = [radius * np.array([np.cos(a), np.sin(a), 0.0]) for a in np.radians([0, 60, 180])]
+    on_faces = [
+        radius * np.cos(np.pi / 6) * np.array([np.cos(a), np.sin(a), 0.0])
+        for a in np.radians([30, 90, 270])
+    ]
+    with pytest.warns(UserWarning, match="inside a branch"):
+        g = pp.gap_fraction(trunk, [[0.0, 0.0, 0.5]], rings=32, sectors=64)
+    assert g.sky_view_factor[0] == 0.0  # inside the wood: nothing
+    for points, open_per_ring in ((on_faces, {32}), (on_edges, {42, 43})):
+        for p in points:
+            direction = p / np.linalg.norm(p)
+            for off in (0.0, 1e-12, 1e-9, 1e-6):
+                q = p + off * direction + [0.0, 0.0, 0.05]
+                g = pp.gap_fraction(trunk, [q], rings=32, sectors=64)
+                counts = set(g.open[0].sum(axis=1).tolist())
+                assert len(counts) == 1 and counts <= open_per_ring, (p, off, counts)

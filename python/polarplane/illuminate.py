@@ -114,30 +114,15 @@ def branch_cones(plant: Plant) -> NDArray[np.float64]:
 
 def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
     """(P,) whether each of ``points`` (P, 3) [m] lies inside one of the plant's
-    branches (truncated cones); a ray leaving such a point starts in the wood."""
-    c = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    out = np.zeros(len(c), bool)
+    branches: strictly inside the six-sided prism that stands for its
+    truncated cone in the masks and rays (docs/visibility.md), where a ray
+    leaving the point starts in the wood and its mask is all occluded."""
+    c = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     cones = branch_cones(plant)
     if not len(cones) or not len(c):
-        return out
-    base, axis, length = cones[:, :3], cones[:, 3:6], cones[:, 6]
-    r0, r1 = cones[:, 7], cones[:, 8]
-    # Each branch's bounding box first (its axis' ends padded by its largest
-    # radius), then the cone test for the pairs inside it, by blocks of points.
-    reach = np.maximum(r0, r1)[:, None]
-    lo = np.minimum(base, base + axis * length[:, None]) - reach
-    hi = np.maximum(base, base + axis * length[:, None]) + reach
-    for i in range(0, len(c), 4096):
-        block = c[i : i + 4096]
-        near = np.all((block[:, None, :] >= lo) & (block[:, None, :] <= hi), axis=2)
-        pi, bi = np.nonzero(near)
-        w = block[pi] - base[bi]
-        z = np.einsum("ij,ij->i", w, axis[bi])
-        radial = np.linalg.norm(w - z[:, None] * axis[bi], axis=1)
-        zl = np.clip(z / length[bi], 0.0, 1.0)
-        inside = (z >= 0) & (z <= length[bi]) & (radial < r0[bi] + (r1[bi] - r0[bi]) * zl)
-        out[i + pi[inside]] = True
-    return out
+        return np.zeros(len(c), bool)
+    wood = _core.OcclusionScene(np.zeros((0, 3, 3)), np.ascontiguousarray(cones), 0)
+    return np.asarray(wood.inside(c), dtype=np.bool_)
 
 
 def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
@@ -699,12 +684,17 @@ class Illumination:
         raise ParameterError(f"table: must be 'leaves' or 'daily', got {table!r}")
 
     def summary(self) -> dict[str, Any]:
-        """Mean sky view factor, mean front illuminance per hour [lux], time [s]."""
+        """Mean sky view factor, mean front illuminance per hour [lux], time [s]
+        (the means NaN for a plant without leaves)."""
+        leaves = int(self.sky_illuminance.shape[0])
+        nan = float("nan")
         return {
             "method": self.method,
-            "leaves": int(self.sky_illuminance.shape[0]),
-            "mean_sky_view_factor": float(self.sky_view_factor.mean()),
-            "mean_front_lux": self.front_illuminance.mean(axis=0).tolist(),
+            "leaves": leaves,
+            "mean_sky_view_factor": float(self.sky_view_factor.mean()) if leaves else nan,
+            "mean_front_lux": self.front_illuminance.mean(axis=0).tolist()
+            if leaves
+            else [nan] * self.scene.hours,
             "seconds": float(sum(self.seconds.values())),
         }
 

@@ -242,6 +242,9 @@ def method_errors(light: Any, reference: Any) -> dict[str, Any]:
         else:
             out[f"{name}_rel_rmse"] = out[f"{name}_rel_bias"] = float("nan")
     e, r = _total_front(light), _total_front(reference)
+    if len(r) == 0:  # a plant without leaves: nothing to compare
+        out["total_rel_rmse_per_hour"] = [None] * r.shape[1]
+        return out
     mean_r = r.mean(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         per_hour = np.sqrt(((e - r) ** 2).mean(axis=0)) / mean_r
@@ -392,7 +395,8 @@ def _plots(folder: Path, spec: SceneSpec, light: Any, errors: dict[str, Any]) ->
     ax.hist(svf, bins=40, range=(0, 1), color="#4a8c3a")
     ax.set_xlabel("sky view factor of the leaf front face [-]")
     ax.set_ylabel("leaves")
-    ax.set_title(f"Sky view factor (mean {svf.mean():.3f}, {len(svf)} leaves)")
+    mean = f"mean {svf.mean():.3f}, " if len(svf) else ""
+    ax.set_title(f"Sky view factor ({mean}{len(svf)} leaves)")
     fig.tight_layout()
     files["plot_svf"] = folder / "sky_view_factor.png"
     fig.savefig(files["plot_svf"])

@@ -189,6 +189,15 @@ impl MaskLayout {
         self.directions[k * self.sectors + j]
     }
 
+    /// The window of every sector of the plane.
+    fn whole(&self) -> Window {
+        Window {
+            k0: 0,
+            k1: self.rings - 1,
+            runs: [Some((0, self.sectors - 1)), None],
+        }
+    }
+
     /// The rings and sector runs whose centre directions may lie within the
     /// cone of half-angle `asin(sin_a)` around local direction `c / |c|`
     /// (`c` of length `len`): a conservative window, `None` when it is empty.
@@ -832,6 +841,12 @@ impl OcclusionScene {
         &self.occluders
     }
 
+    /// Whether `p` lies strictly inside a solid occluder (a branch prism):
+    /// a receiver there gets a fully occluded mask.
+    pub fn inside_solid(&self, p: DVec3) -> bool {
+        self.solids.contains(p)
+    }
+
     /// The occlusion mask of one receiver at `p` with unit normal `n`, ignoring
     /// polygons owned by `skip` (its own leaf). Writes `layout.mask_len()` words
     /// into `mask` (bit j of word `k * words + j / 64` is sector j of ring k;
@@ -1036,8 +1051,18 @@ impl OcclusionScene {
             self.cover_face(frame, state, hot.first as usize, window, scratch);
             return;
         }
+        // A receiver on the solid's surface, or within a hair of it (a
+        // point the user put on the bark), sees no face from in front, or
+        // one so close that its projection spans the plane's far field:
+        // each open sector is tested against the solid, ray by ray.
+        let near = len <= sr * (1.0 + NEAR_SURFACE) && self.touches(slot, frame.p);
         // Few open sectors in its window: each tested against the solid.
-        if let Some(w) = window.filter(|w| state.open_count(w) <= SOLID_POINT_MAX) {
+        let few = window.filter(|w| state.open_count(w) <= SOLID_POINT_MAX);
+        if let Some(w) = few.or(if near {
+            Some(window.unwrap_or_else(|| layout.whole()))
+        } else {
+            None
+        }) {
             scratch.stats.exact += 1;
             // The same planes as in `cover_listed`, normals in local axes. (A
             // shared helper for both measured 1.4 % more mask instructions on
@@ -1053,11 +1078,29 @@ impl OcclusionScene {
             // The window is the cone's bounding box in rings and sectors:
             // its corners lie outside the cone, and the cone test costs one
             // dot product where the slab costs one per face.
-            let threshold = cone_threshold(len, sr);
+            // (Inside the sphere every direction may meet the solid.)
+            let threshold = if window.is_some() {
+                cone_threshold(len, sr)
+            } else {
+                -1.0
+            };
             state.test_candidates_with(&w, |d| d.dot(c) >= threshold && slab_hit(slab, d));
             return;
         }
         self.cover_solid(frame, state, slot, window, scratch);
+    }
+
+    /// Whether `p` lies on solid `slot`'s surface or within
+    /// [`NEAR_SURFACE`] times its bounding radius outside it: behind, on or
+    /// barely in front of every face's plane. (Strictly inside is
+    /// [`SolidGrid::contains`]'s case, caught before any walk.)
+    fn touches(&self, slot: usize, p: DVec3) -> bool {
+        let hot = self.polys[slot];
+        let tol = NEAR_SURFACE * hot.radius;
+        self.occluders.facing[hot.faces()]
+            .iter()
+            .flatten()
+            .all(|&(n, o)| n.dot(p) - o <= tol)
     }
 
     /// Covers solid `slot` by arcs: wholly in front of the receiver, its
@@ -2175,6 +2218,13 @@ const POINT_TEST_MAX: usize = 24;
 /// silhouette is covered by arcs.
 const SOLID_POINT_MAX: usize = 48;
 
+/// A receiver this close to a solid's surface, relative to its bounding
+/// radius, has that solid tested ray by ray (see `cover_one`): nearer, its
+/// faces' projections reach coordinates of 1e5 and more, and the arcs lose
+/// precision (a point 1e-9 m off a branch's edge saw 13 % more sky than one
+/// 1e-6 m off; one on the edge saw it all).
+const NEAR_SURFACE: f64 = 1e-5;
+
 /// At most this many open candidate sectors are listed for a leaf node;
 /// beyond, its polygons are handled one by one.
 const LIST_MAX: usize = 64;
@@ -2337,8 +2387,14 @@ fn slab_hit(planes: &[(DVec3, f64)], d: DVec3) -> bool {
             parallel_out |= r < 0.0;
         }
     }
-    !parallel_out && lo <= hi
+    // A ray from a receiver on the surface that leaves the solid at once
+    // (`hi` zero, to rounding) only touches it there.
+    !parallel_out && lo <= hi && hi > SLAB_T_MIN
 }
+
+/// The least distance [m] a ray must run inside a solid to meet it (see
+/// [`slab_hit`]): far below any plant's size, far above rounding.
+const SLAB_T_MIN: f64 = 1e-12;
 
 /// Number of occluded sectors in a mask.
 pub fn occluded_count(mask: &[u64]) -> usize {

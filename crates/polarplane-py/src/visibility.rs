@@ -186,6 +186,18 @@ impl PyOcclusionScene {
         self.inner.occluders().len()
     }
 
+    /// (P,) whether each point (P, 3) lies strictly inside a branch prism
+    /// (behind all its faces), where its mask is all occluded.
+    fn inside<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let p = vec3_rows(&points, "points")?;
+        let out: Vec<bool> = py.detach(|| p.iter().map(|&q| self.inner.inside_solid(q)).collect());
+        Ok(out.into_pyarray(py))
+    }
+
     /// Masks (R, rings * ceil(sectors / 64)) uint64 and the work counters;
     /// `counter` (a `Counter`) counts the receivers done as it goes.
     #[pyo3(signature = (points, normals, skip, rings, sectors, counter=None))]

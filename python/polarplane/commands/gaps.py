@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 
 from ..errors import ParameterError
 from ..gaps import BANDS_DEG, LAI_MAX_ANGLE_DEG, MAX_PHOTOS, gap_fraction, lai_weights
-from ..illuminate import table_extension
+from ..illuminate import inside_branches, table_extension
 from ..plant import Plant
 from ..polar_plane import PolarPlane
 from .light import (
@@ -125,10 +125,20 @@ def _triple(option: str, text: str) -> NDArray[np.float64]:
 
 def _default_point(plant: Plant) -> NDArray[np.float64]:
     """On the ground under the crown, a quarter of its width east of its centre
-    (clear of a trunk at the centre), 0.05 m up [m]."""
+    (clear of a trunk at the centre), 0.05 m up [m]; if that is inside a
+    branch (a leafless plant's crown is its wood's axes, so a quarter of its
+    width may be inside the trunk), 5 cm east of the first point east of it
+    in steps of 5 cm that is not."""
     lo, hi = plant.crown_bounds()
     c = plant.center
-    return np.array([c[0] + 0.25 * (hi[0] - lo[0]), c[1], DEFAULT_HEIGHT])
+    point = np.array([c[0] + 0.25 * (hi[0] - lo[0]), c[1], DEFAULT_HEIGHT])
+    if inside_branches(plant, point[None, :])[0]:
+        for _ in range(200):
+            point[0] += 0.05
+            if not inside_branches(plant, point[None, :])[0]:
+                point[0] += 0.05  # clear of the bark, not on it
+                break
+    return point
 
 
 def photo_path(output: Path) -> Path:

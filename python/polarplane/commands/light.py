@@ -402,6 +402,12 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = plant_from_options(args, block)
+        if len(plant) == 0:
+            raise ParameterError(
+                f"the plant has no leaves to light ({len(plant.branch_ids)} branch segment(s), "
+                "no leaf modules); its branches' shade on the ground is in the library: "
+                "pp.illuminate(scene).ground_dataframe()"
+            )
         scene = Scene(
             site,
             plant,
