@@ -135,3 +135,17 @@ def quad_at(center, normal, half=0.05):
     return np.array(
         [c - half * (a + b), c + half * (a - b), c + half * (a + b), c - half * (a - b)]
     )
+
+
+def test_every_method_leaves_a_lone_leaf_its_whole_sky():
+    # Nothing can hide a leaf's sky when it is the whole plant: each method
+    # gives the open leaf (v1 once put it at the centre of a 1 m crown).
+    quad = np.array(
+        [[-0.05, -0.05, 2.0], [0.05, -0.05, 2.0], [0.05, 0.05, 2.0], [-0.05, 0.05, 2.0]]
+    )
+    scene = pp.Scene(SITE, pp.Plant.from_leaves(quad[None]), 175, (8.0, 12.0))
+    open_ = pp.illuminate(scene, occlusion=False, ground=False, rings=16, sectors=32)
+    for method in ("polar_plane", "v1", "v2", "v3"):
+        light = pp.illuminate(scene, method, ground=False, rings=16, sectors=32)
+        np.testing.assert_allclose(light.sky_view_factor, 1.0, err_msg=method)
+        np.testing.assert_allclose(light.sky_illuminance, open_.sky_illuminance, err_msg=method)

@@ -1392,7 +1392,9 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
     nh = scene.hours
     if method == "v1":
         centre = c.mean(axis=0) if len(c) else np.zeros(3)
-        radius = float(np.linalg.norm(c - centre, axis=1).max(initial=0.0)) or 1.0
+        radius = float(np.linalg.norm(c - centre, axis=1).max(initial=0.0))
+        if radius == 0.0:  # one leaf (or all at one point): no crown to cross
+            return np.ones((len(c), nh))
         cols = [
             _core.visibility_1(c, tuple(centre), radius, tuple(s), p["floor"], p["extinction"])
             for s in scene.sun_directions
