@@ -33,3 +33,31 @@ def test_core_errors_map_to_python_classes(kind, cls, text):
 def test_version_is_the_core_version():
     assert pp.__version__ == _core.__version__
     assert pp.__version__.count(".") == 2
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["light", "--hours", "12", "-o", "{file}/x.csv"],
+        ["gaps", "-o", "{file}/g.csv"],
+        ["tree", "-o", "{file}/t.glb"],
+        ["polar-plane", "-o", "{file}/pp"],
+        ["sky", "--lat", "39", "--lon", "0", "--day", "175", "--hours", "12", "-o", "{file}/s"],
+        ["light", "--hours", "12", "-o", "{folder}"],
+    ],
+)
+def test_commands_refuse_outputs_they_cannot_write_before_any_work(argv, tmp_path, capsys):
+    from polarplane.cli import main
+
+    (tmp_path / "a_file").write_text("")
+    argv = [a.format(file=tmp_path / "a_file", folder=tmp_path) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "cannot be written" in err or "is a folder; name a file" in err
+
+
+def test_polar_plane_names_the_dome_level_option(tmp_path, capsys):
+    from polarplane.cli import main
+
+    assert main(["polar-plane", "--dome-level", "99", "-o", str(tmp_path / "pp")]) == 2
+    assert "--dome-level: must lie in [0, 9], got 99" in capsys.readouterr().err

@@ -176,6 +176,8 @@ def test_table_export(tmp_path, small_tree):
             light.to_parquet(tmp_path / "no" / compressed)
     with pytest.raises(pp.errors.ParameterError, match="use to_parquet"):
         light.to_csv(tmp_path / "no" / "wrong.parquet.xz")
+    with pytest.raises(pp.errors.ParameterError, match="compresses inside the file"):
+        light.to_parquet(tmp_path / "no" / "wrong.parquet.gz")  # plain Parquet under a .gz
     assert not (tmp_path / "no").exists()
     # PAR per lux of daylight: about 18 umol/s per klx (issue 2's figure).
     lit = light.front_illuminance > 1000
@@ -669,3 +671,12 @@ def test_points_on_the_bark_see_the_half_space_the_wood_leaves_open():
                 g = pp.gap_fraction(trunk, [q], rings=32, sectors=64)
                 counts = set(g.open[0].sum(axis=1).tolist())
                 assert len(counts) == 1 and counts <= open_per_ring, (p, off, counts)
+
+
+def test_a_very_coarse_table_is_warned_of():
+    scene = scene_of([quad((0, 0, 2), 0.05, (1.0, 0.3, 1.0))], hours=(12.0,))
+    with pytest.warns(UserWarning, match="1 x 1 orientation table interpolates the open sky"):
+        coarse = pp.illuminate(scene, rings=8, sectors=16, stacks=1, slices=1, ground=False)
+    fine = pp.illuminate(scene, rings=8, sectors=16, ground=False)
+    # Why: a lone tilted leaf's sky is its open sky, which the 1 x 1 table misses.
+    assert abs(coarse.sky_illuminance[0, 0] / fine.sky_illuminance[0, 0] - 1) > 0.01

@@ -342,4 +342,4 @@ def test_tree_command_creates_folders_and_reports_an_unwritable_output(tmp_path,
     out = tmp_path / "a_file" / "t.obj"
     assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 2
     err = capsys.readouterr().err
-    assert "--output: cannot make the folder" in err and "t.obj" in err
+    assert "--output:" in err and "cannot be written" in err and "t.obj" in err

@@ -15,10 +15,11 @@ import re
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
-from .errors import PolarPlaneError
+from .errors import ParameterError, PolarPlaneError
 
 #: The subcommand modules, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "gaps", "run", "demo")
@@ -79,6 +80,36 @@ def _unrecognized(
     parser.error(message)
 
 
+#: The commands' output options (their ``dest``), files or folders.
+OUTPUT_FILES = ("output", "daily")
+OUTPUT_FOLDERS = ("out",)
+
+
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Refuses, before any work, an output that cannot be written where it
+    is named: a file whose name is an existing folder, a folder whose name is
+    an existing file, or either under a file."""
+    for dest in (*OUTPUT_FILES, *OUTPUT_FOLDERS):
+        path = getattr(args, dest, None)
+        if not isinstance(path, Path):
+            continue
+        option = f"--{dest}"
+        folder = dest in OUTPUT_FOLDERS
+        if path.exists() and path.is_dir() != folder:
+            kind = "a folder" if path.is_dir() else "a file"
+            raise ParameterError(
+                f"{option}: {str(path)!r} is {kind}; name "
+                f"{'a folder' if folder else 'a file'} to write"
+            )
+        for above in path.parents:
+            if above.exists():
+                if not above.is_dir():
+                    raise ParameterError(
+                        f"{option}: {str(path)!r} cannot be written: {str(above)!r} is a file"
+                    )
+                break
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand registered."""
     parser = _Parser(
@@ -108,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"polarplane {args.command}: warning: {message}", file=sys.stderr)
 
     try:
+        _check_outputs(args)
         with warnings.catch_warnings():
             warnings.simplefilter("default")
             warnings.showwarning = show

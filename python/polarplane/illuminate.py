@@ -92,6 +92,11 @@ MAX_RAYCAST_STRATA = 4096
 #: The most bytes of occlusion masks ``illuminate(..., reuse_masks=True)``
 #: keeps on one plant (the paper tree's at the defaults take 3.3 MB per face).
 MASK_CACHE_BYTES = 1 << 30
+#: The coarsest orientation table ``illuminate`` takes without a warning:
+#: there the open sky it interpolates costs the sky light 0.2 % (mean, the
+#: paper tree at level 3, against 18 x 72); at 1 x 1, 28 %.
+MIN_STACKS = 3
+MIN_SLICES = 12
 #: ``polar_plane``'s default occlusion rays per sector along each axis.
 DEFAULT_MASK_SAMPLES = 1
 #: The largest ``mask_samples`` accepted (the core's).
@@ -669,8 +674,15 @@ class Illumination:
         created), its ``attrs`` (what made it: :meth:`to_dataframe`) in the
         file's metadata, which ``pandas.read_parquet`` restores; returns the
         path. A text table's name (``.csv``, ``.tsv``, ``.txt``) is refused:
-        it would hold binary Parquet."""
+        it would hold binary Parquet; so is a compression's suffix
+        (``.parquet.gz``): Parquet compresses inside the file, and the name
+        would promise a gzip file."""
         make = self._table(table)
+        if table_extension(path) == (".parquet", True):
+            raise ParameterError(
+                f"path: {str(path)!r} ends in a compression's suffix, but Parquet compresses "
+                "inside the file (snappy): name it .parquet"
+            )
         p = _table_path(path, "Parquet", "to_csv", (".csv", ".tsv", ".txt"))
         make().to_parquet(p, index=False)
         return p
@@ -1007,6 +1019,14 @@ def illuminate(
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
     ks = _checked_mask_samples(method, rings, sectors, mask_samples)
     hp = _params(method, params)
+    if whole("stacks", stacks, 1) < MIN_STACKS or whole("slices", slices, 1) < MIN_SLICES:
+        warnings.warn(
+            f"stacks, slices: a {stacks} x {slices} orientation table interpolates the open "
+            "sky coarsely (the sky light's mean error on the paper tree: 0.2 % at 3 x 12, "
+            f"2 % at 2 x 4, 28 % at 1 x 1; docs/accuracy.md); use at least {MIN_STACKS} x "
+            f"{MIN_SLICES} (default {DEFAULT_STACKS} x {DEFAULT_SLICES})",
+            stacklevel=2,
+        )
     if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
         warnings.warn(
             f"{method}: the heuristics take one crown (its centre, its leaves' distances "
@@ -1393,12 +1413,14 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
     if method == "v1":
         centre = c.mean(axis=0) if len(c) else np.zeros(3)
         radius = float(np.linalg.norm(c - centre, axis=1).max(initial=0.0))
-        if radius == 0.0:  # one leaf (or all at one point): no crown to cross
-            return np.ones((len(c), nh))
         cols = [
-            _core.visibility_1(c, tuple(centre), radius, tuple(s), p["floor"], p["extinction"])
+            _core.visibility_1(
+                c, tuple(centre), radius or 1.0, tuple(s), p["floor"], p["extinction"]
+            )
             for s in scene.sun_directions
         ]
+        if radius == 0.0:  # one leaf (or all at one point): no crown to cross
+            return np.ones((len(c), nh))
         return np.stack(cols, axis=1) if cols else np.ones((len(c), nh))
     if method == "v2":
         v = _core.visibility_2(c, n, a, p["edge_on"], p["parallel"], p["dispersion"])

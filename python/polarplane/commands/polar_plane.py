@@ -24,7 +24,10 @@ from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
 from .sky import add_hours_option, add_year_option
 
-__all__ = ["add_parser", "run"]
+__all__ = ["PARAMETER_OPTIONS", "add_parser", "run"]
+
+#: The library's parameters named as this command's options in its errors.
+PARAMETER_OPTIONS = {"level": "--dome-level"}
 
 _DEFAULTS = {"lat": 39.28583, "lon": -0.26917, "day": 175, "turbidity": 3.0}
 

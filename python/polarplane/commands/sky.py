@@ -115,13 +115,12 @@ def check_year(year: int, option: str = "--year") -> int:
 
 def check_turbidity(turbidity: float, option: str = "--turbidity") -> float:
     """The Preetham turbidity, or ParameterError naming ``option`` and the range."""
-    from ..sky.preetham import TURBIDITY_RANGE
+    from ..sky.preetham import TURBIDITY_RANGE, TURBIDITY_RANGE_WHY
 
     lo, hi = TURBIDITY_RANGE
     if not lo <= float(turbidity) <= hi:
         raise ParameterError(
-            f"{option}: turbidity = {turbidity} is outside [{lo}, {hi}] "
-            "(the Preetham model breaks below about 1.64)"
+            f"{option}: turbidity = {turbidity} is outside [{lo}, {hi}] ({TURBIDITY_RANGE_WHY})"
         )
     return float(turbidity)
 

@@ -39,6 +39,11 @@ from .base import SkyModel, as_directions
 __all__ = ["PreethamSky", "sun_spectral_transmittance"]
 
 TURBIDITY_RANGE = (1.7, 10.0)
+#: Why the range is what it is, for error messages.
+TURBIDITY_RANGE_WHY = (
+    "Preetham et al. fitted the model's coefficients for turbidities up to 10, "
+    "and its luminance turns negative below about 1.64"
+)
 
 # Perez distribution coefficients, linear in T: rows A..E, columns (slope, intercept)
 # (Preetham et al. 1999, Appendix A.2).
@@ -204,8 +209,7 @@ class PreethamSky(SkyModel):
         lo, hi = TURBIDITY_RANGE
         if not (lo <= t <= hi):
             raise ParameterError(
-                f"turbidity = {turbidity!r} is outside [{lo}, {hi}] "
-                "(the Preetham model breaks below about 1.64)"
+                f"turbidity = {turbidity!r} is outside [{lo}, {hi}] ({TURBIDITY_RANGE_WHY})"
             )
         self._sun = sun[0]
         self.turbidity = t
