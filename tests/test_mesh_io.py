@@ -1,5 +1,7 @@
 """Plant meshes in and out: .obj, .ply, .glb round trips, up axes, clear errors."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -151,6 +153,114 @@ def test_other_readers_read_our_obj(tmp_path):
     )
 
 
+def pentagon(centre):
+    """A regular pentagon of radius 5 cm around ``centre``, facing up."""
+    a = np.linspace(0, 2 * np.pi, 5, endpoint=False)
+    return np.stack([0.05 * np.cos(a), 0.05 * np.sin(a), np.zeros(5)], axis=1) + centre
+
+
+# Two coplanar triangles sharing an edge in opposite directions: a square's fan.
+SQUARE_HALVES = np.array(
+    [[[0, 0, 1], [1, 0, 1], [1, 1, 1]], [[0, 0, 1], [1, 1, 1], [0, 1, 1]]], float
+)
+
+
+def mixed_plant():
+    """Pentagons, quads and triangles (padded to 5 vertices), the clusters interleaved."""
+    quad = np.array([[0, 0, 2], [1, 0, 2], [1, 1, 2], [0, 1, 2]], float)
+    tri = SQUARE_HALVES[1] + [0, 0, 2]
+    leaves = [
+        pentagon([0, 0, 1]),
+        quad,
+        tri,
+        pentagon([1, 0, 3]),
+        quad + np.array([3.0, 0, 0]),
+        tri + 3,
+    ]
+    padded = [np.concatenate([v, np.repeat(v[-1:], 5 - len(v), axis=0)]) for v in leaves]
+    return pp.Plant.from_leaves(np.stack(padded), clusters=[2, 0, 2, 1, 0, 1])
+
+
+PLANTS = {
+    "pentagon": lambda: pp.Plant.from_leaves(pentagon([0, 0, 1])[None]),
+    "square halves": lambda: pp.Plant.from_leaves(SQUARE_HALVES),
+    "quads": lambda: pp.Plant.from_leaves(
+        [
+            [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
+            [[0, 0, 2], [1, 0, 2], [1, 1, 2], [0, 1, 2]],
+        ],
+        clusters=[0, 1],
+    ),
+    "mixed": mixed_plant,
+    "paper tree": lambda: pp.tree("paper", seed=1).level(3),
+    "orchard": lambda: pp.orchard(rows=1, columns=2, spacing=5.0, level=3),
+}
+
+
+@pytest.mark.parametrize("ext", [".obj", ".ply", ".glb"])
+@pytest.mark.parametrize("name", list(PLANTS))
+def test_a_saved_plant_loads_back_leaf_for_leaf(tmp_path, name, ext):
+    # Each leaf comes back whole, in the plant's order, with its vertex order
+    # and padding, cluster and tree, so per-leaf results join by index: .ply
+    # and .glb say which triangles make which leaf (no pair of triangles is
+    # taken for a quad, no pentagon split), .obj keeps polygons.
+    plant = PLANTS[name]()
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "(?s).*'branches' object is not read")
+        back = pp.Plant.load(plant.save(tmp_path / f"p{ext}"))
+    assert len(back) == len(plant)
+    # .obj's coordinates are exact, .ply's and .glb's float32.
+    stored = plant.leaf_vertices if ext == ".obj" else plant.leaf_vertices.astype(np.float32)
+    assert np.array_equal(back.leaf_vertices, stored.astype(np.float64))
+    assert np.array_equal(back.leaf_cluster, plant.leaf_cluster)
+    assert np.array_equal(back.leaf_tree, plant.leaf_tree) and back.trees == plant.trees
+
+
+@pytest.mark.parametrize("ext", [".ply", ".glb"])
+def test_another_tools_triangles_are_joined_in_pairs(tmp_path, ext):
+    # A file without polarplane's leaf record (here written by trimesh itself):
+    # each consecutive pair of triangles that makes a flat convex quad is one
+    # leaf, a pentagon's fan a quad and a triangle.
+    import trimesh
+
+    tris = np.concatenate([SQUARE_HALVES, SQUARE_HALVES + np.array([0, 0, 1.0])])
+    five = pentagon([3, 0, 1])
+    fan = np.stack([five[[0, i, i + 1]] for i in range(1, 4)])
+    tris = np.concatenate([tris, fan])
+    mesh = trimesh.Trimesh(
+        tris.reshape(-1, 3), np.arange(3 * len(tris)).reshape(-1, 3), process=False
+    )
+    path = tmp_path / f"other{ext}"
+    (trimesh.Scene(mesh) if ext == ".glb" else mesh).export(path)
+    back = pp.Plant.load(path, up="z")
+    assert len(back) == 4
+    assert np.allclose(back.leaf_areas[:2], 1.0)
+    assert np.isclose(back.leaf_areas.sum(), 2 + pp.Plant.from_leaves(five[None]).leaf_areas[0])
+
+
+def test_an_edited_glb_whose_record_no_longer_fits_is_warned_of(tmp_path):
+    # A leaf record that does not describe the mesh (an editor kept the extras
+    # but changed the triangles): the record is set aside, with a warning.
+    import trimesh
+
+    path = pp.Plant.from_leaves(SQUARE_HALVES).save(tmp_path / "p.glb")
+    scene = trimesh.load(path, force="scene", process=False)
+    mesh = next(iter(scene.geometry.values()))
+    assert mesh.metadata["polarplane"] == {"leaves": [0, 1], "leaf_triangles": [1, 1]}
+    mesh.metadata["polarplane"] = {"leaves": [0, 1, 2], "leaf_triangles": [1, 1, 1]}
+    scene.export(path)
+    with pytest.warns(UserWarning, match=r"'cluster_0': .* not add up to its 2 triangles"):
+        back = pp.Plant.load(path)
+    assert len(back) == 1 and np.isclose(back.leaf_areas[0], 1.0)
+    # One leaf of two triangles, but they no longer start at the same corner.
+    mesh.metadata["polarplane"] = {"leaves": [0], "leaf_triangles": [2]}
+    mesh.faces = mesh.faces[:, [1, 2, 0]]
+    scene.export(path)
+    with pytest.warns(UserWarning, match="not the fans its leaf record describes"):
+        back = pp.Plant.load(path)
+    assert np.isclose(back.leaf_areas.sum(), 1.0)
+
+
 @pytest.mark.parametrize("ext", [".ply", ".glb", ".obj"])
 def test_triangles_that_make_no_leaf_as_a_quad_load_as_triangles(tmp_path, ext):
     # A dart (the pair's union is concave) and a bent card (not flat): valid
@@ -162,7 +272,7 @@ def test_triangles_that_make_no_leaf_as_a_quad_load_as_triangles(tmp_path, ext):
     plant = pp.Plant.from_leaves(np.array(dart + card + flat, float))
     back = pp.Plant.load(plant.save(tmp_path / f"t{ext}"))
     assert np.isclose(back.leaf_areas.sum(), plant.leaf_areas.sum(), rtol=1e-6)
-    assert len(back) in (5, 6)  # the flat square may come back as one quad
+    assert len(back) == 6  # the flat square's halves too: they were two leaves
 
 
 def test_a_concave_leaf_in_a_file_names_the_file(tmp_path):

@@ -423,15 +423,11 @@ def test_a_saved_block_loads_back_with_its_trees(tmp_path, ext):
         warnings.filterwarnings("ignore", "(?s).*'branches' object is not read")
         back = pp.Plant.load(path)
     assert back.trees == 3 and len(back) == len(block)
-    # Leaves come back in cluster order: match them by centroid.
-    c0 = block.leaf_vertices.mean(axis=1)
-    c1 = back.leaf_vertices.mean(axis=1)
-    nearest = np.argmin(((c1[:, None, :] - c0[None, :, :]) ** 2).sum(axis=2), axis=1)
-    assert np.abs(c1 - c0[nearest]).max() < 1e-5  # float32 in .ply and .glb
-    assert np.array_equal(back.leaf_tree, block.leaf_tree[nearest])
+    # Leaf for leaf, in the block's order (float32 in .ply and .glb).
+    assert np.abs(back.leaf_vertices - block.leaf_vertices).max() < 1e-5
+    assert np.array_equal(back.leaf_tree, block.leaf_tree)
     # Clusters stay within their trees and keep their leaves.
-    pairs = set(zip(back.leaf_cluster.tolist(), block.leaf_cluster[nearest].tolist(), strict=True))
-    assert len(pairs) == len(np.unique(block.leaf_cluster)) == len(np.unique(back.leaf_cluster))
+    assert np.array_equal(back.leaf_cluster, block.leaf_cluster)
     # The trees' light is told apart again.
     light = pp.illuminate(pp.Scene(SITE, back, 175, [12]), rings=8, sectors=16, back_faces=False)
     assert list(light.tree_dataframe()["tree"]) == [0, 1, 2]

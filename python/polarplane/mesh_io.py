@@ -8,25 +8,41 @@ gives .ply faces a property ``tree`` as well, so that reading it back
 restores ``Plant.leaf_tree``. Branches are written as truncated-cone
 meshes in one more object or node named ``branches`` (.obj, .glb); .ply holds
 the leaves only. In .obj each leaf is one polygon face (``f`` with K
-vertices) with its own vertices, written with 17 significant digits (exact);
-.ply and .glb, written through trimesh, hold triangles (a quad as (0, 1, 2)
-and (0, 2, 3)) and float32 coordinates (about 1e-7 relative). glTF is Y-up by
-specification, so .glb files are written Y-up; .obj and .ply Z-up unless
-``up="y"``.
+vertices) with its own vertices, written with 17 significant digits (exact),
+in the plant's leaf order (a cluster whose leaves are not consecutive is
+several objects of its name). .ply and .glb, written through trimesh, hold
+float32 coordinates (about 1e-7 relative) and each leaf as a fan of
+triangles ((0, 1, 2), (0, 2, 3), ...) over its own vertices, without the
+padding that repeats its last vertex; which triangles make which leaf is
+recorded: a .ply face property :data:`LEAF` (the leaf's index in the plant,
+faces in leaf order), and in .glb each mesh's ``extras`` entry
+:data:`RECORD` (:func:`leaf_record`: ``leaves``, each leaf's index in the
+plant, and ``leaf_triangles``, its number of triangles, in the mesh's order).
+glTF is Y-up by specification, so .glb files are written Y-up; .obj and
+.ply Z-up unless ``up="y"``.
 
 Reading (:func:`load_leaves`): every face of every object except ``branches``,
 ``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
 scene's .glb, :mod:`polarplane.export`) is a leaf; a skipped ``branches``
 object is warned of, since the loaded plant's leaves are then unshaded by
-wood. In .ply and .glb two
+wood. What polarplane wrote comes back leaf for leaf: .obj objects of one
+cluster name are one cluster, and .ply and .glb triangles are put together
+as their record says, each leaf with its vertex order and padding, all in
+the order of the plant saved (a record that does not describe the fans it
+sits with, as after an edit in another tool, is warned of and set aside).
+In files of other tools, and in .ply and .glb without the record, two
 consecutive coplanar triangles that share an edge in opposite directions (a
-quad's fan) are joined back into a quad. If a
+quad's fan) are joined back into a quad, and leaves come back grouped by
+cluster, in cluster order. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
-vertex (area and normal unchanged). Leaves come back grouped by cluster, in
-cluster order; their trees come from the names ``tree_<t>_cluster_<i>``
-(when every leaf object is so named) or a .ply face property ``tree``
-(:func:`load_leaves_and_trees`). A file with no faces, a non-finite coordinate or a zero-area
-face raises GeometryError naming the file, the object and the face.
+vertex (area and normal unchanged). Trees come from the names
+``tree_<t>_cluster_<i>`` (when every leaf object is so named) or a .ply face
+property ``tree`` (:func:`load_leaves_and_trees`); only trees with leaves
+are in a file's leaves, and trees are numbered again in the order they
+appear, so a tree without leaves (``Plant.combine`` with a bare trunk) is
+not read back and the trees after it count from one less. A file with no
+faces, a non-finite coordinate or a zero-area face raises GeometryError
+naming the file, the object and the face.
 
 .obj is read and written here with numpy (the format is a few line types:
 ``v``, ``f`` with ``i``, ``i/j``, ``i//k`` or ``i/j/k`` references, negative
@@ -59,6 +75,8 @@ FORMATS = (".obj", ".ply", ".glb")
 
 #: A leaf object's name in a file of several trees: tree, then cluster.
 _TREE_CLUSTER = re.compile(r"^tree_(\d{1,9})_cluster_\d+$")
+#: The names :func:`_group_name` gives: .obj objects so named are one cluster.
+_CLUSTER_NAME = re.compile(r"^(?:tree_\d{1,9}_)?cluster_\d+$")
 
 
 def _group_name(plant: Plant, cluster: int, tree: int) -> str:
@@ -76,6 +94,12 @@ LEAF_BACKS = "leaf_backs"
 #: Objects that are not leaves: a plant's wood (warned of: it does not occlude
 #: once loaded), a lit scene's ground and the leaves' back faces.
 NOT_LEAVES = (BRANCHES, GROUND, LEAF_BACKS)
+
+#: The key of the leaf record that polarplane's .glb meshes carry in their
+#: ``extras`` (:func:`leaf_record`).
+RECORD = "polarplane"
+#: The .ply face property that polarplane writes: the index of the face's leaf.
+LEAF = "leaf"
 
 # Z-up (ours) to Y-up (x, z, -y), and back.
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
@@ -97,12 +121,31 @@ def _up(up: str | None, ext: str) -> str:
     return up
 
 
-def _fan(polygons: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """Vertices (L*K, 3) and fan triangles (L*(K-2), 3) of polygons (L, K, 3)."""
+def _fan(
+    polygons: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
+    """Vertices, fan triangles ((0, 1, 2), (0, 2, 3), ... of each polygon) and
+    the number of triangles of each polygon, of polygons (L, K, 3), each
+    without its padding (the repeats of its last vertex that end it), which
+    :func:`_recorded_leaves` puts back."""
     n, k, _ = polygons.shape
-    fan = np.stack([np.zeros(k - 2, int), np.arange(1, k - 1), np.arange(2, k)], axis=1)
-    faces = (fan[None, :, :] + (k * np.arange(n))[:, None, None]).reshape(-1, 3)
-    return polygons.reshape(-1, 3), faces.astype(np.int64)
+    differs = (polygons != polygons[:, -1:]).any(axis=2)  # (L, K); never the last
+    last_other = k - 1 - np.argmax(differs[:, ::-1], axis=1)
+    sizes = np.maximum(np.where(differs.any(axis=1), last_other + 2, 2), 3)
+    vertices = polygons[np.arange(k)[None, :] < sizes[:, None]]
+    counts = sizes - 2
+    leaf = np.repeat(np.arange(n), counts)
+    j = 1 + np.arange(len(leaf)) - np.repeat(np.cumsum(counts) - counts, counts)
+    first = (np.cumsum(sizes) - sizes)[leaf]
+    faces = np.stack([first, first + j, first + j + 1], axis=1)
+    return vertices, faces.astype(np.int64), counts.astype(np.int64)
+
+
+def leaf_record(leaves: NDArray[np.int64], triangles: NDArray[np.int64]) -> dict[str, Any]:
+    """A glTF mesh's ``extras`` entry :data:`RECORD` for leaves written as fans:
+    each leaf's index in the plant and its number of triangles, in the mesh's
+    order."""
+    return {"leaves": np.asarray(leaves).tolist(), "leaf_triangles": np.asarray(triangles).tolist()}
 
 
 def save_plant(
@@ -116,16 +159,16 @@ def save_plant(
     if len(plant.leaf_areas) == 0:
         raise GeometryError(f"{path}: the plant has no leaves to write")
     path.parent.mkdir(parents=True, exist_ok=True)
-    k = plant.leaf_vertices.shape[1]
     if ext == ".obj":
         _write_obj(plant, path, rot, branch_segments)
         return path
     if ext == ".ply":
-        vertices, faces = _fan(np.asarray(plant.leaf_vertices))
+        vertices, faces, counts = _fan(np.asarray(plant.leaf_vertices))
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
-        mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, k - 2).astype(np.int64)
+        mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, counts).astype(np.int64)
         if plant.trees > 1:
-            mesh.face_attributes["tree"] = np.repeat(plant.leaf_tree, k - 2).astype(np.int64)
+            mesh.face_attributes["tree"] = np.repeat(plant.leaf_tree, counts).astype(np.int64)
+        mesh.face_attributes[LEAF] = np.repeat(np.arange(len(counts)), counts).astype(np.int64)
         mesh.export(path)
         return path
     from . import __version__
@@ -142,10 +185,18 @@ def save_plant(
     clusters = plant.leaf_cluster[order]
     starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
     ends = np.r_[starts[1:], len(order)]
+    # All fans at once, then a cluster's slice of them (its vertices from 0).
+    vertices, faces, counts = _fan(np.asarray(plant.leaf_vertices[order]))
+    vertices = vertices @ rot.T
+    tri_ends = np.cumsum(counts)
+    vertex_ends = tri_ends + 2 * np.arange(1, len(counts) + 1)
     for s, e in zip(starts, ends, strict=True):
-        vertices, faces = _fan(np.asarray(plant.leaf_vertices[order[s:e]]))
+        v0, t0 = (vertex_ends[s - 1], tri_ends[s - 1]) if s else (0, 0)
         name = _group_name(plant, int(clusters[s]), int(plant.leaf_tree[order[s]]))
-        mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        mesh = trimesh.Trimesh(
+            vertices[v0 : vertex_ends[e - 1]], faces[t0 : tri_ends[e - 1]] - v0, process=False
+        )
+        mesh.metadata[RECORD] = leaf_record(order[s:e], counts[s:e])
         scene.add_geometry(mesh, geom_name=name, node_name=name)
     if len(plant.branch_ids):
         vertices, faces = plant.branch_mesh(branch_segments)
@@ -168,19 +219,21 @@ def _face_lines(faces: NDArray[np.int64]) -> str:
 
 
 def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segments: int) -> None:
-    """Objects ``cluster_<i>`` of polygon faces (exact coordinates), then ``branches``."""
+    """Objects ``cluster_<i>`` of polygon faces (exact coordinates) in leaf
+    order, then ``branches``."""
     from . import __version__
 
     parts = [f"# polarplane {__version__}: plant {plant.source!r}, seed {plant.seed}\n"]
-    order = np.argsort(plant.leaf_cluster, kind="stable")
-    clusters = plant.leaf_cluster[order]
+    clusters = plant.leaf_cluster
     n, k, _ = plant.leaf_vertices.shape
-    vertices = plant.leaf_vertices[order].reshape(-1, 3) @ rot.T
+    vertices = plant.leaf_vertices.reshape(-1, 3) @ rot.T
     faces = 1 + np.arange(n * k, dtype=np.int64).reshape(n, k)
+    # In the plant's leaf order: a cluster whose leaves are not consecutive is
+    # several objects of one name, which reading joins again.
     starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
     ends = np.r_[starts[1:], n]
     for s, e in zip(starts, ends, strict=True):
-        parts.append(f"o {_group_name(plant, int(clusters[s]), int(plant.leaf_tree[order[s]]))}\n")
+        parts.append(f"o {_group_name(plant, int(clusters[s]), int(plant.leaf_tree[s]))}\n")
         parts.append(_vertex_lines(vertices[s * k : e * k]))
         parts.append(_face_lines(faces[s:e]))
     if len(plant.branch_ids):
@@ -287,9 +340,11 @@ def _natural_key(name: str) -> tuple[Any, ...]:
 
 def _geometries(
     path: Path, ext: str
-) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any]]:
-    """(name, world vertices, triangles, (cluster labels, tree labels) or None)
-    per object of the file (labels from a .ply's face properties)."""
+) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]]:
+    """(name, world vertices, triangles, integer face properties, leaf record)
+    per object of the file: the properties a .ply's ``cluster``, ``tree`` and
+    :data:`LEAF` ones it has, the record a .glb mesh's ``extras`` entry
+    :data:`RECORD` (None without)."""
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
@@ -310,20 +365,58 @@ def _geometries(
         v = np.asarray(geom.vertices, dtype=np.float64)
         if not np.allclose(transform, np.eye(4)):
             v = v @ transform[:3, :3].T + transform[:3, 3]
-        labels = None
         raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
         names = (raw.dtype.names or ()) if raw is not None else ()
-        if "cluster" in names or "tree" in names:
-            trees = np.asarray(raw["tree"], np.int64) if "tree" in names else None
-            clusters = (
-                np.asarray(raw["cluster"], dtype=np.int64)
-                if "cluster" in names
-                else np.zeros(len(raw), dtype=np.int64)  # one cluster per tree
-            )
-            labels = (clusters, trees)
-        out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), labels))
+        props = {
+            p: np.asarray(raw[p], dtype=np.int64) for p in ("cluster", "tree", LEAF) if p in names
+        }
+        record = geom.metadata.get(RECORD) if ext == ".glb" else None
+        out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), props, record))
     out.sort(key=lambda t: _natural_key(t[0]))
     return out
+
+
+def _recorded_leaves(
+    faces: NDArray[np.int64], props: dict[str, Any], record: Any
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | str | None:
+    """The leaves that polarplane wrote as fans, from a .ply's :data:`LEAF`
+    property or a .glb's record: the vertex indices of each leaf's polygon (L, K)
+    (padded with its last one), the index of its first triangle and its index
+    in the plant it was saved from. None without a record; the reason, if the
+    record does not describe these triangles (the file was edited)."""
+    if LEAF in props:
+        leaf = props[LEAF]
+        firsts = np.flatnonzero(np.r_[True, leaf[1:] != leaf[:-1]])
+        counts = np.diff(np.r_[firsts, len(leaf)])
+        keys = leaf[firsts]
+    elif isinstance(record, dict) and "leaf_triangles" in record:
+        try:
+            counts = np.asarray(record["leaf_triangles"], dtype=np.int64)
+            keys = np.asarray(record.get("leaves", []), dtype=np.int64)
+        except (TypeError, ValueError, OverflowError):
+            return "its leaf record is not lists of whole numbers"
+        if counts.ndim != 1 or keys.shape != counts.shape or counts.min(initial=1) < 1:
+            return "its leaf record is not a count of triangles and an index per leaf"
+        if counts.sum() != len(faces):
+            return f"its leaf record does not add up to its {len(faces)} triangles"
+        firsts = np.cumsum(counts) - counts
+    else:
+        return None
+    # A fan: every triangle starts at its leaf's first vertex and goes on
+    # from the previous triangle's last one.
+    leaf_of = np.repeat(np.arange(len(counts)), counts)
+    later = np.ones(len(faces), dtype=bool)
+    later[firsts] = False
+    fan = (faces[:, 0] == faces[firsts[leaf_of], 0]).all() and np.array_equal(
+        faces[later, 1], faces[np.flatnonzero(later) - 1, 2]
+    )
+    if not fan:
+        return "its triangles are not the fans its leaf record describes"
+    k = int(counts.max()) + 2
+    # Vertex m >= 2 of a leaf is the last of its triangle m - 2 (its last, past the end).
+    tri = firsts[:, None] + np.minimum(np.arange(k - 2)[None, :], counts[:, None] - 1)
+    polygon = np.concatenate([faces[firsts, :2], faces[tri, 2]], axis=1)
+    return polygon, firsts, keys
 
 
 def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[np.float64]]:
@@ -433,29 +526,53 @@ def load_leaves_and_trees(
     if not path.is_file():
         raise ParameterError(f"path: no such file {str(path)!r}")
     rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
-    # (object, cluster label, tree label or None, polygons)
-    parts: list[tuple[str, int, int | None, NDArray[np.float64]]] = []
+    # Per object: (name, polygons (N, K, 3), cluster labels (N,), tree labels
+    # (N,) or None, indices in the plant saved (N,) or None).
+    parts: list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any, Any]] = []
     if ext == ".obj":
         v, objects = _read_obj(path)
         v = v @ rot.T
+        first: dict[str, int] = {}
         for index, (name, faces) in enumerate(objects):
-            if isinstance(faces, np.ndarray):
-                parts.append((name, index, None, v[faces]))
-            else:
-                parts.append((name, index, None, _pad([v[f] for f in faces])))
+            # Objects of one of our cluster names are that cluster (in leaf order).
+            label = first.setdefault(name, index) if _CLUSTER_NAME.match(name) else index
+            a = v[faces] if isinstance(faces, np.ndarray) else _pad([v[f] for f in faces])
+            parts.append((name, a, np.full(len(a), label, dtype=np.int64), None, None))
         if parts:
-            _check_faces(path, [(name, a) for name, _, _, a in parts])
+            _check_faces(path, [(name, a) for name, a, *_ in parts])
     else:
-        triangles: list[tuple[str, NDArray[np.float64]]] = []
-        runs: list[tuple[str, int, int | None, NDArray[np.float64]]] = []
-        for index, (name, v, faces, face_labels) in enumerate(_geometries(path, ext)):
+        checks: list[tuple[str, NDArray[np.float64]]] = []
+        # As parts, but for another tool's triangles, still to be joined in
+        # pairs: (True, name, triangles, cluster, tree or None, None).
+        read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any]] = []
+        for index, (name, v, faces, props, record) in enumerate(_geometries(path, ext)):
             if len(faces) == 0:
                 continue
-            tri = v[faces] @ rot.T  # (T, 3, 3)
-            triangles.append((name, tri))
-            if face_labels is not None:
+            v = v @ rot.T
+            labelled = "cluster" in props or "tree" in props
+            clusters = props.get("cluster", np.zeros(len(faces), dtype=np.int64))
+            trees = props.get("tree")
+            leaves = _recorded_leaves(faces, props, record)
+            if isinstance(leaves, str):
+                warnings.warn(
+                    f"{path}: object {name!r}: {leaves} (edited by another tool?), so its "
+                    "leaves are read as another tool's: triangles joined in pairs where they "
+                    "form flat convex quads",
+                    stacklevel=3,
+                )
+            elif leaves is not None:
+                # Written by polarplane: each leaf as it was.
+                polygon, firsts, keys = leaves
+                a = v[polygon]
+                checks.append((name, a))
+                labels = clusters[firsts] if labelled else np.full(len(a), index, dtype=np.int64)
+                tree_labels = None if trees is None else trees[firsts]
+                read.append((False, name, a, labels, tree_labels, keys))
+                continue
+            tri = v[faces]  # (T, 3, 3)
+            checks.append((name, tri))
+            if labelled:
                 # One cluster per run of equal labels (PLY: face properties).
-                clusters, trees = face_labels
                 change = clusters[1:] != clusters[:-1]
                 if trees is not None:
                     change |= trees[1:] != trees[:-1]
@@ -463,27 +580,35 @@ def load_leaves_and_trees(
                 ends = np.r_[starts[1:], len(clusters)]
                 for s, e in zip(starts, ends, strict=True):
                     tree = None if trees is None else int(trees[s])
-                    runs.append((name, int(clusters[s]), tree, tri[s:e]))
+                    read.append((True, name, tri[s:e], int(clusters[s]), tree, None))
             else:
-                runs.append((name, index, None, tri))
-        if triangles:
-            _check_faces(path, triangles)
-        for name, label, tree, tri in runs:
-            joined = _join_quads(tri)
-            polygons = joined if isinstance(joined, np.ndarray) else _pad(joined)
-            parts.append((name, label, tree, polygons))
+                read.append((True, name, tri, index, None, None))
+        if checks:
+            _check_faces(path, checks)
+        for join, name, a, labels, tree_labels, keys in read:
+            if join:
+                joined = _join_quads(a)
+                a = joined if isinstance(joined, np.ndarray) else _pad(joined)
+                labels = np.full(len(a), labels, dtype=np.int64)
+                tree_labels = None if tree_labels is None else np.full(len(a), tree_labels)
+            parts.append((name, a, labels, tree_labels, keys))
     if not parts:
         raise GeometryError(f"{path}: the file has no faces (leaves)")
-    k = max(a.shape[1] for *_, a in parts)
-    polygons = np.concatenate([_pad_to(a, k) for *_, a in parts])
-    counts = [len(a) for *_, a in parts]
-    labels = np.repeat([label for _, label, _, _ in parts], counts).astype(np.int64)
+    k = max(a.shape[1] for _, a, *_ in parts)
+    polygons = np.concatenate([_pad_to(a, k) for _, a, *_ in parts])
+    labels = np.concatenate([c for _, _, c, *_ in parts])
     # Trees: from the .ply property, else from the names when all carry one.
-    per_part: list[int | None] = [tree for _, _, tree, _ in parts]
-    if any(t is None for t in per_part):
+    trees_read: NDArray[np.int64] | None = None
+    if all(t is not None for *_, t, _ in parts):
+        trees_read = np.concatenate([t for *_, t, _ in parts]).astype(np.int64)
+    else:
         named = [_TREE_CLUSTER.match(name) for name, *_ in parts]
-        per_part = [int(m.group(1)) if m else None for m in named]
-    trees = [t for t in per_part if t is not None]
-    if len(trees) < len(per_part):
-        return polygons, labels, None
-    return polygons, labels, np.repeat(trees, counts).astype(np.int64)
+        if all(named):
+            counts = [len(a) for _, a, *_ in parts]
+            trees_read = np.repeat([int(m.group(1)) for m in named if m], counts).astype(np.int64)
+    # Leaves polarplane wrote come back in the order of the plant saved.
+    if all(keys is not None for *_, keys in parts):
+        order = np.argsort(np.concatenate([keys for *_, keys in parts]), kind="stable")
+        polygons, labels = polygons[order], labels[order]
+        trees_read = None if trees_read is None else trees_read[order]
+    return polygons, labels, trees_read

@@ -242,8 +242,12 @@ class Plant:
 
         Every face is a leaf; objects, groups or nodes become clusters. The
         ``branches`` object that :meth:`save` writes is skipped, so a saved
-        plant loads back as its leaves, and a saved group of trees
-        (:meth:`combine`, :func:`orchard`) with its :attr:`leaf_tree`. ``up``
+        plant loads back as its leaves, leaf for leaf (as many, in its order,
+        each with its vertices and cluster: .ply and .glb record which
+        triangles make which leaf), and a saved group of trees
+        (:meth:`combine`, :func:`orchard`) with its :attr:`leaf_tree` (trees
+        without leaves are not read back). Other tools' triangles are joined
+        in pairs where they make flat convex quads. ``up``
         is the file's up axis, "z" or "y" (default "y" for .glb, as glTF
         prescribes, else "z"). See :func:`polarplane.mesh_io.load_leaves`.
         """
@@ -254,8 +258,9 @@ class Plant:
             return cls.from_leaves(leaves, labels, source=str(path), trees=trees)
         except GeometryError as err:
             raise GeometryError(
-                f"{path}: {err} (leaves counted as read: by object, faces joined in pairs "
-                f"where they form flat convex quads)"
+                f"{path}: {err} (leaves counted as read: by object, and where the file does "
+                f"not say which triangles make which leaf, faces joined in pairs where they "
+                f"form flat convex quads)"
             ) from None
 
     def save(self, path: str | Path, up: str | None = None, branch_segments: int = 8) -> Path:
@@ -264,7 +269,9 @@ class Plant:
         Leaves are faces grouped by cluster (objects ``cluster_<i>`` in .obj
         and nodes in .glb; a face property ``cluster`` in .ply; for a group of
         several trees ``tree_<t>_cluster_<i>`` and a property ``tree``, so
-        :meth:`load` gives back :attr:`leaf_tree`); branches are
+        :meth:`load` gives back :attr:`leaf_tree`; .ply and .glb record
+        which triangles make which leaf, so :meth:`load` gives back each
+        leaf, in order); branches are
         cone meshes of ``branch_segments`` sides in a separate ``branches``
         object (.obj, .glb; .ply holds leaves only). See
         :func:`polarplane.mesh_io.save_plant`.
