@@ -75,3 +75,18 @@ def test_without_backs_the_leaves_stay_double_sided(scene, tmp_path):
     path = save_lit_glb(tmp_path / "t.glb", light, 1e-4)
     assert "leaf_backs" not in trimesh.load(path).geometry
     assert _materials(path) == {"leaves": True, "branches": True, "ground": True}
+
+
+def test_the_lit_leaves_load_back_leaf_for_leaf(tmp_path):
+    # The leaves mesh says which triangles make which leaf: two halves of a
+    # square stay two leaves and a pentagon (the triangles padded to its 5
+    # vertices) one, in the plant's order, as float32 stores them.
+    a = np.linspace(0, 2 * np.pi, 5, endpoint=False)
+    five = np.stack([0.05 * np.cos(a), 0.05 * np.sin(a), np.ones(5)], axis=1)
+    halves = np.array([[[0, 0, 1], [1, 0, 1], [1, 1, 1]], [[0, 0, 1], [1, 1, 1], [0, 1, 1]]], float)
+    halves = np.concatenate([halves, np.repeat(halves[:, -1:], 2, axis=1)], axis=1)
+    plant = pp.Plant.from_leaves(np.stack([halves[0], five + np.array([2.0, 0, 0]), halves[1]]))
+    light = pp.illuminate(pp.Scene(SITE, plant, 175, [12]), "polar_plane", rings=8, sectors=16)
+    back = pp.Plant.load(save_lit_glb(tmp_path / "t.glb", light, 1e-4))
+    expected = plant.leaf_vertices.astype(np.float32).astype(np.float64)
+    assert np.array_equal(back.leaf_vertices, expected)

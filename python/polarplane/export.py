@@ -31,8 +31,11 @@ faces and they flicker. In trimesh (``trimesh.load(path).geometry["leaves"]``)
 COLOR_0 is ``mesh.visual.vertex_attributes["color"]`` and the hours'
 attributes are ``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``,
 ...; ``pp.Plant.load`` reads the file's leaves back (not their backs nor the
-ground). The scene's ``extras`` (key ``polarplane``) record the hours [h],
-exposure [m^2/cd], method and what made it.
+ground), leaf for leaf in the plant's order (all in one cluster), as the
+``leaves`` mesh's ``extras`` record them (key ``polarplane``: ``leaves``,
+each leaf's index, and ``leaf_triangles``, its number of triangles; see
+:mod:`polarplane.mesh_io`). The scene's ``extras`` (key ``polarplane``)
+record the hours [h], exposure [m^2/cd], method and what made it.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from numpy.typing import NDArray
 
 from . import colour
 from ._checks import hour_label
+from .mesh_io import RECORD, leaf_record
 from .render import BARK_ALBEDO, GROUND_ALBEDO, filmic
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
@@ -117,6 +121,9 @@ def save_lit_glb(
             sides.append(("leaf_backs", faces[:, ::-1], back))
         for name, tris, xyz in sides:
             mesh = _mesh(quads.reshape(-1, 3), tris)
+            if name == "leaves":
+                # Which triangles make which leaf, so that Plant.load rebuilds them.
+                mesh.metadata[RECORD] = leaf_record(np.arange(n_leaves), np.full(n_leaves, k - 2))
             for h, hour in enumerate(hours):
                 c = np.repeat(surface_colours(xyz[:, h], leaf_albedo, exposure), k, axis=0)
                 mesh.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c

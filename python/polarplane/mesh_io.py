@@ -144,7 +144,7 @@ def _fan(
 def leaf_record(leaves: NDArray[np.int64], triangles: NDArray[np.int64]) -> dict[str, Any]:
     """A glTF mesh's ``extras`` entry :data:`RECORD` for leaves written as fans:
     each leaf's index in the plant and its number of triangles, in the mesh's
-    order."""
+    order (:mod:`polarplane.export` writes it too)."""
     return {"leaves": np.asarray(leaves).tolist(), "leaf_triangles": np.asarray(triangles).tolist()}
 
 
