@@ -500,3 +500,21 @@ def test_crowns_standing_inside_each_other_are_warned_of():
         warnings.simplefilter("error")
         pp.orchard("paper", 1, 2, 5.0, level=4)  # interlocking, a hedgerow: nothing to say
         pp.orchard("paper", 2, 1, (1.0, 5.0), level=4)  # one tree per row: no row spacing
+
+
+def test_a_leafless_tree_stands_where_its_trunk_is():
+    leafy = pp.tree("paper", seed=1).level(3)
+    bare = pp.Plant.from_lsystem(
+        "depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n"
+    ).placed((4.0, 1.0, 0.0))
+    both = pp.Plant.combine([leafy, bare])
+    light = pp.illuminate(pp.Scene(SITE, both, 175, [10.0, 12.0]), rings=8, sectors=16)
+    trees = light.tree_dataframe()
+    assert list(trees["leaves"]) == [len(leafy), 0]
+    assert trees.loc[1, ["x_m", "y_m"]].tolist() == pytest.approx([4.0, 1.0])
+    assert trees.loc[1, "intercepted_mol_d"] == 0.0
+    # Its trunk still shades the ground north-west of it at 10 h (sun south-east).
+    g = light.ground_dataframe()
+    ten = g[g["solar_time_h"] == 10.0]
+    near = ten[(ten["x_m"] - 4.0).abs().lt(1.0) & (ten["y_m"] - 1.0).abs().lt(1.0)]
+    assert (near["sun_lux"] == 0).any()

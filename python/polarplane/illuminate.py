@@ -576,7 +576,8 @@ class Illumination:
         """One row per tree of the plant (``Plant.leaf_tree``; one row for a plant
         on its own): ``tree``, ``leaves``, ``leaf_area_m2`` [m^2], where the
         crown stands, ``x_m`` and ``y_m`` [m] (x east, y north: the
-        leaf-area-weighted centre of its leaves), the front
+        leaf-area-weighted centre of its leaves; for a tree without leaves,
+        the base of its trunk), the front
         faces' ``front_sky_view_factor`` [-] and both faces' daily light
         integral ``dli_mol_m2_d`` [mol m^-2 d^-1], each a leaf-area-weighted
         mean over the tree's leaves, the PAR incident on the tree's leaves
@@ -597,18 +598,27 @@ class Illumination:
         two = self.scene.hours >= 2
         open_dli = self.open_daily_integral("par") if two else float("nan")
         centers, nan = np.asarray(plant.leaf_centers, dtype=np.float64), float("nan")
+        bases = np.asarray(plant.branch_transforms, dtype=np.float64)[:, :3, 3]
         rows = []
         for t in range(plant.trees):
             own = plant.leaf_tree == t
             a = area[own]
             weighted = a.sum() > 0
+            wood = plant.branch_tree == t
+            if weighted:
+                x, y = np.average(centers[own, :2], axis=0, weights=a)
+            elif wood.any():  # a leafless tree: where its trunk stands
+                roots = wood & (plant.branch_parents < 0)
+                x, y = bases[roots if roots.any() else wood, :2].mean(axis=0)
+            else:
+                x = y = nan
             rows.append(
                 {
                     "tree": t,
                     "leaves": int(own.sum()),
                     "leaf_area_m2": float(a.sum()),
-                    "x_m": float(np.average(centers[own, 0], weights=a)) if weighted else nan,
-                    "y_m": float(np.average(centers[own, 1], weights=a)) if weighted else nan,
+                    "x_m": float(x),
+                    "y_m": float(y),
                     "front_sky_view_factor": float(np.average(self.sky_view_factor[own], weights=a))
                     if weighted
                     else nan,
