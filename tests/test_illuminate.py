@@ -680,3 +680,30 @@ def test_a_very_coarse_table_is_warned_of():
     fine = pp.illuminate(scene, rings=8, sectors=16, ground=False)
     # Why: a lone tilted leaf's sky is its open sky, which the 1 x 1 table misses.
     assert abs(coarse.sky_illuminance[0, 0] / fine.sky_illuminance[0, 0] - 1) > 0.01
+
+
+def test_a_receiver_a_hair_off_a_leafs_plane_sees_what_rays_see():
+    # A 1 m square leaf in the plane z = 0, its near edge 0.1 m east of a
+    # receiver that looks east and down, from heights down to 1e-12 m above
+    # that plane: the rays through its sector centres meet the leaf where
+    # they cross z = 0 inside the square (analytic), and the masks agree ray
+    # for ray. (Within about 1e-11 m of the plane the arcs once marked more
+    # than half the sectors.)
+    from polarplane import _core
+
+    leaf = np.array([[[0.1, -0.5, 0.0], [1.1, -0.5, 0.0], [1.1, 0.5, 0.0], [0.1, 0.5, 0.0]]])
+    plant = pp.Plant.from_leaves(leaf)
+    n, m = 32, 64
+    local = pp.PolarPlane(n, m).sector_directions
+    for normal in ([1.0, 0.0, 0.3], [1.0, 0.2, -0.3]):
+        nn = np.array(normal) / np.linalg.norm(normal)
+        t, b = _core.tangent_frames(np.ascontiguousarray(nn[None]))
+        world = local[:, :1] * t[0] + local[:, 1:2] * b[0] + local[:, 2:3] * nn
+        for height in (1e-2, 1e-4, 1e-6, 1e-8, 1e-10, 1e-12):
+            p = np.array([0.0, 0.0, height])
+            g = pp.gap_fraction(plant, [p], [nn], rings=n, sectors=m)
+            down = world[:, 2] < 0
+            t_hit = np.where(down, -height / np.where(down, world[:, 2], -1.0), np.inf)
+            q = p + np.where(down, t_hit, 0.0)[:, None] * world
+            hit = down & (q[:, 0] > 0.1) & (q[:, 0] < 1.1) & (np.abs(q[:, 1]) < 0.5)
+            np.testing.assert_array_equal(~g.open[0].reshape(-1), hit, err_msg=f"{normal} {height}")

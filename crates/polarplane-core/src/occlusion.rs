@@ -1186,6 +1186,16 @@ impl OcclusionScene {
                 return;
             }
         }
+        // A receiver on (or within a hair of) the polygon's plane sees it
+        // edge-on: its projection reaches the plane's far field, where the
+        // arcs lose precision (a receiver 1e-12 m off a leaf's plane, 0.1 m
+        // from its edge, had 1216 of 2048 sectors occluded, none truly);
+        // each open sector is tested against it, ray by ray.
+        if near_plane(local) {
+            let w = window.unwrap_or_else(|| state.layout.whole());
+            state.test_candidates(&w, local);
+            return;
+        }
         let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
             local
         } else {
@@ -2329,6 +2339,16 @@ fn with_edge_planes<R>(v: &[DVec3], f: impl FnOnce(&[DVec3]) -> R) -> R {
         }
         _ => f(&(0..k).map(plane).collect::<Vec<_>>()),
     }
+}
+
+/// Whether the receiver (the origin of `v`'s axes) lies within
+/// [`NEAR_SURFACE`] of the polygon's size (the square root of twice its
+/// first triangle's area) from its plane.
+#[inline]
+fn near_plane(v: &[DVec3]) -> bool {
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let twice_area = n.length();
+    n.dot(v[0]).abs() < NEAR_SURFACE * twice_area * twice_area.sqrt()
 }
 
 /// Whether direction `d` lies on the positive side of every plane (through
