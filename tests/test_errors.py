@@ -61,3 +61,16 @@ def test_polar_plane_names_the_dome_level_option(tmp_path, capsys):
 
     assert main(["polar-plane", "--dome-level", "99", "-o", str(tmp_path / "pp")]) == 2
     assert "--dome-level: must lie in [0, 9], got 99" in capsys.readouterr().err
+
+
+def test_default_outputs_are_checked_before_any_work_too(tmp_path, capsys, monkeypatch):
+    from polarplane.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "leaves.parquet").mkdir()  # where light writes without -o
+    assert main(["light", "--preset", "paper", "--level", "3", "--hours", "12"]) == 2
+    assert "'leaves.parquet' is a folder" in capsys.readouterr().err
+    (tmp_path / "outf").write_text("")
+    (tmp_path / "s.toml").write_text('[output]\nfolder = "outf"\n')
+    assert main(["run", "s.toml", "--small", "--quiet"]) == 2
+    assert "is a file; name a folder" in capsys.readouterr().err

@@ -639,6 +639,8 @@ def test_without_back_faces_what_needs_them_refuses_or_is_unknown():
         trees["front_sky_view_factor"], both.tree_dataframe()["front_sky_view_factor"]
     )
     assert front.to_dataframe()["back_par_umol_m2_s"].isna().all()
+    assert np.isnan(front.total_illuminance).all() and np.isnan(front.back_illuminance).all()
+    np.testing.assert_array_equal(front.front_illuminance, both.front_illuminance)
     with pytest.raises(pp.ParameterError, match="back_faces=False"):
         pp.RenderLight.from_illumination(front, 1)
 
@@ -658,7 +660,7 @@ def test_points_on_the_bark_see_the_half_space_the_wood_leaves_open():
     on_edges = [radius * np.array([np.cos(a), np.sin(a), 0.0]) for a in np.radians([0, 60, 180])]
     on_faces = [
         radius * np.cos(np.pi / 6) * np.array([np.cos(a), np.sin(a), 0.0])
-        for a in np.radians([30, 90, 270])
+        for a in np.radians([30, 90, 150, 210, 270, 330])  # some round inside, some out
     ]
     with pytest.warns(UserWarning, match="inside a branch"):
         g = pp.gap_fraction(trunk, [[0.0, 0.0, 0.5]], rings=32, sectors=64)
@@ -666,8 +668,8 @@ def test_points_on_the_bark_see_the_half_space_the_wood_leaves_open():
     for points, open_per_ring in ((on_faces, {32}), (on_edges, {42, 43})):
         for p in points:
             direction = p / np.linalg.norm(p)
-            for off in (0.0, 1e-12, 1e-9, 1e-6):
-                q = p + off * direction + [0.0, 0.0, 0.05]
+            for off, z in ((0.0, 0.05), (0.0, 0.5), (1e-12, 0.05), (1e-9, 0.3), (1e-6, 0.05)):
+                q = p + off * direction + [0.0, 0.0, z]
                 g = pp.gap_fraction(trunk, [q], rings=32, sectors=64)
                 counts = set(g.open[0].sum(axis=1).tolist())
                 assert len(counts) == 1 and counts <= open_per_ring, (p, off, counts)
@@ -707,3 +709,23 @@ def test_a_receiver_a_hair_off_a_leafs_plane_sees_what_rays_see():
             q = p + np.where(down, t_hit, 0.0)[:, None] * world
             hit = down & (q[:, 0] > 0.1) & (q[:, 0] < 1.1) & (np.abs(q[:, 1]) < 0.5)
             np.testing.assert_array_equal(~g.open[0].reshape(-1), hit, err_msg=f"{normal} {height}")
+
+
+def test_leaves_a_hair_from_a_receiver_and_leaves_of_any_outline_hide_their_sky():
+    # A receiver 1e-9 m or less under a parallel square leaf looking up is
+    # covered whole (the leaf once fell within the tangent plane's clipping
+    # and hid nothing); and a pentagon whose first three vertices are
+    # collinear (a vertex on the square's edge) hides what the same square
+    # as a quad hides (its normal came from that degenerate triangle).
+    s = 0.05
+    square = np.array([[-s, -s, 1.0], [s, -s, 1.0], [s, s, 1.0], [-s, s, 1.0]])
+    plant = pp.Plant.from_leaves(square[None])
+    for d in (1e-6, 2e-9, 1e-9, 1e-10, 1e-12):
+        g = pp.gap_fraction(plant, [[0.01, 0.0, 1.0 - d]], rings=32, sectors=64)
+        assert g.sky_view_factor[0] == 0.0, d
+    pentagon = np.array([[-s, -s, 1.0], [0.0, -s, 1.0], [s, -s, 1.0], [s, s, 1.0], [-s, s, 1.0]])
+    for p in ([0.01, 0.0, 0.5], [0.2, 0.1, 0.9], [0.0, 0.0, 1.0 - 1e-7]):
+        a = pp.gap_fraction(pp.Plant.from_leaves(pentagon[None]), [p], rings=32, sectors=64)
+        b = pp.gap_fraction(plant, [p], rings=32, sectors=64)
+        np.testing.assert_array_equal(a.open, b.open)
+        assert a.sky_view_factor[0] < 1.0

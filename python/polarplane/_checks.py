@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -154,3 +155,22 @@ def parse_hours(text: str) -> list[float]:
     if bad:
         raise ParameterError(f"hours: {bad} outside [0, 24] h (local apparent solar time)")
     return out
+
+
+def writable(option: str, path: Path, folder: bool = False) -> Path:
+    """``path`` if it can be written where it is named: ParameterError naming
+    ``option`` when it names an existing folder where a file is wanted (or,
+    with ``folder``, an existing file), or lies under a file."""
+    if path.exists() and path.is_dir() != folder:
+        kind = "a folder" if path.is_dir() else "a file"
+        raise ParameterError(
+            f"{option}: {str(path)!r} is {kind}; name {'a folder' if folder else 'a file'} to write"
+        )
+    for above in path.parents:
+        if above.exists():
+            if not above.is_dir():
+                raise ParameterError(
+                    f"{option}: {str(path)!r} cannot be written: {str(above)!r} is a file"
+                )
+            break
+    return path

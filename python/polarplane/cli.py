@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__
-from .errors import ParameterError, PolarPlaneError
+from ._checks import writable
+from .errors import PolarPlaneError
 
 #: The subcommand modules, in the order ``--help`` lists them.
 COMMANDS: tuple[str, ...] = ("sky", "polar_plane", "tree", "light", "gaps", "run", "demo")
@@ -86,28 +87,12 @@ OUTPUT_FOLDERS = ("out",)
 
 
 def _check_outputs(args: argparse.Namespace) -> None:
-    """Refuses, before any work, an output that cannot be written where it
-    is named: a file whose name is an existing folder, a folder whose name is
-    an existing file, or either under a file."""
+    """Refuses, before any work, an output option that cannot be written
+    where it is named (:func:`polarplane._checks.writable`)."""
     for dest in (*OUTPUT_FILES, *OUTPUT_FOLDERS):
         path = getattr(args, dest, None)
-        if not isinstance(path, Path):
-            continue
-        option = f"--{dest}"
-        folder = dest in OUTPUT_FOLDERS
-        if path.exists() and path.is_dir() != folder:
-            kind = "a folder" if path.is_dir() else "a file"
-            raise ParameterError(
-                f"{option}: {str(path)!r} is {kind}; name "
-                f"{'a folder' if folder else 'a file'} to write"
-            )
-        for above in path.parents:
-            if above.exists():
-                if not above.is_dir():
-                    raise ParameterError(
-                        f"{option}: {str(path)!r} cannot be written: {str(above)!r} is a file"
-                    )
-                break
+        if isinstance(path, Path):
+            writable(f"--{dest}", path, folder=dest in OUTPUT_FOLDERS)
 
 
 def build_parser() -> argparse.ArgumentParser:

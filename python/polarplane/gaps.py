@@ -161,7 +161,11 @@ class GapFraction:
         leaves spread over the sphere (G = 1/2). Truncation biases the rest:
         at 75 deg and 64 rings horizontal leaves read 1.250 times their LAI
         (1 + cos 75° = 1.259 in the limit of fine rings) and vertical ones
-        0.913 times (0.910).
+        0.913 times (0.910). Rings are taken whole, by their centre, so the
+        integral ends at the outer edge of the last ring used: 75.5 deg for
+        75 at 16 to 64 rings, but 69.3 deg at 8 rings (horizontal leaves
+        then read 1.36 times their LAI); coarse planes truncate where their
+        rings fall.
 
         ``pooled=False`` gives one value per point, (P,), each from its own
         rings; ``pooled=True`` one float, the log of each ring's gap averaged

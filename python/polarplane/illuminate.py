@@ -275,14 +275,18 @@ class Illumination:
 
     @property
     def back_illuminance(self) -> NDArray[np.float64]:
-        """(L, H) total on the back face [lux]."""
+        """(L, H) total on the back face [lux]; NaN (unknown) when the back
+        faces were not lit (``back_faces=False``: their components are 0)."""
+        if not self.has_back_faces:
+            return np.full(self.sky_illuminance.shape, np.nan)
         return self.back_sky_illuminance + self.back_sun_illuminance + self.back_ground_illuminance
 
     @property
     def total_illuminance(self) -> NDArray[np.float64]:
         """(L, H) both faces together [lux]: the light incident on the leaf's
         front and back faces per unit leaf area, summed (incident, not
-        absorbed: no leaf absorptance or transmittance is applied)."""
+        absorbed: no leaf absorptance or transmittance is applied); NaN
+        without the back faces."""
         return self.front_illuminance + self.back_illuminance
 
     @property

@@ -673,7 +673,9 @@ impl Solids {
         (f(p.x), f(p.y), f(p.z))
     }
 
-    /// Whether `p` lies strictly inside some solid (behind all its faces).
+    /// Whether `p` lies inside some solid: behind all its faces by more than
+    /// [`NEAR_SURFACE`] times its box's half-diagonal (nearer the surface,
+    /// inside or out, the masks test that solid ray by ray: `cover_one`).
     fn contains(&self, p: DVec3) -> bool {
         if self.planes.is_empty() {
             return false;
@@ -684,9 +686,10 @@ impl Solids {
         list.iter().any(|&k| {
             let k = k as usize;
             let b = &self.boxes[k];
+            let tol = NEAR_SURFACE * 0.5 * (b.hi - b.lo).length();
             p.cmpge(b.lo).all()
                 && p.cmple(b.hi).all()
-                && self.planes[k].iter().all(|&(n, d)| n.dot(p) < d)
+                && self.planes[k].iter().all(|&(n, d)| n.dot(p) < d - tol)
         })
     }
 }
@@ -1178,6 +1181,13 @@ impl OcclusionScene {
         local.clear();
         local.extend(self.occluders.polygon(f).iter().map(|&v| frame.local(v)));
         if local.iter().all(|v| v.z <= CLIP_Z) {
+            // Behind the tangent plane, or a hair in front of it and so
+            // near the receiver that only a polygon in whose plane it sits
+            // (a leaf just above one looking up) can hide a sector centre.
+            if local.iter().any(|v| v.z > 0.0) && near_plane(local) {
+                let w = window.unwrap_or_else(|| state.layout.whole());
+                state.test_candidates(&w, local);
+            }
             return;
         }
         if let Some(w) = window {
@@ -2325,7 +2335,7 @@ fn point_in_convex(q: &[(f64, f64)], ccw: bool, p: (f64, f64)) -> bool {
 #[inline(always)]
 fn with_edge_planes<R>(v: &[DVec3], f: impl FnOnce(&[DVec3]) -> R) -> R {
     let k = v.len();
-    let normal = (v[1] - v[0]).cross(v[2] - v[0]);
+    let normal = polygon_normal(v);
     let sign = if normal.dot(v[0]) > 0.0 { 1.0 } else { -1.0 };
     let plane = |i: usize| v[i].cross(v[if i + 1 == k { 0 } else { i + 1 }]) * sign;
     match k {
@@ -2342,13 +2352,28 @@ fn with_edge_planes<R>(v: &[DVec3], f: impl FnOnce(&[DVec3]) -> R) -> R {
 }
 
 /// Whether the receiver (the origin of `v`'s axes) lies within
-/// [`NEAR_SURFACE`] of the polygon's size (the square root of twice its
-/// first triangle's area) from its plane.
+/// [`NEAR_SURFACE`] of the polygon's size (the square root of twice the
+/// area of [`polygon_normal`]'s triangle) from its plane.
 #[inline]
 fn near_plane(v: &[DVec3]) -> bool {
-    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let n = polygon_normal(v);
     let twice_area = n.length();
     n.dot(v[0]).abs() < NEAR_SURFACE * twice_area * twice_area.sqrt()
+}
+
+/// A normal of the convex polygon `v` (length twice the area of a triangle
+/// of it): its first triangle's, or, when the first three vertices are
+/// collinear (a pentagon with a vertex on an edge, a padded polygon),
+/// Newell's over all its vertices (twice the polygon's area).
+#[inline(always)]
+fn polygon_normal(v: &[DVec3]) -> DVec3 {
+    let (a, b) = (v[1] - v[0], v[2] - v[0]);
+    let n = a.cross(b);
+    if n.length_squared() > 1e-12 * a.length_squared() * b.length_squared() {
+        return n;
+    }
+    let k = v.len();
+    (0..k).fold(DVec3::ZERO, |acc, i| acc + v[i].cross(v[(i + 1) % k]))
 }
 
 /// Whether direction `d` lies on the positive side of every plane (through

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .._checks import writable
 from .._progress import progress_calls
 from ..errors import ParameterError
 from ..illuminate import (
@@ -385,7 +386,7 @@ def run(args: argparse.Namespace) -> int:
     block = check_plant_options(args)
     out = None
     if args.output is not None or not args.compare:
-        out = args.output or Path("leaves.parquet")
+        out = writable("--output", args.output or Path("leaves.parquet"))
         if table_kind(out) is None:
             raise ParameterError(
                 f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from .._checks import writable
 from ..scene_file import SceneSpec, load_scene_file
 
 __all__ = ["add_common_options", "add_parser", "run", "run_spec"]
@@ -58,6 +59,7 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
 
     if args.small:
         spec = spec.reduced()
+    writable("--out", Path(args.out or spec.output.folder), folder=True)
     result = run_scene(
         spec, args.out, command=" ".join(["polarplane", *sys.argv[1:]]), quiet=args.quiet
     )
