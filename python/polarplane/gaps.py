@@ -315,7 +315,7 @@ class GapFraction:
             ax.set_yticks([np.sin(np.radians(a)) for a in (30, 60)])
             ax.set_yticklabels(["30°", "60°"], fontsize=7, color="tab:red")
             ax.set_xticks(np.radians([0, 90, 180, 270]))
-            if np.allclose(self.normals[i], (0.0, 0.0, 1.0)):
+            if self.looking_up[i]:  # within 1 deg of the zenith, as effective_lai
                 ax.set_xticklabels(["N", "E", "S", "W"], fontsize=8)
             else:
                 axes_world = (b[i], t[i], -b[i], -t[i])  # at the top, left, bottom, right
