@@ -844,8 +844,9 @@ impl OcclusionScene {
         &self.occluders
     }
 
-    /// Whether `p` lies strictly inside a solid occluder (a branch prism):
-    /// a receiver there gets a fully occluded mask.
+    /// Whether `p` lies inside a solid occluder (a branch prism), deeper than
+    /// [`NEAR_SURFACE`] of its size (a point on the bark is not): a receiver
+    /// there gets a fully occluded mask.
     pub fn inside_solid(&self, p: DVec3) -> bool {
         self.solids.contains(p)
     }
@@ -1058,14 +1059,14 @@ impl OcclusionScene {
         // point the user put on the bark), sees no face from in front, or
         // one so close that its projection spans the plane's far field:
         // each open sector is tested against the solid, ray by ray.
-        let near = len <= sr * (1.0 + NEAR_SURFACE) && self.touches(slot, frame.p);
-        // Few open sectors in its window: each tested against the solid.
-        let few = window.filter(|w| state.open_count(w) <= SOLID_POINT_MAX);
-        if let Some(w) = few.or(if near {
-            Some(window.unwrap_or_else(|| layout.whole()))
-        } else {
-            None
-        }) {
+        // So is a solid with few open sectors in its window.
+        let by_rays = window
+            .filter(|w| state.open_count(w) <= SOLID_POINT_MAX)
+            .or_else(|| {
+                (len <= sr * (1.0 + NEAR_SURFACE) && self.touches(slot, frame.p))
+                    .then(|| window.unwrap_or_else(|| layout.whole()))
+            });
+        if let Some(w) = by_rays {
             scratch.stats.exact += 1;
             // The same planes as in `cover_listed`, normals in local axes. (A
             // shared helper for both measured 1.4 % more mask instructions on
@@ -1095,8 +1096,8 @@ impl OcclusionScene {
 
     /// Whether `p` lies on solid `slot`'s surface or within
     /// [`NEAR_SURFACE`] times its bounding radius outside it: behind, on or
-    /// barely in front of every face's plane. (Strictly inside is
-    /// [`SolidGrid::contains`]'s case, caught before any walk.)
+    /// barely in front of every face's plane. (Deeper inside is
+    /// [`Solids::contains`]'s case, caught before any walk.)
     fn touches(&self, slot: usize, p: DVec3) -> bool {
         let hot = self.polys[slot];
         let tol = NEAR_SURFACE * hot.radius;
@@ -1180,21 +1181,16 @@ impl OcclusionScene {
         stats.exact += 1;
         local.clear();
         local.extend(self.occluders.polygon(f).iter().map(|&v| frame.local(v)));
-        if local.iter().all(|v| v.z <= CLIP_Z) {
-            // Behind the tangent plane, or a hair in front of it and so
-            // near the receiver that only a polygon in whose plane it sits
-            // (a leaf just above one looking up) can hide a sector centre.
-            if local.iter().any(|v| v.z > 0.0) && near_plane(local) {
-                let w = window.unwrap_or_else(|| state.layout.whole());
-                state.test_candidates(&w, local);
-            }
+        // Behind the tangent plane, or a hair in front of it (so near the
+        // receiver that only a polygon in whose plane it sits, a leaf just
+        // above one looking up, can hide a sector centre).
+        let hair = local.iter().all(|v| v.z <= CLIP_Z);
+        if hair && local.iter().all(|v| v.z <= 0.0) {
             return;
         }
-        if let Some(w) = window {
-            if w.count() <= POINT_TEST_MAX {
-                state.test_candidates(&w, local);
-                return;
-            }
+        if let Some(w) = window.filter(|w| !hair && w.count() <= POINT_TEST_MAX) {
+            state.test_candidates(&w, local);
+            return;
         }
         // A receiver on (or within a hair of) the polygon's plane sees it
         // edge-on: its projection reaches the plane's far field, where the
@@ -1204,6 +1200,9 @@ impl OcclusionScene {
         if near_plane(local) {
             let w = window.unwrap_or_else(|| state.layout.whole());
             state.test_candidates(&w, local);
+            return;
+        }
+        if hair {
             return;
         }
         let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {

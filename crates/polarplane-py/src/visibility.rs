@@ -186,8 +186,8 @@ impl PyOcclusionScene {
         self.inner.occluders().len()
     }
 
-    /// (P,) whether each point (P, 3) lies strictly inside a branch prism
-    /// (behind all its faces), where its mask is all occluded.
+    /// (P,) whether each point (P, 3) lies inside a branch prism (behind all
+    /// its faces, deeper than 1e-5 of its size), where its mask is all occluded.
     fn inside<'py>(
         &self,
         py: Python<'py>,
