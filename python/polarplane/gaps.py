@@ -26,7 +26,7 @@ from . import _core
 from ._checks import number, whole
 from ._progress import counted, progress_calls
 from .errors import ParameterError
-from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones, inside_branches
+from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones
 from .plant import Plant
 from .polar_plane import PolarPlane
 
@@ -400,8 +400,11 @@ def gap_fraction(
         raise ParameterError(f"normals: must be finite and not zero, got {n[i]} at point {i}")
     n = np.ascontiguousarray(n / length[:, None])
     cones = branch_cones(plant) if branches else np.zeros((0, 9))
+    polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
+    occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
+    pts = np.ascontiguousarray(p)
     if branches:
-        wood = np.flatnonzero(inside_branches(plant, p))
+        wood = np.flatnonzero(occ.inside(pts))  # as inside_branches, on this scene's prisms
         if len(wood):
             shown = ", ".join(str(i) for i in wood[:5]) + (", ..." if len(wood) > 5 else "")
             warnings.warn(
@@ -409,14 +412,12 @@ def gap_fraction(
                 "see nothing; move them out of the wood",
                 stacklevel=2,
             )
-    polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
-    occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))
     skip = np.full(len(p), np.iinfo(np.uint32).max, np.uint32)
     say, tick = progress_calls(progress)
     stage = f"gaps seen from {len(p)} point(s)"
     say(stage)
     masks, _ = counted(
-        lambda counter: occ.masks(np.ascontiguousarray(p), n, skip, rings, sectors, counter),
+        lambda counter: occ.masks(pts, n, skip, rings, sectors, counter),
         tick,
         stage,
         0,

@@ -119,9 +119,10 @@ def branch_cones(plant: Plant) -> NDArray[np.float64]:
 
 def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
     """(P,) whether each of ``points`` (P, 3) [m] lies inside one of the plant's
-    branches: strictly inside the six-sided prism that stands for its
-    truncated cone in the masks and rays (docs/visibility.md), where a ray
-    leaving the point starts in the wood and its mask is all occluded."""
+    branches: inside the six-sided prism that stands for its truncated cone
+    in the masks and rays (docs/visibility.md), deeper than 1e-5 of its size
+    (a point on the bark is outside), where a ray leaving the point starts
+    in the wood and its mask is all occluded."""
     c = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
     cones = branch_cones(plant)
     if not len(cones) or not len(c):
@@ -131,7 +132,8 @@ def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
 
 
 def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
-    """(L,) whether each leaf's centre lies inside a branch's truncated cone.
+    """(L,) whether each leaf's centre lies inside a branch (its prism, as
+    :func:`inside_branches` tests it).
 
     Such a leaf (2 of the paper tree's 3268) is not physical: ``raycast``'s
     rays start inside the wood and ``polar_plane`` sees it fully occluded, so
@@ -1116,7 +1118,7 @@ def illuminate(
         )
         return _Face(sky, grd, view)
 
-    dark = _Face.dark(nl, nh)
+    back: _Face | None = None  # lit only with back_faces
     # The receivers of a leaf stage, front and back faces as one.
     faces = nl * (2 if back_faces else 1)
     both = " (front and back)" if back_faces else ""
@@ -1133,7 +1135,7 @@ def illuminate(
             bm = store.masks("back", c, -n, ids, (stage, nl, faces))
         with _timed(sec, "light"):
             front = light_of(leaves.normals, fm)
-            back = light_of(-leaves.normals, bm) if back_faces else dark
+            back = light_of(-leaves.normals, bm) if back_faces else None
     elif method == "raycast":
         stage = "ray casting the sky" + both
         say(stage)
@@ -1142,7 +1144,7 @@ def illuminate(
             """A face's light from the sky model on rays; ``before``: the
             stage's receivers done before it, for the progress share."""
             if rays is None:  # no leaves and no branches
-                return dark
+                return _Face.dark(nl, nh)
             done = None
             if tick is not None and faces:
                 t = tick
@@ -1162,15 +1164,16 @@ def illuminate(
 
         with _timed(sec, "rays"):
             front = cast(1.0, 0)
-            back = cast(-1.0, nl) if back_faces else dark
+            back = cast(-1.0, nl) if back_faces else None
     else:
         say(f"heuristic {method}")
         with _timed(sec, "light"):
             front = light_of(leaves.normals, None)
-            back = light_of(-leaves.normals, None) if back_faces else dark
+            back = light_of(-leaves.normals, None) if back_faces else None
         with _timed(sec, method):
             factor = _heuristic(method, plant, scene, hp) if occlusion else np.ones((nl, nh))
-        front, back = front.hidden_by(factor, scene), back.hidden_by(factor, scene)
+        front = front.hidden_by(factor, scene)
+        back = back.hidden_by(factor, scene) if back is not None else None
 
     cos = leaves.normals @ scene.sun_directions.T  # (L, H): n . s per leaf and hour
     if factor is not None:
@@ -1185,7 +1188,7 @@ def illuminate(
         scene,
         method,
         front,
-        back if back_faces else None,
+        back,
         cos,
         sunlit_front,
         (gs, gsun, gv),

@@ -132,12 +132,14 @@ def _default_point(plant: Plant) -> NDArray[np.float64]:
     lo, hi = plant.crown_bounds()
     c = plant.center
     point = np.array([c[0] + 0.25 * (hi[0] - lo[0]), c[1], DEFAULT_HEIGHT])
-    if inside_branches(plant, point[None, :])[0]:
-        for _ in range(200):
-            point[0] += 0.05
-            if not inside_branches(plant, point[None, :])[0]:
-                point[0] += 0.05  # clear of the bark, not on it
-                break
+    # The point and the next 200 east of it, tested at once.
+    east = point + np.outer(0.05 * np.arange(201), [1.0, 0.0, 0.0])
+    wood = inside_branches(plant, east)
+    if wood[0]:
+        if wood.all():  # 10 m of wood: the last tried, as far as the search goes
+            point[0] = east[-1, 0]
+        else:
+            point[0] = east[int(np.argmin(wood)), 0] + 0.05  # clear of the bark, not on it
     return point
 
 

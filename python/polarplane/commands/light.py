@@ -386,7 +386,8 @@ def run(args: argparse.Namespace) -> int:
     block = check_plant_options(args)
     out = None
     if args.output is not None or not args.compare:
-        out = writable("--output", args.output or Path("leaves.parquet"))
+        # (A given -o is checked with the other commands' outputs, in cli.py.)
+        out = args.output or writable("--output", Path("leaves.parquet"))
         if table_kind(out) is None:
             raise ParameterError(
                 f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"

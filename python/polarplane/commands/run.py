@@ -59,7 +59,8 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
 
     if args.small:
         spec = spec.reduced()
-    writable("--out", Path(args.out or spec.output.folder), folder=True)
+    if args.out is None:  # a given --out is checked in cli.py, with the others
+        writable("--out", Path(spec.output.folder), folder=True)
     result = run_scene(
         spec, args.out, command=" ".join(["polarplane", *sys.argv[1:]]), quiet=args.quiet
     )

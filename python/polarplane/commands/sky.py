@@ -115,14 +115,9 @@ def check_year(year: int, option: str = "--year") -> int:
 
 def check_turbidity(turbidity: float, option: str = "--turbidity") -> float:
     """The Preetham turbidity, or ParameterError naming ``option`` and the range."""
-    from ..sky.preetham import TURBIDITY_RANGE, TURBIDITY_RANGE_WHY
+    from ..sky.preetham import checked_turbidity
 
-    lo, hi = TURBIDITY_RANGE
-    if not lo <= float(turbidity) <= hi:
-        raise ParameterError(
-            f"{option}: turbidity = {turbidity} is outside [{lo}, {hi}] ({TURBIDITY_RANGE_WHY})"
-        )
-    return float(turbidity)
+    return checked_turbidity(float(turbidity), str(turbidity), prefix=f"{option}: ")
 
 
 def fisheye_directions(size: int) -> tuple[np.ndarray, np.ndarray]:

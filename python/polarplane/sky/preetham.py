@@ -36,7 +36,7 @@ from ..errors import ParameterError
 from ..sun import Sun
 from .base import SkyModel, as_directions
 
-__all__ = ["PreethamSky", "sun_spectral_transmittance"]
+__all__ = ["PreethamSky", "checked_turbidity", "sun_spectral_transmittance"]
 
 TURBIDITY_RANGE = (1.7, 10.0)
 #: Why the range is what it is, for error messages.
@@ -44,6 +44,20 @@ TURBIDITY_RANGE_WHY = (
     "Preetham et al. fitted the model's coefficients for turbidities up to 10, "
     "and its luminance turns negative below about 1.64"
 )
+
+
+def checked_turbidity(turbidity: float, shown: str | None = None, prefix: str = "") -> float:
+    """``turbidity`` if it lies in :data:`TURBIDITY_RANGE`, else ParameterError
+    (``prefix`` before the message, e.g. an option's name; ``shown`` the value
+    as the caller wrote it)."""
+    lo, hi = TURBIDITY_RANGE
+    if not lo <= turbidity <= hi:
+        value = turbidity if shown is None else shown
+        raise ParameterError(
+            f"{prefix}turbidity = {value} is outside [{lo}, {hi}] ({TURBIDITY_RANGE_WHY})"
+        )
+    return turbidity
+
 
 # Perez distribution coefficients, linear in T: rows A..E, columns (slope, intercept)
 # (Preetham et al. 1999, Appendix A.2).
@@ -206,11 +220,7 @@ class PreethamSky(SkyModel):
             t = float(turbidity)
         except (TypeError, ValueError):
             raise ParameterError(f"turbidity must be a number, got {turbidity!r}") from None
-        lo, hi = TURBIDITY_RANGE
-        if not (lo <= t <= hi):
-            raise ParameterError(
-                f"turbidity = {turbidity!r} is outside [{lo}, {hi}] ({TURBIDITY_RANGE_WHY})"
-            )
+        checked_turbidity(t, repr(turbidity))
         self._sun = sun[0]
         self.turbidity = t
         theta_s = np.radians(float(self._sun.zenith_deg))
