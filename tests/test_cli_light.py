@@ -139,17 +139,30 @@ def test_compare_methods_takes_a_one_argument_say():
     assert "method raycast" in said and all("None" not in s for s in said)
 
 
-def test_a_saved_plant_warns_of_its_lost_branches_unless_they_are_off(tmp_path, capsys):
+def test_a_saved_plant_keeps_its_wood_and_another_tools_warns(tmp_path, capsys):
     import polarplane as pp
 
     saved = tmp_path / "tree.obj"
     pp.tree("paper", seed=1, level=3).save(saved)
-    out = str(tmp_path / "l.csv")
-    base = ["light", "--mesh", str(saved), "--hours", "12", "--rings", "8", "--sectors", "16"]
-    assert main([*base, "-o", out]) == 0
+    grown, loaded = str(tmp_path / "grown.csv"), str(tmp_path / "loaded.csv")
+    base = ["--hours", "12", "--rings", "8", "--sectors", "16"]
+    assert main(["light", "--preset", "paper", "--level", "3", *base, "-o", grown]) == 0
+    capsys.readouterr()
+    # Loaded back with its branches (their record), it is lit as the tree it was.
+    assert main(["light", "--mesh", str(saved), *base, "-o", loaded]) == 0
+    assert "warning" not in capsys.readouterr().err
+    a, b = pd.read_csv(grown), pd.read_csv(loaded)
+    numbers = a.select_dtypes("number").columns
+    np.testing.assert_allclose(b[numbers], a[numbers], rtol=1e-12, atol=1e-12)
+    # Another tool's file: cone meshes without the record are not read, and said so.
+    other = tmp_path / "other.obj"
+    text = saved.read_text().splitlines(keepends=True)
+    other.write_text("".join(line for line in text if not line.startswith("#@")))
+    argv = ["light", "--mesh", str(other), *base, "-o", loaded]
+    assert main(argv) == 0
     assert "'branches' object is not read" in capsys.readouterr().err
     # --no-branches: the wood would not occlude anyway, so nothing is lost.
-    assert main([*base, "--no-branches", "-o", out]) == 0
+    assert main([*argv, "--no-branches"]) == 0
     assert "warning" not in capsys.readouterr().err
 
 

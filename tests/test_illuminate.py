@@ -579,14 +579,21 @@ def _meets_trunk(p, d, radius, height):
     return (disc >= 0) & (leave > enter)
 
 
-def test_a_leafless_trunk_shades_the_ground():
+@pytest.mark.parametrize("made", ["lsystem", "cylinder", "saved"])
+def test_a_leafless_trunk_shades_the_ground(made, tmp_path):
     # A plant of wood alone (a winter tree) still hides sky and sun from the
     # ground: a 1 m trunk of radius 0.3 m, a prism of six sides whose
     # silhouette lies between the cylinders of radius r cos 30 deg and r.
     # Shadow and sky view factor of each ground vertex against the two
-    # cylinders, ray by ray in numpy.
+    # cylinders, ray by ray in numpy. The trunk grown by an L-system, given
+    # as a cylinder (Plant.from_leaves with branches), or saved and loaded.
     trunk = pp.Plant.from_lsystem("depth: 0\nangle: 30\nradius: 0.3\nradius_ratio: 1\naxiom: F\n")
-    assert len(trunk) == 0
+    if made == "cylinder":
+        wood = {"base": [[0.0, 0.0, 0.0]], "top": [[0.0, 0.0, 1.0]], "base_radius": [0.3]}
+        trunk = pp.Plant.from_leaves(np.zeros((0, 4, 3)), branches=wood)
+    elif made == "saved":
+        trunk = pp.Plant.load(trunk.save(tmp_path / "trunk.obj"))
+    assert len(trunk) == 0 and len(trunk.branch_ids) == 1
     ground = pp.Ground(extent=6.0, resolution=0.1, perturbation=0.02)
     s = pp.Scene(SITE, trunk, 175, (9.0, 12.0, 15.0), ground=ground)
     r = pp.illuminate(s, rings=64, sectors=128)

@@ -1,11 +1,11 @@
 """Plant meshes in and out: .obj, .ply, .glb round trips, up axes, clear errors."""
 
-import warnings
-
 import numpy as np
 import pytest
 
 import polarplane as pp
+
+SITE = pp.Site(39.28583, -0.26917)
 
 # float32 in .ply and .glb, 8 decimals in .obj: coordinates of a few metres to ~1e-6 m.
 ATOL = 2e-6
@@ -27,14 +27,8 @@ def same_partition(a, b):
 def test_round_trip_keeps_leaves_and_clusters(tmp_path, ext):
     plant = pp.tree("shrub", seed=4)
     path = plant.save(tmp_path / f"shrub{ext}")
-    if ext == ".ply":  # leaves only: nothing left out
-        back = pp.Plant.load(path)
-    else:
-        # The branch cones are not read back, and loading says so.
-        with pytest.warns(UserWarning, match="'branches' object is not read"):
-            back = pp.Plant.load(path)
+    back = pp.Plant.load(path)  # no warning: the branches' record is read, or .ply has none
     vertices, clusters = grouped(plant)
-    # Only the leaves come back (the branch cones are skipped), with their vertex order.
     assert back.leaf_vertices.shape == vertices.shape
     assert np.allclose(back.leaf_vertices, vertices, atol=ATOL)
     assert np.allclose(
@@ -45,6 +39,27 @@ def test_round_trip_keeps_leaves_and_clusters(tmp_path, ext):
     assert np.allclose(back.leaf_areas.sum(), plant.leaf_areas.sum(), rtol=1e-5)
     assert same_partition(back.leaf_cluster, clusters)
     assert len(back.clusters) == len(plant.clusters)
+    if ext == ".ply":  # leaves only
+        assert len(back.branch_ids) == 0 and (back.leaf_branch == -1).all()
+    else:
+        assert_same_branches(back, plant)
+
+
+def assert_same_branches(back, plant):
+    """Every branch record and each leaf's branch, exactly (the record holds doubles)."""
+    for name in (
+        "branch_ids",
+        "branch_parents",
+        "branch_lengths",
+        "branch_base_radii",
+        "branch_top_radii",
+        "branch_transforms",
+        "branch_bears_leaves",
+        "branch_tree",
+        "leaf_branch",
+    ):
+        assert np.array_equal(getattr(back, name), getattr(plant, name)), name
+    assert back.trees == plant.trees
 
 
 def test_triangle_leaves_round_trip(tmp_path):
@@ -205,9 +220,7 @@ def test_a_saved_plant_loads_back_leaf_for_leaf(tmp_path, name, ext):
     # and .glb say which triangles make which leaf (no pair of triangles is
     # taken for a quad, no pentagon split), .obj keeps polygons.
     plant = PLANTS[name]()
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "(?s).*'branches' object is not read")
-        back = pp.Plant.load(plant.save(tmp_path / f"p{ext}"))
+    back = pp.Plant.load(plant.save(tmp_path / f"p{ext}"))
     assert len(back) == len(plant)
     # .obj's coordinates are exact, .ply's and .glb's float32.
     stored = plant.leaf_vertices if ext == ".obj" else plant.leaf_vertices.astype(np.float32)
@@ -295,3 +308,91 @@ def test_an_obj_reads_a_lit_scenes_ground_and_backs_as_no_leaves(tmp_path, name)
     plant = pp.Plant.load(path)
     assert len(plant) == 1 and plant.leaf_areas.sum() == pytest.approx(1.0)
     np.testing.assert_allclose(plant.leaf_centers, [[0.5, 0.5, 1.0]])
+
+
+BARE = "depth: 2\nangle: 30\nradius: 0.1\nradius_ratio: 0.8\naxiom: A\nA -> ! F [ & A ] [ ^ A ]\n"
+
+
+@pytest.mark.parametrize("ext", [".obj", ".glb"])
+def test_a_saved_plant_loads_back_with_its_wood(tmp_path, ext):
+    # The branches come back from their record (beside the cone meshes, which
+    # other tools show), so a reloaded plant is shaded by its wood as before,
+    # and a leafless tree between two others keeps its place.
+    tree = pp.tree("paper", seed=1).level(3)
+    bare = pp.Plant.from_lsystem(BARE)
+    block = pp.Plant.combine([tree, bare, tree], offsets=[(-4, 0, 0), (0, 0, 0), (4, 0, 0)])
+    assert block.trees == 3 and 1 not in set(block.leaf_tree)
+    for up in ("y", "z"):
+        back = pp.Plant.load(block.save(tmp_path / f"b{up}{ext}", up=up), up=up)
+        assert_same_branches(back, block)
+        assert np.array_equal(back.leaf_tree, block.leaf_tree)
+    # The same light: every mask the same (.obj's coordinates are exact;
+    # .glb's leaves are float32, so its leaves' views agree to rounding).
+    ground = pp.Ground(extent=20.0, resolution=1.0)
+    lit = [
+        pp.illuminate(pp.Scene(SITE, p, 175, [9.0, 12.0], ground=ground), rings=16, sectors=32)
+        for p in (block, back)
+    ]
+    without_wood = pp.illuminate(
+        pp.Scene(SITE, block, 175, [9.0, 12.0], ground=ground),
+        rings=16,
+        sectors=32,
+        branches=False,
+    )
+    if ext == ".obj":
+        np.testing.assert_array_equal(lit[1].sky_view_factor, lit[0].sky_view_factor)
+        np.testing.assert_array_equal(lit[1].ground_sky_view_factor, lit[0].ground_sky_view_factor)
+    else:
+        np.testing.assert_allclose(lit[1].sky_view_factor, lit[0].sky_view_factor, atol=0.01)
+    # ... and the wood does hide something there (the test could fail).
+    assert (without_wood.ground_sky_view_factor > lit[0].ground_sky_view_factor + 1e-9).any()
+    # A leafless plant on its own: its branches alone.
+    alone = pp.Plant.load(bare.save(tmp_path / f"bare{ext}"))
+    assert len(alone) == 0 and alone.trees == 1
+    assert_same_branches(alone, bare)
+
+
+def test_ply_holds_leaves_only(tmp_path):
+    bare = pp.Plant.from_lsystem(BARE)
+    with pytest.raises(pp.GeometryError, match=r"no leaves to write \(.ply holds leaves only\)"):
+        bare.save(tmp_path / "bare.ply")
+    tree = pp.tree("shrub", seed=1)
+    block = pp.Plant.combine([tree, bare, tree], offsets=[(-4, 0, 0), (0, 0, 0), (4, 0, 0)])
+    back = pp.Plant.load(block.save(tmp_path / "b.ply"))
+    # The documented limit: the leafless tree is not in the file.
+    assert back.trees == 2 and len(back.branch_ids) == 0
+
+
+def test_another_tools_branches_object_is_warned_of(tmp_path):
+    import trimesh
+
+    leaves = trimesh.Trimesh(SQUARE_HALVES.reshape(-1, 3), np.arange(6).reshape(2, 3))
+    wood = trimesh.creation.cylinder(radius=0.1, height=1.0)
+    scene = trimesh.Scene()
+    scene.add_geometry(leaves, geom_name="leaves", node_name="leaves")
+    scene.add_geometry(wood, geom_name="branches", node_name="branches")
+    scene.export(tmp_path / "other.glb")
+    with pytest.warns(UserWarning, match="'branches' object is not read .it carries no branch"):
+        plant = pp.Plant.load(tmp_path / "other.glb")
+    assert len(plant) == 1 and len(plant.branch_ids) == 0
+
+
+def test_an_edited_branch_record_is_warned_of_and_set_aside(tmp_path):
+    plant = pp.tree("shrub", seed=2)
+    text = plant.save(tmp_path / "s.obj").read_text()
+    lines = text.splitlines(keepends=True)
+    first = next(i for i, line in enumerate(lines) if line.startswith("#@branch "))
+    # A line cut short: not read, with the reason.
+    cut = "".join([*lines[:first], " ".join(lines[first].split()[:9]) + "\n", *lines[first + 1 :]])
+    (tmp_path / "cut.obj").write_text(cut)
+    with pytest.warns(UserWarning, match="does not hold 23 numbers"):
+        back = pp.Plant.load(tmp_path / "cut.obj")
+    assert len(back) == len(plant) and len(back.branch_ids) == 0
+    # A parent that is not a branch: the leaves load, the wood is set aside.
+    row = lines[first].split()
+    row[2] = "99999"
+    bad = "".join([*lines[:first], " ".join(row) + "\n", *lines[first + 1 :]])
+    (tmp_path / "bad.obj").write_text(bad)
+    with pytest.warns(UserWarning, match="branch record does not make branches.*parent id 99999"):
+        back = pp.Plant.load(tmp_path / "bad.obj")
+    assert len(back) == len(plant) and len(back.branch_ids) == 0

@@ -274,6 +274,115 @@ def test_from_leaves_and_its_errors():
     assert np.allclose(triangles.leaf_areas, 0.5)
 
 
+def test_from_leaves_with_branches():
+    # A measured tree's cylinders (a quantitative structure model): caps'
+    # centres and radii, parents by id; leaves on them by id.
+    base = np.array([[0, 0, 0], [0, 0, 2.0], [0, 0, 2.0]])
+    top = np.array([[0, 0, 2.0], [1.0, 0, 3.0], [0, -0.6, 2.8]])
+    quads = np.array([[[1, 0, 3], [1.1, 0, 3], [1.1, 0.1, 3], [1, 0.1, 3]]], float)
+    wood = {
+        "base": base,
+        "top": top,
+        "base_radius": [0.2, 0.1, 0.1],
+        "top_radius": [0.1, 0.05, 0.0],
+    }
+    wood["id"], wood["parent"] = [10, 11, 12], [-1, 10, 10]
+    p = pp.Plant.from_leaves(quads, branches=wood, leaf_branch=[11])
+    # Independent of the code: each cone's axis, length and top.
+    axis = top - base
+    length = np.linalg.norm(axis, axis=1)
+    np.testing.assert_allclose(p.branch_lengths, length, rtol=1e-15)
+    np.testing.assert_allclose(p.branch_transforms[:, :3, 2], axis / length[:, None], atol=1e-15)
+    np.testing.assert_allclose(p.branch_tops(), top, atol=1e-15)
+    np.testing.assert_array_equal(p.branch_transforms[:, :3, 3], base)
+    for m in p.branch_transforms:  # a rotation and a translation
+        np.testing.assert_allclose(m[:3, :3].T @ m[:3, :3], np.eye(3), atol=1e-15)
+        assert np.linalg.det(m[:3, :3]) == pytest.approx(1.0)
+        np.testing.assert_array_equal(m[3], [0, 0, 0, 1])
+    assert list(p.branch_parents) == [-1, 10, 10] and list(p.leaf_branch) == [11]
+    assert list(p.branch_bears_leaves) == [False, True, False]
+    assert list(p.branch_top_radii) == [0.1, 0.05, 0.0]
+    # Levels of detail follow the wood: level 1 drops the branches thinner than
+    # twice the thinnest (0.2 m), and the leaf moves to the trunk that bore its own.
+    assert list(p.level(1).leaf_branch) == [10]
+    # Defaults: ids 0, 1, ...; no parents; cylinders; one tree.
+    q = pp.Plant.from_leaves(quads, branches={"base": base, "top": top, "base_radius": [0.1] * 3})
+    assert list(q.branch_ids) == [0, 1, 2] and (q.branch_parents == -1).all()
+    assert np.array_equal(q.branch_top_radii, q.branch_base_radii) and q.trees == 1
+    # Refused, each naming what is wrong.
+    cases = [
+        ({**wood, "colour": [1, 2, 3]}, None, pp.ParameterError, "unknown field"),
+        ({"base": base, "top": top}, None, pp.ParameterError, "base_radius"),
+        (
+            {**wood, "transform": np.zeros((3, 4, 4))},
+            None,
+            pp.ParameterError,
+            "or 'base' and 'top'",
+        ),
+        ({**wood, "top": top[:2]}, None, pp.ParameterError, "3 bases but 2 tops"),
+        ({**wood, "top": base}, None, pp.GeometryError, "branch 0: its top is its base"),
+        (
+            {**wood, "base_radius": [0.2, -0.1, 0.1]},
+            None,
+            pp.GeometryError,
+            "branch 1: has base radius -0.1",
+        ),
+        ({**wood, "parent": [-1, 99, 10]}, None, pp.GeometryError, "branch 1: has parent id 99"),
+        ({**wood, "parent": [12, 10, 11]}, None, pp.GeometryError, "loops back"),
+        ({**wood, "id": [1, 1, 2]}, None, pp.GeometryError, "id 1, which an earlier branch"),
+        ({**wood, "id": [1.5, 2, 3]}, None, pp.ParameterError, "'id' must be integers"),
+        (wood, [99], pp.ParameterError, "leaf 0 is borne by branch id 99"),
+        (None, [11], pp.ParameterError, "leaf_branch: needs branches"),
+        ("wood", None, pp.ParameterError, "must be a mapping"),
+    ]
+    for branches, bearers, error, message in cases:
+        with pytest.raises(error, match=message):
+            pp.Plant.from_leaves(quads, branches=branches, leaf_branch=bearers)
+    # A leafless plant: wood only.
+    bare = pp.Plant.from_leaves(np.zeros((0, 4, 3)), branches=wood)
+    assert len(bare) == 0 and len(bare.branch_ids) == 3
+
+
+def test_a_plant_rebuilt_from_its_arrays_is_the_plant():
+    # The arrays a plant exposes make it again (the record a saved plant
+    # carries), levels of detail included.
+    tree = pp.tree("shrub", seed=3)
+    bare = pp.Plant.from_lsystem("axiom: !(0.1) F(2)\n")
+    for plant in (
+        tree,
+        pp.Plant.combine([tree, bare, tree], offsets=[(0, 0, 0), (3, 0, 0), (6, 0, 0)]),
+    ):
+        wood = {
+            "transform": plant.branch_transforms,
+            "length": plant.branch_lengths,
+            "base_radius": plant.branch_base_radii,
+            "top_radius": plant.branch_top_radii,
+            "id": plant.branch_ids,
+            "parent": plant.branch_parents,
+            "tree": plant.branch_tree,
+            "bears_leaves": plant.branch_bears_leaves,
+        }
+        again = pp.Plant.from_leaves(
+            plant.leaf_vertices,
+            plant.leaf_cluster,
+            trees=plant.leaf_tree,
+            branches=wood,
+            leaf_branch=plant.leaf_branch,
+        )
+        for k in (0, 2):
+            a, b = again.level(k), plant.level(k)
+            np.testing.assert_allclose(a.leaf_vertices, b.leaf_vertices, atol=1e-12)
+            for name in (
+                "leaf_branch",
+                "leaf_cluster",
+                "leaf_tree",
+                "branch_ids",
+                "branch_transforms",
+            ):
+                assert np.array_equal(getattr(a, name), getattr(b, name)), name
+            assert a.trees == b.trees
+
+
 def test_arrays_are_read_only():
     p = pp.tree("shrub")
     with pytest.raises(ValueError, match="read-only"):

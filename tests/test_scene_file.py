@@ -144,9 +144,9 @@ def test_plant_from_grammar_and_mesh_files(tmp_path):
     want = pp.tree("shrub", seed=3)
     from_grammar = build_plant(load_scene_file(tmp_path / "g.toml"))
     np.testing.assert_array_equal(from_grammar.leaf_vertices, want.leaf_vertices)
-    with pytest.warns(UserWarning, match="'branches' object is not read"):
-        from_mesh = build_plant(load_scene_file(tmp_path / "m.toml"))
+    from_mesh = build_plant(load_scene_file(tmp_path / "m.toml"))  # with its branches
     assert len(from_mesh) == len(want)
+    np.testing.assert_array_equal(from_mesh.branch_transforms, want.branch_transforms)
     np.testing.assert_allclose(
         np.sort(from_mesh.leaf_centers, axis=0), np.sort(want.leaf_centers, axis=0), atol=1e-9
     )

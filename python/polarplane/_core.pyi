@@ -128,6 +128,21 @@ class PlantCore:
         trees: NDArray[np.int64] | None = None,
     ) -> PlantCore: ...
     @staticmethod
+    def from_parts(
+        vertices: NDArray[np.float64],
+        clusters: NDArray[np.int64] | None,
+        trees: NDArray[np.int64] | None,
+        leaf_branch: NDArray[np.int64] | None,
+        ids: NDArray[np.int64],
+        parents: NDArray[np.int64],
+        lengths: NDArray[np.float64],
+        base_radii: NDArray[np.float64],
+        top_radii: NDArray[np.float64],
+        transforms: NDArray[np.float64],
+        bears_leaves: NDArray[np.bool_],
+        branch_tree: NDArray[np.int64],
+    ) -> PlantCore: ...
+    @staticmethod
     def usable_leaves(vertices: NDArray[np.float64]) -> NDArray[np.bool_]: ...
     @staticmethod
     def combine(

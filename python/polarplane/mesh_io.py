@@ -6,8 +6,13 @@ integer property ``cluster`` in .ply. A plant of several trees
 (``Plant.combine``, ``orchard``) names them ``tree_<t>_cluster_<i>`` and
 gives .ply faces a property ``tree`` as well, so that reading it back
 restores ``Plant.leaf_tree``. Branches are written as truncated-cone
-meshes in one more object or node named ``branches`` (.obj, .glb); .ply holds
-the leaves only. In .obj each leaf is one polygon face (``f`` with K
+meshes in one more object or node named ``branches`` (.obj, .glb), with
+their records beside them (:func:`branch_record`: in .glb the branch mesh's
+``extras`` entry :data:`RECORD`, ``{"branches": ...}``, and a ``leaf_branch``
+list in each leaf mesh's record; in .obj the comment lines
+:data:`OBJ_LEAF_BRANCH` and :data:`OBJ_BRANCH`), so that a plant loads
+back with its wood; a leafless plant is written too. .ply holds the leaves
+only. In .obj each leaf is one polygon face (``f`` with K
 vertices) with its own vertices, written with 17 significant digits (exact),
 in the plant's leaf order (a cluster whose leaves are not consecutive is
 several objects of its name). .ply and .glb, written through trimesh, hold
@@ -21,11 +26,12 @@ plant, and ``leaf_triangles``, its number of triangles, in the mesh's order).
 glTF is Y-up by specification, so .glb files are written Y-up; .obj and
 .ply Z-up unless ``up="y"``.
 
-Reading (:func:`load_leaves`): every face of every object except ``branches``,
+Reading (:func:`load_parts`): every face of every object except ``branches``,
 ``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
-scene's .glb, :mod:`polarplane.export`) is a leaf; a skipped ``branches``
-object is warned of, since the loaded plant's leaves are then unshaded by
-wood. What polarplane wrote comes back leaf for leaf: .obj objects of one
+scene's .glb, :mod:`polarplane.export`) is a leaf; the branches come from
+their record, and a ``branches`` object without one (another tool's) is
+warned of, since the loaded plant's leaves are then unshaded by wood. What
+polarplane wrote comes back leaf for leaf: .obj objects of one
 cluster name are one cluster, and .ply and .glb triangles are put together
 as their record says, each leaf with its vertex order and padding, all in
 the order of the plant saved (a record that does not describe the fans it
@@ -37,12 +43,12 @@ cluster, in cluster order. If a
 file mixes polygon sizes, smaller ones are padded by repeating their last
 vertex (area and normal unchanged). Trees come from the names
 ``tree_<t>_cluster_<i>`` (when every leaf object is so named) or a .ply face
-property ``tree`` (:func:`load_leaves_and_trees`); only trees with leaves
-are in a file's leaves, and trees are numbered again in the order they
-appear, so a tree without leaves (``Plant.combine`` with a bare trunk) is
-not read back and the trees after it count from one less. A file with no
-faces, a non-finite coordinate or a zero-area face raises GeometryError
-naming the file, the object and the face.
+property ``tree`` (:func:`load_leaves_and_trees`), and from the branch
+record; a .ply holds only trees with leaves, numbered again in the order
+they appear, so a tree without leaves is not in it and the trees after it
+count from one less. A file with no faces (and no branch record), a
+non-finite coordinate or a zero-area face raises GeometryError naming the
+file, the object and the face.
 
 .obj is read and written here with numpy (the format is a few line types:
 ``v``, ``f`` with ``i``, ``i/j``, ``i//k`` or ``i/j/k`` references, negative
@@ -56,7 +62,7 @@ from __future__ import annotations
 import re
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import trimesh
@@ -68,7 +74,14 @@ from .errors import GeometryError, ParameterError
 if TYPE_CHECKING:
     from .plant import Plant
 
-__all__ = ["FORMATS", "load_leaves", "load_leaves_and_trees", "save_plant"]
+__all__ = [
+    "FORMATS",
+    "MeshParts",
+    "load_leaves",
+    "load_leaves_and_trees",
+    "load_parts",
+    "save_plant",
+]
 
 #: The file extensions read and written.
 FORMATS = (".obj", ".ply", ".glb")
@@ -148,6 +161,68 @@ def leaf_record(leaves: NDArray[np.int64], triangles: NDArray[np.int64]) -> dict
     return {"leaves": np.asarray(leaves).tolist(), "leaf_triangles": np.asarray(triangles).tolist()}
 
 
+#: The branch record's fields, in the order of an .obj ``#@branch`` line
+#: (:data:`OBJ_BRANCH`), with the transform's 16 values (row by row) after them.
+BRANCH_KEYS = ("id", "parent", "tree", "bears_leaves", "length", "base_radius", "top_radius")
+#: The .obj comment lines of the branch record: one per branch, and the
+#: branch id of every leaf in leaf order (other tools skip comments).
+OBJ_BRANCH, OBJ_LEAF_BRANCH = "#@branch", "#@leaf_branch"
+
+
+def branch_record(plant: Plant, rot: NDArray[np.float64]) -> dict[str, Any]:
+    """The branch records of ``plant`` as lists (the ``branches`` entry of a
+    .glb's branch mesh :data:`RECORD`): :data:`BRANCH_KEYS` and ``transform``,
+    each a row-major 4 x 4 in the file's frame (turned by ``rot`` as the
+    vertices are: rows of 0, 1 and -1, so exactly)."""
+    r4 = np.eye(4)
+    r4[:3, :3] = rot
+    transforms = np.einsum("ij,bjk->bik", r4, plant.branch_transforms)
+    return {
+        "id": plant.branch_ids.tolist(),
+        "parent": plant.branch_parents.tolist(),
+        "tree": plant.branch_tree.tolist(),
+        "bears_leaves": plant.branch_bears_leaves.tolist(),
+        "length": plant.branch_lengths.tolist(),
+        "base_radius": plant.branch_base_radii.tolist(),
+        "top_radius": plant.branch_top_radii.tolist(),
+        "transform": transforms.reshape(-1, 16).tolist(),
+    }
+
+
+def _branches_of_record(record: Any, rot: NDArray[np.float64]) -> dict[str, Any] | str:
+    """:meth:`Plant.from_leaves`'s ``branches`` from a :func:`branch_record`
+    read from a file (its transforms turned back by ``rot``), or the reason
+    it cannot be read."""
+    if not isinstance(record, dict) or not set(BRANCH_KEYS) | {"transform"} <= set(record):
+        return "its branch record lacks fields"
+    try:
+        out: dict[str, Any] = {
+            key: np.asarray(record[key], dtype=np.int64) for key in ("id", "parent", "tree")
+        }
+        out["bears_leaves"] = np.asarray(record["bears_leaves"], dtype=np.bool_)
+        for key in ("length", "base_radius", "top_radius"):
+            out[key] = np.asarray(record[key], dtype=np.float64)
+        m = np.asarray(record["transform"], dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        return "its branch record is not lists of numbers"
+    b = len(out["id"])
+    if m.shape != (b, 16) or any(a.shape != (b,) for a in out.values()):
+        return "its branch record's fields are not one value (a 4 x 4 transform) per branch"
+    r4 = np.eye(4)
+    r4[:3, :3] = rot
+    out["transform"] = np.einsum("ij,bjk->bik", r4, m.reshape(b, 4, 4))
+    return out
+
+
+def _runs(labels: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Starts and ends of the runs of equal ``labels`` (none for no labels:
+    a leafless plant)."""
+    if len(labels) == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    starts = np.flatnonzero(np.r_[True, labels[1:] != labels[:-1]])
+    return starts, np.r_[starts[1:], len(labels)]
+
+
 def save_plant(
     plant: Plant, path: str | Path, up: str | None = None, branch_segments: int = 8
 ) -> Path:
@@ -156,8 +231,9 @@ def save_plant(
     path = Path(path)
     ext = _format(path)
     rot = _Z_TO_Y if _up(up, ext) == "y" else np.eye(3)
-    if len(plant.leaf_areas) == 0:
-        raise GeometryError(f"{path}: the plant has no leaves to write")
+    if len(plant.leaf_areas) == 0 and (ext == ".ply" or len(plant.branch_ids) == 0):
+        why = "" if len(plant.branch_ids) == 0 else " (.ply holds leaves only)"
+        raise GeometryError(f"{path}: the plant has no leaves to write{why}")
     path.parent.mkdir(parents=True, exist_ok=True)
     if ext == ".obj":
         _write_obj(plant, path, rot, branch_segments)
@@ -183,8 +259,7 @@ def save_plant(
     }
     order = np.argsort(plant.leaf_cluster, kind="stable")
     clusters = plant.leaf_cluster[order]
-    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
-    ends = np.r_[starts[1:], len(order)]
+    starts, ends = _runs(clusters)
     # All fans at once, then a cluster's slice of them (its vertices from 0).
     vertices, faces, counts = _fan(np.asarray(plant.leaf_vertices[order]))
     vertices = vertices @ rot.T
@@ -196,11 +271,15 @@ def save_plant(
         mesh = trimesh.Trimesh(
             vertices[v0 : vertex_ends[e - 1]], faces[t0 : tri_ends[e - 1]] - v0, process=False
         )
-        mesh.metadata[RECORD] = leaf_record(order[s:e], counts[s:e])
+        record = leaf_record(order[s:e], counts[s:e])
+        if len(plant.branch_ids):
+            record["leaf_branch"] = plant.leaf_branch[order[s:e]].tolist()
+        mesh.metadata[RECORD] = record
         scene.add_geometry(mesh, geom_name=name, node_name=name)
     if len(plant.branch_ids):
         vertices, faces = plant.branch_mesh(branch_segments)
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
+        mesh.metadata[RECORD] = {"branches": branch_record(plant, rot)}
         scene.add_geometry(mesh, geom_name=BRANCHES, node_name=BRANCHES)
     scene.export(path)
     return path
@@ -224,14 +303,19 @@ def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segmen
     from . import __version__
 
     parts = [f"# polarplane {__version__}: plant {plant.source!r}, seed {plant.seed}\n"]
+    if len(plant.branch_ids):
+        parts.append(
+            f"# the branches' records (for polarplane): {OBJ_LEAF_BRANCH} the id of each "
+            f"leaf's branch, {OBJ_BRANCH} {' '.join(BRANCH_KEYS)} and the transform row by row\n"
+        )
+        parts.append(" ".join([OBJ_LEAF_BRANCH, *map(str, plant.leaf_branch.tolist())]) + "\n")
     clusters = plant.leaf_cluster
     n, k, _ = plant.leaf_vertices.shape
     vertices = plant.leaf_vertices.reshape(-1, 3) @ rot.T
     faces = 1 + np.arange(n * k, dtype=np.int64).reshape(n, k)
     # In the plant's leaf order: a cluster whose leaves are not consecutive is
     # several objects of one name, which reading joins again.
-    starts = np.flatnonzero(np.r_[True, clusters[1:] != clusters[:-1]])
-    ends = np.r_[starts[1:], n]
+    starts, ends = _runs(clusters)
     for s, e in zip(starts, ends, strict=True):
         parts.append(f"o {_group_name(plant, int(clusters[s]), int(plant.leaf_tree[s]))}\n")
         parts.append(_vertex_lines(vertices[s * k : e * k]))
@@ -239,6 +323,19 @@ def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segmen
     if len(plant.branch_ids):
         cone_vertices, cone_faces = plant.branch_mesh(branch_segments)
         parts.append(f"o {BRANCHES}\n")
+        record = branch_record(plant, rot)
+        rows = zip(*(record[key] for key in BRANCH_KEYS), record["transform"], strict=True)
+        parts.extend(
+            " ".join(
+                [
+                    OBJ_BRANCH,
+                    *(repr(x) for x in (*row[:3], int(row[3]), *row[4:7])),
+                    *map(repr, row[7]),
+                ]
+            )
+            + "\n"
+            for row in rows
+        )
         parts.append(_vertex_lines(cone_vertices @ rot.T, "%.7g"))
         parts.append(_face_lines(cone_faces + 1 + n * k))
     path.write_text("".join(parts), encoding="utf-8")
@@ -248,16 +345,54 @@ _OBJECT = re.compile(r"^[og](?:[ \t]+(.*))?$", re.MULTILINE)
 _VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
 
 
-def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
+_OBJ_BRANCH_LINE = re.compile(rf"^{OBJ_BRANCH}[ \t]+(.*)$", re.MULTILINE)
+_OBJ_LEAF_BRANCH_LINE = re.compile(rf"^{OBJ_LEAF_BRANCH}(?:[ \t]+(.*))?$", re.MULTILINE)
+
+
+def _obj_branch_record(text: str) -> tuple[dict[str, Any] | None, list[int] | None] | str:
+    """The branch record of .obj text (its :data:`OBJ_BRANCH` lines, as
+    :func:`branch_record`'s lists) and the leaves' branch ids
+    (:data:`OBJ_LEAF_BRANCH`); None for what it lacks, or the reason a line
+    cannot be read."""
+    rows = [m.group(1).split() for m in _OBJ_BRANCH_LINE.finditer(text)]
+    record: dict[str, Any] | None = None
+    if rows:
+        width = len(BRANCH_KEYS) + 16
+        if any(len(r) != width for r in rows):
+            return f"a {OBJ_BRANCH} line does not hold {width} numbers"
+        try:
+            ints = [[int(x) for x in r[:4]] for r in rows]
+            floats = [[float(x) for x in r[4:]] for r in rows]
+        except ValueError:
+            return f"a {OBJ_BRANCH} line holds something other than numbers"
+        record = {key: [r[i] for r in ints] for i, key in enumerate(BRANCH_KEYS[:4])}
+        for i, key in enumerate(BRANCH_KEYS[4:]):
+            record[key] = [r[i] for r in floats]
+        record["transform"] = [r[3:] for r in floats]
+    found = list(_OBJ_LEAF_BRANCH_LINE.finditer(text))
+    leaf_branch = None
+    if found:
+        try:
+            leaf_branch = [int(x) for x in (found[0].group(1) or "").split()]
+        except ValueError:
+            return f"its {OBJ_LEAF_BRANCH} line holds something other than whole numbers"
+    return record, leaf_branch
+
+
+def _read_obj(
+    path: Path,
+) -> tuple[NDArray[np.float64], list[tuple[str, Any]], bool, Any]:
     """Vertices and, per object but :data:`NOT_LEAVES`, (name, faces): faces as
     an (F, K) array of 0-based vertex indices, or a list of index arrays of
-    any lengths."""
+    any lengths; whether it has a ``branches`` object, and its branch record
+    (:func:`_obj_branch_record`)."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
         raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
     # Chunks between object (o) and group (g) lines.
     heads = list(_OBJECT.finditer(text))
+    has_branches = False
     bounds = [(0, "default")] + [
         (m.end() + 1, (m.group(1) or "").strip() or "object") for m in heads
     ]
@@ -269,8 +404,7 @@ def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
         body = text[begin:stop]
         if name in NOT_LEAVES:
             # Count its vertices (later objects' indices count them), parse nothing.
-            if name == BRANCHES:
-                _branches_not_read(path)
+            has_branches |= name == BRANCHES
             n = len(_VERTEX.findall(body))
             blocks.append(np.zeros((n, 3)))
             defined += n
@@ -322,15 +456,16 @@ def _read_obj(path: Path) -> tuple[NDArray[np.float64], list[tuple[str, Any]]]:
         if len(faces):
             objects.append((name, faces))
     vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
-    return vertices, objects
+    return vertices, objects, has_branches, _obj_branch_record(text)
 
 
-def _branches_not_read(path: Path) -> None:
-    """Warns that the file's ``branches`` object is not read back."""
+def _branches_not_read(path: Path, why: str = "it carries no branch record") -> None:
+    """Warns that the file's ``branches`` object is not read back, and why."""
     warnings.warn(
-        f"{path}: its {BRANCHES!r} object is not read (a loaded plant is its leaves only, "
-        "so no wood occludes them: the sky it hid is counted as open)",
-        stacklevel=5,
+        f"{path}: its {BRANCHES!r} object is not read ({why}: the cone meshes of "
+        "another tool, or an edited file), so the loaded plant is its leaves only and "
+        "no wood occludes them: the sky it hid is counted as open",
+        stacklevel=4,
     )
 
 
@@ -340,11 +475,14 @@ def _natural_key(name: str) -> tuple[Any, ...]:
 
 def _geometries(
     path: Path, ext: str
-) -> list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]]:
+) -> tuple[
+    list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]], bool, Any
+]:
     """(name, world vertices, triangles, integer face properties, leaf record)
     per object of the file: the properties a .ply's ``cluster``, ``tree`` and
     :data:`LEAF` ones it has, the record a .glb mesh's ``extras`` entry
-    :data:`RECORD` (None without)."""
+    :data:`RECORD` (None without); whether it has a ``branches`` object, and
+    that object's record (None without)."""
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
@@ -355,11 +493,15 @@ def _geometries(
     except (ValueError, IndexError, KeyError, OSError) as err:
         raise GeometryError(f"{path}: cannot read the mesh ({err})") from err
     out = []
+    has_branches, branches_record = False, None
     for node in scene.graph.nodes_geometry:
         transform, geom_name = scene.graph[node]
         geom = scene.geometry[geom_name]
         if BRANCHES in (node, geom_name):
-            _branches_not_read(path)
+            has_branches = True
+            record = geom.metadata.get(RECORD) if ext == ".glb" else None
+            if isinstance(record, dict) and np.allclose(transform, np.eye(4)):
+                branches_record = record.get("branches")
         if not isinstance(geom, trimesh.Trimesh) or {node, geom_name} & set(NOT_LEAVES):
             continue
         v = np.asarray(geom.vertices, dtype=np.float64)
@@ -373,7 +515,7 @@ def _geometries(
         record = geom.metadata.get(RECORD) if ext == ".glb" else None
         out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), props, record))
     out.sort(key=lambda t: _natural_key(t[0]))
-    return out
+    return out, has_branches, branches_record
 
 
 def _recorded_leaves(
@@ -511,8 +653,8 @@ def load_leaves(
     path: str | Path, up: str | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Leaf polygons (L, K, 3) [m] and cluster labels (L,) read from ``path``."""
-    polygons, labels, _ = load_leaves_and_trees(path, up)
-    return polygons, labels
+    parts = load_parts(path, up)
+    return parts.leaves, parts.clusters
 
 
 def load_leaves_and_trees(
@@ -521,31 +663,66 @@ def load_leaves_and_trees(
     """:func:`load_leaves` and the tree label of each leaf (L,), or None when
     the file does not say (no ``tree`` .ply property; some leaf object not
     named ``tree_<t>_cluster_<i>``)."""
+    parts = load_parts(path, up)
+    return parts.leaves, parts.clusters, parts.trees
+
+
+class MeshParts(NamedTuple):
+    """What :func:`load_parts` reads: the arguments of
+    :meth:`polarplane.Plant.from_leaves`."""
+
+    #: (L, K, 3) leaf polygons [m] (L = 0 for a saved leafless plant).
+    leaves: NDArray[np.float64]
+    #: (L,) cluster labels.
+    clusters: NDArray[np.int64]
+    #: (L,) tree labels, or None when the file does not say.
+    trees: NDArray[np.int64] | None
+    #: The branches of polarplane's branch record (``from_leaves``'s
+    #: ``branches``), or None when the file has none.
+    branches: dict[str, Any] | None
+    #: (L,) the id of each leaf's branch (-1: none), or None.
+    leaf_branch: NDArray[np.int64] | None
+
+
+def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
+    """The leaves of ``path`` with their clusters and trees, and the branches
+    and each leaf's branch where the file holds polarplane's branch record
+    (.obj and .glb that :func:`save_plant` wrote); a ``branches`` object
+    without it is warned of and skipped (see the module documentation)."""
     path = Path(path)
     ext = _format(path)
     if not path.is_file():
         raise ParameterError(f"path: no such file {str(path)!r}")
     rot = _Y_TO_Z if _up(up, ext) == "y" else np.eye(3)
     # Per object: (name, polygons (N, K, 3), cluster labels (N,), tree labels
-    # (N,) or None, indices in the plant saved (N,) or None).
-    parts: list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any, Any]] = []
+    # (N,) or None, indices in the plant saved (N,) or None, branch ids (N,) or None).
+    parts: list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any, Any, Any]] = []
+    raw_branches: Any = None
+    obj_leaf_branch: list[int] | None = None
     if ext == ".obj":
-        v, objects = _read_obj(path)
+        v, objects, has_branches, obj_record = _read_obj(path)
+        if isinstance(obj_record, str):
+            if has_branches:
+                _branches_not_read(path, obj_record)
+                has_branches = False
+        else:
+            raw_branches, obj_leaf_branch = obj_record
         v = v @ rot.T
         first: dict[str, int] = {}
         for index, (name, faces) in enumerate(objects):
             # Objects of one of our cluster names are that cluster (in leaf order).
             label = first.setdefault(name, index) if _CLUSTER_NAME.match(name) else index
             a = v[faces] if isinstance(faces, np.ndarray) else _pad([v[f] for f in faces])
-            parts.append((name, a, np.full(len(a), label, dtype=np.int64), None, None))
+            parts.append((name, a, np.full(len(a), label, dtype=np.int64), None, None, None))
         if parts:
             _check_faces(path, [(name, a) for name, a, *_ in parts])
     else:
         checks: list[tuple[str, NDArray[np.float64]]] = []
         # As parts, but for another tool's triangles, still to be joined in
-        # pairs: (True, name, triangles, cluster, tree or None, None).
-        read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any]] = []
-        for index, (name, v, faces, props, record) in enumerate(_geometries(path, ext)):
+        # pairs: (True, name, triangles, cluster, tree or None, None, None).
+        read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any, Any]] = []
+        geometries, has_branches, raw_branches = _geometries(path, ext)
+        for index, (name, v, faces, props, record) in enumerate(geometries):
             if len(faces) == 0:
                 continue
             v = v @ rot.T
@@ -567,7 +744,15 @@ def load_leaves_and_trees(
                 checks.append((name, a))
                 labels = clusters[firsts] if labelled else np.full(len(a), index, dtype=np.int64)
                 tree_labels = None if trees is None else trees[firsts]
-                read.append((False, name, a, labels, tree_labels, keys))
+                bearers = None
+                if isinstance(record, dict) and "leaf_branch" in record:
+                    try:
+                        bearers = np.asarray(record["leaf_branch"], dtype=np.int64)
+                    except (TypeError, ValueError, OverflowError):
+                        bearers = None
+                    if bearers is not None and bearers.shape != keys.shape:
+                        bearers = None
+                read.append((False, name, a, labels, tree_labels, keys, bearers))
                 continue
             tri = v[faces]  # (T, 3, 3)
             checks.append((name, tri))
@@ -580,35 +765,55 @@ def load_leaves_and_trees(
                 ends = np.r_[starts[1:], len(clusters)]
                 for s, e in zip(starts, ends, strict=True):
                     tree = None if trees is None else int(trees[s])
-                    read.append((True, name, tri[s:e], int(clusters[s]), tree, None))
+                    read.append((True, name, tri[s:e], int(clusters[s]), tree, None, None))
             else:
-                read.append((True, name, tri, index, None, None))
+                read.append((True, name, tri, index, None, None, None))
         if checks:
             _check_faces(path, checks)
-        for join, name, a, labels, tree_labels, keys in read:
+        for join, name, a, labels, tree_labels, keys, bearers in read:
             if join:
                 joined = _join_quads(a)
                 a = joined if isinstance(joined, np.ndarray) else _pad(joined)
                 labels = np.full(len(a), labels, dtype=np.int64)
                 tree_labels = None if tree_labels is None else np.full(len(a), tree_labels)
-            parts.append((name, a, labels, tree_labels, keys))
+            parts.append((name, a, labels, tree_labels, keys, bearers))
+    branches: dict[str, Any] | None = None
+    if raw_branches is not None:
+        decoded = _branches_of_record(raw_branches, rot)
+        if isinstance(decoded, str):
+            _branches_not_read(path, decoded)
+        else:
+            branches = decoded
+    elif has_branches:
+        _branches_not_read(path)
     if not parts:
-        raise GeometryError(f"{path}: the file has no faces (leaves)")
+        if branches is None:
+            raise GeometryError(f"{path}: the file has no faces (leaves)")
+        none = np.zeros(0, dtype=np.int64)
+        return MeshParts(np.zeros((0, 3, 3)), none, None, branches, none)
     k = max(a.shape[1] for _, a, *_ in parts)
     polygons = np.concatenate([_pad_to(a, k) for _, a, *_ in parts])
     labels = np.concatenate([c for _, _, c, *_ in parts])
     # Trees: from the .ply property, else from the names when all carry one.
     trees_read: NDArray[np.int64] | None = None
-    if all(t is not None for *_, t, _ in parts):
-        trees_read = np.concatenate([t for *_, t, _ in parts]).astype(np.int64)
+    if all(t is not None for *_, t, _, _ in parts):
+        trees_read = np.concatenate([t for *_, t, _, _ in parts]).astype(np.int64)
     else:
         named = [_TREE_CLUSTER.match(name) for name, *_ in parts]
         if all(named):
             counts = [len(a) for _, a, *_ in parts]
             trees_read = np.repeat([int(m.group(1)) for m in named if m], counts).astype(np.int64)
+    leaf_branch: NDArray[np.int64] | None = None
+    if branches is not None:
+        if ext == ".obj":
+            if obj_leaf_branch is not None and len(obj_leaf_branch) == len(polygons):
+                leaf_branch = np.asarray(obj_leaf_branch, dtype=np.int64)
+        elif all(b is not None for *_, b in parts):
+            leaf_branch = np.concatenate([b for *_, b in parts])
     # Leaves polarplane wrote come back in the order of the plant saved.
-    if all(keys is not None for *_, keys in parts):
-        order = np.argsort(np.concatenate([keys for *_, keys in parts]), kind="stable")
+    if all(keys is not None for *_, keys, _ in parts):
+        order = np.argsort(np.concatenate([keys for *_, keys, _ in parts]), kind="stable")
         polygons, labels = polygons[order], labels[order]
         trees_read = None if trees_read is None else trees_read[order]
-    return polygons, labels, trees_read
+        leaf_branch = None if leaf_branch is None else leaf_branch[order]
+    return MeshParts(polygons, labels, trees_read, branches, leaf_branch)

@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -123,6 +123,89 @@ def _frozen(a: NDArray[Any]) -> NDArray[Any]:
     return a
 
 
+#: The keys :meth:`Plant.from_leaves` takes in ``branches``.
+BRANCH_FIELDS = (
+    "base",
+    "top",
+    "transform",
+    "length",
+    "base_radius",
+    "top_radius",
+    "id",
+    "parent",
+    "tree",
+    "bears_leaves",
+)
+
+
+def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | None) -> list[Any]:
+    """The core's branch arrays (ids, parents, lengths, base and top radii,
+    transforms, bears_leaves, trees) from :meth:`Plant.from_leaves`'s
+    ``branches`` mapping (see there)."""
+    if not isinstance(branches, Mapping):
+        raise ParameterError(
+            f"branches: must be a mapping of arrays, got {type(branches).__name__}"
+        )
+    unknown = sorted(set(branches) - set(BRANCH_FIELDS))
+    if unknown:
+        raise ParameterError(
+            f"branches: unknown field(s) {unknown}; known: {', '.join(BRANCH_FIELDS)}"
+        )
+
+    def field(name: str, width: tuple[int, ...] = (), dtype: Any = np.float64) -> Any:
+        a = np.asarray(branches[name])
+        if a.ndim != 1 + len(width) or a.shape[1:] != width:
+            shape = ", ".join(["B", *map(str, width)])
+            raise ParameterError(f"branches: {name!r} must have shape ({shape}), got {a.shape}")
+        if dtype is np.int64 and not np.issubdtype(a.dtype, np.integer):
+            raise ParameterError(f"branches: {name!r} must be integers, got {a.dtype}")
+        return np.ascontiguousarray(a, dtype=dtype)
+
+    if "transform" in branches:
+        if {"base", "top"} & set(branches) or "length" not in branches:
+            raise ParameterError("branches: give 'transform' with 'length', or 'base' and 'top'")
+        transforms, lengths = field("transform", (4, 4)), field("length")
+    elif {"base", "top"} <= set(branches) and "length" not in branches:
+        base, top = field("base", (3,)), field("top", (3,))
+        if len(top) != len(base):
+            raise ParameterError(f"branches: {len(base)} bases but {len(top)} tops")
+        axis = top - base
+        lengths = np.linalg.norm(axis, axis=1)
+        short = np.flatnonzero(~(lengths > 0))
+        if len(short):
+            raise GeometryError(
+                f"branch {int(short[0])}: its top is its base (length {lengths[short[0]]} m); "
+                "a branch needs a positive length"
+            )
+        h = axis / lengths[:, None]
+        l_axis, u_axis = _core.tangent_frames(np.ascontiguousarray(h))
+        transforms = np.zeros((len(base), 4, 4))
+        transforms[:, :3, 0], transforms[:, :3, 1], transforms[:, :3, 2] = l_axis, u_axis, h
+        transforms[:, :3, 3], transforms[:, 3, 3] = base, 1.0
+    else:
+        raise ParameterError(
+            "branches: give 'base' and 'top' (B, 3) [m], or 'transform' and 'length'"
+        )
+    if "base_radius" not in branches:
+        raise ParameterError("branches: needs 'base_radius' (B,) [m]")
+    b = len(lengths)
+    base_r = field("base_radius")
+    top_r = field("top_radius") if "top_radius" in branches else base_r.copy()
+    ids = field("id", dtype=np.int64) if "id" in branches else np.arange(b, dtype=np.int64)
+    parents = field("parent", dtype=np.int64) if "parent" in branches else np.full(b, -1, np.int64)
+    trees = field("tree", dtype=np.int64) if "tree" in branches else np.zeros(b, np.int64)
+    if "bears_leaves" in branches:
+        bears = field("bears_leaves", dtype=np.bool_)
+    else:
+        bears = np.isin(ids, bearers) if bearers is not None else np.zeros(b, dtype=np.bool_)
+    sizes = {len(a) for a in (transforms, base_r, top_r, ids, parents, trees, bears)}
+    if sizes != {b}:
+        raise ParameterError(
+            f"branches: every field needs one row per branch, got lengths {sorted(sizes | {b})}"
+        )
+    return [ids, parents, lengths, base_r, top_r, transforms, bears, trees]
+
+
 class Plant:
     """Branches and leaves of a plant, as numpy arrays in metres (z up).
 
@@ -198,9 +281,16 @@ class Plant:
 
     @classmethod
     def from_leaves(
-        cls, leaves: Any, clusters: Any = None, source: str = "leaves", trees: Any = None
+        cls,
+        leaves: Any,
+        clusters: Any = None,
+        source: str = "leaves",
+        trees: Any = None,
+        branches: Mapping[str, Any] | None = None,
+        leaf_branch: Any = None,
     ) -> Plant:
-        """A plant of leaves only, from polygons ``leaves`` (L, K, 3) [m], K >= 3.
+        """A plant from leaf polygons ``leaves`` (L, K, 3) [m], K >= 3, and
+        optionally branches (truncated cones).
 
         Each polygon's normal follows its vertex order (counter-clockwise seen
         from the front). ``clusters`` gives an integer label per leaf (L,);
@@ -214,6 +304,25 @@ class Plant:
         root of its area) raises GeometryError naming the leaf: the masks
         cover each leaf's projection as a convex polygon, so split such leaves
         into triangles first.
+
+        ``branches`` (B of them; a measured tree's cylinders, say) is a
+        mapping of arrays: ``base`` and ``top`` (B, 3), the centres of each
+        cone's caps [m], or instead ``transform`` (B, 4, 4) and ``length``
+        (B,) as :attr:`branch_transforms` and :attr:`branch_lengths` hold
+        them; ``base_radius`` (B,) [m] and optionally ``top_radius`` (B,)
+        [m] (default: ``base_radius``, a cylinder), ``id`` (B,) (default 0,
+        1, ...), ``parent`` (B,) (the id each grows from, -1 for none, the
+        default), ``tree`` (B,) (default 0) and ``bears_leaves`` (B,)
+        (default: whether ``leaf_branch`` names it). ``leaf_branch`` (L,)
+        is the id of each leaf's branch (-1: none, the default); it sets the
+        leaf's tree when ``trees`` is not given, and groups leaves for the
+        levels of detail (:meth:`level`). With branches, tree labels of
+        leaves and branches are numbered together in increasing order, so a
+        tree without leaves keeps its place; ``leaves`` may then be empty,
+        shape (0, K, 3). A branch whose length is not positive, whose radius
+        is negative, whose id is met twice or whose parent is not a branch of
+        its tree (or loops back), and a leaf whose branch is not one of them,
+        raise an error naming it.
         """
         v = np.asarray(leaves, dtype=np.float64)
         if v.ndim != 3 or v.shape[2] != 3 or v.shape[1] < 3:
@@ -229,33 +338,65 @@ class Plant:
                 )
             return np.ascontiguousarray(a, dtype=np.int64)
 
-        core = _core.PlantCore.from_leaves(
-            np.ascontiguousarray(v),
-            integer_labels("clusters", clusters),
-            integer_labels("trees", trees),
-        )
+        labels, tree_labels = integer_labels("clusters", clusters), integer_labels("trees", trees)
+        bearers = integer_labels("leaf_branch", leaf_branch)
+        if branches is None:
+            if bearers is not None:
+                raise ParameterError("leaf_branch: needs branches")
+            core = _core.PlantCore.from_leaves(np.ascontiguousarray(v), labels, tree_labels)
+        else:
+            core = _core.PlantCore.from_parts(
+                np.ascontiguousarray(v),
+                labels,
+                tree_labels,
+                bearers,
+                *_branch_fields(branches, bearers),
+            )
         return cls(core, source=source)
 
     @classmethod
     def load(cls, path: str | Path, up: str | None = None) -> Plant:
-        """Reads leaves from a mesh file (.obj, .ply, .glb, by extension).
+        """Reads a plant from a mesh file (.obj, .ply, .glb, by extension).
 
-        Every face is a leaf; objects, groups or nodes become clusters. The
-        ``branches`` object that :meth:`save` writes is skipped, so a saved
-        plant loads back as its leaves, leaf for leaf (as many, in its order,
-        each with its vertices and cluster: .ply and .glb record which
-        triangles make which leaf), and a saved group of trees
-        (:meth:`combine`, :func:`orchard`) with its :attr:`leaf_tree` (trees
-        without leaves are not read back). Other tools' triangles are joined
-        in pairs where they make flat convex quads. ``up``
-        is the file's up axis, "z" or "y" (default "y" for .glb, as glTF
-        prescribes, else "z"). See :func:`polarplane.mesh_io.load_leaves`.
+        Every face is a leaf; objects, groups or nodes become clusters. A
+        plant that :meth:`save` wrote loads back whole: its leaves, leaf for
+        leaf (as many, in its order, each with its vertices and cluster: .ply
+        and .glb record which triangles make which leaf), its trees
+        (:meth:`combine`, :func:`orchard`; :attr:`leaf_tree`) and, from .obj
+        and .glb, its branches (the record of each truncated cone beside the
+        ``branches`` object's cone meshes; a leafless plant too), so that they
+        occlude as before. .ply holds the leaves only. Another tool's
+        ``branches`` object, without the record, is skipped with a warning;
+        its triangles are joined in pairs where they make flat convex quads.
+        ``up`` is the file's up axis, "z" or "y" (default "y" for .glb, as
+        glTF prescribes, else "z"). See :func:`polarplane.mesh_io.load_parts`.
         """
-        from .mesh_io import load_leaves_and_trees
+        from .mesh_io import load_parts
 
-        leaves, labels, trees = load_leaves_and_trees(path, up=up)
+        parts = load_parts(path, up=up)
+        if parts.branches is not None:
+            try:
+                return cls.from_leaves(
+                    parts.leaves,
+                    parts.clusters,
+                    source=str(path),
+                    trees=parts.trees,
+                    branches=parts.branches,
+                    leaf_branch=parts.leaf_branch,
+                )
+            except (GeometryError, ParameterError) as err:
+                # An edited record (the leaves' own faults are raised below).
+                if len(parts.leaves) == 0:
+                    raise GeometryError(f"{path}: its branch record: {err}") from None
+                warnings.warn(
+                    f"{path}: its branch record does not make branches ({err}), so the "
+                    "loaded plant is its leaves only and no wood occludes them",
+                    stacklevel=2,
+                )
         try:
-            return cls.from_leaves(leaves, labels, source=str(path), trees=trees)
+            return cls.from_leaves(
+                parts.leaves, parts.clusters, source=str(path), trees=parts.trees
+            )
         except GeometryError as err:
             raise GeometryError(
                 f"{path}: {err} (leaves counted as read: by object, and where the file does "
@@ -273,8 +414,9 @@ class Plant:
         which triangles make which leaf, so :meth:`load` gives back each
         leaf, in order); branches are
         cone meshes of ``branch_segments`` sides in a separate ``branches``
-        object (.obj, .glb; .ply holds leaves only). See
-        :func:`polarplane.mesh_io.save_plant`.
+        object with the record of each truncated cone beside it, which
+        :meth:`load` reads back (.obj, .glb; .ply holds leaves only, and
+        refuses a leafless plant). See :func:`polarplane.mesh_io.save_plant`.
         """
         from .mesh_io import save_plant
 

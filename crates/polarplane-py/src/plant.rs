@@ -6,8 +6,8 @@
 use std::collections::HashMap;
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
-use polarplane_core::geometry::DVec3;
-use polarplane_core::plant::{derive, lod, usable_leaves, Grammar, Plant};
+use polarplane_core::geometry::{DMat4, DVec3};
+use polarplane_core::plant::{derive, lod, usable_leaves, Branch, Grammar, Plant};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -89,6 +89,105 @@ impl PlantCore {
         let trees: Option<Vec<i64>> = trees.map(|t| t.as_array().to_vec());
         let plant =
             Plant::from_leaves_in_trees(v, k, labels.as_deref(), trees.as_deref()).py_err()?;
+        Ok(PlantCore { plant })
+    }
+
+    /// A plant from its parts (see `Plant::from_parts`): (L, K, 3) leaf
+    /// polygons [m] (L may be 0), optional (L,) cluster and tree labels and
+    /// branch id per leaf (-1: none), and the branch records as
+    /// `arrays()` gives them (ids, parent ids with -1 for none, lengths and
+    /// radii [m], row-major (B, 4, 4) transforms, bears_leaves, tree labels).
+    #[staticmethod]
+    #[pyo3(signature = (vertices, clusters, trees, leaf_branch, ids, parents, lengths, base_radii, top_radii, transforms, bears_leaves, branch_tree))]
+    #[allow(clippy::too_many_arguments)]
+    fn from_parts(
+        vertices: PyReadonlyArray3<'_, f64>,
+        clusters: Option<PyReadonlyArray1<'_, i64>>,
+        trees: Option<PyReadonlyArray1<'_, i64>>,
+        leaf_branch: Option<PyReadonlyArray1<'_, i64>>,
+        ids: PyReadonlyArray1<'_, i64>,
+        parents: PyReadonlyArray1<'_, i64>,
+        lengths: PyReadonlyArray1<'_, f64>,
+        base_radii: PyReadonlyArray1<'_, f64>,
+        top_radii: PyReadonlyArray1<'_, f64>,
+        transforms: PyReadonlyArray3<'_, f64>,
+        bears_leaves: PyReadonlyArray1<'_, bool>,
+        branch_tree: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<Self> {
+        let (v, k) = polygons(&vertices)?;
+        let b = ids.len()?;
+        let m = transforms.as_array();
+        let sizes = [
+            parents.len()?,
+            lengths.len()?,
+            base_radii.len()?,
+            top_radii.len()?,
+            bears_leaves.len()?,
+            branch_tree.len()?,
+        ];
+        let fail = |message: String| {
+            polarplane_core::Result::<Self>::Err(polarplane_core::Error::parameter(
+                "branches", message,
+            ))
+            .py_err()
+        };
+        if sizes.iter().any(|&n| n != b) || m.dim() != (b, 4, 4) {
+            return fail(format!(
+                "needs B values of each field and (B, 4, 4) transforms for B = {b} ids, got {sizes:?} and {:?}",
+                m.dim()
+            ));
+        }
+        let (ids, parents, trees_of) = (ids.as_array(), parents.as_array(), branch_tree.as_array());
+        let (lengths, r0, r1) = (
+            lengths.as_array(),
+            base_radii.as_array(),
+            top_radii.as_array(),
+        );
+        let bears = bears_leaves.as_array();
+        let mut branches = Vec::with_capacity(b);
+        for i in 0..b {
+            let (Ok(id), Ok(tree)) = (usize::try_from(ids[i]), usize::try_from(trees_of[i])) else {
+                return fail(format!(
+                    "branch {i}: its id ({}) and tree ({}) must not be negative",
+                    ids[i], trees_of[i]
+                ));
+            };
+            let parent = match parents[i] {
+                -1 => None,
+                p => match usize::try_from(p) {
+                    Ok(p) => Some(p),
+                    Err(_) => return fail(format!("branch {i}: parent id {p} (-1: none)")),
+                },
+            };
+            let mut cols = [0.0; 16];
+            for c in 0..4 {
+                for r in 0..4 {
+                    cols[4 * c + r] = m[[i, r, c]];
+                }
+            }
+            branches.push(Branch {
+                id,
+                parent,
+                length: lengths[i],
+                base_radius: r0[i],
+                top_radius: r1[i],
+                transform: DMat4::from_cols_array(&cols),
+                bears_leaves: bears[i],
+                tree,
+            });
+        }
+        let labels: Option<Vec<i64>> = clusters.map(|c| c.as_array().to_vec());
+        let trees: Option<Vec<i64>> = trees.map(|t| t.as_array().to_vec());
+        let bearers: Option<Vec<i64>> = leaf_branch.map(|l| l.as_array().to_vec());
+        let plant = Plant::from_parts(
+            v,
+            k,
+            labels.as_deref(),
+            trees.as_deref(),
+            bearers.as_deref(),
+            branches,
+        )
+        .py_err()?;
         Ok(PlantCore { plant })
     }
 

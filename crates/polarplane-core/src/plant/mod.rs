@@ -230,6 +230,167 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
     })
 }
 
+/// The number of leaves in `vertices` at `k` per leaf, refusing k < 3 or a
+/// count that is not a multiple of k.
+fn leaf_count(vertices: &[DVec3], k: usize) -> Result<usize> {
+    if k < 3 {
+        return Err(Error::parameter(
+            "leaves",
+            format!("each leaf needs at least 3 vertices, got {k}"),
+        ));
+    }
+    if vertices.len() % k != 0 {
+        return Err(Error::parameter(
+            "leaves",
+            "the number of vertices is not a multiple of the vertices per leaf",
+        ));
+    }
+    Ok(vertices.len() / k)
+}
+
+/// Refuses per-leaf labels `name` that are not one per leaf.
+fn check_labels(name: &str, labels: &[i64], n: usize) -> Result<()> {
+    if labels.len() != n {
+        return Err(Error::parameter(
+            name,
+            format!("needs one label per leaf ({n}), got {}", labels.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// The leaf records of `vertices` (k per leaf), each checked as a given leaf
+/// must be (finite, nonzero area, flat, convex), in the trees `tree_of`
+/// (dense, default 0) and borne by the branches (ids) `bearers`, their
+/// cluster labels renumbered densely per tree in order of first appearance.
+fn leaves_of(
+    vertices: &[DVec3],
+    k: usize,
+    labels: Option<&[i64]>,
+    tree_of: Option<&[usize]>,
+    bearers: Option<&[Option<usize>]>,
+) -> Result<Vec<Leaf>> {
+    let n = vertices.len() / k;
+    if let Some(l) = labels {
+        check_labels("clusters", l, n)?;
+    }
+    let mut leaves = Vec::with_capacity(n);
+    let mut dense: std::collections::HashMap<(usize, i64), usize> = Default::default();
+    for i in 0..n {
+        let polygon = &vertices[i * k..(i + 1) * k];
+        let mut leaf = leaf_from_polygon(i, polygon, bearers.and_then(|b| b[i]))?;
+        check_flat_convex(i, polygon, &leaf)?;
+        if let Some(t) = tree_of {
+            leaf.tree = t[i];
+        }
+        if labels.is_some() || tree_of.is_some() {
+            let label = labels.map_or(0, |l| l[i]);
+            let next = dense.len();
+            leaf.cluster = *dense.entry((leaf.tree, label)).or_insert(next);
+        }
+        leaves.push(leaf);
+    }
+    Ok(leaves)
+}
+
+/// Largest departure of a branch transform's rotation from orthonormal [-].
+const ROTATION_TOL: f64 = 1e-6;
+
+/// Checks branch records as [`Plant::from_parts`] documents; returns the
+/// index of each id.
+fn check_branches(branches: &[Branch]) -> Result<std::collections::HashMap<usize, usize>> {
+    let bad = |i: usize, why: String| Error::geometry("branch", i, why);
+    let mut index: std::collections::HashMap<usize, usize> = Default::default();
+    for (i, b) in branches.iter().enumerate() {
+        if !(b.length.is_finite() && b.length > 0.0) {
+            return Err(bad(
+                i,
+                format!("has length {} m; it must be positive", b.length),
+            ));
+        }
+        for (what, r) in [("base", b.base_radius), ("top", b.top_radius)] {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(bad(
+                    i,
+                    format!("has {what} radius {r} m; it must be finite and not negative"),
+                ));
+            }
+        }
+        let m = b.transform;
+        let r = DMat3::from_cols(
+            m.x_axis.truncate(),
+            m.y_axis.truncate(),
+            m.z_axis.truncate(),
+        );
+        let rigid = m.to_cols_array().iter().all(|x| x.is_finite())
+            && [m.x_axis.w, m.y_axis.w, m.z_axis.w, m.w_axis.w] == [0.0, 0.0, 0.0, 1.0]
+            && (r.transpose() * r - DMat3::IDENTITY).abs_diff_eq(DMat3::ZERO, ROTATION_TOL)
+            && (r.determinant() - 1.0).abs() < ROTATION_TOL;
+        if !rigid {
+            return Err(bad(
+                i,
+                format!(
+                    "has a transform that is not a rotation and a translation (columns L, U, H \
+                     orthonormal and right-handed to {ROTATION_TOL}, bottom row 0 0 0 1)"
+                ),
+            ));
+        }
+        if index.insert(b.id, i).is_some() {
+            return Err(bad(
+                i,
+                format!("has id {}, which an earlier branch has too", b.id),
+            ));
+        }
+    }
+    for (i, b) in branches.iter().enumerate() {
+        let Some(p) = b.parent else { continue };
+        match index.get(&p) {
+            None => {
+                return Err(bad(
+                    i,
+                    format!("has parent id {p}, which is not one of the branches"),
+                ))
+            }
+            Some(&j) if branches[j].tree != b.tree => {
+                return Err(bad(
+                    i,
+                    format!(
+                        "is in tree {} but its parent (id {p}) in tree {}",
+                        b.tree, branches[j].tree
+                    ),
+                ))
+            }
+            _ => {}
+        }
+    }
+    // Chains of parents end (no loop): each walk stops at a root or at a
+    // branch already known to reach one.
+    let mut state = vec![0u8; branches.len()]; // 0 unknown, 1 on this walk, 2 reaches a root
+    for start in 0..branches.len() {
+        let mut walk = Vec::new();
+        let mut at = Some(start);
+        while let Some(i) = at {
+            match state[i] {
+                2 => break,
+                1 => {
+                    return Err(bad(
+                        start,
+                        "has a chain of parents that loops back on itself".to_string(),
+                    ))
+                }
+                _ => {}
+            }
+            state[i] = 1;
+            walk.push(i);
+            at = branches[i].parent.map(|p| index[&p]);
+        }
+        for i in walk {
+            state[i] = 2;
+        }
+    }
+    Ok(index)
+}
+
 impl Plant {
     /// A plant of leaves only (no branches), from `vertices` (k per leaf) and
     /// an optional cluster label per leaf (any integers; renumbered densely in
@@ -253,55 +414,136 @@ impl Plant {
         labels: Option<&[i64]>,
         trees: Option<&[i64]>,
     ) -> Result<Plant> {
-        if vertices_per_leaf < 3 {
-            return Err(Error::parameter(
-                "leaves",
-                format!("each leaf needs at least 3 vertices, got {vertices_per_leaf}"),
-            ));
-        }
-        if vertices.len() % vertices_per_leaf != 0 {
-            return Err(Error::parameter(
-                "leaves",
-                "the number of vertices is not a multiple of the vertices per leaf",
-            ));
-        }
-        let n = vertices.len() / vertices_per_leaf;
-        if let Some(l) = labels {
-            if l.len() != n {
-                return Err(Error::parameter(
-                    "clusters",
-                    format!("needs one label per leaf ({n}), got {}", l.len()),
-                ));
+        let n = leaf_count(&vertices, vertices_per_leaf)?;
+        let tree_of = match trees {
+            Some(t) => {
+                check_labels("trees", t, n)?;
+                let mut dense: std::collections::HashMap<i64, usize> = Default::default();
+                let ids: Vec<usize> = t
+                    .iter()
+                    .map(|&label| {
+                        let next = dense.len();
+                        *dense.entry(label).or_insert(next)
+                    })
+                    .collect();
+                Some(ids)
             }
-        }
-        if let Some(t) = trees {
-            if t.len() != n {
-                return Err(Error::parameter(
-                    "trees",
-                    format!("needs one label per leaf ({n}), got {}", t.len()),
-                ));
-            }
-        }
-        let mut leaves = Vec::with_capacity(n);
-        let mut dense: std::collections::HashMap<(usize, i64), usize> = Default::default();
-        let mut dense_trees: std::collections::HashMap<i64, usize> = Default::default();
-        for i in 0..n {
-            let polygon = &vertices[i * vertices_per_leaf..(i + 1) * vertices_per_leaf];
-            let mut leaf = leaf_from_polygon(i, polygon, None)?;
-            check_flat_convex(i, polygon, &leaf)?;
-            if let Some(t) = trees {
-                let next = dense_trees.len();
-                leaf.tree = *dense_trees.entry(t[i]).or_insert(next);
-            }
-            if labels.is_some() || trees.is_some() {
-                let label = labels.map_or(0, |l| l[i]);
-                let next = dense.len();
-                leaf.cluster = *dense.entry((leaf.tree, label)).or_insert(next);
-            }
-            leaves.push(leaf);
-        }
+            None => None,
+        };
+        let leaves = leaves_of(
+            &vertices,
+            vertices_per_leaf,
+            labels,
+            tree_of.as_deref(),
+            None,
+        )?;
         Ok(Plant {
             branches: Vec::new(),
+            leaves,
+            vertices_per_leaf,
+            leaf_vertices: vertices,
+        })
+    }
+
+    /// A plant from its parts as [`Plant`] holds them: leaf polygons
+    /// (`vertices`, k per leaf; none for a leafless plant) with optional
+    /// cluster and tree labels and the id of the branch bearing each leaf
+    /// (`leaf_branch`, -1 for none), and the branch records. This is how a
+    /// plant that polarplane saved is read back whole, and how a measured
+    /// tree's cylinders (a quantitative structure model) carry leaves.
+    ///
+    /// Tree labels, of the leaves (`trees`) and of the branches
+    /// ([`Branch::tree`]), are numbered together in increasing order (so a
+    /// tree with no leaves keeps its place); a leaf without a tree label is
+    /// in its branch's tree (tree 0 if it has no branch). Clusters are
+    /// numbered as in [`Plant::from_leaves`], never crossing trees. Leaves are
+    /// checked as there; a branch is refused (naming its index) if its
+    /// length is not positive, a radius is negative or not finite, its
+    /// transform is not a rotation and a translation (columns L, U, H
+    /// orthonormal and right-handed to 1e-6, bottom row 0 0 0 1), its id is
+    /// met twice, its parent is not a branch of the same tree or its chain
+    /// of parents loops; a leaf whose branch is not one of them, or is in
+    /// another tree than the leaf's label says, is refused too.
+    pub fn from_parts(
+        vertices: Vec<DVec3>,
+        vertices_per_leaf: usize,
+        labels: Option<&[i64]>,
+        trees: Option<&[i64]>,
+        leaf_branch: Option<&[i64]>,
+        mut branches: Vec<Branch>,
+    ) -> Result<Plant> {
+        let n = leaf_count(&vertices, vertices_per_leaf)?;
+        if let Some(t) = trees {
+            check_labels("trees", t, n)?;
+        }
+        let index = check_branches(&branches)?;
+        // Each leaf's branch (an index into `branches`), if any.
+        let bearer: Option<Vec<Option<usize>>> = match leaf_branch {
+            Some(lb) => {
+                check_labels("leaf_branch", lb, n)?;
+                let mut out = Vec::with_capacity(n);
+                for (i, &id) in lb.iter().enumerate() {
+                    if id == -1 {
+                        out.push(None);
+                        continue;
+                    }
+                    let found = usize::try_from(id)
+                        .ok()
+                        .and_then(|id| index.get(&id).copied());
+                    let Some(b) = found else {
+                        return Err(Error::parameter(
+                            "leaf_branch",
+                            format!("leaf {i} is borne by branch id {id}, which is not one of the branches (-1: none)"),
+                        ));
+                    };
+                    out.push(Some(b));
+                }
+                Some(out)
+            }
+            None => None,
+        };
+        // The trees' labels, of leaves and branches together, in increasing order.
+        let mut all: Vec<i64> = trees.map_or_else(Vec::new, <[i64]>::to_vec);
+        for b in &branches {
+            all.push(i64::try_from(b.tree).unwrap_or(i64::MAX));
+        }
+        all.sort_unstable();
+        all.dedup();
+        let dense = |label: i64| all.binary_search(&label).unwrap_or(0);
+        let mut tree_of = vec![0usize; n];
+        for (i, t) in tree_of.iter_mut().enumerate() {
+            let own = bearer.as_ref().and_then(|b| b[i]).map(|b| branches[b].tree);
+            *t = match (trees.map(|t| t[i]), own) {
+                (Some(label), Some(bt)) if i64::try_from(bt).ok() != Some(label) => {
+                    return Err(Error::parameter(
+                        "leaf_branch",
+                        format!(
+                            "leaf {i} is in tree {label} but its branch (id {}) in tree {bt}",
+                            leaf_branch.map_or(0, |lb| lb[i])
+                        ),
+                    ));
+                }
+                (Some(label), _) => dense(label),
+                (None, Some(bt)) => dense(i64::try_from(bt).unwrap_or(i64::MAX)),
+                (None, None) => 0,
+            };
+        }
+        let ids: Vec<Option<usize>> = match &bearer {
+            Some(b) => b.iter().map(|b| b.map(|b| branches[b].id)).collect(),
+            None => vec![None; n],
+        };
+        let leaves = leaves_of(
+            &vertices,
+            vertices_per_leaf,
+            labels,
+            Some(&tree_of),
+            Some(&ids),
+        )?;
+        for b in &mut branches {
+            b.tree = dense(i64::try_from(b.tree).unwrap_or(i64::MAX));
+        }
+        Ok(Plant {
+            branches,
             leaves,
             vertices_per_leaf,
             leaf_vertices: vertices,
@@ -727,6 +969,180 @@ mod tests {
         assert_eq!(again.leaves.last().unwrap().tree, 2);
         assert!(Plant::combine(&[]).is_err());
         assert!(Plant::combine(&[(&a, DVec3::new(f64::NAN, 0.0, 0.0), 0.0)]).is_err());
+    }
+
+    /// The parts of `p` as a file holds them: vertices, cluster and tree
+    /// labels and the branch id of each leaf.
+    fn parts_of(p: &Plant) -> (Vec<DVec3>, Vec<i64>, Vec<i64>, Vec<i64>) {
+        let labels = p.leaves.iter().map(|l| l.cluster as i64).collect();
+        let trees = p.leaves.iter().map(|l| l.tree as i64).collect();
+        let bearers = p
+            .leaves
+            .iter()
+            .map(|l| l.branch.map_or(-1, |b| b as i64))
+            .collect();
+        (p.leaf_vertices.clone(), labels, trees, bearers)
+    }
+
+    /// Panics unless `q` is `p`: the same branches, each leaf with the same
+    /// branch, cluster and tree, its vertices, centre, normal and area to
+    /// rounding (the centre recomputed from its polygon, where
+    /// [`Plant::combine`] moves it; levels of detail scale leaves about it).
+    fn assert_same_plant(q: &Plant, p: &Plant) {
+        assert_eq!(q.branches, p.branches);
+        assert_eq!(q.leaf_vertices.len(), p.leaf_vertices.len());
+        for (a, b) in q.leaf_vertices.iter().zip(&p.leaf_vertices) {
+            assert!((*a - *b).length() < 1e-12, "{a} {b}");
+        }
+        assert_eq!(q.vertices_per_leaf, p.vertices_per_leaf);
+        assert_eq!(q.leaves.len(), p.leaves.len());
+        for (i, (a, b)) in q.leaves.iter().zip(&p.leaves).enumerate() {
+            assert_eq!(
+                (a.branch, a.cluster, a.tree),
+                (b.branch, b.cluster, b.tree),
+                "leaf {i}"
+            );
+            assert!((a.center - b.center).length() < 1e-12, "leaf {i}");
+            assert!((a.normal - b.normal).length() < 1e-12, "leaf {i}");
+            assert!((a.area - b.area).abs() < 1e-15, "leaf {i}");
+        }
+    }
+
+    #[test]
+    fn a_plant_from_its_parts_is_the_plant() {
+        const TREE: &str = "depth: 4\nangle: 35\nradius: 0.2\nradius_ratio: 0.75\n\
+            axiom: A\nA -> ! F [ & L A ] [ ^ / L A ] L L\n";
+        let a = Plant::from_lsystem(TREE, 1, None).unwrap();
+        let b = Plant::from_lsystem(TREE, 2, None).unwrap();
+        // A leafless trunk between two trees: it keeps its place (tree 1).
+        let bare = Plant::from_lsystem("axiom: !(0.1) F(2)\n", 1, None).unwrap();
+        assert!(bare.leaves.is_empty() && bare.branches.len() == 1);
+        let c = Plant::combine(&[
+            (&a, DVec3::ZERO, 0.0),
+            (&bare, DVec3::X * 4.0, 0.3),
+            (&b, DVec3::X * 8.0, 1.0),
+        ])
+        .unwrap();
+        for p in [&a, &bare, &c] {
+            let (v, labels, trees, bearers) = parts_of(p);
+            let k = p.vertices_per_leaf;
+            let q = Plant::from_parts(
+                v,
+                k,
+                Some(&labels),
+                Some(&trees),
+                Some(&bearers),
+                p.branches.clone(),
+            )
+            .unwrap();
+            assert_same_plant(&q, p);
+            // Without tree labels each leaf is in its branch's tree.
+            let (v, labels, _, bearers) = parts_of(p);
+            let q = Plant::from_parts(
+                v,
+                k,
+                Some(&labels),
+                None,
+                Some(&bearers),
+                p.branches.clone(),
+            )
+            .unwrap();
+            assert_same_plant(&q, p);
+            assert_same_plant(&lod::level(&q, 2).unwrap(), &lod::level(p, 2).unwrap());
+        }
+        assert_eq!(c.trees(), 3);
+        // Labels far apart are numbered in increasing order, a leafless tree
+        // (label 7) in between keeping its place.
+        let (v, labels, trees, bearers) = parts_of(&c);
+        let relabel = |t: usize| [3usize, 7, 40][t];
+        let far: Vec<i64> = trees.iter().map(|&t| relabel(t as usize) as i64).collect();
+        let mut branches = c.branches.clone();
+        for br in &mut branches {
+            br.tree = relabel(br.tree);
+        }
+        let q =
+            Plant::from_parts(v, 4, Some(&labels), Some(&far), Some(&bearers), branches).unwrap();
+        assert_same_plant(&q, &c);
+    }
+
+    /// A change to a plant's branches, leaf branch ids and leaf tree labels.
+    type Edit = dyn Fn(&mut Vec<Branch>, &mut Vec<i64>, &mut Vec<i64>);
+
+    #[test]
+    fn parts_that_do_not_make_a_plant_are_refused() {
+        const TREE: &str = "depth: 3\nangle: 35\nradius: 0.2\nradius_ratio: 0.75\n\
+            axiom: A\nA -> ! F [ & L A ] [ ^ / L A ] L L\n";
+        let a = Plant::from_lsystem(TREE, 1, None).unwrap();
+        let (v, labels, trees, bearers) = parts_of(&a);
+        let try_with = |edit: &Edit| {
+            let (mut br, mut bl, mut tl) = (a.branches.clone(), bearers.clone(), trees.clone());
+            edit(&mut br, &mut bl, &mut tl);
+            Plant::from_parts(v.clone(), 4, Some(&labels), Some(&tl), Some(&bl), br)
+                .unwrap_err()
+                .to_string()
+        };
+        let root = a.branches.iter().position(|b| b.parent.is_none()).unwrap();
+        let child = a.branches.iter().position(|b| b.parent.is_some()).unwrap();
+        let cases: Vec<(&str, Box<Edit>)> = vec![
+            ("length 0 m", Box::new(|b, _, _| b[1].length = 0.0)),
+            (
+                "base radius -0.1",
+                Box::new(|b, _, _| b[1].base_radius = -0.1),
+            ),
+            (
+                "top radius NaN",
+                Box::new(|b, _, _| b[1].top_radius = f64::NAN),
+            ),
+            (
+                "not a rotation",
+                Box::new(|b, _, _| b[1].transform.x_axis.x *= 1.01),
+            ),
+            (
+                "not a rotation",
+                Box::new(|b, _, _| b[1].transform.x_axis *= -1.0),
+            ),
+            (
+                "not a rotation",
+                Box::new(|b, _, _| b[1].transform.w_axis.w = 2.0),
+            ),
+            (
+                "which an earlier branch has too",
+                Box::new(|b, _, _| b[2].id = b[1].id),
+            ),
+            ("parent id 999", Box::new(|b, _, _| b[1].parent = Some(999))),
+            ("its parent (id", Box::new(move |b, _, _| b[child].tree = 1)),
+            (
+                "loops back",
+                Box::new(move |b, _, _| b[root].parent = Some(b[child].id)),
+            ),
+            ("branch id 999", Box::new(|_, l, _| l[0] = 999)),
+            ("branch id -2", Box::new(|_, l, _| l[0] = -2)),
+            (
+                "in tree 1 but its branch",
+                Box::new(|_, l, t| {
+                    t[0] = 1;
+                    assert!(l[0] >= 0);
+                }),
+            ),
+        ];
+        for (want, edit) in cases {
+            let msg = try_with(&*edit);
+            assert!(msg.contains(want), "{want:?} not in {msg:?}");
+        }
+        // One label per leaf.
+        let short = &bearers[1..];
+        assert!(
+            Plant::from_parts(v.clone(), 4, None, None, Some(short), a.branches.clone()).is_err()
+        );
+        // A loop that does not pass through the first branch walked.
+        let mut br = a.branches.clone();
+        let (x, y) = (br[child].id, br[child].parent.unwrap());
+        let py = br.iter().position(|b| b.id == y).unwrap();
+        br[py].parent = Some(x);
+        let msg = Plant::from_parts(v, 4, None, None, None, br)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("loops back"), "{msg}");
     }
 
     #[test]
