@@ -78,9 +78,10 @@ def test_demo_table_glb_and_record(demo):
     backs = scene.geometry["leaf_backs"]
     assert len(backs.vertices) == 4 * n_leaves
     assert np.allclose(backs.face_normals, -leaves.face_normals, atol=1e-5)
-    # Read back as a plant, the lit file gives its leaves only (not the ground's cells).
-    with pytest.warns(UserWarning, match="'branches' object is not read"):
-        assert len(pp.Plant.load(demo / "tree.glb")) == n_leaves
+    # Read back as a plant, the lit file gives its leaves (not the ground's
+    # cells) and its branches.
+    back = pp.Plant.load(demo / "tree.glb")
+    assert len(back) == n_leaves and len(back.branch_ids) > 0
     raw = (demo / "tree.glb").read_bytes()
     doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
     assert doc["materials"][0]["doubleSided"] is True

@@ -65,9 +65,13 @@ def test_backs_carry_the_back_faces_light(scene, tmp_path):
     doc = json.loads(raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]])
     assert "KHR_materials_unlit" in doc["extensionsUsed"]
     assert all("KHR_materials_unlit" in m["extensions"] for m in doc["materials"])
-    # Loaded back as a plant: the leaves once, not their backs.
-    with pytest.warns(UserWarning, match="'branches' object is not read"):
-        assert len(pp.Plant.load(path)) == n
+    # Loaded back as a plant: the leaves once, not their backs, with the wood.
+    back = pp.Plant.load(path)
+    assert len(back) == n
+    plant = scene.plant
+    assert np.array_equal(back.branch_transforms, plant.branch_transforms)
+    assert np.array_equal(back.branch_parents, plant.branch_parents)
+    assert np.array_equal(back.leaf_branch, plant.leaf_branch)
 
 
 def test_without_backs_the_leaves_stay_double_sided(scene, tmp_path):

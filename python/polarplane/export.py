@@ -13,7 +13,8 @@ with up to four meshes:
   colours and illuminance in the same attributes (only when the lighting
   computed the back faces, ``pp.illuminate(..., back_faces=True)``, the
   default);
-- ``branches``: cone meshes in the bark colour;
+- ``branches``: cone meshes in the bark colour, with the branches' records
+  in their ``extras`` (:func:`polarplane.mesh_io.branch_record`);
 - ``ground``: the ground mesh, ``COLOR_0`` and ``_COLOR_HHMM`` from its
   vertices' illuminance (sky with occlusion plus sun with shadow).
 
@@ -33,8 +34,9 @@ attributes are ``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``,
 ...; ``pp.Plant.load`` reads the file's leaves back (not their backs nor the
 ground), leaf for leaf in the plant's order (all in one cluster), as the
 ``leaves`` mesh's ``extras`` record them (key ``polarplane``: ``leaves``,
-each leaf's index, and ``leaf_triangles``, its number of triangles; see
-:mod:`polarplane.mesh_io`). The scene's ``extras`` (key ``polarplane``)
+each leaf's index, ``leaf_triangles``, its number of triangles, and with
+branches ``leaf_branch``, its branch's id; see :mod:`polarplane.mesh_io`),
+and the branches from theirs. The scene's ``extras`` (key ``polarplane``)
 record the hours [h], exposure [m^2/cd], method and what made it.
 """
 
@@ -49,7 +51,7 @@ from numpy.typing import NDArray
 
 from . import colour
 from ._checks import hour_label
-from .mesh_io import RECORD, leaf_record
+from .mesh_io import RECORD, branch_record, leaf_record
 from .render import BARK_ALBEDO, GROUND_ALBEDO, filmic
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
@@ -123,7 +125,10 @@ def save_lit_glb(
             mesh = _mesh(quads.reshape(-1, 3), tris)
             if name == "leaves":
                 # Which triangles make which leaf, so that Plant.load rebuilds them.
-                mesh.metadata[RECORD] = leaf_record(np.arange(n_leaves), np.full(n_leaves, k - 2))
+                record = leaf_record(np.arange(n_leaves), np.full(n_leaves, k - 2))
+                if len(plant.branch_ids):
+                    record["leaf_branch"] = plant.leaf_branch.tolist()
+                mesh.metadata[RECORD] = record
             for h, hour in enumerate(hours):
                 c = np.repeat(surface_colours(xyz[:, h], leaf_albedo, exposure), k, axis=0)
                 mesh.vertex_attributes[f"_COLOR_{hour_label(hour)}"] = c
@@ -142,6 +147,8 @@ def save_lit_glb(
         e_open = horizontal_illuminance(scene.skies[brightest])[None, :]
         bark = surface_colours(e_open, bark_albedo, exposure)
         _colour(branches, np.repeat(bark, len(bv), axis=0))
+        # The branches' records, so that Plant.load rebuilds the wood too.
+        branches.metadata[RECORD] = {"branches": branch_record(plant, _Z_TO_Y)}
         out.add_geometry(branches, node_name="branches", geom_name="branches")
     if ground is not None:
         g = _mesh(np.asarray(ground.vertices, dtype=np.float64), np.asarray(ground.triangles))
