@@ -335,6 +335,8 @@ def test_from_leaves_with_branches():
         (None, [11], pp.ParameterError, "leaf_branch: needs branches"),
         ("wood", None, pp.ParameterError, "must be a mapping"),
     ]
+    with pytest.raises(pp.ParameterError, match="'tree' too when the leaves' trees"):
+        pp.Plant.from_leaves(quads, trees=[5], branches=wood)
     for branches, bearers, error, message in cases:
         with pytest.raises(error, match=message):
             pp.Plant.from_leaves(quads, branches=branches, leaf_branch=bearers)

@@ -312,7 +312,7 @@ class Plant:
         them; ``base_radius`` (B,) [m] and optionally ``top_radius`` (B,)
         [m] (default: ``base_radius``, a cylinder), ``id`` (B,) (default 0,
         1, ...), ``parent`` (B,) (the id each grows from, -1 for none, the
-        default), ``tree`` (B,) (default 0) and ``bears_leaves`` (B,)
+        default), ``tree`` (B,) (default 0; needed when ``trees`` is given) and ``bears_leaves`` (B,)
         (default: whether ``leaf_branch`` names it). ``leaf_branch`` (L,)
         is the id of each leaf's branch (-1: none, the default); it sets the
         leaf's tree when ``trees`` is not given, and groups leaves for the
@@ -345,6 +345,10 @@ class Plant:
                 raise ParameterError("leaf_branch: needs branches")
             core = _core.PlantCore.from_leaves(np.ascontiguousarray(v), labels, tree_labels)
         else:
+            if tree_labels is not None and isinstance(branches, Mapping) and "tree" not in branches:
+                raise ParameterError(
+                    "branches: give each branch's 'tree' too when the leaves' trees are given"
+                )
             core = _core.PlantCore.from_parts(
                 np.ascontiguousarray(v),
                 labels,
