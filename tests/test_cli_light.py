@@ -4,7 +4,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import polarplane as pp
 from polarplane.cli import build_parser, main
+from polarplane.errors import ParameterError
 
 
 def test_light_writes_the_table(tmp_path, capsys):
@@ -199,3 +201,63 @@ def test_light_refuses_a_plant_without_leaves(tmp_path, capsys):
     assert main([*argv, "--rings", "8", "--sectors", "16"]) == 2
     assert "no leaves to light" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_parse_days():
+    from polarplane._checks import parse_days
+
+    assert parse_days("80-262/91", 365) == [80, 171, 262]
+    assert parse_days("355, 172,172-174", 365) == [172, 173, 174, 355]
+    assert parse_days("366", 366) == [366]
+    for text, message in (
+        ("264-80", "goes backwards"),
+        ("80-264/7", "give 80-262/7"),
+        ("80-90/0", "step of 1 day"),
+        ("366", r"days \[366\] outside \[1, 365\]"),
+        ("0,5", r"days \[0\] outside"),
+        ("june", "cannot read 'june'"),
+        ("1.5", "cannot read '1.5'"),
+    ):
+        with pytest.raises(ParameterError, match=message):
+            parse_days(text, 365)
+
+
+def test_light_over_a_season(tmp_path, capsys, monkeypatch):
+    # Several days, the masks computed on the first and reused: each day's
+    # rows are those a run on that day alone writes (its own sun and sky).
+    daily, hourly = tmp_path / "season.csv", tmp_path / "hours.parquet"
+    base = ["light", "--level", "4", "--hours", "5-20/0.5", "--rings", "8", "--sectors", "16"]
+    argv = [*base, "--days", "142,172,355", "--daily", str(daily), "-o", str(hourly)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    season, hours = pd.read_csv(daily), pd.read_parquet(hourly)
+    n = len(pp.tree("paper", seed=1, level=4))
+    assert len(season) == 3 * n and sorted(set(season["day_of_year"])) == [142, 172, 355]
+    assert len(hours) == 3 * n * 31
+    for d in (142, 172, 355):
+        one = tmp_path / f"one{d}.csv"
+        assert (
+            main([*base, "--day", str(d), "--daily", str(one), "-o", str(tmp_path / "x.csv")]) == 0
+        )
+        alone = pd.read_csv(one)
+        day = season[season["day_of_year"] == d].drop(columns="day_of_year").reset_index(drop=True)
+        numbers = alone.select_dtypes("number").columns
+        np.testing.assert_allclose(day[numbers], alone[numbers], rtol=1e-12, atol=1e-12)
+    # The summary: one row per day; more light near the June solstice than
+    # in May, far less at the December one (Valencia, 39.3 N).
+    rows = [line for line in printed.splitlines() if line.startswith("│")]
+    opens = {int(r.split("│")[1]): float(r.split("│")[4]) for r in rows}
+    assert set(opens) == {142, 172, 355}
+    assert opens[172] > opens[142] > 2 * opens[355] > 0
+    # Without -o or --daily the season is written as daily.parquet.
+    monkeypatch.chdir(tmp_path)
+    assert main([*base, "--days", "172,173"]) == 0
+    assert len(pd.read_parquet("daily.parquet")) == 2 * n
+    assert not (tmp_path / "leaves.parquet").exists()
+    capsys.readouterr()
+    assert main([*base, "--days", "172,175", "--compare"]) == 2
+    assert "--compare compares the methods on one day" in capsys.readouterr().err
+    assert main([*base, "--days", "80-264/7"]) == 2
+    assert "give 80-262/7" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        build_parser().parse_args([*base, "--day", "172", "--days", "172,175"])

@@ -157,6 +157,44 @@ def parse_hours(text: str) -> list[float]:
     return out
 
 
+def parse_days(text: str, last: int, option: str = "--days") -> list[int]:
+    """Days of the year from text, as :func:`parse_hours` reads hours: a range
+    "80-264" (every day), a range with a step "80-262/7" [days], a list
+    "172,355", or all of them; sorted, repeats dropped. Each must lie in [1,
+    ``last``] (365, or 366 in a leap year); a range whose end is not a whole
+    number of steps from its start is refused, naming the one that fits."""
+    days: set[int] = set()
+    for part in str(text).split(","):
+        part = part.strip()
+        m = re.fullmatch(r"(\d+)\s*-\s*(\d+)(?:\s*/\s*(\d+))?", part)
+        if m:
+            lo, hi = int(m.group(1)), int(m.group(2))
+            step = 1 if m.group(3) is None else int(m.group(3))
+            if hi < lo:
+                raise ParameterError(f"{option}: range {part!r} goes backwards")
+            if step < 1:
+                raise ParameterError(f"{option}: range {part!r} needs a step of 1 day or more")
+            if (hi - lo) % step:
+                fit = lo + (hi - lo) // step * step
+                raise ParameterError(
+                    f"{option}: range {part!r} does not end a whole number of {step}-day "
+                    f"steps from {lo}; give {lo}-{fit}/{step}"
+                )
+            days.update(range(lo, hi + 1, step))
+        elif re.fullmatch(r"\d+", part):
+            days.add(int(part))
+        else:
+            raise ParameterError(
+                f"{option}: cannot read {part!r}; use days of the year: a range like 80-264 "
+                "(or 80-262/7), or a list like 172,355"
+            )
+    out = sorted(days)
+    bad = [d for d in out if not 1 <= d <= last]
+    if bad:
+        raise ParameterError(f"{option}: days {bad} outside [1, {last}] (days of the year)")
+    return out
+
+
 def writable(option: str, path: Path, folder: bool = False) -> Path:
     """``path`` if it can be written where it is named: ParameterError naming
     ``option`` when it names an existing folder where a file is wanted (or,

@@ -312,8 +312,8 @@ class Plant:
         them; ``base_radius`` (B,) [m] and optionally ``top_radius`` (B,)
         [m] (default: ``base_radius``, a cylinder), ``id`` (B,) (default 0,
         1, ...), ``parent`` (B,) (the id each grows from, -1 for none, the
-        default), ``tree`` (B,) (default 0; needed when ``trees`` is given) and ``bears_leaves`` (B,)
-        (default: whether ``leaf_branch`` names it). ``leaf_branch`` (L,)
+        default), ``tree`` (B,) (default 0; needed when ``trees`` is given)
+        and ``bears_leaves`` (B,) (default: whether ``leaf_branch`` names it). ``leaf_branch`` (L,)
         is the id of each leaf's branch (-1: none, the default); it sets the
         leaf's tree when ``trees`` is not given, and groups leaves for the
         levels of detail (:meth:`level`). With branches, tree labels of

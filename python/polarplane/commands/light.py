@@ -4,6 +4,7 @@
     polarplane light --preset paper --hours 7,12,18 --compare
     polarplane light --preset paper --orchard 3x3 --spacing 5 --level 1 -o orchard.parquet
     polarplane light --preset paper --hours 6-19/0.5 --daily daily.csv
+    polarplane light --preset paper --days 80-262/7 --hours 5-20/0.5 --daily season.csv
 
 Builds the scene (site, day of --year, hours, Preetham sky calibrated to
 pvlib's clear sky), lights both faces of every leaf with the chosen
@@ -25,6 +26,15 @@ every leaf is shaded by the neighbouring trees too; the table's ``tree``
 column tells them apart and the summary gives each tree's figures and where
 its crown stands. ``--level`` thins the plant (each tree) first.
 
+``--days`` lights the plant on several days of the year instead of one (a
+season: a range 80-262/7 every 7 days, or a list 172,355), each day its own
+sun and calibrated sky over the same solar hours, the occlusion masks
+computed on the first day and reused (they do not depend on the sky); the
+tables gain a ``day_of_year`` column (one row per leaf and day in
+``--daily``, per leaf, day and hour in ``-o``), and the summary gives each
+day's daily light integral of the leaves against open ground's. Without
+``-o`` or ``--daily`` it writes ``daily.parquet``.
+
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
 leaves whose centre is outside every branch (as docs/accuracy.md).
@@ -41,7 +51,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import writable
+from .._checks import days_in_year, parse_days, writable
 from .._progress import progress_calls
 from ..errors import ParameterError
 from ..illuminate import (
@@ -86,6 +96,8 @@ __all__ = [
 #: The library's parameter names that errors may start with, as this
 #: command's options (the others share their option's name).
 PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
+#: The day of the year lit without ``--day`` or ``--days`` (24 June in 2025).
+DEFAULT_DAY = 175
 
 
 def table_kind(path: Path) -> str | None:
@@ -121,11 +133,19 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=-0.26917,
         help="longitude [deg], east positive (default -0.26917, Valencia)",
     )
-    p.add_argument(
+    when = p.add_mutually_exclusive_group()
+    when.add_argument(
         "--day",
         type=int,
-        default=175,
-        help="day of the year [1-365, 366 in a leap year] (default 175)",
+        default=None,
+        help=f"day of the year [1-365, 366 in a leap year] (default {DEFAULT_DAY})",
+    )
+    when.add_argument(
+        "--days",
+        default=None,
+        help="several days of the year, a season: a range 80-264 (every day), 80-262/7 "
+        "(a step in days), a list 172,355, or both; masks computed once; tables per leaf "
+        "and day (default daily.parquet)",
     )
     add_year_option(p)
     add_hours_option(p)
@@ -380,12 +400,22 @@ def run(args: argparse.Namespace) -> int:
         )
     # Refused here, before any work, naming the option and the value.
     site = site_from_options(args.lat, args.lon)
-    check_day(args.day, year=check_year(args.year))
+    year = check_year(args.year)
+    days: list[int] | None = None
+    if args.days is not None:
+        if args.compare:
+            raise ParameterError("--days: --compare compares the methods on one day; give --day")
+        days = parse_days(args.days, days_in_year(year))
+        day = days[0]
+    else:
+        day = check_day(DEFAULT_DAY if args.day is None else args.day, year=year)
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     block = check_plant_options(args)
     out = None
-    if args.output is not None or not args.compare:
+    if days is not None and args.output is None and args.daily is None:
+        args.daily = writable("--daily", Path("daily.parquet"))
+    if args.output is not None or not (args.compare or days is not None):
         # (A given -o is checked with the other commands' outputs, in cli.py.)
         out = args.output or writable("--output", Path("leaves.parquet"))
         if table_kind(out) is None:
@@ -413,7 +443,7 @@ def run(args: argparse.Namespace) -> int:
         scene = Scene(
             site,
             plant,
-            args.day,
+            day,
             hours,
             year=args.year,
             turbidity=args.turbidity,
@@ -471,6 +501,8 @@ def run(args: argparse.Namespace) -> int:
                 )
             if out is None and args.daily is None:
                 return 0
+        if days is not None:
+            return _season(console, scene, days, args, kw, say, (out, t0, setup))
         light = illuminate(scene, args.method, progress=say, **kw)
     t_out = time.perf_counter()
     wrote = []
@@ -518,6 +550,105 @@ def run(args: argparse.Namespace) -> int:
         f"{light.back_sky_view_factor.mean():.3f} (back faces); "
         f"{time.perf_counter() - t0:.2f} s in all "
         f"({', '.join(f'{k} {v:.2f} s' for k, v in stages.items())}); "
+        f"wrote {escape(' and '.join(wrote))}"
+    )
+    return 0
+
+
+def _season(
+    console: Any,
+    first: Scene,
+    days: list[int],
+    args: argparse.Namespace,
+    kw: dict[str, Any],
+    say: Any,
+    run_state: tuple[Path | None, float, dict[str, float]],
+) -> int:
+    """``polarplane light --days``: ``first`` (the scene of ``days[0]``) and
+    a scene like it on each later day, lit with the masks of the first; the
+    tables with a ``day_of_year`` column; a summary row per day."""
+    import pandas as pd
+    from rich.markup import escape
+    from rich.table import Table
+
+    out, t0, setup = run_state
+    plant = first.plant
+    area = plant.leaf_areas
+    hourly: list[Any] = []
+    daily: list[Any] = []
+    rows: list[tuple[int, str, float, float, float]] = []
+    seconds: dict[str, float] = dict(setup)
+    for i, day in enumerate(days):
+        scene = (
+            first
+            if i == 0
+            else Scene(
+                first.site,
+                plant,
+                day,
+                first.solar_times,
+                year=first.year,
+                turbidity=first.turbidity,
+                ground_albedo=first.ground_albedo,
+                sky_calibration=args.calibration,
+                ground=first.ground,
+            )
+        )
+
+        def stage(msg: str, done: float | None = None, day: int = day, i: int = i) -> None:
+            say(f"day {day} ({i + 1} of {len(days)}): {msg}", done=done)
+
+        light = illuminate(scene, args.method, progress=stage, **kw)
+        for k, v in light.seconds.items():
+            seconds[k] = seconds.get(k, 0.0) + v
+        t_tables = time.perf_counter()
+        if out is not None:
+            df = light.to_dataframe()
+            df.insert(0, "day_of_year", day)
+            hourly.append(df)
+        if args.daily is not None:
+            df = light.daily_dataframe()
+            df.insert(0, "day_of_year", day)
+            daily.append(df)
+        seconds["tables"] = seconds.get("tables", 0.0) + time.perf_counter() - t_tables
+        date = pd.Timestamp(year=first.year, month=1, day=1) + pd.Timedelta(days=day - 1)
+        if first.hours >= 2:
+            dli = float(np.average(light.daily_integral("total", "par"), weights=area))
+            sun = float(np.average(light.daily_dataframe()["sun_h"], weights=area))
+            rows.append((day, date.strftime("%d %b"), dli, light.open_daily_integral("par"), sun))
+        else:
+            rows.append((day, date.strftime("%d %b"), np.nan, np.nan, np.nan))
+    t_out = time.perf_counter()
+    wrote = []
+    for path, frames in ((out, hourly), (args.daily, daily)):
+        if path is None:
+            continue
+        table = pd.concat(frames, ignore_index=True)
+        table.attrs = {**frames[0].attrs, "day_of_year": days}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if table_kind(path) == "parquet":
+            table.to_parquet(path, index=False)
+        else:
+            table.to_csv(path, index=False)
+        wrote.append(str(path))
+    seconds["export"] = time.perf_counter() - t_out
+    summary = Table(
+        title=f"{args.method}: {len(plant)} leaves, {len(days)} days of {first.year}, "
+        f"{first.solar_times[0]:g}-{first.solar_times[-1]:g} h; daily light integral of both "
+        "faces and hours of direct sun (front or back), leaf-area weighted"
+    )
+    cols = ("day", "date", "leaves DLI [mol/m2/d]", "open ground", "ratio", "sun [h]")
+    for col in cols:
+        summary.add_column(escape(col), justify="right")
+    for day, date_text, dli, open_dli, sun in rows:
+        ratio = dli / open_dli if open_dli > 0 else np.nan
+        summary.add_row(
+            str(day), date_text, f"{dli:.1f}", f"{open_dli:.1f}", f"{ratio:.3f}", f"{sun:.1f}"
+        )
+    console.print(summary)
+    console.print(
+        f"{time.perf_counter() - t0:.2f} s in all, masks computed once "
+        f"({', '.join(f'{k} {v:.2f} s' for k, v in seconds.items())}); "
         f"wrote {escape(' and '.join(wrote))}"
     )
     return 0
