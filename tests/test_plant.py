@@ -334,6 +334,24 @@ def test_from_leaves_with_branches():
         (wood, [99], pp.ParameterError, "leaf 0 is borne by branch id 99"),
         (None, [11], pp.ParameterError, "leaf_branch: needs branches"),
         ("wood", None, pp.ParameterError, "must be a mapping"),
+        (
+            {**wood, "top": [[0, 0, np.nan], *top[1:]]},
+            None,
+            pp.GeometryError,
+            "branch 0: its base or top is not finite",
+        ),
+        (
+            {**wood, "top": [[0, 0, 1e300], *top[1:]]},
+            None,
+            pp.GeometryError,
+            "branch 0: its length is too large",
+        ),
+        (
+            {**wood, "base_radius": ["a", "b", "c"]},
+            None,
+            pp.ParameterError,
+            "'base_radius' must be numbers",
+        ),
     ]
     with pytest.raises(pp.ParameterError, match="'tree' too when the leaves' trees"):
         pp.Plant.from_leaves(quads, trees=[5], branches=wood)

@@ -153,7 +153,10 @@ def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | Non
         )
 
     def field(name: str, width: tuple[int, ...] = (), dtype: Any = np.float64) -> Any:
-        a = np.asarray(branches[name])
+        try:
+            a = np.asarray(branches[name], dtype=np.float64 if dtype is np.float64 else None)
+        except (TypeError, ValueError):
+            raise ParameterError(f"branches: {name!r} must be numbers") from None
         if a.ndim != 1 + len(width) or a.shape[1:] != width:
             shape = ", ".join(["B", *map(str, width)])
             raise ParameterError(f"branches: {name!r} must have shape ({shape}), got {a.shape}")
@@ -169,8 +172,18 @@ def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | Non
         base, top = field("base", (3,)), field("top", (3,))
         if len(top) != len(base):
             raise ParameterError(f"branches: {len(base)} bases but {len(top)} tops")
-        axis = top - base
-        lengths = np.linalg.norm(axis, axis=1)
+        bad = np.flatnonzero(~(np.isfinite(base).all(axis=1) & np.isfinite(top).all(axis=1)))
+        if len(bad):
+            raise GeometryError(f"branch {int(bad[0])}: its base or top is not finite")
+        with np.errstate(over="ignore"):
+            axis = top - base
+            lengths = np.linalg.norm(axis, axis=1)
+        huge = np.flatnonzero(~np.isfinite(lengths))
+        if len(huge):
+            raise GeometryError(
+                f"branch {int(huge[0])}: its length is too large to represent "
+                "(are its coordinates in metres?)"
+            )
         short = np.flatnonzero(~(lengths > 0))
         if len(short):
             raise GeometryError(
