@@ -114,3 +114,32 @@ def test_sky_command_names_the_bad_option_and_value(tmp_path, capsys, option, va
     for word in words:
         assert word in err
     assert not any(tmp_path.iterdir())  # refused before anything was written
+
+
+def test_sky_command_warns_of_a_polar_night(tmp_path, capsys):
+    # Tromso (69.6 N) on 21 December: the noon sun stands at
+    # 90 - 69.6 - 23.44 = -3.0 deg, so every hour is dark. The command
+    # writes its (black) images and table, and says so, as `light` does.
+    out = tmp_path / "sky"
+    argv = ["sky", "--lat", "69.6", "--lon", "18.9", "--day", "355", "--hours", "0,6,12,18"]
+    assert main([*argv, "--size", "16", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the sun is below the horizon at every solar time given" in err
+    assert "latitude 69.6 on day 355" in err
+    rows = _rows(out / "day355_sky_hours.csv")
+    assert all(float(r["sun_zenith_deg"]) > 90.0 for r in rows)
+    assert float(rows[2]["sun_zenith_deg"]) == pytest.approx(90 + 3.0, abs=0.6)  # refraction
+    for r in rows:
+        assert float(r["dhi_target_lux"]) == 0.0 and float(r["dni_lux"]) == 0.0
+
+
+def test_sky_day_warns_only_when_every_hour_is_dark():
+    from polarplane.commands.sky import compute_sky_day
+    from polarplane.sun import Site
+
+    tromso = Site(69.6, 18.9)
+    with pytest.warns(UserWarning, match="below the horizon at every solar time given"):
+        compute_sky_day(tromso, 355, [11.0, 12.0], 3.0, "clearsky")
+    # Midsummer there: the midnight sun stands at 69.6 + 23.44 - 90 = 3.0 deg; no warning.
+    day = compute_sky_day(tromso, 172, [0.0, 12.0], 3.0, "clearsky")
+    assert all(float(s.sun.zenith_deg) < 90.0 for s in day.skies)

@@ -18,6 +18,7 @@ import argparse
 import csv
 import json
 import sys
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,8 +176,18 @@ def compute_sky_day(
     """The calibrated skies at ``hours`` and the day's series (every 0.25 h):
     sun zenith [deg], zenith luminance [cd/m^2], diffuse horizontal and direct
     normal illuminance [lux], model and calibrated; ``year`` the calendar
-    year of ``day_of_year`` (the sun's ephemeris)."""
+    year of ``day_of_year`` (the sun's ephemeris). A UserWarning says so when
+    the sun is below the horizon at every hour (a polar night): the skies are
+    then dark, every value 0."""
     suns = sun_position(site, day_of_year, hours, year=year)
+    if not np.any(suns.is_up):
+        warnings.warn(
+            f"the sun is below the horizon at every solar time given "
+            f"({', '.join(f'{t:g}' for t in hours)} h) at latitude {site.latitude:g} "
+            f"on day {day_of_year}: the sky is dark, every luminance and illuminance is 0",
+            UserWarning,
+            stacklevel=2,
+        )
     skies = []
     for sun in suns:
         skies.append(_calibrated(PreethamSky(sun, turbidity), site, calibration))
