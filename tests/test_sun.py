@@ -102,6 +102,17 @@ def test_bad_times():
         pp.sun_position_at(VALENCIA, dt.datetime(2025, 6, 24, 12))
 
 
+def test_empty_or_mismatched_times_name_the_parameters():
+    # No hour at all, or days and hours that do not broadcast: the project's
+    # error naming them, not numpy's "zero-size array to reduction operation".
+    with pytest.raises(ParameterError, match=r"solar_time: needs at least one hour \[h\]"):
+        pp.sun_position(VALENCIA, 175, [])
+    with pytest.raises(ParameterError, match=r"day_of_year: needs at least one day"):
+        pp.sun_position(VALENCIA, [], 12.0)
+    with pytest.raises(ParameterError, match=r"day_of_year \(2,\) and solar_time \(3,\)"):
+        pp.sun_position(VALENCIA, [174, 175], [11.0, 12.0, 13.0])
+
+
 def test_bad_sun():
     with pytest.raises(ParameterError, match="zenith_deg"):
         pp.Sun(190.0, 0.0)

@@ -266,9 +266,18 @@ def sun_position(
         raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
     year = whole("year", year, MIN_YEAR, MAX_YEAR)
     scalar = np.ndim(day_of_year) == 0 and np.ndim(solar_time) == 0
-    doy, ast = np.broadcast_arrays(
-        _numbers("day_of_year", day_of_year, "day"), _numbers("solar_time", solar_time, "h")
-    )
+    days = _numbers("day_of_year", day_of_year, "day")
+    hours = _numbers("solar_time", solar_time, "h")
+    for name, values, what in (("day_of_year", days, "day"), ("solar_time", hours, "hour [h]")):
+        if values.size == 0:
+            raise ParameterError(f"{name}: needs at least one {what}, got {values.tolist()!r}")
+    try:
+        doy, ast = np.broadcast_arrays(days, hours)
+    except ValueError:
+        raise ParameterError(
+            f"day_of_year {days.shape} and solar_time {hours.shape}: shapes that do not "
+            "broadcast; give one day for many hours, or as many days as hours"
+        ) from None
     doy = doy.ravel()
     ast = ast.ravel()
     _check_all("day_of_year", doy, 1, days_in_year(year), "day")
