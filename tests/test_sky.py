@@ -218,6 +218,33 @@ def test_calibrated_night_is_dark():
     assert cal.zenith_luminance == 0.0
 
 
+def test_measured_light_at_a_dark_hour_is_not_dropped_silently():
+    # Twilight: a sensor reads 300 lux of diffuse light with the sun's centre
+    # 1.2 deg below the horizon, where the Preetham sky is dark, so no scale
+    # can meet the reading. The sky stays dark (0 lux), and says so.
+    night = sky_at(91.2)
+    with pytest.warns(UserWarning, match=r"dhi_lux = 300 lux .* zenith 91.2 deg"):
+        cal = pp.calibrate(night, VALENCIA, (300.0, 0.0))
+    assert diffuse_horizontal_illuminance(cal) == 0.0
+    with pytest.warns(UserWarning, match=r"dni_lux = 50 lux"):
+        pp.calibrate(night, VALENCIA, (0.0, 50.0))
+    pp.calibrate(night, VALENCIA, (0.0, 0.0))  # nothing lost: no warning
+    pp.calibrate(night, VALENCIA, "clearsky")  # pvlib's clear sky is dark too
+    # The same through a scene given one measured pair per hour.
+    leaf = np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1]]], dtype=float)
+    scene = pp.Scene(
+        VALENCIA,
+        pp.Plant.from_leaves(leaf),
+        175,
+        [4.4, 12.0],  # sunrise at about 4.6 h solar time on 24 June in Valencia
+        sky_calibration=[(300.0, 0.0), (15000.0, 90000.0)],
+    )
+    with pytest.warns(UserWarning, match="dhi_lux = 300 lux"):
+        skies = scene.skies
+    assert skies[0].sky_scale == 0.0
+    assert diffuse_horizontal_illuminance(skies[1]) == pytest.approx(15000.0, rel=1e-9)
+
+
 def test_perez_efficacies_are_in_the_published_range():
     # Perez et al. 1990 report clear-sky efficacies of about 100-110 lm/W (beam)
     # and 120-140 lm/W (diffuse) for high suns.

@@ -18,6 +18,7 @@ See docs/sky.md.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -344,7 +345,9 @@ def calibrate(
     -------
     CalibratedSky
         sky_scale = target_dhi / model_dhi (0 if the model sky is dark),
-        sun_scale = target_dni / model_dni (0 if the model sun is 0).
+        sun_scale = target_dni / model_dni (0 if the model sun is 0). A user
+        target > 0 that a dark model sky or sun cannot meet (the sun below
+        the horizon) gives a UserWarning: that light stays 0.
     """
     model_dhi = diffuse_horizontal_illuminance(sky, n=n)
     model_dni = sky.sun_normal_illuminance
@@ -385,6 +388,24 @@ def calibrate(
     dhi_f, dni_f = float(dhi), float(dni)
     sky_scale = dhi_f / model_dhi if model_dhi > 0 else 0.0
     sun_scale = dni_f / model_dni if model_dni > 0 else 0.0
+    if label == "user":
+        # A measured value no scale can meet (a dark model sky or sun: the
+        # sun below the horizon, at twilight) would vanish without a word.
+        zenith = float(np.asarray(sky.sun.zenith_deg))
+        for name, target, model_value, what in (
+            ("dhi_lux", dhi_f, model_dhi, "sky"),
+            ("dni_lux", dni_f, model_dni, "sun"),
+        ):
+            if target > 0.0 and not model_value > 0.0:
+                where = "below the horizon" if zenith >= 90.0 else "above the horizon"
+                warnings.warn(
+                    f"calibrate: {name} = {target:g} lux cannot be met: the model's {what} is "
+                    f"dark (0 lux) with the sun {where} (apparent zenith {zenith:.4g} deg); "
+                    "this hour's "
+                    f"{'diffuse' if what == 'sky' else 'direct'} light stays 0",
+                    UserWarning,
+                    stacklevel=2,
+                )
     return CalibratedSky(
         sky,
         sky_scale,
