@@ -143,3 +143,13 @@ def test_sky_day_warns_only_when_every_hour_is_dark():
     # Midsummer there: the midnight sun stands at 69.6 + 23.44 - 90 = 3.0 deg; no warning.
     day = compute_sky_day(tromso, 172, [0.0, 12.0], 3.0, "clearsky")
     assert all(float(s.sun.zenith_deg) < 90.0 for s in day.skies)
+
+
+@pytest.mark.parametrize("day", ["0", "367", "400"])
+def test_a_day_out_of_any_year_is_not_blamed_on_the_leap_year(tmp_path, capsys, day):
+    # Only day 366 needs a leap year; day 0 or 400 is wrong in every year.
+    argv = ["sky", "--lat", "39", "--lon", "0", "--day", day, "--hours", "12"]
+    assert main([*argv, "--size", "32", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"--day: day of the year = {day} is outside [1, 365]" in err
+    assert "leap" not in err

@@ -82,7 +82,7 @@ def check_day(day: int, option: str = "--day", year: int | None = None) -> int:
         return int(day)
     last = days_in_year(int(year))
     if not 1 <= int(day) <= last:
-        leap = "" if last == 366 else f"; {year} is not a leap year (--year)"
+        leap = f"; {year} is not a leap year (--year)" if last == 365 and int(day) == 366 else ""
         raise ParameterError(f"{option}: day of the year = {day} is outside [1, {last}]{leap}")
     return int(day)
 
