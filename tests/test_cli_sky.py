@@ -153,3 +153,15 @@ def test_a_day_out_of_any_year_is_not_blamed_on_the_leap_year(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert f"--day: day of the year = {day} is outside [1, 365]" in err
     assert "leap" not in err
+
+
+@pytest.mark.parametrize("hours", ["12,12.001", "23.999,24", "6-7/0.01"])
+def test_hours_that_name_the_same_files_are_refused(tmp_path, capsys, hours):
+    # Each hour's images are named by its minute of solar time (HHMM): two
+    # hours in one minute (12 h and 12.001 h, 3.6 s apart; or 36 s steps)
+    # would write one file over the other, and "wrote N files" would count both.
+    argv = ["sky", "--lat", "39", "--lon", "0", "--day", "175", "--hours", hours]
+    assert main([*argv, "--size", "16", "--out", str(tmp_path / "sky")]) == 2
+    err = capsys.readouterr().err
+    assert "--hours:" in err and "round to the same minute of solar time" in err
+    assert not (tmp_path / "sky").exists()

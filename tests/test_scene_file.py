@@ -72,6 +72,10 @@ def test_calibration_table_and_hour_list():
         ({"plant": {"identical": True}}, r"\[plant\] identical = True: must be absent without"),
         ({"time": {"solar_times": [12, 7]}}, r"solar_times = \[12, 7\]: must be increasing"),
         ({"time": {"solar_times": [25]}}, r"solar_times = \[25\]: must be a list of hours in"),
+        (  # frames/hour_1200.png, the glb's _COLOR_1200 would be written twice
+            {"time": {"solar_times": [12, 12.001]}},
+            r"solar_times = \[12, 12.001\]: 12 h and 12.001 h round to the same minute",
+        ),
         ({"plant": {"preset": "oak"}}, r"\[plant\] preset = 'oak': must be one of .*'paper'"),
         (
             {"plant": {"preset": "paper", "mesh": "t.obj"}},

@@ -105,6 +105,22 @@ def hour_label(hour: float) -> str:
     return f"{minutes // 60:02d}{minutes % 60:02d}"
 
 
+def check_hour_labels(name: str, hours: Any) -> list[str]:
+    """The :func:`hour_label` of each solar time in ``hours`` [h], or
+    ParameterError naming ``name`` when two round to the same minute: the
+    files (and glTF attributes) named by them would overwrite each other."""
+    labels: dict[str, float] = {}
+    for h in (float(x) for x in np.atleast_1d(np.asarray(hours, dtype=float))):
+        label = hour_label(h)
+        if label in labels:
+            raise ParameterError(
+                f"{name}: {labels[label]:g} h and {h:g} h round to the same minute of solar "
+                f"time ({label}), which names their files; give hours at least a minute apart"
+            )
+        labels[label] = h
+    return list(labels)
+
+
 def parse_hours(text: str) -> list[float]:
     """Solar hours [h] from text: a range "6-19" (every whole hour, both ends
     included), a range with a step "6-19/0.5" [h], a list "7,12,18", or all

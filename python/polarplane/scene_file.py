@@ -357,6 +357,13 @@ def _solar_times(f: _Fields) -> tuple[float, ...]:
         f.fail("solar_times", v, allowed)
     if len(set(hours)) != len(hours) or sorted(hours) != hours:
         f.fail("solar_times", v, "increasing, without repeats")
+    from ._checks import check_hour_labels
+
+    try:  # each hour names its frame and its glTF attributes
+        check_hour_labels("solar_times", hours)
+    except ParameterError as err:
+        reason = str(err).removeprefix("solar_times: ")
+        raise ParameterError(f"{f.source}: {f.where('solar_times')} = {v!r}: {reason}") from None
     return tuple(hours)
 
 

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
-from .._checks import days_in_year, hour_label, parse_hours
+from .._checks import check_hour_labels, days_in_year, hour_label, parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
@@ -260,6 +260,7 @@ def write_sky_day(
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
 
+    check_hour_labels("hours", day.hours)  # each names its images
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     exposure = day_exposure(day)
@@ -510,6 +511,7 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
+    check_hour_labels("hours", hours)
     run_sky_job(
         site,
         args.day,
