@@ -239,10 +239,23 @@ def test_measured_light_at_a_dark_hour_is_not_dropped_silently():
         [4.4, 12.0],  # sunrise at about 4.6 h solar time on 24 June in Valencia
         sky_calibration=[(300.0, 0.0), (15000.0, 90000.0)],
     )
-    with pytest.warns(UserWarning, match="dhi_lux = 300 lux"):
+    with pytest.warns(UserWarning, match=r"solar time 4.4 h \(sun zenith 9.* dhi_lux = 300 lux"):
         skies = scene.skies
     assert skies[0].sky_scale == 0.0
     assert diffuse_horizontal_illuminance(skies[1]) == pytest.approx(15000.0, rel=1e-9)
+    # One pair for a whole day, nights included: one warning for the scene.
+    day = pp.Scene(
+        VALENCIA,
+        pp.Plant.from_leaves(leaf),
+        175,
+        "0-24",
+        sky_calibration=(15000.0, 90000.0),
+    )
+    with pytest.warns(UserWarning) as caught:
+        assert len(day.skies) == 25
+    assert len(caught) == 1
+    assert "solar time 0 h" in str(caught[0].message) and "; 24 h" in str(caught[0].message)
+    assert "12 h" not in str(caught[0].message)
 
 
 def test_perez_efficacies_are_in_the_published_range():

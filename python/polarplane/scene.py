@@ -24,6 +24,7 @@ from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horiz
 from .plant import Plant
 from .render import LEAF_ALBEDO
 from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
+from .sky.calibration import unmet_targets
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, apparent_solar_time, sun_position
 
 __all__ = ["Scene"]
@@ -298,10 +299,27 @@ class Scene:
             dhi, dni = clearsky_illuminance(self.site, self._sun_hours, self.turbidity)
             pairs = zip(np.atleast_1d(dhi), np.atleast_1d(dni), strict=True)
             clear = [(float(a), float(b)) for a, b in pairs]
-        return [
-            calibrate(PreethamSky(sun, self.turbidity), self.site, target, clearsky_targets=c)
+        skies = [
+            calibrate(
+                PreethamSky(sun, self.turbidity), self.site, target, clearsky_targets=c, warn=False
+            )
             for sun, target, c in zip(self.suns, targets, clear, strict=True)
         ]
+        # Measured light at dark hours (twilight): one warning for the scene.
+        unmet = [
+            f"{t:g} h (sun zenith {float(sky.sun.zenith_deg):.4g} deg: {', '.join(u)})"
+            for t, sky, u in zip(self.solar_times, skies, map(unmet_targets, skies), strict=True)
+            if u
+        ]
+        if unmet:
+            warnings.warn(
+                f"sky_calibration: the Preetham sky is dark (0 lux, the sun below the horizon) "
+                f"at solar time {'; '.join(unmet)}: no scale meets those values, and that "
+                "light stays 0",
+                UserWarning,
+                stacklevel=3,
+            )
+        return skies
 
     @cached_property
     def sun_normal_xyz(self) -> NDArray[np.float64]:

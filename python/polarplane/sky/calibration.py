@@ -35,6 +35,7 @@ __all__ = [
     "clearsky_illuminance",
     "diffuse_horizontal_illuminance",
     "perez_luminous_efficacy",
+    "unmet_targets",
 ]
 
 #: Solar constant [W/m^2] when the date is unknown (Gueymard 2004, as in ASTM E-490).
@@ -313,6 +314,7 @@ def calibrate(
     precipitable_water_cm: float = 2.0,
     n: int = 96,
     clearsky_targets: tuple[float, float] | None = None,
+    warn: bool = True,
 ) -> CalibratedSky:
     """Scale a sky so its diffuse horizontal and direct normal illuminance hit targets.
 
@@ -340,6 +342,10 @@ def calibrate(
         this sky's sun, site, Linke turbidity and water, already computed
         (one vectorised call serves many hours, as :class:`~polarplane.Scene`
         does); the sky is then labelled "clearsky" as if they were computed here.
+    warn : bool
+        Whether a user target the model cannot meet warns (below); False
+        leaves it to the caller (a :class:`~polarplane.Scene` gives one
+        warning for all its hours).
 
     Returns
     -------
@@ -388,25 +394,7 @@ def calibrate(
     dhi_f, dni_f = float(dhi), float(dni)
     sky_scale = dhi_f / model_dhi if model_dhi > 0 else 0.0
     sun_scale = dni_f / model_dni if model_dni > 0 else 0.0
-    if label == "user":
-        # A measured value no scale can meet (a dark model sky or sun: the
-        # sun below the horizon, at twilight) would vanish without a word.
-        zenith = float(np.asarray(sky.sun.zenith_deg))
-        for name, target, model_value, what in (
-            ("dhi_lux", dhi_f, model_dhi, "sky"),
-            ("dni_lux", dni_f, model_dni, "sun"),
-        ):
-            if target > 0.0 and not model_value > 0.0:
-                where = "below the horizon" if zenith >= 90.0 else "above the horizon"
-                warnings.warn(
-                    f"calibrate: {name} = {target:g} lux cannot be met: the model's {what} is "
-                    f"dark (0 lux) with the sun {where} (apparent zenith {zenith:.4g} deg); "
-                    "this hour's "
-                    f"{'diffuse' if what == 'sky' else 'direct'} light stays 0",
-                    UserWarning,
-                    stacklevel=2,
-                )
-    return CalibratedSky(
+    cal = CalibratedSky(
         sky,
         sky_scale,
         sun_scale,
@@ -415,3 +403,30 @@ def calibrate(
         model_dhi_lux=model_dhi,
         mode=label,
     )
+    unmet = unmet_targets(cal)
+    if warn and unmet:
+        # A measured value no scale can meet (a dark model sky or sun: the
+        # sun below the horizon, at twilight) would vanish without a word.
+        zenith = float(np.asarray(sky.sun.zenith_deg))
+        where = "below" if zenith >= 90.0 else "above"
+        warnings.warn(
+            f"calibrate: {' and '.join(unmet)} cannot be met: the model is dark there (0 lux) "
+            f"with the sun {where} the horizon (apparent zenith {zenith:.4g} deg); this "
+            "light stays 0",
+            UserWarning,
+            stacklevel=2,
+        )
+    return cal
+
+
+def unmet_targets(sky: CalibratedSky) -> list[str]:
+    """The user targets [lux] of ``sky`` that its model cannot meet, as
+    ``"dhi_lux = 300 lux"``: those > 0 where the model's sky (or sun) is
+    dark, as it is with the sun below the horizon; empty for other modes."""
+    if sky.mode != "user":
+        return []
+    pairs = (
+        ("dhi_lux", sky.target_dhi_lux, sky.model_dhi_lux),
+        ("dni_lux", sky.target_dni_lux, sky.model.sun_normal_illuminance),
+    )
+    return [f"{name} = {t:g} lux" for name, t, m in pairs if t > 0.0 and not m > 0.0]
