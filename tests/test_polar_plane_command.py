@@ -76,3 +76,15 @@ def test_polar_plane_command_names_the_bad_option(tmp_path, capsys, argv, words)
     for word in words:
         assert word in err
     assert not (tmp_path / "o").exists()
+
+
+def test_polar_plane_command_warns_of_a_polar_night(tmp_path, capsys):
+    # Tromso (69.6 N) on 21 December: noon sun at 90 - 69.6 - 23.44 = -3.0 deg.
+    out = tmp_path / "pp"
+    argv = ["polar-plane", "--lat", "69.6", "--lon", "18.9", "--day", "355", "--hours", "11,12"]
+    grid = ["--stacks", "3", "--slices", "8", "--rings", "8", "--sectors", "16"]
+    assert main([*argv, *grid, "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: the sun is below the horizon at every solar time given (11, 12 h)" in err
+    record = json.loads((out / "polar_plane.json").read_text())
+    assert record["illuminance_lux"]["12.0"] == 0.0

@@ -194,6 +194,9 @@ def run(args: argparse.Namespace) -> int:
         for h in hours:
             skies.extend(_skies(args, [h]))
             progress.advance(task)
+        from .sky import site_from_options, warn_if_dark
+
+        warn_if_dark([s.sun for s in skies], site_from_options(args.lat, args.lon), args.day, hours)
         progress.update(task, description="orientation table")
         table = OrientationTable.from_skies(
             skies,

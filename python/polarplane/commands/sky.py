@@ -32,7 +32,7 @@ from .._checks import check_hour_labels, days_in_year, hour_label, parse_hours
 from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
-from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, sun_position
+from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, sun_position
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -54,6 +54,7 @@ __all__ = [
     "run",
     "run_sky_job",
     "site_from_options",
+    "warn_if_dark",
     "write_sky_day",
 ]
 
@@ -164,6 +165,19 @@ def _calibrated(sky: PreethamSky, site: Site, calibration: str) -> CalibratedSky
     return calibrate(sky, site, calibration, n=48)
 
 
+def warn_if_dark(suns: list[Sun] | Sun, site: Site, day_of_year: int, hours: list[float]) -> None:
+    """A UserWarning when the sun is below the horizon at every one of ``hours``
+    (a polar night): the commands' skies are then dark, every value 0."""
+    if not any(bool(s.is_up) for s in suns):
+        warnings.warn(
+            f"the sun is below the horizon at every solar time given "
+            f"({', '.join(f'{t:g}' for t in hours)} h) at latitude {site.latitude:g} "
+            f"on day {day_of_year}: the sky is dark, every luminance and illuminance is 0",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
 def compute_sky_day(
     site: Site,
     day_of_year: int,
@@ -180,14 +194,7 @@ def compute_sky_day(
     the sun is below the horizon at every hour (a polar night): the skies are
     then dark, every value 0."""
     suns = sun_position(site, day_of_year, hours, year=year)
-    if not np.any(suns.is_up):
-        warnings.warn(
-            f"the sun is below the horizon at every solar time given "
-            f"({', '.join(f'{t:g}' for t in hours)} h) at latitude {site.latitude:g} "
-            f"on day {day_of_year}: the sky is dark, every luminance and illuminance is 0",
-            UserWarning,
-            stacklevel=2,
-        )
+    warn_if_dark(suns, site, day_of_year, hours)
     skies = []
     for sun in suns:
         skies.append(_calibrated(PreethamSky(sun, turbidity), site, calibration))
