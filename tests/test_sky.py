@@ -313,3 +313,29 @@ def test_many_skies_at_once_are_each_sky_on_its_own():
         pp.PreethamSky.xyz_of_many([day[1], skies[5]], d)
     with pytest.raises(ParameterError, match="skies"):
         pp.PreethamSky.xyz_of_many([], d)
+
+
+def test_a_clear_sky_brighter_than_the_top_of_the_atmosphere_warns():
+    # Ineichen-Perez's altitude factors (cg1 = 5.09e-5 h + 0.868, fh1 =
+    # exp(-h / 8000)) make pvlib's clear sky pass more than the extraterrestrial
+    # irradiance at a 4500 m plateau (barley is grown there): impossible, so
+    # the calibrated sky would be too bright. Shown with pvlib itself.
+    import pandas as pd
+    import pvlib
+
+    plateau = pp.Site(29.65, 91.1, elevation=4500.0)
+    sun = pp.Sun(6.0, 180.0)  # noon near midsummer
+    am = pvlib.atmosphere.get_absolute_airmass(
+        pvlib.atmosphere.get_relative_airmass(6.0), plateau.pressure
+    )
+    cs = pvlib.clearsky.ineichen(
+        pd.Series([6.0]), pd.Series([am]), 3.0, altitude=4500.0, dni_extra=1366.1
+    )
+    assert cs["ghi"].iloc[0] > 1366.1 * np.cos(np.radians(6.0))  # the model's own excess
+    with pytest.warns(UserWarning, match=r"elevation 4500 m .* more light than reaches the top"):
+        pp.clearsky_illuminance(plateau, sun, 3.0)
+    with pytest.warns(UserWarning, match="outside its range"):
+        pp.calibrate(pp.PreethamSky(sun, 3.0), plateau)
+    # At 3000 m (and at sea level) it stays below: no warning.
+    pp.clearsky_illuminance(pp.Site(29.65, 91.1, elevation=3000.0), sun, 3.0)
+    pp.clearsky_illuminance(VALENCIA, sun, 1.7)

@@ -165,6 +165,10 @@ def clearsky_illuminance(
     (pvlib ``irradiance.get_extra_radiation``; the solar constant when the Sun
     carries no date) and the Linke turbidity; Perez et al.'s (1990) efficacies
     (:func:`perez_luminous_efficacy`) convert them to lux. Zero when the sun is down.
+    A UserWarning says when the clear sky passes more light than the
+    extraterrestrial (global horizontal above E0 cos Z, or direct normal above
+    E0): pvlib's model does so above about 4.2 to 4.6 km elevation (the
+    lower the clearer the air: 4.2 km at T_L = 1.7, 4.6 km at 10).
 
     Parameters
     ----------
@@ -206,6 +210,19 @@ def clearsky_illuminance(
     )
     dhi = np.where(up, cs["dhi"].to_numpy(dtype=float), 0.0)
     dni = np.where(up, cs["dni"].to_numpy(dtype=float), 0.0)
+    ghi = np.where(up, cs["ghi"].to_numpy(dtype=float), 0.0)
+    # No clear sky passes more light than reaches the top of the atmosphere;
+    # Ineichen-Perez's altitude factors do above about 4.2 km (pvlib issue 285).
+    if np.any((ghi > e0 * np.cos(np.radians(zen_up))) | (dni > e0)):
+        warnings.warn(
+            f"clearsky: pvlib's Ineichen-Perez clear sky at elevation {site.elevation:g} m "
+            f"(Linke turbidity {t_l:g}) passes more light than reaches the top of the "
+            "atmosphere (global horizontal or direct normal above the extraterrestrial): "
+            "its altitude correction is outside its range there, and the calibrated sky "
+            "too bright; give measured (dhi_lux, dni_lux) targets instead",
+            UserWarning,
+            stacklevel=2,
+        )
     k_d, k_b = perez_luminous_efficacy(dhi, dni, zen, e0, precipitable_water_cm)
     dhi_lux, dni_lux = dhi * k_d, dni * k_b
     if np.ndim(sun.zenith_deg) == 0:
