@@ -129,3 +129,21 @@ def test_importing_polarplane_leaves_pvlib_and_pandas_for_later():
     code = "import sys, polarplane; print(sorted({'pvlib', 'pandas'} & set(sys.modules)))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_valencia_summer_2am_reading_is_often_the_previous_solar_day():
+    # docs/sky.md and Scene.at_times: under summer time (UTC+2) solar midnight
+    # in Valencia falls at civil 02:00 - lambda/15 - E, with lambda = -0.26917 deg
+    # (+1.08 min) and E (Spencer 1971, pvlib's equation_of_time_spencer71): -2.0
+    # min on 24 June, so 02:00 is AST 23:57 of day 174; +3.7 min on 14 May, so
+    # 02:00 is AST 00:03 of day 134 (the readings before 01:45 are always the
+    # previous solar day's).
+    import pvlib
+
+    for date, doy, day, late in (("2025-06-24", 175, 174, True), ("2025-05-14", 134, 134, False)):
+        e_min = float(pvlib.solarposition.equation_of_time_spencer71(doy))
+        hours = (-0.26917 / 15.0 + e_min / 60.0) % 24.0  # 02:00 CEST is 00:00 UTC
+        t = pd.DatetimeIndex([f"{date} 02:00"], tz="Europe/Madrid")
+        years, days, ast = pp.apparent_solar_time(VALENCIA, t)
+        assert years[0] == 2025 and days[0] == day and (ast[0] > 23.0) == late
+        assert ast[0] == pytest.approx(hours, abs=0.01)  # SPA's E against Spencer's

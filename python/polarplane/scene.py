@@ -194,9 +194,11 @@ class Scene:
         local apparent solar time (:func:`~polarplane.apparent_solar_time`), so
         the suns are those of :func:`~polarplane.sun_position_at` at the
         instants. A scene covers one apparent solar day: instants on different
-        solar days raise ParameterError (in Valencia in summer, civil 00:00 to
-        01:59 is 22:00 to 23:59 of the previous solar day, so a weather file's
-        civil day needs its first night hours dropped). ``kwargs`` are
+        solar days raise ParameterError (in Valencia under summer time, solar
+        midnight falls between civil 01:45 and 02:08, so a weather file's
+        civil day needs its night readings up to 02:00 dropped, which from 8
+        June to 4 September already belongs to the previous solar day: AST
+        23:57 on 24 June). ``kwargs`` are
         :class:`Scene`'s other parameters (``sky_calibration`` may give one
         measured (dhi_lux, dni_lux) pair per instant)."""
         for key in ("day_of_year", "solar_times", "year"):
