@@ -147,3 +147,18 @@ def test_valencia_summer_2am_reading_is_often_the_previous_solar_day():
         years, days, ast = pp.apparent_solar_time(VALENCIA, t)
         assert years[0] == 2025 and days[0] == day and (ast[0] > 23.0) == late
         assert ast[0] == pytest.approx(hours, abs=0.01)  # SPA's E against Spencer's
+
+
+@pytest.mark.parametrize(("day", "year"), [(1, 2025), (175, 2025), (300, 2025), (366, 2024)])
+def test_apparent_solar_time_inverts_sun_position_at_midnight_too(day, year):
+    # sun_position's instants are good to 1 ms; solar midnight (AST 0) came
+    # back microseconds early, as 24 h of the previous solar day, so a
+    # day's instants from 0 h made Scene.at_times refuse them as two days.
+    hours = [0.0, 0.25, 6.0, 12.0, 23.5]
+    instants = pp.sun_position(VALENCIA, day, hours, year=year).times_utc
+    years, days, ast = pp.apparent_solar_time(VALENCIA, instants)
+    assert years.tolist() == [year] * 5 and days.tolist() == [day] * 5
+    np.testing.assert_allclose(ast, hours, atol=1e-6)
+    leaf = np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1]]], dtype=float)
+    scene = pp.Scene.at_times(VALENCIA, pp.Plant.from_leaves(leaf), instants)
+    assert (scene.year, scene.day_of_year) == (year, day)

@@ -350,9 +350,9 @@ def apparent_solar_time(
     """Calendar year, day of the year and local apparent solar time [h] of
     timezone-aware instants at the site: ``AST = UTC + longitude/15 + E/60``
     with E the SPA's equation of time [min] at each instant (the inverse of
-    :func:`sun_position`'s conversion). Returns three (N,) arrays; the day
-    and year are those of the apparent solar date, which near midnight can
-    differ from the civil one."""
+    :func:`sun_position`'s conversion), to the millisecond. Returns three
+    (N,) arrays; the day and year are those of the apparent solar date, which
+    near midnight can differ from the civil one."""
     if not isinstance(site, Site):
         raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
     import pandas as pd
@@ -360,7 +360,10 @@ def apparent_solar_time(
     index = _aware_index(times).tz_convert("UTC")
     eot_min = _spa(site, index, None, 12.0, None)["equation_of_time"].to_numpy(dtype=float)
     shift = pd.to_timedelta(site.longitude / 15.0 + eot_min / 60.0, unit="h")
-    local = index.tz_localize(None) + shift
+    # To the millisecond, sun_position's own precision: unrounded, solar
+    # midnight from sun_position came back microseconds early, as 24 h of
+    # the day before.
+    local = (index.tz_localize(None) + shift).round("ms")
     midnight = local.normalize()
     hours = (local - midnight) / pd.Timedelta(hours=1)
     return (
