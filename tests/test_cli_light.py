@@ -261,3 +261,26 @@ def test_light_over_a_season(tmp_path, capsys, monkeypatch):
     assert "give 80-262/7" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         build_parser().parse_args([*base, "--day", "172", "--days", "172,175"])
+
+
+def test_light_takes_the_sites_elevation(tmp_path, capsys):
+    # --elevation sets the Site's (pvlib's clear sky calibrates the sky with
+    # it): the table is the library's at that elevation, and higher up the
+    # beam is stronger (less air: Ineichen-Perez's direct normal at 2000 m is
+    # 1.10 times sea level's at 20 deg zenith; its diffuse grows too, 1.33x).
+    base = ["light", "--level", "4", "--hours", "9,12", "--rings", "8", "--sectors", "16"]
+    tables = {}
+    for e in (0.0, 2000.0):
+        out = tmp_path / f"e{e:g}.csv"
+        assert main([*base, "--elevation", f"{e:g}", "-o", str(out)]) == 0
+        tables[e] = pd.read_csv(out)
+    plant = pp.tree("paper", seed=1, level=4)
+    scene = pp.Scene(pp.Site(39.28583, -0.26917, 2000.0), plant, 175, [9, 12])
+    light = pp.illuminate(scene, rings=8, sectors=16)
+    got = tables[2000.0].sort_values(["leaf", "solar_time_h"])["front_sun_lux"].to_numpy()
+    np.testing.assert_allclose(got, light.sun_illuminance.ravel(), rtol=1e-9)
+    high, low = tables[2000.0], tables[0.0]
+    assert high["front_sun_lux"].sum() > 1.05 * low["front_sun_lux"].sum()
+    capsys.readouterr()
+    assert main([*base, "--elevation", "-900", "-o", str(tmp_path / "x.csv")]) == 2
+    assert "--elevation: must be a number in [-500, 9000] [m]" in capsys.readouterr().err

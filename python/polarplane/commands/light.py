@@ -133,6 +133,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=-0.26917,
         help="longitude [deg], east positive (default -0.26917, Valencia)",
     )
+    p.add_argument(
+        "--elevation",
+        type=float,
+        default=0.0,
+        help="site elevation [m] (default 0): pvlib's clear sky that calibrates the sky",
+    )
     when = p.add_mutually_exclusive_group()
     when.add_argument(
         "--day",
@@ -399,7 +405,7 @@ def run(args: argparse.Namespace) -> int:
             f"got {args.raycast_samples}"
         )
     # Refused here, before any work, naming the option and the value.
-    site = site_from_options(args.lat, args.lon)
+    site = site_from_options(args.lat, args.lon, args.elevation)
     year = check_year(args.year)
     days: list[int] | None = None
     if args.days is not None:
