@@ -98,6 +98,11 @@ def test_calibration_table_and_hour_list():
             r"\[camera\] width = 10: must be a whole number in \[16, 8192\]",
         ),
         ({"camera": {"spp": True}}, r"\[camera\] spp = True"),
+        (
+            {"camera": {"position": [0, -10, -1]}},
+            r"\[camera\] position = \[0.0, -10.0, -1.0\]: must be above the ground: z > 0",
+        ),
+        ({"camera": {"position": [3, 0, 0]}}, r"\[camera\] position = .*: must be above"),
         ({"output": {"gltf": "yes"}}, r"\[output\] gltf = 'yes': must be true or false"),
         (
             {"output": {"table": ["xlsx"]}},

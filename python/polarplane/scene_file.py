@@ -525,6 +525,9 @@ def _camera(source: str, table: Any) -> CameraSpec:
     )
     if position is not None and target is not None and position == target:
         f.fail("target", target, "different from position")
+    if position is not None and not position[2] > 0.0:
+        # The renderer's ground plane z = 0 would hide everything from it.
+        f.fail("position", list(position), "above the ground: z > 0 [m]")
     f.done(("position", "target", "fov_deg", "width", "height", "spp", "seed"))
     return cam
 
