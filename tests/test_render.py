@@ -314,3 +314,31 @@ def test_cameras_under_the_ground_or_too_large_are_refused(tree):
         assert pp.render(geom, light, low, spp=1, ground_plane=False).image.shape[:2] == (6, 8)
     with pytest.raises(ParameterError, match="Mpx"):
         pp.Camera(position=(0.0, -15.0, 2.0), target=(0.0, 0.0, 3.0), width=16384, height=16384)
+
+
+@pytest.mark.parametrize(
+    ("position", "target", "east"),
+    [((0.0, 0.0, 30.0), (0.0, 0.0, 0.0), 1.0), ((0.5, 0.5, 1.0), (0.5, 0.5, 9.0), -1.0)],
+)
+def test_a_scene_camera_straight_down_or_up_has_north_at_the_top(position, target, east):
+    """A scene file has no up key: a vertical view used to fail ("up ... parallel to the
+    view direction"). Looking down east is on the right; looking up, on the left (as the
+    sky's fisheyes)."""
+    from polarplane.report import camera_for
+    from polarplane.scene_file import parse_scene
+
+    spec = parse_scene(
+        {"camera": {"position": list(position), "target": list(target), "fov_deg": 40.0}}
+    )
+    cam = camera_for(spec, None)
+    w, h = cam.width, cam.height
+    top, right, centre = cam.directions([[w / 2, 0.0], [w, h / 2], [w / 2, h / 2]])
+    down = np.sign(target[2] - position[2])
+    np.testing.assert_allclose(centre, [0.0, 0.0, down], atol=1e-12)
+    # The top edge is 20 deg (half the field of view) north of the view's axis.
+    np.testing.assert_allclose(
+        top, [0.0, np.sin(np.radians(20.0)), down * np.cos(np.radians(20.0))], atol=1e-12
+    )
+    # The right edge: tan(20 deg) W / H to the east (looking down) or west (up).
+    r = np.array([east * np.tan(np.radians(20.0)) * w / h, 0.0, down])
+    np.testing.assert_allclose(right, r / np.linalg.norm(r), atol=1e-12)

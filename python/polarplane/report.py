@@ -300,7 +300,8 @@ def _hhmm(hour: float) -> str:
 
 def camera_for(spec: SceneSpec, plant: Any) -> Any:
     """The :class:`~polarplane.render.Camera` of ``spec.camera``; without a position or target,
-    one framing the plant from the south-south-east (see docs/scenes.md)."""
+    one framing the plant from the south-south-east (see docs/scenes.md). A view straight down
+    or up has north at the top of the image (up +y), any other the world's up (+z)."""
     from .render import Camera
 
     c = spec.camera
@@ -317,8 +318,16 @@ def camera_for(spec: SceneSpec, plant: Any) -> Any:
         p = t + dist * view / np.linalg.norm(view) if position is None else np.asarray(position)
         target = (float(t[0]), float(t[1]), float(t[2]))
         position = (float(p[0]), float(p[1]), float(p[2]))
+    # A view straight down or up has no "up" in +z (the file has no up key): north at the top.
+    f = np.subtract(target, position, dtype=float)
+    up = (0.0, 1.0, 0.0) if np.hypot(f[0], f[1]) <= 1e-6 * np.linalg.norm(f) else (0.0, 0.0, 1.0)
     return Camera(
-        position=position, target=target, fov_deg=c.fov_deg, width=c.width, height=c.height
+        position=position,
+        target=target,
+        up=up,
+        fov_deg=c.fov_deg,
+        width=c.width,
+        height=c.height,
     )
 
 
