@@ -94,3 +94,27 @@ def test_the_lit_leaves_load_back_leaf_for_leaf(tmp_path):
     back = pp.Plant.load(save_lit_glb(tmp_path / "t.glb", light, 1e-4))
     expected = plant.leaf_vertices.astype(np.float32).astype(np.float64)
     assert np.array_equal(back.leaf_vertices, expected)
+
+
+def test_the_ground_has_the_scenes_albedo(tmp_path):
+    """The ground's colours reflect as the illumination's ground did: undoing the filmic
+    curve, the luminance factor (0.2126 R + 0.7152 G + 0.0722 B) of every ground vertex's
+    colour is the scene's ground_albedo (it was GROUND_ALBEDO's 0.198 whatever the scene)."""
+    from polarplane.render import filmic
+
+    plant = pp.tree("paper", seed=1).level(3)
+    scene = pp.Scene(SITE, plant, 175, [12], ground_albedo=0.6)
+    light = pp.illuminate(scene, "v1", rings=8, sectors=16)
+    k = 2e-5  # exposed values well below the curve's shoulder
+    ground = trimesh.load(save_lit_glb(tmp_path / "t.glb", light, k)).geometry["ground"]
+    shown = ground.vertex_attributes["_COLOR_1200"][:, :3].astype(float)
+    x = np.linspace(0.0, 8.0, 200001)
+    linear = np.interp(shown, filmic(x), x)  # the curve's inverse
+    e = light.ground_sky_xyz[:, 0, 1] + light.ground_sun_illuminance[:, 0]  # Y [lux]
+    lit = e > 1000.0  # not the vertex inside the trunk
+    factor = linear[lit] @ [0.2126, 0.7152, 0.0722] / (k * e[lit] / np.pi)
+    # A brown soil's luminance factor depends a little on the light's colour: measured
+    # 0.606 in the (warm) sun, 0.578 in the shade's blue skylight.
+    sunlit = light.ground_sun_illuminance[lit, 0] > 0.5 * e[lit]
+    np.testing.assert_allclose(factor[sunlit], 0.6, rtol=0.02)
+    np.testing.assert_allclose(factor[~sunlit], 0.6, rtol=0.05)

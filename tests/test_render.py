@@ -342,3 +342,40 @@ def test_a_scene_camera_straight_down_or_up_has_north_at_the_top(position, targe
     # The right edge: tan(20 deg) W / H to the east (looking down) or west (up).
     r = np.array([east * np.tan(np.radians(20.0)) * w / h, 0.0, down])
     np.testing.assert_allclose(right, r / np.linalg.norm(r), atol=1e-12)
+
+
+@pytest.mark.parametrize("albedo", [0.0, 0.1, 0.2, 0.5, 0.79, 0.85, 0.9, 1.0])
+def test_ground_colour_has_the_albedo_as_luminance_factor(albedo):
+    """The images' ground reflects as much as the illumination's: its colour's luminance
+    factor (IEC 61966-2-1: Y = 0.2126 R + 0.7152 G + 0.0722 B) is the albedo, the soil's
+    hue up to where its red reaches 1, mixed towards white above (1: white). Clipping the
+    scaled soil colour instead gave 0.866 for 0.9 and 0.939 for 1."""
+    from polarplane.render import GROUND_ALBEDO, ground_colour
+
+    c = ground_colour(albedo)
+    assert c.min() >= 0.0 and c.max() <= 1.0
+    assert float(c @ [0.2126, 0.7152, 0.0722]) == pytest.approx(albedo, abs=2e-4)
+    soil = np.asarray(GROUND_ALBEDO)
+    if albedo <= 0.78:
+        want = soil * (albedo / float(soil @ [0.2126, 0.7152, 0.0722]))
+        np.testing.assert_allclose(c, want, rtol=2e-4)
+    if albedo == 1.0:
+        np.testing.assert_allclose(c, [1.0, 1.0, 1.0])
+
+
+def test_images_of_an_illumination_show_its_ground_albedo():
+    """pp.render of RenderLight.from_illumination used GROUND_ALBEDO (luminance factor 0.2)
+    whatever the scene's ground_albedo lit the leaves with: the open ground beyond the
+    mesh must have the luminance albedo * E_open / pi of the illumination's open ground."""
+    leaf = np.array([[[-0.1, -0.1, 1.0], [0.1, -0.1, 1.0], [0.1, 0.1, 1.0], [-0.1, 0.1, 1.0]]])
+    plant = pp.Plant.from_leaves(leaf)
+    cam = pp.Camera(position=(0.0, -15.0, 3.0), target=(0.0, 0.0, 0.0), fov_deg=40.0,
+                    width=48, height=36)  # fmt: skip
+    for albedo in (0.6, 0.9):
+        scene = pp.Scene(SITE, plant, day_of_year=175, solar_times=[12.0], ground_albedo=albedo)
+        light = pp.illuminate(scene, method="v1", rings=8, sectors=16)
+        geom = pp.RenderGeometry.from_plant(plant, scene.ground)
+        frame = pp.render(geom, pp.RenderLight.from_illumination(light, 0), cam, spp=1)
+        y = np.median(frame.luminance[frame.kind == PIXEL_KINDS["ground_plane"]])
+        e_open = float(np.asarray(light.open_ground_illuminance)[0])
+        assert y == pytest.approx(albedo * e_open / np.pi, rel=0.02)

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from . import colour
 from ._checks import hour_label
 from .mesh_io import RECORD, branch_record, leaf_record
-from .render import BARK_ALBEDO, GROUND_ALBEDO, filmic
+from .render import BARK_ALBEDO, filmic, ground_colour
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
@@ -90,19 +90,22 @@ def save_lit_glb(
     light: Any,
     exposure: float,
     leaf_albedo: Any = None,
-    ground_albedo: Any = GROUND_ALBEDO,
+    ground_albedo: Any = None,
     bark_albedo: Any = BARK_ALBEDO,
     metadata: dict[str, Any] | None = None,
 ) -> Path:
     """Writes the lit plant and ground of ``light`` (a ``pp.illuminate`` result) to ``path``.
 
     ``exposure`` [m^2/cd] is the day's (the frames'); albedos are linear
-    sRGB [-], the leaves' by default the scene's (``Scene.leaf_reflectance``).
+    sRGB [-], the leaves' by default the scene's (``Scene.leaf_reflectance``),
+    the ground's by default ``ground_colour(Scene.ground_albedo)`` (as the renders').
     See the module docstring for the file's layout.
     """
     scene = light.scene
     if leaf_albedo is None:
         leaf_albedo = np.asarray(scene.leaf_reflectance, dtype=np.float64)
+    if ground_albedo is None:
+        ground_albedo = ground_colour(scene.ground_albedo)
     plant, ground = scene.plant, scene.ground
     hours = np.asarray(light.hours, dtype=np.float64)
     brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))

@@ -61,6 +61,7 @@ __all__ = [
     "branch_cones",
     "exposure_for",
     "filmic",
+    "ground_colour",
     "open_sky_xyz",
     "render",
     "render_hours",
@@ -73,7 +74,7 @@ __all__ = [
 LEAF_ALBEDO = (0.08, 0.20, 0.05)
 #: Default bark reflectance, linear sRGB [-]: a grey brown (luminance factor 0.12).
 BARK_ALBEDO = (0.17, 0.11, 0.07)
-#: Default ground reflectance, linear sRGB [-]: dry soil (luminance factor 0.20).
+#: Default ground reflectance, linear sRGB [-]: dry soil (luminance factor 0.198).
 GROUND_ALBEDO = (0.25, 0.19, 0.13)
 
 #: Angular radius of the sun's disc [deg] (16 arc minutes), drawn when ``sun_disc``.
@@ -95,6 +96,25 @@ _RGB_TO_XYZ_T = np.linalg.inv(_XYZ_TO_RGB_T)
 
 def _to_rgb(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.ascontiguousarray(xyz @ _XYZ_TO_RGB_T)
+
+
+def ground_colour(albedo: float) -> NDArray[np.float64]:
+    """The linear sRGB reflectance (3,) [-] of a ground of luminance factor ``albedo``
+    (the illumination's ``Scene.ground_albedo``), in the colour of :data:`GROUND_ALBEDO`.
+
+    Its luminance factor (Y of the colour) is ``albedo`` exactly: GROUND_ALBEDO scaled,
+    and above the brightest soil of that colour (red at 1, luminance factor 0.79) mixed
+    towards white, which ``albedo = 1`` reaches (fresh snow is white, not orange).
+    """
+    a = number("albedo", albedo, 0.0, 1.0, "[-]")
+    base = np.asarray(GROUND_ALBEDO, dtype=np.float64)
+    y = _RGB_TO_XYZ_T[:, 1]  # luminance factor of each linear sRGB channel
+    full = base / base.max()  # the brightest colour of that hue
+    y_full = float(full @ y)
+    if a <= y_full:
+        return base * (a / float(base @ y))
+    t = (a - y_full) / (1.0 - y_full)
+    return np.clip(full + t * (1.0 - full), 0.0, 1.0)
 
 
 def _vec(name: str, a: ArrayLike, unit: str) -> NDArray[np.float64]:
@@ -367,6 +387,11 @@ class RenderLight:
         (3,) linear sRGB reflectance of the leaves [-] that :func:`render`
         uses when not given one: the scene's (``Scene.leaf_reflectance``) for
         :meth:`from_illumination`; None: :data:`LEAF_ALBEDO`.
+    ground_reflectance:
+        (3,) linear sRGB reflectance of the ground [-] that :func:`render`
+        uses when not given one: :func:`ground_colour` of the scene's
+        ``Scene.ground_albedo`` for :meth:`from_illumination` (the images'
+        ground reflects what the illumination's did); None: :data:`GROUND_ALBEDO`.
     """
 
     leaf_front_xyz: NDArray[np.float64]
@@ -377,6 +402,7 @@ class RenderLight:
     sun_normal_xyz: NDArray[np.float64]
     sky: SkyTable
     leaf_reflectance: NDArray[np.float64] | None = None
+    ground_reflectance: NDArray[np.float64] | None = None
 
     @classmethod
     def from_sky(
@@ -431,7 +457,8 @@ class RenderLight:
         the tree's occlusion; the renderer adds the sun per pixel with a
         shadow ray); the sky table and sun from ``light.scene.skies[h]`` with
         the beam ``light.sun_normal_illuminance[h]`` [lux]; the leaves'
-        reflectance for rendering from ``light.scene.leaf_reflectance``.
+        reflectance for rendering from ``light.scene.leaf_reflectance``, the
+        ground's from ``light.scene.ground_albedo`` (:func:`ground_colour`).
         ParameterError for a light without back faces (``back_faces=False``).
         """
         if not getattr(light, "info", {}).get("back_faces", True):
@@ -452,9 +479,12 @@ class RenderLight:
             n_azimuth=n_azimuth,
         )
         leaves = getattr(light.scene, "leaf_reflectance", None)  # None: LEAF_ALBEDO
-        if leaves is None:
-            return lit
-        return dataclasses.replace(lit, leaf_reflectance=np.asarray(leaves, dtype=np.float64))
+        ground = getattr(light.scene, "ground_albedo", None)  # None: GROUND_ALBEDO
+        return dataclasses.replace(
+            lit,
+            leaf_reflectance=None if leaves is None else np.asarray(leaves, dtype=np.float64),
+            ground_reflectance=None if ground is None else ground_colour(ground),
+        )
 
 
 def open_sky_xyz(sky: SkyModel, rings: int = 64, sectors: int = 128) -> NDArray[np.float64]:
@@ -502,7 +532,7 @@ def render(
     seed: int = 0,
     leaf_albedo: ArrayLike | None = None,
     bark_albedo: ArrayLike = BARK_ALBEDO,
-    ground_albedo: ArrayLike = GROUND_ALBEDO,
+    ground_albedo: ArrayLike | None = None,
     output: str = "xyz",
     sun_disc: bool = True,
     ground_plane: bool = True,
@@ -520,8 +550,9 @@ def render(
         image does not depend on the number of threads.
     leaf_albedo, ground_albedo:
         Linear sRGB reflectance [-]: (3,) for all, or (L, 3) per leaf / (V, 3)
-        per ground vertex (interpolated). ``leaf_albedo`` None (default): the
-        light's ``leaf_reflectance`` (the scene's), else :data:`LEAF_ALBEDO`.
+        per ground vertex (interpolated). None (default): the light's
+        ``leaf_reflectance`` / ``ground_reflectance`` (the scene's), else
+        :data:`LEAF_ALBEDO` / :data:`GROUND_ALBEDO`.
     bark_albedo:
         (3,) linear sRGB reflectance of the branches [-].
     output:
@@ -551,22 +582,25 @@ def render(
     )[0]
 
 
-def _leaf_albedo(given: ArrayLike | None, lights: Sequence[RenderLight]) -> ArrayLike:
-    """The leaves' reflectance: ``given``, else the lights' (their scene's), else
-    :data:`LEAF_ALBEDO`; ParameterError if the lights differ (one batch of
-    hours renders its leaves in one colour)."""
+def _lights_albedo(given: ArrayLike | None, lights: Sequence[RenderLight], what: str) -> ArrayLike:
+    """The leaves' (``what = "leaf"``) or the ground's reflectance: ``given``, else
+    the lights' ``<what>_reflectance`` (their scene's), else :data:`LEAF_ALBEDO` /
+    :data:`GROUND_ALBEDO`; ParameterError if the lights differ (one batch of
+    hours renders each surface in one colour)."""
     if given is not None:
         return given
     chosen = {
-        None if light.leaf_reflectance is None else tuple(np.asarray(light.leaf_reflectance))
+        None if (v := getattr(light, f"{what}_reflectance")) is None else tuple(np.asarray(v))
         for light in lights
     }
     if len(chosen) > 1:
         raise ParameterError(
-            "lights: their leaf_reflectance differ; render them apart, or pass leaf_albedo"
+            f"lights: their {what}_reflectance differ; render them apart, or pass {what}_albedo"
         )
     one = chosen.pop()
-    return LEAF_ALBEDO if one is None else one
+    if one is None:
+        return LEAF_ALBEDO if what == "leaf" else GROUND_ALBEDO
+    return one
 
 
 def render_hours(
@@ -577,7 +611,7 @@ def render_hours(
     seed: int = 0,
     leaf_albedo: ArrayLike | None = None,
     bark_albedo: ArrayLike = BARK_ALBEDO,
-    ground_albedo: ArrayLike = GROUND_ALBEDO,
+    ground_albedo: ArrayLike | None = None,
     output: str = "xyz",
     sun_disc: bool = True,
     ground_plane: bool = True,
@@ -635,9 +669,9 @@ def render_hours(
         _to_rgb(np.stack(sky)),
         bool(sun_disc),
         bool(ground_plane),
-        _albedo("leaf_albedo", _leaf_albedo(leaf_albedo, lights), n),
+        _albedo("leaf_albedo", _lights_albedo(leaf_albedo, lights, "leaf"), n),
         _albedo("bark_albedo", bark_albedo, 1)[0],
-        _albedo("ground_albedo", ground_albedo, v),
+        _albedo("ground_albedo", _lights_albedo(ground_albedo, lights, "ground"), v),
         *camera._args(),
         spp,
         seed,

@@ -737,9 +737,9 @@ def _render_frames(
 
 def _albedos(spec: SceneSpec, scene: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The ground's and the leaves' RGB reflectances [-] for images and the .glb."""
-    from .render import GROUND_ALBEDO
+    from .render import ground_colour
 
-    ground_rgb = np.clip(np.asarray(GROUND_ALBEDO) * (spec.ground.albedo / 0.2), 0.0, 1.0)
+    ground_rgb = ground_colour(spec.ground.albedo)
     return ground_rgb, np.asarray(scene.leaf_reflectance, dtype=float)
 
 
