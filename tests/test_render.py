@@ -379,3 +379,21 @@ def test_images_of_an_illumination_show_its_ground_albedo():
         y = np.median(frame.luminance[frame.kind == PIXEL_KINDS["ground_plane"]])
         e_open = float(np.asarray(light.open_ground_illuminance)[0])
         assert y == pytest.approx(albedo * e_open / np.pi, rel=0.02)
+
+
+@pytest.mark.parametrize(("width", "height"), [(160, 120), (320, 240), (1024, 768)])
+def test_captions_fit_in_the_frame(width, height):
+    """The captions of the methods' images, the strip and the animation: at 160 x 120 (the
+    run command's --small) they ran off the right edge ("...rendering: 0.0")."""
+    from polarplane.report import _caption
+
+    lines = [
+        "v1 (Visibility_1). At 12:00 solar time.",
+        "Illumination: 35.93 s; rendering: 0.47 s per frame.",
+        "day 175, 12:00 solar time (polar_plane)",
+    ]
+    out = np.asarray(_caption(np.zeros((height, width, 3), np.uint8), lines))
+    band = out[height:]
+    assert band.shape[0] > 0 and out.shape[1] == width
+    text = np.flatnonzero((band > 128).any(axis=(0, 2)))
+    assert text.min() >= 2 and text.max() <= width - 3  # a dark margin on both sides

@@ -273,12 +273,16 @@ def _finite(v: Any) -> Any:
 
 
 def _caption(image: NDArray[np.uint8], lines: list[str]) -> Any:
-    """The image with a dark caption band of ``lines`` at its bottom (a PIL image)."""
+    """The image with a dark caption band of ``lines`` at its bottom (a PIL image); the
+    text shrinks (down to 6 px) to fit the image's width with its margins."""
     from PIL import Image, ImageDraw, ImageFont
 
     h, w = image.shape[:2]
     size = max(10, round(h / 32))
     font = ImageFont.load_default(size=size)
+    while size > 6 and max(font.getlength(t) for t in lines) > w - size:
+        size -= 1
+        font = ImageFont.load_default(size=size)
     band = round(size * 1.35 * len(lines) + size * 0.6)
     out = Image.new("RGB", (w, h + band), (24, 24, 24))
     out.paste(Image.fromarray(image), (0, 0))
