@@ -397,3 +397,27 @@ def test_captions_fit_in_the_frame(width, height):
     assert band.shape[0] > 0 and out.shape[1] == width
     text = np.flatnonzero((band > 128).any(axis=(0, 2)))
     assert text.min() >= 2 and text.max() <= width - 3  # a dark margin on both sides
+
+
+def test_the_animation_keeps_smooth_gradients_smooth(tmp_path):
+    """day.gif: 256 colours per frame. Without dithering a sky's gradient fell into flat
+    bands (8 x 8 block means off by 1.2 levels at the 90th percentile, 2.1 at the 99th, on
+    this gradient of 6040 colours); error-diffused they keep the frame's local mean."""
+    from PIL import ImageSequence
+
+    from polarplane.report import _save_animation
+
+    h, w = 240, 320
+    yy, xx = np.mgrid[0:h, 0:w] / np.array([h, w])[:, None, None]
+    rgb = [120 + 80 * xx + 30 * yy, 100 + 60 * yy + 20 * xx, 60 + 40 * xx * yy]
+    img = np.round(np.stack(rgb, axis=-1)).astype(np.uint8)
+    spec = SimpleNamespace(solar_times=[12.0], day_of_year=175, method="v1")
+    path = _save_animation(spec, SimpleNamespace(hour_images={0: img}), tmp_path / "day.gif")
+    with Image.open(path) as gif:
+        shown = np.asarray(next(ImageSequence.Iterator(gif)).convert("RGB"))[:h].astype(float)
+
+    def blocks(a: np.ndarray) -> np.ndarray:
+        return a.reshape(h // 8, 8, w // 8, 8, 3).mean(axis=(1, 3))
+
+    err = np.abs(blocks(shown) - blocks(img.astype(float)))
+    assert np.percentile(err, 90) < 0.8 and np.percentile(err, 99) < 1.6

@@ -770,7 +770,8 @@ def _save_strip(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
 
 
 def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
-    """Every hour's frame, captioned, as a GIF at most 640 px wide, half a second each."""
+    """Every hour's frame, captioned, as a GIF at most 640 px wide, half a second each
+    (each frame dithered to its own palette of 256 colours)."""
     from PIL import Image
 
     hours = list(spec.solar_times)
@@ -787,6 +788,15 @@ def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
             g.resize((round(g.width * scale), round(g.height * scale)), Image.Resampling.LANCZOS)
             for g in gif
         ]
+    # Each frame's own 256 colours, error-diffused: without dithering the sky's smooth
+    # gradients fall into flat bands of one palette colour each.
+    gif = [
+        g.quantize(
+            palette=g.quantize(256, method=Image.Quantize.MEDIANCUT),
+            dither=Image.Dither.FLOYDSTEINBERG,
+        )
+        for g in gif
+    ]
     path.parent.mkdir(parents=True, exist_ok=True)
     gif[0].save(path, save_all=True, append_images=gif[1:], duration=500, loop=0, optimize=True)
     return path
