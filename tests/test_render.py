@@ -421,3 +421,25 @@ def test_the_animation_keeps_smooth_gradients_smooth(tmp_path):
 
     err = np.abs(blocks(shown) - blocks(img.astype(float)))
     assert np.percentile(err, 90) < 0.8 and np.percentile(err, 99) < 1.6
+
+
+def test_exposure_and_tone_map_take_what_they_say_and_refuse_the_rest():
+    """exposure_for took an (H, W, 3) XYZ frame (what tone_map takes) as luminance, mixing
+    X and Z into its percentile; a white given as text raised TypeError; tone_map turned
+    NaN pixels into 0 with a RuntimeWarning."""
+    y = np.arange(1.0, 101.0).reshape(10, 10)  # cd/m^2
+    xyz = np.stack([10.0 * y, y, 20.0 * y], axis=-1)
+    # The 90th percentile of 1..100 (linear interpolation): 90.1 cd/m^2.
+    assert pp.exposure_for(xyz) == pytest.approx(1.0 / 90.1)
+    assert pp.exposure_for(y) == pytest.approx(1.0 / 90.1)
+    assert pp.exposure_for(xyz, white=2.0) == pytest.approx(2.0 / 90.1)
+    with pytest.raises(ParameterError, match="frame: must be a Rendering"):
+        pp.exposure_for(np.ones((4, 4, 4)))
+    with pytest.raises(ParameterError, match="white"):
+        pp.exposure_for(y, white="a")
+    with pytest.raises(ParameterError, match="white"):
+        pp.exposure_for(y, white=-1.0)
+    bad = xyz.copy()
+    bad[3, 4, 1] = np.nan
+    with pytest.raises(ParameterError, match="frame: must be finite"):
+        pp.tone_map(bad, 0.01)

@@ -703,12 +703,22 @@ def exposure_for(
     The ``percentile`` of the frame's pixel luminance Y [cd/m^2] is mapped to
     the exposed value ``white`` (``white = 1`` shows as 80 % linear, 91 %
     sRGB after :func:`filmic`): ``exposure = white / Y_p``. ``frame`` is a
-    :class:`Rendering` or an (H, W) luminance array [cd/m^2].
+    :class:`Rendering`, an (H, W) luminance array [cd/m^2] or, as
+    :func:`tone_map` takes, an (H, W, 3) CIE XYZ array [cd/m^2] (its Y).
     """
-    lum = frame.luminance if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
+    if isinstance(frame, Rendering):
+        lum = frame.luminance
+    else:
+        lum = np.asarray(frame, dtype=np.float64)
+        if lum.ndim == 3 and lum.shape[2] == 3:
+            lum = lum[..., 1]
+        elif lum.ndim != 2:
+            raise ParameterError(
+                "frame: must be a Rendering, (H, W) luminance or (H, W, 3) XYZ [cd/m^2], "
+                f"got shape {lum.shape}"
+            )
     percentile = number("percentile", percentile, 0.0, 100.0, above=True)
-    if not (np.isfinite(white) and white > 0):
-        raise ParameterError(f"white: must be > 0, got {white!r}")
+    white = number("white", white, 0.0, above=True)
     y = float(np.percentile(lum, percentile))
     if not (np.isfinite(y) and y > 0):
         raise ParameterError(f"frame: its {percentile} % luminance is {y} cd/m^2; need > 0")
@@ -726,6 +736,8 @@ def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]
     xyz = frame.xyz if isinstance(frame, Rendering) else np.asarray(frame, dtype=np.float64)
     if xyz.ndim != 3 or xyz.shape[2] != 3:
         raise ParameterError(f"frame: must have shape (H, W, 3) XYZ [cd/m^2], got {xyz.shape}")
+    if not np.all(np.isfinite(xyz)):
+        raise ParameterError("frame: must be finite XYZ [cd/m^2] (it has NaN or infinite pixels)")
     rgb = filmic(colour.xyz_to_linear_srgb(xyz * exposure))
     return np.round(colour.linear_srgb_to_srgb(rgb) * 255.0).astype(np.uint8)
 
