@@ -443,3 +443,38 @@ def test_exposure_and_tone_map_take_what_they_say_and_refuse_the_rest():
     bad[3, 4, 1] = np.nan
     with pytest.raises(ParameterError, match="frame: must be finite"):
         pp.tone_map(bad, 0.01)
+
+
+def _linear(srgb: np.ndarray) -> np.ndarray:
+    a = np.asarray(srgb, dtype=float) / 255.0
+    return np.where(a <= 0.04045, a / 12.92, ((a + 0.055) / 1.055) ** 2.4)
+
+
+def test_the_strip_and_the_animation_shrink_in_linear_light(tmp_path):
+    """A 1-pixel black and white checkerboard is half the light of white: shrunk, it must
+    show linear 0.5 (sRGB 188), as light adds up. Resized in the 8-bit sRGB values it came
+    out at sRGB 128 (linear 0.22): fine sunlit leaves against dark gaps darkened."""
+    from PIL import ImageSequence
+
+    from polarplane.report import _save_animation, _save_strip
+
+    h, w = 96, 1024
+    board = np.where((np.add.outer(np.arange(h), np.arange(w)) % 2)[..., None] == 1, 255, 0)
+    board = np.repeat(board, 3, axis=2).astype(np.uint8)
+    frames = SimpleNamespace(hour_images={0: board, 1: board, 2: board})
+    spec = SimpleNamespace(
+        solar_times=[7.0, 12.0, 18.0],
+        day_of_year=175,
+        method="v1",
+        output=SimpleNamespace(strip=[7.0, 12.0, 18.0]),
+    )
+    with Image.open(_save_strip(spec, frames, tmp_path / "strip.png")) as im:
+        strip = np.asarray(im.convert("RGB"))
+    assert strip.shape[1] == 2048  # 3 x 1024 shrunk to the strip's 2048 px
+    inner = strip[4 : round(h * 2 / 3) - 4, 4:-4]
+    assert _linear(inner).mean() == pytest.approx(0.5, abs=0.02)
+    with Image.open(_save_animation(spec, frames, tmp_path / "day.gif")) as gif:
+        first = np.asarray(next(ImageSequence.Iterator(gif)).convert("RGB"))
+    assert first.shape[1] == 640
+    inner = first[4 : round(h * 640 / 1024) - 4, 4:-4]
+    assert _linear(inner).mean() == pytest.approx(0.5, abs=0.03)

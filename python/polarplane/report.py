@@ -297,6 +297,27 @@ def _caption(image: NDArray[np.uint8], lines: list[str]) -> Any:
     return out
 
 
+def _resize(image: Any, size: tuple[int, int]) -> Any:
+    """A display-sRGB PIL image resized (Lanczos) in linear light, as light adds up: in the
+    8-bit sRGB values a fine pattern of sunlit leaves and dark gaps comes out too dark."""
+    from PIL import Image
+
+    from .colour import linear_srgb_to_srgb
+
+    a = np.asarray(image.convert("RGB"), dtype=np.float64) / 255.0
+    linear = np.where(a <= 0.04045, a / 12.92, ((a + 0.055) / 1.055) ** 2.4)  # IEC 61966-2-1
+    channels = [
+        np.asarray(
+            Image.fromarray(linear[..., k].astype(np.float32), mode="F").resize(
+                size, Image.Resampling.LANCZOS
+            )
+        )
+        for k in range(3)
+    ]
+    shown = linear_srgb_to_srgb(np.clip(np.stack(channels, axis=-1), 0.0, 1.0))
+    return Image.fromarray(np.round(shown * 255.0).astype(np.uint8))
+
+
 def _hhmm(hour: float) -> str:
     minutes = round(hour * 60)
     return f"{minutes // 60:d}:{minutes % 60:02d}"
@@ -763,7 +784,7 @@ def _save_strip(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
     scale = min(1.0, 2048 / w)
     if scale < 1:
         size = (round(w * scale), round(strip.height * scale))
-        strip = strip.resize(size, Image.Resampling.LANCZOS)
+        strip = _resize(strip, size)
     path.parent.mkdir(parents=True, exist_ok=True)
     strip.save(path)
     return path
@@ -784,10 +805,7 @@ def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
     ]
     scale = min(1.0, 640 / gif[0].width)
     if scale < 1:
-        gif = [
-            g.resize((round(g.width * scale), round(g.height * scale)), Image.Resampling.LANCZOS)
-            for g in gif
-        ]
+        gif = [_resize(g, (round(g.width * scale), round(g.height * scale))) for g in gif]
     # Each frame's own 256 colours, error-diffused: without dithering the sky's smooth
     # gradients fall into flat bands of one palette colour each.
     gif = [
