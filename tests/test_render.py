@@ -478,3 +478,24 @@ def test_the_strip_and_the_animation_shrink_in_linear_light(tmp_path):
     assert first.shape[1] == 640
     inner = first[4 : round(h * 640 / 1024) - 4, 4:-4]
     assert _linear(inner).mean() == pytest.approx(0.5, abs=0.03)
+
+
+def test_text_and_nan_arguments_get_the_projects_errors():
+    """A colour or a beam given as text raised numpy's bare ValueError ("could not convert
+    string to float"), NaN image points gave NaN ray directions."""
+    leaf = np.array([[[-0.1, -0.1, 1.0], [0.1, -0.1, 1.0], [0.1, 0.1, 1.0], [-0.1, 0.1, 1.0]]])
+    geom = pp.RenderGeometry(leaves=leaf)
+    sky = _sky(12.0)
+    z = np.zeros((1, 3))
+    light = pp.RenderLight.from_sky(sky, z, z, np.zeros((0, 3)))
+    cam = pp.Camera(position=(0.0, -5.0, 1.0), target=(0.0, 0.0, 1.0), width=8, height=6)
+    with pytest.raises(ParameterError, match="ground_albedo: must be linear sRGB"):
+        pp.render(geom, light, cam, ground_albedo="red")
+    with pytest.raises(ParameterError, match="leaf_albedo: must be linear sRGB"):
+        pp.render(geom, light, cam, leaf_albedo=["a", 0, 0])
+    with pytest.raises(ParameterError, match="sun_normal_illuminance"):
+        pp.RenderLight.from_sky(sky, z, z, np.zeros((0, 3)), sun_normal_illuminance="a")
+    with pytest.raises(ParameterError, match="sun_normal_illuminance"):
+        pp.RenderLight.from_sky(sky, z, z, np.zeros((0, 3)), sun_normal_illuminance=-1.0)
+    with pytest.raises(ParameterError, match="xy: must be finite"):
+        cam.directions([[np.nan, 2.0]])

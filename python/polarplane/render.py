@@ -135,7 +135,10 @@ def _rows(name: str, a: ArrayLike, n: int | None, unit: str) -> NDArray[np.float
 
 
 def _albedo(name: str, a: ArrayLike, n: int) -> NDArray[np.float64]:
-    v = np.asarray(a, dtype=np.float64)
+    try:
+        v = np.asarray(a, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}: must be linear sRGB reflectances [-], got {a!r}") from None
     if v.shape == (3,):
         v = v[None, :]
     if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] not in (1, n):
@@ -206,6 +209,8 @@ class Camera:
         p = np.ascontiguousarray(np.atleast_2d(np.asarray(xy, dtype=np.float64)))
         if p.ndim != 2 or p.shape[1] != 2:
             raise ParameterError(f"xy: must have shape (N, 2) [px], got {p.shape}")
+        if not np.all(np.isfinite(p)):
+            raise ParameterError("xy: must be finite image points [px]")
         return _core.camera_directions(*self._args(), p)
 
     def pixel_directions(self) -> NDArray[np.float64]:
@@ -425,11 +430,13 @@ class RenderLight:
         ``sky``; a sun at or below the horizon gives no beam.
         """
         s = np.asarray(sky.sun.direction, dtype=np.float64).reshape(3)
-        e_sun = float(
-            sky.sun_normal_illuminance if sun_normal_illuminance is None else sun_normal_illuminance
+        given = sun_normal_illuminance
+        e_sun = number(
+            "sun_normal_illuminance",
+            sky.sun_normal_illuminance if given is None else given,
+            0.0,
+            unit="lux",
         )
-        if not (np.isfinite(e_sun) and e_sun >= 0):
-            raise ParameterError(f"sun_normal_illuminance: must be >= 0 lux, got {e_sun!r}")
         sun_xyz = (
             colour.xyY_to_xyz(np.asarray(sky.sun_chromaticity), e_sun)
             if s[2] > 0 and e_sun > 0
