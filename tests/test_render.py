@@ -499,3 +499,34 @@ def test_text_and_nan_arguments_get_the_projects_errors():
         pp.RenderLight.from_sky(sky, z, z, np.zeros((0, 3)), sun_normal_illuminance=-1.0)
     with pytest.raises(ParameterError, match="xy: must be finite"):
         cam.directions([[np.nan, 2.0]])
+
+
+def test_the_ground_under_the_trunk_is_shown_with_its_neighbours_light():
+    # A ground vertex inside the trunk sees no sky (every ray starts in the
+    # wood): its 0 is the data, but shown it darkened the cells round the
+    # trunk. Images and the glTF take the mean of its neighbours instead.
+    from polarplane.illuminate import GROUND_OFFSET, inside_branches
+    from polarplane.render import ground_outside_wood
+
+    plant = pp.tree("paper", seed=1).level(3)
+    ground = pp.Ground(extent=12.0, resolution=0.5)
+    scene = pp.Scene(pp.Site(39.28583, -0.26917), plant, 175, [7.0, 12.0], ground=ground)
+    light = pp.illuminate(scene, rings=16, sectors=32)
+    under = inside_branches(plant, ground.vertices + GROUND_OFFSET * ground.normals)
+    assert under.sum() == 1
+    (i,) = np.flatnonzero(under)
+    assert (light.ground_sky_xyz[i] == 0).all()  # the data as it is
+    shown = pp.RenderLight.from_illumination(light, 0).ground_sky_xyz
+    n = ground.cells + 1
+    j, k = divmod(int(i), n)
+    around = [(j + a) * n + k + b for a in (-1, 0, 1) for b in (-1, 0, 1) if a or b]
+    np.testing.assert_allclose(shown[i], light.ground_sky_xyz[around, 0].mean(axis=0))
+    assert shown[i, 1] > 1000.0
+    others = np.flatnonzero(~under)
+    np.testing.assert_array_equal(shown[others], light.ground_sky_xyz[others, 0])
+    # Without wood nothing is under it: the values stay as they are.
+    leaves_only = pp.Plant.from_leaves(plant.leaf_vertices)
+    open_scene = pp.Scene(scene.site, leaves_only, 175, [7.0, 12.0], ground=ground)
+    values = np.zeros((len(ground.vertices), 3))
+    values[i] = 5.0
+    np.testing.assert_array_equal(ground_outside_wood(open_scene, values), values)

@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 from . import colour
 from ._checks import hour_label
 from .mesh_io import RECORD, branch_record, leaf_record
-from .render import BARK_ALBEDO, filmic, ground_colour
+from .render import BARK_ALBEDO, filmic, ground_colour, ground_outside_wood
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
@@ -155,7 +155,8 @@ def save_lit_glb(
         out.add_geometry(branches, node_name="branches", geom_name="branches")
     if ground is not None:
         g = _mesh(np.asarray(ground.vertices, dtype=np.float64), np.asarray(ground.triangles))
-        sky = np.asarray(light.ground_sky_xyz, dtype=np.float64)  # (G, H, 3)
+        # (G, H, 3); under the trunk, the neighbours' light (render.ground_outside_wood).
+        sky = ground_outside_wood(scene, np.asarray(light.ground_sky_xyz, dtype=np.float64))
         sun_y = np.asarray(light.ground_sun_illuminance, dtype=np.float64)  # (G, H)
         for h, hour in enumerate(hours):
             # The sun's beam in the sky model's sun colour, scaled to its luminance Y.

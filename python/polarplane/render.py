@@ -62,6 +62,7 @@ __all__ = [
     "exposure_for",
     "filmic",
     "ground_colour",
+    "ground_outside_wood",
     "open_sky_xyz",
     "render",
     "render_hours",
@@ -480,7 +481,7 @@ class RenderLight:
             light.scene.skies[h],
             np.asarray(light.front_xyz)[:, h],
             np.asarray(light.back_xyz)[:, h],
-            np.asarray(light.ground_sky_xyz)[:, h],
+            ground_outside_wood(light.scene, np.asarray(light.ground_sky_xyz)[:, h]),
             sun_normal_illuminance=float(np.asarray(light.sun_normal_illuminance)[h]),
             n_elevation=n_elevation,
             n_azimuth=n_azimuth,
@@ -492,6 +493,44 @@ class RenderLight:
             leaf_reflectance=None if leaves is None else np.asarray(leaves, dtype=np.float64),
             ground_reflectance=None if ground is None else ground_colour(ground),
         )
+
+
+def ground_outside_wood(scene: Any, values: Any) -> NDArray[np.float64]:
+    """``values`` (G, ...) of ``scene``'s ground vertices for display, those
+    under the wood (inside a branch's prism, as the masks test them: a trunk
+    standing on the vertex) replaced by the mean of their nearest neighbours
+    outside it. No ground is seen there (the trunk covers it) and such a
+    vertex's light is 0 (every ray starts in the wood), which interpolated
+    over the cells around it darkened the visible ground near the trunk
+    (skylight up to 40 % low within half a metre of the paper tree's). The
+    illumination's own values are left as they are."""
+    from .illuminate import GROUND_OFFSET, inside_branches
+
+    v = np.array(values, dtype=np.float64)
+    g, plant = getattr(scene, "ground", None), getattr(scene, "plant", None)
+    if g is None or plant is None or not len(plant.branch_ids) or len(v) != len(g.vertices):
+        return v
+    under = inside_branches(plant, g.vertices + GROUND_OFFSET * g.normals)
+    if not under.any() or under.all():
+        return v
+    n = g.cells + 1
+    grid = v.reshape(n, n, -1)
+    known = ~under.reshape(n, n)
+    while not known.all():
+        # Each unknown vertex next to known ones takes their mean (8 neighbours).
+        total = np.zeros_like(grid)
+        count = np.zeros((n, n))
+        pad_v = np.pad(grid * known[..., None], ((1, 1), (1, 1), (0, 0)))
+        pad_k = np.pad(known, 1)
+        for dj in (-1, 0, 1):
+            for di in (-1, 0, 1):
+                if dj or di:
+                    total += pad_v[1 + dj : n + 1 + dj, 1 + di : n + 1 + di]
+                    count += pad_k[1 + dj : n + 1 + dj, 1 + di : n + 1 + di]
+        fill = ~known & (count > 0)
+        grid[fill] = total[fill] / count[fill][:, None]
+        known = known | fill
+    return grid.reshape(v.shape)
 
 
 def open_sky_xyz(sky: SkyModel, rings: int = 64, sectors: int = 128) -> NDArray[np.float64]:
