@@ -118,3 +118,11 @@ def test_the_ground_has_the_scenes_albedo(tmp_path):
     sunlit = light.ground_sun_illuminance[lit, 0] > 0.5 * e[lit]
     np.testing.assert_allclose(factor[sunlit], 0.6, rtol=0.02)
     np.testing.assert_allclose(factor[~sunlit], 0.6, rtol=0.05)
+
+
+def test_hours_a_minute_apart_are_refused(tmp_path):
+    # Their per-hour attributes would take one name (_COLOR_1200) and overwrite.
+    plant = pp.tree("paper", seed=1).level(4)
+    light = pp.illuminate(pp.Scene(SITE, plant, 175, [12.0, 12.001]), rings=8, sectors=16)
+    with pytest.raises(pp.ParameterError, match="12 h and 12.001 h round to the same minute"):
+        save_lit_glb(tmp_path / "t.glb", light, 1e-4)

@@ -421,6 +421,11 @@ def test_tree_command_prints_statistics_and_writes_mesh_and_preview(tmp_path, ca
     assert str(len(pp.tree("shrub", seed=2))) in text
     assert out.is_file() and out.with_suffix(".png").is_file()
     assert out.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "leaves only" not in text
+    # A .ply holds the leaves alone, and the command says so.
+    ply = tmp_path / "t.ply"
+    assert main(["tree", "--preset", "shrub", "--no-preview", "-o", str(ply)]) == 0
+    assert "leaves only: .ply holds no branches" in capsys.readouterr().out.replace("\n", " ")
 
 
 def test_tree_command_with_a_grammar_and_a_level(tmp_path, capsys):

@@ -50,7 +50,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from . import colour
-from ._checks import hour_label
+from ._checks import check_hour_labels, hour_label
 from .mesh_io import RECORD, branch_record, leaf_record
 from .render import BARK_ALBEDO, filmic, ground_colour, ground_outside_wood
 
@@ -108,6 +108,7 @@ def save_lit_glb(
         ground_albedo = ground_colour(scene.ground_albedo)
     plant, ground = scene.plant, scene.ground
     hours = np.asarray(light.hours, dtype=np.float64)
+    check_hour_labels("light.hours", hours)  # they name the per-hour attributes
     brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
     front = np.asarray(light.front_xyz, dtype=np.float64)  # (L, H, 3)
 

@@ -187,7 +187,9 @@ def run(args: argparse.Namespace) -> int:
     console.print(table)
     with status.status(f"writing {escape(str(args.output))}"):
         out = plant.save(args.output)
-    console.print(f"wrote {escape(str(out))}")
+    leaves_only = out.suffix.lower() == ".ply" and len(plant.branch_ids)
+    note = " (leaves only: .ply holds no branches; .obj and .glb do)" if leaves_only else ""
+    console.print(f"wrote {escape(str(out))}{note}")
     if not args.no_preview:
         with status.status("drawing the preview"):
             png = draw_preview(plant, out.with_suffix(".png"), title=f"{name}, seed {args.seed}")
