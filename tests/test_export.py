@@ -124,5 +124,5 @@ def test_hours_a_minute_apart_are_refused(tmp_path):
     # Their per-hour attributes would take one name (_COLOR_1200) and overwrite.
     plant = pp.tree("paper", seed=1).level(4)
     light = pp.illuminate(pp.Scene(SITE, plant, 175, [12.0, 12.001]), rings=8, sectors=16)
-    with pytest.raises(pp.ParameterError, match="12 h and 12.001 h round to the same minute"):
+    with pytest.raises(pp.ParameterError, match=r"12 h and 12\.001 h round to the same minute"):
         save_lit_glb(tmp_path / "t.glb", light, 1e-4)
