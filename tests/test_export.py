@@ -126,3 +126,14 @@ def test_hours_a_minute_apart_are_refused(tmp_path):
     light = pp.illuminate(pp.Scene(SITE, plant, 175, [12.0, 12.001]), rings=8, sectors=16)
     with pytest.raises(pp.ParameterError, match=r"12 h and 12\.001 h round to the same minute"):
         save_lit_glb(tmp_path / "t.glb", light, 1e-4)
+
+
+def test_a_lit_blocks_file_loads_back_with_its_clusters_trees_and_wood(tmp_path):
+    block = pp.orchard(rows=1, columns=2, spacing=6.0, level=4)
+    scene = pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=16.0, resolution=1.0))
+    light = pp.illuminate(scene, rings=8, sectors=16)
+    back = pp.Plant.load(save_lit_glb(tmp_path / "t.glb", light, 1e-4))
+    assert back.trees == 2
+    for name in ("leaf_cluster", "leaf_tree", "leaf_branch", "branch_tree", "branch_transforms"):
+        assert np.array_equal(getattr(back, name), getattr(block, name)), name
+    assert len(back.clusters) == len(block.clusters)

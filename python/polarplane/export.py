@@ -32,12 +32,13 @@ faces and they flicker. In trimesh (``trimesh.load(path).geometry["leaves"]``)
 COLOR_0 is ``mesh.visual.vertex_attributes["color"]`` and the hours'
 attributes are ``mesh.vertex_attributes["_COLOR_1200"]``, ``["_LUX_1200"]``,
 ...; ``pp.Plant.load`` reads the file's leaves back (not their backs nor the
-ground), leaf for leaf in the plant's order (all in one cluster), as the
-``leaves`` mesh's ``extras`` record them (key ``polarplane``: ``leaves``,
-each leaf's index, ``leaf_triangles``, its number of triangles, and with
-branches ``leaf_branch``, its branch's id; see :mod:`polarplane.mesh_io`),
-and the branches from theirs. The scene's ``extras`` (key ``polarplane``)
-record the hours [h], exposure [m^2/cd], method and what made it.
+ground), leaf for leaf in the plant's order, as the ``leaves`` mesh's
+``extras`` record them (key ``polarplane``: ``leaves``, each leaf's index,
+``leaf_triangles``, its number of triangles, ``leaf_cluster``, its cluster,
+for several trees ``leaf_tree``, and with branches ``leaf_branch``, its
+branch's id; see :mod:`polarplane.mesh_io`), and the branches from theirs.
+The scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
+[m^2/cd], method and what made it.
 """
 
 from __future__ import annotations
@@ -130,6 +131,10 @@ def save_lit_glb(
             if name == "leaves":
                 # Which triangles make which leaf, so that Plant.load rebuilds them.
                 record = leaf_record(np.arange(n_leaves), np.full(n_leaves, k - 2))
+                # Its clusters and trees too, as save_plant's nodes name them.
+                record["leaf_cluster"] = plant.leaf_cluster.tolist()
+                if plant.trees > 1:
+                    record["leaf_tree"] = plant.leaf_tree.tolist()
                 if len(plant.branch_ids):
                     record["leaf_branch"] = plant.leaf_branch.tolist()
                 mesh.metadata[RECORD] = record

@@ -518,6 +518,19 @@ def _geometries(
     return out, has_branches, branches_record
 
 
+def _record_labels(record: Any, key: str, n: int) -> NDArray[np.int64] | None:
+    """The whole numbers a .glb leaf record keeps under ``key``, one per leaf
+    of its ``n`` (``leaf_branch``, ``leaf_cluster``, ``leaf_tree``), or None
+    when it has none or they do not fit."""
+    if not isinstance(record, dict) or key not in record:
+        return None
+    try:
+        a = np.asarray(record[key], dtype=np.int64)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return a if a.shape == (n,) else None
+
+
 def _recorded_leaves(
     faces: NDArray[np.int64], props: dict[str, Any], record: Any
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]] | str | None:
@@ -744,14 +757,12 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
                 checks.append((name, a))
                 labels = clusters[firsts] if labelled else np.full(len(a), index, dtype=np.int64)
                 tree_labels = None if trees is None else trees[firsts]
-                bearers = None
-                if isinstance(record, dict) and "leaf_branch" in record:
-                    try:
-                        bearers = np.asarray(record["leaf_branch"], dtype=np.int64)
-                    except (TypeError, ValueError, OverflowError):
-                        bearers = None
-                    if bearers is not None and bearers.shape != keys.shape:
-                        bearers = None
+                # A lit scene's one leaves mesh records its leaves' clusters and trees.
+                own = _record_labels(record, "leaf_cluster", len(keys))
+                labels = labels if own is None else own
+                own_trees = _record_labels(record, "leaf_tree", len(keys))
+                tree_labels = tree_labels if own_trees is None else own_trees
+                bearers = _record_labels(record, "leaf_branch", len(keys))
                 read.append((False, name, a, labels, tree_labels, keys, bearers))
                 continue
             tri = v[faces]  # (T, 3, 3)
