@@ -36,6 +36,10 @@ def test_demo_writes_every_output(demo):
         (w, h), _, _ = _image(demo / "methods" / f"noon_{m}.png")
         assert w == 160 and h > 120  # the frame and its caption
     assert _image(demo / "fig7_strip.png")[0][0] == 3 * 160
+    # The rendered images carry the sRGB profile (test_render checks it).
+    for name in ("frames/hour_1200.png", "methods/noon_polar_plane.png", "fig7_strip.png"):
+        with Image.open(demo / name) as im:
+            assert len(im.info.get("icc_profile", b"")) > 100, name
     assert _image(demo / "day.gif")[1] == 3
     for name in ("illuminance_day", "sky_view_factor", "method_errors"):
         assert (demo / "plots" / f"{name}.png").stat().st_size > 1000

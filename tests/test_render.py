@@ -530,3 +530,20 @@ def test_the_ground_under_the_trunk_is_shown_with_its_neighbours_light():
     values = np.zeros((len(ground.vertices), 3))
     values[i] = 5.0
     np.testing.assert_array_equal(ground_outside_wood(open_scene, values), values)
+
+
+def test_pngs_carry_an_srgb_profile(tmp_path):
+    # So colour-managed viewers show the display-sRGB values as sRGB.
+    from io import BytesIO
+
+    from PIL import ImageCms
+
+    from polarplane.render import save_png
+
+    image = np.zeros((4, 6, 3), np.uint8)
+    image[1, 2] = (200, 100, 50)
+    path = save_png(tmp_path / "a" / "f.png", image)
+    with Image.open(path) as im:
+        assert np.array_equal(np.asarray(im), image)  # the values as given
+        profile = ImageCms.ImageCmsProfile(BytesIO(im.info["icc_profile"]))
+    assert "sRGB" in ImageCms.getProfileDescription(profile)

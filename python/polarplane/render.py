@@ -34,6 +34,7 @@ before the core sees it; a grey albedo rho gives exactly ``Y = rho E_Y / pi``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -67,6 +68,8 @@ __all__ = [
     "render",
     "render_hours",
     "save_png",
+    "save_srgb_png",
+    "srgb_icc_profile",
     "tone_map",
 ]
 
@@ -788,14 +791,35 @@ def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]
     return np.round(colour.linear_srgb_to_srgb(rgb) * 255.0).astype(np.uint8)
 
 
+@functools.cache
+def srgb_icc_profile() -> bytes | None:
+    """The bytes of an sRGB ICC profile (LittleCMS's, through Pillow's
+    ImageCms; 588 bytes) that the PNGs carry, so colour-managed viewers show
+    them as the sRGB they are; None where Pillow was built without it."""
+    try:
+        from PIL import ImageCms
+
+        return bytes(ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes())
+    except (ImportError, OSError, ValueError):  # pragma: no cover - Pillow without LittleCMS
+        return None
+
+
+def save_srgb_png(image: Any, path: str | Path) -> Path:
+    """Writes a PIL image of display-sRGB values as PNG with the sRGB profile
+    (:func:`srgb_icc_profile`); missing folders are created; returns the path."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    profile = srgb_icc_profile()
+    image.save(p, **({"icc_profile": profile} if profile else {}))
+    return p
+
+
 def save_png(path: str | Path, image: ArrayLike) -> Path:
-    """Writes an (H, W, 3) uint8 display-sRGB image as PNG through Pillow; returns the path."""
+    """Writes an (H, W, 3) uint8 display-sRGB image as PNG through Pillow, with
+    an sRGB ICC profile (:func:`srgb_icc_profile`); returns the path."""
     from PIL import Image
 
     a = np.asarray(image)
     if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
         raise ParameterError(f"image: must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(a).save(p)
-    return p
+    return save_srgb_png(Image.fromarray(a), path)

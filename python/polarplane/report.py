@@ -696,7 +696,15 @@ def _render_frames(
     them under ``out`` (named in ``files``), in batches that trace each
     camera ray once (``render_hours``), all at the brightest hour's exposure."""
     from ._checks import hour_label
-    from .render import RenderGeometry, RenderLight, exposure_for, render_hours, save_png, tone_map
+    from .render import (
+        RenderGeometry,
+        RenderLight,
+        exposure_for,
+        render_hours,
+        save_png,
+        save_srgb_png,
+        tone_map,
+    )
 
     o, hours = spec.output, list(spec.solar_times)
     n_frames = len(hours) if o.frames or o.animation or o.strip else 0
@@ -748,10 +756,7 @@ def _render_frames(
                     f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
                 ],
             )
-            p = out / "methods" / f"noon_{m}.png"
-            p.parent.mkdir(parents=True, exist_ok=True)
-            cap.save(p)
-            files[f"method_{m}"] = p
+            files[f"method_{m}"] = save_srgb_png(cap, out / "methods" / f"noon_{m}.png")
     seconds["render"] = time.perf_counter() - t0
     return _Frames(
         exposure,
@@ -785,9 +790,9 @@ def _save_strip(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
     if scale < 1:
         size = (round(w * scale), round(strip.height * scale))
         strip = _resize(strip, size)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    strip.save(path)
-    return path
+    from .render import save_srgb_png
+
+    return save_srgb_png(strip, path)
 
 
 def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
