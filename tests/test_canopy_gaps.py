@@ -16,6 +16,7 @@ own code: the geometry is drawn in numpy and the reference is the formula.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -180,6 +181,38 @@ def test_effective_lai_of_a_random_canopy_of_spherical_leaves_is_its_lai():
     # To 90 deg the rings past the slab's side see too little foliage
     # (1.347: the slab is finite).
     assert gf.effective_lai(90.0, pooled=True) < LAI - 4.0 * se
+
+
+@pytest.mark.slow
+def test_every_view_cap_of_a_random_canopy_reads_its_lai():
+    # A random slab has no preferred azimuth: each quarter of the view (the
+    # LAI-2200's 90 deg view cap) reads the true LAI, with the noise of a
+    # quarter of the rays; a reference 10 % off fails.
+    # Pooled (a point's 16 rays per ring in a quarter saturate near the
+    # horizon); its standard error from ten groups of ten points.
+    gf = slab_gaps("spherical")
+    groups = np.arange(len(gf.points)) % 10
+    for azimuth in (0.0, 90.0, 180.0, 270.0):
+        cap = (azimuth, 90.0)
+        pooled = gf.effective_lai(LAI_MAX_DEG, pooled=True, view_cap=cap)
+        parts = [
+            dataclasses.replace(
+                gf,
+                open=gf.open[groups == g],
+                above_horizon=gf.above_horizon[groups == g],
+                normals=gf.normals[groups == g],
+                points=gf.points[groups == g],
+            ).effective_lai(LAI_MAX_DEG, pooled=True, view_cap=cap)
+            for g in range(10)
+        ]
+        se = np.std(parts, ddof=1) / np.sqrt(10)
+        assert 0.005 < se < 0.05
+        assert abs(pooled - LAI) < 4.0 * se, (azimuth, pooled, se)
+        assert abs(pooled - 1.1 * LAI) > 4.0 * se
+    # The whole circle is no cap at all.
+    np.testing.assert_array_equal(
+        gf.effective_lai(LAI_MAX_DEG, view_cap=(123.0, 360.0)), gf.effective_lai(LAI_MAX_DEG)
+    )
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ from PIL import Image
 import polarplane as pp
 from polarplane.cli import main
 from polarplane.commands.gaps import photo_path
+from polarplane.errors import ParameterError
 from polarplane.gaps import BANDS_DEG
 
 
@@ -215,3 +216,40 @@ def test_gaps_default_point_stands_clear_of_a_leafless_trunk(tmp_path, capsys):
     # near-zenith rays heading west (ring 0 reaches 10 deg from the zenith).
     assert 0.5 < df["sky_view_factor"].iloc[0] < 0.9
     assert df["gap_fraction"].iloc[0] >= 0.5
+
+
+def test_a_view_cap_sees_the_tree_only_where_it_stands(tmp_path, capsys):
+    # 4 m east of the paper tree a cap looking west sees its crown, one looking
+    # east open sky: an LAI of exactly 0 (no ray there meets a leaf), and a
+    # cap on the crown reads more than the whole view, whose sky past the
+    # crown counts as gap.
+    plant = pp.tree("paper", seed=1)
+    gf = pp.gap_fraction(plant, [[4.0, 0.0, 0.05]], rings=32, sectors=64)
+    whole = gf.effective_lai()[0]
+    west = gf.effective_lai(view_cap=(270.0, 90.0))[0]
+    east = gf.effective_lai(view_cap=(90.0, 90.0))[0]
+    assert east == 0.0 and west > 3.0 * whole > 0.0
+    # The sectors a cap keeps: 16 of 64 for 90 deg, centred on the azimuth.
+    from polarplane.gaps import view_cap_sectors
+
+    keep = view_cap_sectors(64, (270.0, 90.0))
+    assert keep.sum() == 16
+    compass = (90.0 - (np.arange(64) + 0.5) * 360.0 / 64) % 360.0
+    assert np.all(np.abs(compass[keep] - 270.0) <= 45.0)
+    for bad, message in (
+        ((270.0, 0.0), "width in"),
+        ((270.0, 400.0), "width in"),
+        ((np.nan, 90.0), "finite azimuth"),
+        ((270.0, 1.0), "holds no sector centre"),
+        ("west", "must be"),
+    ):
+        with pytest.raises(ParameterError, match=message):
+            gf.effective_lai(view_cap=bad)
+    # The command: --view-cap, its LAI in the table and the CSV.
+    out = tmp_path / "g.csv"
+    argv = ["gaps", "--at", "4,0,0.05", "--rings", "32", "--sectors", "64", "--no-photo"]
+    assert main([*argv, "--view-cap", "270,90", "-o", str(out)]) == 0
+    assert "view cap 90° wide at azimuth 270°" in capsys.readouterr().out.replace("\n", " ")
+    assert pd.read_csv(out)["effective_lai"].iloc[0] == pytest.approx(west, rel=1e-12)
+    assert main([*argv, "--view-cap", "270", "-o", str(out)]) == 2
+    assert "--view-cap: must be AZ,WIDTH" in capsys.readouterr().err

@@ -37,6 +37,7 @@ __all__ = [
     "GapFraction",
     "gap_fraction",
     "lai_weights",
+    "view_cap_sectors",
 ]
 
 #: Edges of the default bands of angle from the normal [deg]: 15 degrees each.
@@ -133,17 +134,35 @@ class GapFraction:
 
     @overload
     def effective_lai(
-        self, max_angle_deg: float = ..., *, pooled: Literal[False] = ...
+        self,
+        max_angle_deg: float = ...,
+        *,
+        pooled: Literal[False] = ...,
+        view_cap: tuple[float, float] | None = ...,
     ) -> NDArray[np.float64]: ...
     @overload
-    def effective_lai(self, max_angle_deg: float = ..., *, pooled: Literal[True]) -> float: ...
+    def effective_lai(
+        self,
+        max_angle_deg: float = ...,
+        *,
+        pooled: Literal[True],
+        view_cap: tuple[float, float] | None = ...,
+    ) -> float: ...
     @overload
     def effective_lai(
-        self, max_angle_deg: float = ..., *, pooled: bool
+        self,
+        max_angle_deg: float = ...,
+        *,
+        pooled: bool,
+        view_cap: tuple[float, float] | None = ...,
     ) -> NDArray[np.float64] | float: ...
 
     def effective_lai(
-        self, max_angle_deg: float = LAI_MAX_ANGLE_DEG, *, pooled: bool = False
+        self,
+        max_angle_deg: float = LAI_MAX_ANGLE_DEG,
+        *,
+        pooled: bool = False,
+        view_cap: tuple[float, float] | None = None,
     ) -> NDArray[np.float64] | float:
         """The effective leaf area index above the points [m² m⁻²], read from
         the gaps as hemispherical photographs and the LAI-2000/2200 read it:
@@ -182,8 +201,16 @@ class GapFraction:
         counting as gap, not the plant's leaf area over its ground area:
         that needs a canopy wider than the view (or a view cap).
 
+        ``view_cap=(azimuth_deg, width_deg)`` reads only the sectors whose
+        centre lies within ``width_deg / 2`` of the compass azimuth
+        ``azimuth_deg`` (clockwise from north), as the LAI-2000/2200's view
+        caps restrict its view (to keep out the operator, a gap or, under a
+        lone tree, the open sky past it): e.g. ``(270, 90)`` looks west over
+        a quarter of the azimuths. Under a random canopy every cap reads the
+        same LAI, with the noise of fewer rays (docs/visibility.md).
+
         A ring with no open ray (of its m, or of the P m of all points when
-        pooled) saturates: its gap is taken as half a ray (0.5 / m or
+        pooled; of those in the view cap) saturates: its gap is taken as half a ray (0.5 / m or
         0.5 / (P m)) and a warning says how many, the LAI being then a lower
         bound. Raises ParameterError unless every normal lies within 1 deg
         of +z (the zenith angles are the rings' angles only looking up), for
@@ -199,12 +226,14 @@ class GapFraction:
                 f"normals: the effective LAI needs points looking up (normal within "
                 f"{UP_TOLERANCE_DEG:g} deg of +z); point {i} looks along {self.normals[i]}"
             )
+        seen = self.open if view_cap is None else self.open[..., view_cap_sectors(m, view_cap)]
+        k = seen.shape[2]
         if pooled:
-            gap = np.asarray(self.open.mean(axis=(0, 2)), dtype=np.float64)
-            rays = p * m
+            gap = np.asarray(seen.mean(axis=(0, 2)), dtype=np.float64)
+            rays = p * k
         else:
-            gap = self.gap
-            rays = m
+            gap = np.asarray(seen.mean(axis=2), dtype=np.float64)
+            rays = k
         used = w > 0
         saturated = gap[..., used] == 0.0
         if saturated.any():
@@ -229,12 +258,17 @@ class GapFraction:
         lai = 2.0 * contact @ w
         return float(lai) if pooled else np.asarray(lai, dtype=np.float64)
 
-    def to_dataframe(self, lai_max_angle_deg: float = LAI_MAX_ANGLE_DEG) -> Any:
+    def to_dataframe(
+        self,
+        lai_max_angle_deg: float = LAI_MAX_ANGLE_DEG,
+        view_cap: tuple[float, float] | None = None,
+    ) -> Any:
         """One row per point and ring: ``point``, its position ``x_m``, ``y_m``,
         ``z_m`` [m] and normal ``normal_x``, ``normal_y``, ``normal_z``, the
         point's ``sky_view_factor`` [-] and ``effective_lai`` [m² m⁻²]
         (:meth:`effective_lai` from the rings centred below
-        ``lai_max_angle_deg`` [deg]; empty, NaN, for a point not looking up)
+        ``lai_max_angle_deg`` [deg], through ``view_cap`` if given; empty,
+        NaN, for a point not looking up)
         repeated on its rows, the ``ring``, its centre ``angle_deg`` from the
         normal [deg] and its ``gap_fraction`` [-]."""
         import pandas as pd
@@ -244,9 +278,11 @@ class GapFraction:
         lai = np.full(p, np.nan)
         if up.any():
             some = self if up.all() else self._subset(up)
-            lai[up] = some.effective_lai(lai_max_angle_deg)
+            lai[up] = some.effective_lai(lai_max_angle_deg, view_cap=view_cap)
         else:
             lai_weights(n, lai_max_angle_deg)  # its argument checked all the same
+            if view_cap is not None:
+                view_cap_sectors(self.open.shape[2], view_cap)
         i = np.repeat(np.arange(p), n)
         return pd.DataFrame(
             {
@@ -451,6 +487,32 @@ def gap_fraction(
         normals=n,
         points=p,
     )
+
+
+def view_cap_sectors(sectors: int, view_cap: Any) -> NDArray[np.bool_]:
+    """(m,) the sectors of an upward plane inside ``view_cap`` = (compass
+    azimuth [deg], width [deg]): sector j's centre lies (j + 1/2) 360 / m
+    deg counter-clockwise from east, compass azimuth 90 deg minus that."""
+    try:
+        azimuth, width = (float(x) for x in view_cap)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"view_cap: must be (azimuth_deg, width_deg), got {view_cap!r}"
+        ) from None
+    if not (np.isfinite(azimuth) and np.isfinite(width) and 0.0 < width <= 360.0):
+        raise ParameterError(
+            f"view_cap: needs a finite azimuth and a width in (0, 360] deg, got {view_cap!r}"
+        )
+    phi = (np.arange(sectors) + 0.5) * 360.0 / sectors
+    compass = (90.0 - phi) % 360.0
+    off = np.abs((compass - azimuth + 180.0) % 360.0 - 180.0)  # [0, 180] deg
+    inside = off <= 0.5 * width + 1e-9
+    if not inside.any():
+        raise ParameterError(
+            f"view_cap: a width of {width:g} deg holds no sector centre of the "
+            f"{sectors}-sector plane ({360.0 / sectors:g} deg apart); widen it"
+        )
+    return np.asarray(inside, dtype=np.bool_)
 
 
 def lai_weights(rings: int, max_angle_deg: float = LAI_MAX_ANGLE_DEG) -> NDArray[np.float64]:

@@ -13,7 +13,9 @@ sky above the horizon), its effective leaf area index [m2 m-2] when looking
 up (Miller's integral over the rings whose centre lies below
 --lai-max-angle, default 75 deg, as the LAI-2000: GapFraction.effective_lai;
 for a lone plant the LAI of the view, the sky past the crown counting as
-gap) and its gap fraction in bands of 15 deg from the normal (zenith bands
+gap; --view-cap AZ,WIDTH reads it through a view cap, the azimuths within
+WIDTH/2 of the compass azimuth AZ only) and its gap fraction in bands of
+15 deg from the normal (zenith bands
 when looking up; each ring weighted by the solid angle it shares with the
 band), writes one row per point and ring (.csv, .csv.gz or .parquet: the
 point, its normal, the ring's centre angle from the normal [deg], its gap
@@ -39,7 +41,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ParameterError
-from ..gaps import BANDS_DEG, LAI_MAX_ANGLE_DEG, MAX_PHOTOS, gap_fraction, lai_weights
+from ..gaps import (
+    BANDS_DEG,
+    LAI_MAX_ANGLE_DEG,
+    MAX_PHOTOS,
+    view_cap_sectors,
+    gap_fraction,
+    lai_weights,
+)
 from ..illuminate import inside_branches, table_extension
 from ..plant import Plant
 from ..polar_plane import PolarPlane
@@ -98,6 +107,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         metavar="DEG",
         help="the effective LAI from the rings whose centre lies below this zenith angle "
         f"[deg], in (0, 90] (default {LAI_MAX_ANGLE_DEG:g}, as the LAI-2000)",
+    )
+    p.add_argument(
+        "--view-cap",
+        default=None,
+        metavar="AZ,WIDTH",
+        help="the effective LAI through a view cap, as the LAI-2000/2200's: only the "
+        "azimuths within WIDTH/2 of the compass azimuth AZ [deg, clockwise from north], "
+        "e.g. 270,90 (the table's gap fractions keep the whole view)",
     )
     p.add_argument(
         "-o",
@@ -170,6 +187,16 @@ def run(args: argparse.Namespace) -> int:
         )
     PolarPlane(args.rings, args.sectors)  # the plane refused before any work
     lai_weights(args.rings, args.lai_max_angle)  # and the LAI's rings
+    cap = None
+    if args.view_cap is not None:
+        try:
+            az, width = (float(x) for x in str(args.view_cap).split(","))
+        except ValueError:
+            raise ParameterError(
+                f"--view-cap: must be AZ,WIDTH in degrees such as 270,90, got {args.view_cap!r}"
+            ) from None
+        cap = (az, width)
+        view_cap_sectors(args.sectors, cap)  # refused before any work
     normal = _triple("--normal", args.normal)
     if np.linalg.norm(normal) < 1e-12:
         raise ParameterError(f"--normal: must not be zero, got {args.normal!r}")
@@ -200,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
             progress=say,
         )
     up = bool(gaps.looking_up.all())  # one --normal for all points
-    df = gaps.to_dataframe(args.lai_max_angle)
+    df = gaps.to_dataframe(args.lai_max_angle, view_cap=cap)
     lai = df["effective_lai"].to_numpy()[:: len(gaps.angle_deg)]  # one per point
     args.output.parent.mkdir(parents=True, exist_ok=True)
     if kind == "parquet":
@@ -208,8 +235,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         df.to_csv(args.output, index=False)
     bands_of = "zenith band" if up else "band of angle from the normal"
+    through = "" if cap is None else f", view cap {cap[1]:g}° wide at azimuth {cap[0]:g}°"
     lai_note = (
-        f"; effective LAI \\[m² m⁻²] from the rings below {args.lai_max_angle:g}°" if up else ""
+        f"; effective LAI \\[m² m⁻²] from the rings below {args.lai_max_angle:g}°{through}"
+        if up
+        else ""
     )
     table = Table(
         title=f"gap fraction [-] by {bands_of} \\[deg] ({len(plant)} leaves, "
