@@ -45,9 +45,9 @@ from ..gaps import (
     BANDS_DEG,
     LAI_MAX_ANGLE_DEG,
     MAX_PHOTOS,
-    view_cap_sectors,
     gap_fraction,
     lai_weights,
+    view_cap_sectors,
 )
 from ..illuminate import inside_branches, table_extension
 from ..plant import Plant
