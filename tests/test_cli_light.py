@@ -213,7 +213,7 @@ def test_parse_days():
         ("264-80", "goes backwards"),
         ("80-264/7", "give 80-262/7"),
         ("80-90/0", "step of 1 day"),
-        ("366", r"days \[366\] outside \[1, 365\]"),
+        ("366", r"days \[366\] outside \[1, 365\] \(days of the year\) \(not a leap year"),
         ("0,5", r"days \[0\] outside"),
         ("june", "cannot read 'june'"),
         ("1.5", "cannot read '1.5'"),
@@ -254,6 +254,12 @@ def test_light_over_a_season(tmp_path, capsys, monkeypatch):
     assert main([*base, "--days", "172,173"]) == 0
     assert len(pd.read_parquet("daily.parquet")) == 2 * n
     assert not (tmp_path / "leaves.parquet").exists()
+    # One hour integrates to no day: the hourly table then, per day.
+    assert (
+        main([*base[:3], "--hours", "12", "--rings", "8", "--sectors", "16", "--days", "172,173"])
+        == 0
+    )
+    assert sorted(set(pd.read_parquet("leaves.parquet")["day_of_year"])) == [172, 173]
     capsys.readouterr()
     assert main([*base, "--days", "172,175", "--compare"]) == 2
     assert "--compare compares the methods on one day" in capsys.readouterr().err

@@ -396,3 +396,29 @@ def test_an_edited_branch_record_is_warned_of_and_set_aside(tmp_path):
     with pytest.warns(UserWarning, match="branch record does not make branches.*parent id 99999"):
         back = pp.Plant.load(tmp_path / "bad.obj")
     assert len(back) == len(plant) and len(back.branch_ids) == 0
+
+
+def test_an_edited_leaf_branch_record_is_warned_of(tmp_path):
+    # The wood loads, but the leaves lose their branches (levels of detail
+    # then group them by cluster): said, not silent.
+    plant = pp.tree("paper", seed=1).level(2)
+    text = plant.save(tmp_path / "p.obj").read_text()
+    cut = [
+        " ".join(line.split()[:-1]) if line.startswith("#@leaf_branch") else line
+        for line in text.splitlines()
+    ]
+    (tmp_path / "cut.obj").write_text("\n".join(cut) + "\n")
+    with pytest.warns(UserWarning, match="which branch bears each leaf is missing or does not fit"):
+        back = pp.Plant.load(tmp_path / "cut.obj")
+    assert len(back.branch_ids) == len(plant.branch_ids) and (back.leaf_branch == -1).all()
+
+
+def test_a_glb_loads_with_the_up_axis_it_was_written_with(tmp_path):
+    plant = pp.tree("shrub", seed=1).level(3)
+    for up in ("y", "z"):
+        back = pp.Plant.load(plant.save(tmp_path / f"{up}.glb", up=up))  # no up given
+        np.testing.assert_allclose(back.leaf_vertices, plant.leaf_vertices, atol=ATOL)
+        np.testing.assert_array_equal(back.branch_transforms, plant.branch_transforms)
+    # An explicit up still wins (here the wrong one: turned).
+    turned = pp.Plant.load(tmp_path / "z.glb", up="y")
+    assert not np.allclose(turned.leaf_vertices, plant.leaf_vertices, atol=1e-3)

@@ -207,7 +207,8 @@ def parse_days(text: str, last: int, option: str = "--days") -> list[int]:
     out = sorted(days)
     bad = [d for d in out if not 1 <= d <= last]
     if bad:
-        raise ParameterError(f"{option}: days {bad} outside [1, {last}] (days of the year)")
+        leap = " (not a leap year: --year)" if bad == [366] and last == 365 else ""
+        raise ParameterError(f"{option}: days {bad} outside [1, {last}] (days of the year){leap}")
     return out
 
 

@@ -24,7 +24,8 @@ faces in leaf order), and in .glb each mesh's ``extras`` entry
 :data:`RECORD` (:func:`leaf_record`: ``leaves``, each leaf's index in the
 plant, and ``leaf_triangles``, its number of triangles, in the mesh's order).
 glTF is Y-up by specification, so .glb files are written Y-up; .obj and
-.ply Z-up unless ``up="y"``.
+.ply Z-up unless ``up="y"``. A .glb records the up axis it was written with
+(scene ``extras``), and reading follows it unless ``up`` is given.
 
 Reading (:func:`load_parts`): every face of every object except ``branches``,
 ``ground`` and ``leaf_backs`` (the ground and the leaves' back faces of a lit
@@ -476,13 +477,14 @@ def _natural_key(name: str) -> tuple[Any, ...]:
 def _geometries(
     path: Path, ext: str
 ) -> tuple[
-    list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]], bool, Any
+    list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]], bool, Any, Any
 ]:
     """(name, world vertices, triangles, integer face properties, leaf record)
     per object of the file: the properties a .ply's ``cluster``, ``tree`` and
     :data:`LEAF` ones it has, the record a .glb mesh's ``extras`` entry
-    :data:`RECORD` (None without); whether it has a ``branches`` object, and
-    that object's record (None without)."""
+    :data:`RECORD` (None without); whether it has a ``branches`` object,
+    that object's record (None without), and the up axis a polarplane .glb
+    records in its scene's ``extras`` (None without)."""
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
@@ -515,7 +517,9 @@ def _geometries(
         record = geom.metadata.get(RECORD) if ext == ".glb" else None
         out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), props, record))
     out.sort(key=lambda t: _natural_key(t[0]))
-    return out, has_branches, branches_record
+    made = scene.metadata.get(RECORD) if isinstance(scene.metadata, dict) else None
+    file_up = made.get("up") if isinstance(made, dict) else None
+    return out, has_branches, branches_record, file_up
 
 
 def _record_labels(record: Any, key: str, n: int) -> NDArray[np.int64] | None:
@@ -734,7 +738,10 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         # As parts, but for another tool's triangles, still to be joined in
         # pairs: (True, name, triangles, cluster, tree or None, None, None).
         read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any, Any]] = []
-        geometries, has_branches, raw_branches = _geometries(path, ext)
+        geometries, has_branches, raw_branches, file_up = _geometries(path, ext)
+        if up is None and file_up in ("y", "z"):
+            # The up axis the file says it was written with (save_plant's up=).
+            rot = _Y_TO_Z if file_up == "y" else np.eye(3)
         for index, (name, v, faces, props, record) in enumerate(geometries):
             if len(faces) == 0:
                 continue
@@ -821,6 +828,14 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
                 leaf_branch = np.asarray(obj_leaf_branch, dtype=np.int64)
         elif all(b is not None for *_, b in parts):
             leaf_branch = np.concatenate([b for *_, b in parts])
+        if leaf_branch is None:
+            warnings.warn(
+                f"{path}: its record of which branch bears each leaf is missing or does not "
+                f"fit its {len(polygons)} leaves (an edited file?), so the leaves load without "
+                "their branches: the wood still occludes, but levels of detail group the "
+                "leaves by cluster",
+                stacklevel=3,
+            )
     # Leaves polarplane wrote come back in the order of the plant saved.
     if all(keys is not None for *_, keys, _ in parts):
         order = np.argsort(np.concatenate([keys for *_, keys, _ in parts]), kind="stable")

@@ -385,8 +385,9 @@ class Plant:
         occlude as before. .ply holds the leaves only. Another tool's
         ``branches`` object, without the record, is skipped with a warning;
         its triangles are joined in pairs where they make flat convex quads.
-        ``up`` is the file's up axis, "z" or "y" (default "y" for .glb, as
-        glTF prescribes, else "z"). See :func:`polarplane.mesh_io.load_parts`.
+        ``up`` is the file's up axis, "z" or "y" (default: the one a .glb
+        that polarplane wrote records, else "y" for .glb, as glTF
+        prescribes, and "z" for the others). See :func:`polarplane.mesh_io.load_parts`.
         """
         from .mesh_io import load_parts
 

@@ -33,7 +33,8 @@ computed on the first day and reused (they do not depend on the sky); the
 tables gain a ``day_of_year`` column (one row per leaf and day in
 ``--daily``, per leaf, day and hour in ``-o``), and the summary gives each
 day's daily light integral of the leaves against open ground's. Without
-``-o`` or ``--daily`` it writes ``daily.parquet``.
+``-o`` or ``--daily`` it writes ``daily.parquet`` (``leaves.parquet`` for a
+single hour, which integrates to no day).
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
@@ -420,7 +421,10 @@ def run(args: argparse.Namespace) -> int:
     block = check_plant_options(args)
     out = None
     if days is not None and args.output is None and args.daily is None:
-        args.daily = writable("--daily", Path("daily.parquet"))
+        if len(hours) >= 2:
+            args.daily = writable("--daily", Path("daily.parquet"))
+        else:  # one hour integrates to no day: the hourly table, per day
+            args.output = writable("--output", Path("leaves.parquet"))
     if args.output is not None or not (args.compare or days is not None):
         # (A given -o is checked with the other commands' outputs, in cli.py.)
         out = args.output or writable("--output", Path("leaves.parquet"))
@@ -652,8 +656,9 @@ def _season(
             str(day), date_text, f"{dli:.1f}", f"{open_dli:.1f}", f"{ratio:.3f}", f"{sun:.1f}"
         )
     console.print(summary)
+    once = ", masks computed once" if args.method == "polar_plane" else ""
     console.print(
-        f"{time.perf_counter() - t0:.2f} s in all, masks computed once "
+        f"{time.perf_counter() - t0:.2f} s in all{once} "
         f"({', '.join(f'{k} {v:.2f} s' for k, v in seconds.items())}); "
         f"wrote {escape(' and '.join(wrote))}"
     )

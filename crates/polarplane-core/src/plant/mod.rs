@@ -296,6 +296,11 @@ fn leaves_of(
 /// Largest departure of a branch transform's rotation from orthonormal [-].
 const ROTATION_TOL: f64 = 1e-6;
 
+/// Largest branch length, radius or distance of its base from the origin
+/// accepted [m] (1000 km: far past any plant; larger values, in other units
+/// or corrupted, break the prisms' precision).
+pub const MAX_BRANCH_EXTENT: f64 = 1e6;
+
 /// Checks branch records as [`Plant::from_parts`] documents; returns the
 /// index of each id.
 fn check_branches(branches: &[Branch]) -> Result<std::collections::HashMap<usize, usize>> {
@@ -315,6 +320,17 @@ fn check_branches(branches: &[Branch]) -> Result<std::collections::HashMap<usize
                     format!("has {what} radius {r} m; it must be finite and not negative"),
                 ));
             }
+        }
+        let base = b.transform.w_axis.truncate().length();
+        let size = b.length.max(b.base_radius).max(b.top_radius).max(base);
+        if size > MAX_BRANCH_EXTENT {
+            return Err(bad(
+                i,
+                format!(
+                    "has a length, radius or base {size:e} m from the origin, past \
+                     {MAX_BRANCH_EXTENT:e} m (are its coordinates in metres?)"
+                ),
+            ));
         }
         let m = b.transform;
         let r = DMat3::from_cols(
@@ -1104,6 +1120,11 @@ mod tests {
             (
                 "not a rotation",
                 Box::new(|b, _, _| b[1].transform.w_axis.w = 2.0),
+            ),
+            ("past 1e6 m", Box::new(|b, _, _| b[1].base_radius = 1e50)),
+            (
+                "past 1e6 m",
+                Box::new(|b, _, _| b[1].transform.w_axis.x = 1e308),
             ),
             (
                 "which an earlier branch has too",
