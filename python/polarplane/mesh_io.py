@@ -175,9 +175,7 @@ def branch_record(plant: Plant, rot: NDArray[np.float64]) -> dict[str, Any]:
     .glb's branch mesh :data:`RECORD`): :data:`BRANCH_KEYS` and ``transform``,
     each a row-major 4 x 4 in the file's frame (turned by ``rot`` as the
     vertices are: rows of 0, 1 and -1, so exactly)."""
-    r4 = np.eye(4)
-    r4[:3, :3] = rot
-    transforms = np.einsum("ij,bjk->bik", r4, plant.branch_transforms)
+    transforms = _turned(plant.branch_transforms, rot)
     return {
         "id": plant.branch_ids.tolist(),
         "parent": plant.branch_parents.tolist(),
@@ -209,10 +207,16 @@ def _branches_of_record(record: Any, rot: NDArray[np.float64]) -> dict[str, Any]
     b = len(out["id"])
     if m.shape != (b, 16) or any(a.shape != (b,) for a in out.values()):
         return "its branch record's fields are not one value (a 4 x 4 transform) per branch"
+    out["transform"] = _turned(m.reshape(b, 4, 4), rot)
+    return out
+
+
+def _turned(transforms: NDArray[np.float64], rot: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(B, 4, 4) local-to-world ``transforms`` turned by the 3 x 3 ``rot``
+    (the file's frame and back: rows of 0, 1 and -1, so exactly)."""
     r4 = np.eye(4)
     r4[:3, :3] = rot
-    out["transform"] = np.einsum("ij,bjk->bik", r4, m.reshape(b, 4, 4))
-    return out
+    return np.asarray(np.einsum("ij,bjk->bik", r4, transforms), dtype=np.float64)
 
 
 def _runs(labels: NDArray[np.int64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:

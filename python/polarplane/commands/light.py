@@ -46,6 +46,7 @@ from __future__ import annotations
 import argparse
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -450,16 +451,22 @@ def run(args: argparse.Namespace) -> int:
                 "no leaf modules); its branches' shade on the ground is in the library: "
                 "pp.illuminate(scene).ground_dataframe()"
             )
-        scene = Scene(
-            site,
-            plant,
-            day,
-            hours,
-            year=args.year,
-            turbidity=args.turbidity,
-            ground_albedo=args.albedo,
-            sky_calibration=args.calibration,
-        )
+
+        def scene_on(d: int, ground: Any = None) -> Scene:
+            """The options' scene on day ``d`` (on ``ground``, default its own)."""
+            return Scene(
+                site,
+                plant,
+                d,
+                hours,
+                year=args.year,
+                turbidity=args.turbidity,
+                ground_albedo=args.albedo,
+                sky_calibration=args.calibration,
+                ground=ground,
+            )
+
+        scene = scene_on(day)
         status.update("sky of each hour")
         t_sky = time.perf_counter()
         _ = scene.skies, scene.open_ground_xyz
@@ -512,7 +519,7 @@ def run(args: argparse.Namespace) -> int:
             if out is None and args.daily is None:
                 return 0
         if days is not None:
-            return _season(console, scene, days, args, kw, say, (out, t0, setup))
+            return _season(console, scene, scene_on, days, args, kw, say, (out, t0, setup))
         light = illuminate(scene, args.method, progress=say, **kw)
     t_out = time.perf_counter()
     wrote = []
@@ -568,6 +575,7 @@ def run(args: argparse.Namespace) -> int:
 def _season(
     console: Any,
     first: Scene,
+    scene_on: Callable[[int, Any], Scene],
     days: list[int],
     args: argparse.Namespace,
     kw: dict[str, Any],
@@ -575,7 +583,8 @@ def _season(
     run_state: tuple[Path | None, float, dict[str, float]],
 ) -> int:
     """``polarplane light --days``: ``first`` (the scene of ``days[0]``) and
-    a scene like it on each later day, lit with the masks of the first; the
+    ``scene_on(day, first.ground)`` on each later day, lit with the masks of
+    the first (the same ground, so the ground's masks too); the
     tables with a ``day_of_year`` column; a summary row per day."""
     import pandas as pd
     from rich.markup import escape
@@ -589,21 +598,7 @@ def _season(
     rows: list[tuple[int, str, float, float, float]] = []
     seconds: dict[str, float] = dict(setup)
     for i, day in enumerate(days):
-        scene = (
-            first
-            if i == 0
-            else Scene(
-                first.site,
-                plant,
-                day,
-                first.solar_times,
-                year=first.year,
-                turbidity=first.turbidity,
-                ground_albedo=first.ground_albedo,
-                sky_calibration=args.calibration,
-                ground=first.ground,
-            )
-        )
+        scene = first if i == 0 else scene_on(day, first.ground)
 
         def stage(msg: str, done: float | None = None, day: int = day, i: int = i) -> None:
             say(f"day {day} ({i + 1} of {len(days)}): {msg}", done=done)
@@ -616,18 +611,19 @@ def _season(
             df = light.to_dataframe()
             df.insert(0, "day_of_year", day)
             hourly.append(df)
-        if args.daily is not None:
-            df = light.daily_dataframe()
-            df.insert(0, "day_of_year", day)
-            daily.append(df)
-        seconds["tables"] = seconds.get("tables", 0.0) + time.perf_counter() - t_tables
+        # The day's table (two hours or more; --daily needs them): written and summed.
+        day_table = light.daily_dataframe() if first.hours >= 2 else None
         date = pd.Timestamp(year=first.year, month=1, day=1) + pd.Timedelta(days=day - 1)
-        if first.hours >= 2:
+        if day_table is not None:
             dli = float(np.average(light.daily_integral("total", "par"), weights=area))
-            sun = float(np.average(light.daily_dataframe()["sun_h"], weights=area))
+            sun = float(np.average(day_table["sun_h"], weights=area))
             rows.append((day, date.strftime("%d %b"), dli, light.open_daily_integral("par"), sun))
+            if args.daily is not None:
+                day_table.insert(0, "day_of_year", day)
+                daily.append(day_table)
         else:
             rows.append((day, date.strftime("%d %b"), np.nan, np.nan, np.nan))
+        seconds["tables"] = seconds.get("tables", 0.0) + time.perf_counter() - t_tables
     t_out = time.perf_counter()
     wrote = []
     for path, frames in ((out, hourly), (args.daily, daily)):
