@@ -219,10 +219,11 @@ def heuristics_row() -> list[list[Any]]:
     scene = pp.Scene(SITE, plant, 175, HOURS)
     c, n, a = plant.leaf_centers, plant.leaf_normals, plant.leaf_areas
     suns = np.ascontiguousarray(scene.sun_directions)
-    centre = tuple(c.mean(axis=0))
-    radius = float(np.linalg.norm(c - c.mean(axis=0), axis=1).max())
+    of = np.zeros(len(c), dtype=np.int64)  # one tree: one crown
+    centre = c.mean(axis=0)[None, :]
+    radius = np.array([np.linalg.norm(c - centre, axis=1).max()])
     kernels = {
-        "v1": lambda: [_core.visibility_1(c, centre, radius, tuple(s), 0.1, 1.0) for s in suns],
+        "v1": lambda: [_core.visibility_1(c, of, centre, radius, tuple(s), 0.1, 1.0) for s in suns],
         "v2": lambda: _core.visibility_2(c, n, a, 0.5, 0.5, 1.0),
         "v3": lambda: _core.visibility_3(c, n, a, suns, 0.5, 0.5, 1.0, 0.2),
     }

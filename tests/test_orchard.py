@@ -152,11 +152,47 @@ def test_neighbours_only_add_occlusion_and_the_middle_tree_sees_least_sky():
     pol = pp.illuminate(noon, ground=False, back_faces=False)
     err = relative_errors(pol.sky_illuminance, ref.sky_illuminance)
     assert err["mean"] < 0.03 and err["pairs"] > 0.99 * len(small), err
-    # The heuristics take one crown: they say so.
-    with pytest.warns(UserWarning, match="2 trees"):
+    # The heuristics were fitted on one tree: they say so.
+    with pytest.warns(UserWarning, match="this plant is 2 trees"):
         pp.illuminate(pp.Scene(SITE, pp.orchard(rows=1, columns=2, level=3), 175, [12]), "v1")
     df = block.to_dataframe()
     assert sorted(df["tree"].unique()) == list(range(9))
+
+
+def test_v1_shades_each_tree_by_its_neighbours_as_the_exact_method_does():
+    # An east-west row of three trees. The light each tree loses to its
+    # neighbours (its leaves' sky and sun in the row over the same tree lit
+    # alone) by polar_plane, and by v1, whose crowns are balls on the sun's
+    # path: the west tree in the morning, the east one in the evening, and
+    # little at noon. Taken as one crown the row gave the east tree 8.5 %
+    # more light at 7 h than alone (the exact method: 2.1 % less).
+    row = pp.orchard(rows=1, columns=3, level=3)
+    kw = {"ground": False, "back_faces": False, "rings": 16, "sectors": 32}
+    alone = [pp.Plant.from_leaves(row.leaf_vertices[row.leaf_tree == t]) for t in range(3)]
+
+    def light(plant: pp.Plant, method: str, hour: int) -> float:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # v1 on several trees says so
+            r = pp.illuminate(pp.Scene(SITE, plant, 175, [hour]), method, **kw)
+        return (r.sky_illuminance + r.sun_illuminance)[:, 0] * plant.leaf_areas
+
+    for hour in (7, 12, 17):
+        lost = {}
+        for method in ("polar_plane", "v1"):
+            e = light(row, method, hour)
+            lost[method] = np.array(
+                [
+                    1 - e[row.leaf_tree == t].sum() / light(alone[t], method, hour).sum()
+                    for t in range(3)
+                ]
+            )
+        exact, v1 = lost["polar_plane"], lost["v1"]
+        assert np.abs(v1 - exact).max() < 0.06, (hour, exact, v1)
+        assert np.all(v1 > -0.005), (hour, v1)  # no tree gains from its neighbours
+        if hour != 12:
+            shaded = 0 if hour == 7 else 2  # the tree on the side away from the sun
+            assert exact[shaded] > 0.05 and v1[shaded] > 0.05, (hour, exact, v1)
+            assert exact[2 - shaded] < 0.03 and v1[2 - shaded] < 0.03, (hour, exact, v1)
 
 
 def test_light_command_lights_an_orchard(tmp_path, capsys):
@@ -205,7 +241,9 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
     assert table["leaf"].nunique() == len(pp.orchard(rows=1, columns=2, level=3))
     trunk = [table[table["tree"] == k][["x_m", "y_m"]].mean() for k in (0, 1)]
     assert abs(trunk[1]["y_m"] - trunk[0]["y_m"]) > 3.0 > abs(trunk[1]["x_m"] - trunk[0]["x_m"])
-    assert "polarplane light: warning: v1: the heuristics take one crown" in capsys.readouterr().err
+    assert "polarplane light: warning: v1: the heuristics were fitted on one tree" in (
+        capsys.readouterr().err
+    )
     # --identical: one plant, unturned, at every position; the trees differ by place only.
     same = ["light", "--orchard", "1x2", "--identical", "--level", "3", "--hours", "12"]
     assert main(same + small) == 0

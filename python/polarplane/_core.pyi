@@ -362,8 +362,9 @@ def occlusion_masks(
 ) -> tuple[np.ndarray, dict[str, int]]: ...
 def visibility_1(
     centers: np.ndarray,
-    tree_center: tuple[float, float, float] | list[float],
-    crown_radius: float,
+    crown_of: np.ndarray,
+    crown_centers: np.ndarray,
+    crown_radii: np.ndarray,
     sun: tuple[float, float, float] | list[float],
     floor: float,
     extinction: float,

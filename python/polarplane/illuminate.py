@@ -1045,9 +1045,11 @@ def illuminate(
         )
     if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
         warnings.warn(
-            f"{method}: the heuristics take one crown (its centre, its leaves' distances "
-            f"from it); this plant is {scene.plant.trees} trees, which they treat as one. "
-            "polar_plane and raycast see each tree's neighbours exactly",
+            f"{method}: the heuristics were fitted on one tree; this plant is "
+            f"{scene.plant.trees} trees, each crown a ball on the sun's path (v1) or every "
+            "leaf a lone occluder (v2, v3), and their errors are larger than on one tree "
+            "(docs/visibility.md, 'Orchards'). polar_plane and raycast see each tree's "
+            "neighbours exactly",
             stacklevel=2,
         )
     say, tick = progress_calls(progress)
@@ -1428,16 +1430,11 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
     a = np.ascontiguousarray(plant.leaf_areas, dtype=np.float64)
     nh = scene.hours
     if method == "v1":
-        centre = c.mean(axis=0) if len(c) else np.zeros(3)
-        radius = float(np.linalg.norm(c - centre, axis=1).max(initial=0.0))
+        of, centres, radii = _crowns(plant)
         cols = [
-            _core.visibility_1(
-                c, tuple(centre), radius or 1.0, tuple(s), p["floor"], p["extinction"]
-            )
+            _core.visibility_1(c, of, centres, radii, tuple(s), p["floor"], p["extinction"])
             for s in scene.sun_directions
         ]
-        if radius == 0.0:  # one leaf (or all at one point): no crown to cross
-            return np.ones((len(c), nh))
         return np.stack(cols, axis=1) if cols else np.ones((len(c), nh))
     if method == "v2":
         v = _core.visibility_2(c, n, a, p["edge_on"], p["parallel"], p["dispersion"])
@@ -1448,6 +1445,23 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
             c, n, a, suns, p["edge_on"], p["parallel"], p["dispersion"], p["sun_boost"]
         )
     )
+
+
+def _crowns(plant: Plant) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Visibility_1's crowns, one per tree (:attr:`Plant.leaf_tree`): each leaf's
+    crown (L,), the crowns' centres (T, 3) [m] (the mean of their leaf centres)
+    and radii (T,) [m] (the largest distance of a leaf centre from it; 0 for a
+    tree of one leaf, or none)."""
+    c = np.asarray(plant.leaf_centers, dtype=np.float64)
+    of = np.ascontiguousarray(plant.leaf_tree, dtype=np.int64)
+    trees = int(of.max()) + 1 if len(of) else 1
+    count = np.bincount(of, minlength=trees).astype(np.float64)
+    sums = [np.bincount(of, c[:, k], minlength=trees).astype(np.float64) for k in range(3)]
+    centres = np.stack(sums, axis=1) / np.maximum(count, 1.0)[:, None]
+    radii = np.zeros(trees)
+    if len(of):
+        np.maximum.at(radii, of, np.linalg.norm(c - centres[of], axis=1))
+    return of, np.ascontiguousarray(centres), radii
 
 
 def _ground_rays(

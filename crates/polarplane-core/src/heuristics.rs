@@ -9,8 +9,9 @@
 //! [0, 1]: the leaf's occluded sky illuminance is estimated as `V` times its
 //! unoccluded illuminance (from the orientation table).
 //!
-//! All three are far cheaper than the exact method: `v1` is O(L), `v2` and
-//! `v3` visit every ordered pair of leaves once, O(L^2) with a few flops each.
+//! All three are far cheaper than the exact method: `v1` is O(L T) for T
+//! trees, `v2` and `v3` visit every ordered pair of leaves once, O(L^2) with
+//! a few flops each.
 
 use crate::error::{Error, Result};
 use crate::geometry::DVec3;
@@ -34,6 +35,16 @@ impl Default for V1Params {
     }
 }
 
+/// A tree's crown as Visibility_1 sees it: a ball.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crown {
+    /// Centre: the mean of the tree's leaf centres [m].
+    pub center: DVec3,
+    /// Radius: the largest distance of one of its leaf centres from the centre
+    /// [m] >= 0 (0: a tree of one leaf, no crown to cross).
+    pub radius: f64,
+}
+
 /// Visibility_1 (paper Fig. 2): from the cosine between the leaf's and the
 /// sun's position vectors (seen from the tree centre) and the leaf's distance
 /// to the centre.
@@ -42,22 +53,48 @@ impl Default for V1Params {
 /// crown radius, the path from the leaf towards the sun inside a spherical
 /// crown is `l / R = -r cos_psi + sqrt(1 - r^2 (1 - cos_psi^2))` (zero for a
 /// leaf on the sunward surface, two radii through the middle from the far
-/// side), and the visibility decays with it like Beer's law.
+/// side), and the visibility decays with it like Beer's law,
+/// `V = v0 + (1 - v0) exp(-k l / R)`.
 ///
-/// `centers` (L) [m], `tree_center` [m], `crown_radius` [m] > 0, `sun`
-/// a unit vector towards the sun. Returns V (L).
+/// Several trees (an orchard): each leaf's own crown as above, and every
+/// other crown the ray from the leaf towards the sun crosses adds its chord
+/// over its own radius, `l_t / R_t` (the same medium, so the same `k`).
+///
+/// `centers` (L) [m]; `crown_of` (L) the index of each leaf's crown in
+/// `crowns`; `sun` a vector towards the sun. Returns V (L).
 pub fn visibility_1(
     centers: &[DVec3],
-    tree_center: DVec3,
-    crown_radius: f64,
+    crown_of: &[usize],
+    crowns: &[Crown],
     sun: DVec3,
     params: V1Params,
 ) -> Result<Vec<f64>> {
-    if !(crown_radius > 0.0 && crown_radius.is_finite()) {
+    if crown_of.len() != centers.len() {
         return Err(Error::parameter(
-            "crown_radius",
-            format!("must be a positive length [m], got {crown_radius}"),
+            "crown_of",
+            format!(
+                "needs one crown per leaf: {} for {} leaves",
+                crown_of.len(),
+                centers.len()
+            ),
         ));
+    }
+    if let Some(&t) = crown_of.iter().find(|&&t| t >= crowns.len()) {
+        return Err(Error::parameter(
+            "crown_of",
+            format!("names crown {t}, but there are {} crowns", crowns.len()),
+        ));
+    }
+    for (t, c) in crowns.iter().enumerate() {
+        if !(c.radius >= 0.0 && c.radius.is_finite() && c.center.is_finite()) {
+            return Err(Error::parameter(
+                "crowns",
+                format!(
+                    "crown {t}: needs a finite centre and a radius >= 0 [m], got {:?} and {}",
+                    c.center, c.radius
+                ),
+            ));
+        }
     }
     if !(0.0..=1.0).contains(&params.floor) {
         return Err(Error::parameter(
@@ -72,20 +109,57 @@ pub fn visibility_1(
         ));
     }
     let sun = sun.normalize();
+    if !sun.is_finite() {
+        return Err(Error::parameter(
+            "sun",
+            format!("must be a nonzero finite direction, got {sun:?}"),
+        ));
+    }
     Ok(centers
         .par_iter()
-        .map(|&c| {
-            let d = c - tree_center;
-            let r = (d.length() / crown_radius).min(1.0);
-            let cos_psi = if d.length() > 0.0 {
-                d.normalize().dot(sun)
-            } else {
-                0.0
-            };
-            let path = -r * cos_psi + (1.0 - r * r * (1.0 - cos_psi * cos_psi)).max(0.0).sqrt();
+        .zip(crown_of.par_iter())
+        .map(|(&c, &own)| {
+            let mut path = own_path(c, crowns[own], sun);
+            if crowns.len() > 1 {
+                for (t, crown) in crowns.iter().enumerate() {
+                    if t != own && crown.radius > 0.0 {
+                        path += forward_chord(c, *crown, sun) / crown.radius;
+                    }
+                }
+            }
             params.floor + (1.0 - params.floor) * (-params.extinction * path).exp()
         })
         .collect())
+}
+
+/// The path from a leaf at `c` towards `sun` (unit) inside its own crown,
+/// over the crown's radius [-]; the leaf's distance is clamped to the
+/// radius, so a leaf on (or past) the surface facing the sun has none.
+fn own_path(c: DVec3, crown: Crown, sun: DVec3) -> f64 {
+    if crown.radius == 0.0 {
+        return 0.0;
+    }
+    let d = c - crown.center;
+    let r = (d.length() / crown.radius).min(1.0);
+    let cos_psi = if d.length() > 0.0 {
+        d.normalize().dot(sun)
+    } else {
+        0.0
+    };
+    -r * cos_psi + (1.0 - r * r * (1.0 - cos_psi * cos_psi)).max(0.0).sqrt()
+}
+
+/// The length of the ray from `c` along `sun` (unit) inside the ball `crown`
+/// [m]: 0 when it misses the ball or the ball lies behind.
+fn forward_chord(c: DVec3, crown: Crown, sun: DVec3) -> f64 {
+    let q = c - crown.center;
+    let b = q.dot(sun);
+    let disc = b * b - (q.length_squared() - crown.radius * crown.radius);
+    if disc <= 0.0 {
+        return 0.0;
+    }
+    let s = disc.sqrt();
+    ((-b + s).max(0.0) - (-b - s).max(0.0)).max(0.0)
 }
 
 /// Parameters of Visibility_2: per occluding pair
@@ -323,10 +397,14 @@ mod tests {
         };
         let sun = DVec3::Z;
         let c = DVec3::ZERO;
+        let crown = [Crown {
+            center: c,
+            radius: 2.0,
+        }];
         let v = visibility_1(
             &[DVec3::new(0.0, 0.0, 2.0), c, DVec3::new(0.0, 0.0, -2.0)],
-            c,
-            2.0,
+            &[0, 0, 0],
+            &crown,
             sun,
             p,
         )
@@ -334,7 +412,61 @@ mod tests {
         assert!((v[0] - 1.0).abs() < 1e-12); // no crown between it and the sun
         assert!((v[1] - (-1.0f64).exp()).abs() < 1e-12); // one radius of path
         assert!((v[2] - (-2.0f64).exp()).abs() < 1e-12); // the whole diameter
-        assert!(visibility_1(&[c], c, 0.0, sun, p).is_err());
+
+        // A tree of one leaf has no crown to cross.
+        let lone = [Crown {
+            center: c,
+            radius: 0.0,
+        }];
+        assert_eq!(visibility_1(&[c], &[0], &lone, sun, p).unwrap(), vec![1.0]);
+    }
+
+    #[test]
+    fn v1_counts_the_chords_of_the_other_crowns_on_the_sun_path() {
+        let p = V1Params {
+            floor: 0.0,
+            extinction: 1.0,
+        };
+        // Two crowns of radius 1 and 2, 10 m apart along x; a leaf at the first
+        // one's centre. A sun along +x crosses the second's diameter (4 m, 2
+        // radii of its own); a sun 0.1 m off its centre at its distance a chord
+        // 2 sqrt(R^2 - b^2) with b its impact parameter; a sun along -x none.
+        let crowns = [
+            Crown {
+                center: DVec3::ZERO,
+                radius: 1.0,
+            },
+            Crown {
+                center: DVec3::new(10.0, 0.0, 0.0),
+                radius: 2.0,
+            },
+        ];
+        let leaf = [DVec3::ZERO];
+        let v = |sun: DVec3| visibility_1(&leaf, &[0], &crowns, sun, p).unwrap()[0];
+        assert!((v(DVec3::X) - (-1.0f64 - 2.0).exp()).abs() < 1e-12);
+        assert!((v(-DVec3::X) - (-1.0f64).exp()).abs() < 1e-12);
+        let sun = DVec3::new(10.0, 1.5, 0.0).normalize();
+        let b = 10.0 * (1.5f64).atan2(10.0).sin(); // distance of the far centre from the ray
+        let chord = 2.0 * (4.0 - b * b).sqrt();
+        assert!((v(sun) - (-1.0 - chord / 2.0f64).exp()).abs() < 1e-12);
+        // A leaf of the first crown inside the second's ball (crowns
+        // overlapping) counts only the 3 m in front of it; past its own
+        // crown's sunward surface it has no own path.
+        let inside = [DVec3::new(9.0, 0.0, 0.0)];
+        let w = visibility_1(&inside, &[0], &crowns, DVec3::X, p).unwrap()[0];
+        assert!((w - (-3.0f64 / 2.0).exp()).abs() < 1e-12);
+        for (crown_of, ok) in [(vec![0usize], true), (vec![2], false), (vec![], false)] {
+            assert_eq!(
+                visibility_1(&leaf, &crown_of, &crowns, DVec3::X, p).is_ok(),
+                ok
+            );
+        }
+        let bad = [Crown {
+            center: DVec3::ZERO,
+            radius: -1.0,
+        }];
+        assert!(visibility_1(&leaf, &[0], &bad, DVec3::X, p).is_err());
+        assert!(visibility_1(&leaf, &[0], &crowns, DVec3::ZERO, p).is_err());
     }
 
     #[test]
@@ -348,7 +480,11 @@ mod tests {
             (0.5, f64::INFINITY),
         ] {
             let p = V1Params { floor, extinction };
-            let e = visibility_1(&[c], c, 1.0, DVec3::Z, p);
+            let crown = [Crown {
+                center: c,
+                radius: 1.0,
+            }];
+            let e = visibility_1(&[c], &[0], &crown, DVec3::Z, p);
             assert!(matches!(e, Err(Error::Parameter { .. })), "{p:?}");
         }
         for sun_boost in [-0.5, f64::NAN, f64::INFINITY] {

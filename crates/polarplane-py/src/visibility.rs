@@ -307,24 +307,50 @@ fn face_light<'py>(
     ))
 }
 
-/// Visibility_1 factors (L,).
+/// Visibility_1 factors (L,): each leaf's crown `crown_of` (L,) among the
+/// crowns' centres (T, 3) [m] and radii (T,) [m].
 #[pyfunction]
+#[allow(clippy::too_many_arguments)]
 fn visibility_1<'py>(
     py: Python<'py>,
     centers: PyReadonlyArray2<f64>,
-    tree_center: [f64; 3],
-    crown_radius: f64,
+    crown_of: PyReadonlyArray1<i64>,
+    crown_centers: PyReadonlyArray2<f64>,
+    crown_radii: PyReadonlyArray1<f64>,
     sun: [f64; 3],
     floor: f64,
     extinction: f64,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let c = vec3_rows(&centers, "centers")?;
+    let cc = vec3_rows(&crown_centers, "crown_centers")?;
+    let radii = crown_radii.as_slice()?;
+    if radii.len() != cc.len() {
+        return Err(Error::parameter(
+            "crown_radii",
+            format!(
+                "needs one radius per crown centre, {} for {}",
+                radii.len(),
+                cc.len()
+            ),
+        ))
+        .py_err();
+    }
+    let crowns: Vec<heuristics::Crown> = cc
+        .iter()
+        .zip(radii)
+        .map(|(&center, &radius)| heuristics::Crown { center, radius })
+        .collect();
+    let of = crown_of
+        .as_slice()?
+        .iter()
+        .map(|&t| usize::try_from(t).unwrap_or(usize::MAX))
+        .collect::<Vec<_>>();
     let v = py
         .detach(|| {
             heuristics::visibility_1(
                 &c,
-                DVec3::from(tree_center),
-                crown_radius,
+                &of,
+                &crowns,
                 DVec3::from(sun),
                 V1Params { floor, extinction },
             )
