@@ -119,6 +119,8 @@ def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
     args = ["--mask-samples", "5", "--hours", "12", "--level", "4", "-o", str(tmp_path / "x.csv")]
     assert main(["light", *args]) == 2
     assert "error: --mask-samples: must be a whole number" in capsys.readouterr().err
+    assert main(["light", *args[2:], "--sun-disc", "0"]) == 2
+    assert "error: --sun-disc: must be a whole number in [1, 256]" in capsys.readouterr().err
     assert main(["light", "--preset", "papr"]) == 2
     assert "did you mean 'paper'?" in capsys.readouterr().err
     # Day 366 of a leap year, and a compressed CSV.
@@ -126,6 +128,21 @@ def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
     argv = ["--day", "366", "--year", "2024", "--hours", "12", "--level", "4", "-o", str(out)]
     assert main(["light", *argv]) == 0
     assert len(pd.read_csv(out)) > 0
+
+
+def test_light_takes_a_sun_disc(tmp_path):
+    # Penumbras in the table: the same run with a point sun and with the disc
+    # (the physics is checked against an analytic edge in test_sun_shadows.py).
+    out = {k: tmp_path / f"{k}.csv" for k in (1, 8)}
+    small = ["--hours", "9", "--level", "3", "--rings", "8", "--sectors", "16"]
+    for k, path in out.items():
+        assert main(["light", *small, "--sun-disc", str(k), "-o", str(path)]) == 0
+    point, disc = (pd.read_csv(out[k]) for k in (1, 8))
+    quarters = {k: (4 * t["front_sunlit_fraction"]) % 1 for k, t in ((1, point), (8, disc))}
+    # 2 x 2 points per leaf: a point sun lights quarters; a penumbra shares of them.
+    assert np.allclose(np.minimum(quarters[1], 1 - quarters[1]), 0, atol=1e-9)
+    assert (np.minimum(quarters[8], 1 - quarters[8]) > 1e-3).sum() >= 5  # 10 of 421 here
+    assert abs(disc["front_sun_lux"].sum() / point["front_sun_lux"].sum() - 1) < 0.01
 
 
 def test_compare_methods_takes_a_one_argument_say():

@@ -92,6 +92,10 @@ def test_calibration_table_and_hour_list():
         ({"illumination": {"method": "v4"}}, r"\[illumination\] method = 'v4': must be one of"),
         ({"illumination": {"compare": ["v1", "v1"]}}, r"compare = \['v1', 'v1'\]: must be a list"),
         ({"illumination": {"raycast_samples": [0, 8]}}, r"raycast_samples = \[0, 8\]: must be two"),
+        (
+            {"illumination": {"sun_disc": 0}},
+            r"\[illumination\] sun_disc = 0: must be a whole number in \[1, 256\]",
+        ),
         ({"camera": {"position": [0, 0]}}, r"\[camera\] position = \[0, 0\]: must be a list of 3"),
         (
             {"camera": {"width": 10}},

@@ -108,8 +108,9 @@ def _plant_rays(plant):
     return RayScene(polygons=plant.leaf_vertices, cones=cones if len(cones) else None)
 
 
-def _old_sunlit(shadows, plant, scene, sun_points, progress, cos, back_faces=True):
+def _old_sunlit(shadows, plant, scene, sun_points, progress, cos, back_faces=True, sun_disc=1):
     """The ray path illuminate used before: sun_visibility per hour, lit faces only."""
+    assert sun_disc == 1  # a point sun
     rays = _plant_rays(plant)
     out = np.zeros((len(plant), scene.hours))
     need = cos != 0.0 if back_faces else cos > 0.0
@@ -125,7 +126,8 @@ def _old_sunlit(shadows, plant, scene, sun_points, progress, cos, back_faces=Tru
     return out
 
 
-def _old_ground_sun(shadows, scene, points, normals):
+def _old_ground_sun(shadows, scene, points, normals, sun_disc=1):
+    assert sun_disc == 1  # a point sun
     rays = _plant_rays(scene.plant)
     out = np.zeros((len(points), scene.hours))
     for h, s in enumerate(scene.sun_directions):
@@ -166,3 +168,79 @@ def test_bad_input_names_the_field():
         sh.sunlit_fraction(p, s, np.ones((4, 1), bool), 0)
     with pytest.raises(pp.errors.ParameterError, match="suns"):
         sh.sunlit_fraction(p, np.zeros((1, 3)), np.ones((4, 1), bool), 1)
+
+
+def _limb_darkened_share_beyond(a: float, radius: float, n: int = 4000) -> float:
+    """The share of the sun's limb-darkened radiance ((2 + 3 mu) / 5, Eddington)
+    from the part of its disc (angular radius ``radius``) on the open side of a
+    straight edge at angle ``a`` from its centre (directions at offset alpha <
+    a along the axis across the edge are open): a midpoint rule over chords of
+    the disc perpendicular to that axis, each chord's radiance integrated in
+    closed form, independent of the sampling that illuminate uses."""
+    alpha = (np.arange(n) + 0.5) / n * 2 - 1  # [-1, 1] in disc radii
+    h = np.sqrt(1 - alpha**2)  # half-chord, in disc radii
+    # On a chord at alpha, mu = sqrt(h^2 - y^2); int_{-h}^{h} (2 + 3 mu) / 5 dy
+    # = (4 h + 3 pi h^2 / 2) / 5.
+    chord = (4 * h + 1.5 * np.pi * h**2) / 5
+    return float(chord[alpha < a / radius].sum() / chord.sum())
+
+
+def test_a_finite_sun_gives_a_penumbra_as_its_limb_darkened_disc_does():
+    # A 2 m plate 10 m up the sun's noon ray, its edge over the origin; tiny
+    # leaves facing the sun on a line across the edge's shadow. With the sun a
+    # disc of 16' (penumbra 2 x 4.65 cm wide there) each leaf sees the share of
+    # the disc beyond the edge; with the point sun 0 or 1.
+    site = pp.Site(39.28583, -0.26917)
+    square = 0.01 * np.array([[[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]])
+    scene = pp.Scene(site, pp.Plant.from_leaves(square), 175, [12])
+    s = scene.sun_directions[0]
+    t, b = (np.asarray(v)[0] for v in _core.tangent_frames(s[None].copy()))
+    d = 10.0
+    plate = d * s + np.array([0 * t - b, 2 * t - b, 2 * t + b, 0 * t + b])
+    xs = np.linspace(-0.07, 0.07, 15)
+    e = 5e-4  # half the receivers' side [m]
+    tiny = np.array([-e * t - e * b, e * t - e * b, e * t + e * b, -e * t + e * b])
+    quads = [plate] + [x * t + tiny for x in xs]
+    plant = pp.Plant.from_leaves(np.array(quads))
+    assert np.allclose(plant.leaf_normals[1:], s) or np.allclose(plant.leaf_normals[1:], -s)
+    scene = pp.Scene(site, plant, 175, [12])
+    e_n = scene.sun_normal_xyz[0, 1]
+    # Directions from the leaf at x t are open where their offset along t is
+    # under -x / d (they pass the edge's open side).
+    expected = np.array([_limb_darkened_share_beyond(-x / d, _core.SUN_ANGULAR_RADIUS) for x in xs])
+    assert expected[0] == 1.0 and expected[-1] == 0.0 and abs(expected[7] - 0.5) < 1e-9
+    kw = {"rings": 4, "sectors": 8, "ground": False, "back_faces": False, "sun_points": 1}
+    got = {}
+    for disc in (1, 64):
+        light = pp.illuminate(scene, sun_disc=disc, **kw)
+        got[disc] = light.sun_illuminance[1:, 0] / e_n / abs(plant.leaf_normals[1] @ s)
+        assert light.info["sun_disc"] == disc
+    assert np.abs(got[64] - expected).max() < 0.02, np.c_[xs, expected, got[64]]
+    assert np.abs(got[1] - expected).max() > 0.3  # the point sun's hard edge
+    assert set(np.round(got[1], 9)) <= {0.0, 1.0}
+
+
+def test_sun_disc_directions_cover_the_disc_with_weights_of_its_radiance():
+    from polarplane.illuminate import sun_disc_directions
+
+    suns = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, -2.0, 0.1]])
+    unit = suns / np.linalg.norm(suns, axis=1)[:, None]
+    one, w1 = sun_disc_directions(suns, 1)
+    assert np.array_equal(one[0], unit) and w1.tolist() == [1.0]
+    dirs, w = sun_disc_directions(suns, 200)
+    assert dirs.shape == (200, 3, 3) and abs(w.sum() - 1) < 1e-12
+    angle = np.arccos(np.clip(np.einsum("khj,hj->kh", dirs, unit), -1, 1))
+    r = _core.SUN_ANGULAR_RADIUS
+    assert angle.max() < r and angle.min() < 0.1 * r
+    # Equal areas: the share within half the radius is a quarter; the limb's
+    # weight (2 + 3 mu) / 5 is 0.4 of the centre's.
+    assert abs((angle < r / 2).mean() - 0.25) < 0.01
+    assert abs(w.min() / w.max() - 0.4) < 0.05
+    # Symmetric about the centre: the weighted mean direction is the centre's.
+    mean = np.einsum("k,khj->hj", w, dirs)
+    assert np.degrees(
+        np.arccos(np.clip((mean / np.linalg.norm(mean, axis=1)[:, None] * unit).sum(1), -1, 1))
+    ).max() < 0.02 * np.degrees(r)
+    for bad in (0, -1, 257, 1.5, "4"):
+        with pytest.raises(pp.ParameterError, match="sun_disc"):
+            sun_disc_directions(suns, bad)

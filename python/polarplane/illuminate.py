@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._checks import number, whole
@@ -56,6 +56,7 @@ __all__ = [
     "inside_branches",
     "leaves_inside_branches",
     "relative_errors",
+    "sun_disc_directions",
     "table_extension",
 ]
 
@@ -89,6 +90,8 @@ DEFAULT_SECTORS = 128
 #: most ray-cast strata along either axis (``raycast_samples``).
 MAX_SUN_POINTS = 16
 MAX_RAYCAST_STRATA = 4096
+#: The most directions over the sun's disc per shadow-ray point (``sun_disc``).
+MAX_SUN_DISC = 256
 #: The most bytes of occlusion masks ``illuminate(..., reuse_masks=True)``
 #: keeps on one plant (the paper tree's at the defaults take 3.3 MB per face).
 MASK_CACHE_BYTES = 1 << 30
@@ -853,6 +856,56 @@ def _sun_up(scene: Scene) -> NDArray[np.bool_]:
     return (scene.sun_directions[:, 2] > 0.0) & (scene.sun_normal_xyz[:, 1] > 0.0)
 
 
+def sun_disc_directions(
+    suns: ArrayLike, samples: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Directions over the sun's disc and their weights, for shadow rays.
+
+    ``suns`` (H, 3): directions towards the sun's centre. ``samples`` = K:
+    1 gives the centres themselves (a point sun, weight 1); more give K
+    directions of equal area on the disc of angular radius
+    ``_core.SUN_ANGULAR_RADIUS`` (16', 4.654 mrad) round each centre, in a
+    sunflower (Vogel) pattern: the k-th at ``r_k = R sqrt((k + 1/2) / K)``
+    from the centre, turned by the golden angle, weighted by the limb-darkened
+    radiance of that point of the disc, ``(2 + 3 mu) / 5`` with ``mu =
+    sqrt(1 - (r / R)^2)`` (Eddington's approximation; the disc's edge is 40 %
+    of its centre). Returns the directions (K, H, 3), unit, and the weights
+    (K,), summing to 1.
+    """
+    s = np.asarray(suns, dtype=np.float64).reshape(-1, 3)
+    k = whole("sun_disc", samples, 1, MAX_SUN_DISC)
+    s = s / np.maximum(np.linalg.norm(s, axis=1, keepdims=True), 1e-300)
+    if k == 1:
+        return s[None].copy(), np.ones(1)
+    t, b = _core.tangent_frames(np.ascontiguousarray(s))  # (H, 3) each, across s
+    i = np.arange(k)
+    rho = np.sqrt((i + 0.5) / k)  # [-] of the disc's radius
+    phi = i * np.pi * (3.0 - np.sqrt(5.0))
+    w = (2.0 + 3.0 * np.sqrt(1.0 - rho**2)) / 5.0
+    off = np.tan(_core.SUN_ANGULAR_RADIUS * rho)
+    d = (
+        s[None]
+        + (off * np.cos(phi))[:, None, None] * t[None]
+        + (off * np.sin(phi))[:, None, None] * b[None]
+    )
+    return d / np.linalg.norm(d, axis=2, keepdims=True), w / w.sum()
+
+
+def _over_disc(
+    fraction: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    suns: NDArray[np.float64],
+    disc: int,
+) -> NDArray[np.float64]:
+    """``fraction(suns')`` (a (R, H) visible share for the H directions
+    ``suns'``) averaged over ``disc`` directions of the sun's disc with their
+    limb-darkened weights (:func:`sun_disc_directions`)."""
+    dirs, w = sun_disc_directions(suns, disc)
+    out = np.asarray(fraction(np.ascontiguousarray(dirs[0]))) * w[0]
+    for d, wk in zip(dirs[1:], w[1:], strict=True):
+        out += np.asarray(fraction(np.ascontiguousarray(d))) * wk
+    return out
+
+
 def _sunlit(
     shadows: _core.SunShadows,
     plant: Plant,
@@ -861,6 +914,7 @@ def _sunlit(
     progress: Callable[[str], None],
     cos: NDArray[np.float64],
     back_faces: bool = True,
+    sun_disc: int = 1,
 ) -> NDArray[np.float64]:
     """(L, H) sunlit fraction of each leaf from shadow rays (0 at night).
 
@@ -868,8 +922,10 @@ def _sunlit(
     (the front when ``cos = n . s > 0``, the back when ``n . s < 0`` and
     ``back_faces``); elsewhere the fraction is left at 0. Quads cast
     ``sun_points**2`` rays from their :meth:`RayScene.leaf_sun_samples`, other
-    polygons one from the centre; all hours in one call of the parallel
-    projection (docs/illumination.md), each ray exactly the ray caster's.
+    polygons one from the centre, each towards ``sun_disc`` points of the
+    sun's disc (:func:`sun_disc_directions`; 1: its centre); each direction's
+    hours in one call of the parallel projection (docs/illumination.md), each
+    ray exactly the ray caster's.
     """
     need = cos != 0.0 if back_faces else cos > 0.0
     cast = np.ascontiguousarray(need & _sun_up(scene)[None, :])
@@ -882,7 +938,9 @@ def _sunlit(
         pts = np.ascontiguousarray(plant.leaf_centers, dtype=np.float64)
         nrm = np.ascontiguousarray(plant.leaf_normals, dtype=np.float64)
         ids, k = np.arange(len(pts), dtype=np.int64), 1
-    return np.asarray(shadows.sunlit_fraction(pts, suns, cast, k, nrm, ids, 0))
+    return _over_disc(
+        lambda d: shadows.sunlit_fraction(pts, d, cast, k, nrm, ids, 0), suns, sun_disc
+    )
 
 
 def _ground_sun(
@@ -890,15 +948,19 @@ def _ground_sun(
     scene: Scene,
     points: NDArray[np.float64],
     normals: NDArray[np.float64],
+    sun_disc: int = 1,
 ) -> NDArray[np.float64]:
     """(G, H) direct sun on the ground vertices with the plant's shadow [lux]
-    (no shadow without ``shadows``)."""
+    (no shadow without ``shadows``; a shadow ray towards each of ``sun_disc``
+    points of the sun's disc)."""
     out = np.zeros((len(points), scene.hours))
     up = _sun_up(scene)
     if shadows is not None and up.any():
         cast = np.ascontiguousarray(np.broadcast_to(up[None, :], out.shape))
         suns = np.ascontiguousarray(scene.sun_directions, dtype=np.float64)
-        vis = shadows.sunlit_fraction(points, suns, cast, 1, normals)
+        vis = _over_disc(
+            lambda d: shadows.sunlit_fraction(points, d, cast, 1, normals), suns, sun_disc
+        )
     else:
         vis = np.ones(out.shape)
     for h in np.flatnonzero(up):
@@ -943,6 +1005,7 @@ def illuminate(
     branches: bool = True,
     own_plane: bool = True,
     sun_points: int = 2,
+    sun_disc: int = 1,
     ground: bool = True,
     back_faces: bool = True,
     raycast_samples: tuple[int, int] = (128, 256),
@@ -987,6 +1050,15 @@ def illuminate(
     sun_points : int
         ``sun_points**2`` shadow rays per leaf (quads), so partly lit leaves
         get fractions; 1 is the centre alone.
+    sun_disc : int
+        Shadow rays from each of those points towards this many points of the
+        sun's disc (16' in radius, limb-darkened; :func:`sun_disc_directions`),
+        so a leaf or ground vertex in a penumbra gets the share of the disc it
+        sees: 1 (default) is the paper's point sun at the disc's centre. On the
+        paper tree (14 hours) 16 change 5.1 % of the sunlit front faces'
+        fractions by more than 0.1 (mean change 0.014) and the crown's direct
+        sun by 0.03 % (docs/illumination.md); the shadow rays cost that many
+        times more.
     ground : bool
         Also light the ground mesh's vertices (for the tree's shadow).
     back_faces : bool
@@ -1030,6 +1102,7 @@ def illuminate(
     if not isinstance(scene, Scene):
         raise ParameterError(f"scene: must be a polarplane.Scene, got {type(scene).__name__}")
     sun_points = whole("sun_points", sun_points, 1, MAX_SUN_POINTS)
+    sun_disc = whole("sun_disc", sun_disc, 1, MAX_SUN_DISC)
     seed = whole("seed", seed, 0, 2**64 - 1)
     raycast_samples = _checked_strata(raycast_samples)
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
@@ -1065,6 +1138,8 @@ def illuminate(
     }
     if method == "polar_plane":
         info["mask_samples"] = ks
+    if method in ("polar_plane", "raycast") or ground:
+        info["sun_disc"] = sun_disc
 
     with _timed(sec, "table"):
         say("orientation table")
@@ -1104,7 +1179,7 @@ def illuminate(
             skip = np.full(len(gp), np.iinfo(np.uint32).max, np.uint32)
             gm = store.masks("ground", gp, gn, skip, ("ground", 0, len(gp)))
             gs, _, gv, _ = _core.face_light(table._core, gn, gm, own_plane, mask_samples=ks)
-            gsun = _ground_sun(shadows, scene, gp, gn)
+            gsun = _ground_sun(shadows, scene, gp, gn, sun_disc)
         # What the ground reflects: its own luminance, shadow included, where a
         # leaf's below-horizon sector rays meet it (the open ground's beyond it).
         lum = scene.ground_albedo * _sky_plus_sun(scene, gs, gsun) / np.pi
@@ -1183,7 +1258,9 @@ def illuminate(
     else:
         with _timed(sec, "sun"):
             if shadows is not None:
-                sunlit_front = _sunlit(shadows, plant, scene, sun_points, say, cos, back_faces)
+                sunlit_front = _sunlit(
+                    shadows, plant, scene, sun_points, say, cos, back_faces, sun_disc
+                )
             else:
                 sunlit_front = np.ones((nl, nh))
     return _assembled(

@@ -204,6 +204,7 @@ def _illuminate(
         sectors=spec.sectors,
         mask_samples=spec.mask_samples,
         raycast_samples=spec.raycast_samples,
+        sun_disc=spec.sun_disc,
         progress=progress,
         reuse_masks=False,
     )

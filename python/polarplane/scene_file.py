@@ -28,6 +28,7 @@ from .illuminate import (
     DEFAULT_RINGS,
     DEFAULT_SECTORS,
     MAX_MASK_SAMPLES,
+    MAX_SUN_DISC,
     METHODS,
 )
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
@@ -178,6 +179,8 @@ class SceneSpec:
     reference: str = "raycast"
     #: Strata in sin^2(theta) and phi per receiver of the ``raycast`` method.
     raycast_samples: tuple[int, int] = (128, 256)
+    #: Points of the sun's disc per shadow ray (1: a point sun).
+    sun_disc: int = 1
     camera: CameraSpec = field(default_factory=CameraSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
     source: str = "<defaults>"
@@ -646,7 +649,8 @@ def parse_scene(
         if not ok:
             ill.fail("raycast_samples", v, "two whole numbers [n_theta, n_phi] in [1, 1024]")
         samples = (int(v[0]), int(v[1]))
-    ill.done(("method", "compare", "reference", "raycast_samples"))
+    sun_disc = ill.integer("sun_disc", 1, 1, MAX_SUN_DISC)
+    ill.done(("method", "compare", "reference", "raycast_samples", "sun_disc"))
 
     given_output = set(section("output"))
     spec = SceneSpec(
@@ -666,6 +670,7 @@ def parse_scene(
         compare=compare,
         reference=str(reference),
         raycast_samples=samples,
+        sun_disc=sun_disc,
         camera=_camera(source, section("camera")),
         output=_output(source, section("output")),
         source=source,

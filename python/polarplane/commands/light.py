@@ -62,6 +62,7 @@ from ..illuminate import (
     DEFAULT_SECTORS,
     MAX_MASK_SAMPLES,
     MAX_RAYCAST_STRATA,
+    MAX_SUN_DISC,
     METHODS,
     Illumination,
     illuminate,
@@ -175,6 +176,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         help=f"polar_plane occlusion rays per sector along each axis, 1 to {MAX_MASK_SAMPLES} "
         f"(default {DEFAULT_MASK_SAMPLES}; 1 is the paper's one ray per sector, k gives "
         "k x k sub-sector rays)",
+    )
+    p.add_argument(
+        "--sun-disc",
+        type=int,
+        default=1,
+        metavar="K",
+        help=f"shadow rays towards K points of the sun's 16' disc, limb-darkened, so "
+        f"penumbras get their share, 1 to {MAX_SUN_DISC} (default 1: a point sun, as "
+        "the paper; K times the shadow rays)",
     )
     p.add_argument(
         "--raycast-samples",
@@ -492,6 +502,7 @@ def run(args: argparse.Namespace) -> int:
             "mask_samples": args.mask_samples,
             "branches": not args.no_branches,
             "raycast_samples": (n_theta, n_phi),
+            "sun_disc": args.sun_disc,
         }
         if args.compare:
             result = compare_methods(scene, say=say, **kw)
