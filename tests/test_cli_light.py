@@ -145,6 +145,31 @@ def test_light_takes_a_sun_disc(tmp_path):
     assert abs(disc["front_sun_lux"].sum() / point["front_sun_lux"].sum() - 1) < 0.01
 
 
+def test_light_writes_the_grounds_day(tmp_path, capsys):
+    # One row per ground vertex over the day (its physics against a trunk's
+    # shadow: test_illuminate.py), and per vertex and day with --days.
+    g = tmp_path / "ground.csv"
+    small = ["--hours", "8-16/4", "--level", "3", "--rings", "8", "--sectors", "16"]
+    assert main(["light", *small, "--ground-daily", str(g), "-o", str(tmp_path / "l.csv")]) == 0
+    table = pd.read_csv(g)
+    assert list(table)[:2] == ["vertex", "x_m"] and "open_share" in table and "sun_h" in table
+    assert (
+        0 <= table["open_share"].min() < 0.5 < table["open_share"].max() <= 1.001
+    )  # 0 in the trunk
+    assert "vertices get" in capsys.readouterr().out
+    season = tmp_path / "season.parquet"
+    assert main(["light", *small, "--days", "80,172", "--ground-daily", str(season)]) == 0
+    both = pd.read_parquet(season)
+    assert sorted(both["day_of_year"].unique()) == [80, 172] and len(both) == 2 * len(table)
+    assert not (tmp_path / "daily.parquet").exists()
+    capsys.readouterr()
+    same = ["--ground-daily", str(g), "-o", str(g)]
+    assert main(["light", *small, *same]) == 2
+    assert "--ground-daily: " in capsys.readouterr().err
+    assert main(["light", "--hours", "12", "--ground-daily", str(g)]) == 2
+    assert "--ground-daily: needs two hours" in capsys.readouterr().err
+
+
 def test_compare_methods_takes_a_one_argument_say():
     import polarplane as pp
     from polarplane.commands.light import compare_methods

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import polarplane as pp
@@ -557,7 +558,9 @@ def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):
     back = pd.read_parquet(light.to_parquet(tmp_path / "d.parquet", table="daily"))
     assert len(back) == 1 and back.attrs["leaves"] == 1
     assert list(pd.read_csv(light.to_csv(tmp_path / "d.csv.gz", "daily"))) == list(back)
-    with pytest.raises(pp.errors.ParameterError, match="table: must be 'leaves' or 'daily'"):
+    with pytest.raises(
+        pp.errors.ParameterError, match="table: must be 'leaves', 'daily', 'ground' or"
+    ):
         light.to_csv(tmp_path / "no" / "x.csv", table="weekly")
     assert not (tmp_path / "no").exists()
 
@@ -621,6 +624,53 @@ def test_a_leafless_trunk_shades_the_ground(made, tmp_path):
         high = 1.0 - _meets_trunk(q, dirs, inner, 1.0).mean()
         for got in (r.ground_sky_view_factor[i], ray.ground_sky_view_factor[i]):
             assert low - 0.004 <= got <= high + 0.004, (dist, low, got, high)
+
+
+def test_the_grounds_daily_table_counts_the_hours_of_a_trunks_shadow(tmp_path):
+    # A 2 m trunk of radius 0.3 m on flat ground, every half hour from 5 to
+    # 19.5 h: a vertex's hours of sun, trapezoidal over the solar times, are
+    # those whose sun ray misses the trunk, ray by ray against the
+    # inscribed and circumscribed cylinders of its six-sided prism (vertices
+    # where the two agree at every hour). Its DLI is the trapezoid of its
+    # hourly PAR; beside the trunk it is below open ground's, far off equal.
+    wood = {"base": [[0.0, 0.0, 0.0]], "top": [[0.0, 0.0, 2.0]], "base_radius": [0.3]}
+    trunk = pp.Plant.from_leaves(np.zeros((0, 4, 3)), branches=wood)
+    ground = pp.Ground(extent=12.0, resolution=0.25, perturbation=0.0)
+    hours = np.arange(5.0, 20.0, 0.5)
+    s = pp.Scene(SITE, trunk, 175, hours, ground=ground)
+    r = pp.illuminate(s, rings=16, sectors=32)
+    day = r.ground_daily_dataframe()
+    assert len(day) == len(ground.vertices) and day.attrs["leaves"] == 0
+    p = ground.vertices + 1e-4 * ground.normals
+    up = s.sun_directions[:, 2] > 0
+    inner, outer = 0.3 * np.cos(np.pi / 6), 0.3
+    lit = {}
+    for radius in (inner, outer):
+        hit = np.stack(
+            [_meets_trunk(p, np.broadcast_to(d, p.shape), radius, 2.0) for d in s.sun_directions], 1
+        )
+        lit[radius] = (~hit & up[None, :]).astype(float)
+    sure = (lit[inner] == lit[outer]).all(axis=1) & (np.hypot(p[:, 0], p[:, 1]) > 0.3)
+    expected = np.trapezoid(lit[outer], hours, axis=1)
+    assert sure.sum() > 0.9 * len(p)
+    assert np.allclose(day["sun_h"][sure], expected[sure], atol=1e-12)
+    shaded = sure & (expected < expected.max() - 1)  # an hour or more in the trunk's shadow
+    assert shaded.sum() > 20
+    assert expected.max() == pytest.approx(np.trapezoid(up.astype(float), hours))
+    # The DLI: the hourly table's PAR over the day, and open ground's far off.
+    hourly = r.ground_dataframe().pivot(
+        index="vertex", columns="solar_time_h", values="par_umol_m2_s"
+    )
+    dli = np.trapezoid(hourly.to_numpy() * 3600 / 1e6, hourly.columns.to_numpy(), axis=1)
+    assert np.allclose(day["dli_mol_m2_d"], dli, rtol=1e-12)
+    far = (np.hypot(p[:, 0], p[:, 1]) > 5) & sure & (expected == expected.max())  # never shaded
+    assert far.sum() > 100 and np.allclose(day["open_share"][far], 1.0, atol=0.01)
+    assert day["open_share"][shaded].max() < day["open_share"][far].min()
+    assert day["open_share"][sure].min() > 0.5  # a thin trunk takes some sun and a little sky
+    back = pd.read_csv(r.to_csv(tmp_path / "g.csv", table="ground_daily"))
+    assert list(back) == list(day) and len(back) == len(day)
+    with pytest.raises(pp.errors.ParameterError, match="ground=False"):
+        pp.illuminate(s, rings=8, sectors=16, ground=False).ground_daily_dataframe()
 
 
 def test_without_back_faces_what_needs_them_refuses_or_is_unknown():

@@ -82,7 +82,7 @@ def _unrecognized(
 
 
 #: The commands' output options (their ``dest``), files or folders.
-OUTPUT_FILES = ("output", "daily")
+OUTPUT_FILES = ("output", "daily", "ground_daily")
 OUTPUT_FOLDERS = ("out",)
 
 
@@ -92,7 +92,7 @@ def _check_outputs(args: argparse.Namespace) -> None:
     for dest in (*OUTPUT_FILES, *OUTPUT_FOLDERS):
         path = getattr(args, dest, None)
         if isinstance(path, Path):
-            writable(f"--{dest}", path, folder=dest in OUTPUT_FOLDERS)
+            writable(f"--{dest.replace('_', '-')}", path, folder=dest in OUTPUT_FOLDERS)
 
 
 def build_parser() -> argparse.ArgumentParser:

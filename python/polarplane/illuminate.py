@@ -648,11 +648,7 @@ class Illumination:
         (``illuminate(..., ground=False)``)."""
         import pandas as pd
 
-        if not self.info.get("ground", True):
-            raise ParameterError(
-                "ground: this result was computed with ground=False; "
-                "call illuminate(scene, ..., ground=True) for the ground's light"
-            )
+        self._check_ground()
         p = self.scene.ground.vertices
         ng, nh = self.ground_sun_illuminance.shape
         g = np.repeat(np.arange(ng), nh)
@@ -674,10 +670,73 @@ class Illumination:
         df.attrs.update(self._metadata())
         return df
 
+    def ground_sunlit_fraction(self) -> NDArray[np.float64]:
+        """(G, H) the share of the sun each ground vertex sees past the plant
+        [-] (0 or 1 with a point sun; between in penumbras with
+        ``sun_disc``), 0 where the sun is down or behind the vertex's slope."""
+        s = self.scene.sun_directions
+        cos = np.maximum(self.scene.ground.normals @ s.T, 0.0)
+        direct = self.sun_normal_illuminance[None, :] * cos
+        with np.errstate(invalid="ignore", divide="ignore"):
+            f = np.where(direct > 0, self.ground_sun_illuminance / direct, 0.0)
+        return np.asarray(np.clip(f, 0.0, 1.0), dtype=np.float64)
+
+    def ground_daily_dataframe(self) -> Any:
+        """One row per ground vertex over the scene's solar times: the light
+        under and around the plant over the day (an understory's or an
+        intercrop's). Columns: ``vertex``, its position ``x_m y_m z_m`` [m],
+        ``sky_view_factor`` [-], the daily light integral of PAR
+        ``dli_mol_m2_d`` [mol m^-2 d^-1] and the daily illuminance
+        ``lux_h`` [lx h] (trapezoidal over the solar times, as
+        :meth:`daily_integral`), ``open_share`` [-], the vertex's DLI over
+        open horizontal ground's (:meth:`open_daily_integral`; a vertex on a
+        slope facing the sun may pass 1), and ``sun_h`` [h], the time in
+        direct sun (:meth:`ground_sunlit_fraction` integrated the same way).
+        Integrals are NaN with fewer than two solar times. ParameterError if
+        the ground was not lit. ``attrs`` as :meth:`to_dataframe`'s."""
+        import pandas as pd
+
+        self._check_ground()
+        p = self.scene.ground.vertices
+        ng = len(p)
+        if self.scene.hours >= 2:
+            dli = self._over_hours(_xyz_to_par(self.ground_xyz), "par")
+            lux_h = self._over_hours(self.ground_xyz[..., 1], "lux")
+            sun_h = np.trapezoid(self.ground_sunlit_fraction(), self.hours, axis=-1)
+            open_dli = self.open_daily_integral("par")
+            share = dli / open_dli if open_dli > 0 else np.full(ng, np.nan)
+        else:
+            dli = lux_h = sun_h = share = np.full(ng, np.nan)
+        df = pd.DataFrame(
+            {
+                "vertex": np.arange(ng),
+                "x_m": p[:, 0],
+                "y_m": p[:, 1],
+                "z_m": p[:, 2],
+                "sky_view_factor": self.ground_sky_view_factor,
+                "dli_mol_m2_d": dli,
+                "lux_h": lux_h,
+                "open_share": share,
+                "sun_h": np.asarray(sun_h, dtype=np.float64),
+            }
+        )
+        df.attrs.update(self._metadata())
+        return df
+
+    def _check_ground(self) -> None:
+        """ParameterError if the ground was not lit."""
+        if not self.info.get("ground", True):
+            raise ParameterError(
+                "ground: this result was computed with ground=False; "
+                "call illuminate(scene, ..., ground=True) for the ground's light"
+            )
+
     def to_csv(self, path: str | Path, table: str = "leaves") -> Path:
         """Writes :meth:`to_dataframe` (``table="leaves"``, one row per leaf
-        and hour) or :meth:`daily_dataframe` (``"daily"``, one row per leaf)
-        as CSV (missing folders are created; ``.csv.gz`` and other compressed
+        and hour), :meth:`daily_dataframe` (``"daily"``, one row per leaf),
+        :meth:`ground_dataframe` (``"ground"``, one row per ground vertex and
+        hour) or :meth:`ground_daily_dataframe` (``"ground_daily"``, one row
+        per ground vertex) as CSV (missing folders are created; ``.csv.gz`` and other compressed
         names as pandas infers them); returns the path. The columns only: the
         method, site, day and sky (``DataFrame.attrs``) are kept by
         :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
@@ -688,12 +747,12 @@ class Illumination:
         return p
 
     def to_parquet(self, path: str | Path, table: str = "leaves") -> Path:
-        """Writes :meth:`to_dataframe` or :meth:`daily_dataframe` (``table``
-        as in :meth:`to_csv`) as Parquet (pyarrow; missing folders are
-        created), its ``attrs`` (what made it: :meth:`to_dataframe`) in the
-        file's metadata, which ``pandas.read_parquet`` restores; returns the
-        path. A text table's name (``.csv``, ``.tsv``, ``.txt``) is refused:
-        it would hold binary Parquet; so is a compression's suffix
+        """Writes the table ``table`` names (as in :meth:`to_csv`) as Parquet
+        (pyarrow; missing folders are created), its ``attrs`` (what made it:
+        :meth:`to_dataframe`) in the file's metadata, which
+        ``pandas.read_parquet`` restores; returns the path. A text table's
+        name (``.csv``, ``.tsv``, ``.txt``) is refused: it would hold binary
+        Parquet; so is a compression's suffix
         (``.parquet.gz``): Parquet compresses inside the file, and the name
         would promise a gzip file."""
         make = self._table(table)
@@ -712,7 +771,13 @@ class Illumination:
             return self.to_dataframe
         if table == "daily":
             return self.daily_dataframe
-        raise ParameterError(f"table: must be 'leaves' or 'daily', got {table!r}")
+        if table == "ground":
+            return self.ground_dataframe
+        if table == "ground_daily":
+            return self.ground_daily_dataframe
+        raise ParameterError(
+            f"table: must be 'leaves', 'daily', 'ground' or 'ground_daily', got {table!r}"
+        )
 
     def summary(self) -> dict[str, Any]:
         """Mean sky view factor, mean front illuminance per hour [lux], time [s]

@@ -13,8 +13,11 @@ file, or the demo's embedded one) and writes under its output folder:
 - ``day.gif``: the frames as an animation (Pillow);
 - ``plots/``: illuminance over the day of the sunlit and the shaded part of
   the crown, a histogram of the leaves' sky view factor, each method's error
-  against the reference per hour;
+  against the reference per hour, a map of the ground's daily light over
+  open ground's (``ground_light.png``);
 - ``leaves.parquet``, ``leaves.csv``: the per-leaf table (``light.to_parquet``);
+  ``ground_daily.parquet``, ``ground_daily.csv``: one row per ground vertex
+  over the day (``light.ground_daily_dataframe``);
 - ``tree.glb``: leaves, branches and ground with per-hour vertex colours
   (:func:`polarplane.export.save_lit_glb`);
 - ``sky/``: the sky job of ``polarplane sky`` (fisheye skies, the day's sky light);
@@ -437,6 +440,10 @@ def _plots(folder: Path, spec: SceneSpec, light: Any, errors: dict[str, Any]) ->
     fig.savefig(files["plot_svf"])
     plt.close(fig)
 
+    # The light on the ground over the day: the tree's shadow as data.
+    if light.info.get("ground", True) and len(hours) >= 2:
+        files["plot_ground"] = _ground_plot(folder / "ground_light.png", spec, light, plt)
+
     # Each method's error against the reference, per hour.
     if len(errors) > 1:
         fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
@@ -464,6 +471,37 @@ def _plots(folder: Path, spec: SceneSpec, light: Any, errors: dict[str, Any]) ->
         fig.savefig(files["plot_errors"])
         plt.close(fig)
     return files
+
+
+def _ground_plot(path: Path, spec: SceneSpec, light: Any, plt: Any) -> Path:
+    """A map of each ground vertex's daily light over open ground's
+    (:meth:`Illumination.ground_daily_dataframe`), seen from above, north up."""
+    import matplotlib.tri as mtri
+
+    day = light.ground_daily_dataframe()
+    day = day[day["sky_view_factor"] > 0]  # not those inside the trunk (docs/illumination.md)
+    x, y, share = day["x_m"].to_numpy(), day["y_m"].to_numpy(), day["open_share"].to_numpy()
+    fig, ax = plt.subplots(figsize=(6.4, 5.4), dpi=110)
+    tri = mtri.Triangulation(x, y)
+    shown = ax.tripcolor(tri, share, shading="gouraud", cmap="viridis", vmin=0.0, vmax=1.0)
+    if np.nanmin(share) < 0.5 < np.nanmax(share):
+        ax.tricontour(tri, share, levels=[0.5], colors="white", linewidths=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x, east [m]")
+    ax.set_ylabel("y, north [m]")
+    hours = np.asarray(light.hours, dtype=np.float64)
+    ax.set_title(
+        f"Light on the ground, {hours[0]:g}-{hours[-1]:g} h ({method_label(spec.method)})\n"
+        f"open ground {light.open_daily_integral('par'):.1f} mol m$^{{-2}}$ d$^{{-1}}$ of PAR; "
+        "white: half of it",
+        fontsize=10,
+    )
+    bar = fig.colorbar(shown, ax=ax, shrink=0.85)
+    bar.set_label("daily light integral over open ground's [-]")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 # --- the report -----------------------------------------------------------------------------
@@ -526,7 +564,15 @@ def _html(result: RunResult, command: str) -> str:
     )
     downloads = "".join(
         f'<li><a href="{rel(result.files[k])}">{rel(result.files[k])}</a></li>'
-        for k in ("table_parquet", "table_csv", "gaps_table", "gltf", "run_json")
+        for k in (
+            "table_parquet",
+            "table_csv",
+            "ground_parquet",
+            "ground_csv",
+            "gaps_table",
+            "gltf",
+            "run_json",
+        )
         if k in result.files
     )
     timing = "".join(
@@ -598,6 +644,7 @@ def _html(result: RunResult, command: str) -> str:
         img("plot_day", "day", "49%"),
         img("plot_errors", "errors", "49%"),
         img("plot_svf", "svf", "49%"),
+        img("plot_ground", "ground", "49%"),
         *(
             [
                 "<h2>Gaps: the sky seen through the tree</h2><p>Virtual hemispherical",
@@ -861,6 +908,10 @@ def _save_exports(
     if "csv" in o.table:
         files["table_csv"] = out / "leaves.csv"
         light.to_csv(files["table_csv"])
+    if light.info.get("ground", True) and light.scene.hours >= 2:
+        for kind, write in (("parquet", light.to_parquet), ("csv", light.to_csv)):
+            if kind in o.table:
+                files[f"ground_{kind}"] = write(out / f"ground_daily.{kind}", "ground_daily")
     if o.gltf:
         ground_rgb, leaf_rgb = _albedos(spec, scene)
         files["gltf"] = save_lit_glb(

@@ -12,7 +12,10 @@ visibility method and writes one row per leaf and hour (.parquet, or .csv,
 compressed as .csv.gz and the like): the leaf's position, normal, area and
 sky view factor, and its sky, sun and ground-reflected illuminance [lux] on
 each face and PAR [umol m^-2 s^-1]; ``--daily`` also one row per leaf over
-the day (daily light integrals [mol m^-2 d^-1], hours of direct sun).
+the day (daily light integrals [mol m^-2 d^-1], hours of direct sun), and
+``--ground-daily`` one row per vertex of the ground mesh round the plant
+(the light under it: its DLI, that as a share of open ground's, hours of
+sun, sky view factor).
 Prints a summary: mean illuminance per hour (both faces summed) and the
 leaves' silhouette to total area ratio
 (STAR: their sunlit area projected towards the sun over their area), the
@@ -212,6 +215,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=None,
         help="also write one row per leaf over the day (daily light integrals [mol m^-2 d^-1], "
         "hours of direct sun [h], sky view factors): .parquet, .csv or .csv.gz",
+    )
+    p.add_argument(
+        "--ground-daily",
+        type=Path,
+        default=None,
+        help="also write one row per ground vertex over the day, the light under and round "
+        "the plant: DLI [mol m^-2 d^-1], its share of open ground's, hours of direct sun [h], "
+        "sky view factor (per day with --days): .parquet, .csv or .csv.gz",
     )
     p.set_defaults(run=run)
     return p
@@ -431,7 +442,7 @@ def run(args: argparse.Namespace) -> int:
     hours = parse_hours(args.hours)
     block = check_plant_options(args)
     out = None
-    if days is not None and args.output is None and args.daily is None:
+    if days is not None and args.output is None and args.daily is None and not args.ground_daily:
         if len(hours) >= 2:
             args.daily = writable("--daily", Path("daily.parquet"))
         else:  # one hour integrates to no day: the hourly table, per day
@@ -452,6 +463,22 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"--daily: needs two hours or more to integrate, got {hours}")
         if out is not None and args.daily.resolve() == out.resolve():
             raise ParameterError(f"--daily: {str(args.daily)!r} is the -o table too; name another")
+    if args.ground_daily is not None:
+        if table_kind(args.ground_daily) is None:
+            raise ParameterError(
+                "--ground-daily: must end in .parquet, .csv or .csv.gz, got "
+                f"{str(args.ground_daily)!r}"
+            )
+        if len(hours) < 2:
+            raise ParameterError(
+                f"--ground-daily: needs two hours or more to integrate, got {hours}"
+            )
+        for other, name in ((out, "-o"), (args.daily, "--daily")):
+            if other is not None and args.ground_daily.resolve() == other.resolve():
+                raise ParameterError(
+                    f"--ground-daily: {str(args.ground_daily)!r} is the {name} table too; "
+                    "name another"
+                )
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = plant_from_options(args, block)
@@ -527,14 +554,14 @@ def run(args: argparse.Namespace) -> int:
                     f"({left_out} leaves with their centre inside a branch left out: "
                     "their reference is inside the wood)"
                 )
-            if out is None and args.daily is None:
+            if out is None and args.daily is None and args.ground_daily is None:
                 return 0
         if days is not None:
             return _season(console, scene, scene_on, days, args, kw, say, (out, t0, setup))
         light = illuminate(scene, args.method, progress=say, **kw)
     t_out = time.perf_counter()
     wrote = []
-    for path, kind in ((out, "leaves"), (args.daily, "daily")):
+    for path, kind in ((out, "leaves"), (args.daily, "daily"), (args.ground_daily, "ground_daily")):
         if path is not None:
             (light.to_parquet if table_kind(path) == "parquet" else light.to_csv)(path, kind)
             wrote.append(str(path))
@@ -571,6 +598,12 @@ def run(args: argparse.Namespace) -> int:
             f"{scene.solar_times[0]:g}-{scene.solar_times[-1]:g} h "
             f"(open ground {light.open_daily_integral('par'):.1f})"
         )
+    if args.ground_daily is not None:
+        share = light.ground_daily_dataframe()["open_share"].to_numpy()
+        console.print(
+            f"ground: {len(share)} vertices get {np.min(share):.2f} to {np.max(share):.2f} of "
+            f"open ground's daily light; {int(np.sum(share < 0.5))} under half"
+        )
     if plant.trees > 1:
         _print_trees(console, light)
     console.print(
@@ -606,6 +639,7 @@ def _season(
     area = plant.leaf_areas
     hourly: list[Any] = []
     daily: list[Any] = []
+    ground_daily: list[Any] = []
     rows: list[tuple[int, str, float, float, float]] = []
     seconds: dict[str, float] = dict(setup)
     for i, day in enumerate(days):
@@ -632,12 +666,16 @@ def _season(
             if args.daily is not None:
                 day_table.insert(0, "day_of_year", day)
                 daily.append(day_table)
+            if args.ground_daily is not None:
+                ground_table = light.ground_daily_dataframe()
+                ground_table.insert(0, "day_of_year", day)
+                ground_daily.append(ground_table)
         else:
             rows.append((day, date.strftime("%d %b"), np.nan, np.nan, np.nan))
         seconds["tables"] = seconds.get("tables", 0.0) + time.perf_counter() - t_tables
     t_out = time.perf_counter()
     wrote = []
-    for path, frames in ((out, hourly), (args.daily, daily)):
+    for path, frames in ((out, hourly), (args.daily, daily), (args.ground_daily, ground_daily)):
         if path is None:
             continue
         table = pd.concat(frames, ignore_index=True)
