@@ -332,3 +332,17 @@ def test_light_takes_the_sites_elevation(tmp_path, capsys):
     capsys.readouterr()
     assert main([*base, "--elevation", "-900", "-o", str(tmp_path / "x.csv")]) == 2
     assert "--elevation: must be a number in [-500, 9000] [m]" in capsys.readouterr().err
+
+
+def test_the_commands_start_without_trimesh():
+    # trimesh takes about 1.6 s to import; only reading and writing meshes need
+    # it, so `polarplane --help` and a preset's `light` start without it.
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, polarplane, polarplane.cli as c; c.build_parser(); "
+        "import polarplane.export; print('trimesh' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -44,16 +44,18 @@ The scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from . import colour
 from ._checks import check_hour_labels, hour_label
 from .mesh_io import RECORD, branch_record, leaf_record
 from .render import BARK_ALBEDO, filmic, ground_colour, ground_outside_wood
+
+if TYPE_CHECKING:
+    import trimesh
 
 __all__ = ["hour_label", "save_lit_glb", "surface_colours"]
 
@@ -76,11 +78,15 @@ def surface_colours(
 
 
 def _mesh(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> trimesh.Trimesh:
+    import trimesh  # here, not at import: it takes 1.6 s
+
     return trimesh.Trimesh(vertices @ _Z_TO_Y.T, faces, process=False)
 
 
 def _colour(mesh: trimesh.Trimesh, rgba: NDArray[np.float32]) -> None:
     """Sets ``COLOR_0`` of ``mesh``: (V, 4) RGBA in [0, 1] as 8 bits."""
+    import trimesh
+
     mesh.visual = trimesh.visual.ColorVisuals(
         mesh, vertex_colors=np.round(rgba * 255).astype(np.uint8)
     )
@@ -112,6 +118,8 @@ def save_lit_glb(
     check_hour_labels("light.hours", hours)  # they name the per-hour attributes
     brightest = int(np.argmax(np.asarray(light.open_ground_illuminance)))
     front = np.asarray(light.front_xyz, dtype=np.float64)  # (L, H, 3)
+
+    import trimesh
 
     out = trimesh.Scene()
     # Leaves: 4 own vertices each (a quad as triangles (0, 1, 2), (0, 2, 3)),

@@ -66,7 +66,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from . import _core
@@ -233,6 +232,8 @@ def save_plant(
 ) -> Path:
     """Writes ``plant`` to ``path`` (see the module documentation; missing
     folders are created); returns the path."""
+    import trimesh  # here, not at import: it takes 1.6 s, and most commands need none
+
     path = Path(path)
     ext = _format(path)
     rot = _Z_TO_Y if _up(up, ext) == "y" else np.eye(3)
@@ -489,6 +490,8 @@ def _geometries(
     :data:`RECORD` (None without); whether it has a ``branches`` object,
     that object's record (None without), and the up axis a polarplane .glb
     records in its scene's ``extras`` (None without)."""
+    import trimesh
+
     try:
         kwargs: dict[str, Any] = {"process": False}
         if ext == ".obj":
