@@ -736,8 +736,8 @@ class Illumination:
         and hour), :meth:`daily_dataframe` (``"daily"``, one row per leaf),
         :meth:`ground_dataframe` (``"ground"``, one row per ground vertex and
         hour) or :meth:`ground_daily_dataframe` (``"ground_daily"``, one row
-        per ground vertex) as CSV (missing folders are created; ``.csv.gz`` and other compressed
-        names as pandas infers them); returns the path. The columns only: the
+        per ground vertex) as CSV (missing folders are created; ``.csv.gz``
+        and other compressed names as pandas infers them); returns the path. The columns only: the
         method, site, day and sky (``DataFrame.attrs``) are kept by
         :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
         refused: it would hold CSV text."""
