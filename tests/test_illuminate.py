@@ -69,6 +69,25 @@ def test_leaf_under_a_leaf_loses_the_analytic_form_factor():
     assert light.sun_illuminance[1, 0] > 50_000
 
 
+@pytest.mark.parametrize("method", ["polar_plane", "raycast"])
+def test_without_occlusion_a_leaf_under_a_leaf_is_lit_as_if_alone(method):
+    # occlusion=False: every leaf as if nothing hid its sky (docs/illumination.md),
+    # for the reference too. The shaded leaf then sees the whole sky (view
+    # factor 1) and gets the sky's diffuse horizontal illuminance (an
+    # independent 128 x 256 quadrature of the model, minus the beam) and the
+    # full beam, with the big leaf above it ignored.
+    upper = quad((0, 0, 1.5), 0.5)
+    s = scene_of([quad((0, 0, 1.0), 0.01), upper], hours=(9.0, 12.0))
+    light = pp.illuminate(s, method, occlusion=False, raycast_samples=(32, 64))
+    assert light.sky_view_factor[0] == pytest.approx(1.0)
+    dhi = np.array([horizontal_illuminance(k)[1] for k in s.skies])
+    dhi -= s.sun_normal_xyz[:, 1] * s.sun_directions[:, 2]
+    np.testing.assert_allclose(light.sky_illuminance[0], dhi, rtol=5e-3)
+    np.testing.assert_allclose(
+        light.sun_illuminance[0], s.sun_normal_xyz[:, 1] * s.sun_directions[:, 2], rtol=1e-12
+    )
+
+
 def test_sun_follows_the_cosine_law_and_night_is_dark():
     s = scene_of([quad((0, 0, 2), 0.05, (0.3, -0.2, 1.0))], hours=(3.0, 9.0, 12.0))
     light = pp.illuminate(s, "polar_plane")

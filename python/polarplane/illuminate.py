@@ -1212,11 +1212,15 @@ def illuminate(
     leaves = _Leaves.of(plant, branches)
     # Anything to hide the sky: leaves, or a leafless plant's branches.
     solid = bool(nl or len(leaves.cones))
-    # The BVH only for the ray-cast sky; shadows of the sun need none.
+    # The BVH only for the ray-cast sky; shadows of the sun need none. Without
+    # occlusion the rays see nothing (every leaf as if alone), as the masks do.
     rays: RayScene | None = None
     if solid and method == "raycast":
         with _timed(sec, "bvh"):
-            rays = RayScene(polygons=leaves.polygons, cones=leaves.some_cones)
+            if occlusion:
+                rays = RayScene(polygons=leaves.polygons, cones=leaves.some_cones)
+            else:
+                rays = RayScene(polygons=np.zeros((0, 3, 3)))
     shadows: _core.SunShadows | None = None
     if solid and occlusion and (method in ("polar_plane", "raycast") or ground):
         with _timed(sec, "shadow_scene"):
