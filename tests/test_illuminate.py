@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 import polarplane as pp
+from polarplane.illuminate import HEURISTIC_DEFAULTS
 from polarplane.orientation import horizontal_illuminance
 
 SITE = pp.Site(39.28583, -0.26917)
@@ -568,6 +569,30 @@ def test_daily_table_of_a_lone_leaf_is_the_open_days(tmp_path):
     assert table["back_lux"].isna().all() and table["total_lux"].isna().all()
     assert table["front_lux"].notna().all()
     assert front_only.daily_dataframe()["back_sky_view_factor"].isna().all()
+
+
+def test_the_files_say_how_the_leaves_were_lit(tmp_path):
+    # Open leaves, leaves without the wood's shade, the reference's seed and
+    # strata, a heuristic's parameters: each file tells them apart.
+    import pandas as pd
+
+    s = scene_of([quad((0.0, 0.0, 1.0), 0.01), quad((0.0, 0.0, 1.5), 0.2)])
+    kw = {"rings": 8, "sectors": 16, "ground": False}
+    runs = {
+        "open": pp.illuminate(s, occlusion=False, branches=False, sun_points=3, **kw),
+        "raycast": pp.illuminate(s, "raycast", raycast_samples=(4, 8), seed=7, **kw),
+        "v2": pp.illuminate(s, "v2", params={"edge_on": 0.5}, **kw),
+    }
+    meta = {
+        k: pd.read_parquet(v.to_parquet(tmp_path / f"{k}.parquet")).attrs for k, v in runs.items()
+    }
+    assert meta["open"]["occlusion"] is False and meta["open"]["branches"] is False
+    assert meta["open"]["sun_points"] == 3 and "seed" not in meta["open"]
+    assert meta["raycast"]["occlusion"] is True and meta["raycast"]["seed"] == 7
+    assert meta["raycast"]["raycast_samples"] == [4, 8]
+    assert meta["v2"]["params"]["edge_on"] == 0.5
+    assert meta["v2"]["params"].keys() == HEURISTIC_DEFAULTS["v2"].keys()
+    assert runs["v2"].daily_dataframe().attrs["params"] == meta["v2"]["params"]
 
 
 def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):

@@ -410,8 +410,10 @@ class Illumination:
         ``sun_lux``, ``ground_lux`` and their sum ``lux`` [lux], and
         ``par_umol_m2_s`` [umol m^-2 s^-1]; both faces summed, ``total_lux``
         and ``total_par_umol_m2_s``. ``attrs`` hold what made it (method and
-        plane, site, year, day, solar times, sky, ground albedo, plant,
-        version), which :meth:`to_parquet` keeps in the file. Lit with
+        its settings: plane, ``occlusion``, ``branches``, ``sun_points``,
+        ``raycast``'s strata and seed, a heuristic's ``params``; site, year,
+        day, solar times, sky, ground albedo, plant, version), which
+        :meth:`to_parquet` keeps in the file. Lit with
         ``back_faces=False``, the ``back_`` and ``total_`` columns are NaN."""
         import pandas as pd
 
@@ -515,7 +517,9 @@ class Illumination:
 
     def _metadata(self) -> dict[str, Any]:
         """What made the result, for the files' metadata: the method and its
-        plane, the scene's site, day, hours, sky, ground and plant."""
+        settings (plane, mask samples, whether leaves and branches occluded,
+        shadow-ray points; ``raycast``'s strata and seed, a heuristic's
+        parameters), the scene's site, day, hours, sky, ground and plant."""
         sc = self.scene
         cal = sc.sky_calibration
         out = {
@@ -537,10 +541,16 @@ class Illumination:
             "trees": int(sc.plant.trees),
             "polarplane": _core.__version__,
         }
-        for key in ("rings", "sectors", "mask_samples", "ground", "back_faces"):
+        keys = ("rings", "sectors", "mask_samples", "own_plane", "ground", "back_faces")
+        keys += ("occlusion", "branches", "sun_points", "seed")
+        for key in keys:
             if key in self.info:
                 value = self.info[key]
                 out[key] = bool(value) if isinstance(value, bool) else int(value)
+        if "raycast_samples" in self.info:
+            out["raycast_samples"] = [int(k) for k in self.info["raycast_samples"]]
+        if self.info.get("params"):  # a heuristic's parameters
+            out["params"] = {k: float(v) for k, v in self.info["params"].items()}
         return out
 
     def star(self, per_tree: bool = True) -> NDArray[np.float64]:
@@ -1200,9 +1210,15 @@ def illuminate(
         "params": hp,
         "ground": bool(ground),
         "back_faces": bool(back_faces),
+        "occlusion": bool(occlusion),
+        "branches": bool(branches),
+        "sun_points": sun_points,
     }
     if method == "polar_plane":
         info["mask_samples"] = ks
+        info["own_plane"] = bool(own_plane)
+    if method == "raycast":
+        info["raycast_samples"], info["seed"] = raycast_samples, seed
     if method in ("polar_plane", "raycast") or ground:
         info["sun_disc"] = sun_disc
 
