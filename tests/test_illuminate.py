@@ -225,6 +225,15 @@ def test_bad_input():
     for bad in (0, 5, 1.5, True):
         with pytest.raises(pp.ParameterError, match="mask_samples"):
             pp.illuminate(s, mask_samples=bad)  # type: ignore[arg-type]
+    # Each refused under the name the caller passed, before the skies are made.
+    with pytest.raises(pp.ParameterError, match=r"^dome_level: .*\[0, 9\], got 10"):
+        pp.illuminate(s, dome_level=10)
+    for flag in ("occlusion", "branches", "own_plane", "ground", "back_faces", "reuse_masks"):
+        with pytest.raises(pp.ParameterError, match=f"^{flag}: must be True or False, got 'no'"):
+            pp.illuminate(s, **{flag: "no"})  # type: ignore[arg-type]
+    with pytest.raises(pp.ParameterError, match=r"^progress: must be a function"):
+        pp.illuminate(s, progress=5)  # type: ignore[arg-type]
+    assert "skies" not in s.__dict__  # nothing computed for the refused calls
 
 
 def test_sub_sector_masks_weigh_each_sector_by_its_open_rays():

@@ -38,7 +38,7 @@ from . import _core
 from ._checks import number, whole
 from ._progress import counted, progress_calls
 from .colour import illuminance_to_par_umol
-from .dome import DEFAULT_DOME_LEVEL
+from .dome import DEFAULT_DOME_LEVEL, MAX_DOME_LEVEL
 from .errors import ParameterError
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS
 from .plant import Plant
@@ -1181,6 +1181,16 @@ def illuminate(
     seed = whole("seed", seed, 0, 2**64 - 1)
     raycast_samples = _checked_strata(raycast_samples)
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
+    whole("dome_level", dome_level, 0, MAX_DOME_LEVEL)
+    flags = {"occlusion": occlusion, "branches": branches, "own_plane": own_plane}
+    flags.update(ground=ground, back_faces=back_faces, reuse_masks=reuse_masks)
+    for name, flag in flags.items():
+        if not isinstance(flag, bool | np.bool_):
+            raise ParameterError(f"{name}: must be True or False, got {flag!r}")
+    if progress is not None and not callable(progress):
+        raise ParameterError(
+            f"progress: must be a function taking a message (or None), got {progress!r}"
+        )
     ks = _checked_mask_samples(method, rings, sectors, mask_samples)
     hp = _params(method, params)
     if whole("stacks", stacks, 1) < MIN_STACKS or whole("slices", slices, 1) < MIN_SLICES:
