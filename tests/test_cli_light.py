@@ -183,6 +183,34 @@ def test_compare_methods_takes_a_one_argument_say():
     assert "method raycast" in said and all("None" not in s for s in said)
 
 
+def test_compare_leaves_out_leaves_in_the_wood_only_when_the_wood_occludes():
+    # A leaf centred inside a branch has its reference inside the wood, so
+    # --compare leaves it out; with --no-branches nothing is inside anything
+    # and every leaf counts. The errors are recomputed here from each
+    # method's own sky illuminance.
+    import polarplane as pp
+    from polarplane.commands.light import compare_methods
+    from polarplane.illuminate import leaves_inside_branches
+
+    plant = pp.tree("shrub", seed=1).level(3)
+    inside = leaves_inside_branches(plant)
+    assert inside.sum() == 1
+    scene = pp.Scene(pp.Site(39.28583, -0.26917), plant, 175, [9, 15])
+    kw = {"rings": 8, "sectors": 16, "raycast_samples": (4, 8)}
+    for branches, keep in ((True, ~inside), (False, np.ones(len(plant), bool))):
+        out = compare_methods(scene, branches=branches, **kw)
+        assert out["polar_plane"]["left_out"] == np.count_nonzero(~keep)
+        light = {
+            m: pp.illuminate(scene, m, ground=False, branches=branches, **kw).sky_illuminance[keep]
+            for m in ("raycast", "polar_plane")
+        }
+        ok = light["raycast"] > 0
+        rel = light["polar_plane"][ok] / light["raycast"][ok] - 1
+        assert out["polar_plane"]["pairs"] == ok.sum()
+        assert out["polar_plane"]["mean"] == pytest.approx(np.abs(rel).mean(), rel=1e-12)
+        assert out["polar_plane"]["bias"] == pytest.approx(rel.mean(), rel=1e-12)
+
+
 def test_a_saved_plant_keeps_its_wood_and_another_tools_warns(tmp_path, capsys):
     import polarplane as pp
 

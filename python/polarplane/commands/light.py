@@ -41,7 +41,8 @@ single hour, which integrates to no day).
 
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
-leaves whose centre is outside every branch (as docs/accuracy.md).
+leaves whose centre is outside every branch (as docs/accuracy.md; every leaf
+with ``--no-branches``).
 """
 
 from __future__ import annotations
@@ -384,7 +385,8 @@ def plant_from_options(
 def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
-    every branch (``leaves_inside_branches``; their count is ``"left_out"``).
+    every branch (``leaves_inside_branches``; their count is ``"left_out"``;
+    all leaves with ``branches=False``, the wood not occluding).
     ``say(message)`` hears each method's stages, prefixed with the method,
     and, if it has a parameter ``done``, their shares as ``illuminate``'s
     ``progress`` does."""
@@ -406,7 +408,12 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
         progress = (stage_share if shares else stage) if say else None
         lights[m] = illuminate(scene, m, ground=False, reuse_masks=False, progress=progress, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
-    keep = ~leaves_inside_branches(scene.plant)
+    # A leaf inside a branch has its reference inside the wood, unless the wood
+    # does not occlude (branches=False): then every leaf counts.
+    if kw.get("branches", True):
+        keep = ~leaves_inside_branches(scene.plant)
+    else:
+        keep = np.ones(len(scene.plant), dtype=bool)
     ref = lights["raycast"].sky_illuminance[keep]
     for m, light in lights.items():
         out[m].update(relative_errors(light.sky_illuminance[keep], ref))
