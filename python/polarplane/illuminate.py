@@ -542,8 +542,8 @@ class Illumination:
             "polarplane": _core.__version__,
         }
         keys = ("rings", "sectors", "mask_samples", "own_plane", "ground", "back_faces")
-        keys += ("occlusion", "branches", "sun_points", "seed")
-        for key in keys:
+        keys_more = ("occlusion", "branches", "sun_points", "seed")
+        for key in keys + keys_more:
             if key in self.info:
                 value = self.info[key]
                 out[key] = bool(value) if isinstance(value, bool) else int(value)
