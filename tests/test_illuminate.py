@@ -233,6 +233,14 @@ def test_bad_input():
             pp.illuminate(s, **{flag: "no"})  # type: ignore[arg-type]
     with pytest.raises(pp.ParameterError, match=r"^progress: must be a function"):
         pp.illuminate(s, progress=5)  # type: ignore[arg-type]
+    # A plane too fine for the orientation table of its sectors at every one
+    # of its (2 stacks + 1) x slices orientations (684 at the defaults): the
+    # plane named (as the plane's own cap is), with the most sectors the table takes.
+    with pytest.raises(
+        pp.ParameterError, match=r"^rings: rings \* sectors = 128 \* 512 .*684 o.*49056"
+    ):
+        pp.illuminate(s, rings=128, sectors=512)
+    pp.PolarPlane(128, 512)  # a plane the masks take
     assert "skies" not in s.__dict__  # nothing computed for the refused calls
 
 

@@ -104,6 +104,9 @@ MIN_SLICES = 12
 DEFAULT_MASK_SAMPLES = 1
 #: The largest ``mask_samples`` accepted (the core's).
 MAX_MASK_SAMPLES: int = _core.MAX_MASK_SAMPLES
+#: The most sector samples an orientation table holds (the core's): its
+#: (2 stacks + 1) x slices orientations times the plane's sectors.
+MAX_TABLE_SAMPLES: int = _core.MAX_TABLE_SAMPLES
 
 
 def branch_cones(plant: Plant) -> NDArray[np.float64]:
@@ -1100,6 +1103,9 @@ def illuminate(
         The polar plane n x m of every receiver (also the table's); default
         64 x 128 (docs/accuracy.md: 0.95 % mean per-leaf error of the sky
         illuminance on the paper preset, against 2.0 % at the paper's 32 x 64).
+        The table holds every sector of each of its (2 stacks + 1) x slices
+        orientations, at most :data:`MAX_TABLE_SAMPLES` in all: rings x
+        sectors up to 49056 at the default 9 x 36 table (ParameterError past it).
     mask_samples : int
         ``polar_plane``'s occlusion rays per sector along each axis, 1 to 4:
         the masks test the centres of the (k n) x (k m) sub-sectors (rings
@@ -1193,13 +1199,23 @@ def illuminate(
         )
     ks = _checked_mask_samples(method, rings, sectors, mask_samples)
     hp = _params(method, params)
-    if whole("stacks", stacks, 1) < MIN_STACKS or whole("slices", slices, 1) < MIN_SLICES:
+    stacks, slices = whole("stacks", stacks, 1), whole("slices", slices, 1)
+    if stacks < MIN_STACKS or slices < MIN_SLICES:
         warnings.warn(
             f"stacks, slices: a {stacks} x {slices} orientation table interpolates the open "
             "sky coarsely (the sky light's mean error on the paper tree: 0.2 % at 3 x 12, "
             f"2 % at 2 x 4, 28 % at 1 x 1; docs/accuracy.md); use at least {MIN_STACKS} x "
             f"{MIN_SLICES} (default {DEFAULT_STACKS} x {DEFAULT_SLICES})",
             stacklevel=2,
+        )
+    orientations = (2 * stacks + 1) * slices  # zenith to nadir rows, by slices
+    if orientations * rings * sectors > MAX_TABLE_SAMPLES:
+        raise ParameterError(
+            f"rings: rings * sectors = {rings} * {sectors} at each of the orientation table's "
+            f"{orientations} orientations ({stacks} stacks x {slices} slices) make "
+            f"{orientations * rings * sectors} sector samples, more than {MAX_TABLE_SAMPLES}: "
+            f"take at most {MAX_TABLE_SAMPLES // orientations} sectors in all (rings * "
+            "sectors), or fewer stacks and slices"
         )
     if method in ("v1", "v2", "v3") and scene.plant.trees > 1:
         warnings.warn(

@@ -45,6 +45,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "MAX_MASK_SAMPLES",
         polarplane_core::illumination::MAX_MASK_SAMPLES,
     )?;
+    m.add(
+        "MAX_TABLE_SAMPLES",
+        polarplane_core::orientation::MAX_SAMPLES,
+    )?;
     m.add_function(wrap_pyfunction!(_raise_core_error, m)?)?;
     dome::register(m)?;
     polar_plane::register(m)?;
