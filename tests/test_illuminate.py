@@ -597,7 +597,7 @@ def test_the_files_say_how_the_leaves_were_lit(tmp_path):
     kw = {"rings": 8, "sectors": 16, "ground": False}
     runs = {
         "open": pp.illuminate(s, occlusion=False, branches=False, sun_points=3, **kw),
-        "raycast": pp.illuminate(s, "raycast", raycast_samples=(4, 8), seed=7, **kw),
+        "raycast": pp.illuminate(s, "raycast", raycast_samples=(4, 8), seed=7, sun_disc=4, **kw),
         "v2": pp.illuminate(s, "v2", params={"edge_on": 0.5}, **kw),
     }
     meta = {
@@ -606,7 +606,8 @@ def test_the_files_say_how_the_leaves_were_lit(tmp_path):
     assert meta["open"]["occlusion"] is False and meta["open"]["branches"] is False
     assert meta["open"]["sun_points"] == 3 and "seed" not in meta["open"]
     assert meta["raycast"]["occlusion"] is True and meta["raycast"]["seed"] == 7
-    assert meta["raycast"]["raycast_samples"] == [4, 8]
+    assert meta["raycast"]["raycast_samples"] == [4, 8] and meta["raycast"]["sun_disc"] == 4
+    assert meta["open"]["sun_disc"] == 1 and "sun_disc" not in meta["v2"]  # v2: its factor
     assert meta["v2"]["params"]["edge_on"] == 0.5
     assert meta["v2"]["params"].keys() == HEURISTIC_DEFAULTS["v2"].keys()
     assert runs["v2"].daily_dataframe().attrs["params"] == meta["v2"]["params"]

@@ -521,7 +521,7 @@ class Illumination:
     def _metadata(self) -> dict[str, Any]:
         """What made the result, for the files' metadata: the method and its
         settings (plane, mask samples, whether leaves and branches occluded,
-        shadow-ray points; ``raycast``'s strata and seed, a heuristic's
+        shadow-ray points and sun-disc points; ``raycast``'s strata and seed, a heuristic's
         parameters), the scene's site, day, hours, sky, ground and plant."""
         sc = self.scene
         cal = sc.sky_calibration
@@ -545,7 +545,7 @@ class Illumination:
             "polarplane": _core.__version__,
         }
         keys = ("rings", "sectors", "mask_samples", "own_plane", "ground", "back_faces")
-        keys_more = ("occlusion", "branches", "sun_points", "seed")
+        keys_more = ("occlusion", "branches", "sun_points", "sun_disc", "seed")
         for key in keys + keys_more:
             if key in self.info:
                 value = self.info[key]
