@@ -94,13 +94,18 @@ def test_bad_heuristic_parameters_are_refused():
         [[[0, 0, z], [0.1, 0, z], [0.1, 0.1, z], [0, 0.1, z]] for z in (1.0, 1.5)], float
     )
     two = pp.Scene(SITE, pp.Plant.from_leaves(leaves), 175, (12.0,))
-    for method, bad in [
-        ("v2", {"edge_on": -0.1}),
-        ("v2", {"edge_on": 0.2, "parallel": -0.5}),
-        ("v3", {"dispersion": 0.0}),
+    for method, bad, name in [
+        ("v2", {"edge_on": -0.1}, "edge_on"),
+        ("v2", {"edge_on": 0.2, "parallel": -0.5}, "edge_on"),
+        ("v3", {"dispersion": 0.0}, "dispersion"),
+        ("v1", {"floor": 2.0}, "floor"),
+        ("v3", {"sun_boost": -1.0}, "sun_boost"),
     ]:
-        with pytest.raises(ParameterError, match=r"edge_on|dispersion"):
-            pp.illuminate(two, method, ground=False, params=bad)
+        # Named as the params entry, and before any work (no stage reported).
+        stages: list[str] = []
+        with pytest.raises(ParameterError, match=rf"^params\['{name}'\]: "):
+            pp.illuminate(two, method, ground=False, params=bad, progress=stages.append)
+        assert stages == []
 
 
 def test_own_plane_barely_depends_on_the_table_grid():

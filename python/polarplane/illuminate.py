@@ -1066,7 +1066,28 @@ def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
         # core checks each one's range.
         infinite = k == "dispersion" and isinstance(v, int | float) and v == inf
         p[k] = inf if infinite else number(f"params[{k!r}]", v)
+    _check_ranges(method, p)
     return p
+
+
+def _check_ranges(method: str, p: dict[str, float]) -> None:
+    """The core's range checks of a heuristic's parameters, on one leaf, before
+    any work; its errors named as the ``params`` entries they are about."""
+    one, up, area = np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]), np.ones(1)
+    try:
+        if method == "v1":
+            crown = (np.zeros(1, dtype=np.int64), one, np.ones(1))
+            _core.visibility_1(one, *crown, (0.0, 0.0, 1.0), p["floor"], p["extinction"])
+        elif method == "v2":
+            _core.visibility_2(one, up, area, p["edge_on"], p["parallel"], p["dispersion"])
+        else:
+            pair = (p["edge_on"], p["parallel"], p["dispersion"], p["sun_boost"])
+            _core.visibility_3(one, up, area, up, *pair)
+    except ParameterError as err:
+        name, _, why = str(err).partition(":")
+        if name in p:
+            raise ParameterError(f"params[{name!r}]:{why}") from None
+        raise
 
 
 def illuminate(
