@@ -244,6 +244,25 @@ def test_levels_of_detail_conserve_leaf_area(name):
         p.level(-1)
 
 
+def test_a_level_drops_what_a_thin_branch_carries_whatever_the_order_of_the_branches():
+    # A measured tree's records need not list parents first: here the limb
+    # (id 12, r 5 cm) stands on the twig (id 10, r 1 cm) on the trunk (id 11,
+    # r 10 cm), listed limb, twig, trunk. Level 1 drops branches thinner than
+    # twice the thinnest (2 cm): the twig, and so the limb it carries.
+    quad = np.array([[[0, 0, 2.0], [0.1, 0, 2.0], [0.1, 0.1, 2.0], [0, 0.1, 2.0]]])
+    wood = {
+        "base": [[0, 0, 1.5], [0, 0, 1.0], [0, 0, 0.0]],
+        "top": [[0, 0, 2.0], [0, 0, 1.5], [0, 0, 1.0]],
+        "base_radius": [0.05, 0.01, 0.1],
+        "id": [12, 10, 11],
+        "parent": [10, 11, -1],
+    }
+    q = pp.Plant.from_leaves(quad, branches=wood, leaf_branch=[12]).level(1)
+    assert list(q.branch_ids) == [11] and list(q.branch_parents) == [-1]
+    assert list(q.leaf_branch) == [11]
+    assert set(q.branch_parents) - {-1} <= set(q.branch_ids)
+
+
 def test_from_leaves_and_its_errors():
     quads = np.array(
         [

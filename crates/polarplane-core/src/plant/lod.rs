@@ -97,15 +97,37 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
         *r = r.min(b.base_radius);
     }
     let threshold = |tree: usize| r_min[&tree] * 2f64.powi(k as i32);
-    let mut alive: Vec<bool> = Vec::with_capacity(plant.branches.len());
-    for b in &plant.branches {
-        // Parents precede children in turtle order; fall back to a lookup otherwise.
-        let parent_alive = match b.parent.and_then(|p| index.get(&p)) {
-            Some(&pi) if pi < alive.len() => alive[pi],
-            _ => true,
-        };
-        alive.push(parent_alive && b.base_radius >= threshold(b.tree));
+    // A branch lives when it and all its ancestors are thick enough. Parents
+    // precede children in turtle order but not always in given parts
+    // (`Plant::from_parts`), so each walk climbs to a known branch or a root
+    // and settles the verdicts on its way back down.
+    let nb = plant.branches.len();
+    let mut known: Vec<Option<bool>> = vec![None; nb];
+    let mut walk: Vec<usize> = Vec::new();
+    for start in 0..nb {
+        walk.clear();
+        let mut at = Some(start);
+        let mut above = true;
+        while let Some(i) = at {
+            if let Some(a) = known[i] {
+                above = a;
+                break;
+            }
+            if walk.len() > nb {
+                break; // a loop of parents (refused by `from_parts`)
+            }
+            walk.push(i);
+            at = plant.branches[i]
+                .parent
+                .and_then(|p| index.get(&p).copied());
+        }
+        for &i in walk.iter().rev() {
+            let b = &plant.branches[i];
+            above = above && b.base_radius >= threshold(b.tree);
+            known[i] = Some(above);
+        }
     }
+    let alive: Vec<bool> = known.into_iter().map(|a| a.unwrap_or(true)).collect();
     let nearest_alive = |mut b: Option<usize>| {
         while let Some(id) = b {
             match index.get(&id) {
@@ -180,5 +202,47 @@ mod tests {
         assert!(level(&p, 2).unwrap().branches.len() < p.branches.len());
         assert_eq!(level(&p, 0).unwrap(), p);
         assert!(level(&p, 17).is_err());
+    }
+
+    #[test]
+    fn a_thin_branch_drops_what_it_carries_whatever_the_order_of_the_parts() {
+        // Children listed before their parents: trunk id 11 (r 0.1), on it a
+        // twig id 10 (r 0.01), on that a limb id 12 (r 0.05). Level 1 drops
+        // branches thinner than 2 x 0.01 m: the twig and so the limb it carries.
+        use crate::plant::Branch;
+        use glam::{DMat4, DVec3};
+        let cone = |id: usize, parent: Option<usize>, z: f64, r: f64| Branch {
+            id,
+            parent,
+            length: 0.5,
+            base_radius: r,
+            top_radius: r,
+            transform: DMat4::from_translation(DVec3::new(0.0, 0.0, z)),
+            bears_leaves: false,
+            tree: 0,
+        };
+        let leaf = vec![
+            DVec3::new(0.0, 0.0, 2.0),
+            DVec3::new(0.1, 0.0, 2.0),
+            DVec3::new(0.1, 0.1, 2.0),
+            DVec3::new(0.0, 0.1, 2.0),
+        ];
+        let p = Plant::from_parts(
+            leaf,
+            4,
+            None,
+            None,
+            Some(&[12]),
+            vec![
+                cone(12, Some(10), 1.5, 0.05),
+                cone(10, Some(11), 1.0, 0.01),
+                cone(11, None, 0.0, 0.1),
+            ],
+        )
+        .unwrap();
+        let q = level(&p, 1).unwrap();
+        let ids: Vec<usize> = q.branches.iter().map(|b| b.id).collect();
+        assert_eq!(ids, vec![11]);
+        assert_eq!(q.leaves[0].branch, Some(11));
     }
 }
