@@ -263,6 +263,24 @@ def test_a_level_drops_what_a_thin_branch_carries_whatever_the_order_of_the_bran
     assert set(q.branch_parents) - {-1} <= set(q.branch_ids)
 
 
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        # A negative width mirrors the rhombus (its normal would be -U), a
+        # negative length turns it back over its branch.
+        ("axiom: F [ & L(0.4, -0.2) ]\n", r"module 3: a leaf's length and width must be >= 0 m"),
+        ("axiom: F L(-0.1, 0.05)\n", r"L\(-0.1, 0.05\)"),
+        # Branches past the limit given wood has (Plant.from_leaves).
+        ("axiom: F(2e6)\n", r"module 0: a branch of length 2000000 m .* past 1e6 m"),
+        ("axiom: !(1e7) F\n", r"module 1: .*radius 10000000 m.* past 1e6 m"),
+        ("axiom: f(3e6) F L\n", r"module 1: .* from \(0, 0, 3000000\) reaches past 1e6 m"),
+    ],
+)
+def test_the_turtle_refuses_mirrored_leaves_and_branches_past_1e6_m(text, match):
+    with pytest.raises(pp.ParameterError, match=match):
+        pp.Plant.from_lsystem(text)
+
+
 def test_from_leaves_and_its_errors():
     quads = np.array(
         [

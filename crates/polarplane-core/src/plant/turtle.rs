@@ -33,7 +33,7 @@
 
 use super::derive::ModuleString;
 use super::grammar::TurtleSettings;
-use super::{leaf_from_polygon, Branch, Plant};
+use super::{leaf_from_polygon, Branch, Plant, MAX_BRANCH_EXTENT};
 use crate::error::{Error, Result};
 use crate::geometry::{DMat3, DMat4, DVec3};
 use glam::DVec4;
@@ -88,6 +88,20 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
                 let len = p.first().copied().unwrap_or(settings.step);
                 if len <= 0.0 {
                     continue;
+                }
+                // The limit given branches have (`Plant::from_parts`): past
+                // it the prisms that occlude lose their precision.
+                let size = len.max(s.radius).max(s.pos.length());
+                if size > MAX_BRANCH_EXTENT {
+                    return Err(Error::parameter(
+                        "grammar",
+                        format!(
+                            "module {i}: a branch of length {len} m and radius {} m from \
+                             ({}, {}, {}) reaches past {MAX_BRANCH_EXTENT:e} m (are the \
+                             lengths in metres?)",
+                            s.radius, s.pos.x, s.pos.y, s.pos.z
+                        ),
+                    ));
                 }
                 if let Some(o) = s.open {
                     branches[o].top_radius = s.radius;
@@ -163,6 +177,17 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
             b'L' => {
                 let len = p.first().copied().unwrap_or(settings.leaf_length);
                 let w = p.get(1).copied().unwrap_or(settings.leaf_width);
+                // A negative width would mirror the leaf (its normal -U), a
+                // negative length turn it back over the branch.
+                if len < 0.0 || w < 0.0 {
+                    return Err(Error::parameter(
+                        "grammar",
+                        format!(
+                            "module {i}: a leaf's length and width must be >= 0 m, got \
+                             L({len}, {w})"
+                        ),
+                    ));
+                }
                 // A rhombus in the H-L plane, counter-clockwise seen from +U.
                 let quad = [
                     s.pos,
@@ -306,6 +331,35 @@ mod tests {
         assert!(close(leaf.center, DVec3::new(0.0, 0.2, 1.0)));
         assert_eq!(leaf.branch, Some(0));
         assert!(p.branches[0].bears_leaves);
+    }
+
+    fn error(text: &str) -> String {
+        let g = Grammar::parse(text).unwrap();
+        interpret(&derive(&g, 1, None, None).unwrap(), &g.turtle)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn leaves_of_negative_size_are_refused() {
+        // L(0.4, -0.2) would be the mirror image of L(0.4, 0.2), facing -U.
+        let e = error("axiom: F [ & L(0.4, -0.2) ]\n");
+        assert!(e.contains("module 3") && e.contains("L(0.4, -0.2)"), "{e}");
+        let e = error("axiom: F L(-0.1, 0.05)\n");
+        assert!(e.contains("must be >= 0 m"), "{e}");
+    }
+
+    #[test]
+    fn branches_past_a_thousand_kilometres_are_refused() {
+        for text in ["axiom: F(2e6)\n", "axiom: !(1e7) F\n", "axiom: f(3e6) F\n"] {
+            let e = error(text);
+            assert!(
+                e.contains("module") && e.contains("past 1e6 m"),
+                "{text}: {e}"
+            );
+        }
+        // At the limit itself a branch is drawn.
+        assert_eq!(plant("axiom: F(1e6)\n").branches.len(), 1);
     }
 
     #[test]
