@@ -250,6 +250,10 @@ def _calls_with_bad_values():
         "Site latitude text": lambda: pp.Site("45", "0"),
         "branch_mesh segments": lambda: pp.tree("shrub").branch_mesh(2),
         "from_lsystem max_modules": lambda: pp.Plant.from_lsystem("axiom: F", max_modules="x"),
+        # Bytes or a path were parsed as their repr ("b'axiom: F'": "expected '->'").
+        "from_lsystem bytes": lambda: pp.Plant.from_lsystem(b"axiom: F\n"),
+        "from_leaves text": lambda: pp.Plant.from_leaves("abc"),
+        "from_leaves ragged": lambda: pp.Plant.from_leaves([np.eye(3), np.ones((4, 3))]),
         "leaf_sun_samples grid": lambda: pp.RayScene.leaf_sun_samples(quad, grid="a"),
         "SkyTable.directions": lambda: SkyTable.directions("a"),
         "exposure_for percentile": lambda: exposure_for(frame, percentile="90"),

@@ -286,10 +286,15 @@ class Plant:
         LimitError. A grammar that does not parse raises LSystemSyntaxError
         with line and column.
         """
+        if not isinstance(text, str):
+            raise ParameterError(
+                f"text: must be the grammar as a str (the .lsys file's text), got "
+                f"{type(text).__name__}"
+            )
         seed = _check_seed(seed)
         if max_modules is not None:
             max_modules = whole("max_modules", max_modules, 1)
-        core = _core.PlantCore.from_lsystem(str(text), seed, max_modules)
+        core = _core.PlantCore.from_lsystem(text, seed, max_modules)
         return cls(core, source="lsystem", seed=seed)
 
     @classmethod
@@ -337,7 +342,13 @@ class Plant:
         its tree (or loops back), and a leaf whose branch is not one of them,
         raise an error naming it.
         """
-        v = np.asarray(leaves, dtype=np.float64)
+        try:
+            v = np.asarray(leaves, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                "leaves: must be numbers [m] of shape (L, K, 3), K >= 3 vertices per leaf "
+                f"(pad mixed polygons by repeating a vertex), got {type(leaves).__name__}"
+            ) from None
         if v.ndim != 3 or v.shape[2] != 3 or v.shape[1] < 3:
             raise ParameterError(f"leaves: must have shape (L, K, 3) with K >= 3, got {v.shape}")
 
