@@ -281,6 +281,18 @@ def test_the_turtle_refuses_mirrored_leaves_and_branches_past_1e6_m(text, match)
         pp.Plant.from_lsystem(text)
 
 
+def test_a_plant_moved_past_1e6_m_is_refused():
+    # Its branches would be past the limit that given and grown branches
+    # have; they were kept, and the saved plant loaded back without its wood.
+    p = pp.tree("paper", seed=1, level=3)
+    with pytest.raises(pp.ParameterError, match=r"offsets: part 0: .* past 1e6 m"):
+        p.placed((2e6, 0.0))
+    with pytest.raises(pp.ParameterError, match=r"offsets: part 1: "):
+        pp.Plant.combine([p, p], [(0, 0, 0), (0, -1e6, 0)])
+    far = p.placed((1e5, 0.0))  # 100 km is fine
+    np.testing.assert_allclose(far.branch_tops() - p.branch_tops(), [[1e5, 0, 0]] * 14, atol=1e-9)
+
+
 def test_from_leaves_and_its_errors():
     quads = np.array(
         [

@@ -461,7 +461,9 @@ class Plant:
         renumbered so they stay distinct (the trees of ``plants[1]`` follow
         those of ``plants[0]``, ...); leaves with fewer vertices than the
         largest are padded by repeating their last vertex. Levels of detail
-        of the result thin each tree on its own. See :func:`orchard`.
+        of the result thin each tree on its own. A branch moved past 1e6 m
+        from the origin (the limit every branch has) raises ParameterError.
+        See :func:`orchard`.
         """
         parts = list(plants)
         if not parts or not all(isinstance(p, Plant) for p in parts):

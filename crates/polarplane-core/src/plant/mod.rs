@@ -623,10 +623,23 @@ impl Plant {
             leaf_vertices: Vec::new(),
         };
         let (mut ids, mut clusters, mut trees) = (0usize, 0usize, 0usize);
-        for &(plant, offset, yaw) in parts {
+        for (part, &(plant, offset, yaw)) in parts.iter().enumerate() {
             let place = DMat4::from_translation(offset) * DMat4::from_rotation_z(yaw);
             let turn = DMat3::from_rotation_z(yaw);
             for b in &plant.branches {
+                // The limit given branches have (`check_branches`).
+                let base = (place * b.transform).w_axis.truncate().length();
+                if base > MAX_BRANCH_EXTENT {
+                    return Err(Error::parameter(
+                        "offsets",
+                        format!(
+                            "part {part}: moved by ({}, {}, {}) m, a branch's base lies {base:e} \
+                             m from the origin, past {MAX_BRANCH_EXTENT:e} m (are the offsets \
+                             in metres?)",
+                            offset.x, offset.y, offset.z
+                        ),
+                    ));
+                }
                 out.branches.push(Branch {
                     id: b.id + ids,
                     parent: b.parent.map(|p| p + ids),
