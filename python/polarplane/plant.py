@@ -636,7 +636,7 @@ def orchard(
     both odd the middle tree ``(rows // 2) * columns + columns // 2`` stands
     at the origin, surrounded. ``spacing`` (within a row, between rows) [m]
     > 0, or one number for both. Mind the crowns' width: the paper tree's is
-    about 6.4 m, so at 5 m neighbours' crowns interlock (a hedgerow).
+    about 6.1 m, so at 5 m neighbours' crowns interlock (a hedgerow).
     """
     for name, v in (("rows", rows), ("columns", columns)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
