@@ -427,6 +427,26 @@ def test_a_ground_too_small_for_the_block_is_warned_of():
         pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=50.0, resolution=2.0))
 
 
+def test_the_default_ground_covers_a_plant_off_the_origin():
+    # A tree 20 m east of the origin: the default ground, centred on the
+    # origin, was 4 crown widths (25 m) and stopped 10 m short of its leaves.
+    tree = pp.tree("paper", seed=1, level=3).placed((20.0, 0.0))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ground = pp.Scene(SITE, tree, 175, [12]).ground
+    lo, hi = tree.crown_bounds()
+    edge = np.abs(ground.vertices[:, :2]).max(axis=0)
+    assert np.all(edge >= np.abs([lo[:2], hi[:2]]).max(axis=0) + (hi - lo)[:2].max() - 1e-9)
+    # A tree on the origin keeps its 4 crown widths.
+    alone = pp.tree("paper", seed=1, level=3)
+    lo, hi = alone.crown_bounds()
+    assert pp.Scene(SITE, alone, 175, [12]).ground.extent == pytest.approx(
+        4.0 * (hi - lo)[:2].max()
+    )
+
+
 def test_tree_table_sums_each_trees_leaves():
     block = pp.orchard(rows=1, columns=2, spacing=4.0, level=3)
     light = pp.illuminate(pp.Scene(SITE, block, 175, [9, 12, 15]), rings=8, sectors=16)

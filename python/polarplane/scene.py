@@ -91,8 +91,10 @@ class Scene:
         (default), not at all, or to one user pair for every hour; a list of
         pairs gives one per hour.
     ground : Ground, optional
-        The ground mesh; default a square of 4 crown widths (at least 10 m) at
-        0.5 m resolution, seeded, perturbed as in the paper.
+        The ground mesh; default a square centred on the origin of 4 crown
+        widths (at least 10 m; wider for a crown off the origin, to a crown's
+        width past its farthest leaf) at 0.5 m resolution, seeded, perturbed
+        as in the paper.
     leaf_reflectance : (3,) float
         Linear sRGB reflectance of leaves [-] for rendering (both faces): what
         ``pp.render`` and ``render_hours`` use for a light made by
@@ -158,6 +160,13 @@ class Scene:
             lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
             width = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.0))
             extent = max(10.0, 4.0 * width)
+            # Centred on the origin: wide enough for a crown that stands off
+            # it too, with a crown's width of ground beyond its leaves (when
+            # that is too many cells, the leaves past the edge are warned of).
+            reach = float(np.abs(np.concatenate([lo[:2], hi[:2]])).max())
+            cover = 2.0 * (reach + width)
+            if round(cover / DEFAULT_GROUND_RESOLUTION) <= MAX_CELLS_PER_SIDE:
+                extent = max(extent, cover)
             if round(extent / DEFAULT_GROUND_RESOLUTION) > MAX_CELLS_PER_SIDE:
                 raise ParameterError(
                     f"ground: the default ground (4 crown widths at "
