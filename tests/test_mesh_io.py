@@ -155,6 +155,19 @@ def test_obj_face_references_and_line_numbers(tmp_path):
         pp.Plant.load(bad)
 
 
+def test_obj_face_lines_may_end_in_a_comment_and_bad_indices_name_their_line(tmp_path):
+    # "f 1 2 3 # ..." leaked numpy's ValueError ("invalid literal for int()"),
+    # as did a face of plain indices that are not numbers.
+    path = tmp_path / "commented.obj"
+    path.write_text("v 0 0 1\nv 2 0 1\nv 0 2 1 # a corner\nf 1 2 3 # a leaf\n")
+    p = pp.Plant.load(path)
+    assert np.allclose(p.leaf_areas, [2.0]) and np.allclose(p.leaf_normals, [[0, 0, 1]])
+    bad = tmp_path / "letters.obj"
+    bad.write_text("v 0 0 1\nv 2 0 1\nv 0 2 1\nf 1 2 x\n")
+    with pytest.raises(pp.GeometryError, match=r"line 4: a face index is not a whole number"):
+        pp.Plant.load(bad)
+
+
 def test_other_readers_read_our_obj(tmp_path):
     # trimesh, an independent reader, sees each quad leaf as two triangles, plus the cones.
     import trimesh

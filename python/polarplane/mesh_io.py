@@ -428,14 +428,22 @@ def _read_obj(
             )
             raise GeometryError(f"{path}: object {name!r}: {what}") from None
         blocks.append(v)
-        f_lines = [(i, line[2:]) for i, line in enumerate(lines) if line[:2] in ("f ", "f\t")]
+        # A comment may end a face line ("f 1 2 3 # a leaf", as some tools write).
+        f_lines = [
+            (i, line[2:].split("#", 1)[0])
+            for i, line in enumerate(lines)
+            if line[:2] in ("f ", "f\t")
+        ]
         faces: Any = []
         joined = " ".join(f for _, f in f_lines)
         counts = {len(f.split()) for _, f in f_lines}
         fast = "/" not in joined and "-" not in joined and len(counts) == 1 and min(counts) >= 3
         if f_lines and fast:
             # The common case (and what this module writes): positive plain indices.
-            idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
+            try:
+                idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
+            except ValueError:  # not whole numbers: the slow path names the line
+                idx = np.full((1, 1), -1, dtype=np.int64)
             if idx.min() >= 0 and idx.max() < defined + len(v):
                 faces = idx
             else:
