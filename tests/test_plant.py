@@ -150,6 +150,17 @@ def test_paper_tree_has_a_trunk_and_a_raised_crown():
     assert np.allclose(p.center, 0.5 * (s.crown_min + s.crown_max))
 
 
+def test_the_shrub_has_seven_stems_leaning_out_5_to_35_degrees():
+    # As its preset and docs/lsystem.md say: counted from the branches that
+    # grow from nothing, their lean from the branch axes.
+    for seed in range(1, 6):
+        p = pp.tree("shrub", seed=seed)
+        roots = p.branch_parents == -1
+        assert roots.sum() == 7
+        lean = np.degrees(np.arccos(p.branch_transforms[roots, 2, 2]))
+        assert np.all((lean >= 5.0) & (lean <= 35.0)), lean
+
+
 @pytest.mark.slow
 def test_big_preset_has_about_100000_leaves():
     s = pp.tree("big", seed=1).stats()
