@@ -51,6 +51,12 @@ def test_f_plus_f_at_90_degrees():
     assert np.allclose(p.branch_lengths, 1.0)
 
 
+def test_a_segment_of_no_or_negative_length_draws_nothing_and_does_not_move():
+    p = pp.Plant.from_lsystem("axiom: F(0) F(-1) F(2)\n")
+    assert len(p.branch_ids) == 1
+    np.testing.assert_array_equal(p.branch_tops(), [[0.0, 0.0, 2.0]])
+
+
 def test_a_branching_string_by_hand():
     # F(2) [ -(60) F ] &(90) F(0.5): the bracket returns to (0,0,2); - turns towards +x;
     # & pitches the heading from +z to +y.
