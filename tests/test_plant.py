@@ -310,6 +310,26 @@ def test_a_plant_moved_past_1e6_m_is_refused():
     np.testing.assert_allclose(far.branch_tops() - p.branch_tops(), [[1e5, 0, 0]] * 14, atol=1e-9)
 
 
+def test_a_branch_of_no_radius_does_not_stop_the_levels_thinning_the_wood():
+    # The paper tree with its petioles drawn as segments of radius 0: the
+    # threshold, 2^k times the thinnest radius, was 0, so every level kept
+    # all 2173 branches. The thinnest nonzero radius is the twigs', as in the
+    # paper tree itself, so the levels keep the same wood as its own levels.
+    from polarplane.plant import preset_text
+
+    text = preset_text("paper").replace("T -> [", "T -> !(0) F(0.02) [")
+    p, paper = pp.Plant.from_lsystem(text, seed=1), pp.tree("paper", seed=1)
+    assert len(p.branch_ids) > len(paper.branch_ids)
+    for k in (1, 2, 3):
+        assert len(p.level(k).branch_ids) == len(paper.level(k).branch_ids)
+    # By hand: radii 0.1 (trunk, two segments), 0 and 0.05 (two side shoots):
+    # level 1 keeps what is at least 2 x 0.05 m thick, the trunk.
+    q = pp.Plant.from_lsystem(
+        "radius: 0.1\naxiom: F [ &(40) !(0) F L ] [ ^(40) !(0.05) F L ] F L\n"
+    ).level(1)
+    np.testing.assert_array_equal(q.branch_base_radii, [0.1, 0.1])
+
+
 def test_from_leaves_and_its_errors():
     quads = np.array(
         [

@@ -517,7 +517,8 @@ class Plant:
     def level(self, k: int) -> Plant:
         """Level of detail ``k`` (0 = this plant): about 2^-k of the leaves per
         group, scaled to keep the total leaf area, and branches thinner than
-        2^k times the thinnest dropped (``docs/lsystem.md``, levels of detail)."""
+        2^k times the thinnest (of nonzero radius) dropped (``docs/lsystem.md``,
+        levels of detail)."""
         if isinstance(k, bool) or int(k) != k or not 0 <= k <= 16:
             raise ParameterError(f"level: must be a whole number in [0, 16], got {k!r}")
         return Plant(

@@ -9,8 +9,8 @@
 //!    group of n leaves, m = ceil(n / 2^k) evenly spaced ones are kept and each
 //!    is scaled about its centroid by sqrt(A_group / A_kept), so every group,
 //!    and so the plant, keeps its leaf area exactly (up to rounding).
-//! 2. Branches thinner than r_min 2^k (r_min the thinnest base radius of the
-//!    plant) are dropped with everything they carry; a kept leaf whose branch
+//! 2. Branches thinner than r_min 2^k (r_min the thinnest nonzero base radius
+//!    of the plant) are dropped with everything they carry; a kept leaf whose branch
 //!    was dropped moves to its nearest kept ancestor, and clusters are formed
 //!    anew by branch.
 //!
@@ -90,11 +90,15 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
 
     // Step 2: drop thin branches (and all they carry): thinner than 2^k
     // times the thinnest of their own tree, so each tree of a combined
-    // plant is thinned as it would be on its own.
+    // plant is thinned as it would be on its own. The thinnest with some
+    // thickness: a branch of radius 0 (a drawn petiole, say) would make the
+    // threshold 0 and keep every branch at every level.
     let mut r_min: HashMap<usize, f64> = HashMap::new();
     for b in &plant.branches {
         let r = r_min.entry(b.tree).or_insert(f64::INFINITY);
-        *r = r.min(b.base_radius);
+        if b.base_radius > 0.0 {
+            *r = r.min(b.base_radius);
+        }
     }
     let threshold = |tree: usize| r_min[&tree] * 2f64.powi(k as i32);
     // A branch lives when it and all its ancestors are thick enough. Parents
