@@ -552,6 +552,22 @@ def test_tree_command_names_the_grammar_file_in_parse_errors(tmp_path, capsys):
     assert "bad.lsys: line 2, column" in err
 
 
+def test_a_grammar_file_that_is_not_utf8_text_is_refused_by_name(tmp_path, capsys):
+    # tree, light and run raised a UnicodeDecodeError traceback (exit 1).
+    grammar = tmp_path / "latin1.lsys"
+    grammar.write_bytes("# árbol\naxiom: F\n".encode("latin-1"))
+    out = str(tmp_path / "t.obj")
+    assert main(["tree", "--grammar", str(grammar), "-o", out, "--no-preview"]) == 2
+    assert "--grammar: " in capsys.readouterr().err
+    with pytest.raises(pp.ParameterError, match=r"latin1.lsys' is not UTF-8 text \(byte 0xe1"):
+        pp.plant.read_grammar(grammar)
+    from polarplane.report import plant_of
+    from polarplane.scene_file import PlantSpec
+
+    with pytest.raises(pp.ParameterError, match=r"grammar: .* is not UTF-8 text"):
+        plant_of(PlantSpec(preset=None, grammar=grammar))
+
+
 def test_tree_command_creates_folders_and_reports_an_unwritable_output(tmp_path, capsys):
     # Missing folders are created, as `light -o` and every other writer does.
     out = tmp_path / "no" / "such" / "folder" / "t.obj"

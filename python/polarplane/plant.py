@@ -48,6 +48,7 @@ __all__ = [
     "orchard",
     "preset_text",
     "presets",
+    "read_grammar",
     "tree",
 ]
 
@@ -75,6 +76,20 @@ def preset_text(name: str) -> str:
             f"preset: unknown tree {name!r}; the presets are {', '.join(names)}{hint}"
         )
     return _preset_folder().joinpath(f"{name}.lsys").read_text(encoding="utf-8")
+
+
+def read_grammar(path: str | Path, name: str = "grammar") -> str:
+    """The text of the ``.lsys`` file ``path`` (UTF-8); a file that cannot be
+    read, or is not UTF-8 text, raises ParameterError naming option ``name``."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except OSError as err:
+        raise ParameterError(f"{name}: cannot read {str(path)!r}: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise ParameterError(
+            f"{name}: {str(path)!r} is not UTF-8 text (byte 0x{err.object[err.start]:02x} at "
+            f"position {err.start}); an .lsys grammar is a text file (docs/lsystem.md)"
+        ) from None
 
 
 @dataclasses.dataclass(frozen=True)

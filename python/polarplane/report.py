@@ -131,7 +131,7 @@ def build_plant(spec: SceneSpec) -> Any:
 def plant_of(p: PlantSpec) -> Any:
     """The plant of ``p`` (preset, grammar file or mesh), at its level of
     detail; an orchard block of them (``pp.orchard``) with ``orchard``."""
-    from .plant import Plant, orchard, tree
+    from .plant import Plant, orchard, read_grammar, tree
 
     mesh = Plant.load(p.mesh) if p.mesh is not None else None
 
@@ -139,7 +139,7 @@ def plant_of(p: PlantSpec) -> Any:
         if p.preset is not None:
             return tree(p.preset, seed=seed)
         if p.grammar is not None:
-            plant = Plant.from_lsystem(p.grammar.read_text(encoding="utf-8"), seed=seed)
+            plant = Plant.from_lsystem(read_grammar(p.grammar), seed=seed)
             plant.source = str(p.grammar)
             return plant
         assert mesh is not None

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import LSystemSyntaxError, ParameterError
-from ..plant import Plant, presets, tree
+from ..plant import Plant, presets, read_grammar, tree
 
 __all__ = ["add_parser", "draw_preview", "run"]
 
@@ -150,12 +150,7 @@ def run(args: argparse.Namespace) -> int:
         ) from None
     status = Console(stderr=True)
     if args.grammar is not None:
-        try:
-            text = args.grammar.read_text(encoding="utf-8")
-        except OSError as err:
-            raise ParameterError(
-                f"--grammar: cannot read {str(args.grammar)!r}: {err.strerror or err}"
-            ) from None
+        text = read_grammar(args.grammar, "--grammar")
         name = args.grammar.name
         with status.status(f"growing {escape(name)}"):
             try:
