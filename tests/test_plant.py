@@ -291,6 +291,7 @@ def test_a_level_drops_what_a_thin_branch_carries_whatever_the_order_of_the_bran
         ("axiom: F(2e6)\n", r"module 0: a branch of length 2000000 m .* past 1e6 m"),
         ("axiom: !(1e7) F\n", r"module 1: .*radius 10000000 m.* past 1e6 m"),
         ("axiom: f(3e6) F L\n", r"module 1: .* from \(0, 0, 3000000\) reaches past 1e6 m"),
+        ("axiom: F [ F !(2e6) ] F\n", r"branch 1: its top radius 2000000 m passes 1e6 m"),
     ],
 )
 def test_the_turtle_refuses_mirrored_leaves_and_branches_past_1e6_m(text, match):

@@ -212,6 +212,17 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
     if let Some(o) = s.open {
         branches[o].top_radius = s.radius;
     }
+    // A top radius is set after its segment is drawn (by the next `!`).
+    if let Some(b) = branches.iter().find(|b| b.top_radius > MAX_BRANCH_EXTENT) {
+        return Err(Error::parameter(
+            "grammar",
+            format!(
+                "branch {}: its top radius {} m passes {MAX_BRANCH_EXTENT:e} m (are the \
+                 radii in metres?)",
+                b.id, b.top_radius
+            ),
+        ));
+    }
     let mut plant = Plant {
         branches,
         leaves,
@@ -358,6 +369,9 @@ mod tests {
                 "{text}: {e}"
             );
         }
+        // A top radius set by the `!` after the segment.
+        let e = error("axiom: F [ F !(2e6) ] F\n");
+        assert!(e.contains("branch 1: its top radius 2000000 m"), "{e}");
         // At the limit itself a branch is drawn.
         assert_eq!(plant("axiom: F(1e6)\n").branches.len(), 1);
     }
