@@ -249,6 +249,13 @@ def _calls_with_bad_values():
         "Site latitude True": lambda: pp.Site(True, 0.0),
         "Site latitude text": lambda: pp.Site("45", "0"),
         "branch_mesh segments": lambda: pp.tree("shrub").branch_mesh(2),
+        # Huge counts tried to allocate terabytes (MemoryError), or were not
+        # checked at all for a plant without branches; "no" turned the trees.
+        "branch_mesh segments huge": lambda: pp.Plant.from_lsystem("axiom: F").branch_mesh(2**40),
+        "save branch_segments": lambda: pp.Plant.from_leaves(SQUARE).save(
+            "x.obj", branch_segments=2
+        ),
+        "orchard turn": lambda: pp.orchard(rows=1, columns=1, turn="no"),
         "from_lsystem max_modules": lambda: pp.Plant.from_lsystem("axiom: F", max_modules="x"),
         # Bytes or a path were parsed as their repr ("b'axiom: F'": "expected '->'").
         "from_lsystem bytes": lambda: pp.Plant.from_lsystem(b"axiom: F\n"),

@@ -464,6 +464,7 @@ class Plant:
         """
         from .mesh_io import save_plant
 
+        branch_segments = whole("branch_segments", branch_segments, 3, MAX_BRANCH_SEGMENTS)
         return save_plant(self, path, up=up, branch_segments=branch_segments)
 
     @classmethod
@@ -581,8 +582,8 @@ class Plant:
 
     def branch_mesh(self, segments: int = 8) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """The branches as open truncated-cone meshes: vertices (V, 3) [m] and
-        triangles (T, 3), ``segments`` sides each, outward-facing."""
-        segments = whole("segments", segments, 3)
+        triangles (T, 3), ``segments`` sides each (3 to 1024), outward-facing."""
+        segments = whole("segments", segments, 3, MAX_BRANCH_SEGMENTS)
         n = len(self.branch_ids)
         phi = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
         ring = np.stack([np.cos(phi), np.sin(phi)], axis=1)  # (S, 2)
@@ -613,6 +614,10 @@ class Plant:
             f"Plant({self.source!r}, seed={self.seed}, leaves={len(self.leaf_areas)}, "
             f"branches={len(self.branch_ids)}, clusters={len(self.clusters)})"
         )
+
+
+#: The most sides a branch's cone mesh may have (:meth:`Plant.branch_mesh`).
+MAX_BRANCH_SEGMENTS = 1024
 
 
 def _check_seed(seed: int) -> int:
@@ -654,6 +659,8 @@ def orchard(
     > 0, or one number for both. Mind the crowns' width: the paper tree's is
     about 6.1 m, so at 5 m neighbours' crowns interlock (a hedgerow).
     """
+    if not isinstance(turn, bool | np.bool_):
+        raise ParameterError(f"turn: must be True or False, got {turn!r}")
     for name, v in (("rows", rows), ("columns", columns)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise ParameterError(f"{name}: must be a whole number >= 1, got {v!r}")
