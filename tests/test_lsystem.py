@@ -118,6 +118,9 @@ def test_derivation_is_deterministic_per_seed():
         ("axiom: F\nignore: + (\n", 2, 11, "'(' cannot be ignored"),
         ("axiom: F(foo(1))\n", 1, 10, "unknown function 'foo'"),
         ("angle: -3\naxiom: F\n", 1, 1, "angle must be >= 0"),
+        # A second directive silently replaced the first (depth 3 here).
+        ("depth: 2\naxiom: F\n  depth: 3\n", 3, 3, "a second 'depth' (the first is on line 1)"),
+        ("axiom: F\naxiom: A\n", 2, 1, "a second 'axiom'"),
     ],
 )
 def test_parse_errors_name_line_and_column(text, line, column, words):

@@ -507,6 +507,8 @@ impl<'a> Parser<'a> {
     fn grammar(mut self) -> PResult<Grammar> {
         let mut axiom: Option<Vec<ModuleTemplate>> = None;
         let mut depth: Option<usize> = None;
+        // The line of each directive met (a second one would silently win).
+        let mut seen: Vec<(String, usize)> = Vec::new();
         let mut max_modules = DEFAULT_MAX_MODULES;
         let mut turtle = TurtleSettings::default();
         let mut productions: Vec<Production> = Vec::new();
@@ -542,6 +544,14 @@ impl<'a> Parser<'a> {
                     self.expect_line_end()?;
                     continue;
                 }
+                if let Some((_, first)) = seen.iter().find(|(w, _)| *w == word) {
+                    return Err(self.error_at(
+                        line,
+                        col,
+                        format!("a second '{word}' (the first is on line {first})"),
+                    ));
+                }
+                seen.push((word.clone(), line));
                 self.skip_blanks();
                 if !matches!(self.peek(), Some(':') | Some('=')) {
                     return self.error(format!("expected ':' after '{word}'"));
@@ -549,9 +559,6 @@ impl<'a> Parser<'a> {
                 self.bump();
                 match word.as_str() {
                     "axiom" => {
-                        if axiom.is_some() {
-                            return Err(self.error_at(line, col, "a second axiom"));
-                        }
                         self.params.clear();
                         let a = self.successor()?;
                         if a.is_empty() {
