@@ -155,6 +155,18 @@ def test_obj_face_references_and_line_numbers(tmp_path):
         pp.Plant.load(bad)
 
 
+def test_an_obj_of_leaves_in_map_coordinates_loads_back(tmp_path):
+    # A leaf of 1 dm^2 at UTM-like coordinates (720 km east, 4350 km north):
+    # .obj keeps its float64 coordinates exactly, but loading refused it as
+    # of "zero area", below 1e-14 of the largest coordinate squared (0.19 m^2).
+    square = np.array([[0, 0, 1.0], [0.1, 0, 1.0], [0.1, 0.1, 1.0], [0, 0.1, 1.0]])
+    leaves = square[None] + [7.2e5, 4.35e6, 0.0]
+    path = pp.Plant.from_leaves(leaves).save(tmp_path / "utm.obj")
+    back = pp.Plant.load(path)
+    np.testing.assert_array_equal(back.leaf_vertices, leaves)
+    assert back.leaf_areas == pytest.approx([0.01], rel=1e-6)
+
+
 def test_obj_face_lines_may_end_in_a_comment_and_bad_indices_name_their_line(tmp_path):
     # "f 1 2 3 # ..." leaked numpy's ValueError ("invalid literal for int()"),
     # as did a face of plain indices that are not numbers.

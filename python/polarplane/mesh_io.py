@@ -658,9 +658,15 @@ def _pad_to(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
     return np.concatenate([a, np.repeat(a[:, -1:], k - a.shape[1], axis=1)], axis=1)
 
 
-def _check_faces(path: Path, parts: list[tuple[str, NDArray[np.float64]]]) -> None:
+def _check_faces(
+    path: Path, parts: list[tuple[str, NDArray[np.float64]]], exact: bool = False
+) -> None:
     """GeometryError for the first face, of (object name, (N, K, 3) faces) parts,
-    with a non-finite coordinate or zero area; the message names object and face."""
+    with a non-finite coordinate or zero area; the message names object and face.
+
+    Zero area: at most 1e-12 m^2 (as :meth:`Plant.from_leaves` has it) or,
+    unless the coordinates are ``exact`` (an .obj's float64 text), at most
+    1e-14 of the largest coordinate squared, the rounding of float32 files."""
     k = max(a.shape[1] for _, a in parts)
     faces = np.concatenate([_pad_to(a, k) for _, a in parts])
     offsets = np.cumsum([0] + [len(a) for _, a in parts])
@@ -676,7 +682,7 @@ def _check_faces(path: Path, parts: list[tuple[str, NDArray[np.float64]]]) -> No
     d = faces - faces[:, :1]
     area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
     scale = float(np.abs(faces).max(initial=1.0))
-    zero = area <= max(1e-12, 1e-14 * scale**2)
+    zero = area <= (1e-12 if exact else max(1e-12, 1e-14 * scale**2))
     if zero.any():
         raise GeometryError(f"{where(int(np.flatnonzero(zero)[0]))} has zero area")
 
@@ -747,7 +753,7 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
             a = v[faces] if isinstance(faces, np.ndarray) else _pad([v[f] for f in faces])
             parts.append((name, a, np.full(len(a), label, dtype=np.int64), None, None, None))
         if parts:
-            _check_faces(path, [(name, a) for name, a, *_ in parts])
+            _check_faces(path, [(name, a) for name, a, *_ in parts], exact=True)
     else:
         checks: list[tuple[str, NDArray[np.float64]]] = []
         # As parts, but for another tool's triangles, still to be joined in
