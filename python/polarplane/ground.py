@@ -45,7 +45,8 @@ class Ground:
         resolution: side of a cell before perturbation [m]; the number of cells
             per side is ``round(extent / resolution)`` (at least 1).
         perturbation: largest in-plane move of an interior vertex along x and
-            along y [m], in [0, resolution / 2) so that quads stay simple.
+            along y [m], in [0, cell / 2) so that quads stay simple, the cell
+            being ``extent / cells`` (the resolution rounded to divide the extent).
         height_jitter: largest move along z of an interior vertex [m], >= 0
             (default 0: the ground is exactly the plane z = 0).
         seed: seed of the random moves.
