@@ -98,7 +98,7 @@ def test_default_ground_of_a_plant_in_millimetres_says_so():
         ("polar_plane", {"rings": 0}, "rings: must lie in \\[1, 4096\\]"),
         ("polar_plane", {"sectors": 0}, "sectors"),
         ("v1", {"params": {"floor": math.nan}}, "params\\['floor'\\]: must be a finite number"),
-        ("v1", {"params": {"floor": -5}}, "floor: must lie in \\[0, 1\\]"),
+        ("v1", {"params": {"floor": -5}}, "params\\['floor'\\]: must lie in \\[0, 1\\]"),
         ("v1", {"params": {"extinction": -1}}, "extinction"),
         ("v3", {"params": {"sun_boost": -1}}, "sun_boost"),
         ("v2", {"params": {"edge_on": "a"}}, "params\\['edge_on'\\]"),
