@@ -285,7 +285,9 @@ pub fn derive_interruptible(
                     &context_params
                 };
                 if let Some(c) = &p.condition {
-                    if c.eval(bound, &mut rng) == 0.0 {
+                    // 0 is false, and so is NaN (0 / 0 > 1 is already 0).
+                    let v = c.eval(bound, &mut rng);
+                    if v == 0.0 || v.is_nan() {
                         continue;
                     }
                 }
@@ -349,6 +351,9 @@ mod tests {
         assert_eq!(s, "F(0)F(1)F(2)B");
         // A module with another number of parameters does not match.
         assert_eq!(derive_text("depth: 1\naxiom: A A(1)\nA(t) -> B\n", 1), "AB");
+        // A condition that is NaN is false, as a comparison with NaN is.
+        let nan = "depth: 1\naxiom: A(0)\nA(t) : t / t -> B\nA(t) : 1 -> C\n";
+        assert_eq!(derive_text(nan, 1), "C");
     }
 
     #[test]

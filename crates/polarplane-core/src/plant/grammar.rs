@@ -509,6 +509,9 @@ impl<'a> Parser<'a> {
         let mut depth: Option<usize> = None;
         // The line of each directive met (a second one would silently win).
         let mut seen: Vec<(String, usize)> = Vec::new();
+        // The line of each constant defined (a second definition would
+        // silently replace it, for the lines after it only).
+        let mut defined: Vec<(String, usize)> = Vec::new();
         let mut max_modules = DEFAULT_MAX_MODULES;
         let mut turtle = TurtleSettings::default();
         let mut productions: Vec<Production> = Vec::new();
@@ -537,9 +540,16 @@ impl<'a> Parser<'a> {
                     if Func::from_name(&name).is_some() {
                         return Err(self.error_at(nl, nc, format!("'{name}' is a function name")));
                     }
+                    if let Some((_, first)) = defined.iter().find(|(n, _)| *n == name) {
+                        return Err(self.error_at(
+                            nl,
+                            nc,
+                            format!("'{name}' is defined twice (first on line {first})"),
+                        ));
+                    }
+                    defined.push((name.clone(), line));
                     self.expect('=', "'='")?;
                     let v = self.constant_expr()?;
-                    self.constants.retain(|(n, _)| *n != name);
                     self.constants.push((name, v));
                     self.expect_line_end()?;
                     continue;
@@ -1175,5 +1185,10 @@ mod tests {
         assert!(m.contains("no 'axiom:'"));
         let (l, c, _) = parse_err("axiom: F\nF -> (0.5) FF\n  -> F\n");
         assert_eq!((l, c), (3, 3));
+        // A constant defined twice (the second would replace it for the
+        // lines after it only).
+        let (l, c, m) = parse_err("define R = 1\naxiom: F(R)\ndefine R = 2\nF -> F(R)\n");
+        assert_eq!((l, c), (3, 8), "{m}");
+        assert!(m.contains("'R' is defined twice (first on line 1)"), "{m}");
     }
 }
