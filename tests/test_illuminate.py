@@ -608,6 +608,13 @@ def test_the_files_say_how_the_leaves_were_lit(tmp_path):
     assert meta["raycast"]["occlusion"] is True and meta["raycast"]["seed"] == 7
     assert meta["raycast"]["raycast_samples"] == [4, 8] and meta["raycast"]["sun_disc"] == 4
     assert meta["open"]["sun_disc"] == 1 and "sun_disc" not in meta["v2"]  # v2: its factor
+    from polarplane.orientation import DEFAULT_SLICES, DEFAULT_STACKS
+
+    table = (meta["v2"]["stacks"], meta["v2"]["slices"], meta["v2"]["dome_level"])
+    assert table == (DEFAULT_STACKS, DEFAULT_SLICES, pp.dome.DEFAULT_DOME_LEVEL)
+    g = meta["raycast"]["ground_mesh"]
+    assert g["extent_m"] == s.ground.extent and g["cells"] == s.ground.cells
+    assert g["seed"] == s.ground.seed and g["perturbation_m"] == s.ground.perturbation
     assert meta["v2"]["params"]["edge_on"] == 0.5
     assert meta["v2"]["params"].keys() == HEURISTIC_DEFAULTS["v2"].keys()
     assert runs["v2"].daily_dataframe().attrs["params"] == meta["v2"]["params"]

@@ -520,7 +520,8 @@ class Illumination:
 
     def _metadata(self) -> dict[str, Any]:
         """What made the result, for the files' metadata: the method and its
-        settings (plane, mask samples, whether leaves and branches occluded,
+        settings (plane, mask samples, the orientation table's stacks and
+        slices and the dome's level, whether leaves and branches occluded,
         shadow-ray points and sun-disc points; ``raycast``'s strata and seed, a heuristic's
         parameters), the scene's site, day, hours, sky, ground and plant."""
         sc = self.scene
@@ -546,7 +547,8 @@ class Illumination:
         }
         keys = ("rings", "sectors", "mask_samples", "own_plane", "ground", "back_faces")
         keys_more = ("occlusion", "branches", "sun_points", "sun_disc", "seed")
-        for key in keys + keys_more:
+        keys_table = ("stacks", "slices", "dome_level")
+        for key in keys + keys_more + keys_table:
             if key in self.info:
                 value = self.info[key]
                 out[key] = bool(value) if isinstance(value, bool) else int(value)
@@ -554,6 +556,13 @@ class Illumination:
             out["raycast_samples"] = [int(k) for k in self.info["raycast_samples"]]
         if self.info.get("params"):  # a heuristic's parameters
             out["params"] = {k: float(v) for k, v in self.info["params"].items()}
+        g = sc.ground
+        out["ground_mesh"] = {
+            "extent_m": float(g.extent),
+            "cells": int(g.cells),
+            "perturbation_m": float(g.perturbation),
+            "seed": int(g.seed),
+        }
         return out
 
     def star(self, per_tree: bool = True) -> NDArray[np.float64]:
@@ -1260,6 +1269,9 @@ def illuminate(
         "occlusion": bool(occlusion),
         "branches": bool(branches),
         "sun_points": sun_points,
+        "stacks": int(stacks),
+        "slices": int(slices),
+        "dome_level": int(dome_level),
     }
     if method == "polar_plane":
         info["mask_samples"] = ks
