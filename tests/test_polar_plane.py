@@ -61,6 +61,22 @@ def test_coaxial_square():
     assert pp.PolarPlane(256, 512).form_factor(_square()) == pytest.approx(SQUARE_EXACT, abs=2e-3)
 
 
+@pytest.mark.parametrize("scale", [1e-200, 1e-90, 1e-3, 1e3, 1e90, 1e200])
+def test_the_length_unit_does_not_matter(scale):
+    # Corner formula for a parallel rectangle a x b at height c over one corner,
+    # X = a/c, Y = b/c: 1/(2 pi) (X/sqrt(1+X^2) atan(Y/sqrt(1+X^2)) + (X <-> Y)).
+    x, y = 2.0, 0.5
+    exact = (
+        x / np.sqrt(1 + x * x) * np.arctan(y / np.sqrt(1 + x * x))
+        + y / np.sqrt(1 + y * y) * np.arctan(x / np.sqrt(1 + y * y))
+    ) / (2 * np.pi)
+    rect = np.array([[0, 0, 1], [x, 0, 1], [x, y, 1], [0, y, 1]], dtype=float)
+    plane = pp.PolarPlane(64, 128)
+    assert pp.polygon_form_factor(rect * scale) == pytest.approx(exact, abs=1e-12)
+    assert plane.form_factor(rect * scale) == plane.form_factor(rect)
+    assert plane.form_factor(rect) == pytest.approx(exact, abs=2e-3)
+
+
 @pytest.mark.parametrize("r", [0.3, 1.0, 2.5])
 def test_disk(r):
     assert pp.polygon_form_factor(_disk(r)) == pytest.approx(_disk_ff(r), rel=1e-5)

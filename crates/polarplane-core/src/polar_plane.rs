@@ -421,6 +421,11 @@ pub fn check_polygon(polygon: &[DVec3]) -> Result<()> {
 /// The part of `polygon` strictly in front of the receiver's tangent plane:
 /// Sutherland-Hodgman clipping against `z >= eps`, with `eps` a tiny fraction
 /// (1e-9) of the polygon's size, so every kept vertex projects to a finite point.
+///
+/// The vertices come back multiplied by a power of two that brings the
+/// largest coordinate into [1, 2): exact, the same rays, and it keeps the
+/// products of coordinates (cross products, lengths) from underflowing or
+/// overflowing, so a form factor does not depend on the length unit.
 pub fn clip_to_front(polygon: &[DVec3]) -> Vec<DVec3> {
     let mut out = Vec::with_capacity(polygon.len() + 2);
     clip_into(polygon, &mut out);
@@ -434,11 +439,17 @@ fn clip_into(polygon: &[DVec3], out: &mut Vec<DVec3>) {
         .iter()
         .map(|v| v.abs().max_element())
         .fold(0.0, f64::max);
-    let eps = 1e-9 * scale;
+    // 2^-e with e the exponent of scale (clamped so that 2^-e is finite).
+    let unit = if scale > 0.0 {
+        2f64.powi(-(scale.log2().floor().clamp(-1022.0, 1023.0) as i32))
+    } else {
+        1.0
+    };
+    let eps = 1e-9 * (scale * unit);
     let k = polygon.len();
     for i in 0..k {
-        let a = polygon[i];
-        let b = polygon[(i + 1) % k];
+        let a = polygon[i] * unit;
+        let b = polygon[(i + 1) % k] * unit;
         let a_in = a.z >= eps;
         let b_in = b.z >= eps;
         if a_in {
@@ -651,6 +662,37 @@ mod tests {
         assert!((polygon_form_factor(&sq).unwrap() - 0.5541264).abs() < 1e-7);
         let plane = PolarPlane::new(256, 512).unwrap();
         assert!((plane.form_factor(&sq).unwrap() - 0.5541264).abs() < 2e-3);
+    }
+
+    #[test]
+    fn form_factor_does_not_depend_on_the_length_unit() {
+        // A unit square at unit height with a corner above the receiver:
+        // the corner formula of a parallel rectangle with X = Y = 1 gives
+        // F = 2 * (1/(2 pi)) * atan(1/sqrt 2)/sqrt 2 = 0.1385316060.
+        let s2 = 2f64.sqrt();
+        let exact = 2.0 / (2.0 * PI) * (1.0 / s2).atan() / s2;
+        assert!((exact - 0.138_531_606).abs() < 1e-9);
+        let corner = [
+            DVec3::new(0.0, 0.0, 1.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        let plane = PolarPlane::new(32, 64).unwrap();
+        let at_one = plane.form_factor(&corner).unwrap();
+        // Cross products of vertices square the coordinates: without a
+        // rescaling they underflow below about 1e-77 and overflow above 1e77.
+        for scale in [
+            1e-300, 1e-160, 1e-100, 1e-80, 1e-3, 1e3, 1e80, 1e100, 1e154, 1e300,
+        ] {
+            let q: Vec<DVec3> = corner.iter().map(|v| *v * scale).collect();
+            let got = polygon_form_factor(&q).unwrap();
+            assert!(
+                (got - exact).abs() < 1e-12,
+                "scale {scale:e}: {got} vs {exact}"
+            );
+            assert_eq!(plane.form_factor(&q).unwrap(), at_one, "scale {scale:e}");
+        }
     }
 
     #[test]
