@@ -109,6 +109,24 @@ def test_save_load_and_refuse_mismatch(dome, tmp_path):
         pp.OrientationTable.load(damaged)
 
 
+def test_a_damaged_file_is_refused_not_a_panic(dome, tmp_path):
+    # stacks 2, slices 6: 3 * (1 + V + 30) per hour is even (V = 545), so a
+    # header hours of 2 + 2^63 gave the same byte count as 2 modulo 2^64 and
+    # the load panicked allocating 2^63 hours; a NaN among the stored
+    # illuminances (which the rebuilt ones must equal) was not noticed.
+    t = pp.OrientationTable(dome, _uniform(dome, 900.0), [3e4, 2e4], 0.2, stacks=2, slices=6)
+    path = tmp_path / "table.ppot"
+    t.save(path)
+    header, data = path.read_bytes().split(b"\n", 1)
+    damaged = tmp_path / "damaged.ppot"
+    damaged.write_bytes(header.replace(b"hours=2", b"hours=%d" % (2 + 2**63)) + b"\n" + data)
+    with pytest.raises(pp.ParameterError, match="hours"):
+        pp.OrientationTable.load(damaged)
+    damaged.write_bytes(header + b"\n" + data[:-8] + np.float64(np.nan).tobytes())
+    with pytest.raises(pp.ParameterError, match="stored illuminances"):
+        pp.OrientationTable.load(damaged)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [

@@ -1119,11 +1119,23 @@ impl OrientationTable {
         let grid = OrientationGrid::new(key.stacks, key.slices)?;
         let v = dome.vertices().len();
         let data = &bytes[end + 1..];
-        let floats = 1 + 3 * (key.hours + key.hours * v + grid.len() * key.hours);
-        if data.len() != 8 * floats {
+        // Checked: a damaged header's hours must not wrap around to the
+        // file's length (and then panic allocating them).
+        let bytes_wanted = (1 + v + grid.len())
+            .checked_mul(key.hours)
+            .and_then(|x| x.checked_mul(3))
+            .and_then(|x| x.checked_add(1))
+            .and_then(|x| x.checked_mul(8));
+        let Some(bytes_wanted) = bytes_wanted else {
             return Err(bad(format!(
-                "expected {} bytes of data after the header, found {}",
-                8 * floats,
+                "header hours={} implies more data than a file can hold",
+                key.hours
+            )));
+        };
+        if data.len() != bytes_wanted {
+            return Err(bad(format!(
+                "expected {bytes_wanted} bytes of data after the header (hours={}), found {}",
+                key.hours,
                 data.len()
             )));
         }
@@ -1151,6 +1163,13 @@ impl OrientationTable {
                 "sky inputs hash to {:016x}, the header says {:016x}: the file is damaged",
                 sky.hash(),
                 key.sky_hash
+            )));
+        }
+        if let Some(o) = stored.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
+            return Err(bad(format!(
+                "stored illuminances are not finite (orientation {}, hour {}): the file is damaged",
+                o / key.hours,
+                o % key.hours
             )));
         }
         let table = Self::build(dome, plane, grid, sky)?;
