@@ -142,6 +142,24 @@ def test_bad_parameters(dome, kwargs, name):
         pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0], albedo, **kwargs)
 
 
+def test_index_and_key_for_refuse_what_no_table_has(dome):
+    # index(1.5, 2) returned 14.0 and index(True, 0) row 1; key_for gave a key
+    # with rings 0 and stacks -5, which no table can match.
+    t = pp.OrientationTable(dome, _uniform(dome, 1.0), [0.0, 0.0], 0.2, stacks=3, slices=8)
+    assert t.index(np.int64(2), 1) == 17
+    for i, j in [(1.5, 2), (True, 0), (1, 2.0)]:
+        with pytest.raises(pp.ParameterError, match="must be an integer"):
+            t.index(i, j)
+    for kwargs, name in [
+        ({"rings": 0}, "rings"),
+        ({"stacks": -5}, "stacks"),
+        ({"slices": 0}, "slices"),
+        ({"sectors": 1.5}, "sectors"),
+    ]:
+        with pytest.raises(pp.ParameterError, match=name):
+            pp.OrientationTable.key_for(dome, _uniform(dome, 1.0), [0.0, 0.0], **kwargs)
+
+
 def test_bad_arrays(dome):
     with pytest.raises(pp.ParameterError, match="vertex_xyz"):
         pp.OrientationTable(dome, np.ones((2, 5, 3)), [0.0, 0.0])

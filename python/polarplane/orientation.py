@@ -234,6 +234,9 @@ class OrientationTable:
         """The :attr:`key` a table of these inputs would have, without building it:
         pass it to :meth:`load` as ``expect`` to refuse a file made for another sky."""
         dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
+        PolarPlane(rings, sectors)  # validates rings and sectors as the constructor does
+        stacks = _count("stacks", stacks, 180)
+        slices = _count("slices", slices, 720)
         values = _vertex_xyz(vertex_xyz, dome.vertices.shape[0])
         ground = _ground(ground_illuminance, values.shape[0])
         albedo = OrientationTable._albedo(albedo)
@@ -249,6 +252,10 @@ class OrientationTable:
 
     def index(self, i: int, j: int) -> int:
         """Flat index of orientation (theta row i, phi column j)."""
+        for name, value in (("i", i), ("j", j)):
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ParameterError(f"(i, j): {name} must be an integer, got {value!r}")
+        i, j = int(i), int(j)
         if not 0 <= i <= 2 * self.stacks or not 0 <= j < self.slices:
             raise ParameterError(
                 f"(i, j): must lie in [0, {2 * self.stacks}] x [0, {self.slices - 1}], "
