@@ -177,6 +177,9 @@ impl PolarPlane {
         if d.z <= 0.0 || !d.is_finite() {
             return None;
         }
+        // The same ray with its largest component in [1, 2), so that the
+        // squares below neither underflow nor overflow.
+        let d = d * power_of_two_unit(d.abs().max_element());
         // Form factor of the disk through d: r^2/(1+r^2) = sin^2 of the polar angle.
         let h2 = d.x * d.x + d.y * d.y;
         let f = h2 / (h2 + d.z * d.z);
@@ -432,6 +435,16 @@ pub fn clip_to_front(polygon: &[DVec3]) -> Vec<DVec3> {
     out
 }
 
+/// `2^-e` with `e` the exponent of `scale` (> 0; clamped so that `2^-e` is
+/// finite), 1 for 0: multiplying by it is exact and brings `scale` into [1, 2).
+fn power_of_two_unit(scale: f64) -> f64 {
+    if scale > 0.0 {
+        2f64.powi(-(scale.log2().floor().clamp(-1022.0, 1023.0) as i32))
+    } else {
+        1.0
+    }
+}
+
 /// [`clip_to_front`] into a reused buffer.
 fn clip_into(polygon: &[DVec3], out: &mut Vec<DVec3>) {
     out.clear();
@@ -439,12 +452,7 @@ fn clip_into(polygon: &[DVec3], out: &mut Vec<DVec3>) {
         .iter()
         .map(|v| v.abs().max_element())
         .fold(0.0, f64::max);
-    // 2^-e with e the exponent of scale (clamped so that 2^-e is finite).
-    let unit = if scale > 0.0 {
-        2f64.powi(-(scale.log2().floor().clamp(-1022.0, 1023.0) as i32))
-    } else {
-        1.0
-    };
+    let unit = power_of_two_unit(scale);
     let eps = 1e-9 * (scale * unit);
     let k = polygon.len();
     for i in 0..k {
@@ -692,6 +700,17 @@ mod tests {
                 "scale {scale:e}: {got} vs {exact}"
             );
             assert_eq!(plane.form_factor(&q).unwrap(), at_one, "scale {scale:e}");
+        }
+    }
+
+    #[test]
+    fn sector_of_does_not_depend_on_the_length_of_the_direction() {
+        // (0.9, -0.2, 0.3): sin^2 theta = 0.85/0.94, ring floor(4 * 0.904) = 3;
+        // angle -12.5 deg = 347.5 deg, sector floor(8 * 347.5 / 360) = 7.
+        let plane = PolarPlane::new(4, 8).unwrap();
+        let d = DVec3::new(0.9, -0.2, 0.3);
+        for scale in [1.0, 1e-300, 1e-200, 1e-160, 1e160, 1e200, 1e300] {
+            assert_eq!(plane.sector_of(d * scale), Some((3, 7)), "scale {scale:e}");
         }
     }
 
