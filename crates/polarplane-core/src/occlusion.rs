@@ -472,6 +472,11 @@ impl Occluders {
             let s1 = (s + 1) % segments;
             let quad = [lower[s], lower[s1], upper[s1], upper[s]];
             let mut out = (quad[1] - quad[0]).cross(quad[3] - quad[0]);
+            if out.length_squared() == 0.0 {
+                // A pointed end (radius 0): the face is a triangle with a
+                // repeated vertex, its normal that of its diagonals.
+                out = (quad[2] - quad[0]).cross(quad[3] - quad[1]);
+            }
             let centre = (quad[0] + quad[1] + quad[2] + quad[3]) * 0.25;
             if out.dot(centre - mid) < 0.0 {
                 out = -out;
@@ -577,6 +582,9 @@ struct PolyHot {
     owner: u32,
     first: u32,
     solid_faces: u32,
+    /// Whether it is a sliver (see [`is_thin`]): tested ray by ray, never
+    /// by arcs.
+    thin: bool,
 }
 
 impl PolyHot {
@@ -783,6 +791,9 @@ impl OcclusionScene {
                     owner: occluders.owner[i0],
                     first,
                     solid_faces: if solid { prims[k].len() as u32 } else { 0 },
+                    thin: prims[k]
+                        .iter()
+                        .any(|&i| is_thin(occluders.polygon(i as usize))),
                 }
             })
             .collect();
@@ -1052,7 +1063,8 @@ impl OcclusionScene {
             None // the receiver is inside the sphere
         };
         if hot.solid_faces == 0 {
-            self.cover_face(frame, state, hot.first as usize, window, scratch);
+            let f = hot.first as usize;
+            self.cover_face(frame, state, f, window, hot.thin, scratch);
             return;
         }
         // A receiver on the solid's surface, or within a hair of it (a
@@ -1063,7 +1075,7 @@ impl OcclusionScene {
         let by_rays = window
             .filter(|w| state.open_count(w) <= SOLID_POINT_MAX)
             .or_else(|| {
-                (len <= sr * (1.0 + NEAR_SURFACE) && self.touches(slot, frame.p))
+                (hot.thin || (len <= sr * (1.0 + NEAR_SURFACE) && self.touches(slot, frame.p)))
                     .then(|| window.unwrap_or_else(|| layout.whole()))
             });
         if let Some(w) = by_rays {
@@ -1152,14 +1164,14 @@ impl OcclusionScene {
         for f in hot.faces() {
             let (n, o) = self.occluders.facing[f].expect("a solid's face has an outward plane");
             if n.dot(frame.p) > o {
-                self.cover_face(frame, state, f, window, scratch);
+                self.cover_face(frame, state, f, window, false, scratch);
             }
         }
     }
 
     /// Covers face `f` of the sorted occluders, within `window` (the
     /// bounding-sphere window of its primitive; `None` when the receiver is
-    /// inside that sphere).
+    /// inside that sphere); a `thin` one (a sliver) ray by ray.
     #[inline(always)]
     fn cover_face(
         &self,
@@ -1167,6 +1179,7 @@ impl OcclusionScene {
         state: &mut MaskState,
         f: usize,
         window: Option<Window>,
+        thin: bool,
         scratch: &mut Scratch,
     ) {
         let Scratch {
@@ -1197,7 +1210,12 @@ impl OcclusionScene {
         // arcs lose precision (a receiver 1e-12 m off a leaf's plane, 0.1 m
         // from its edge, had 1216 of 2048 sectors occluded, none truly);
         // each open sector is tested against it, ray by ray.
-        if near_plane(local) {
+        // So is a sliver (a leaf of zero or nearly zero width): its
+        // projection's two long edges cross a ring's circle so close
+        // together that rounding can swap the crossings, and the arc
+        // between them then runs the wrong way round the ring (a zero-area
+        // quad hid 1856 of 2048 sectors).
+        if thin || near_plane(local) {
             let w = window.unwrap_or_else(|| state.layout.whole());
             state.test_candidates(&w, local);
             return;
@@ -2360,6 +2378,29 @@ fn near_plane(v: &[DVec3]) -> bool {
     n.dot(v[0]).abs() < NEAR_SURFACE * twice_area * twice_area.sqrt()
 }
 
+/// Width over length below which a polygon is a sliver (see [`is_thin`]).
+const THIN: f64 = 1e-6;
+
+/// Whether polygon `v` is a sliver: twice its area (Newell's sum about its
+/// first vertex) at most [`THIN`] times its longest edge squared, so its
+/// width is at most about `THIN` of its length (a leaf or a branch face of
+/// zero width among them). Rays are the only test it gets (see
+/// `cover_face`); from the arcs, the crossings of its two long edges with a
+/// ring's circle can come in the wrong order.
+fn is_thin(v: &[DVec3]) -> bool {
+    let k = v.len();
+    let o = v[0];
+    let twice_area = (1..k)
+        .fold(DVec3::ZERO, |acc, i| {
+            acc + (v[i] - o).cross(v[(i + 1) % k] - o)
+        })
+        .length();
+    let longest2 = (0..k)
+        .map(|i| (v[(i + 1) % k] - v[i]).length_squared())
+        .fold(0.0, f64::max);
+    twice_area <= THIN * longest2
+}
+
 /// A normal of the convex polygon `v` (length twice the area of a triangle
 /// of it): its first triangle's, or, when the first three vertices are
 /// collinear (a pentagon with a vertex on an edge, a padded polygon),
@@ -3037,5 +3078,99 @@ mod tests {
         scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, None, &mut mask);
         assert_eq!(mask, brute_mask(&layout, &occ, DVec3::ZERO, DVec3::Z));
         assert!(occluded_count(&mask) > 0);
+    }
+
+    /// Whether the ray from `o` along `d` meets the convex polygon `poly`
+    /// (Newell's normal, so a polygon with a repeated vertex counts; one of
+    /// zero area never does).
+    fn ray_hits_polygon_newell(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
+        let k = poly.len();
+        let nrm = (0..k).fold(DVec3::ZERO, |acc, i| acc + poly[i].cross(poly[(i + 1) % k]));
+        let den = nrm.dot(d);
+        if nrm.length_squared() == 0.0 || den == 0.0 {
+            return false;
+        }
+        let s = nrm.dot(poly[0] - o) / den;
+        if s <= 0.0 {
+            return false;
+        }
+        let x = o + d * s;
+        (0..k).all(|i| (poly[(i + 1) % k] - poly[i]).cross(x - poly[i]).dot(nrm) >= 0.0)
+    }
+
+    #[test]
+    fn needles_slivers_and_pointed_cones_hide_only_what_they_cover() {
+        // A branch of zero radius (a line), a needle 1e-9 m thick, a cone
+        // whose base radius is 0 (its lateral faces are triangles with a
+        // repeated vertex), a leaf 1e-10 m wide and one of zero area, each
+        // alone, seen from points around it (most inside its bounding
+        // sphere), against rays through every sector centre. A line hid up
+        // to 1856 of 2048 sectors (the arcs of a sliver's projection, whose
+        // two long edges' crossings with a ring's circle can come in the
+        // wrong order), and the pointed cone's triangles were pushed as
+        // two-sided polygons, leaving a solid of one face (its top cap).
+        let layout = MaskLayout::new(32, 64).unwrap();
+        type Build = fn(&mut Occluders);
+        let cases: [(&str, Build); 6] = [
+            ("line branch", |o| {
+                o.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 0.0, 0.0, 6, 0)
+                    .unwrap()
+            }),
+            ("needle branch", |o| {
+                o.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 1e-9, 1e-9, 6, 0)
+                    .unwrap()
+            }),
+            ("pointed branch", |o| {
+                o.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 0.0, 0.05, 6, 0)
+                    .unwrap()
+            }),
+            ("tipped branch", |o| {
+                o.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 0.05, 0.0, 6, 0)
+                    .unwrap()
+            }),
+            ("sliver leaf", |o| {
+                let (a, b, x) = (DVec3::ZERO, DVec3::Z, DVec3::X * 1e-10);
+                o.push_polygon(&[a, b, b + x, a + x], 0).unwrap()
+            }),
+            ("zero-area leaf", |o| {
+                let (a, b) = (DVec3::ZERO, DVec3::Z);
+                o.push_polygon(&[a, a, b, b], 0).unwrap()
+            }),
+        ];
+        let mut rnd = xorshift(0x5EED_511C);
+        let mut wrong = Vec::new();
+        for (name, build) in cases {
+            let mut occ = Occluders::new();
+            build(&mut occ);
+            let scene = OcclusionScene::new(occ.clone());
+            let (mut differ, mut covered) = (0usize, 0usize);
+            for _ in 0..60 {
+                let p = DVec3::new(0.3 * (rnd() - 0.5), 0.3 * (rnd() - 0.5), 1.2 * rnd() - 0.1);
+                if (p.x * p.x + p.y * p.y).sqrt() < 0.07 {
+                    continue; // in or by the pointed cones: not this test's case
+                }
+                let n = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                let (t, bt) = tangent_frame(n);
+                let mut mask = vec![0u64; layout.mask_len()];
+                scene.mask_into(&layout, p, n, None, &mut mask);
+                for k in 0..layout.rings {
+                    for j in 0..layout.sectors {
+                        let dl = layout.center_direction(k, j);
+                        let d = t * dl.x + bt * dl.y + n * dl.z;
+                        let want =
+                            (0..occ.len()).any(|i| ray_hits_polygon_newell(p, d, occ.polygon(i)));
+                        let got = mask[k * layout.words + j / 64] >> (j % 64) & 1 == 1;
+                        differ += (want != got) as usize;
+                        covered += want as usize;
+                    }
+                }
+            }
+            if differ > 2 {
+                wrong.push(format!(
+                    "{name}: {differ} sectors differ ({covered} hidden by rays)"
+                ));
+            }
+        }
+        assert!(wrong.is_empty(), "{}", wrong.join("; "));
     }
 }
