@@ -481,10 +481,11 @@ impl Occluders {
             if out.dot(centre - mid) < 0.0 {
                 out = -out;
             }
+            // A face of zero area (both radii 0: the branch is a line)
+            // hides nothing, and a receiver on its line would find every
+            // direction on the positive side of its zero edge planes.
             if out.length_squared() > 0.0 {
                 self.push_face(&quad, owner, out)?;
-            } else {
-                self.push_polygon(&quad, owner)?;
             }
         }
         if base_radius > 0.0 {
@@ -3172,5 +3173,17 @@ mod tests {
             }
         }
         assert!(wrong.is_empty(), "{}", wrong.join("; "));
+        // A receiver on a branch of zero radius (at its base, on its axis)
+        // sees all the sky: the line hides nothing.
+        let mut occ = Occluders::new();
+        occ.push_cone(DVec3::ZERO, DVec3::Z, 1.0, 0.0, 0.0, 6, 0)
+            .unwrap();
+        let scene = OcclusionScene::new(occ);
+        for p in [DVec3::ZERO, DVec3::Z * 0.5] {
+            let mut mask = vec![0u64; layout.mask_len()];
+            let n = DVec3::new(0.3, 0.2, 0.9).normalize();
+            scene.mask_into(&layout, p, n, None, &mut mask);
+            assert_eq!(occluded_count(&mask), 0, "on the line at {p}");
+        }
     }
 }
