@@ -484,7 +484,8 @@ def _ground_plot(path: Path, spec: SceneSpec, light: Any, plt: Any) -> Path:
     fig, ax = plt.subplots(figsize=(6.4, 5.4), dpi=110)
     tri = mtri.Triangulation(x, y)
     shown = ax.tripcolor(tri, share, shading="gouraud", cmap="viridis", vmin=0.0, vmax=1.0)
-    if np.nanmin(share) < 0.5 < np.nanmax(share):
+    half = bool(np.nanmin(share) < 0.5 < np.nanmax(share))
+    if half:
         ax.tricontour(tri, share, levels=[0.5], colors="white", linewidths=0.8)
     ax.set_aspect("equal")
     ax.set_xlabel("x, east [m]")
@@ -492,8 +493,8 @@ def _ground_plot(path: Path, spec: SceneSpec, light: Any, plt: Any) -> Path:
     hours = np.asarray(light.hours, dtype=np.float64)
     ax.set_title(
         f"Light on the ground, {hours[0]:g}-{hours[-1]:g} h ({method_label(spec.method)})\n"
-        f"open ground {light.open_daily_integral('par'):.1f} mol m$^{{-2}}$ d$^{{-1}}$ of PAR; "
-        "white: half of it",
+        f"open ground {light.open_daily_integral('par'):.1f} mol m$^{{-2}}$ d$^{{-1}}$ of PAR"
+        + ("; white: half of it" if half else f"; the least {np.nanmin(share):.2f} of it"),
         fontsize=10,
     )
     bar = fig.colorbar(shown, ax=ax, shrink=0.85)
