@@ -414,8 +414,9 @@ class Illumination:
         ``par_umol_m2_s`` [umol m^-2 s^-1]; both faces summed, ``total_lux``
         and ``total_par_umol_m2_s``. ``attrs`` hold what made it (method and
         its settings: plane, ``occlusion``, ``branches``, ``sun_points``,
-        ``raycast``'s strata and seed, a heuristic's ``params``; site, year,
-        day, solar times, sky, ground albedo, plant, version), which
+        ``sun_disc``, ``raycast``'s strata and seed, a heuristic's ``params``,
+        the table's grid and the ground mesh; site, year, day, solar times,
+        sky, ground albedo, plant, version), which
         :meth:`to_parquet` keeps in the file. Lit with
         ``back_faces=False``, the ``back_`` and ``total_`` columns are NaN."""
         import pandas as pd
@@ -522,8 +523,9 @@ class Illumination:
         """What made the result, for the files' metadata: the method and its
         settings (plane, mask samples, the orientation table's stacks and
         slices and the dome's level, whether leaves and branches occluded,
-        shadow-ray points and sun-disc points; ``raycast``'s strata and seed, a heuristic's
-        parameters), the scene's site, day, hours, sky, ground and plant."""
+        shadow-ray points and sun-disc points; ``raycast``'s strata and seed,
+        a heuristic's parameters), the scene's site, day, hours, sky, ground
+        and plant."""
         sc = self.scene
         cal = sc.sky_calibration
         out = {
@@ -545,10 +547,23 @@ class Illumination:
             "trees": int(sc.plant.trees),
             "polarplane": _core.__version__,
         }
-        keys = ("rings", "sectors", "mask_samples", "own_plane", "ground", "back_faces")
-        keys_more = ("occlusion", "branches", "sun_points", "sun_disc", "seed")
-        keys_table = ("stacks", "slices", "dome_level")
-        for key in keys + keys_more + keys_table:
+        keys = (
+            "rings",
+            "sectors",
+            "mask_samples",
+            "own_plane",
+            "ground",
+            "back_faces",
+            "occlusion",
+            "branches",
+            "sun_points",
+            "sun_disc",
+            "seed",
+            "stacks",
+            "slices",
+            "dome_level",
+        )
+        for key in keys:
             if key in self.info:
                 value = self.info[key]
                 out[key] = bool(value) if isinstance(value, bool) else int(value)
@@ -759,9 +774,9 @@ class Illumination:
         :meth:`ground_dataframe` (``"ground"``, one row per ground vertex and
         hour) or :meth:`ground_daily_dataframe` (``"ground_daily"``, one row
         per ground vertex) as CSV (missing folders are created; ``.csv.gz``
-        and other compressed names as pandas infers them); returns the path. The columns only: the
-        method, site, day and sky (``DataFrame.attrs``) are kept by
-        :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
+        and other compressed names as pandas infers them); returns the path.
+        The columns only: the method, site, day and sky (``DataFrame.attrs``)
+        are kept by :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
         refused: it would hold CSV text."""
         make = self._table(table)
         p = _table_path(path, "CSV", "to_parquet", (".parquet", ".pq"))
@@ -1218,8 +1233,14 @@ def illuminate(
     raycast_samples = _checked_strata(raycast_samples)
     PolarPlane(rings, sectors)  # checks rings and sectors before the skies are computed
     whole("dome_level", dome_level, 0, MAX_DOME_LEVEL)
-    flags = {"occlusion": occlusion, "branches": branches, "own_plane": own_plane}
-    flags.update(ground=ground, back_faces=back_faces, reuse_masks=reuse_masks)
+    flags = {
+        "occlusion": occlusion,
+        "branches": branches,
+        "own_plane": own_plane,
+        "ground": ground,
+        "back_faces": back_faces,
+        "reuse_masks": reuse_masks,
+    }
     for name, flag in flags.items():
         if not isinstance(flag, bool | np.bool_):
             raise ParameterError(f"{name}: must be True or False, got {flag!r}")
@@ -1675,7 +1696,7 @@ def _crowns(plant: Plant) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArr
     tree of one leaf, or none)."""
     c = np.asarray(plant.leaf_centers, dtype=np.float64)
     of = np.ascontiguousarray(plant.leaf_tree, dtype=np.int64)
-    trees = int(of.max()) + 1 if len(of) else 1
+    trees = max(plant.trees, 1)  # a leafless tree: radius 0, no crown to cross
     count = np.bincount(of, minlength=trees).astype(np.float64)
     sums = [np.bincount(of, c[:, k], minlength=trees).astype(np.float64) for k in range(3)]
     centres = np.stack(sums, axis=1) / np.maximum(count, 1.0)[:, None]

@@ -461,31 +461,23 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(
                 f"--output: must end in .parquet, .csv or .csv.gz, got {str(out)!r}"
             )
-    if args.daily is not None:
-        if table_kind(args.daily) is None:
+    # The day's tables: a table's name, two hours or more, a file of their own.
+    taken = [(out, "-o")]
+    for option, path in (("--daily", args.daily), ("--ground-daily", args.ground_daily)):
+        if path is None:
+            continue
+        if table_kind(path) is None:
             raise ParameterError(
-                f"--daily: must end in .parquet, .csv or .csv.gz, got {str(args.daily)!r}"
+                f"{option}: must end in .parquet, .csv or .csv.gz, got {str(path)!r}"
             )
         if len(hours) < 2:
-            raise ParameterError(f"--daily: needs two hours or more to integrate, got {hours}")
-        if out is not None and args.daily.resolve() == out.resolve():
-            raise ParameterError(f"--daily: {str(args.daily)!r} is the -o table too; name another")
-    if args.ground_daily is not None:
-        if table_kind(args.ground_daily) is None:
-            raise ParameterError(
-                "--ground-daily: must end in .parquet, .csv or .csv.gz, got "
-                f"{str(args.ground_daily)!r}"
-            )
-        if len(hours) < 2:
-            raise ParameterError(
-                f"--ground-daily: needs two hours or more to integrate, got {hours}"
-            )
-        for other, name in ((out, "-o"), (args.daily, "--daily")):
-            if other is not None and args.ground_daily.resolve() == other.resolve():
+            raise ParameterError(f"{option}: needs two hours or more to integrate, got {hours}")
+        for other, name in taken:
+            if other is not None and path.resolve() == other.resolve():
                 raise ParameterError(
-                    f"--ground-daily: {str(args.ground_daily)!r} is the {name} table too; "
-                    "name another"
+                    f"{option}: {str(path)!r} is the {name} table too; name another"
                 )
+        taken.append((path, option))
     t0 = time.perf_counter()
     with console.status("growing the plant") as status:
         plant = plant_from_options(args, block)
