@@ -210,10 +210,11 @@ class GapFraction:
         same LAI, with the noise of fewer rays (docs/visibility.md).
 
         A ring with no open ray (of its m, or of the P m of all points when
-        pooled; of those in the view cap) saturates: its gap is taken as half a ray (0.5 / m or
-        0.5 / (P m)) and a warning says how many, the LAI being then a lower
-        bound. Raises ParameterError unless every normal lies within 1 deg
-        of +z (the zenith angles are the rings' angles only looking up), for
+        pooled; of those in the view cap) saturates: its gap is taken as half
+        a ray (0.5 / m or 0.5 / (P m), m the sectors read) and a warning says
+        how many, the LAI being then a lower bound. Raises ParameterError
+        unless every normal lies within 1 deg of +z (the zenith angles are
+        the rings' angles only looking up), for
         ``max_angle_deg`` outside (0, 90] or when no ring's centre lies
         below it.
         """

@@ -443,11 +443,12 @@ def _read_obj(
             try:
                 idx = np.array(joined.split(), dtype=np.int64).reshape(len(f_lines), -1) - 1
             except ValueError:  # not whole numbers: the slow path names the line
-                idx = np.full((1, 1), -1, dtype=np.int64)
-            if idx.min() >= 0 and idx.max() < defined + len(v):
-                faces = idx
-            else:
                 fast = False
+            else:
+                if idx.min() >= 0 and idx.max() < defined + len(v):
+                    faces = idx
+                else:
+                    fast = False
         if f_lines and not fast:
             v_before = np.cumsum([line[:2] in ("v ", "v\t") for line in lines])
             first_line = text.count("\n", 0, begin) + 1  # only on this slow path

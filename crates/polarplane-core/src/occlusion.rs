@@ -2660,7 +2660,10 @@ mod tests {
     }
 
     fn ray_hits_polygon(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
-        let nrm = (poly[1] - poly[0]).cross(poly[2] - poly[0]);
+        // Newell's normal, so a polygon with a repeated vertex counts (a
+        // pointed cone's faces); one of zero area never does.
+        let k = poly.len();
+        let nrm = (0..k).fold(DVec3::ZERO, |acc, i| acc + poly[i].cross(poly[(i + 1) % k]));
         let den = nrm.dot(d);
         if den.abs() < 1e-15 {
             return false;
@@ -2670,7 +2673,6 @@ mod tests {
             return false;
         }
         let x = o + d * s;
-        let k = poly.len();
         let signs: Vec<f64> = (0..k)
             .map(|i| (poly[(i + 1) % k] - poly[i]).cross(x - poly[i]).dot(nrm))
             .collect();
@@ -3081,24 +3083,6 @@ mod tests {
         assert!(occluded_count(&mask) > 0);
     }
 
-    /// Whether the ray from `o` along `d` meets the convex polygon `poly`
-    /// (Newell's normal, so a polygon with a repeated vertex counts; one of
-    /// zero area never does).
-    fn ray_hits_polygon_newell(o: DVec3, d: DVec3, poly: &[DVec3]) -> bool {
-        let k = poly.len();
-        let nrm = (0..k).fold(DVec3::ZERO, |acc, i| acc + poly[i].cross(poly[(i + 1) % k]));
-        let den = nrm.dot(d);
-        if nrm.length_squared() == 0.0 || den == 0.0 {
-            return false;
-        }
-        let s = nrm.dot(poly[0] - o) / den;
-        if s <= 0.0 {
-            return false;
-        }
-        let x = o + d * s;
-        (0..k).all(|i| (poly[(i + 1) % k] - poly[i]).cross(x - poly[i]).dot(nrm) >= 0.0)
-    }
-
     #[test]
     fn needles_slivers_and_pointed_cones_hide_only_what_they_cover() {
         // A branch of zero radius (a line), a needle 1e-9 m thick, a cone
@@ -3158,8 +3142,7 @@ mod tests {
                     for j in 0..layout.sectors {
                         let dl = layout.center_direction(k, j);
                         let d = t * dl.x + bt * dl.y + n * dl.z;
-                        let want =
-                            (0..occ.len()).any(|i| ray_hits_polygon_newell(p, d, occ.polygon(i)));
+                        let want = (0..occ.len()).any(|i| ray_hits_polygon(p, d, occ.polygon(i)));
                         let got = mask[k * layout.words + j / 64] >> (j % 64) & 1 == 1;
                         differ += (want != got) as usize;
                         covered += want as usize;
