@@ -105,6 +105,21 @@ def test_an_unknown_option_points_to_the_subcommand_and_its_nearest_option(capsy
     assert "polarplane polar-plane: error" in err and "did you mean" not in err
 
 
+def test_an_abbreviated_option_is_refused_with_the_whole_one_named(capsys):
+    # argparse's default would read --hour as --hours and --pres as --preset.
+    for argv, whole in (
+        (["light", "--hour", "12"], "--hours"),
+        (["light", "--pres", "paper"], "--preset"),
+        (["gaps", "--view-ca", "270,90"], "--view-cap"),
+    ):
+        with pytest.raises(SystemExit) as done:
+            main(argv)
+        assert done.value.code == 2
+        err = capsys.readouterr().err
+        assert f"unrecognized arguments: {' '.join(argv[1:])}" in err, argv
+        assert f"did you mean '{whole}'?" in err, argv
+
+
 def test_light_names_its_options_and_refuses_before_the_work(tmp_path, capsys):
     def error(*argv):
         assert main(["light", *argv]) == 2

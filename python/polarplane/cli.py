@@ -41,9 +41,13 @@ class _Parser(argparse.ArgumentParser):
     a value, as it reads ``-35``, and whose help shows the docstrings'
     ``literals`` without their backticks. Subcommand parsers are of this
     class too (``add_subparsers`` makes its parsers of the class of the
-    parser it is called on), so every command shares all three."""
+    parser it is called on), so every command shares all of it. It takes no
+    abbreviated option: argparse's default reads ``--hour 12`` as ``--hours
+    12``, so a script's meaning could change when an option is added; a
+    prefix is refused, with the option it is nearest named."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         # argparse's private matcher (every Python from 3.10 reads it in
         # _parse_optional); no option of ours looks like a negative number,
