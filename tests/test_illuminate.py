@@ -468,6 +468,40 @@ def test_daylight_coefficients_are_reused_across_days_to_the_bit(monkeypatch):
     same(kept, pp.illuminate(pp.Scene(SITE, lean, 175, [8, 13, 17]), reuse_masks=False, **kw))
 
 
+def test_coefficients_that_did_not_fit_are_not_gathered_again(monkeypatch):
+    # A face whose coefficients passed the room left is lit from its masks on
+    # later days without being gathered up to that room again (and dropped):
+    # with nothing evicted the room cannot grow, unless the cap does.
+    module = sys.modules["polarplane.illuminate"]
+    monkeypatch.setattr(module, "LIGHT_CACHE_BYTES", 1000)
+    budgets: list[int] = []
+    gather = module._core.face_light_kept
+
+    def spy(*args, **kwargs):
+        budgets.append(kwargs["budget"])
+        return gather(*args, **kwargs)
+
+    monkeypatch.setattr(module._core, "face_light_kept", spy)
+    plant = pp.tree("paper", seed=1).level(3)
+    kw = {"rings": 16, "sectors": 32}
+    first = pp.illuminate(pp.Scene(SITE, plant, 100, [9, 12]), **kw)
+    assert budgets == [1000, 1000, 1000]
+    assert first.info["light_not_kept"] == ["ground", "front", "back"]
+    june = pp.Scene(SITE, plant, 175, [8, 13, 17])
+    again = pp.illuminate(june, **kw)
+    assert budgets[3:] == [0, 0, 0], budgets
+    assert again.info["light_not_kept"] == ["ground", "front", "back"]
+    assert again.info["masks_reused"] == ["ground", "front", "back"]
+    fresh = pp.illuminate(june, reuse_masks=False, **kw)
+    for table in ("to_dataframe", "ground_dataframe"):
+        assert getattr(again, table)().equals(getattr(fresh, table)()), table
+    # With room to spare they are gathered and kept, and reused after that.
+    monkeypatch.setattr(module, "LIGHT_CACHE_BYTES", 1 << 29)
+    kept = pp.illuminate(june, **kw)
+    assert "light_not_kept" not in kept.info and min(budgets[-3:]) > 1000
+    assert pp.illuminate(june, **kw).info["light_reused"] == ["ground", "front", "back"]
+
+
 def test_threads_keep_no_more_daylight_coefficients_than_the_cap(monkeypatch):
     # Two threads lighting one plant with other settings at once both see the
     # room left before either keeps its coefficients: the cap is checked

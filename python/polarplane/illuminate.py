@@ -1226,7 +1226,11 @@ def illuminate(
         ``slices``, ``dome_level``), ``own_plane`` and ground costs only their
         products with the day's sky (``info["light_reused"]`` names the faces;
         the light is that of a fresh call to the bit; a face so lit needs no
-        masks, so they are not made again when they were not kept). False
+        masks, so they are not made again when they were not kept). Past
+        that cap a face's coefficients are not kept (``info
+        ["light_not_kept"]``), and a face that did not fit is lit from its
+        masks on later days without being gathered into the room left again.
+        False
         computes them afresh and keeps nothing (the benchmarks do, to time
         them). The masks stay alive with the plant: about 1 KiB per leaf and
         face at 64 x 128, and the coefficients about 16 KiB with the ground
@@ -1555,8 +1559,11 @@ class _MaskStore:
         if reuse:
             self.cache: dict[Any, Any] = plant.__dict__.setdefault("_mask_cache", {})
             self.lock = plant.__dict__.setdefault("_mask_lock", threading.Lock())
+            # Faces whose coefficients did not fit: the most room they were
+            # tried in [bytes] (nothing is evicted, so the room only shrinks).
+            self.unkept: dict[Any, int] = plant.__dict__.setdefault("_light_unkept", {})
         else:
-            self.cache, self.lock = {}, threading.Lock()
+            self.cache, self.lock, self.unkept = {}, threading.Lock(), {}
         # The daylight coefficients' keys: all they depend on (the ground's
         # receivers see no ground grid).
         shape = tuple((k, v) for k, v in self.table.key.items() if k not in ("hours", "sky_hash"))
@@ -1601,22 +1608,29 @@ class _MaskStore:
         assert key[-1] == (None if grid is None else grid[:4]), (key, grid)
         with self.lock:
             kept = self.cache.get(key)
-            room = LIGHT_CACHE_BYTES - self._held(coefficients=True)
+            room = max(LIGHT_CACHE_BYTES - self._held(coefficients=True), 0)
+            # A face that did not fit in this much room before does not now:
+            # it is lit without gathering up to the room again (and dropping it).
+            if room <= self.unkept.get(key, -1):
+                room = 0
         if kept is not None:
             self.info.setdefault("light_reused", []).append(kind)
             return kept.light(table._core, lum)
         assert masks is not None or kind not in self.wanted, kind  # skipped only if kept
         light, kept = _core.face_light_kept(
-            table._core, normals, masks, own_plane, points, grid, mask_samples=ks,
-            budget=max(room, 0),
-        )  # fmt: skip
-        if kept is not None:
-            # Checked again: another thread may have kept some meanwhile.
-            with self.lock:
-                if key not in self.cache and (
-                    self._held(coefficients=True) + kept.nbytes <= LIGHT_CACHE_BYTES
-                ):
-                    self.cache[key] = kept
+            table._core, normals, masks, own_plane, points, grid, mask_samples=ks, budget=room
+        )
+        with self.lock:
+            if key in self.cache:  # kept by another thread meanwhile
+                return light
+            # Checked again: another thread may have kept others meanwhile.
+            if kept is not None and (
+                self._held(coefficients=True) + kept.nbytes <= LIGHT_CACHE_BYTES
+            ):
+                self.cache[key] = kept
+            else:
+                self.unkept[key] = max(room, self.unkept.get(key, 0))
+                self.info.setdefault("light_not_kept", []).append(kind)
         return light
 
     def _held(self, coefficients: bool) -> int:
