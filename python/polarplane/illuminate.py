@@ -1233,8 +1233,8 @@ def illuminate(
         False
         computes them afresh and keeps nothing (the benchmarks do, to time
         them). The masks stay alive with the plant: about 1 KiB per leaf and
-        face at 64 x 128, and the coefficients about 16 KiB with the ground
-        grid.
+        face at 64 x 128, and the coefficients up to about 16 KiB with the
+        ground grid (fewer where more of the sky is hidden).
 
     Returns
     -------
