@@ -576,3 +576,29 @@ def test_a_leafless_tree_stands_where_its_trunk_is():
     ten = g[g["solar_time_h"] == 10.0]
     near = ten[(ten["x_m"] - 4.0).abs().lt(1.0) & (ten["y_m"] - 1.0).abs().lt(1.0)]
     assert (near["sun_lux"] == 0).any()
+
+
+def test_the_tables_say_how_the_block_was_laid_out(tmp_path):
+    # Two blocks of the same trees that differ only in their layout light
+    # differently, so their files must tell them apart: the spacing, the rows'
+    # direction and whether the trees were turned travel with the plant's name
+    # into the metadata; a level is named once, also for a given Plant.
+    kw = {"rows": 1, "columns": 2, "level": 3}
+    shrub = pp.tree("shrub", seed=2)
+    blocks = {
+        "near": pp.orchard(shrub, spacing=(4.0, 6.0), row_azimuth=30.0, turn=False, **kw),
+        "far": pp.orchard(shrub, spacing=7.5, **kw),
+    }
+    meta = {}
+    for name, block in blocks.items():
+        light = pp.illuminate(pp.Scene(SITE, block, 175, [12]), rings=8, sectors=16, ground=False)
+        meta[name] = pd.read_parquet(light.to_parquet(tmp_path / f"{name}.parquet")).attrs
+    assert meta["near"]["plant"] == (
+        "orchard of 1 x 2 shrub level 3, 4 m x 6 m apart, rows towards 30 deg, unturned"
+    )
+    assert meta["far"]["plant"] == (
+        "orchard of 1 x 2 shrub level 3, 7.5 m x 7.5 m apart, rows towards 90 deg, "
+        "each turned at random"
+    )
+    grown = pp.orchard(lambda s: pp.tree("shrub", seed=s), **kw)
+    assert grown.source.startswith("orchard of 1 x 2 shrub level 3, 5 m x 5 m apart")

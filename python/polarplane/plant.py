@@ -258,7 +258,8 @@ class Plant:
             along local +z from z = 0 to z = length.
         branch_bears_leaves: (B,) whether any leaf hangs on the branch.
         branch_tree: (B,) the tree of each branch, as ``leaf_tree``.
-        source: what made the plant (preset name, "lsystem", a file, "leaves").
+        source: what made the plant (preset name, "lsystem", a file, "leaves";
+            for :func:`orchard` the block's trees, spacing, rows and turns).
         seed: the L-system seed, or None.
     """
 
@@ -657,7 +658,10 @@ def orchard(
     both odd the middle tree ``(rows // 2) * columns + columns // 2`` stands
     at the origin, surrounded. ``spacing`` (within a row, between rows) [m]
     > 0, or one number for both. Mind the crowns' width: the paper tree's is
-    about 6.1 m, so at 5 m neighbours' crowns interlock (a hedgerow).
+    about 6.1 m, so at 5 m neighbours' crowns interlock (a hedgerow). The
+    block's ``source`` (which the tables' metadata give as ``plant``) names
+    its layout: ``"orchard of 3 x 3 paper, 5 m x 5 m apart, rows towards 90
+    deg, each turned at random"``.
     """
     if not isinstance(turn, bool | np.bool_):
         raise ParameterError(f"turn: must be True or False, got {turn!r}")
@@ -693,7 +697,7 @@ def orchard(
         )
     rng = np.random.default_rng(seed)
     angles = rng.uniform(0.0, 360.0, n) if turn else np.zeros(n)
-    plants, offsets = [], []
+    plants, offsets, names = [], [], []
     for r in range(rows):
         for c in range(columns):
             s = seed + r * columns + c
@@ -708,6 +712,7 @@ def orchard(
                     f"preset: {plant.source!r} holds {plant.trees} trees; an orchard places one "
                     "tree at each position (leaf_tree = row * columns + column)"
                 )
+            names.append(plant.source)
             plants.append(plant.level(level) if level else plant)
             u, v = (c - (columns - 1) / 2) * sp[0], (r - (rows - 1) / 2) * sp[1]
             offsets.append((cos_b * u - sin_b * v, sin_b * u + cos_b * v, 0.0))
@@ -730,8 +735,15 @@ def orchard(
             stacklevel=2,
         )
     out = Plant.combine(plants, offsets, np.mod(angles + turn_all, 360.0))
-    name = preset if isinstance(preset, str) else plants[0].source
-    out.source = f"orchard of {rows} x {columns} {name}" + (f" level {level}" if level else "")
+    # What made the block, for the tables' metadata: the trees (their source
+    # before the level, which is named once), the spacing, the rows and turns.
+    name = preset if isinstance(preset, str) else names[0]
+    out.source = (
+        f"orchard of {rows} x {columns} {name}"
+        + (f" level {level}" if level else "")
+        + f", {sp[0]:g} m x {sp[1]:g} m apart, rows towards {az:g} deg, "
+        + ("each turned at random" if turn else "unturned")
+    )
     out.seed = seed
     return out
 
