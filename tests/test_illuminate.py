@@ -995,3 +995,19 @@ def test_leaves_a_hair_from_a_receiver_and_leaves_of_any_outline_hide_their_sky(
         b = pp.gap_fraction(plant, [p], rings=32, sectors=64)
         np.testing.assert_array_equal(a.open, b.open)
         assert a.sky_view_factor[0] < 1.0
+
+
+def test_the_files_say_how_rough_the_ground_was(tmp_path):
+    # A ground whose vertices are jittered in height tilts its normals, so
+    # its vertices see another sky (a tilted vertex less than the whole
+    # hemisphere) and reflect other light: its files must say so.
+    leaf = quad((0.0, 0.0, 1.0), 0.05)
+    meta, svf = {}, {}
+    for jitter in (0.0, 0.3):
+        ground = pp.Ground(extent=4.0, resolution=0.5, height_jitter=jitter, seed=3)
+        light = pp.illuminate(scene_of([leaf], ground=ground), rings=8, sectors=16)
+        path = light.to_parquet(tmp_path / f"g{jitter}.parquet", table="ground_daily")
+        meta[jitter] = pd.read_parquet(path).attrs["ground_mesh"]
+        svf[jitter] = light.ground_sky_view_factor
+    assert not np.allclose(svf[0.0], svf[0.3])
+    assert meta[0.0]["height_jitter_m"] == 0.0 and meta[0.3]["height_jitter_m"] == 0.3

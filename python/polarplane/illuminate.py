@@ -581,6 +581,7 @@ class Illumination:
             "extent_m": float(g.extent),
             "cells": int(g.cells),
             "perturbation_m": float(g.perturbation),
+            "height_jitter_m": float(g.height_jitter),
             "seed": int(g.seed),
         }
         return out
