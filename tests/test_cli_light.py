@@ -401,3 +401,30 @@ def test_the_commands_start_without_trimesh():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_grounds_summary_leaves_out_the_vertices_under_the_trunk(tmp_path, capsys):
+    # A ground vertex on the trunk's foot sees no sky (the wood covers its
+    # hemisphere, docs/illumination.md): its 0 is no shade, and the summary
+    # leaves it out as the demo's map does, counting the light under the
+    # crown only.
+    import re
+
+    g = tmp_path / "ground.csv"
+    small = ["--hours", "8-16/4", "--level", "3", "--rings", "8", "--sectors", "16"]
+    assert main(["light", *small, "--ground-daily", str(g), "-o", str(tmp_path / "l.csv")]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    table = pd.read_csv(g)
+    plant = pp.tree("paper", seed=1).level(3)
+    root = np.flatnonzero(plant.branch_parents < 0)[0]
+    foot = np.asarray(plant.branch_transforms)[root, :3, 3]
+    radius = plant.branch_base_radii[root]
+    near = np.hypot(table["x_m"] - foot[0], table["y_m"] - foot[1]) < radius
+    dark = table["sky_view_factor"] == 0
+    assert dark.any() and (near[dark]).all()  # the only vertices in the dark: on the trunk
+    seen = table[~dark]["open_share"]
+    m = re.search(r"ground: (\d+) vertices get ([\d.]+) to ([\d.]+) .*?; (\d+) under half", out)
+    assert m, out
+    assert int(m.group(1)) == len(seen) and float(m.group(2)) == round(seen.min(), 2) > 0.1
+    assert float(m.group(3)) == round(seen.max(), 2) and int(m.group(4)) == (seen < 0.5).sum()
+    assert f"({int(dark.sum())} under the wood, seeing no sky, left out)" in out

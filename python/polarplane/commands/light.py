@@ -598,10 +598,16 @@ def run(args: argparse.Namespace) -> int:
             f"(open ground {light.open_daily_integral('par'):.1f})"
         )
     if args.ground_daily is not None:
-        share = light.ground_daily_dataframe()["open_share"].to_numpy()
+        # Not the vertices that see no sky, inside the trunk's cone (the wood
+        # covers their hemisphere: docs/illumination.md), as the demo's map.
+        day = light.ground_daily_dataframe()
+        seen = day["sky_view_factor"].to_numpy() > 0
+        share = day["open_share"].to_numpy()[seen]
+        wood = int(np.count_nonzero(~seen))
         console.print(
             f"ground: {len(share)} vertices get {np.min(share):.2f} to {np.max(share):.2f} of "
             f"open ground's daily light; {int(np.sum(share < 0.5))} under half"
+            + (f" ({wood} under the wood, seeing no sky, left out)" if wood else "")
         )
     if plant.trees > 1:
         _print_trees(console, light)
