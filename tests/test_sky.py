@@ -273,6 +273,24 @@ def test_bad_calibration_mode():
         pp.calibrate(sky, VALENCIA, (-1.0, 0.0))
 
 
+def test_targets_past_any_daylight_are_refused():
+    # The sun's illuminance above the atmosphere is about 133 klx at the mean
+    # distance (E_sc 1361 W/m^2 times about 98 lm/W; 137 klx at perihelion,
+    # 3.4 % nearer), and no diffuse sky is brighter than the sun: a target
+    # of 250 klx is a slip of units, refused as the scene files refuse it.
+    sky = sky_at(20.0)
+    plant = pp.Plant.from_leaves(np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1]]]))
+    with pytest.raises(ParameterError, match=r"dni_lux = 250000.0 lux must be finite and in \[0"):
+        pp.calibrate(sky, VALENCIA, (1.0e4, 2.5e5))
+    with pytest.raises(ParameterError, match=r"sky_calibration dhi_lux: must be a number in \[0"):
+        pp.Scene(VALENCIA, plant, 175, [12], sky_calibration=(2.5e5, 9.0e4))
+    with pytest.raises(ParameterError, match=r"sky_calibration\[1\] dni_lux"):
+        pp.Scene(VALENCIA, plant, 175, [9, 12], sky_calibration=[(1e4, 8e4), (1e4, 1.4e9)])
+    # The brightest real daylight passes: 15 klx of sky and 137 klx of sun.
+    cal = pp.calibrate(sky, VALENCIA, (1.5e4, 1.37e5))
+    assert cal.sun_normal_illuminance == pytest.approx(1.37e5)
+
+
 def test_a_scenes_skies_are_those_calibrated_hour_by_hour():
     # Scene computes its suns and clear-sky targets for all hours in one
     # vectorised pvlib call each; every hour must be what one sun_position

@@ -24,7 +24,7 @@ from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horiz
 from .plant import Plant
 from .render import LEAF_ALBEDO
 from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
-from .sky.calibration import unmet_targets
+from .sky.calibration import MAX_TARGET_LUX, unmet_targets
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, apparent_solar_time, sun_position
 
 __all__ = ["Scene"]
@@ -88,8 +88,8 @@ class Scene:
         Reflectance of the ground [-], in [0, 1]; the ground is Lambertian.
     sky_calibration : "clearsky", "none" or (dhi_lux, dni_lux)
         How the sky is scaled (docs/sky.md): to pvlib's clear-sky model
-        (default), not at all, or to one user pair for every hour; a list of
-        pairs gives one per hour.
+        (default), not at all, or to one user pair [lux], each in [0,
+        200000], for every hour; a list of pairs gives one per hour.
     ground : Ground, optional
         The ground mesh; default a square centred on the origin of 4 crown
         widths (at least 10 m; wider for a crown off the origin, to a crown's
@@ -272,8 +272,8 @@ class Scene:
                     f"{name}: must be a (dhi_lux, dni_lux) pair of illuminances, got {p!r}"
                 )
             return (
-                number(f"{name} dhi_lux", p[0], 0.0, unit="lux"),
-                number(f"{name} dni_lux", p[1], 0.0, unit="lux"),
+                number(f"{name} dhi_lux", p[0], 0.0, MAX_TARGET_LUX, "lux"),
+                number(f"{name} dni_lux", p[1], 0.0, MAX_TARGET_LUX, "lux"),
             )
 
         try:

@@ -31,6 +31,7 @@ from .illuminate import (
     MAX_SUN_DISC,
     METHODS,
 )
+from .sky.calibration import MAX_TARGET_LUX
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
 
 if sys.version_info >= (3, 11):
@@ -381,8 +382,8 @@ def _sky(source: str, table: Any) -> SkySpec:
             calibration = v
         elif isinstance(v, dict):
             c = _Fields(source, "sky.calibration", v)
-            dhi = c.number("diffuse_horizontal_lux", math.nan, 0.0, 2.0e5, "[lux]")
-            dni = c.number("direct_normal_lux", math.nan, 0.0, 2.0e5, "[lux]")
+            dhi = c.number("diffuse_horizontal_lux", math.nan, 0.0, MAX_TARGET_LUX, "[lux]")
+            dni = c.number("direct_normal_lux", math.nan, 0.0, MAX_TARGET_LUX, "[lux]")
             if math.isnan(dhi) or math.isnan(dni):
                 f.fail(
                     "calibration", v, "a table with diffuse_horizontal_lux and direct_normal_lux"

@@ -44,6 +44,11 @@ SOLAR_CONSTANT = 1366.1
 #: The most precipitable water accepted [cm] (the wettest atmospheres hold about 7).
 MAX_PRECIPITABLE_WATER_CM = 10.0
 
+#: The most a user's diffuse horizontal or direct normal target may be [lux]:
+#: the sun's whole illuminance above the atmosphere is about 133 klx at the
+#: mean distance (137 klx at perihelion), so more is no daylight (a unit slip).
+MAX_TARGET_LUX = 2.0e5
+
 # Perez, Ineichen, Seals, Michalsky & Stewart (1990), "Modeling daylight
 # availability and irradiance components from direct and global irradiance",
 # Solar Energy 44(5), 271-289, Table 4: coefficients a, b, c, d per sky-clearness bin.
@@ -405,8 +410,11 @@ def calibrate(
                 f"mode = {mode!r}; expected 'clearsky', 'none' or (dhi_lux, dni_lux)"
             ) from None
         for name, v in (("dhi_lux", dhi), ("dni_lux", dni)):
-            if not (np.isfinite(v) and v >= 0.0):
-                raise ParameterError(f"{name} = {v!r} lux must be finite and >= 0")
+            if not (np.isfinite(v) and 0.0 <= v <= MAX_TARGET_LUX):
+                raise ParameterError(
+                    f"{name} = {v!r} lux must be finite and in [0, {MAX_TARGET_LUX:g}] "
+                    "(daylight above the atmosphere is about 133 klx)"
+                )
         label = "user"
     dhi_f, dni_f = float(dhi), float(dni)
     sky_scale = dhi_f / model_dhi if model_dhi > 0 else 0.0
