@@ -54,7 +54,7 @@ def test_whole_and_number_checks():
         ({"solar_times": ["a"]}, "solar_times"),
         ({"sky_calibration": "foo"}, "sky_calibration: must be 'clearsky', 'none'"),
         ({"sky_calibration": 5}, "sky_calibration: must be"),
-        ({"sky_calibration": (-1.0, 5.0)}, "sky_calibration dhi_lux: must be a finite number >= 0"),
+        ({"sky_calibration": (-1.0, 5.0)}, "sky_calibration dhi_lux: must be a number in \\[0, "),
         ({"sky_calibration": [(1.0, 2.0), (1.0, math.nan)]}, "sky_calibration\\[1\\] dni_lux"),
     ],
 )
