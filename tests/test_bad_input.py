@@ -52,6 +52,8 @@ def test_whole_and_number_checks():
         ({"turbidity": "x"}, "turbidity: must be a number in \\[1.7, 10\\]"),
         ({"ground_albedo": math.nan}, "ground_albedo"),
         ({"solar_times": ["a"]}, "solar_times"),
+        ({"solar_times": [True, 12]}, "solar_times: must be a list of hours"),
+        ({"solar_times": np.array([False, True])}, "solar_times: must be a list of hours"),
         ({"sky_calibration": "foo"}, "sky_calibration: must be 'clearsky', 'none'"),
         ({"sky_calibration": 5}, "sky_calibration: must be"),
         ({"sky_calibration": (-1.0, 5.0)}, "sky_calibration dhi_lux: must be a number in \\[0, "),

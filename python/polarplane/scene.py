@@ -43,6 +43,8 @@ def _hours(solar_times: ArrayLike | str) -> NDArray[np.float64]:
         except ParameterError as err:
             raise ParameterError(f"solar_times: {str(err).removeprefix('hours: ')}") from None
     try:
+        if any(isinstance(v, bool | np.bool_) for v in np.ravel(np.array(solar_times, object))):
+            raise TypeError  # True is no hour (it would light 1:00)
         t = np.atleast_1d(np.asarray(solar_times, dtype=np.float64))
     except (TypeError, ValueError):
         raise ParameterError(
