@@ -427,4 +427,4 @@ def test_the_grounds_summary_leaves_out_the_vertices_under_the_trunk(tmp_path, c
     assert m, out
     assert int(m.group(1)) == len(seen) and float(m.group(2)) == round(seen.min(), 2) > 0.1
     assert float(m.group(3)) == round(seen.max(), 2) and int(m.group(4)) == (seen < 0.5).sum()
-    assert f"({int(dark.sum())} under the wood, seeing no sky, left out)" in out
+    assert f"({int(dark.sum())} seeing no sky, as under the trunk, left out)" in out

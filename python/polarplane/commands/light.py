@@ -604,11 +604,15 @@ def run(args: argparse.Namespace) -> int:
         seen = day["sky_view_factor"].to_numpy() > 0
         share = day["open_share"].to_numpy()[seen]
         wood = int(np.count_nonzero(~seen))
-        console.print(
-            f"ground: {len(share)} vertices get {np.min(share):.2f} to {np.max(share):.2f} of "
-            f"open ground's daily light; {int(np.sum(share < 0.5))} under half"
-            + (f" ({wood} under the wood, seeing no sky, left out)" if wood else "")
-        )
+        left = f" ({wood} seeing no sky, as under the trunk, left out)" if wood else ""
+        if len(share):
+            console.print(
+                f"ground: {len(share)} vertices get {np.min(share):.2f} to "
+                f"{np.max(share):.2f} of open ground's daily light; "
+                f"{int(np.sum(share < 0.5))} under half{left}"
+            )
+        else:
+            console.print(f"ground: no vertex sees the sky{left}")
     if plant.trees > 1:
         _print_trees(console, light)
     console.print(
