@@ -122,6 +122,35 @@ def test_bad_fields_name_field_value_and_allowed(data, pattern):
         parse_scene(data, source="s.toml")
 
 
+def test_the_plane_and_strata_take_the_librarys_ranges():
+    # A scene file refused rings = 2048 that pp.PolarPlane and the command
+    # line take; its ranges are now theirs.
+    from polarplane.illuminate import MAX_RAYCAST_STRATA
+    from polarplane.polar_plane import MAX_RINGS, MAX_SECTORS, PolarPlane
+
+    top = {
+        "polar_plane": {"rings": MAX_RINGS, "sectors": 1},
+        "illumination": {"raycast_samples": [MAX_RAYCAST_STRATA, 2]},
+    }
+    spec = parse_scene(top, source="s.toml")
+    assert (spec.rings, spec.sectors, spec.raycast_samples) == (
+        MAX_RINGS,
+        1,
+        (MAX_RAYCAST_STRATA, 2),
+    )
+    assert PolarPlane(MAX_RINGS, 1).rings == MAX_RINGS
+    for data in (
+        {"polar_plane": {"rings": MAX_RINGS + 1}},
+        {"polar_plane": {"sectors": MAX_SECTORS + 1}},
+    ):
+        with pytest.raises(ParameterError, match=rf"in \[1, {MAX_RINGS}\]"):
+            parse_scene(data, source="s.toml")
+    with pytest.raises(ParameterError, match=rf"in \[1, {MAX_RAYCAST_STRATA}\]"):
+        parse_scene(
+            {"illumination": {"raycast_samples": [MAX_RAYCAST_STRATA + 1, 2]}}, source="s.toml"
+        )
+
+
 def test_files_relative_to_the_scene_and_bad_toml(tmp_path):
     (tmp_path / "bush.lsys").write_text("axiom: A\n")
     scene = tmp_path / "scene.toml"

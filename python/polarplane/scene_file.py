@@ -28,9 +28,11 @@ from .illuminate import (
     DEFAULT_RINGS,
     DEFAULT_SECTORS,
     MAX_MASK_SAMPLES,
+    MAX_RAYCAST_STRATA,
     MAX_SUN_DISC,
     METHODS,
 )
+from .polar_plane import MAX_RINGS, MAX_SECTORS
 from .sky.calibration import MAX_TARGET_LUX
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR
 
@@ -630,8 +632,9 @@ def parse_scene(
     time.done(("day_of_year", "year", "solar_times"))
 
     pp_ = _Fields(source, "polar_plane", section("polar_plane"))
-    rings = pp_.integer("rings", DEFAULT_RINGS, 1, 1024)
-    sectors = pp_.integer("sectors", DEFAULT_SECTORS, 1, 4096)
+    # The library's ranges (its cap on rings x sectors is refused by it, in full).
+    rings = pp_.integer("rings", DEFAULT_RINGS, 1, MAX_RINGS)
+    sectors = pp_.integer("sectors", DEFAULT_SECTORS, 1, MAX_SECTORS)
     mask_samples = pp_.integer("mask_samples", DEFAULT_MASK_SAMPLES, 1, MAX_MASK_SAMPLES)
     pp_.done(("rings", "sectors", "mask_samples"))
 
@@ -645,10 +648,17 @@ def parse_scene(
         ok = (
             isinstance(v, list)
             and len(v) == 2
-            and all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 1024 for x in v)
+            and all(
+                isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= MAX_RAYCAST_STRATA
+                for x in v
+            )
         )
         if not ok:
-            ill.fail("raycast_samples", v, "two whole numbers [n_theta, n_phi] in [1, 1024]")
+            ill.fail(
+                "raycast_samples",
+                v,
+                f"two whole numbers [n_theta, n_phi] in [1, {MAX_RAYCAST_STRATA}]",
+            )
         samples = (int(v[0]), int(v[1]))
     sun_disc = ill.integer("sun_disc", 1, 1, MAX_SUN_DISC)
     ill.done(("method", "compare", "reference", "raycast_samples", "sun_disc"))
