@@ -273,6 +273,34 @@ def _calls_with_bad_values():
     }
 
 
+def _flags_given_text():
+    """Every public switch given "no", which Python reads as true."""
+    plant = pp.Plant.from_leaves(SQUARE)
+    scene = pp.Scene(SITE, plant, 175, [12])
+    light = pp.illuminate(scene, rings=4, sectors=8, ground=False)
+    gaps = pp.gap_fraction(plant, [(0.05, 0.05, 0.5)], rings=4, sectors=8)
+    table = scene.table(4, 8, 2, 4, 1)
+    return {
+        "per_tree": lambda no: light.star(per_tree=no),
+        "pooled": lambda no: gaps.effective_lai(pooled=no),
+        "by_ring": lambda no: gaps.clumping_index(by_ring=no),
+        "branches": lambda no: pp.gap_fraction(
+            plant, [(0, 0, 0.5)], rings=4, sectors=8, branches=no
+        ),
+        "xyz": lambda no: table.interpolate_plane([(0, 0, 1)], xyz=no),
+        "turn": lambda no: pp.orchard(rows=1, columns=1, turn=no),
+    }
+
+
+@pytest.mark.parametrize("name", sorted(_flags_given_text()))
+def test_a_switch_takes_true_or_false_only(name):
+    # star(per_tree="no") gave the per-tree table, as "no" is true.
+    call = _flags_given_text()[name]
+    with pytest.raises(pp.ParameterError, match=f"^{name}: must be True or False, got 'no'"):
+        call("no")
+    call(np.bool_(False))
+
+
 @pytest.mark.parametrize("call", sorted(_calls_with_bad_values()))
 def test_public_calls_refuse_bad_values_with_a_parameter_error(call):
     # Each used to leak a raw TypeError, ValueError or AttributeError (or,

@@ -58,6 +58,14 @@ def number(
     return v
 
 
+def flag(name: str, value: Any) -> bool:
+    """``value`` as a bool, refusing anything but ``True`` or ``False``
+    (numpy's too): ``"no"``, ``0`` or ``None`` would read as a truth value."""
+    if not isinstance(value, bool | np.bool_):
+        raise ParameterError(f"{name}: must be True or False, got {value!r}")
+    return bool(value)
+
+
 def whole(name: str, value: Any, low: int, high: int | None = None) -> int:
     """``value`` as an int in [low, high] (``high`` None: no upper bound).
 

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._checks import number, whole
+from ._checks import flag, number, whole
 from ._progress import counted, progress_calls
 from .errors import ParameterError
 from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones
@@ -224,6 +224,7 @@ class GapFraction:
         ``max_angle_deg`` outside (0, 90] or when no ring's centre lies
         below it.
         """
+        pooled = flag("pooled", pooled)
         p, n, m = self.open.shape
         w = lai_weights(n, max_angle_deg)
         self._check_up("the effective LAI")
@@ -316,6 +317,7 @@ class GapFraction:
         :meth:`effective_lai`, or for ``segments`` not a whole number
         dividing the sectors read.
         """
+        by_ring = flag("by_ring", by_ring)
         p, n, m = self.open.shape
         w = lai_weights(n, max_angle_deg)
         self._check_up("the clumping index")
@@ -541,6 +543,7 @@ def gap_fraction(
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")
     rings = whole("rings", rings, 1)
     sectors = whole("sectors", sectors, 1)
+    branches = flag("branches", branches)
     plane = PolarPlane(rings, sectors)  # refuses a plane the masks cannot take
     p = np.asarray(points, dtype=np.float64)
     if p.ndim == 1 and p.shape == (3,):

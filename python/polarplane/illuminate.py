@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._checks import number, whole
+from ._checks import flag, number, whole
 from ._progress import counted, progress_calls
 from .colour import illuminance_to_par_umol
 from .dome import DEFAULT_DOME_LEVEL, MAX_DOME_LEVEL
@@ -603,6 +603,7 @@ class Illumination:
         back_faces=True)``, the default; else ParameterError). T as
         :attr:`Plant.trees`.
         """
+        per_tree = flag("per_tree", per_tree)
         if not self.has_back_faces:
             raise ParameterError(
                 "star: needs both faces' sunlit fractions (a leaf may turn its back to "
@@ -1258,9 +1259,8 @@ def illuminate(
         "back_faces": back_faces,
         "reuse_masks": reuse_masks,
     }
-    for name, flag in flags.items():
-        if not isinstance(flag, bool | np.bool_):
-            raise ParameterError(f"{name}: must be True or False, got {flag!r}")
+    for name, value in flags.items():
+        flag(name, value)
     if progress is not None and not callable(progress):
         raise ParameterError(
             f"progress: must be a function taking a message (or None), got {progress!r}"

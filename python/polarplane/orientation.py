@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._checks import number
+from ._checks import flag, number
 from .dome import DEFAULT_DOME_LEVEL, SkyDome, as_directions
 from .errors import ParameterError
 from .polar_plane import PolarPlane, _count
@@ -328,6 +328,7 @@ class OrientationTable:
         """
         if mode not in ("direct", "neighbours"):
             raise ParameterError(f"mode: must be 'direct' or 'neighbours', got {mode!r}")
+        xyz = flag("xyz", xyz)
         out = self._core.interpolate_plane(as_directions(normals, "normals"), mode == "direct")
         return out if xyz else out[..., 1]
 

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._checks import number, whole
+from ._checks import flag, number, whole
 from .errors import GeometryError, ParameterError
 
 __all__ = [
@@ -663,8 +663,7 @@ def orchard(
     its layout: ``"orchard of 3 x 3 paper, 5 m x 5 m apart, rows towards 90
     deg, each turned at random"``.
     """
-    if not isinstance(turn, bool | np.bool_):
-        raise ParameterError(f"turn: must be True or False, got {turn!r}")
+    turn = flag("turn", turn)
     for name, v in (("rows", rows), ("columns", columns)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise ParameterError(f"{name}: must be a whole number >= 1, got {v!r}")
