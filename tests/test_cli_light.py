@@ -197,6 +197,38 @@ def test_light_writes_the_grounds_day(tmp_path, capsys):
     assert "--ground-daily: needs two hours" in capsys.readouterr().err
 
 
+def test_light_takes_the_grounds_size(tmp_path, capsys):
+    # A long orchard row's default ground is 4 block widths square (1.44 M
+    # vertices for 30 trees 5 m apart, 124 s of the ground's masks); the
+    # command line can choose it, as the library and scene files do.
+    g = tmp_path / "ground.csv"
+    small = ["--hours", "8-16/4", "--level", "3", "--rings", "8", "--sectors", "16"]
+    out = ["--ground-daily", str(g), "-o", str(tmp_path / "l.csv")]
+    assert main(["light", *small, "--ground-extent", "12", "--ground-resolution", "1", *out]) == 0
+    table = pd.read_csv(g)
+    assert len(table) == 13 * 13  # 12 cells of 1 m a side
+    # Interior vertices move by at most a fifth of a cell (0.2 m) along x and y.
+    grid = np.linspace(-6, 6, 13)
+    near = np.abs(table["x_m"].to_numpy()[:, None] - grid[None, :]).min(axis=1)
+    assert near.max() <= 0.2 + 1e-12 and np.abs(table[["x_m", "y_m"]].to_numpy()).max() == 6
+    # Without them, the scene's own default ground.
+    assert main(["light", *small, "--ground-resolution", "2", *out]) == 0
+    plant = pp.tree("paper", seed=1).level(3)
+    lo, hi = plant.crown_bounds()
+    width = max(hi[0] - lo[0], hi[1] - lo[1])
+    side = round(max(10.0, 4 * width) / 2) + 1
+    assert len(pd.read_csv(g)) == side * side, (side, width)
+    capsys.readouterr()
+    for option, value, message in (
+        ("--ground-resolution", "0", "--ground-resolution: must be a finite number > 0 [m]"),
+        ("--ground-extent", "-1", "--ground-extent: must be a finite number > 0 [m], got -1.0"),
+        ("--ground-resolution", "0.001", "--ground-resolution: 0.001 m cells would make"),
+        ("--ground-extent", "10000", "--ground-resolution: gives 20000 cells per side"),
+    ):
+        assert main(["light", *small, option, value]) == 2
+        assert message in capsys.readouterr().err, (option, value)
+
+
 def test_compare_methods_takes_a_one_argument_say():
     import polarplane as pp
     from polarplane.commands.light import compare_methods

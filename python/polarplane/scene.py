@@ -27,7 +27,7 @@ from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
 from .sky.calibration import MAX_TARGET_LUX, unmet_targets
 from .sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, apparent_solar_time, sun_position
 
-__all__ = ["Scene"]
+__all__ = ["Scene", "default_ground"]
 
 #: The default ground's cell size [m].
 DEFAULT_GROUND_RESOLUTION = 0.5
@@ -66,6 +66,50 @@ def _check_increasing(name: str, each: str, hours: NDArray[np.float64]) -> None:
             f"{name}: must increase, each {each} once (sort them); their solar times are "
             f"{np.round(hours, 3).tolist()} h"
         )
+
+
+def default_ground(
+    plant: Plant, resolution: float = DEFAULT_GROUND_RESOLUTION, extent: float | None = None
+) -> Ground:
+    """The ground a :class:`Scene` gets when given none: a square mesh of
+    ``resolution`` [m] cells (perturbed by a fifth of that, seed 1)
+    centred on the origin, ``extent`` [m] wide, by default 4 crown widths
+    (at least 10 m), or wider to hold a crown standing off the origin with
+    a crown's width of ground beyond its leaves (where that is not too many
+    cells: the leaves past the edge are then warned of). Refuses (naming
+    the plant's width) a default of more than :data:`MAX_CELLS_PER_SIDE`
+    cells per side, as a plant in millimetres would need."""
+    res = number("resolution", resolution, 0.0, unit="m", above=True)
+    if extent is None:
+        lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
+        width = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.0))
+        extent = max(10.0, 4.0 * width)
+        # Centred on the origin: wide enough for a crown that stands off
+        # it too, with a crown's width of ground beyond its leaves.
+        reach = float(np.abs(np.concatenate([lo[:2], hi[:2]])).max())
+        cover = 2.0 * (reach + width)
+        if round(cover / res) <= MAX_CELLS_PER_SIDE:
+            extent = max(extent, cover)
+        if round(extent / res) > MAX_CELLS_PER_SIDE and res != DEFAULT_GROUND_RESOLUTION:
+            raise ParameterError(
+                f"resolution: {res:g} m cells would make the default ground ({extent:g} m "
+                f"wide) {round(extent / res)} cells a side, more than {MAX_CELLS_PER_SIDE}; "
+                "choose coarser cells or a narrower ground (ground=polarplane.Ground(extent=..., "
+                "resolution=...), or light's --ground-extent)"
+            )
+        if round(extent / res) > MAX_CELLS_PER_SIDE:
+            raise ParameterError(
+                f"ground: the default ground (4 crown widths at {res:g} m cells) would be "
+                f"{extent:g} m wide for this plant's crown of {width:g} m; are its "
+                "coordinates in metres? Choose a ground: ground=polarplane.Ground(extent=..., "
+                "resolution=...), or light's --ground-extent and --ground-resolution"
+            )
+    extent = number("extent", extent, 0.0, unit="m", above=True)
+    # A fifth of the resolution (0.1 m at the default 0.5 m), or of the cell
+    # where the extent rounds it to less than half that.
+    cell = extent / max(1, round(extent / res))
+    perturbation = 0.2 * res if 0.2 * res < 0.5 * cell else 0.2 * cell
+    return Ground(extent=extent, resolution=res, perturbation=perturbation, seed=1)
 
 
 class Scene:
@@ -159,26 +203,7 @@ class Scene:
         self._targets()  # checked now, used when the skies are made
         self.leaf_reflectance = refl
         if ground is None:
-            lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
-            width = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.0))
-            extent = max(10.0, 4.0 * width)
-            # Centred on the origin: wide enough for a crown that stands off
-            # it too, with a crown's width of ground beyond its leaves (when
-            # that is too many cells, the leaves past the edge are warned of).
-            reach = float(np.abs(np.concatenate([lo[:2], hi[:2]])).max())
-            cover = 2.0 * (reach + width)
-            if round(cover / DEFAULT_GROUND_RESOLUTION) <= MAX_CELLS_PER_SIDE:
-                extent = max(extent, cover)
-            if round(extent / DEFAULT_GROUND_RESOLUTION) > MAX_CELLS_PER_SIDE:
-                raise ParameterError(
-                    f"ground: the default ground (4 crown widths at "
-                    f"{DEFAULT_GROUND_RESOLUTION} m) would be {extent:g} m wide for this "
-                    f"plant's crown of {width:g} m; are its coordinates in metres? "
-                    f"Pass ground=polarplane.Ground(extent=..., resolution=...) to choose one"
-                )
-            ground = Ground(
-                extent=extent, resolution=DEFAULT_GROUND_RESOLUTION, perturbation=0.1, seed=1
-            )
+            ground = default_ground(plant)
         elif not isinstance(ground, Ground):
             kind = type(ground).__name__
             raise ParameterError(f"ground: must be a polarplane.Ground, got {kind}")
@@ -191,8 +216,9 @@ class Scene:
                 warnings.warn(
                     f"ground: the plant's leaves reach {reach:.3g} m from the origin, past the "
                     f"ground mesh's edge at {edge:.3g} m; beyond it the leaves see open, "
-                    "unshaded ground and the plant's shadow falls on nothing. Pass "
-                    f"ground=polarplane.Ground(extent=...) of at least {2 * reach:.3g} m",
+                    "unshaded ground and the plant's shadow falls on nothing. A ground "
+                    f"of extent at least {2 * reach:.3g} m covers them "
+                    "(ground=polarplane.Ground(extent=...), or light's --ground-extent)",
                     UserWarning,
                     stacklevel=2,
                 )

@@ -29,6 +29,12 @@ every leaf is shaded by the neighbouring trees too; the table's ``tree``
 column tells them apart and the summary gives each tree's figures and where
 its crown stands. ``--level`` thins the plant (each tree) first.
 
+The ground is a perturbed square mesh round the origin, by default 4 crown
+(or block) widths at 0.5 m cells; its vertices are receivers too, lit for
+``--ground-daily`` and seen by the leaves below them, so a long row's
+default ground can cost more than its leaves: ``--ground-extent`` and
+``--ground-resolution`` [m] choose it.
+
 ``--days`` lights the plant on several days of the year instead of one (a
 season: a range 80-262/7 every 7 days, or a list 172,355), each day its own
 sun and calibrated sky over the same solar hours, the occlusion masks
@@ -57,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import days_in_year, parse_days, writable
+from .._checks import days_in_year, number, parse_days, writable
 from .._progress import progress_calls
 from ..errors import ParameterError
 from ..illuminate import (
@@ -76,7 +82,7 @@ from ..illuminate import (
 )
 from ..mesh_io import FORMATS
 from ..plant import MAX_ORCHARD_TREES, Plant, presets
-from ..scene import Scene
+from ..scene import DEFAULT_GROUND_RESOLUTION, Scene, default_ground
 from .sky import (
     add_hours_option,
     add_year_option,
@@ -102,7 +108,12 @@ __all__ = [
 
 #: The library's parameter names that errors may start with, as this
 #: command's options (the others share their option's name).
-PARAMETER_OPTIONS = {"ground_albedo": "--albedo", "solar_times": "--hours"}
+PARAMETER_OPTIONS = {
+    "ground_albedo": "--albedo",
+    "solar_times": "--hours",
+    "extent": "--ground-extent",
+    "resolution": "--ground-resolution",
+}
 #: The day of the year lit without ``--day`` or ``--days`` (24 June in 2025).
 DEFAULT_DAY = 175
 
@@ -166,6 +177,21 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--turbidity", type=float, default=3.0, help="Preetham turbidity T [-] (default 3)"
     )
     p.add_argument("--albedo", type=float, default=0.2, help="ground reflectance [-] (default 0.2)")
+    p.add_argument(
+        "--ground-extent",
+        type=float,
+        metavar="M",
+        help="side of the square ground mesh round the origin [m] (default: 4 crown widths, "
+        "at least 10 m, and wide enough to hold every leaf with a crown's width to spare)",
+    )
+    p.add_argument(
+        "--ground-resolution",
+        type=float,
+        metavar="M",
+        default=DEFAULT_GROUND_RESOLUTION,
+        help=f"side of a ground cell [m] (default {DEFAULT_GROUND_RESOLUTION:g}); the ground's "
+        "vertices are receivers too, so a wide ground costs time",
+    )
     p.add_argument(
         "--calibration",
         choices=("clearsky", "none"),
@@ -448,6 +474,9 @@ def run(args: argparse.Namespace) -> int:
     check_turbidity(args.turbidity)
     hours = parse_hours(args.hours)
     block = check_plant_options(args)
+    number("--ground-resolution", args.ground_resolution, 0.0, unit="m", above=True)
+    if args.ground_extent is not None:
+        number("--ground-extent", args.ground_extent, 0.0, unit="m", above=True)
     out = None
     if days is not None and args.output is None and args.daily is None and not args.ground_daily:
         if len(hours) >= 2:
@@ -502,7 +531,9 @@ def run(args: argparse.Namespace) -> int:
                 ground=ground,
             )
 
-        scene = scene_on(day)
+        # The ground of the options (the scene's default without them).
+        ground = default_ground(plant, args.ground_resolution, args.ground_extent)
+        scene = scene_on(day, ground)
         status.update("sky of each hour")
         t_sky = time.perf_counter()
         _ = scene.skies, scene.open_ground_xyz
