@@ -176,6 +176,26 @@ def test_run_refuses_a_night_only_scene(tmp_path, capsys):
     assert "warning" not in err and "illumination" not in err  # refused before that work
 
 
+def test_a_scene_calibrated_to_a_table_runs_to_its_end(tmp_path):
+    # The sky job's fisheyes take no table: unset, [output] sky is off for
+    # such a scene (it had stopped the run after the lighting and frames,
+    # without its run.json).
+    scene = tmp_path / "table.toml"
+    scene.write_text(
+        "[time]\nsolar_times = [12]\n[sky]\n"
+        "calibration = {diffuse_horizontal_lux = 15000, direct_normal_lux = 80000}\n"
+        "[plant]\nlevel = 4\n[ground]\nresolution = 2.0\n[polar_plane]\nrings = 4\n"
+        'sectors = 8\n[illumination]\nmethod = "v1"\ncompare = ["v1"]\nreference = "v1"\n'
+        "[camera]\nwidth = 16\nheight = 16\nspp = 1\n[output]\nstrip = []\n"
+        "animation = false\nplots = false\ntable = []\ngltf = false\nreport = false\n"
+    )
+    out = tmp_path / "o"
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    record = json.loads((out / "run.json").read_text())
+    assert record["scene"]["sky"]["calibration"] == [15000.0, 80000.0]
+    assert record["scene"]["output"]["sky"] is False and not (out / "sky").exists()
+
+
 def test_a_second_run_removes_what_only_the_first_wrote(tmp_path, capsys):
     scene = tmp_path / "scene.toml"
     body = (

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+import polarplane as pp
 from polarplane.errors import ParameterError
 from polarplane.scene_file import (
     DEFAULT_SCENE_PATH,
@@ -229,3 +230,47 @@ def test_output_gaps_are_points(tmp_path):
     for bad in ("[1, 0, 0]", "[[1, 0]]", "[[1, 0, true]]", '"here"'):
         with pytest.raises(ParameterError, match="gaps"):
             spec(f"[output]\ngaps = {bad}\n")
+
+
+def test_a_frame_past_the_renderers_pixel_cap_is_refused_when_read():
+    # 8192 x 8192 = 67.1 Mpx: each side is allowed, their product is past the
+    # renderer's 40 Mpx, which had stopped the run only after the lighting.
+    with pytest.raises(
+        ParameterError,
+        match=r"s.toml: \[camera\] width x height = 8192 x 8192 = 67 Mpx: must be at most 40 Mpx",
+    ):
+        parse_scene({"camera": {"width": 8192, "height": 8192}}, source="s.toml")
+    s = parse_scene({"camera": {"width": 8192, "height": 4096}})  # 33.6 Mpx
+    pp.Camera(position=(0, -9, 2), target=(0, 0, 2), width=s.camera.width, height=s.camera.height)
+
+
+def test_ground_defaults_out_of_their_range_are_named():
+    # A 0.2 m square: the default 0.5 m cell is larger than the square.
+    with pytest.raises(
+        ParameterError,
+        match=r"s.toml: \[ground\] resolution = 0.5 \(the default\): must be a number in "
+        r"\[0.001, 0.2\] \[m\] \(at most extent\); give one",
+    ):
+        parse_scene({"ground": {"extent": 0.2}}, source="s.toml")
+    # 0.15 m cells: the default 0.1 m move is past half a cell (0.075 m).
+    with pytest.raises(
+        ParameterError,
+        match=r"\[ground\] perturbation = 0.1 \(the default\): must be a number in \[0, 0.07485\]",
+    ):
+        parse_scene({"ground": {"extent": 0.3, "resolution": 0.15}}, source="s.toml")
+    g = parse_scene({"ground": {"extent": 0.3, "resolution": 0.15, "perturbation": 0.05}}).ground
+    pp.Ground(g.extent, g.resolution, g.perturbation, g.height_jitter, g.seed)
+
+
+def test_a_calibration_table_leaves_the_sky_job_out_or_refuses_it():
+    table = {"diffuse_horizontal_lux": 2e4, "direct_normal_lux": 8e4}
+    assert parse_scene({}).output.sky is True
+    assert parse_scene({"sky": {"calibration": table}}).output.sky is False
+    off = parse_scene({"sky": {"calibration": table}, "output": {"sky": False}})
+    assert off.output.sky is False
+    with pytest.raises(
+        ParameterError,
+        match=r"s.toml: \[output\] sky = true: must be false or absent when \[sky\] calibration "
+        "is a table",
+    ):
+        parse_scene({"sky": {"calibration": table}, "output": {"sky": True}}, source="s.toml")

@@ -261,8 +261,11 @@ class _Fields:
     def where(self, key: str) -> str:
         return f"[{self.section}] {key}" if key else f"[{self.section}]"
 
-    def fail(self, key: str, value: Any, allowed: str) -> Any:
-        raise ParameterError(f"{self.source}: {self.where(key)} = {value!r}: must be {allowed}")
+    def fail(self, key: str, value: Any, allowed: str, default: bool = False) -> Any:
+        given = " (the default)" if default else ""
+        raise ParameterError(
+            f"{self.source}: {self.where(key)} = {value!r}{given}: must be {allowed}"
+        )
 
     def has(self, key: str) -> bool:
         return key in self.table
@@ -270,10 +273,13 @@ class _Fields:
     def number(
         self, key: str, default: float, lo: float = -math.inf, hi: float = math.inf, unit: str = ""
     ) -> float:
+        rng = f"a number in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
         if key not in self.table:
+            # A range that depends on another field may leave the default out.
+            if not lo <= default <= hi:
+                self.fail(key, default, rng + "; give one", default=True)
             return default
         v = self.table.pop(key)
-        rng = f"a number in [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             self.fail(key, v, rng)
         if not lo <= v <= hi:
@@ -529,6 +535,14 @@ def _camera(source: str, table: Any) -> CameraSpec:
         spp=f.integer("spp", 4, 1, 256, "samples per pixel"),
         seed=f.integer("seed", 0, 0, 2**63 - 1),
     )
+    from .render import MAX_IMAGE_PIXELS
+
+    if cam.width * cam.height > MAX_IMAGE_PIXELS:
+        raise ParameterError(
+            f"{source}: [camera] width x height = {cam.width} x {cam.height} = "
+            f"{cam.width * cam.height / 1e6:.0f} Mpx: must be at most "
+            f"{MAX_IMAGE_PIXELS / 1e6:.0f} Mpx (the renderer's cap)"
+        )
     if position is not None and target is not None and position == target:
         f.fail("target", target, "different from position")
     if position is not None and not position[2] > 0.0:
@@ -686,6 +700,15 @@ def parse_scene(
         output=_output(source, section("output")),
         source=source,
     )
+    if not isinstance(spec.sky.calibration, str):
+        # The sky job (polarplane sky) calibrates to pvlib's clear sky or not at all.
+        if "sky" not in given_output:
+            spec = replace(spec, output=replace(spec.output, sky=False))
+        elif spec.output.sky:
+            raise ParameterError(
+                f"{source}: [output] sky = true: must be false or absent when [sky] "
+                "calibration is a table (the sky job's fisheyes take 'clearsky' or 'none')"
+            )
     if "strip" not in given_output:
         # The default strip keeps those of its hours the scene has.
         spec = replace(spec, output=replace(spec.output, strip=default_strip(spec.solar_times)))
