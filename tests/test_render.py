@@ -202,6 +202,9 @@ def test_golden_image():
     thin light strips, the vertical leaf seen from its dim side almost black; a
     brown trunk; the trunk's and the leaves' sun shadows falling west-north-west
     on the ground, away from the 10:00 sun (azimuth 113 deg, elevation 60 deg).
+    Made again when the branches took the light the open ground reflects: only
+    the trunk's two columns changed (38 pixels, its shaded side and the
+    crown's shadow spots on it lighter by up to 56 levels), reviewed the same way.
 
     Tolerance, per pixel the largest difference of its three 8-bit channels:
     at most 0.5 % of the pixels more than 2 levels off, and a mean of at most

@@ -19,7 +19,9 @@ illumination pipeline's output (docs/render.md has the formulas):
 
 Shading (Lambertian, ``L = rho E / pi``): a leaf shows the face the camera
 sees (front when ``dot(ray, normal) < 0``); a branch gets
-``E_sky (1 + n_z) / 2 + E_sun max(0, n.s) V_sun`` with a shadow ray; the ground
+``E_sky (1 + n_z) / 2 + rho_g E_open (1 - n_z) / 2 + E_sun max(0, n.s) V_sun``
+with a shadow ray (``E_open`` the open ground's sky and sun, ``rho_g`` its
+mean albedo: the light the ground reflects up); the ground
 its vertices' sky illuminance interpolated barycentrically plus
 ``E_sun max(0, n.s) V_sun`` with one shadow ray per sample, so the tree's
 shadow is crisp; beyond the ground mesh the plane z = 0 continues as open

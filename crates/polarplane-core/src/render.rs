@@ -9,9 +9,12 @@
 //! - a leaf `i`: `L = ρ_leaf ⊙ E_i / π`, with `E_i` the leaf's front or back
 //!   illuminance as the camera sees the front (`d · n < 0`) or the back;
 //! - a branch (truncated cone, outward normal `n`):
-//!   `E = E_amb (1 + n_z) / 2 + E_sun max(0, n · s) V_sun`, where
-//!   `(1 + n_z)/2` is the view factor to the sky of an unobstructed plane of
-//!   normal `n` (isotropic sky) and `V_sun` a shadow ray towards the sun;
+//!   `E = E_amb (1 + n_z) / 2 + ρ_g ⊙ E_g (1 − n_z) / 2 + E_sun max(0, n · s) V_sun`,
+//!   where `(1 + n_z)/2` and `(1 − n_z)/2` are the view factors to the sky
+//!   and to the ground of an unobstructed plane of normal `n` (isotropic sky,
+//!   the open ground below: `E_g = E_amb + E_sun max(0, s_z)`, `ρ_g` the
+//!   ground's mean albedo; no ground term when there is no ground) and
+//!   `V_sun` a shadow ray towards the sun;
 //! - a ground triangle: `E = Σ_k w_k E_sky,k + E_sun max(0, n · s) V_sun`, the
 //!   per-vertex sky illuminance (occlusion by the tree included by the
 //!   caller) interpolated with the hit's barycentrics `w`, plus the sun with a
@@ -377,6 +380,9 @@ struct Shader<'a> {
     cos_sun: f64,
     /// Radiance of the sun's disc.
     sun_radiance: DVec3,
+    /// Radiance × π of the open ground that the branches see below them,
+    /// `ρ_g ⊙ (E_amb + E_sun max(0, s_z))` (zero without a ground).
+    ground_exitance: DVec3,
     sunlit: bool,
     camera_z: f64,
 }
@@ -452,8 +458,9 @@ impl Shader<'_> {
                 } else {
                     h.normal
                 };
-                let e =
-                    self.light.ambient * (0.5 * (1.0 + n.z)) + self.sun(h.point, n, Some(h.key));
+                let e = self.light.ambient * (0.5 * (1.0 + n.z))
+                    + self.ground_exitance * (0.5 * (1.0 - n.z))
+                    + self.sun(h.point, n, Some(h.key));
                 Ok((self.mats.bark * e * inv_pi, PixelKind::Branch))
             }
             PrimitiveKind::Ground => {
@@ -620,17 +627,32 @@ pub fn render_hours(
         .collect::<Result<Vec<Lighting>>>()?;
     let cos_sun = SUN_ANGULAR_RADIUS.cos();
     let omega_sun = std::f64::consts::TAU * (1.0 - cos_sun);
+    let has_ground = !ground.triangles.is_empty();
     let shaders: Vec<Shader> = lights
         .iter()
-        .map(|light| Shader {
-            scene,
-            ground,
-            light,
-            mats: materials,
-            cos_sun,
-            sun_radiance: light.sun_illuminance / omega_sun,
-            sunlit: light.sun_direction.z > 0.0 && light.sun_illuminance.max_element() > 0.0,
-            camera_z: camera.position.z,
+        .map(|light| {
+            let sunlit = light.sun_direction.z > 0.0 && light.sun_illuminance.max_element() > 0.0;
+            let open_ground = if sunlit {
+                light.ambient + light.sun_illuminance * light.sun_direction.z
+            } else {
+                light.ambient
+            };
+            let ground_exitance = if has_ground || light.ground_plane {
+                materials.ground.mean() * open_ground
+            } else {
+                DVec3::ZERO
+            };
+            Shader {
+                scene,
+                ground,
+                light,
+                mats: materials,
+                cos_sun,
+                sun_radiance: light.sun_illuminance / omega_sun,
+                ground_exitance,
+                sunlit,
+                camera_z: camera.position.z,
+            }
         })
         .collect();
     let n_hours = shaders.len();

@@ -326,21 +326,69 @@ fn a_branch_is_lit_by_ambient_view_factor_and_the_sun() {
     l.sun_direction = DVec3::new(el.cos(), 0.0, el.sin());
     l.sun_illuminance = DVec3::splat(60000.0);
     let c = cam(DVec3::new(5.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z, 1.0, 3, 3);
-    let img = render(
-        &scene,
-        &no_ground(),
-        &l,
-        &materials(),
-        &c,
-        sampling(1, false),
-    )
-    .unwrap();
     // The centre pixel sees normal (1, 0, 0): view factor 1/2, cos = cos(30 deg).
     let e = 10000.0 * 0.5 + 60000.0 * el.cos();
     let want = 0.2 * e / PI;
-    let got = img.pixels[4][1] as f64;
-    assert_eq!(img.kinds[4], PixelKind::Branch);
+    let got = centre_branch_radiance(&scene, &l, &c);
     assert!((got - want).abs() < 1e-3 * want, "{got} vs {want}");
+}
+
+/// The green radiance of the centre pixel of a 3 x 3 frame of `scene` (no
+/// ground mesh, one sample at each pixel's centre), which must see a branch.
+fn centre_branch_radiance(scene: &RayScene, l: &Lighting, c: &Camera) -> f64 {
+    let img = render(scene, &no_ground(), l, &materials(), c, sampling(1, false)).unwrap();
+    assert_eq!(img.kinds[4], PixelKind::Branch);
+    img.pixels[4][1] as f64
+}
+
+#[test]
+fn a_branch_over_open_ground_also_sees_the_light_the_ground_reflects() {
+    // An unobstructed plane of normal n over an open Lambertian ground of
+    // albedo a lit by E_g (sky E_amb on the horizontal plus the sun) sees the
+    // ground's radiance a E_g / pi over the view factor (1 - n_z) / 2: a side
+    // of a vertical trunk gets a E_g / 2 from below, the underside of a
+    // horizontal branch a E_g (and no sky).
+    let el = 30f64.to_radians();
+    let (e_amb, e_sun, a) = (10000.0, 60000.0, 0.2);
+    let e_g = e_amb + e_sun * el.sin();
+    let sun = DVec3::new(el.cos(), 0.0, el.sin());
+    // The centre pixel's radiance of an open cylinder of `radius` along `axis`
+    // from `base`, 4 m long, seen from `eye` looking at `look`.
+    let shade = |base: DVec3, axis: DVec3, radius: f64, eye: DVec3, look: DVec3, up: DVec3| {
+        let mut b = SceneBuilder::new();
+        let cone = TruncatedCone {
+            base,
+            axis,
+            length: 4.0,
+            base_radius: radius,
+            top_radius: radius,
+            caps: false,
+        };
+        b.add_cone(cone, PrimitiveKind::Branch, 0).unwrap();
+        let scene = b.build(BvhLayout::Cwbvh);
+        let mut l = lighting(0, 0);
+        l.sun_direction = sun;
+        l.sun_illuminance = DVec3::splat(e_sun);
+        l.ground_plane = true;
+        centre_branch_radiance(&scene, &l, &cam(eye, look, up, 1.0, 3, 3))
+    };
+    // A vertical trunk seen from the east, its face towards the sun.
+    let (z0, mid) = (DVec3::new(0.0, 0.0, 0.5), DVec3::new(0.0, 0.0, 2.5));
+    let side = shade(z0, DVec3::Z, 0.5, DVec3::new(5.0, 0.0, 2.5), mid, DVec3::Z);
+    let want = 0.2 * (e_amb * 0.5 + a * e_g * 0.5 + e_sun * el.cos()) / PI;
+    assert!((side - want).abs() < 1e-3 * want, "{side} vs {want}");
+    // A horizontal branch along y seen from straight below: n = -z, no sky, no sun.
+    let (y0, above) = (DVec3::new(0.0, -2.0, 3.0), DVec3::new(0.0, 0.0, 3.0));
+    let under = shade(
+        y0,
+        DVec3::Y,
+        0.2,
+        DVec3::new(0.0, 0.0, 1.0),
+        above,
+        DVec3::Y,
+    );
+    let want = 0.2 * a * e_g / PI;
+    assert!((under - want).abs() < 1e-3 * want, "{under} vs {want}");
 }
 
 #[test]
