@@ -59,6 +59,37 @@ def test_demo_frames_one_exposure_noon_brighter_than_seven(demo):
     assert noon.mean() > seven.mean() + 5
 
 
+def test_the_images_say_what_made_them(demo):
+    # The demo's scene (examples/demo.toml) at --small: Valencia, day 175 of
+    # 2025, polar_plane; its camera (4, -17, 4.5) -> (0, 0, 3.2), 36 deg, 1 sample.
+    run = json.loads((demo / "run.json").read_text())
+
+    def record(name, hours, method="polar_plane"):
+        with Image.open(demo / name) as im:
+            text = dict(im.text) if hasattr(im, "text") else {}
+            comment = im.info.get("comment", b"")
+        if name.endswith(".gif"):
+            software, title, made = comment.decode().split("; ", 2)
+            text = {"Software": software, "Title": title, "Comment": made}
+        assert text["Software"] == f"polarplane {pp.__version__}"
+        made = json.loads(text["Comment"])
+        assert (made["latitude_deg"], made["longitude_deg"]) == (39.28583, -0.26917)
+        assert (made["day_of_year"], made["year"], made["method"]) == (175, 2025, method)
+        assert made["solar_times_h"] == hours
+        assert made["camera"]["position_m"] == [4.0, -17.0, 4.5]
+        assert made["camera"]["target_m"] == [0.0, 0.0, 3.2]
+        assert (made["camera"]["fov_deg"], made["camera"]["spp"]) == (36.0, 1)
+        assert made["exposure_m2_per_cd"] == run["exposure_m2_per_cd"] > 0
+        assert "day 175 of 2025" in text["Title"]
+        return text
+
+    assert "at 12:00 solar time" in record("frames/hour_1200.png", [12.0])["Title"]
+    record("frames/hour_0700.png", [7.0])
+    record("methods/noon_v1.png", [12.0], method="v1")
+    record("fig7_strip.png", [7.0, 12.0, 18.0])
+    record("day.gif", [7.0, 12.0, 18.0])
+
+
 def test_demo_table_glb_and_record(demo):
     run = json.loads((demo / "run.json").read_text())
     assert run["polarplane"] == pp.__version__

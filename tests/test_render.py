@@ -439,6 +439,11 @@ def test_captions_fit_in_the_frame(width, height):
     assert text.min() >= 2 and text.max() <= width - 3  # a dark margin on both sides
 
 
+def _frames(hour_images):
+    """A stand-in for report._Frames: the images by hour index, no text chunks."""
+    return SimpleNamespace(hour_images=hour_images, made_by=lambda method, at: {})
+
+
 def test_the_animation_keeps_smooth_gradients_smooth(tmp_path):
     """day.gif: 256 colours per frame. Without dithering a sky's gradient fell into flat
     bands (8 x 8 block means off by 1.2 levels at the 90th percentile, 2.1 at the 99th, on
@@ -452,7 +457,7 @@ def test_the_animation_keeps_smooth_gradients_smooth(tmp_path):
     rgb = [120 + 80 * xx + 30 * yy, 100 + 60 * yy + 20 * xx, 60 + 40 * xx * yy]
     img = np.round(np.stack(rgb, axis=-1)).astype(np.uint8)
     spec = SimpleNamespace(solar_times=[12.0], day_of_year=175, method="v1")
-    path = _save_animation(spec, SimpleNamespace(hour_images={0: img}), tmp_path / "day.gif")
+    path = _save_animation(spec, _frames({0: img}), tmp_path / "day.gif")
     with Image.open(path) as gif:
         shown = np.asarray(next(ImageSequence.Iterator(gif)).convert("RGB"))[:h].astype(float)
 
@@ -501,7 +506,7 @@ def test_the_strip_and_the_animation_shrink_in_linear_light(tmp_path):
     h, w = 96, 1024
     board = np.where((np.add.outer(np.arange(h), np.arange(w)) % 2)[..., None] == 1, 255, 0)
     board = np.repeat(board, 3, axis=2).astype(np.uint8)
-    frames = SimpleNamespace(hour_images={0: board, 1: board, 2: board})
+    frames = _frames({0: board, 1: board, 2: board})
     spec = SimpleNamespace(
         solar_times=[7.0, 12.0, 18.0],
         day_of_year=175,

@@ -842,22 +842,30 @@ def srgb_icc_profile() -> bytes | None:
         return None
 
 
-def save_srgb_png(image: Any, path: str | Path) -> Path:
+def save_srgb_png(image: Any, path: str | Path, text: dict[str, str] | None = None) -> Path:
     """Writes a PIL image of display-sRGB values as PNG with the sRGB profile
-    (:func:`srgb_icc_profile`); missing folders are created; returns the path."""
+    (:func:`srgb_icc_profile`) and ``text`` as its text chunks (keyword ->
+    value: what made it, e.g. ``Software``, ``Comment``); missing folders are
+    created; returns the path."""
+    from PIL.PngImagePlugin import PngInfo
+
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     profile = srgb_icc_profile()
-    image.save(p, **({"icc_profile": profile} if profile else {}))
+    info = PngInfo()
+    for key, value in (text or {}).items():
+        info.add_itxt(key, value)
+    image.save(p, pnginfo=info, **({"icc_profile": profile} if profile else {}))
     return p
 
 
-def save_png(path: str | Path, image: ArrayLike) -> Path:
+def save_png(path: str | Path, image: ArrayLike, text: dict[str, str] | None = None) -> Path:
     """Writes an (H, W, 3) uint8 display-sRGB image as PNG through Pillow, with
-    an sRGB ICC profile (:func:`srgb_icc_profile`); returns the path."""
+    an sRGB ICC profile (:func:`srgb_icc_profile`) and ``text`` as its text
+    chunks (:func:`save_srgb_png`); returns the path."""
     from PIL import Image
 
     a = np.asarray(image)
     if a.ndim != 3 or a.shape[2] != 3 or a.dtype != np.uint8:
         raise ParameterError(f"image: must be (H, W, 3) uint8, got {a.shape} {a.dtype}")
-    return save_srgb_png(Image.fromarray(a), path)
+    return save_srgb_png(Image.fromarray(a), path, text)

@@ -692,6 +692,8 @@ class _Frames:
     exposure: float
     hour_images: dict[int, NDArray[np.uint8]]
     render_seconds: list[float]
+    #: The PNG text chunks of an image of a method at some hour indices.
+    made_by: Callable[[str, list[int]], dict[str, str]]
 
 
 def _light_methods(
@@ -771,6 +773,11 @@ def _render_frames(
     task = progress.add_task("frames", total=len(jobs))
     t0 = time.perf_counter()
     exposure = 0.0
+
+    def made_by(m: str, at: list[int]) -> dict[str, str]:
+        """The PNG text chunks of an image of method ``m`` at hour indices ``at``."""
+        return image_record(spec, camera, exposure, m, [hours[h] for h in at])
+
     shown: dict[tuple[str, int], NDArray[np.uint8]] = {}
     frame_seconds: dict[tuple[str, int], float] = {}
     batch = 6
@@ -793,7 +800,9 @@ def _render_frames(
             m, h = job
             if m == spec.method and o.frames and n_frames:
                 label = hour_label(hours[h])
-                files[f"frame_{label}"] = save_png(out / "frames" / f"hour_{label}.png", shown[job])
+                files[f"frame_{label}"] = save_png(
+                    out / "frames" / f"hour_{label}.png", shown[job], made_by(m, [h])
+                )
             progress.advance(task)
     if o.methods:
         for m in methods:
@@ -805,13 +814,57 @@ def _render_frames(
                     f" rendering: {frame_seconds[(m, noon)]:.2f} s per frame.",
                 ],
             )
-            files[f"method_{m}"] = save_srgb_png(cap, out / "methods" / f"noon_{m}.png")
+            files[f"method_{m}"] = save_srgb_png(
+                cap, out / "methods" / f"noon_{m}.png", made_by(m, [noon])
+            )
     seconds["render"] = time.perf_counter() - t0
     return _Frames(
         exposure,
         {h: img for (m, h), img in shown.items() if m == spec.method},
         list(frame_seconds.values()),
+        made_by,
     )
+
+
+def image_record(
+    spec: SceneSpec, camera: Any, exposure: float, method: str, hours: list[float]
+) -> dict[str, str]:
+    """What made a rendered image, as PNG text chunks: ``Software`` (polarplane's
+    version), ``Source`` (the scene), ``Title`` and ``Comment``, a JSON object
+    of the site, day, year, solar times [h], method, sky, plant, exposure
+    [m^2/cd] and camera (position and target [m], vertical field of view
+    [deg], samples per pixel, seed)."""
+    times = ", ".join(_hhmm(h) for h in hours)
+    record = {
+        "latitude_deg": spec.latitude,
+        "longitude_deg": spec.longitude,
+        "elevation_m": spec.elevation,
+        "day_of_year": spec.day_of_year,
+        "year": spec.year,
+        "solar_times_h": hours,
+        "method": method,
+        "turbidity": spec.sky.turbidity,
+        "calibration": spec.sky.calibration,
+        "ground_albedo": spec.ground.albedo,
+        "plant": spec.plant.label,
+        "exposure_m2_per_cd": exposure,
+        "camera": {
+            "position_m": [float(x) for x in camera.position],
+            "target_m": [float(x) for x in camera.target],
+            "fov_deg": float(camera.fov_deg),
+            "spp": spec.camera.spp,
+            "seed": spec.camera.seed,
+        },
+    }
+    return {
+        "Software": f"polarplane {__version__}",
+        "Source": spec.source,
+        "Title": (
+            f"{method_label(method)} at {times} solar time, day {spec.day_of_year} of "
+            f"{spec.year}, {spec.latitude:g} N {spec.longitude:g} E"
+        ),
+        "Comment": json.dumps(record),
+    }
 
 
 def _albedos(spec: SceneSpec, scene: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -841,7 +894,7 @@ def _save_strip(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
         strip = _resize(strip, size)
     from .render import save_srgb_png
 
-    return save_srgb_png(strip, path)
+    return save_srgb_png(strip, path, frames.made_by(spec.method, idx))
 
 
 def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
@@ -870,7 +923,16 @@ def _save_animation(spec: SceneSpec, frames: _Frames, path: Path) -> Path:
         for g in gif
     ]
     path.parent.mkdir(parents=True, exist_ok=True)
-    gif[0].save(path, save_all=True, append_images=gif[1:], duration=500, loop=0, optimize=True)
+    made = frames.made_by(spec.method, list(range(len(hours))))
+    gif[0].save(
+        path,
+        save_all=True,
+        append_images=gif[1:],
+        duration=500,
+        loop=0,
+        optimize=True,
+        comment="; ".join(made[k] for k in ("Software", "Title", "Comment") if k in made),
+    )
     return path
 
 
