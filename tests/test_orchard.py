@@ -423,7 +423,7 @@ def test_a_ground_too_small_for_the_block_is_warned_of():
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        pp.Scene(SITE, block, 175, [12])  # the default ground: 4 crown widths
+        pp.Scene(SITE, block, 175, [12])  # the default ground covers the block
         pp.Scene(SITE, block, 175, [12], ground=pp.Ground(extent=50.0, resolution=2.0))
 
 
@@ -445,6 +445,26 @@ def test_the_default_ground_covers_a_plant_off_the_origin():
     assert pp.Scene(SITE, alone, 175, [12]).ground.extent == pytest.approx(
         4.0 * (hi - lo)[:2].max()
     )
+
+
+def test_a_blocks_default_ground_is_its_trees_margin_round_it():
+    # A block's default ground was 4 block widths square: a row of 30 trees
+    # 5 m apart (151 m long) got 604 m at 0.5 m cells, 1.44 M vertices (36 s
+    # of its ground masks and 4.1 GB at level 3). It is now the block with
+    # the margin a lone tree gets, 1.5 of its widest crown on each side.
+    row = pp.orchard(rows=1, columns=30, spacing=5.0, level=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # it covers every leaf
+        ground = pp.Scene(SITE, row, 175, [12]).ground
+    tree = pp.tree("paper", seed=1, level=3)
+    lo, hi = tree.crown_bounds()
+    crown = (hi - lo)[:2].max()  # the trees are turned: widest of theirs
+    blo, bhi = row.crown_bounds()
+    assert bhi[0] - blo[0] > 29 * 5.0
+    reach = np.abs([blo[:2], bhi[:2]]).max()
+    assert 2 * reach + 3 * 0.9 * crown < ground.extent < 2 * reach + 3 * 1.5 * crown
+    assert ground.extent < 0.3 * 4 * (bhi - blo)[:2].max()
+    assert abs(ground.resolution - 0.5) < 1e-12 and ground.perturbation == 0.1
 
 
 def test_tree_table_sums_each_trees_leaves():

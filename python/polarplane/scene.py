@@ -76,20 +76,35 @@ def default_ground(
     centred on the origin, ``extent`` [m] wide, by default 4 crown widths
     (at least 10 m), or wider to hold a crown standing off the origin with
     a crown's width of ground beyond its leaves (where that is not too many
-    cells: the leaves past the edge are then warned of). Refuses (naming
+    cells: the leaves past the edge are then warned of); for a block of
+    trees (:attr:`Plant.trees` > 1), wide enough for its leaves and 1.5 of
+    its widest tree's crown widths beyond them on every side. Refuses (naming
     the plant's width) a default of more than :data:`MAX_CELLS_PER_SIDE`
     cells per side, as a plant in millimetres would need."""
     res = number("resolution", resolution, 0.0, unit="m", above=True)
     if extent is None:
         lo, hi = plant.crown_bounds() if len(plant) else (np.zeros(3), np.zeros(3))
         width = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.0))
-        extent = max(10.0, 4.0 * width)
-        # Centred on the origin: wide enough for a crown that stands off
-        # it too, with a crown's width of ground beyond its leaves.
         reach = float(np.abs(np.concatenate([lo[:2], hi[:2]])).max())
-        cover = 2.0 * (reach + width)
-        if round(cover / res) <= MAX_CELLS_PER_SIDE:
-            extent = max(extent, cover)
+        if plant.trees > 1 and len(plant):
+            # A block: the block's reach and one and a half of its widest
+            # tree's crowns beyond it on each side, as a lone tree centred on
+            # the origin gets (4 widths = 1 + 2 x 1.5), not 4 block widths
+            # (a row of 30 trees 5 m apart got 600 m square, 1.44 M vertices).
+            tree = plant.leaf_tree
+            verts = plant.leaf_vertices
+            width = max(
+                float(np.ptp(verts[tree == t][..., :2].reshape(-1, 2), axis=0).max())
+                for t in np.unique(tree)
+            )
+            extent = max(10.0, 2.0 * reach + 3.0 * width)
+        else:
+            extent = max(10.0, 4.0 * width)
+            # Centred on the origin: wide enough for a crown that stands off
+            # it too, with a crown's width of ground beyond its leaves.
+            cover = 2.0 * (reach + width)
+            if round(cover / res) <= MAX_CELLS_PER_SIDE:
+                extent = max(extent, cover)
         if round(extent / res) > MAX_CELLS_PER_SIDE and res != DEFAULT_GROUND_RESOLUTION:
             raise ParameterError(
                 f"resolution: {res:g} m cells would make the default ground ({extent:g} m "
@@ -139,8 +154,9 @@ class Scene:
     ground : Ground, optional
         The ground mesh; default a square centred on the origin of 4 crown
         widths (at least 10 m; wider for a crown off the origin, to a crown's
-        width past its farthest leaf) at 0.5 m resolution, seeded, perturbed
-        as in the paper.
+        width past its farthest leaf; for a block of trees its leaves and 1.5
+        crown widths of its widest tree beyond them) at 0.5 m resolution,
+        seeded, perturbed as in the paper (:func:`default_ground`).
     leaf_reflectance : (3,) float
         Linear sRGB reflectance of leaves [-] for rendering (both faces): what
         ``pp.render`` and ``render_hours`` use for a light made by

@@ -30,10 +30,10 @@ column tells them apart and the summary gives each tree's figures and where
 its crown stands. ``--level`` thins the plant (each tree) first.
 
 The ground is a perturbed square mesh round the origin, by default 4 crown
-(or block) widths at 0.5 m cells; its vertices are receivers too, lit for
-``--ground-daily`` and seen by the leaves below them, so a long row's
-default ground can cost more than its leaves: ``--ground-extent`` and
-``--ground-resolution`` [m] choose it.
+widths at 0.5 m cells (for an orchard, its trees and 1.5 crown widths
+round them); its vertices are receivers too, lit for ``--ground-daily``
+and seen by the leaves above them, so a wide ground costs time:
+``--ground-extent`` and ``--ground-resolution`` [m] choose it.
 
 ``--days`` lights the plant on several days of the year instead of one (a
 season: a range 80-262/7 every 7 days, or a list 172,355), each day its own
@@ -182,7 +182,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         type=float,
         metavar="M",
         help="side of the square ground mesh round the origin [m] (default: 4 crown widths, "
-        "at least 10 m, and wide enough to hold every leaf with a crown's width to spare)",
+        "at least 10 m, wide enough to hold every leaf with a crown's width to spare; an "
+        "orchard's trees and 1.5 crown widths round them)",
     )
     p.add_argument(
         "--ground-resolution",
