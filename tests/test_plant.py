@@ -261,6 +261,22 @@ def test_levels_of_detail_conserve_leaf_area(name):
         p.level(-1)
 
 
+@pytest.mark.parametrize("bad", ["a", None, float("nan"), float("inf"), [1], 2.5, True, 17])
+def test_a_level_that_is_not_a_whole_number_in_range_is_refused_by_name(bad):
+    # Plant.level, tree and orchard refuse it naming `level` and its range,
+    # not with int()'s bare ValueError or TypeError, nor by growing level 0.
+    want = r"level: must be a whole number in \[0, 16\]"
+    p = pp.Plant.from_lsystem("axiom: F L\n")
+    with pytest.raises(pp.ParameterError, match=want):
+        p.level(bad)
+    with pytest.raises(pp.ParameterError, match=want):
+        pp.tree("shrub", seed=1, level=bad)
+    with pytest.raises(pp.ParameterError, match=want):
+        pp.orchard("shrub", rows=1, columns=2, spacing=3.0, level=bad)
+    # A whole number given as a float is a level.
+    assert len(p.level(1.0)) == 1
+
+
 def test_a_level_drops_what_a_thin_branch_carries_whatever_the_order_of_the_branches():
     # A measured tree's records need not list parents first: here the limb
     # (id 12, r 5 cm) stands on the twig (id 10, r 1 cm) on the trunk (id 11,

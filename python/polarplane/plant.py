@@ -536,11 +536,8 @@ class Plant:
         group, scaled to keep the total leaf area, and branches thinner than
         2^k times the thinnest (of nonzero radius) dropped (``docs/lsystem.md``,
         levels of detail)."""
-        if isinstance(k, bool) or int(k) != k or not 0 <= k <= 16:
-            raise ParameterError(f"level: must be a whole number in [0, 16], got {k!r}")
-        return Plant(
-            self._core.level(int(k)), source=f"{self.source} level {int(k)}", seed=self.seed
-        )
+        k = _check_level(k)
+        return Plant(self._core.level(k), source=f"{self.source} level {k}", seed=self.seed)
 
     def stats(self) -> PlantStats:
         """Counts, leaf area [m^2], height [m] and crown bounding box [m]."""
@@ -621,6 +618,15 @@ class Plant:
 MAX_BRANCH_SEGMENTS = 1024
 
 
+#: The coarsest level of detail :meth:`Plant.level` makes.
+MAX_LEVEL = 16
+
+
+def _check_level(level: Any) -> int:
+    """A level of detail, a whole number in [0, MAX_LEVEL] (``2`` or ``2.0``)."""
+    return whole("level", level, 0, MAX_LEVEL)
+
+
 def _check_seed(seed: int) -> int:
     """A seed in [0, 2^64), as every seed of the API takes it (``3`` or ``3.0``)."""
     return whole("seed", seed, 0, 2**64 - 1)
@@ -689,6 +695,7 @@ def orchard(
             f"of the seed returning a Plant, got {preset!r}"
         )
     seed = _check_seed(seed)
+    level = _check_level(level)
     n = rows * columns
     if not isinstance(preset, Plant) and seed + n - 1 >= 2**64:  # one seed per tree grown
         raise ParameterError(
@@ -763,6 +770,7 @@ def tree(name: str, seed: int = 1, level: int = 0) -> Plant:
     "shrub", "big") grown with ``seed``, at ``level`` of detail
     (:meth:`Plant.level`; 0, the default, is the tree as grown); unknown
     names raise ParameterError."""
+    level = _check_level(level)
     plant = Plant.from_lsystem(preset_text(name), seed=seed)
     plant.source = name
     return plant.level(level) if level else plant
