@@ -596,3 +596,14 @@ def test_tree_command_creates_folders_and_reports_an_unwritable_output(tmp_path,
     assert main(["tree", "--preset", "shrub", "-o", str(out), "--no-preview"]) == 2
     err = capsys.readouterr().err
     assert "--output:" in err and "cannot be written" in err and "t.obj" in err
+
+
+def test_a_leaf_of_no_length_or_width_draws_nothing():
+    # docs/lsystem.md: each of l, w >= 0, and one of 0 makes no leaf (as F(0)
+    # makes no segment): a leaf growing from size 0 at t = 0, then 0.1 x 0.05 m
+    # at t = 1 (area 0.1 * 0.05 / 2).
+    p = pp.Plant.from_lsystem("depth: 2\naxiom: A(0)\nA(t) -> F L(0.1 * t, 0.05) A(t + 1)\n")
+    assert len(p) == 1 and len(p.branch_ids) == 2
+    assert p.leaf_areas.tolist() == pytest.approx([0.0025], rel=1e-12)
+    assert list(p.leaf_branch) == [1]
+    assert len(pp.Plant.from_lsystem("axiom: F L(0.1, 0) L(0, 0)\n")) == 0

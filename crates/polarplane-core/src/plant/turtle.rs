@@ -16,7 +16,7 @@
 //! | `$`     | roll about H until L is horizontal (ABOP §1.5)             |
 //! | `[` `]` | push / pop the turtle's state (start / end a branch)        |
 //! | `!(r)`  | set the radius to r [m]; `!` multiplies it by `radius_ratio` |
-//! | `L(l, w)` | a leaf: a rhombus of length l along H and width w along L, normal U |
+//! | `L(l, w)` | a leaf: a rhombus of length l along H and width w along L, normal U (none if l or w is 0) |
 //!
 //! Rotations are right-handed about the named axis, so `+` moves H towards L,
 //! `&` moves H towards -U and `\` moves L towards U. Other letters draw
@@ -188,6 +188,10 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
                         ),
                     ));
                 }
+                // A leaf of no size (one still to grow) draws nothing, as F(0).
+                if len == 0.0 || w == 0.0 {
+                    continue;
+                }
                 // A rhombus in the H-L plane, counter-clockwise seen from +U.
                 let quad = [
                     s.pos,
@@ -349,6 +353,15 @@ mod tests {
         interpret(&derive(&g, 1, None, None).unwrap(), &g.turtle)
             .unwrap_err()
             .to_string()
+    }
+
+    #[test]
+    fn a_leaf_of_no_length_or_width_draws_nothing() {
+        // As F(0) draws no segment: a leaf still to grow (L(0.1 * t) at t = 0).
+        let p = plant("axiom: F L(0, 0.05) L(0.1, 0) L(0, 0) [ & L(0.4, 0.2) ]\n");
+        assert_eq!(p.leaves.len(), 1);
+        assert!((p.leaves[0].area - 0.04).abs() < 1e-12);
+        assert_eq!(p.leaf_vertices.len(), 4);
     }
 
     #[test]
