@@ -607,3 +607,26 @@ def test_a_leaf_of_no_length_or_width_draws_nothing():
     assert p.leaf_areas.tolist() == pytest.approx([0.0025], rel=1e-12)
     assert list(p.leaf_branch) == [1]
     assert len(pp.Plant.from_lsystem("axiom: F L(0.1, 0) L(0, 0)\n")) == 0
+
+
+def test_tropism_brings_the_heading_nearer_its_direction_and_no_further():
+    # ABOP eq. 2.4: each F turns the heading by e |H x T| towards T, so its
+    # angle from T goes theta -> theta - e sin theta. At e = 1, the largest
+    # accepted, a horizontal branch (theta = 90 deg) comes down monotonically.
+    p = pp.Plant.from_lsystem("tropism: 0, 0, -1, 1\naxiom: &(90) F F F F\n")
+    h = p.branch_transforms[:, :3, 2]
+    got = np.arctan2(np.hypot(h[:, 0], h[:, 1]), -h[:, 2])  # from T = -z
+    theta, expected = np.pi / 2, []
+    for _ in range(4):
+        expected.append(theta)
+        theta -= np.sin(theta)
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert np.all(np.diff(got) < 0) and np.all(got >= 0)
+    # Past 1 the heading would pass T and zig-zag across it: refused where it stands.
+    for e, column in (("1.5", 20), ("-0.1", 20)):
+        with pytest.raises(
+            pp.LSystemSyntaxError,
+            match=rf"line 1, column {column}: the tropism elasticity must lie in \[0, 1\], "
+            rf"got {e}",
+        ):
+            pp.Plant.from_lsystem(f"tropism: 0, 0, -1, {e}\naxiom: F\n")

@@ -635,8 +635,14 @@ impl<'a> Parser<'a> {
                             return Err(self.error_at(line, col, "the tropism direction is zero"));
                         }
                         self.expect(',', "',' and the elasticity")?;
+                        // The heading turns by e |H x T| towards T: past 1 it
+                        // overshoots T (by more than it was off, past 2), so a
+                        // branch zig-zags across the direction it should bend to.
+                        turtle.elasticity = self.fraction(
+                            "the tropism elasticity",
+                            " (the heading turns by e |H x T| towards T: past 1 it turns past T)",
+                        )?;
                         turtle.tropism = v;
-                        turtle.elasticity = self.constant_expr()?;
                     }
                     _ => unreachable!(),
                 }
@@ -675,6 +681,22 @@ impl<'a> Parser<'a> {
             let bound = if zero_ok { ">= 0" } else { "> 0" };
             Err(self.error_at(line, col, format!("{what} must be {bound}, got {v}")))
         }
+    }
+
+    /// A constant expression in [0, 1]; out of it, an error at the
+    /// expression naming `what` (and saying `why`).
+    fn fraction(&mut self, what: &str, why: &str) -> PResult<f64> {
+        self.skip_blanks();
+        let (line, col) = (self.line, self.col);
+        let v = self.constant_expr()?;
+        if !(0.0..=1.0).contains(&v) {
+            return Err(self.error_at(
+                line,
+                col,
+                format!("{what} must lie in [0, 1], got {v}{why}"),
+            ));
+        }
+        Ok(v)
     }
 
     /// An expression without parameters, evaluated now.
@@ -784,17 +806,8 @@ impl<'a> Parser<'a> {
             let mut p = None;
             if self.peek() == Some('(') {
                 self.bump();
-                let (pl, pc) = (self.line, self.col);
-                let v = self.constant_expr()?;
-                if !(0.0..=1.0).contains(&v) {
-                    return Err(self.error_at(
-                        pl,
-                        pc,
-                        format!("a probability must lie in [0, 1], got {v}"),
-                    ));
-                }
+                p = Some(self.fraction("a probability", "")?);
                 self.expect(')', "')' after the probability")?;
-                p = Some(v);
             }
             let succ = self.successor()?;
             alternatives.push((al, ac, p, succ));
@@ -1190,5 +1203,23 @@ mod tests {
         let (l, c, m) = parse_err("define R = 1\naxiom: F(R)\ndefine R = 2\nF -> F(R)\n");
         assert_eq!((l, c), (3, 8), "{m}");
         assert!(m.contains("'R' is defined twice (first on line 1)"), "{m}");
+    }
+
+    #[test]
+    fn a_tropism_elasticity_outside_0_to_1_is_refused_where_it_stands() {
+        // Turning by e |H x T| moves a heading theta from T to theta - e sin theta:
+        // for e > 1 that passes T when theta is small (e sin theta > theta).
+        for (text, column, value) in [
+            ("axiom: F\ntropism: 0, 0, -1, 1.5\n", 20, "1.5"),
+            ("axiom: F\ntropism: 0, 0, -1,-0.1\n", 19, "-0.1"),
+        ] {
+            let (l, c, m) = parse_err(text);
+            assert_eq!((l, c), (2, column), "{m}");
+            assert!(
+                m.contains(&format!("elasticity must lie in [0, 1], got {value}")),
+                "{m}"
+            );
+        }
+        assert!(Grammar::parse("axiom: F\ntropism: 0, 0, -1, 1\n").is_ok());
     }
 }
