@@ -630,3 +630,16 @@ def test_tropism_brings_the_heading_nearer_its_direction_and_no_further():
             rf"got {e}",
         ):
             pp.Plant.from_lsystem(f"tropism: 0, 0, -1, {e}\naxiom: F\n")
+
+
+def test_a_grammar_saved_with_a_byte_order_mark_grows(tmp_path, capsys):
+    # Notepad's "UTF-8 with BOM": U+FEFF before the first directive. The
+    # grammar F [&(90) L(0.4, 0.2)] grows one segment and one 0.04 m^2 leaf.
+    grammar = tmp_path / "bom.lsys"
+    grammar.write_text("axiom: F [&(90) L(0.4, 0.2)]\n", encoding="utf-8-sig")
+    assert grammar.read_bytes()[:3] == b"\xef\xbb\xbf"
+    out = tmp_path / "bom.obj"
+    assert main(["tree", "--grammar", str(grammar), "-o", str(out), "--no-preview"]) == 0
+    p = pp.Plant.load(out)
+    assert len(p) == 1 and len(p.branch_ids) == 1
+    assert p.leaf_areas[0] == pytest.approx(0.04, rel=1e-12)

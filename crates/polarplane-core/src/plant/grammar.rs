@@ -313,9 +313,10 @@ pub struct Grammar {
 }
 
 impl Grammar {
-    /// Parses `.lsys` text.
+    /// Parses `.lsys` text (a byte-order mark that starts it, as some
+    /// editors write one, is skipped).
     pub fn parse(text: &str) -> Result<Grammar> {
-        Parser::new(text).grammar()
+        Parser::new(text.strip_prefix('\u{feff}').unwrap_or(text)).grammar()
     }
 
     /// The productions whose predecessor is `symbol`, in the order written.
@@ -1203,6 +1204,16 @@ mod tests {
         let (l, c, m) = parse_err("define R = 1\naxiom: F(R)\ndefine R = 2\nF -> F(R)\n");
         assert_eq!((l, c), (3, 8), "{m}");
         assert!(m.contains("'R' is defined twice (first on line 1)"), "{m}");
+    }
+
+    #[test]
+    fn a_byte_order_mark_before_the_grammar_is_skipped() {
+        // Windows editors start UTF-8 files with U+FEFF, which is no module.
+        let g = Grammar::parse("\u{feff}depth: 2\naxiom: F\n").unwrap();
+        assert_eq!((g.depth, g.axiom.len()), (2, 1));
+        // Its columns are those of the text after it.
+        let (l, c, _) = parse_err("\u{feff}axiom: F(x)\n");
+        assert_eq!((l, c), (1, 10));
     }
 
     #[test]
