@@ -1,5 +1,7 @@
 """Plant meshes in and out: .obj, .ply, .glb round trips, up axes, clear errors."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -165,6 +167,36 @@ def test_an_obj_of_leaves_in_map_coordinates_loads_back(tmp_path):
     back = pp.Plant.load(path)
     np.testing.assert_array_equal(back.leaf_vertices, leaves)
     assert back.leaf_areas == pytest.approx([0.01], rel=1e-6)
+
+
+def test_a_glb_keeps_leaves_far_from_the_origin_and_a_ply_warns(tmp_path):
+    # glTF positions are float32, which 100 km out keep a corner to 4 mm: the
+    # paper tree's 0.17 x 0.09 m rhombi (0.00765 m^2 each, ABOP-style L(l, w)
+    # of area l w / 2) came back 4 % off in area, or refused as "not flat";
+    # a 1 dm^2 leaf at UTM-like coordinates as "zero area". About their
+    # nodes' origin (in the nodes' exact translation) they keep their shape.
+    tree = pp.tree("paper", seed=1).placed((1.0e5, 2.0e5, 0.0))
+    back = pp.Plant.load(tree.save(tmp_path / "far.glb"))
+    np.testing.assert_allclose(back.leaf_areas, 0.17 * 0.09 / 2, rtol=1e-4)
+    assert np.abs(back.leaf_vertices - tree.leaf_vertices).max() < 1e-5
+    assert np.abs(back.leaf_normals - tree.leaf_normals).max() < 1e-4
+    assert len(back.branch_ids) == len(tree.branch_ids)
+    square = np.array([[0, 0, 1.0], [0.1, 0, 1.0], [0.1, 0.1, 1.0], [0, 0.1, 1.0]])
+    utm = pp.Plant.from_leaves(square[None] + [7.2e5, 4.35e6, 0.0])
+    back = pp.Plant.load(utm.save(tmp_path / "utm.glb", up="z"))
+    assert back.leaf_areas == pytest.approx([0.01], rel=1e-5)
+    # Another reader places the leaves there too (the nodes' translation).
+    import trimesh
+
+    scene = trimesh.load(tmp_path / "utm.glb", force="scene")
+    corners = scene.to_geometry().vertices
+    assert np.abs(corners.mean(axis=0) - [7.2e5 + 0.05, 4.35e6 + 0.05, 1.0]).max() < 1e-6
+    # .ply (trimesh writes float32 and no node) says so, naming the way out.
+    with pytest.warns(UserWarning, match=r"float32 coordinates.*save as \.obj \(exact\) or \.glb"):
+        tree.save(tmp_path / "far.ply")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pp.tree("paper", seed=1).save(tmp_path / "near.ply")
 
 
 def test_obj_face_lines_may_end_in_a_comment_and_bad_indices_name_their_line(tmp_path):

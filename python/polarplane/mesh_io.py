@@ -16,7 +16,9 @@ only. In .obj each leaf is one polygon face (``f`` with K
 vertices) with its own vertices, written with 17 significant digits (exact),
 in the plant's leaf order (a cluster whose leaves are not consecutive is
 several objects of its name). .ply and .glb, written through trimesh, hold
-float32 coordinates (about 1e-7 relative) and each leaf as a fan of
+float32 coordinates (about 1e-7 relative; a .glb's leaves about their
+nodes' origin, :func:`_node_origin`, so that a plant far from the origin
+keeps its leaves' shape; a .ply warns, :func:`_warn_of_float32`) and each leaf as a fan of
 triangles ((0, 1, 2), (0, 2, 3), ...) over its own vertices, without the
 padding that repeats its last vertex; which triangles make which leaf is
 recorded: a .ply face property :data:`LEAF` (the leaf's index in the plant,
@@ -245,6 +247,7 @@ def save_plant(
         _write_obj(plant, path, rot, branch_segments)
         return path
     if ext == ".ply":
+        _warn_of_float32(plant, path)
         vertices, faces, counts = _fan(np.asarray(plant.leaf_vertices))
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
         mesh.face_attributes["cluster"] = np.repeat(plant.leaf_cluster, counts).astype(np.int64)
@@ -269,6 +272,12 @@ def save_plant(
     # All fans at once, then a cluster's slice of them (its vertices from 0).
     vertices, faces, counts = _fan(np.asarray(plant.leaf_vertices[order]))
     vertices = vertices @ rot.T
+    # About the origin of the leaves' nodes (exact in their translation):
+    # float32 positions keep a leaf's shape near it, however far it lies.
+    origin = _node_origin(vertices)
+    place = np.eye(4)
+    place[:3, 3] = origin
+    vertices = vertices - origin
     tri_ends = np.cumsum(counts)
     vertex_ends = tri_ends + 2 * np.arange(1, len(counts) + 1)
     for s, e in zip(starts, ends, strict=True):
@@ -281,7 +290,7 @@ def save_plant(
         if len(plant.branch_ids):
             record["leaf_branch"] = plant.leaf_branch[order[s:e]].tolist()
         mesh.metadata[RECORD] = record
-        scene.add_geometry(mesh, geom_name=name, node_name=name)
+        scene.add_geometry(mesh, geom_name=name, node_name=name, transform=place)
     if len(plant.branch_ids):
         vertices, faces = plant.branch_mesh(branch_segments)
         mesh = trimesh.Trimesh(vertices @ rot.T, faces, process=False)
@@ -289,6 +298,48 @@ def save_plant(
         scene.add_geometry(mesh, geom_name=BRANCHES, node_name=BRANCHES)
     scene.export(path)
     return path
+
+
+#: The largest rounding of a .ply's float32 coordinates, as a share of the
+#: smallest leaf's size (the square root of its area), saved without a warning.
+PLY_ROUNDING = 1e-3
+
+
+def _warn_of_float32(plant: Plant, path: Path) -> None:
+    """Warns when a .ply's float32 coordinates (trimesh writes no others, and
+    .ply places no node) would round the leaves by more than
+    :data:`PLY_ROUNDING` of the smallest one's size: a plant some kilometres
+    from the origin, in map coordinates say."""
+    far = float(np.abs(plant.leaf_vertices).max(initial=0.0))
+    rounding = 0.5 * float(np.spacing(np.float32(far)))
+    size = float(np.sqrt(plant.leaf_areas.min(initial=np.inf)))
+    if rounding > PLY_ROUNDING * size:
+        warnings.warn(
+            f"{path}: .ply stores float32 coordinates, which {far:.4g} m from the origin "
+            f"keep a leaf's corners to {rounding:.2g} m, {rounding / size:.1%} of the "
+            f"smallest leaf's size ({size:.3g} m), so leaves lose their shape (area, "
+            "normal); save as .obj (exact) or .glb (its leaves placed about a node), or "
+            "move the plant near the origin (Plant.placed)",
+            stacklevel=3,
+        )
+
+
+#: The grid [m] whose nearest point to a .glb's leaves is their nodes' origin.
+NODE_GRID = 64.0
+
+
+def _node_origin(vertices: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The point of the :data:`NODE_GRID` grid nearest the centre of
+    ``vertices``' bounding box (0 for a plant near the origin, whose float32
+    positions are then the vertices rounded): glTF positions are float32, so
+    leaves 100 km from the origin, written as they are, would keep their
+    corners to about 8 mm and lose their shape; about this origin, which the
+    nodes' translation (JSON numbers) holds exactly, they keep them to about
+    4 micrometres (a whole multiple of the grid, so the subtraction is exact)."""
+    if len(vertices) == 0:
+        return np.zeros(3)
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    return np.asarray(NODE_GRID * np.round(centre / NODE_GRID) + 0.0, dtype=np.float64)
 
 
 def _vertex_lines(v: NDArray[np.float64], fmt: str = "%r") -> str:
@@ -491,14 +542,20 @@ def _natural_key(name: str) -> tuple[Any, ...]:
 def _geometries(
     path: Path, ext: str
 ) -> tuple[
-    list[tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any]], bool, Any, Any
+    list[
+        tuple[str, NDArray[np.float64], NDArray[np.int64], dict[str, Any], Any, NDArray[np.float64]]
+    ],
+    bool,
+    Any,
+    Any,
 ]:
-    """(name, world vertices, triangles, integer face properties, leaf record)
-    per object of the file: the properties a .ply's ``cluster``, ``tree`` and
-    :data:`LEAF` ones it has, the record a .glb mesh's ``extras`` entry
-    :data:`RECORD` (None without); whether it has a ``branches`` object,
-    that object's record (None without), and the up axis a polarplane .glb
-    records in its scene's ``extras`` (None without)."""
+    """(name, world vertices, triangles, integer face properties, leaf record,
+    the node's origin in the world) per object of the file: the properties a
+    .ply's ``cluster``, ``tree`` and :data:`LEAF` ones it has, the record a
+    .glb mesh's ``extras`` entry :data:`RECORD` (None without); whether it
+    has a ``branches`` object, that object's record (None without), and the
+    up axis a polarplane .glb records in its scene's ``extras`` (None
+    without)."""
     import trimesh
 
     try:
@@ -531,7 +588,8 @@ def _geometries(
             p: np.asarray(raw[p], dtype=np.int64) for p in ("cluster", "tree", LEAF) if p in names
         }
         record = geom.metadata.get(RECORD) if ext == ".glb" else None
-        out.append((str(node), v, np.asarray(geom.faces, dtype=np.int64), props, record))
+        faces = np.asarray(geom.faces, dtype=np.int64)
+        out.append((str(node), v, faces, props, record, np.asarray(transform[:3, 3], np.float64)))
     out.sort(key=lambda t: _natural_key(t[0]))
     made = scene.metadata.get(RECORD) if isinstance(scene.metadata, dict) else None
     file_up = made.get("up") if isinstance(made, dict) else None
@@ -660,17 +718,21 @@ def _pad_to(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
 
 
 def _check_faces(
-    path: Path, parts: list[tuple[str, NDArray[np.float64]]], exact: bool = False
+    path: Path,
+    parts: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]],
+    exact: bool = False,
 ) -> None:
-    """GeometryError for the first face, of (object name, (N, K, 3) faces) parts,
-    with a non-finite coordinate or zero area; the message names object and face.
+    """GeometryError for the first face, of (object name, (N, K, 3) faces,
+    the object's origin (3,)) parts, with a non-finite coordinate or zero
+    area; the message names object and face.
 
     Zero area: at most 1e-12 m^2 (as :meth:`Plant.from_leaves` has it) or,
     unless the coordinates are ``exact`` (an .obj's float64 text), at most
-    1e-14 of the largest coordinate squared, the rounding of float32 files."""
-    k = max(a.shape[1] for _, a in parts)
-    faces = np.concatenate([_pad_to(a, k) for _, a in parts])
-    offsets = np.cumsum([0] + [len(a) for _, a in parts])
+    1e-14 of the face's largest coordinate about its object's origin
+    squared, the rounding of float32 files (whose positions are about it)."""
+    k = max(a.shape[1] for _, a, _ in parts)
+    faces = np.concatenate([_pad_to(a, k) for _, a, _ in parts])
+    offsets = np.cumsum([0] + [len(a) for _, a, _ in parts])
 
     def where(g: int) -> str:
         o = int(np.searchsorted(offsets, g, side="right")) - 1
@@ -682,8 +744,9 @@ def _check_faces(
     # Vector area (Newell): half the sum of the fan's cross products.
     d = faces - faces[:, :1]
     area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
-    scale = float(np.abs(faces).max(initial=1.0))
-    zero = area <= (1e-12 if exact else max(1e-12, 1e-14 * scale**2))
+    origins = np.concatenate([np.broadcast_to(o, (len(a), 3)) for _, a, o in parts])
+    scale = np.abs(faces - origins[:, None, :]).max(axis=(1, 2), initial=1.0)
+    zero = area <= (1e-12 if exact else np.maximum(1e-12, 1e-14 * scale**2))
     if zero.any():
         raise GeometryError(f"{where(int(np.flatnonzero(zero)[0]))} has zero area")
 
@@ -754,9 +817,9 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
             a = v[faces] if isinstance(faces, np.ndarray) else _pad([v[f] for f in faces])
             parts.append((name, a, np.full(len(a), label, dtype=np.int64), None, None, None))
         if parts:
-            _check_faces(path, [(name, a) for name, a, *_ in parts], exact=True)
+            _check_faces(path, [(name, a, np.zeros(3)) for name, a, *_ in parts], exact=True)
     else:
-        checks: list[tuple[str, NDArray[np.float64]]] = []
+        checks: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]] = []
         # As parts, but for another tool's triangles, still to be joined in
         # pairs: (True, name, triangles, cluster, tree or None, None, None).
         read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any, Any]] = []
@@ -764,10 +827,10 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         if up is None and file_up in ("y", "z"):
             # The up axis the file says it was written with (save_plant's up=).
             rot = _Y_TO_Z if file_up == "y" else np.eye(3)
-        for index, (name, v, faces, props, record) in enumerate(geometries):
+        for index, (name, v, faces, props, record, origin) in enumerate(geometries):
             if len(faces) == 0:
                 continue
-            v = v @ rot.T
+            v, origin = v @ rot.T, origin @ rot.T
             labelled = "cluster" in props or "tree" in props
             clusters = props.get("cluster", np.zeros(len(faces), dtype=np.int64))
             trees = props.get("tree")
@@ -783,7 +846,7 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
                 # Written by polarplane: each leaf as it was.
                 polygon, firsts, keys = leaves
                 a = v[polygon]
-                checks.append((name, a))
+                checks.append((name, a, origin))
                 labels = clusters[firsts] if labelled else np.full(len(a), index, dtype=np.int64)
                 tree_labels = None if trees is None else trees[firsts]
                 # A lit scene's one leaves mesh records its leaves' clusters and trees.
@@ -795,7 +858,7 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
                 read.append((False, name, a, labels, tree_labels, keys, bearers))
                 continue
             tri = v[faces]  # (T, 3, 3)
-            checks.append((name, tri))
+            checks.append((name, tri, origin))
             if labelled:
                 # One cluster per run of equal labels (PLY: face properties).
                 change = clusters[1:] != clusters[:-1]
