@@ -624,6 +624,18 @@ impl Plant {
         };
         let (mut ids, mut clusters, mut trees) = (0usize, 0usize, 0usize);
         for (part, &(plant, offset, yaw)) in parts.iter().enumerate() {
+            // Part i's ids follow those before it; past i64 they would wrap
+            // (as numpy's int64 holds them) into others' ids or -1 (none).
+            let top = plant.branches.iter().map(|b| b.id).max().unwrap_or(0);
+            if top.checked_add(ids).is_none_or(|t| t > i64::MAX as usize) {
+                return Err(Error::parameter(
+                    "plants",
+                    format!(
+                        "part {part}: its branch ids (up to {top}) after the {ids} of the parts \
+                         before it pass 2^63 - 1; number each plant's branches from 0"
+                    ),
+                ));
+            }
             let place = DMat4::from_translation(offset) * DMat4::from_rotation_z(yaw);
             let turn = DMat3::from_rotation_z(yaw);
             for b in &plant.branches {
@@ -758,6 +770,33 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn combined_branch_ids_that_would_pass_i64_are_refused() {
+        // Ids 2^62: the second part's become 2^62 + 2^62 + 1 > 2^63 - 1.
+        let big = 1usize << 62;
+        let p = Plant {
+            branches: vec![Branch {
+                id: big,
+                parent: None,
+                length: 1.0,
+                base_radius: 0.1,
+                top_radius: 0.1,
+                transform: DMat4::IDENTITY,
+                bears_leaves: false,
+                tree: 0,
+            }],
+            leaves: Vec::new(),
+            vertices_per_leaf: 4,
+            leaf_vertices: Vec::new(),
+        };
+        let one = Plant::combine(&[(&p, DVec3::ZERO, 0.0)]).unwrap();
+        assert_eq!(one.branches[0].id, big);
+        let e = Plant::combine(&[(&p, DVec3::ZERO, 0.0), (&p, DVec3::X, 0.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("part 1") && e.contains("pass 2^63 - 1"), "{e}");
+    }
 
     #[test]
     fn polygon_area_normal_and_centroid() {
