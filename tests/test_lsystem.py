@@ -146,6 +146,9 @@ def test_a_derivation_beyond_the_module_limit_stops():
 def test_non_finite_arguments_are_refused():
     with pytest.raises(pp.ParameterError, match=r"production at line 3 .* non-finite"):
         pp.Plant.from_lsystem("depth: 1\naxiom: A(0)\nA(x) -> F(1/x)\n")
+    # The axiom is no production (it was named "the production at line 0").
+    with pytest.raises(pp.ParameterError, match=r"the axiom \(line 2\) gives module 'F'"):
+        pp.Plant.from_lsystem("angle: 30\naxiom: F(sqrt(-1))\n")
 
 
 def test_ctrl_c_interrupts_a_long_derivation():

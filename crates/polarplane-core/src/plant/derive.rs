@@ -98,13 +98,30 @@ fn step_stream(seed: u64, step: u64) -> ChaCha8Rng {
     r
 }
 
+/// Where the modules [`emit`] writes come from: the axiom or the production
+/// at that line (1-based), named when an argument is not finite.
+#[derive(Clone, Copy)]
+enum Origin {
+    Axiom(usize),
+    Production(usize),
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Origin::Axiom(line) => write!(f, "the axiom (line {line})"),
+            Origin::Production(line) => write!(f, "the production at line {line}"),
+        }
+    }
+}
+
 /// Appends `templates`, evaluated with `params`, to `out`.
 fn emit(
     out: &mut ModuleString,
     templates: &[ModuleTemplate],
     params: &[f64],
     rng: &mut dyn Uniform,
-    line: usize,
+    origin: Origin,
 ) -> Result<()> {
     for m in templates {
         for a in &m.args {
@@ -113,7 +130,7 @@ fn emit(
                 return Err(Error::parameter(
                     "grammar",
                     format!(
-                        "the production at line {line} gives module '{}' a non-finite argument ({v})",
+                        "{origin} gives module '{}' a non-finite argument ({v})",
                         m.symbol as char
                     ),
                 ));
@@ -223,7 +240,13 @@ pub fn derive_interruptible(
         index: 0,
         rng: None,
     };
-    emit(&mut current, &grammar.axiom, &[], &mut rng, 0)?;
+    emit(
+        &mut current,
+        &grammar.axiom,
+        &[],
+        &mut rng,
+        Origin::Axiom(grammar.axiom_line),
+    )?;
     if current.len() > max_modules {
         return Err(limit_error(0, max_modules, 0));
     }
@@ -304,7 +327,13 @@ pub fn derive_interruptible(
                         }
                     }
                 }
-                emit(&mut next, &alt.successor, bound, &mut rng, p.line)?;
+                emit(
+                    &mut next,
+                    &alt.successor,
+                    bound,
+                    &mut rng,
+                    Origin::Production(p.line),
+                )?;
                 applied = true;
                 break;
             }
@@ -410,6 +439,26 @@ mod tests {
                  A(x) < C(y) -> X(x + y)\nA(x) < B -> Y(x)\nA(x) > C(y) -> Z(y)\nC(y) > E -> W\n";
         let s = derive_text(g, 1);
         assert_eq!(s, "Z(2)[+Y(1)]+X(3)D");
+    }
+
+    #[test]
+    fn a_non_finite_argument_names_the_axiom_or_the_production() {
+        let error = |text: &str| {
+            derive(&Grammar::parse(text).unwrap(), 1, None, None)
+                .unwrap_err()
+                .to_string()
+        };
+        // sqrt(-1) is NaN, 1/0 infinite; the axiom is no production, nor on line 0.
+        let e = error("# a comment\naxiom: F(sqrt(-1))\n");
+        assert!(
+            e.contains("the axiom (line 2) gives module 'F' a non-finite argument (NaN)"),
+            "{e}"
+        );
+        let e = error("depth: 1\naxiom: A\nA -> F(1/0)\n");
+        assert!(
+            e.contains("the production at line 3 gives module 'F'"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -299,6 +299,8 @@ pub const DEFAULT_MAX_MODULES: usize = 5_000_000;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grammar {
     pub axiom: Vec<ModuleTemplate>,
+    /// The line of the `axiom:` directive (1-based).
+    pub axiom_line: usize,
     pub productions: Vec<Production>,
     /// Number of derivation steps.
     pub depth: usize,
@@ -506,7 +508,7 @@ impl<'a> Parser<'a> {
     }
 
     fn grammar(mut self) -> PResult<Grammar> {
-        let mut axiom: Option<Vec<ModuleTemplate>> = None;
+        let mut axiom: Option<(Vec<ModuleTemplate>, usize)> = None;
         let mut depth: Option<usize> = None;
         // The line of each directive met (a second one would silently win).
         let mut seen: Vec<(String, usize)> = Vec::new();
@@ -575,7 +577,7 @@ impl<'a> Parser<'a> {
                         if a.is_empty() {
                             return Err(self.error_at(line, col, "the axiom is empty"));
                         }
-                        axiom = Some(a);
+                        axiom = Some((a, line));
                     }
                     "ignore" => loop {
                         self.skip_blanks();
@@ -652,7 +654,7 @@ impl<'a> Parser<'a> {
                 productions.push(self.production()?);
             }
         }
-        let Some(axiom) = axiom else {
+        let Some((axiom, axiom_line)) = axiom else {
             return Err(self.error_at(self.line, self.col, "the grammar has no 'axiom:'"));
         };
         let mut by_symbol = vec![Vec::new(); 128];
@@ -664,6 +666,7 @@ impl<'a> Parser<'a> {
             .any(|p| p.left.is_some() || p.right.is_some());
         Ok(Grammar {
             axiom,
+            axiom_line,
             productions,
             depth: depth.unwrap_or(0),
             max_modules,
