@@ -649,13 +649,20 @@ def test_ctrl_c_stops_the_masks_at_once():
     def masks(counter):
         return occ.masks(points, normals, skip, 64, 128, counter)
 
-    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    start = time.perf_counter()
-    with pytest.raises(KeyboardInterrupt):
-        counted(masks, None, "masks", 0, n)
-    assert time.perf_counter() - start < min(1.0, whole / 2)
-    timer.join()
+    # Python's own handler, as a terminal gives it: a shell starting pytest
+    # in the background (`make test &`) leaves SIGINT ignored, and Python
+    # then installs none.
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+        timer.start()
+        start = time.perf_counter()
+        with pytest.raises(KeyboardInterrupt):
+            counted(masks, None, "masks", 0, n)
+        assert time.perf_counter() - start < min(1.0, whole / 2)
+        timer.join()
+    finally:
+        signal.signal(signal.SIGINT, before)
 
     # A progress callable's own error stops the core just as soon.
     def failing(message, done):
