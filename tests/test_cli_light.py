@@ -242,6 +242,25 @@ def test_compare_methods_takes_a_one_argument_say():
     assert "method raycast" in said and all("None" not in s for s in said)
 
 
+def test_compare_with_a_table_computes_the_leaves_masks_once(tmp_path, capsys):
+    # The table after --compare lights polar_plane again, with the ground:
+    # its leaves' masks are the comparison's (they were made twice).
+    argv = ["light", "--level", "4", "--hours", "12", "--rings", "8", "--sectors", "16"]
+    argv += ["--raycast-samples", "8x16", "--compare", "-o", str(tmp_path / "l.csv")]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    stages = [line for line in err.splitlines() if "occlusion masks" in line]
+    assert len(stages) == 1 and "method polar_plane" in stages[0], stages
+    table = pd.read_csv(tmp_path / "l.csv")
+    fresh = tmp_path / "fresh.csv"
+    assert main([*argv[:-3], "-o", str(fresh)]) == 0
+    pd.testing.assert_frame_equal(table, pd.read_csv(fresh))
+    capsys.readouterr()
+    # Another method's table computes no polar_plane masks to keep.
+    assert main([*argv, "--method", "v1"]) == 0
+    assert sum("occlusion masks" in line for line in capsys.readouterr().err.splitlines()) == 1
+
+
 def test_compare_leaves_out_leaves_in_the_wood_only_when_the_wood_occludes():
     # A leaf centred inside a branch has its reference inside the wood, so
     # --compare leaves it out; with --no-branches nothing is inside anything

@@ -48,7 +48,9 @@ single hour, which integrates to no day).
 ``--compare`` runs every method and prints their times and their per-leaf
 error of front sky illuminance against ``raycast`` (the reference), over the
 leaves whose centre is outside every branch (as docs/accuracy.md; every leaf
-with ``--no-branches``).
+with ``--no-branches``). Each method pays for its own masks; a table asked
+for as well (``-o``, ``--daily``, ``--ground-daily``) is then lit with the
+ground, taking the comparison's ``polar_plane`` masks for its leaves.
 """
 
 from __future__ import annotations
@@ -409,14 +411,20 @@ def plant_from_options(
     return plant
 
 
-def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[str, float]]:
+def compare_methods(
+    scene: Scene, say: Any = None, keep_masks: bool = False, **kw: Any
+) -> dict[str, dict[str, float]]:
     """Every method on ``scene``: seconds and errors of the front sky
     illuminance against raycast, over the leaves whose centre is outside
     every branch (``leaves_inside_branches``; their count is ``"left_out"``;
     all leaves with ``branches=False``, the wood not occluding).
     ``say(message)`` hears each method's stages, prefixed with the method,
     and, if it has a parameter ``done``, their shares as ``illuminate``'s
-    ``progress`` does."""
+    ``progress`` does. Each method pays for its own masks; with
+    ``keep_masks`` polar_plane's are also kept on the plant for a later call
+    with the same settings (``light --compare -o``, which lights the chosen
+    method with the ground afterwards; masks the plant held already would
+    then be reused, so its time would not compare)."""
     out: dict[str, dict[str, float]] = {}
     lights: dict[str, Illumination] = {}
     shares = say is not None and progress_calls(say)[1] is not None
@@ -433,7 +441,8 @@ def compare_methods(scene: Scene, say: Any = None, **kw: Any) -> dict[str, dict[
         t0 = time.perf_counter()
         # Each method pays for its own masks, so the times compare.
         progress = (stage_share if shares else stage) if say else None
-        lights[m] = illuminate(scene, m, ground=False, reuse_masks=False, progress=progress, **kw)
+        kept = keep_masks and m == "polar_plane"
+        lights[m] = illuminate(scene, m, ground=False, reuse_masks=kept, progress=progress, **kw)
         out[m] = {"seconds": time.perf_counter() - t0}
     # A leaf inside a branch has its reference inside the wood, unless the wood
     # does not occlude (branches=False): then every leaf counts.
@@ -563,7 +572,11 @@ def run(args: argparse.Namespace) -> int:
             "sun_disc": args.sun_disc,
         }
         if args.compare:
-            result = compare_methods(scene, say=say, **kw)
+            # The plant is new: its polar_plane masks are this run's, kept
+            # for the tables lit after the comparison.
+            later = out is not None or args.daily is not None or args.ground_daily is not None
+            keep = later and args.method == "polar_plane"
+            result = compare_methods(scene, say=say, keep_masks=keep, **kw)
             table = Table(
                 title=f"{len(plant)} leaves, {len(hours)} hours: per-leaf error of the front "
                 "sky illuminance against raycast"
