@@ -286,3 +286,39 @@ def test_bad_input_is_refused():
         scene.sunlit_fraction(np.zeros((2, 3, 3)), [0, 0, 1])
     # An empty scene hides nothing.
     assert not RayScene().occluded([[0, 0, 0]], [[0, 0, 1]])[0]
+
+
+def test_a_sky_radiance_that_is_not_a_luminance_is_refused():
+    # An illuminance is the cosine-weighted integral of a luminance, which is
+    # finite and >= 0 [cd/m^2] in every direction: a callable returning NaN,
+    # negative values or the wrong shape gave NaN, negative lux, a silent
+    # broadcast or a bare numpy TypeError. A valid one still integrates to
+    # pi L exactly on an open receiver (uniform sky).
+    scene = RayScene(polygons=square(1.0, 1.0, cx=50.0)[None])
+    p, up = [[0.0, 0, 0]], [[0.0, 0, 1]]
+    for bad, what in [
+        (lambda d: np.full(len(d), np.nan), "finite"),
+        (lambda d: -np.ones(len(d)), ">= 0"),
+        (lambda d: d, r"\(16,\) luminances"),
+        (lambda d: 1000.0, r"\(16,\) luminances"),
+    ]:
+        with pytest.raises(pp.ParameterError, match=f"radiance: .*{what}"):
+            scene.sky_illuminance(p, up, bad, 4, 4)
+    e = scene.sky_illuminance(p, up, lambda d: np.full(len(d), 1000.0), 4, 4)
+    assert e[0] == pytest.approx(np.pi * 1000.0, rel=1e-12)
+
+
+def test_jitter_keys_and_caps_are_checked():
+    # Negative or fractional keys wrapped or truncated silently into other
+    # receivers' streams; caps of the wrong length raised numpy's broadcast error.
+    scene = RayScene(polygons=square(1, 1)[None])
+    for keys in (np.array([-1]), np.array([1.5]), [2**64]):
+        with pytest.raises(pp.ParameterError, match="keys"):
+            scene.hemisphere_visibility([[0, 0, 0]], [[0, 0, 1]], 2, 2, keys=keys)
+    d, v = scene.hemisphere_visibility([[0, 0, 0]], [[0, 0, 1]], 2, 2, keys=[2**64 - 1])
+    assert d.shape == (1, 4, 3) and v.shape == (1, 4)
+    cone = [0, 0, 0, 0, 0, 1, 1.0, 0.1, 0.1]
+    with pytest.raises(pp.ParameterError, match="caps"):
+        RayScene(cones=[cone, cone], caps=[True, False, True])
+    with pytest.raises(pp.ParameterError, match="caps"):
+        RayScene(cones=[cone], caps="yes")

@@ -99,6 +99,42 @@ def _kind_code(kind: str) -> int:
     return KINDS[kind]
 
 
+def _luminance(
+    radiance: Callable[[NDArray[np.float64]], ArrayLike], dirs: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``radiance(dirs)`` checked: (N,) finite luminances >= 0 [cd/m^2], else a ParameterError."""
+    lum = np.asarray(radiance(dirs), dtype=np.float64)
+    if lum.shape != (len(dirs),):
+        raise ParameterError(
+            f"radiance: must map ({len(dirs)}, 3) directions to ({len(dirs)},) luminances "
+            f"[cd/m^2], got shape {lum.shape}"
+        )
+    bad = ~(np.isfinite(lum) & (lum >= 0.0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ParameterError(
+            f"radiance: luminances must be finite and >= 0 cd/m^2, got {lum[i]!r} "
+            f"for direction {dirs[i].tolist()}"
+        )
+    return lum
+
+
+def _keys(keys: ArrayLike | None, n: int) -> NDArray[np.uint64] | None:
+    """Jitter keys as (n,) uint64, refusing negative or fractional ones (they wrapped)."""
+    if keys is None:
+        return None
+    a = np.asarray(keys)
+    if a.shape != (n,) or not (np.issubdtype(a.dtype, np.integer) or a.dtype == object):
+        raise ParameterError(
+            f"keys: must be ({n},) whole numbers in [0, 2^64), got {a.shape} {a.dtype}"
+        )
+    if a.dtype == object or np.issubdtype(a.dtype, np.signedinteger):
+        for v in a.ravel():
+            if not isinstance(v, int | np.integer) or not 0 <= int(v) < 2**64:
+                raise ParameterError(f"keys: must be whole numbers in [0, 2^64), got {v!r}")
+    return np.ascontiguousarray(a.astype(np.uint64))
+
+
 def _chunks(n: int, size: int) -> list[slice]:
     return [slice(i, min(i + size, n)) for i in range(0, n, size)]
 
@@ -203,7 +239,12 @@ class RayScene:
             if cone.ndim != 2 or cone.shape[1] != 9:
                 raise ParameterError(f"cones: must have shape (C, 9), got {cone.shape}")
             cone_id = _ids("cone_ids", cone_ids, len(cone))
-            cone_caps = np.broadcast_to(np.asarray(caps, dtype=bool), (len(cone),)).copy()
+            c = np.asarray(caps)
+            if c.dtype != bool or c.shape not in ((), (len(cone),)):
+                raise ParameterError(
+                    f"caps: must be a bool or ({len(cone)},) bools, got {c.shape} {c.dtype}"
+                )
+            cone_caps = np.broadcast_to(c, (len(cone),)).copy()
         if bvh not in ("cwbvh", "bvh2"):
             raise ParameterError(f"bvh: must be 'cwbvh' or 'bvh2', got {bvh!r}")
         self._scene = _core.RayScene(
@@ -402,9 +443,7 @@ class RayScene:
         Cosine-weighted means: ``∫ L cos θ dω ≈ π mean(L · visible)``.
         """
         p, n = _vec3("points", points), _vec3("normals", normals)
-        k = None if keys is None else np.ascontiguousarray(keys, dtype=np.uint64)
-        if k is not None and k.shape != (len(p),):
-            raise ParameterError(f"keys: must have shape ({len(p)},), got {k.shape}")
+        k = _keys(keys, len(p))
         return self._scene.hemisphere_visibility(
             p,
             n,
@@ -490,7 +529,8 @@ class RayScene:
         """Illuminance (R,) [lux] on each receiver from the unoccluded sky.
 
         ``radiance`` maps (N, 3) world unit directions to (N,) luminance
-        [cd/m^2] (a sky model's ``luminance``; 0 below the horizon). The
+        [cd/m^2] (a sky model's ``luminance``; 0 below the horizon), finite
+        and >= 0 (else a ParameterError naming ``radiance``). The
         stratified estimate ``E = ∫ L cos θ dω ≈ (π / S) Σ_visible L(ω_s)``
         evaluates the sky only on visible directions.
         """
@@ -501,6 +541,6 @@ class RayScene:
             r, s = vis.shape
             lum = np.zeros((r, s), dtype=np.float64)
             if vis.any():
-                lum[vis] = np.asarray(radiance(dirs[vis].astype(np.float64)), dtype=np.float64)
+                lum[vis] = _luminance(radiance, dirs[vis].astype(np.float64))
             out[sl] = np.pi * lum.mean(axis=1)
         return out
