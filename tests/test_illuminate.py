@@ -1018,3 +1018,18 @@ def test_the_files_say_how_rough_the_ground_was(tmp_path):
         svf[jitter] = light.ground_sky_view_factor
     assert not np.allclose(svf[0.0], svf[0.3])
     assert meta[0.0]["height_jitter_m"] == 0.0 and meta[0.3]["height_jitter_m"] == 0.3
+
+
+def test_relative_errors_refuse_arrays_of_different_shapes():
+    # (L, H) estimates against (L,) references with L = H broadcast silently:
+    # every leaf's row was compared with every leaf's reference and counted as
+    # 3 pairs; other mismatches raised bare numpy errors. Hand-computed: 2
+    # against [1, 2, 4] is 100 %, 0 % and 50 % off, mean 50 %.
+    from polarplane.illuminate import relative_errors
+
+    e = relative_errors(np.full(3, 2.0), np.array([1.0, 2.0, 4.0]))
+    assert e["mean"] == pytest.approx(0.5) and e["pairs"] == 3
+    with pytest.raises(pp.ParameterError, match=r"est \(3, 3\), ref \(3,\)"):
+        relative_errors(np.full((3, 3), 2.0), np.array([1.0, 2.0, 4.0]))
+    with pytest.raises(pp.ParameterError, match=r"open_ \(2,\)"):
+        relative_errors(np.ones(3), np.ones(3), np.ones(2))

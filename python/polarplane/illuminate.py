@@ -163,8 +163,13 @@ def relative_errors(
     totals ``total_bias`` and the number of ``pairs`` (NaNs when there are
     none). With ``open_`` (the unoccluded values), also ``open_mean`` =
     mean ``|est - ref| / open_``: the error as a share of the open light,
-    bounded where ``ref`` is tiny.
+    bounded where ``ref`` is tiny. Shapes must be equal (no broadcasting).
     """
+    est, ref = np.asarray(est, dtype=np.float64), np.asarray(ref, dtype=np.float64)
+    if est.shape != ref.shape or (open_ is not None and np.shape(open_) != ref.shape):
+        got = f"est {est.shape}, ref {ref.shape}"
+        got += "" if open_ is None else f", open_ {np.shape(open_)}"
+        raise ParameterError(f"relative_errors: est, ref and open_ must have equal shapes, {got}")
     ok = ref > 0
     if not ok.any():
         nan = float("nan")
