@@ -486,7 +486,9 @@ def write_doc(out: dict[str, Any]) -> None:
         f"Two sets of leaves: **studied**, the {sc['leaves'] - n_in} leaves whose centre lies "
         f"outside every branch, and **all** {sc['leaves']}. The other {n_in} (leaves "
         f"{', '.join(map(str, out['inside_branch_leaves']))}) have their centre inside a "
-        "branch's truncated cone: the rays of `raycast` start inside the wood and nearly all "
+        "branch (inside both its truncated cone, which the rays of `raycast` meet, and the "
+        "six-sided prism the masks stand it for): the rays of `raycast` start inside the "
+        "wood and nearly all "
         "hit its wall (its tubes are open at the ends, so a few escape along the axis), and "
         "`polar_plane` gives a receiver inside a branch's closed prism a fully occluded mask. "
         "Neither is a physical leaf, and a leaf-hour whose reference is 0 is left out, so "
@@ -625,7 +627,17 @@ NOTES = """## Reading the numbers
   the mask's k x k sub-sector centres per sector (each sector counts the share
   of them left open, at the luminance of its centre) plus the sky dome's
   interpolation of the sky model. The first shrinks as k, rings and sectors
-  grow; the second is set by the dome level.
+  grow; the second is set by the dome level. A third part is geometry: the
+  masks stand each branch's truncated cone for a six-sided prism with its
+  corners on the cone (docs/visibility.md, "Branches"), while the reference's
+  rays meet the cone itself, so the masks hide a little less of the sky
+  behind a branch. Under a long horizontal cylinder of radius 0.1 m at 1 m
+  (form factor r/h = 0.1 from a horizontal receiver), rays through the sector
+  centres of a 256 x 512 plane hide 0.1002 and the masks 0.0906 (axis at 0
+  deg to the prism's frame), 0.0962 (15 deg), 0.0998 (30 deg); on the paper
+  tree (32 x 64, front faces, studied leaves) the masks leave 9501 of 6.69 M
+  sector centres open that rays against the cones find hidden (22 the other
+  way), the leaves' open share 0.22 % larger on average (p95 0.91 %).
 - Relative errors are largest for leaves that see little sky: an error of a
   few hidden sectors is a large fraction of a small value. The by-view-factor
   table shows how much of the mean those leaves carry.
