@@ -264,6 +264,8 @@ def _calls_with_bad_values():
         "from_leaves text": lambda: pp.Plant.from_leaves("abc"),
         "from_leaves ragged": lambda: pp.Plant.from_leaves([np.eye(3), np.ones((4, 3))]),
         "leaf_sun_samples grid": lambda: pp.RayScene.leaf_sun_samples(quad, grid="a"),
+        # It tried to allocate L x 1e10 points (MemoryError).
+        "leaf_sun_samples grid huge": lambda: pp.RayScene.leaf_sun_samples(quad, grid=100_000),
         "SkyTable.directions": lambda: SkyTable.directions("a"),
         "exposure_for percentile": lambda: exposure_for(frame, percentile="90"),
         "tone_map exposure": lambda: tone_map(frame, exposure="1"),

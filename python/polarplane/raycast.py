@@ -38,6 +38,10 @@ from . import _core
 from ._checks import whole
 from .errors import ParameterError
 
+#: The most shadow-ray points per side of a leaf in :meth:`RayScene.sunlit_fraction`
+#: (65 536 per leaf; ``grid = 1e5`` ran out of memory instead).
+MAX_SUN_GRID = 256
+
 __all__ = [
     "CHUNK_RAYS",
     "KINDS",
@@ -374,7 +378,7 @@ class RayScene:
         q = np.ascontiguousarray(leaves, dtype=np.float64)
         if q.ndim != 3 or q.shape[1:] != (4, 3):
             raise ParameterError(f"leaves: must have shape (L, 4, 3) [m], got {q.shape}")
-        grid = whole("grid", grid, 1)
+        grid = whole("grid", grid, 1, MAX_SUN_GRID)
         g = (np.arange(grid) + 0.5) / grid
         u, v = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
         # Bilinear patch p(u, v) = (1-u)(1-v) p0 + u(1-v) p1 + u v p2 + (1-u) v p3.
