@@ -102,6 +102,37 @@ def test_bad_times():
         pp.sun_position_at(VALENCIA, dt.datetime(2025, 6, 24, 12))
 
 
+@pytest.mark.parametrize("delta_t", [float("nan"), float("inf"), 8000.5, -9000.0, "67", True])
+def test_bad_delta_t_is_refused_naming_it_and_the_spa_range(delta_t):
+    # The SPA takes TT - UT1 in [-8000, 8000] s (Reda & Andreas 2004, Table 1).
+    # A NaN used to surface as "zenith_deg must be finite", 1e9 s gave a sun
+    # from another day and text a TypeError.
+    t = pd.Timestamp("2025-06-24 12:00", tz="UTC")
+    with pytest.raises(ParameterError, match=r"delta_t: must be a number in \[-8000, 8000\] \[s\]"):
+        pp.sun_position(VALENCIA, 175, 12.0, delta_t=delta_t)
+    with pytest.raises(ParameterError, match=r"delta_t: must be a number in \[-8000, 8000\] \[s\]"):
+        pp.sun_position_at(VALENCIA, t, delta_t=delta_t)
+
+
+def test_delta_t_at_the_ends_of_the_spa_range_is_taken():
+    # One hour of TT - UT1 moves the sun by 15 deg of hour angle at most
+    # (pvlib's SPA with the same delta_t is the reference).
+    import pvlib
+
+    t = pd.Timestamp("2025-06-24 12:00", tz="UTC")
+    for delta_t in (-8000, 8000.0):
+        sun = pp.sun_position_at(VALENCIA, t, delta_t=delta_t)
+        ref = pvlib.solarposition.spa_python(
+            pd.DatetimeIndex([t]),
+            VALENCIA.latitude,
+            VALENCIA.longitude,
+            pressure=VALENCIA.pressure,
+            temperature=12.0,
+            delta_t=float(delta_t),
+        )
+        assert sun.zenith_deg == pytest.approx(float(ref["apparent_zenith"].iloc[0]), abs=1e-9)
+
+
 def test_empty_or_mismatched_times_name_the_parameters():
     # No hour at all, or days and hours that do not broadcast: the project's
     # error naming them, not numpy's "zero-size array to reduction operation".

@@ -37,6 +37,8 @@ __all__ = ["Site", "Sun", "apparent_solar_time", "sun_position", "sun_position_a
 DEFAULT_YEAR = 2025
 #: Calendar years accepted with day-of-year inputs (pandas' nanosecond timestamps).
 MIN_YEAR, MAX_YEAR = 1678, 2261
+#: The TT - UT1 range [s] the SPA accepts (Reda & Andreas 2004, Table 1).
+MAX_ABS_DELTA_T = 8000.0
 
 
 def _numbers(name: str, values: ArrayLike, unit: str) -> np.ndarray:
@@ -170,6 +172,13 @@ class Sun:
             yield self[i]
 
 
+def _checked_delta_t(delta_t: float | None) -> float | None:
+    """``delta_t`` [s] as a float in the SPA's [-8000, 8000] s, None kept, or ParameterError."""
+    if delta_t is None:
+        return None
+    return number("delta_t", delta_t, -MAX_ABS_DELTA_T, MAX_ABS_DELTA_T, "s")
+
+
 def _spa(
     site: Site,
     times: pd.DatetimeIndex,
@@ -242,7 +251,8 @@ def sun_position(
     temperature : float
         Air temperature [degC] for refraction, default 12.
     delta_t : float, optional
-        TT - UT1 [s]; default: pvlib's estimate for the year.
+        TT - UT1 [s], in [-8000, 8000] (the SPA's range); default: pvlib's
+        estimate for the year.
 
     Returns
     -------
@@ -290,6 +300,7 @@ def sun_position(
     if pressure is not None:
         number("pressure", pressure, 1.0e4, 1.2e5, "Pa")
     number("temperature", temperature, -90.0, 60.0, "degC")
+    delta_t = _checked_delta_t(delta_t)
 
     # Apparent solar time -> UTC, iterating on the SPA's equation of time.
     start = pd.Timestamp(year=int(year), month=1, day=1, tz="UTC")
@@ -393,7 +404,8 @@ def sun_position_at(
     temperature : float
         Air temperature [degC], default 12.
     delta_t : float, optional
-        TT - UT1 [s]; default pvlib's estimate for the year.
+        TT - UT1 [s], in [-8000, 8000] (the SPA's range); default pvlib's
+        estimate for the year.
     """
     if not isinstance(site, Site):
         raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
@@ -402,4 +414,5 @@ def sun_position_at(
     if pressure is not None:
         number("pressure", pressure, 1.0e4, 1.2e5, "Pa")
     number("temperature", temperature, -90.0, 60.0, "degC")
+    delta_t = _checked_delta_t(delta_t)
     return _as_sun(_spa(site, index, pressure, temperature, delta_t), scalar)
