@@ -133,6 +133,24 @@ def test_delta_t_at_the_ends_of_the_spa_range_is_taken():
         assert sun.zenith_deg == pytest.approx(float(ref["apparent_zenith"].iloc[0]), abs=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("day", "hour", "name"),
+    [
+        (True, 12.0, "day_of_year"),
+        ([174, True], 12.0, "day_of_year"),
+        (np.array([True]), 12.0, "day_of_year"),
+        ("175", 12.0, "day_of_year"),
+        (175, True, "solar_time"),
+        (175, "12", "solar_time"),
+    ],
+)
+def test_booleans_and_text_are_not_days_or_hours(day, hour, name):
+    # numpy reads True as day 1 (1 January) or 1 h, and parses "175": the
+    # project refuses booleans and text as numbers (DESIGN.md, errors).
+    with pytest.raises(ParameterError, match=rf"{name} must be numbers"):
+        pp.sun_position(VALENCIA, day, hour)
+
+
 def test_empty_or_mismatched_times_name_the_parameters():
     # No hour at all, or days and hours that do not broadcast: the project's
     # error naming them, not numpy's "zero-size array to reduction operation".

@@ -42,7 +42,14 @@ MAX_ABS_DELTA_T = 8000.0
 
 
 def _numbers(name: str, values: ArrayLike, unit: str) -> np.ndarray:
-    """``values`` as an at-least-1-d float array, or ParameterError naming them."""
+    """``values`` as an at-least-1-d float array, or ParameterError naming them
+    (booleans and text too, which numpy would read as 0 and 1 or parse)."""
+    raw = np.asarray(values, dtype=object) if isinstance(values, list | tuple) else values
+    kind = np.asarray(raw).dtype.kind
+    if kind in "bSU" or (
+        kind == "O" and any(isinstance(v, bool | np.bool_ | str | bytes) for v in np.ravel(raw))
+    ):
+        raise ParameterError(f"{name} must be numbers [{unit}], got {values!r}")
     try:
         return np.atleast_1d(np.asarray(values, dtype=float))
     except (TypeError, ValueError):
