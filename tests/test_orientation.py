@@ -270,3 +270,29 @@ def test_interpolated_illuminance_against_directly_computed_planes():
     assert rel.mean() < 3e-3
     assert np.percentile(rel, 95) < 1e-2
     assert rel.max() < 8e-2
+
+
+def test_negative_sky_or_ground_light_is_refused_naming_where(dome):
+    # A uniform sky of -5 cd/m^2 gave an upward illuminance of -5 pi lux and
+    # a ground of -100 lux a negative reflected light: no light is negative.
+    vals = _uniform(dome, 5.0)
+    vals[1, 7, 2] = -1e-3
+    with pytest.raises(
+        pp.ParameterError,
+        match=r"vertex_xyz: must be >= 0 \[cd/m\^2\], got -0.001 "
+        r"at \(hour, vertex, channel\) = \(1, 7, 2\)",
+    ):
+        pp.OrientationTable(dome, vals, [0.0, 0.0], stacks=2, slices=4)
+    with pytest.raises(
+        pp.ParameterError,
+        match=r"ground_illuminance: must be >= 0 \[lux\], got -100.0 "
+        r"at \(hour, channel\) = \(1, 0\)",
+    ):
+        pp.OrientationTable(dome, _uniform(dome, 5.0), [0.0, -100.0], stacks=2, slices=4)
+    t = pp.OrientationTable(dome, _uniform(dome, 5.0), [0.0, 0.0], stacks=2, slices=4)
+    with pytest.raises(pp.ParameterError, match="vertex_xyz: must be >= 0"):
+        t.with_sky(-_uniform(dome, 5.0), [0.0, 0.0])
+    with pytest.raises(pp.ParameterError, match="ground_illuminance: must be >= 0"):
+        t.with_sky(_uniform(dome, 5.0), [[0.0, 0.0, 0.0], [1.0, 1.0, -1.0]])
+    # Zero stays allowed (a dark hour) and a uniform sky still gives pi L upwards.
+    assert t.illuminance[0] == pytest.approx([5.0 * np.pi, 5.0 * np.pi], rel=1e-12)

@@ -51,7 +51,20 @@ def _vertex_xyz(values: ArrayLike, vertices: int) -> NDArray[np.float64]:
         )
     if not np.all(np.isfinite(arr)):
         raise ParameterError("vertex_xyz: must be finite")
+    _non_negative("vertex_xyz", arr, "(hour, vertex, channel)", "cd/m^2")
     return np.ascontiguousarray(arr)
+
+
+def _non_negative(name: str, arr: NDArray[np.float64], where: str, unit: str) -> None:
+    """ParameterError naming the first negative entry of ``arr`` (by its
+    ``where`` index): no light has a negative luminance, illuminance or
+    tristimulus value, and a sign slip would pass into every sector."""
+    if np.any(arr < 0.0):
+        first = np.unravel_index(int(np.argmax(arr < 0.0)), arr.shape)
+        at = ", ".join(str(int(i)) for i in first)
+        raise ParameterError(
+            f"{name}: must be >= 0 [{unit}], got {float(arr[first])!r} at {where} = ({at})"
+        )
 
 
 def _ground(values: ArrayLike, hours: int) -> NDArray[np.float64]:
@@ -67,6 +80,7 @@ def _ground(values: ArrayLike, hours: int) -> NDArray[np.float64]:
         )
     if not np.all(np.isfinite(arr)):
         raise ParameterError("ground_illuminance: must be finite")
+    _non_negative("ground_illuminance", arr, "(hour, channel)", "lux")
     return np.ascontiguousarray(arr)
 
 
@@ -78,11 +92,12 @@ class OrientationTable:
     dome:
         The :class:`SkyDome` whose vertices the sky values belong to (or its level).
     vertex_xyz:
-        (hours, V, 3) CIE XYZ sky luminance at every dome vertex [cd/m^2].
+        (hours, V, 3) CIE XYZ sky luminance at every dome vertex [cd/m^2],
+        finite and >= 0.
     ground_illuminance:
         Horizontal illuminance on the open ground per hour, sky plus sun,
-        (hours, 3) XYZ or (hours,) [lux]; a (hours,) value Y is taken as
-        XYZ = (Y, Y, Y).
+        (hours, 3) XYZ or (hours,) [lux], finite and >= 0; a (hours,) value
+        Y is taken as XYZ = (Y, Y, Y).
     albedo:
         Ground reflectance [-], 0 to 1.
     rings, sectors:
