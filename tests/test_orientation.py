@@ -296,3 +296,16 @@ def test_negative_sky_or_ground_light_is_refused_naming_where(dome):
         t.with_sky(_uniform(dome, 5.0), [[0.0, 0.0, 0.0], [1.0, 1.0, -1.0]])
     # Zero stays allowed (a dark hour) and a uniform sky still gives pi L upwards.
     assert t.illuminance[0] == pytest.approx([5.0 * np.pi, 5.0 * np.pi], rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "mask", [[0.3] * 32, np.ones(32, dtype=np.uint8), ["False"] * 32, np.zeros(32, dtype=float)]
+)
+def test_illuminance_through_refuses_a_mask_that_is_not_booleans(dome, mask):
+    # Cast to bool, a visible fraction 0.3 or the text "False" read as
+    # occluded, and all the light went: a 1 x 32 plane's mask of 0.3s gave 0 lux.
+    t = pp.OrientationTable(dome, _uniform(dome, 5.0), [0.0, 0.0], rings=1, sectors=32)
+    with pytest.raises(pp.ParameterError, match=r"mask: must be booleans \(True = occluded\)"):
+        t.illuminance_through([0.0, 0.0, 1.0], mask)
+    # Booleans, as a list or an array, are taken: all open gives pi L.
+    assert t.illuminance_through([0.0, 0.0, 1.0], [False] * 32) == pytest.approx([5 * np.pi] * 2)

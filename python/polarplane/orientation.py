@@ -352,9 +352,15 @@ class OrientationTable:
     ) -> NDArray[np.float64]:
         """Illuminance per hour (H,) [lux] on a leaf of ``normal`` (3,) [-] (any finite
         non-zero length) through the sectors of its own plane that ``mask`` (n*m bools,
-        True = occluded) leaves open."""
+        True = occluded; numbers or text are refused, not cast) leaves open."""
         if mask is not None:
-            mask = np.ascontiguousarray(mask, dtype=bool)
+            given = np.asarray(mask)
+            if given.dtype != np.bool_:
+                # A cast would read 0.3 (a visible fraction) or "False" as occluded.
+                raise ParameterError(
+                    f"mask: must be booleans (True = occluded), got dtype {given.dtype}"
+                )
+            mask = np.ascontiguousarray(given)
             if mask.shape != (self.rings * self.sectors,):
                 raise ParameterError(
                     f"mask: must have shape ({self.rings * self.sectors},), got {mask.shape}"
