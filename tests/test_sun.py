@@ -171,6 +171,27 @@ def test_bad_sun():
         pp.Sun(np.array([10.0, 20.0]), 0.0)
 
 
+def test_sun_times_must_be_aware_and_one_per_position():
+    # Two positions with one instant were taken, and the clear sky of the
+    # second came out NaN (pvlib aligned the day's extraterrestrial
+    # irradiance by index); naive times or text failed later, elsewhere.
+    one = pd.DatetimeIndex([pd.Timestamp("2025-06-24 12:00", tz="Europe/Madrid")])
+    with pytest.raises(
+        ParameterError, match=r"times_utc: must hold one instant per position \(2\), got 1"
+    ):
+        pp.Sun(np.array([10.0, 20.0]), np.array([0.0, 0.0]), one)
+    with pytest.raises(ParameterError, match="times_utc: must be timezone-aware"):
+        pp.Sun(10.0, 0.0, pd.DatetimeIndex(["2025-06-24 12:00"]))
+    with pytest.raises(ParameterError, match=r"times_utc: must be a pandas\.DatetimeIndex"):
+        pp.Sun(10.0, 0.0, "2025-06-24 12:00")
+    with pytest.raises(ParameterError, match="times_utc: NaT"):
+        pp.Sun(10.0, 0.0, pd.DatetimeIndex([pd.NaT], tz="UTC"))
+    # Aware times in any zone are kept as UTC: 12:00 in Madrid in summer is 10:00 UTC.
+    sun = pp.Sun(10.0, 0.0, one)
+    assert sun.times_utc[0] == pd.Timestamp("2025-06-24 10:00", tz="UTC")
+    assert str(sun.times_utc.tz) == "UTC"
+
+
 def test_importing_polarplane_leaves_pvlib_and_pandas_for_later():
     # They take about 1.8 s to import on a 2-core machine; `import polarplane`
     # and `polarplane --help` must not pay that (sun.py and

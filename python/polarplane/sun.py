@@ -112,7 +112,8 @@ class Sun:
         Azimuth [deg] from north, clockwise (east = 90).
     times_utc : pandas.DatetimeIndex or None
         The instants [UTC] of the positions, when known (used for the
-        extraterrestrial irradiance of the calibration).
+        extraterrestrial irradiance of the calibration): timezone-aware, one
+        per position (converted to UTC).
     """
 
     zenith_deg: float | np.ndarray
@@ -131,6 +132,28 @@ class Sun:
             raise ParameterError("zenith_deg and azimuth_deg must have the same shape")
         if np.any(np.asarray(self.zenith_deg) < 0) or np.any(np.asarray(self.zenith_deg) > 180):
             raise ParameterError(f"zenith_deg = {self.zenith_deg!r} is outside [0, 180] deg")
+        if self.times_utc is not None:
+            object.__setattr__(self, "times_utc", self._checked_times(self.times_utc))
+
+    def _checked_times(self, times: object) -> pd.DatetimeIndex:
+        """``times`` as a UTC DatetimeIndex of one instant per position, or
+        ParameterError: a shorter index gave NaN clear-sky targets for the
+        positions it missed, and naive times an unknown day."""
+        import pandas as pd
+
+        if not isinstance(times, pd.DatetimeIndex):
+            raise ParameterError(
+                f"times_utc: must be a pandas.DatetimeIndex or None, got {type(times).__name__}"
+            )
+        if times.tz is None:
+            raise ParameterError("times_utc: must be timezone-aware, got naive times")
+        if len(times) != len(self):
+            raise ParameterError(
+                f"times_utc: must hold one instant per position ({len(self)}), got {len(times)}"
+            )
+        if times.hasnans:
+            raise ParameterError("times_utc: NaT is not an instant")
+        return times.tz_convert("UTC")
 
     @property
     def direction(self) -> np.ndarray:
