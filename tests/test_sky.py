@@ -273,6 +273,20 @@ def test_bad_calibration_mode():
         pp.calibrate(sky, VALENCIA, (-1.0, 0.0))
 
 
+def test_calibration_refuses_what_is_not_a_sky_a_site_or_a_sun():
+    # They failed as AttributeErrors ("'NoneType' object has no attribute
+    # 'pressure'"), where sun_position names its site.
+    sky = pp.PreethamSky(pp.Sun(20.0, 180.0), 3.0)
+    with pytest.raises(ParameterError, match=r"site: must be a polarplane\.Site, got NoneType"):
+        pp.calibrate(sky, None)
+    with pytest.raises(ParameterError, match=r"site: must be a polarplane\.Site, got tuple"):
+        pp.clearsky_illuminance((39.3, -0.3), sky.sun, 3.0)
+    with pytest.raises(ParameterError, match=r"sun: must be a polarplane\.Sun, got str"):
+        pp.clearsky_illuminance(pp.Site(39.3, -0.3), "noon", 3.0)
+    with pytest.raises(ParameterError, match="sky: must be a sky model"):
+        pp.calibrate("clear", pp.Site(39.3, -0.3))
+
+
 def test_targets_past_any_daylight_are_refused():
     # The sun's illuminance above the atmosphere is about 133 klx at the mean
     # distance (E_sc 1361 W/m^2 times about 98 lm/W; 137 klx at perihelion,

@@ -194,6 +194,10 @@ def clearsky_illuminance(
     import pandas as pd
     import pvlib
 
+    if not isinstance(site, Site):
+        raise ParameterError(f"site: must be a polarplane.Site, got {type(site).__name__}")
+    if not isinstance(sun, Sun):
+        raise ParameterError(f"sun: must be a polarplane.Sun, got {type(sun).__name__}")
     t_l = number("linke_turbidity", linke_turbidity, 1.0, 10.0, "[-]")
     number("precipitable_water_cm", precipitable_water_cm, 0.0, MAX_PRECIPITABLE_WATER_CM, "cm")
     zen = np.atleast_1d(np.asarray(sun.zenith_deg, dtype=float))
@@ -377,6 +381,10 @@ def calibrate(
         target > 0 that a dark model sky or sun cannot meet (the sun below
         the horizon) gives a UserWarning: that light stays 0.
     """
+    if not isinstance(sky, SkyModel):
+        raise ParameterError(
+            f"sky: must be a sky model (e.g. polarplane.PreethamSky), got {type(sky).__name__}"
+        )
     model_dhi = diffuse_horizontal_illuminance(sky, n=n)
     model_dni = sky.sun_normal_illuminance
     if isinstance(mode, str):
