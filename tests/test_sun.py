@@ -232,3 +232,69 @@ def test_apparent_solar_time_inverts_sun_position_at_midnight_too(day, year):
     leaf = np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1]]], dtype=float)
     scene = pp.Scene.at_times(VALENCIA, pp.Plant.from_leaves(leaf), instants)
     assert (scene.year, scene.day_of_year) == (year, day)
+
+
+def _noaa_position(latitude, longitude, instant):
+    """Geometric zenith and azimuth [deg] and true solar time [h] by the NOAA
+    solar calculator's formulas (Meeus' low-precision ones), written out here
+    independently of pvlib's SPA."""
+    t = (instant.to_julian_date() - 2451545.0) / 36525.0
+    l0 = (280.46646 + t * (36000.76983 + 0.0003032 * t)) % 360.0
+    m = np.radians(357.52911 + t * (35999.05029 - 0.0001537 * t))
+    e = 0.016708634 - t * (0.000042037 + 0.0000001267 * t)
+    c = (
+        np.sin(m) * (1.914602 - t * (0.004817 + 0.000014 * t))
+        + np.sin(2 * m) * (0.019993 - 0.000101 * t)
+        + np.sin(3 * m) * 0.000289
+    )
+    omega = np.radians(125.04 - 1934.136 * t)
+    lam = np.radians(l0 + c - 0.00569 - 0.00478 * np.sin(omega))
+    eps0 = 23.0 + (26.0 + (21.448 - t * (46.815 + t * (0.00059 - 0.001813 * t))) / 60.0) / 60.0
+    eps = np.radians(eps0 + 0.00256 * np.cos(omega))
+    decl = np.arcsin(np.sin(eps) * np.sin(lam))
+    y = np.tan(eps / 2) ** 2
+    l0r = np.radians(l0)
+    eot_min = 4.0 * np.degrees(
+        y * np.sin(2 * l0r)
+        - 2 * e * np.sin(m)
+        + 4 * e * y * np.sin(m) * np.cos(2 * l0r)
+        - 0.5 * y * y * np.sin(4 * l0r)
+        - 1.25 * e * e * np.sin(2 * m)
+    )
+    utc_min = instant.hour * 60 + instant.minute + (instant.second + instant.microsecond / 1e6) / 60
+    tst_min = (utc_min + eot_min + 4.0 * longitude) % 1440.0
+    ha = np.radians(tst_min / 4.0 - 180.0)
+    lat = np.radians(latitude)
+    cos_z = np.sin(lat) * np.sin(decl) + np.cos(lat) * np.cos(decl) * np.cos(ha)
+    zenith = np.degrees(np.arccos(cos_z))
+    azimuth = (
+        np.degrees(np.arctan2(np.sin(ha), np.cos(ha) * np.sin(lat) - np.tan(decl) * np.cos(lat)))
+        + 180.0
+    ) % 360.0
+    return zenith, azimuth, tst_min / 60.0
+
+
+@pytest.mark.parametrize(
+    ("latitude", "longitude", "year", "day", "hour"),
+    [
+        (39.28583, -0.26917, 2025, 175, 9.0),  # the paper's Valencia, morning
+        (-33.8688, 151.2093, 2025, 355, 9.0),  # Sydney, southern summer: sun in the north-east
+        (-33.8688, 151.2093, 2025, 172, 15.5),  # Sydney, southern winter afternoon
+        (0.0, 0.0, 2024, 366, 12.0),  # a leap year's last day
+        (-78.0, 166.0, 2024, 60, 11.0),  # McMurdo, 29 February
+        (10.0, 179.9, 2025, 1, 8.5),  # by the date line: the UTC instant is in 2024
+        (69.65, 18.96, 2025, 172, 18.0),  # Tromso, polar day
+    ],
+)
+def test_positions_agree_with_the_noaa_formulas(latitude, longitude, year, day, hour):
+    # The SPA's apparent zenith minus the NOAA geometric one is the
+    # refraction, under 0.12 deg this high; the NOAA formulas are good to
+    # about 0.01 deg in angle and 0.1 min in the equation of time here.
+    site = pp.Site(latitude, longitude)
+    sun = pp.sun_position(site, day, hour, year=year)
+    zenith, azimuth, solar_time = _noaa_position(latitude, longitude, sun.times_utc[0])
+    assert sun.zenith_deg < 80.0
+    refraction = zenith - sun.zenith_deg
+    assert 0.0 <= refraction < 0.12
+    assert abs(sun.azimuth_deg - azimuth) < 0.02
+    assert solar_time == pytest.approx(hour, abs=0.1 / 60.0)
