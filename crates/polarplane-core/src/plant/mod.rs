@@ -207,11 +207,16 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
     let (a, center) = polygon_area_centroid(v);
     let area = a.length();
     if area <= MIN_LEAF_AREA {
-        return Err(Error::geometry(
-            "leaf",
-            index,
-            format!("has zero area ({area:e} m^2)"),
-        ));
+        // A tiny leaf is named by its area, not called zero.
+        let what = if area > 0.0 {
+            format!(
+                "has nearly zero area: {area:e} m^2, at most the {MIN_LEAF_AREA:e} m^2 a leaf \
+                 needs (are its coordinates in metres?)"
+            )
+        } else {
+            "has zero area".to_string()
+        };
+        return Err(Error::geometry("leaf", index, what));
     }
     if !area.is_finite() {
         return Err(Error::geometry(
@@ -825,7 +830,7 @@ mod tests {
         match Plant::from_leaves(v, 4, None) {
             Err(Error::Geometry { index, message, .. }) => {
                 assert_eq!(index, 1);
-                assert!(message.contains("zero area"));
+                assert!(message.ends_with("has zero area"), "{message}");
             }
             other => panic!("{other:?}"),
         }
@@ -834,6 +839,24 @@ mod tests {
             Plant::from_leaves(v, 3, None),
             Err(Error::Geometry { index: 0, .. })
         ));
+    }
+
+    #[test]
+    fn a_leaf_under_the_least_area_is_named_by_its_area() {
+        // A 5e-7 m square leaf (2.5e-13 m^2): nearly, not exactly, zero.
+        let a = 5e-7;
+        let v = [
+            DVec3::ZERO,
+            DVec3::new(a, 0.0, 0.0),
+            DVec3::new(a, a, 0.0),
+            DVec3::new(0.0, a, 0.0),
+        ];
+        let message = leaf_from_polygon(3, &v, None).unwrap_err().to_string();
+        assert!(message.contains("has nearly zero area: 2.5"), "{message}");
+        assert!(
+            message.contains("at most the 1e-12 m^2 a leaf needs"),
+            "{message}"
+        );
     }
 
     #[test]
