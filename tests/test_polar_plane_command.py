@@ -109,3 +109,32 @@ def test_polar_plane_record_says_what_made_it(tmp_path):
     assert (record["turbidity"], record["calibration"], record["albedo"]) == (4.5, "none", 0.3)
     assert record["hour"] == 10.0  # the default: the hour of --hours nearest noon
     assert record["map_hours"] == [9.0]
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--albedo", "2"], ["--albedo", "[0, 1]", "2"]),
+        (["--stacks", "0"], ["--stacks", "[1, 180]", "0"]),
+        (["--slices", "721"], ["--slices", "[1, 720]", "721"]),
+        (["--rings", "0"], ["--rings", "0"]),
+        (["--sectors", "0"], ["--sectors", "0"]),
+        (["--dome-level", "10"], ["--dome-level", "[0, 9]", "10"]),
+    ],
+)
+def test_polar_plane_command_refuses_the_table_options_before_the_skies(
+    tmp_path, capsys, monkeypatch, argv, words
+):
+    # A bad table option is refused before any sky is computed; it was refused
+    # only once the skies of every hour were made (3 s for the default 14 hours).
+    from polarplane.commands import polar_plane
+
+    def no_skies(*_):
+        raise AssertionError("the skies were computed before the options were checked")
+
+    monkeypatch.setattr(polar_plane, "_skies", no_skies)
+    assert main(["polar-plane", *argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err
+    assert not (tmp_path / "o").exists()

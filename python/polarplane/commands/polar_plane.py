@@ -22,6 +22,7 @@ from .. import __version__
 from ..dome import DEFAULT_DOME_LEVEL, SkyDome
 from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
+from ..polar_plane import PolarPlane, _count
 from .sky import add_hours_option, add_year_option
 
 __all__ = ["PARAMETER_OPTIONS", "add_parser", "run"]
@@ -169,6 +170,12 @@ def run(args: argparse.Namespace) -> int:
     check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
     hours = _parse_hours(args.hours)
+    # The table's options too, before the skies of every hour are made.
+    OrientationTable._albedo(args.albedo)
+    _count("stacks", args.stacks, 180)
+    _count("slices", args.slices, 720)
+    PolarPlane(args.rings, args.sectors)
+    dome = SkyDome(args.dome_level)
     if not (np.isfinite(args.theta_deg) and 0.0 <= args.theta_deg <= 180.0):
         raise ParameterError(f"--theta-deg: must lie in [0, 180], got {args.theta_deg}")
     if not np.isfinite(args.phi_deg):
@@ -200,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
         progress.update(task, description="orientation table")
         table = OrientationTable.from_skies(
             skies,
-            dome=SkyDome(args.dome_level),
+            dome=dome,
             albedo=args.albedo,
             rings=args.rings,
             sectors=args.sectors,
