@@ -138,3 +138,22 @@ def test_polar_plane_command_refuses_the_table_options_before_the_skies(
     for word in words:
         assert word in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("abc", ["cannot read 'abc'"]),
+        ("25", ["outside [0, 24] h"]),
+        ("12-6", ["'12-6' goes backwards"]),
+    ],
+)
+def test_polar_plane_command_names_map_hours_it_cannot_read(tmp_path, capsys, text, words):
+    # Unreadable --map-hours were reported as "--hours: ...", the option not given.
+    argv = ["polar-plane", "--hours", "12", "--map-hours", text, "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "error: --map-hours: " in err and "error: --hours" not in err
+    for word in words:
+        assert word in err
+    assert not (tmp_path / "o").exists()

@@ -145,10 +145,18 @@ def _skies(args: argparse.Namespace, hours: list[float]) -> list:
     ]
 
 
-def _parse_hours(text: str) -> list[float]:
+def _parse_hours(text: str, option: str = "hours") -> list[float]:
+    """``text`` as :func:`parse_hours` reads it; its errors name ``option``
+    (the library's ``hours`` parameter, as ``--hours`` or ``--map-hours``)."""
     from .sky import parse_hours
 
-    return parse_hours(text)
+    try:
+        return parse_hours(text)
+    except ParameterError as err:
+        field, sep, rest = str(err).partition(":")
+        if not sep or field != "hours":
+            raise
+        raise ParameterError(f"{option}:{rest}") from None
 
 
 def _among(hour: float, hours: list[float]) -> bool:
@@ -190,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         if not map_hours:
             map_hours = [hours[i] for i in sorted({0, len(hours) // 2, len(hours) - 1})]
     else:
-        map_hours = _parse_hours(args.map_hours)
+        map_hours = _parse_hours(args.map_hours, "map_hours")
         for h in map_hours:
             if not _among(h, hours):
                 raise ParameterError(f"--map-hours: {h} is not one of --hours {hours}")
