@@ -165,3 +165,17 @@ def test_hours_that_name_the_same_files_are_refused(tmp_path, capsys, hours):
     err = capsys.readouterr().err
     assert "--hours:" in err and "round to the same minute of solar time" in err
     assert not (tmp_path / "sky").exists()
+
+
+def test_sky_record_names_the_command_it_was_given(tmp_path):
+    # sky_info.json records the command main() ran, quoted so it runs again
+    # (a folder with a space); it recorded sys.argv, here pytest's own.
+    import shlex
+
+    out = tmp_path / "my sky"
+    argv = ["sky", "--lat", "39", "--lon", "0", "--day", "175", "--hours", "12"]
+    argv += ["--size", "16", "--out", str(out)]
+    assert main(argv) == 0
+    info = json.loads((out / "sky_info.json").read_text())
+    assert info["command"] == shlex.join(["polarplane", *argv])
+    assert shlex.split(info["command"])[-1] == str(out)

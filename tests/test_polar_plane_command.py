@@ -157,3 +157,15 @@ def test_polar_plane_command_names_map_hours_it_cannot_read(tmp_path, capsys, te
     for word in words:
         assert word in err
     assert not (tmp_path / "o").exists()
+
+
+def test_polar_plane_record_names_the_command_it_was_given(tmp_path):
+    # polar_plane.json records the command main() ran, quoted so it runs
+    # again (a folder with a space); it recorded sys.argv, here pytest's own.
+    import shlex
+
+    small = ["--stacks", "2", "--slices", "4", "--rings", "4", "--sectors", "8"]
+    argv = ["polar-plane", *small, "--hours", "12", "--out", str(tmp_path / "a b")]
+    assert main(argv) == 0
+    record = json.loads((tmp_path / "a b" / "polar_plane.json").read_text())
+    assert record["command"] == shlex.join(["polarplane", *argv])

@@ -142,6 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``polarplane`` script; returns the exit status."""
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # what made the outputs
     if extra:
         _unrecognized(parser, args.command, extra)
     if args.command is None:

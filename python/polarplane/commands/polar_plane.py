@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +22,7 @@ from ..dome import DEFAULT_DOME_LEVEL, SkyDome
 from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
 from ..polar_plane import PolarPlane, _count
+from . import command_line
 from .sky import add_hours_option, add_year_option
 
 __all__ = ["PARAMETER_OPTIONS", "add_parser", "run"]
@@ -239,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
         progress.advance(task)
     theta, phi = table.angles_deg[index]
     record = {
-        "command": " ".join(["polarplane", *sys.argv[1:]]),
+        "command": command_line(args),
         "version": __version__,
         "site": {"latitude_deg": args.lat, "longitude_deg": args.lon},
         "day_of_year": args.day,

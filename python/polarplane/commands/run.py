@@ -11,12 +11,12 @@ size (3 hours, small images, a coarser plant and polar plane).
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 from .._checks import writable
 from ..scene_file import SceneSpec, load_scene_file
+from . import command_line
 
 __all__ = ["add_common_options", "add_parser", "run", "run_spec"]
 
@@ -61,9 +61,7 @@ def run_spec(spec: SceneSpec, args: argparse.Namespace) -> int:
         spec = spec.reduced()
     if args.out is None:  # a given --out is checked in cli.py, with the others
         writable("--out", Path(spec.output.folder), folder=True)
-    result = run_scene(
-        spec, args.out, command=" ".join(["polarplane", *sys.argv[1:]]), quiet=args.quiet
-    )
+    result = run_scene(spec, args.out, command=command_line(args), quiet=args.quiet)
     console = Console(stderr=True, quiet=args.quiet)
     stale = f", removed {len(result.removed)} of the previous run's" if result.removed else ""
     from rich.markup import escape

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,6 +32,7 @@ from ..colour import xyz_to_srgb
 from ..errors import ParameterError
 from ..sky import CalibratedSky, PreethamSky, calibrate, diffuse_horizontal_illuminance
 from ..sun import DEFAULT_YEAR, MAX_YEAR, MIN_YEAR, Site, Sun, sun_position
+from . import command_line
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -527,7 +527,7 @@ def run(args: argparse.Namespace) -> int:
         args.calibration,
         args.size,
         args.out,
-        command=" ".join(["polarplane", *sys.argv[1:]]),
+        command=command_line(args),
         year=args.year,
     )
     return 0
