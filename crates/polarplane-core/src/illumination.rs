@@ -1540,9 +1540,7 @@ mod tests {
         let second = structured_table_of(other, plane);
         let (normals, masks) = receivers(300, 11);
         let mut next = stream(5);
-        let points: Vec<DVec3> = (0..normals.len())
-            .map(|_| DVec3::new(6.0 * next() - 3.0, 6.0 * next() - 3.0, 2.0 * next()))
-            .collect();
+        let points = points_over(&mut next, normals.len(), 3.0, 0.0);
         let (cells, hours) = (20usize, 2);
         let day_lum = |scale: f64, next: &mut dyn FnMut() -> f64| -> Vec<f64> {
             (0..(cells + 1) * (cells + 1) * hours * 3)
@@ -1643,10 +1641,7 @@ mod tests {
         // more than their coefficients: a budget bounds the memory kept.
         let t = structured_table();
         let (normals, masks) = receivers(300, 11);
-        let mut next = stream(5);
-        let points: Vec<DVec3> = (0..normals.len())
-            .map(|_| DVec3::new(4.0 * next() - 2.0, 4.0 * next() - 2.0, 2.0 * next()))
-            .collect();
+        let points = points_over(&mut stream(5), normals.len(), 2.0, 0.0);
         let cells = 20usize;
         let lum = vec![100.0; (cells + 1) * (cells + 1) * 2 * 3];
         for sampling in [Sampling::Own, Sampling::Neighbours] {
@@ -1679,6 +1674,22 @@ mod tests {
                 + 12 * coefficients;
             assert_eq!(held, least, "{sampling:?}");
         }
+    }
+
+    /// `count` random receiver points over a ground grid, drawn from `next`:
+    /// x and y uniform in [-half, half) [m], z in [low, low + 2) [m].
+    fn points_over(
+        next: &mut impl FnMut() -> f64,
+        count: usize,
+        half: f64,
+        low: f64,
+    ) -> Vec<DVec3> {
+        (0..count)
+            .map(|_| {
+                let (x, y) = (2.0 * half * next() - half, 2.0 * half * next() - half);
+                DVec3::new(x, y, low + 2.0 * next())
+            })
+            .collect()
     }
 
     /// Random unit normals (a third of them pointing below the horizon) and
@@ -1755,10 +1766,7 @@ mod tests {
         // circumsolar spot of hour 0), and 0.3 % on average.
         let t = structured_table();
         let (normals, masks) = receivers(400, 7);
-        let mut next = stream(9);
-        let points: Vec<DVec3> = (0..normals.len())
-            .map(|_| DVec3::new(4.0 * next() - 2.0, 4.0 * next() - 2.0, 0.2 + 2.0 * next()))
-            .collect();
+        let points = points_over(&mut stream(9), normals.len(), 2.0, 0.2);
         let (cells, hours) = (40usize, 2);
         let lum: Vec<f64> = (0..(cells + 1) * (cells + 1) * hours * 3)
             .map(|i| 500.0 + 400.0 * ((i / 6) as f64 * 0.37).sin())
