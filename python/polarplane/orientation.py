@@ -121,8 +121,7 @@ class OrientationTable:
     ) -> None:
         self.dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
         PolarPlane(rings, sectors)  # validates rings and sectors with the Python messages
-        stacks = _count("stacks", stacks, 180)
-        slices = _count("slices", slices, 720)
+        stacks, slices = OrientationTable._grid(stacks, slices)
         values = _vertex_xyz(vertex_xyz, self.dome.vertices.shape[0])
         ground = _ground(ground_illuminance, values.shape[0])
         albedo = self._albedo(albedo)
@@ -141,6 +140,11 @@ class OrientationTable:
     @staticmethod
     def _albedo(albedo: float) -> float:
         return number("albedo", albedo, 0.0, 1.0, "[-]")
+
+    @staticmethod
+    def _grid(stacks: int, slices: int) -> tuple[int, int]:
+        """The orientation grid's ``stacks`` (1 to 180) and ``slices`` (1 to 720), checked."""
+        return _count("stacks", stacks, 180), _count("slices", slices, 720)
 
     @classmethod
     def from_skies(
@@ -250,8 +254,7 @@ class OrientationTable:
         pass it to :meth:`load` as ``expect`` to refuse a file made for another sky."""
         dome = dome if isinstance(dome, SkyDome) else SkyDome.shared(dome)
         PolarPlane(rings, sectors)  # validates rings and sectors as the constructor does
-        stacks = _count("stacks", stacks, 180)
-        slices = _count("slices", slices, 720)
+        stacks, slices = OrientationTable._grid(stacks, slices)
         values = _vertex_xyz(vertex_xyz, dome.vertices.shape[0])
         ground = _ground(ground_illuminance, values.shape[0])
         albedo = OrientationTable._albedo(albedo)

@@ -21,7 +21,7 @@ from .. import __version__
 from ..dome import DEFAULT_DOME_LEVEL, SkyDome
 from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
-from ..polar_plane import PolarPlane, _count
+from ..polar_plane import PolarPlane
 from . import command_line
 from .sky import add_hours_option, add_year_option
 
@@ -180,8 +180,7 @@ def run(args: argparse.Namespace) -> int:
     hours = _parse_hours(args.hours)
     # The table's options too, before the skies of every hour are made.
     OrientationTable._albedo(args.albedo)
-    _count("stacks", args.stacks, 180)
-    _count("slices", args.slices, 720)
+    OrientationTable._grid(args.stacks, args.slices)
     PolarPlane(args.rings, args.sectors)
     dome = SkyDome(args.dome_level)
     if not (np.isfinite(args.theta_deg) and 0.0 <= args.theta_deg <= 180.0):
