@@ -1237,11 +1237,10 @@ def illuminate(
         that cap a face's coefficients are not kept (``info
         ["light_not_kept"]``), and a face that did not fit is lit from its
         masks on later days without being gathered into the room left again.
-        False
-        computes them afresh and keeps nothing (the benchmarks do, to time
-        them). The masks stay alive with the plant: about 1 KiB per leaf and
-        face at 64 x 128, and the coefficients up to about 16 KiB with the
-        ground grid (fewer where more of the sky is hidden).
+        False computes them afresh and keeps nothing (the benchmarks do, to
+        time them). The masks stay alive with the plant: about 1 KiB per leaf
+        and face at 64 x 128, and the coefficients up to about 16 KiB with
+        the ground grid (fewer where more of the sky is hidden).
 
     Returns
     -------

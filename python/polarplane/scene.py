@@ -105,14 +105,15 @@ def default_ground(
             cover = 2.0 * (reach + width)
             if round(cover / res) <= MAX_CELLS_PER_SIDE:
                 extent = max(extent, cover)
-        if round(extent / res) > MAX_CELLS_PER_SIDE and res != DEFAULT_GROUND_RESOLUTION:
+        cells = round(extent / res)
+        if cells > MAX_CELLS_PER_SIDE and res != DEFAULT_GROUND_RESOLUTION:
             raise ParameterError(
                 f"resolution: {res:g} m cells would make the default ground ({extent:g} m "
-                f"wide) {round(extent / res)} cells a side, more than {MAX_CELLS_PER_SIDE}; "
+                f"wide) {cells} cells a side, more than {MAX_CELLS_PER_SIDE}; "
                 "choose coarser cells or a narrower ground (ground=polarplane.Ground(extent=..., "
                 "resolution=...), or light's --ground-extent)"
             )
-        if round(extent / res) > MAX_CELLS_PER_SIDE:
+        if cells > MAX_CELLS_PER_SIDE:  # at the default cells: a plant not in metres
             raise ParameterError(
                 f"ground: the default ground (4 crown widths at {res:g} m cells) would be "
                 f"{extent:g} m wide for this plant's crown of {width:g} m; are its "
