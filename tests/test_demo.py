@@ -130,6 +130,9 @@ def test_demo_table_glb_and_record(demo):
     for m in METHODS:
         assert f"<code>{m}</code>" in page
     assert pp.__version__ in page and "plant seed 1" in page
+    # The errors are against a one-seed reference at --small's 8 x 16 strata:
+    # the page says so.
+    assert "casts 8 x 16 = 128 stratified rays per leaf face with one seed" in page
     for rel in (
         "day.gif",
         "fig7_strip.png",

@@ -525,6 +525,20 @@ def percent(v: Any, signed: bool = False) -> str:
     return f"{100 * v:+.2f} %" if signed else f"{100 * v:.2f} %"
 
 
+def _reference_noise(spec: SceneSpec) -> str:
+    """The report's sentence on the ray-cast reference's own noise ("" when
+    the reference is another method): the errors include it."""
+    if spec.reference != "raycast":
+        return ""
+    a, b = spec.raycast_samples
+    return (
+        f"The reference casts {a} x {b} = {a * b} stratified rays per leaf face"
+        " with one seed, so these errors include its own noise: docs/accuracy.md"
+        " measures it per leaf (about 2.4 % at 32 x 64 on the paper tree, 0.4 %"
+        " at 128 x 256) and compares the methods against 8 seeds of 128 x 256."
+    )
+
+
 def _html(result: RunResult, command: str) -> str:
     spec, folder = result.spec, result.folder
 
@@ -625,7 +639,9 @@ def _html(result: RunResult, command: str) -> str:
                 f"on the leaves' front faces against <code>{spec.reference}</code>, over all",
                 "leaves and daylight hours: relative RMS error sqrt(mean((E &minus;",
                 "E<sub>ref</sub>)&sup2;)) / mean(E<sub>ref</sub>) and relative bias mean(E",
-                "&minus; E<sub>ref</sub>) / mean(E<sub>ref</sub>).</p>",
+                "&minus; E<sub>ref</sub>) / mean(E<sub>ref</sub>).",
+                _reference_noise(spec),
+                "</p>",
                 "<table><tr><th>method</th><th>name</th><th>illumination [s]</th>",
                 "<th>total RMSE</th><th>total bias</th><th>sky RMSE</th><th>sun RMSE</th></tr>",
                 "".join(rows),
