@@ -104,6 +104,8 @@ def test_default_ground_of_a_plant_in_millimetres_says_so():
         ("v1", {"params": {"extinction": -1}}, "extinction"),
         ("v3", {"params": {"sun_boost": -1}}, "sun_boost"),
         ("v2", {"params": {"edge_on": "a"}}, "params\\['edge_on'\\]"),
+        ("v1", {"params": [("floor", 0.5)]}, "params: must be a mapping"),
+        ("polar_plane", {"params": "floor"}, "params: must be a mapping"),
     ],
 )
 def test_illuminate_refuses_bad_input(scene, method, kwargs, match):

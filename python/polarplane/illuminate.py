@@ -23,7 +23,7 @@ import hashlib
 import threading
 import time
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -1090,6 +1090,11 @@ def _check_method(method: str) -> str:
 
 
 def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
+    if given is not None and not isinstance(given, Mapping):
+        raise ParameterError(
+            f"params: must be a mapping of parameter names to numbers (or None), "
+            f"got {type(given).__name__}"
+        )
     if method not in HEURISTIC_DEFAULTS:
         if given:
             raise ParameterError(f"params: method {method!r} takes none, got {sorted(given)}")
@@ -1209,8 +1214,13 @@ def illuminate(
         1.0 % (docs/accuracy.md); it costs about 4x the rays of 64 x 128.
     seed : int
         Seed of the ray caster's stratified jitter.
-    params : dict, optional
-        Heuristic parameters overriding :data:`HEURISTIC_DEFAULTS`.
+    params : mapping, optional
+        ``v1``, ``v2``, ``v3`` only: parameters by name overriding
+        :data:`HEURISTIC_DEFAULTS` (those not given keep their defaults; all
+        dimensionless): ``v1`` ``floor`` in [0, 1] and ``extinction`` >= 0;
+        ``v2`` and ``v3`` ``edge_on`` >= 0, ``parallel`` with ``edge_on +
+        parallel`` >= 0 and ``dispersion`` > 0 (``inf``: the Poisson limit);
+        ``v3`` also ``sun_boost`` >= 0 (docs/visibility.md, "The heuristics").
     progress : callable, optional
         Called with a short message at each stage; if it has a parameter
         named ``done``, it is also called during the long stages with the
