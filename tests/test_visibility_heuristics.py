@@ -9,7 +9,7 @@ import pytest
 import polarplane as pp
 from polarplane import _core
 from polarplane.errors import ParameterError
-from polarplane.illuminate import HEURISTIC_DEFAULTS
+from polarplane.illuminate import HEURISTIC_DEFAULTS, _heuristic
 
 SITE = pp.Site(39.28583, -0.26917)
 
@@ -154,3 +154,47 @@ def test_every_method_leaves_a_lone_leaf_its_whole_sky():
         light = pp.illuminate(scene, method, ground=False, rings=16, sectors=32)
         np.testing.assert_allclose(light.sky_view_factor, 1.0, err_msg=method)
         np.testing.assert_allclose(light.sky_illuminance, open_.sky_illuminance, err_msg=method)
+
+
+def test_factors_are_the_documented_formulas():
+    # docs/visibility.md, "The heuristics", written out again in numpy on a
+    # small tree (paper preset, seed 2, level 3: 266 leaves, some pairs
+    # nearer than the distance floor sqrt(Ā)).
+    plant = pp.tree("paper", seed=2).level(3)
+    scene = pp.Scene(SITE, plant, 175, (7.0, 12.0, 18.0))
+    c, n, area = plant.leaf_centers, plant.leaf_normals, plant.leaf_areas
+    suns = scene.sun_directions / np.linalg.norm(scene.sun_directions, axis=1)[:, None]
+    d = c[None, :, :] - c[:, None, :]  # c_j - c_i, (i, j, 3)
+    dist = np.linalg.norm(d, axis=2)
+    along = np.einsum("ijk,ik->ij", d, n)
+    outside = along > 0.0
+    np.fill_diagonal(outside, False)
+    assert np.any(outside & (dist**2 < area.mean()))  # the floor is exercised
+    cos_n = np.abs(n @ n.T)
+    floored = np.pi * np.maximum(dist**2, area.mean())
+    cos_theta = np.where(outside, along / np.where(dist > 0.0, dist, 1.0), 0.0)
+
+    def gap(s, k):
+        return (1.0 + s / k) ** -k
+
+    # v1: the path to the sun through the crown ball.
+    p = HEURISTIC_DEFAULTS["v1"]
+    rel = c - c.mean(axis=0)
+    r_len = np.linalg.norm(rel, axis=1)
+    r = r_len / r_len.max()
+    cos_psi = (rel / r_len[:, None]) @ suns.T
+    path = -r[:, None] * cos_psi + np.sqrt(1.0 - r[:, None] ** 2 * (1.0 - cos_psi**2))
+    v1 = p["floor"] + (1.0 - p["floor"]) * np.exp(-p["extinction"] * path)
+    # v2: per outside pair A_j (a + b |N_i . N_j|) / (π max(d^2, Ā)).
+    p = HEURISTIC_DEFAULTS["v2"]
+    o = np.where(outside, area[None, :] * (p["edge_on"] + p["parallel"] * cos_n) / floored, 0.0)
+    v2 = np.repeat(gap(o.sum(axis=1), p["dispersion"])[:, None], 3, axis=1)
+    # v3: the same with the receiver's cos θ_ij = (c_j - c_i) . N_i / d_ij, and
+    # the sun boost.
+    p = HEURISTIC_DEFAULTS["v3"]
+    f = np.where(outside, area[None, :] * cos_theta * (p["edge_on"] + p["parallel"] * cos_n), 0.0)
+    boost = 1.0 + p["sun_boost"] * np.maximum(n @ suns.T, 0.0)
+    v3 = np.minimum(gap((f / floored).sum(axis=1), p["dispersion"])[:, None] * boost, 1.0)
+    for method, want in (("v1", v1), ("v2", v2), ("v3", v3)):
+        got = _heuristic(method, plant, scene, HEURISTIC_DEFAULTS[method])
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12, err_msg=method)

@@ -192,10 +192,11 @@ impl Default for V2Params {
 /// dispersion of the occluded sky.
 ///
 /// Leaf j hides about its apparent area over the hemisphere seen from i,
-/// `A_j |cos| / (π d^2)`; with only the normals' angle known, the apparent
-/// area is `a + b |N_i . N_j|` times `A_j` (`b > 0`: largest for parallel
-/// leaves, Fig. 4(b); `b < 0`: for perpendicular ones, Fig. 4(c); the fit
-/// decides). Occluders overlap, so the sky left visible is the gap fraction
+/// `A_j |cos| / (π d^2)` (`d^2` floored at the mean leaf area, so that two
+/// leaves at one place do not hide a whole sky); with only the normals' angle
+/// known, the apparent area is `a + b |N_i . N_j|` times `A_j` (`b > 0`:
+/// largest for parallel leaves, Fig. 4(b); `b < 0`: for perpendicular ones,
+/// Fig. 4(c); the fit decides). Occluders overlap, so the sky left visible is the gap fraction
 /// of the negative binomial model of foliage, `V = (1 + Σ o_ij / k)^(-k)`:
 /// the dispersion `k` says how bunched the occluded patches are (`k -> ∞`:
 /// randomly dispersed, Poisson, `exp(-Σ o)`; small `k`: clumped, more sky
@@ -297,7 +298,9 @@ impl Default for V3Params {
 ///
 /// Leaf j covers about `F_ij = A_j cos θ_ij (a + b |N_i . N_j|) / (π d^2)`
 /// of i's polar plane (a point-to-patch form factor: cosine at the receiver
-/// from `θ_ij`, apparent area from the normals), so about `n m F_ij` sectors.
+/// from `θ_ij`, `cos θ_ij = (c_j - c_i) . N_i / d_ij`, apparent area from the
+/// normals; `d^2` floored at the mean leaf area, as in [`visibility_2`]), so
+/// about `n m F_ij` sectors.
 /// Overlapping covers leave `n m (1 + Σ F_ij / k)^(-k)` sectors visible (the
 /// negative binomial gap fraction of [`visibility_2`]). The
 /// visible fraction is raised by `1 + β max(0, N_i . s)` for each hour's sun
@@ -336,8 +339,10 @@ pub fn visibility_3(
                 if j == i || along <= 0.0 {
                     continue;
                 }
+                // The true angle's cosine; only the distance of the form
+                // factor's 1 / d^2 is floored.
+                let cos_theta = along / d.length();
                 let d2 = d.length_squared().max(min_d2);
-                let cos_theta = along / d2.sqrt();
                 let cos_n = ni.dot(normals[j]).abs();
                 sum += areas[j] * cos_theta * (params.edge_on + params.parallel * cos_n)
                     / (std::f64::consts::PI * d2);
@@ -542,6 +547,19 @@ mod tests {
         let visible = (-a * 0.5 / std::f64::consts::PI).exp();
         assert!((v[0] - visible).abs() < 1e-12); // night: no boost
         assert!((v[1] - (visible * 1.5).min(1.0)).abs() < 1e-12);
+
+        // Nearer than the distance floor sqrt(A) = 0.1 m: the floor replaces
+        // d^2 only, cos θ stays the angle's (0.5).
+        let near = visibility_3(
+            &[DVec3::ZERO, j * 0.05],
+            &[DVec3::Z, DVec3::Z],
+            &[a, a],
+            &[DVec3::ZERO],
+            p,
+        )
+        .unwrap();
+        let floored = (-a * 0.5 / (std::f64::consts::PI * a)).exp();
+        assert!((near[0] - floored).abs() < 1e-12);
     }
 
     #[test]
