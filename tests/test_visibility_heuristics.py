@@ -198,3 +198,19 @@ def test_factors_are_the_documented_formulas():
     for method, want in (("v1", v1), ("v2", v2), ("v3", v3)):
         got = _heuristic(method, plant, scene, HEURISTIC_DEFAULTS[method])
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12, err_msg=method)
+
+
+def test_v3_boosts_no_leaf_towards_a_sun_below_the_horizon():
+    # At night there is no circumsolar sky to see: v3's factor is its gap
+    # fraction alone, so with the sun down at every hour the view factor of
+    # a leaf facing the sun under the northern horizon is that of sun_boost 0.
+    leaves = np.array([quad_at((0, 0, 1.0), (0, 0.9, 0.1)), quad_at((0, 0.2, 1.1), (0, 0, 1))])
+    night = pp.Scene(SITE, pp.Plant.from_leaves(leaves), 175, (0.0, 1.0))
+    assert np.all(night.plant.leaf_normals[0] @ night.sun_directions.T > 0.3)
+    kw = {"ground": False, "rings": 8, "sectors": 16}
+    with pytest.warns(UserWarning, match="below the horizon"):  # once, with the skies
+        boosted = pp.illuminate(night, "v3", **kw).sky_view_factor
+    plain = pp.illuminate(night, "v3", params={"sun_boost": 0.0}, **kw).sky_view_factor
+    open_ = pp.illuminate(night, "v3", occlusion=False, **kw).sky_view_factor
+    assert plain[0] < open_[0]  # leaf 1 hides part of leaf 0's sky
+    np.testing.assert_allclose(boosted, plain, rtol=1e-12)

@@ -1800,7 +1800,9 @@ def _heuristic(method: str, plant: Plant, scene: Scene, p: dict[str, float]) -> 
     if method == "v2":
         v = _core.visibility_2(c, n, a, p["edge_on"], p["parallel"], p["dispersion"])
         return np.repeat(np.asarray(v)[:, None], nh, axis=1)
-    suns = np.ascontiguousarray(scene.sun_directions)
+    # A sun below the horizon lights no circumsolar sky: no boost (the core's zero vector).
+    up = scene.sun_directions[:, 2:3] > 0.0
+    suns = np.ascontiguousarray(np.where(up, scene.sun_directions, 0.0))
     return np.asarray(
         _core.visibility_3(
             c, n, a, suns, p["edge_on"], p["parallel"], p["dispersion"], p["sun_boost"]
