@@ -1185,7 +1185,9 @@ def illuminate(
         False lights every leaf as if nothing hid its sky (open leaves).
     branches : bool
         Whether branches (truncated cones) occlude, as well as leaves (the paper
-        ignored them).
+        ignored them). The heuristics' factor counts leaves only: for ``v1``,
+        ``v2``, ``v3`` branches hide only the ground's sky and sun (and so the
+        light the ground reflects onto the leaves).
     own_plane : bool
         True (default): each receiver's sector centres are located in the dome
         directly; False: the paper's bilinear blend of the four neighbouring
