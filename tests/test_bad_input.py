@@ -105,6 +105,8 @@ def test_default_ground_of_a_plant_in_millimetres_says_so():
         ("v3", {"params": {"sun_boost": -1}}, "sun_boost"),
         ("v2", {"params": {"edge_on": "a"}}, "params\\['edge_on'\\]"),
         ("v1", {"params": [("floor", 0.5)]}, "params: must be a mapping"),
+        ("v2", {"params": {"dispersion": -math.inf}}, r"params\['dispersion'\]: must be > 0 \(inf"),
+        ("v3", {"params": {"dispersion": math.nan}}, r"params\['dispersion'\]: must be > 0 \(inf"),
         ("polar_plane", {"params": "floor"}, "params: must be a mapping"),
     ],
 )
@@ -116,6 +118,10 @@ def test_illuminate_refuses_bad_input(scene, method, kwargs, match):
 def test_v2_takes_an_infinite_dispersion(scene):
     light = pp.illuminate(scene, "v2", ground=False, params={"dispersion": math.inf})
     assert np.all(np.isfinite(light.sky_illuminance))
+    # numpy's infinities too, of any float width: the Poisson limit either way.
+    for inf in (np.float64(np.inf), np.float32(np.inf)):
+        again = pp.illuminate(scene, "v2", ground=False, params={"dispersion": inf})
+        np.testing.assert_array_equal(again.sky_illuminance, light.sky_illuminance)
 
 
 def test_heuristic_view_factor_does_not_depend_on_the_hours_asked_for(plant):

@@ -27,7 +27,6 @@ from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from functools import lru_cache
-from math import inf
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -1103,10 +1102,10 @@ def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
     for k, v in (given or {}).items():
         if k not in p:
             raise ParameterError(f"params: {method} takes {sorted(p)}, got {k!r}")
-        # Finite here (v2's dispersion may be inf: the Poisson limit); the
-        # core checks each one's range.
-        infinite = k == "dispersion" and isinstance(v, int | float) and v == inf
-        p[k] = inf if infinite else number(f"params[{k!r}]", v)
+        # Finite here, but for the dispersion (inf: the Poisson limit), whose
+        # non-finite values the core refuses or takes; it checks each range.
+        odd = k == "dispersion" and isinstance(v, float | np.floating) and not np.isfinite(v)
+        p[k] = float(v) if odd else number(f"params[{k!r}]", v)
     _check_ranges(method, p)
     return p
 
