@@ -226,7 +226,8 @@ class Illumination:
     back_xyz: NDArray[np.float64]
     #: (L,) form factor from the front face to the sky no leaf or branch hides
     #: [-]; for the heuristics, the open form factor times V averaged over the
-    #: hours with the sun up.
+    #: hours with the sun up (over all hours if it is never up), so for ``v1``
+    #: and ``v3`` it depends on the daylight hours asked for.
     sky_view_factor: NDArray[np.float64]
     #: (L,) the same for the back face [-].
     back_sky_view_factor: NDArray[np.float64]
