@@ -918,6 +918,43 @@ def test_without_back_faces_what_needs_them_refuses_or_is_unknown():
         pp.RenderLight.from_illumination(front, 1)
 
 
+def test_leaves_in_the_wood_are_those_inside_the_prism_or_the_cone():
+    # A cylinder of radius 0.1 m from z = 0 to 1, leaves of 1 cm centred at
+    # z = 0.5 on rings round its axis. The masks see the inscribed six-sided
+    # prism (apothem 0.0866 m), raycast the round cylinder: at 0.095 m some
+    # centres are outside the prism yet inside the wood the rays meet, and
+    # comparisons must leave them out as well (on the conifer 3 such leaves
+    # had raised polar_plane's mean error against raycast from 1.0 % to 6.4 %).
+    from polarplane.illuminate import (
+        branch_cones,
+        inside_branches,
+        inside_cones,
+        leaves_inside_branches,
+    )
+
+    azimuths = np.radians(np.arange(0, 360, 15))
+    centres = [
+        [r * np.cos(a), r * np.sin(a), z]
+        for r in (0.05, 0.095, 0.105)
+        for a in azimuths
+        for z in (0.5, -0.01, 1.01)
+    ]
+    square = 0.005 * np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]])
+    cylinder = {"base": [[0, 0, 0]], "top": [[0, 0, 1]], "base_radius": [0.1]}
+    plant = pp.Plant.from_leaves(np.array(centres)[:, None, :] + square, branches=cylinder)
+    c = np.array(centres)
+    radius = np.hypot(c[:, 0], c[:, 1])
+    wood = (radius < 0.1) & (c[:, 2] > 0) & (c[:, 2] < 1)
+    assert np.array_equal(inside_cones(branch_cones(plant), c), wood)
+    prism = inside_branches(plant, c)
+    between = wood & ~prism
+    ring = wood & np.isclose(radius, 0.095)  # round the prism's edges and corners
+    assert prism[wood & (radius < 0.06)].all() and not prism[~wood].any()
+    assert 0 < between.sum() < ring.sum() and not between[~ring].any()
+    assert np.array_equal(leaves_inside_branches(plant), wood)
+    assert not inside_cones(np.zeros((0, 9)), c).any()
+
+
 def test_points_on_the_bark_see_the_half_space_the_wood_leaves_open():
     # Looking up from the foot of the bare trunk (a six-sided prism of
     # circumradius 0.3 m): from a point on one of its faces every ray into

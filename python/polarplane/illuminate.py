@@ -53,6 +53,7 @@ __all__ = [
     "branch_cones",
     "illuminate",
     "inside_branches",
+    "inside_cones",
     "leaves_inside_branches",
     "relative_errors",
     "sun_disc_directions",
@@ -141,15 +142,47 @@ def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
     return np.asarray(wood.inside(c), dtype=np.bool_)
 
 
-def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
-    """(L,) whether each leaf's centre lies inside a branch (its prism, as
-    :func:`inside_branches` tests it).
+def inside_cones(cones: NDArray[np.float64], points: Any) -> NDArray[np.bool_]:
+    """(P,) whether each of ``points`` (P, 3) [m] lies strictly inside one of
+    the truncated ``cones`` (B, 9, as :func:`branch_cones` gives them): between
+    its two end planes and nearer its axis than its radius there, the solid
+    ``raycast``'s rays meet (the masks' prism is inscribed in it)."""
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    out = np.zeros(len(pts), bool)
+    if not len(cones) or not len(pts):
+        return out
+    # Candidates: the points inside the prisms widened to contain their cones
+    # (a hexagon of corner radius r / cos 30 deg = 1.155 r holds the circle of
+    # radius r), found by the core's hierarchy; each then against every cone.
+    wide = np.array(cones, dtype=np.float64)
+    wide[:, 7:9] *= 1.2
+    wood = _core.OcclusionScene(np.zeros((0, 3, 3)), np.ascontiguousarray(wide), 0)
+    near = np.flatnonzero(np.asarray(wood.inside(pts), dtype=np.bool_))
+    base, axis, length = cones[:, :3], cones[:, 3:6], cones[:, 6]
+    r0, r1 = cones[:, 7], cones[:, 8]
+    for k in range(0, len(near), 32):
+        idx = near[k : k + 32]
+        d = pts[idx, None, :] - base[None]  # (p, B, 3)
+        t = np.einsum("pbk,bk->pb", d, axis)
+        f = t / length
+        r = r0 + (r1 - r0) * f
+        inside = (f > 0) & (f < 1) & (np.einsum("pbk,pbk->pb", d, d) - t * t < r * r)
+        out[idx] = inside.any(axis=1)
+    return out
 
-    Such a leaf (2 of the paper tree's 3268) is not physical: ``raycast``'s
-    rays start inside the wood and ``polar_plane`` sees it fully occluded, so
-    its relative errors are meaningless; comparisons leave them out
-    (docs/accuracy.md)."""
-    return inside_branches(plant, plant.leaf_centers)
+
+def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
+    """(L,) whether each leaf's centre lies inside a branch: inside its prism
+    (as :func:`inside_branches` tests it, what the masks see) or inside its
+    truncated cone (:func:`inside_cones`, what ``raycast``'s rays meet).
+
+    Such a leaf (2 of the paper tree's 3268, 9 of the conifer's 8515) is not
+    physical: ``raycast``'s rays start inside the wood, and ``polar_plane``
+    sees it fully occluded, or (between the prism and the cone, 3 of the
+    conifer's) sees sky the rays do not, so its relative errors are
+    meaningless; comparisons leave them out (docs/accuracy.md)."""
+    c = plant.leaf_centers
+    return inside_branches(plant, c) | inside_cones(branch_cones(plant), c)
 
 
 def relative_errors(
