@@ -2,8 +2,7 @@
 
 Fit set: the "paper" preset (seed 1) at Valencia on day 175, 7:00, 12:00 and
 18:00 solar time. Target: ``polar_plane``'s front-face sky illuminance at its
-defaults (``HEURISTIC_DEFAULTS`` were fitted when those were 32 x 64; a rerun
-fits against today's 64 x 128, docs/accuracy.md). A heuristic's estimate is
+defaults (64 x 128; docs/accuracy.md). A heuristic's estimate is
 its factor V times the leaf's open (unoccluded) front sky illuminance, exactly
 as ``illuminate`` forms it.
 

@@ -73,9 +73,9 @@ FACES = ("front", "back", "upper", "lower", "total")
 #: hours 7, 12, 18 (Valencia, day 175); values rounded to 4 digits. v2's
 #: dispersion sits at the fit's bound 1e4: the Poisson limit, V = exp(-S).
 HEURISTIC_DEFAULTS: dict[str, dict[str, float]] = {
-    "v1": {"floor": 0.6227, "extinction": 1.779},
-    "v2": {"edge_on": 0.5268, "parallel": -0.4925, "dispersion": 1.0e4},
-    "v3": {"edge_on": 0.6449, "parallel": 0.2378, "dispersion": 1.727, "sun_boost": 0.1628},
+    "v1": {"floor": 0.6244, "extinction": 1.785},
+    "v2": {"edge_on": 0.5249, "parallel": -0.4917, "dispersion": 1.0e4},
+    "v3": {"edge_on": 0.6231, "parallel": 0.1981, "dispersion": 2.475, "sun_boost": 0.1562},
 }
 
 #: Offset of ground receivers above the mesh along their normal [m].
