@@ -23,6 +23,7 @@ import json
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +53,9 @@ PP_RINGS = [(8, 16), (16, 32), (32, 64), (64, 128)]
 PP_MASK_SAMPLES = [(32, 64, 2), (32, 64, 3), (64, 128, 2)]
 PP_DOME = [3, 4, 5, 6]
 PP_TABLE = [(5, 18), (9, 36), (18, 72)]
+#: Coarse tables under the own plane, against 18 x 72 (stacks, slices): where
+#: ``illuminate`` starts to warn (below 3 x 12).
+COARSE_TABLES = [(9, 36), (4, 16), (3, 12), (2, 4), (1, 1)]
 RAYCAST_DEFAULT = (64, 128)
 
 Array = NDArray[np.float64]
@@ -123,6 +127,33 @@ def run_method(sc_factory: Any, method: str, **kw: Any) -> tuple[Array, Array, f
     t0 = time.perf_counter()
     light = pp.illuminate(sc, method=method, ground=False, reuse_masks=False, **kw)
     return light.sky_illuminance, light.sky_view_factor, time.perf_counter() - t0
+
+
+def coarse_tables() -> list[dict[str, float]]:
+    """Mean |relative error| of the front sky light with the own plane
+    (default) at the coarse ``COARSE_TABLES``, against an 18 x 72 table: the
+    paper tree at level 3, a 16 x 32 plane, the study's hours (cheap: the
+    table enters only through the open sky the complement interpolates)."""
+    sc = R.scene()
+    sc = pp.Scene(
+        site=sc.site, plant=sc.plant.level(3), day_of_year=R.DAY, solar_times=list(R.HOURS)
+    )
+
+    def sky(stacks: int, slices: int) -> Array:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the warning below 3 x 12 is the point
+            light = pp.illuminate(
+                sc, rings=16, sectors=32, stacks=stacks, slices=slices, ground=False
+            )
+        return light.sky_illuminance
+
+    fine = sky(18, 72)
+    lit = fine > 0
+    rows = []
+    for st, sl in COARSE_TABLES:
+        rel = np.abs(sky(st, sl)[lit] / fine[lit] - 1)
+        rows.append({"stacks": st, "slices": sl, "mean": float(rel.mean())})
+    return rows
 
 
 def main() -> int:
@@ -217,6 +248,7 @@ def main() -> int:
     sweeps["other"].append({"name": "polar_plane branches=False"})
 
     out = {
+        "coarse_tables": coarse_tables(),
         "machine": machine(),
         "load_average_at_start": load,
         "inside_branch_leaves": np.nonzero(inside)[0].tolist(),
@@ -601,8 +633,14 @@ def write_doc(out: dict[str, Any]) -> None:
                 f"{res[r['name']]['seconds']:.2f} |"
             )
     L.append("\n![polar_plane parameters](figures/accuracy_polar_plane.png)\n")
-    L.append(NOTES)
+    L.append(NOTES.format(coarse=coarse_text(out["coarse_tables"])))
     DOC.write_text("\n".join(L))
+
+
+def coarse_text(rows: list[dict[str, float]]) -> str:
+    """The coarse tables' errors as text ("0.0046 % at 9 x 36, ..."), two digits."""
+    parts = [f"{100 * r['mean']:.2g} % at {r['stacks']} x {r['slices']}" for r in rows]
+    return ", ".join(parts[:-1]) + " and " + parts[-1]
 
 
 NOTES = """## Reading the numbers
@@ -612,7 +650,10 @@ NOTES = """## Reading the numbers
   (bicubic, within 0.02 % at the 95th percentile of a fine quadrature at 9 x
   36, docs/illumination.md), so the row "own_plane=True 18x72" is close to the
   defaults; they matter for the paper's interpolation, `own_plane=False`,
-  which needs a finer table than 9 x 36 to match the own plane. The dome
+  which needs a finer table than 9 x 36 to match the own plane. Very coarse
+  tables do cost the own plane, through that open sky: against 18 x 72 (the
+  paper tree at level 3, 16 x 32 plane, 7, 12 and 18 h), the mean error of
+  the sky light is {coarse}, so `illuminate` warns below 3 x 12. The dome
   level barely matters from level 4 on: the sector quadrature dominates.
 - Branches occlude: ignoring them (`branches=False`, as the paper did) triples
   the error against a reference whose rays do hit them.
