@@ -288,6 +288,16 @@ def test_bad_input_is_refused():
     assert not RayScene().occluded([[0, 0, 0]], [[0, 0, 1]])[0]
 
 
+@pytest.mark.parametrize("bvh", ["cwbvh", "bvh2"])
+def test_geometry_past_the_f32_boxes_is_refused(bvh):
+    # Coordinates past f32's range (a plant in the wrong units) made infinite
+    # boxes, and the CWBVH build panicked on them (PanicException in Python).
+    with pytest.raises(pp.GeometryError, match=r"cone 0: reaches 1e\+?39 m .*past 1e\+?30 m"):
+        RayScene(cones=[[0, 0, 0, 0, 0, 1, 1e39, 0.1, 0.1]], bvh=bvh)
+    with pytest.raises(pp.GeometryError, match="polygon 0: reaches"):
+        RayScene(polygons=square(1, 1)[None] * 1e39, bvh=bvh)
+
+
 def test_a_sky_radiance_that_is_not_a_luminance_is_refused():
     # An illuminance is the cosine-weighted integral of a luminance, which is
     # finite and >= 0 [cd/m^2] in every direction: a callable returning NaN,

@@ -133,6 +133,32 @@ fn finite(what: &str, index: usize, v: DVec3) -> Result<()> {
     }
 }
 
+/// Farthest a primitive may reach from the origin along any axis [m]: the
+/// BVH's boxes are f32 (largest 3.4e38), and a box that overflows to infinity
+/// breaks the BVH build (the CWBVH's indexes it out of bounds).
+pub const MAX_EXTENT: f64 = 1e30;
+
+/// Refuses a primitive with a point of `corners` (its vertices, or its box's
+/// corners) past [`MAX_EXTENT`].
+fn within_extent(what: &str, index: usize, corners: &[DVec3]) -> Result<()> {
+    let reach = corners
+        .iter()
+        .map(|p| p.abs().max_element())
+        .fold(0.0, f64::max);
+    if reach <= MAX_EXTENT {
+        Ok(())
+    } else {
+        Err(Error::geometry(
+            what,
+            index,
+            format!(
+                "reaches {reach:e} m from the origin, past {MAX_EXTENT:e} m \
+                 (are its coordinates in metres?)"
+            ),
+        ))
+    }
+}
+
 impl SceneBuilder {
     pub fn new() -> Self {
         Self::default()
@@ -144,6 +170,7 @@ impl SceneBuilder {
         for p in v {
             finite("triangle", index, p)?;
         }
+        within_extent("triangle", index, &v)?;
         let tri = Triangle::new(v[0], v[1], v[2]);
         let scale = (v[1] - v[0])
             .length_squared()
@@ -176,6 +203,7 @@ impl SceneBuilder {
         for &p in v {
             finite("polygon", index, p)?;
         }
+        within_extent("polygon", index, v)?;
         let scale = v
             .iter()
             .map(|p| (*p - v[0]).length_squared())
@@ -228,6 +256,8 @@ impl SceneBuilder {
             axis: cone.axis / len,
             ..cone
         };
+        let (lo, hi) = cone.bounds();
+        within_extent("cone", index, &[lo, hi])?;
         self.push(Shape::Cone(cone), kind, id);
         Ok(())
     }

@@ -525,3 +525,52 @@ fn bad_input_is_refused_with_its_name() {
         .hemisphere_visibility(&[DVec3::ZERO], &[DVec3::Z], &[], &[0], st(0, 4, 0))
         .is_err());
 }
+
+#[test]
+fn primitives_past_the_f32_range_of_the_boxes_are_refused() {
+    // A box past f32::MAX became infinite and the CWBVH build panicked.
+    let far = 1e39;
+    let mut b = SceneBuilder::new();
+    let e = b
+        .add_triangle(
+            [DVec3::ZERO, DVec3::X * far, DVec3::Y * far],
+            PrimitiveKind::Leaf,
+            0,
+        )
+        .unwrap_err();
+    assert!(
+        e.to_string().starts_with("triangle 0: reaches 1e39 m"),
+        "{e}"
+    );
+    let e = b
+        .add_polygon(&square(1.0, far), PrimitiveKind::Leaf, 0, 2)
+        .unwrap_err();
+    assert!(
+        e.to_string().starts_with("polygon 2: reaches 1e39 m"),
+        "{e}"
+    );
+    let cone = TruncatedCone {
+        base: DVec3::ZERO,
+        axis: DVec3::Z,
+        length: 1.0,
+        base_radius: far,
+        top_radius: 0.0,
+        caps: false,
+    };
+    let e = b.add_cone(cone, PrimitiveKind::Branch, 0).unwrap_err();
+    assert!(e.to_string().starts_with("cone 0: reaches 1e39 m"), "{e}");
+    // Up to the limit the scene builds and is cast against in both layouts.
+    let near = TruncatedCone {
+        length: MAX_EXTENT,
+        base_radius: 0.1,
+        ..cone
+    };
+    b.add_cone(near, PrimitiveKind::Branch, 0).unwrap();
+    for layout in [BvhLayout::Cwbvh, BvhLayout::Bvh2] {
+        let s = b.clone().build(layout);
+        let hit = s
+            .occluded(&[DVec3::X], &[-DVec3::X], 0.0, f64::INFINITY, &[])
+            .unwrap();
+        assert_eq!(hit, vec![true]);
+    }
+}
