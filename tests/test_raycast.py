@@ -183,6 +183,21 @@ def test_chunked_calls_equal_one_call(monkeypatch):
     assert 0.1 < whole.mean() < 0.9
 
 
+def test_hemisphere_samples_past_the_limit_are_refused_and_chunked_within_it(monkeypatch):
+    # 5 receivers x 4096 x 4096 strata is 1.3 GB of samples; 1024 receivers (the
+    # default chunk) was 220 GB: the core aborted the process allocating them.
+    scene = RayScene(polygons=square(1, 1)[None])
+    p, up = np.zeros((5, 3)), np.tile([0.0, 0.0, 1.0], (5, 1))
+    with pytest.raises(pp.LimitError, match=r"5 receivers \* 16777216 samples .* exceeds 67108864"):
+        scene.hemisphere_visibility(p, up, 4096, 4096)
+    whole, vis = scene.hemisphere_visibility(p, up, 2, 4, seed=7)
+    monkeypatch.setattr(pp.raycast, "MAX_HEMISPHERE_SAMPLES", 16)
+    parts = list(scene.iter_hemisphere_visibility(p, up, 2, 4, seed=7))
+    assert [sl for sl, _, _ in parts] == [slice(0, 2), slice(2, 4), slice(4, 5)]
+    np.testing.assert_array_equal(np.concatenate([d for _, d, _ in parts]), whole)
+    np.testing.assert_array_equal(np.concatenate([v for _, _, v in parts]), vis)
+
+
 def test_sector_occlusion_equals_casting_the_same_world_rays():
     rng = np.random.default_rng(5)
     centres = rng.uniform(-1, 1, (300, 3)) + np.array([0.0, 0.0, 2.0])

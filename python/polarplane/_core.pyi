@@ -160,6 +160,7 @@ def lsystem_symbol_counts(
 ) -> dict[str, int]: ...
 
 RAY_RECEIVER_OFFSET: float
+MAX_HEMISPHERE_SAMPLES: int
 
 @final
 class RayScene:

@@ -45,6 +45,7 @@ MAX_SUN_GRID = 256
 __all__ = [
     "CHUNK_RAYS",
     "KINDS",
+    "MAX_HEMISPHERE_SAMPLES",
     "RECEIVER_OFFSET",
     "RayHits",
     "RayScene",
@@ -56,6 +57,11 @@ RECEIVER_OFFSET: float = _core.RAY_RECEIVER_OFFSET
 #: Rays per call into the core: long queries run in chunks of this many rays,
 #: so Ctrl-C (KeyboardInterrupt) is honoured between chunks.
 CHUNK_RAYS: int = 1 << 20
+
+#: Most samples (receivers x strata) one :meth:`RayScene.hemisphere_visibility`
+#: call returns (a LimitError past it; :meth:`RayScene.iter_hemisphere_visibility`
+#: shrinks its chunks to stay within it).
+MAX_HEMISPHERE_SAMPLES: int = _core.MAX_HEMISPHERE_SAMPLES
 
 #: Primitive kinds and their codes in :attr:`RayHits.kind`.
 KINDS: dict[str, int] = {"leaf": 0, "branch": 1, "ground": 2}
@@ -445,6 +451,7 @@ class RayScene:
         depend on threads or chunking. Returns ``directions`` (R, S, 3)
         float32 world unit vectors and ``visible`` (R, S) bool.
         Cosine-weighted means: ``∫ L cos θ dω ≈ π mean(L · visible)``.
+        At most :data:`MAX_HEMISPHERE_SAMPLES` samples (R × S) in all.
         """
         p, n = _vec3("points", points), _vec3("normals", normals)
         k = _keys(keys, len(p))
@@ -474,11 +481,13 @@ class RayScene:
 
         Yields ``(receivers, directions, visible)`` with ``receivers`` the
         slice of receivers covered; keys are the global receiver indices, so
-        the result equals one unchunked call.
+        the result equals one unchunked call. Chunks are smaller where
+        ``chunk × n_theta × n_phi`` would pass :data:`MAX_HEMISPHERE_SAMPLES`.
         """
         p, n = _vec3("points", points), _vec3("normals", normals)
         ig = _ignore(ignore_id, len(p))
-        chunk = whole("chunk", chunk, 1)
+        strata = whole("n_theta", n_theta, 1) * whole("n_phi", n_phi, 1)
+        chunk = min(whole("chunk", chunk, 1), max(MAX_HEMISPHERE_SAMPLES // strata, 1))
         for start in range(0, len(p), chunk):
             sl = slice(start, min(start + chunk, len(p)))
             keys = np.arange(sl.start, sl.stop, dtype=np.uint64)

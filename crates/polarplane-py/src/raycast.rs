@@ -482,13 +482,18 @@ impl PyRayScene {
     }
 }
 
-/// Adds `RayScene` and `RAY_RECEIVER_OFFSET` (the distance [m] rays leaving a
-/// receiver are moved along its normal) to `_core`.
+/// Adds `RayScene`, `RAY_RECEIVER_OFFSET` (the distance [m] rays leaving a
+/// receiver are moved along its normal) and `MAX_HEMISPHERE_SAMPLES` (the most
+/// samples one `hemisphere_visibility` call returns) to `_core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRayScene>()?;
     m.add(
         "RAY_RECEIVER_OFFSET",
         polarplane_core::raycast::RECEIVER_OFFSET,
+    )?;
+    m.add(
+        "MAX_HEMISPHERE_SAMPLES",
+        polarplane_core::raycast::hemisphere::MAX_SAMPLES,
     )?;
     Ok(())
 }

@@ -50,6 +50,12 @@ pub fn cosine_stratified(n_theta: usize, n_phi: usize, rng: &mut Pcg64) -> Vec<D
     out
 }
 
+/// Most samples (receivers × strata) one [`RayScene::hemisphere_visibility`]
+/// call returns: 2^26, about 0.9 GB of directions and flags. Past it a call is
+/// refused rather than left to abort the process allocating; pass the
+/// receivers in chunks instead.
+pub const MAX_SAMPLES: usize = 1 << 26;
+
 /// The sampling of [`RayScene::hemisphere_visibility`]: `n_theta × n_phi`
 /// strata (one sample each) jittered by the stream of `seed`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,7 +81,7 @@ impl RayScene {
     /// cosine-weighted directions over its front hemisphere, jittered by
     /// [`receiver_rng`]`(seed, keys[r])`, each cast against the whole scene
     /// (skipping `ignore[r]`) from the point moved by [`RECEIVER_OFFSET`]
-    /// along the normal.
+    /// along the normal. At most [`MAX_SAMPLES`] samples in all.
     pub fn hemisphere_visibility(
         &self,
         points: &[DVec3],
@@ -106,6 +112,15 @@ impl RayScene {
         let normals = normalise_all("normals", normals)?;
         super::check_finite_points("points", points)?;
         let s = n_theta * n_phi;
+        let total = r.saturating_mul(s);
+        if total > MAX_SAMPLES {
+            return Err(Error::Limit {
+                message: format!(
+                    "hemisphere visibility: {r} receivers * {s} samples = {total} samples \
+                     exceeds {MAX_SAMPLES}; pass the receivers in chunks"
+                ),
+            });
+        }
         let mut directions = vec![[0f32; 3]; r * s];
         let mut visible = vec![false; r * s];
         directions
