@@ -779,7 +779,7 @@ pub fn face_light_keeping(
     budget: usize,
 ) -> Result<(FaceLight, Option<FaceCoefficients>)> {
     if let Some(g) = &options.ground {
-        check_grid_luminance(g.cells, g.luminance.len(), table.sky().hours())?;
+        check_grid_luminance(g.cells, g.luminance, table.sky().hours())?;
     }
     let inp = Inputs::new(table, normals, masks, options)?;
     let day = Day::of(table, options.ground.map(|g| g.luminance));
@@ -940,7 +940,7 @@ impl FaceCoefficients {
         }
         let hours = table.sky().hours();
         match (self.grid, grid_luminance) {
-            (Some((_, _, cells)), Some(lum)) => check_grid_luminance(cells, lum.len(), hours)?,
+            (Some((_, _, cells)), Some(lum)) => check_grid_luminance(cells, lum, hours)?,
             (None, None) => {}
             (Some(_), None) => {
                 return Err(Error::parameter(
@@ -978,14 +978,34 @@ impl FaceCoefficients {
     }
 }
 
-/// ParameterError unless a ground grid of `cells` per side has `len`
-/// luminance values, `(cells + 1)^2 * hours * 3`.
-fn check_grid_luminance(cells: usize, len: usize, hours: usize) -> Result<()> {
-    let want = (cells + 1) * (cells + 1) * 3 * hours;
-    if len != want {
+/// ParameterError unless a ground grid of `cells` per side has
+/// `(cells + 1)^2 * hours * 3` luminance values, all finite.
+fn check_grid_luminance(cells: usize, luminance: &[f64], hours: usize) -> Result<()> {
+    let len = luminance.len();
+    // Checked: a huge `cells` must not wrap around to the given length (and
+    // then index the luminance out of bounds).
+    let want = cells
+        .checked_add(1)
+        .and_then(|c| c.checked_mul(c))
+        .and_then(|v| v.checked_mul(3 * hours));
+    if want != Some(len) {
+        let want = want.map_or(format!("more than memory holds for {cells} cells"), |w| {
+            w.to_string()
+        });
         return Err(Error::parameter(
             "ground_luminance",
-            format!("must hold (cells + 1)^2 * hours * 3 = {want} values, got {len}"),
+            format!("must hold (cells + 1)^2 * hours * 3 values ({want}), got {len}"),
+        ));
+    }
+    if let Some(i) = luminance.iter().position(|x| !x.is_finite()) {
+        return Err(Error::parameter(
+            "ground_luminance",
+            format!(
+                "vertex {}, hour {} is not finite: {}",
+                i / (3 * hours),
+                i / 3 % hours,
+                luminance[i]
+            ),
         ));
     }
     Ok(())
@@ -1024,12 +1044,14 @@ impl<'a> Inputs<'a> {
             ));
         }
         if let Some(g) = &ground {
-            if g.cell.is_nan() || g.cell <= 0.0 || g.cells == 0 {
+            let finite = g.origin.iter().all(|x| x.is_finite()) && g.cell.is_finite();
+            if !finite || g.cell <= 0.0 || g.cells == 0 {
                 return Err(Error::parameter(
                     "ground",
                     format!(
-                        "needs a positive cell and at least one cell, got cell {} and {} cells",
-                        g.cell, g.cells
+                        "needs a finite origin, a finite positive cell and at least one cell, \
+                         got origin {:?}, cell {} and {} cells",
+                        g.origin, g.cell, g.cells
                     ),
                 ));
             }
@@ -1922,5 +1944,46 @@ mod tests {
         let err =
             face_light(&t, &[DVec3::Z], Some(&[0u64; 3]), LightOptions::default()).unwrap_err();
         assert!(err.to_string().contains("masks"), "{err}");
+    }
+
+    #[test]
+    fn a_bad_ground_grid_is_refused() {
+        let t = uniform_table(1.0, 0.0, 0.0);
+        let hours = t.sky().hours();
+        let lum = vec![1.0; 9 * hours * 3];
+        let refusal = |origin: [f64; 2], cell: f64, cells: usize, luminance: &[f64]| {
+            let options = LightOptions {
+                points: &[DVec3::new(0.5, 0.5, 1.0)],
+                ground: Some(GroundGrid {
+                    origin,
+                    cell,
+                    cells,
+                    luminance,
+                }),
+                ..Default::default()
+            };
+            face_light(&t, &[-DVec3::Z], None, options)
+                .unwrap_err()
+                .to_string()
+        };
+        // (cells + 1)^2 * hours * 3 wrapped to the given length (here 0 and
+        // 3 * hours values), and the light then indexed past it: a panic.
+        let e = refusal([0.0; 2], 1.0, (1 << 32) - 1, &[]);
+        assert!(e.contains("more than memory holds"), "{e}");
+        let e = refusal([0.0; 2], 1.0, 1 << 63, &lum[..3 * hours]);
+        assert!(e.contains("more than memory holds"), "{e}");
+        // A non-finite luminance made NaN light; a non-finite origin or cell
+        // put every receiver off the grid.
+        let mut nan = lum.clone();
+        nan[3 * hours + 4] = f64::NAN;
+        let e = refusal([0.0; 2], 1.0, 2, &nan);
+        assert!(
+            e.contains("ground_luminance: vertex 1, hour 1 is not finite"),
+            "{e}"
+        );
+        for (origin, cell) in [([f64::NAN, 0.0], 1.0), ([0.0; 2], f64::INFINITY)] {
+            let e = refusal(origin, cell, 2, &lum);
+            assert!(e.starts_with("ground: needs a finite origin"), "{e}");
+        }
     }
 }
