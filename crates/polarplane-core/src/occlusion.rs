@@ -32,6 +32,11 @@ use std::f64::consts::{PI, TAU};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// Most mask words (receivers × words per receiver) one call returns: 2^30,
+/// 8 GiB. Past it [`OcclusionScene::masks_counted`] is refused rather than
+/// left to abort the process allocating them.
+pub const MAX_MASK_WORDS: usize = 1 << 30;
+
 /// Points closer than this to the tangent plane [m] are clipped away: they
 /// project beyond any sector centre (the outermost centre is at radius
 /// `sqrt(2n - 1)`, about 8 for n = 32).
@@ -1301,7 +1306,20 @@ impl OcclusionScene {
             }
         }
         let len = layout.mask_len();
-        let mut out = vec![0u64; points.len() * len];
+        let words = points.len().saturating_mul(len);
+        if words > MAX_MASK_WORDS {
+            return Err(Error::Limit {
+                message: format!(
+                    "occlusion masks: {} receivers * {len} words ({} rings, {} words a ring) \
+                     = {words} words exceeds {MAX_MASK_WORDS} (8 GiB); use fewer rings, \
+                     sectors or mask samples, or fewer receivers",
+                    points.len(),
+                    layout.rings,
+                    layout.words
+                ),
+            });
+        }
+        let mut out = vec![0u64; words];
         // Receivers in space-filling-curve order, so the ones a thread does
         // in turn are neighbours and find the same nodes in cache.
         let mut work: Vec<Work<'_>> = out
@@ -2767,6 +2785,27 @@ mod tests {
         let r = scene.masks_counted(&layout, &pts, &nrm, &skip, &stopped);
         assert_eq!(r.map(|_| ()), Err(Error::Interrupted));
         assert_eq!(stopped.done(), 0);
+    }
+
+    #[test]
+    fn masks_past_the_word_limit_are_refused_before_allocating() {
+        // 2^20 receivers of 4096 x 4096 sectors are 2^38 words (2 TiB): the
+        // allocation failed and aborted the process.
+        let layout = MaskLayout::new(4096, 4096).unwrap();
+        let scene = OcclusionScene::new(Occluders::new());
+        let n = 1 << 20;
+        let (pts, nrm, skip) = (vec![DVec3::ZERO; n], vec![DVec3::Z; n], vec![u32::MAX; n]);
+        let e = scene.masks(&layout, &pts, &nrm, &skip).unwrap_err();
+        assert!(matches!(e, Error::Limit { .. }), "{e}");
+        assert!(
+            e.to_string().contains("1048576 receivers * 262144 words"),
+            "{e}"
+        );
+        // Within the limit the same layout goes through (one receiver).
+        let one = scene
+            .masks(&layout, &pts[..1], &nrm[..1], &skip[..1])
+            .unwrap();
+        assert_eq!(one.len(), layout.mask_len());
     }
 
     #[test]
