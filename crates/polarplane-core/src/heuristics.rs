@@ -324,6 +324,20 @@ pub fn visibility_3(
             format!("must be finite and >= 0, got {}", params.sun_boost),
         ));
     }
+    // A NaN sun compared as "below the horizon" and a long one boosted by
+    // its length: only unit vectors and the zero vector are suns.
+    if let Some((i, s)) = suns
+        .iter()
+        .enumerate()
+        .find(|(_, s)| !(**s == DVec3::ZERO || (s.length() - 1.0).abs() <= 1e-6))
+    {
+        return Err(Error::parameter(
+            "suns",
+            format!(
+                "entry {i} must be a unit vector, or zero for a sun below the horizon, got {s}"
+            ),
+        ));
+    }
     let min_d2 = min_distance2(areas);
     let h = suns.len();
     let mut out = vec![0.0; centers.len() * h];
@@ -500,6 +514,21 @@ mod tests {
             let e = visibility_3(&[c], &[DVec3::Z], &[1.0], &[DVec3::Z], p);
             assert!(matches!(e, Err(Error::Parameter { .. })), "{sun_boost}");
         }
+        // Suns are unit vectors, or zero below the horizon; a NaN sun was
+        // taken for one below the horizon, a long one boosted by its length.
+        let p = V3Params::default();
+        for bad in [
+            DVec3::new(f64::NAN, 0.0, 1.0),
+            DVec3::Z * 5.0,
+            DVec3::X * 1e-3,
+        ] {
+            let e = visibility_3(&[c], &[DVec3::Z], &[1.0], &[DVec3::Z, bad], p).unwrap_err();
+            assert!(
+                e.to_string().starts_with("suns: entry 1 must be a unit"),
+                "{e}"
+            );
+        }
+        assert!(visibility_3(&[c], &[DVec3::Z], &[1.0], &[DVec3::ZERO, -DVec3::Z], p).is_ok());
     }
 
     #[test]
