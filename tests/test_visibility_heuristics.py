@@ -89,6 +89,20 @@ def test_v2_sees_only_distance_and_the_normals_angle():
     assert pair([0.0, 0.0, 0.3], [0, 0, 1]) < pair([0.0, 0.0, 0.6], [0, 0, 1]) < 1.0
 
 
+def test_v1_takes_strided_crown_arrays():
+    # crown_of and crown_radii were read as contiguous slices: a strided view
+    # raised numpy's "not contiguous" TypeError instead of giving the same
+    # factors as a copy.
+    centres = np.array([[0.0, 0.0, 1.0], [0.3, 0.0, 1.2], [3.0, 0.0, 1.0]])
+    of, radii = np.array([0, 7, 0, 7, 1, 7]), np.array([0.5, 9.0, 0.4, 9.0])
+    crowns = np.array([[0.1, 0.0, 1.1], [3.0, 0.0, 1.0]])
+    args = ((0.3, 0.0, 1.0), 0.05, 2.0)
+    strided = _core.visibility_1(centres, of[::2], crowns, radii[::2], *args)
+    copied = _core.visibility_1(centres, of[::2].copy(), crowns, radii[::2].copy(), *args)
+    np.testing.assert_array_equal(strided, copied)
+    assert copied[0] < 1.0
+
+
 def test_bad_heuristic_parameters_are_refused():
     leaves = np.array(
         [[[0, 0, z], [0.1, 0, z], [0.1, 0.1, z], [0, 0.1, z]] for z in (1.0, 1.5)], float

@@ -452,7 +452,7 @@ fn visibility_1<'py>(
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let c = vec3_rows(&centers, "centers")?;
     let cc = vec3_rows(&crown_centers, "crown_centers")?;
-    let radii = crown_radii.as_slice()?;
+    let radii = crown_radii.as_array().to_vec();
     if radii.len() != cc.len() {
         return Err(Error::parameter(
             "crown_radii",
@@ -466,11 +466,11 @@ fn visibility_1<'py>(
     }
     let crowns: Vec<heuristics::Crown> = cc
         .iter()
-        .zip(radii)
+        .zip(&radii)
         .map(|(&center, &radius)| heuristics::Crown { center, radius })
         .collect();
     let of = crown_of
-        .as_slice()?
+        .as_array()
         .iter()
         .map(|&t| usize::try_from(t).unwrap_or(usize::MAX))
         .collect::<Vec<_>>();
