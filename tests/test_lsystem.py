@@ -141,6 +141,15 @@ def test_a_derivation_beyond_the_module_limit_stops():
     # The default limit (5,000,000) stops an exponential grammar without exhausting memory.
     with pytest.raises(pp.LimitError, match="5000000"):
         pp.Plant.from_lsystem("depth: 60\naxiom: F\nF -> FF\n")
+    # An override is bounded as the directive is (1e9): a larger one let the
+    # string double until the allocation aborted the process, and one past
+    # 2^64 raised an OverflowError from the core.
+    doubling, refused = "depth: 60\naxiom: F\nF -> FF\n", r"^max_modules: must be a whole number in"
+    for huge in (10**12, 2**70):
+        with pytest.raises(pp.ParameterError, match=rf"{refused} \[1, 1000000000\]"):
+            pp.Plant.from_lsystem(doubling, max_modules=huge)
+        with pytest.raises(pp.ParameterError, match=rf"{refused} \[1, 1e9\]"):
+            _core.PlantCore.from_lsystem(doubling, 1, min(huge, 2**64 - 1))
 
 
 def test_non_finite_arguments_are_refused():

@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 
 __version__: str
 MAX_MASK_SAMPLES: int
+MAX_MODULES: int
 MAX_TABLE_SAMPLES: int
 
 def _raise_core_error(kind: str) -> None: ...

@@ -298,7 +298,8 @@ class Plant:
         """Derives the ``.lsys`` grammar ``text`` with ``seed`` and interprets it in 3D.
 
         ``max_modules`` overrides the grammar's limit on the derived string
-        (default 5,000,000 modules); a derivation that would exceed it raises
+        (default 5,000,000 modules; at most 1e9, as for the grammar's own
+        ``max_modules``); a derivation that would exceed it raises
         LimitError. A grammar that does not parse raises LSystemSyntaxError
         with line and column.
         """
@@ -309,7 +310,7 @@ class Plant:
             )
         seed = _check_seed(seed)
         if max_modules is not None:
-            max_modules = whole("max_modules", max_modules, 1)
+            max_modules = whole("max_modules", max_modules, 1, _core.MAX_MODULES)
         core = _core.PlantCore.from_lsystem(text, seed, max_modules)
         return cls(core, source="lsystem", seed=seed)
 

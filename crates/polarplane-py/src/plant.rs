@@ -389,8 +389,11 @@ fn lsystem_symbol_counts(
     .py_err()
 }
 
+/// Adds `PlantCore`, the L-system functions and `MAX_MODULES` (the largest
+/// `max_modules` a derivation takes) to `_core`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PlantCore>()?;
+    m.add("MAX_MODULES", polarplane_core::plant::grammar::MAX_MODULES)?;
     m.add_function(wrap_pyfunction!(lsystem_derive, m)?)?;
     m.add_function(wrap_pyfunction!(lsystem_symbol_counts, m)?)?;
     Ok(())

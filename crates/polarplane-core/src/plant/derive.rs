@@ -14,7 +14,7 @@
 use rand_chacha::ChaCha8Rng;
 use rand_core::{RngCore, SeedableRng};
 
-use super::grammar::{Grammar, ModuleTemplate, Uniform};
+use super::grammar::{Grammar, ModuleTemplate, Uniform, MAX_MODULES};
 use crate::error::{Error, Result};
 
 /// A string of modules, stored flat: the symbols, and the parameters of
@@ -231,6 +231,14 @@ pub fn derive_interruptible(
     interrupted: &dyn Fn() -> bool,
 ) -> Result<ModuleString> {
     let steps = steps.unwrap_or(grammar.depth);
+    // The grammar's directive is bounded when parsed; an override is bounded
+    // the same (a huge one let the string grow until the allocation aborted).
+    if let Some(m) = max_modules.filter(|m| !(1..=MAX_MODULES).contains(m)) {
+        return Err(Error::parameter(
+            "max_modules",
+            format!("must be a whole number in [1, 1e9], got {m}"),
+        ));
+    }
     let max_modules = max_modules.unwrap_or(grammar.max_modules);
     // The axiom's own random numbers use step 0; derivation steps are 1, 2, ...
     let base = step_stream(seed, 0);

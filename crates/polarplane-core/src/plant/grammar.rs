@@ -295,6 +295,10 @@ impl Default for TurtleSettings {
 /// The default limit on the number of modules of a derived string.
 pub const DEFAULT_MAX_MODULES: usize = 5_000_000;
 
+/// The largest limit on the number of modules a grammar's `max_modules`
+/// directive, or a caller overriding it, may set (1e9).
+pub const MAX_MODULES: usize = 1_000_000_000;
+
 /// A parsed L-system.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grammar {
@@ -606,7 +610,7 @@ impl<'a> Parser<'a> {
                     }
                     "max_modules" => {
                         let v = self.constant_expr()?;
-                        if !((1.0..=1e9).contains(&v) && v.fract() == 0.0) {
+                        if !((1.0..=MAX_MODULES as f64).contains(&v) && v.fract() == 0.0) {
                             return Err(self.error_at(
                                 line,
                                 col,
