@@ -1070,3 +1070,18 @@ def test_relative_errors_refuse_arrays_of_different_shapes():
         relative_errors(np.full((3, 3), 2.0), np.array([1.0, 2.0, 4.0]))
     with pytest.raises(pp.ParameterError, match=r"open_ \(2,\)"):
         relative_errors(np.ones(3), np.ones(3), np.ones(2))
+
+
+def test_face_light_refuses_masks_with_a_row_per_word():
+    # The core reads the masks flat: a (words, R) array of the same size was
+    # taken as (R, words) and lit each receiver through another's sectors.
+    dome = pp._core.SkyDome(2)
+    sky = np.ones((1, len(dome.vertices()), 3)) * 1000.0
+    table = pp._core.OrientationTable(dome, 4, 8, 3, 6, sky, np.ones((1, 3)), 0.2)
+    normals = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]])
+    masks = np.zeros((2, 4), np.uint64)
+    masks[0] = 0xFF  # receiver 0 shut, receiver 1 open
+    sky_light = pp._core.face_light(table, normals, masks)[0]
+    assert sky_light[0, 0, 1] < sky_light[1, 0, 1]
+    with pytest.raises(pp.ParameterError, match=r"^masks: must have one row per receiver \(2\)"):
+        pp._core.face_light(table, normals, np.ascontiguousarray(masks.T))

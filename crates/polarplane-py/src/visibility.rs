@@ -307,6 +307,21 @@ impl LightArgs {
         mask_samples: usize,
         complement: bool,
     ) -> PyResult<Self> {
+        // The core takes the masks flat: a (words, R) array of the same size
+        // would be read as (R, words) rows of the wrong receivers.
+        if let Some(m) = &masks {
+            let (rows, r) = (m.as_array().nrows(), normals.as_array().nrows());
+            if rows != r {
+                return Err(Error::parameter(
+                    "masks",
+                    format!(
+                        "must have one row per receiver ({r}), got shape {:?}",
+                        m.as_array().shape()
+                    ),
+                ))
+                .py_err();
+            }
+        }
         Ok(LightArgs {
             normals: vec3_rows(normals, "normals")?,
             points: match &points {
