@@ -1283,8 +1283,13 @@ impl OcclusionScene {
         progress: &Progress,
     ) -> Result<(Vec<u64>, MaskStats)> {
         if points.len() != normals.len() || points.len() != skip.len() {
+            let wrong = if points.len() != normals.len() {
+                "normals"
+            } else {
+                "skip"
+            };
             return Err(Error::parameter(
-                "normals",
+                wrong,
                 format!(
                     "needs one normal and one skip id per point: {} points, {} normals, {} ids",
                     points.len(),
@@ -2785,6 +2790,20 @@ mod tests {
         let r = scene.masks_counted(&layout, &pts, &nrm, &skip, &stopped);
         assert_eq!(r.map(|_| ()), Err(Error::Interrupted));
         assert_eq!(stopped.done(), 0);
+    }
+
+    #[test]
+    fn a_skip_list_of_the_wrong_length_is_named() {
+        let layout = MaskLayout::new(4, 8).unwrap();
+        let scene = OcclusionScene::new(Occluders::new());
+        let (p, n) = ([DVec3::ZERO; 2], [DVec3::Z; 2]);
+        let e = scene.masks(&layout, &p, &n, &[0; 3]).unwrap_err();
+        assert!(e.to_string().starts_with("skip: needs one normal"), "{e}");
+        let e = scene.masks(&layout, &p, &n[..1], &[0; 2]).unwrap_err();
+        assert!(
+            e.to_string().starts_with("normals: needs one normal"),
+            "{e}"
+        );
     }
 
     #[test]
