@@ -32,6 +32,9 @@ use std::f64::consts::{PI, TAU};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// Most lateral faces of a branch prism ([`Occluders::push_cone`]).
+pub const MAX_CONE_SEGMENTS: usize = 1024;
+
 /// Most mask words (receivers × words per receiver) one call returns: 2^30,
 /// 8 GiB. Past it [`OcclusionScene::masks_counted`] is refused rather than
 /// left to abort the process allocating them.
@@ -446,7 +449,8 @@ impl Occluders {
     /// `length` [m] and radii `base_radius`, `top_radius` [m], as `segments`
     /// lateral quads and two caps: a convex prism whose projection is the
     /// cone's up to the polygonisation (relative error of the silhouette
-    /// width about `1 - cos(π/segments)`).
+    /// width about `1 - cos(π/segments)`). `segments` lies in
+    /// [3, [`MAX_CONE_SEGMENTS`]] (fewer count as 3).
     #[allow(clippy::too_many_arguments)]
     pub fn push_cone(
         &mut self,
@@ -458,6 +462,29 @@ impl Occluders {
         segments: usize,
         owner: u32,
     ) -> Result<()> {
+        if segments > MAX_CONE_SEGMENTS {
+            return Err(Error::parameter(
+                "cone_segments",
+                format!("must lie in [3, {MAX_CONE_SEGMENTS}], got {segments}"),
+            ));
+        }
+        // A NaN cone made only NaN faces, all dropped: it hid nothing, silently.
+        let sizes = length > 0.0 && base_radius >= 0.0 && top_radius >= 0.0;
+        let finite = [base, axis].iter().all(|v| v.is_finite())
+            && [length, base_radius, top_radius]
+                .iter()
+                .all(|x| x.is_finite());
+        if !(finite && sizes && axis != DVec3::ZERO) {
+            return Err(Error::geometry(
+                "cone of owner",
+                owner as usize,
+                format!(
+                    "needs a finite base, a non-zero axis, a length > 0 and radii >= 0 [m], \
+                     got base {base}, axis {axis}, length {length}, radii {base_radius} and \
+                     {top_radius}"
+                ),
+            ));
+        }
         let segments = segments.max(3);
         let axis = axis.normalize();
         let (u, v) = tangent_frame(axis);
@@ -2790,6 +2817,33 @@ mod tests {
         let r = scene.masks_counted(&layout, &pts, &nrm, &skip, &stopped);
         assert_eq!(r.map(|_| ()), Err(Error::Interrupted));
         assert_eq!(stopped.done(), 0);
+    }
+
+    #[test]
+    fn bad_cones_are_refused() {
+        let mut occ = Occluders::new();
+        let (b, z) = (DVec3::ZERO, DVec3::Z);
+        for (base, axis, length, r0, r1) in [
+            (DVec3::NAN, DVec3::NAN, f64::NAN, f64::NAN, f64::NAN),
+            (b, DVec3::ZERO, 1.0, 0.1, 0.1),
+            (b, z, -1.0, 0.1, 0.1),
+            (b, z, f64::INFINITY, 0.1, 0.1),
+            (b, z, 1.0, -0.1, 0.1),
+        ] {
+            let e = occ.push_cone(base, axis, length, r0, r1, 6, 3).unwrap_err();
+            assert!(
+                e.to_string().starts_with("cone of owner 3: needs a finite"),
+                "{e}"
+            );
+        }
+        let e = occ.push_cone(b, z, 1.0, 0.1, 0.1, 1 << 40, 3).unwrap_err();
+        assert!(
+            e.to_string().starts_with("cone_segments: must lie in"),
+            "{e}"
+        );
+        assert_eq!(occ.len(), 0);
+        // A line (both radii 0) stays allowed: it hides nothing.
+        occ.push_cone(b, z, 1.0, 0.0, 0.0, 6, 3).unwrap();
     }
 
     #[test]
