@@ -225,13 +225,20 @@ pub fn visibility_2(
                     continue; // not outside leaf i
                 }
                 let d2 = d.length_squared().max(min_d2);
-                let cos_n = ni.dot(normals[j]).abs();
+                let cos_n = normals_cosine(ni, normals[j]);
                 sum += areas[j] * (params.edge_on + params.parallel * cos_n)
                     / (std::f64::consts::PI * d2);
             }
             gap_fraction(sum, params.dispersion)
         })
         .collect())
+}
+
+/// `|N_i . N_j|` of two leaves' normals, at most 1: normals are taken within
+/// 1e-6 of unit length, and past 1 a law with `a + b = 0` would hide a
+/// negative area (V above 1).
+fn normals_cosine(ni: DVec3, nj: DVec3) -> f64 {
+    ni.dot(nj).abs().min(1.0)
 }
 
 /// Refuses an apparent-area law `a + b |cos|` that goes negative on [0, 1],
@@ -357,7 +364,7 @@ pub fn visibility_3(
                 // factor's 1 / d^2 is floored.
                 let cos_theta = along / d.length();
                 let d2 = d.length_squared().max(min_d2);
-                let cos_n = ni.dot(normals[j]).abs();
+                let cos_n = normals_cosine(ni, normals[j]);
                 sum += areas[j] * cos_theta * (params.edge_on + params.parallel * cos_n)
                     / (std::f64::consts::PI * d2);
             }
@@ -589,6 +596,41 @@ mod tests {
         .unwrap();
         let floored = (-a * 0.5 / (std::f64::consts::PI * a)).exp();
         assert!((near[0] - floored).abs() < 1e-12);
+    }
+
+    #[test]
+    fn normals_a_hair_over_unit_length_hide_no_negative_area() {
+        // a + b = 0 (legal: a parallel occluder hides nothing) with normals
+        // 5e-7 longer than 1 (within the 1e-6 taken): |N_i . N_j| > 1 gave a
+        // negative apparent area and V above 1.
+        let long = DVec3::Z * (1.0 + 5e-7);
+        let (centers, normals) = ([DVec3::ZERO, DVec3::Z * 0.5], [long, long]);
+        let v2 = visibility_2(
+            &centers,
+            &normals,
+            &[0.01, 0.01],
+            V2Params {
+                edge_on: 0.5,
+                parallel: -0.5,
+                dispersion: 1.0,
+            },
+        )
+        .unwrap();
+        let v3 = visibility_3(
+            &centers,
+            &normals,
+            &[0.01, 0.01],
+            &[DVec3::ZERO],
+            V3Params {
+                edge_on: 0.5,
+                parallel: -0.5,
+                dispersion: 1.0,
+                sun_boost: 0.0,
+            },
+        )
+        .unwrap();
+        assert_eq!(v2[0], 1.0);
+        assert_eq!(v3[0], 1.0);
     }
 
     #[test]
