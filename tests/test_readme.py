@@ -1,10 +1,17 @@
-"""The README's and the docs' Python snippets run as written (in a scratch folder)."""
+"""The README's and the docs' snippets run as written (in a scratch folder),
+and every command line they show is one the parser accepts."""
 
 import re
+import shlex
 from pathlib import Path
+
+import pytest
+
+from polarplane.cli import build_parser
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+PAGES = [README, *sorted((ROOT / "docs").glob("*.md"))]
 
 
 def _python_blocks(page: Path) -> list[str]:
@@ -22,6 +29,13 @@ def test_the_readme_python_block_runs(tmp_path, monkeypatch):
     assert light.sky_illuminance.shape == (len(plant), 14)
 
 
+def test_the_sky_page_python_block_runs():
+    page = ROOT / "docs" / "sky.md"
+    names: dict[str, object] = {}
+    exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
+    assert names["cal"].sun_normal_illuminance > 0
+
+
 def test_the_lsystem_page_python_block_runs(tmp_path, monkeypatch):
     # It reads "my.lsys": the page's own example grammar.
     page = ROOT / "docs" / "lsystem.md"
@@ -33,3 +47,33 @@ def test_the_lsystem_page_python_block_runs(tmp_path, monkeypatch):
     names: dict[str, object] = {}
     exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
     assert (tmp_path / "tree.obj").is_file()
+
+
+def _command_lines() -> list[tuple[str, str]]:
+    """Every ``polarplane ...`` line of a code block (fenced or indented) of
+    the README and the docs, without its comment."""
+    found = []
+    for page in PAGES:
+        fenced = False
+        for line in page.read_text(encoding="utf-8").splitlines():
+            if line.startswith("```"):
+                fenced = not fenced
+                continue
+            code = line.strip() if fenced or line.startswith("    ") else ""
+            if code.startswith("polarplane ") and ": error:" not in code:
+                found.append((f"{page.name}: {code}", code.split("  #")[0].strip()))
+    return found
+
+
+COMMAND_LINES = _command_lines()
+
+
+def test_the_docs_show_command_lines():
+    assert len(COMMAND_LINES) > 15
+
+
+@pytest.mark.parametrize("line", [c for _, c in COMMAND_LINES], ids=[i for i, _ in COMMAND_LINES])
+def test_every_documented_command_line_parses(line):
+    args, extra = build_parser().parse_known_args(shlex.split(line)[1:])
+    assert not extra, f"unknown arguments {extra}"
+    assert args.command is not None
