@@ -655,8 +655,9 @@ NOTES = """## Reading the numbers
   paper tree at level 3, 16 x 32 plane, 7, 12 and 18 h), the mean error of
   the sky light is {coarse}, so `illuminate` warns below 3 x 12. The dome
   level barely matters from level 4 on: the sector quadrature dominates.
-- Branches occlude: ignoring them (`branches=False`, as the paper did) triples
-  the error against a reference whose rays do hit them.
+- Branches occlude: ignoring them (`branches=False`, as the paper did) raises
+  the error several-fold (the row `polar_plane branches=False` above) against
+  a reference whose rays do hit them.
 
 - What polar_plane's error is made of: the occlusion mask is exact for the
   directions it tests (`masks_equal_sector_centre_ray_casting` and
