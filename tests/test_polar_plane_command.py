@@ -7,7 +7,7 @@ import pytest
 from polarplane.cli import main
 
 
-def test_polar_plane_command_writes_figures(tmp_path):
+def test_polar_plane_command_writes_figures(tmp_path, capsys):
     out = tmp_path / "pp"
     argv = [
         "polar-plane",
@@ -34,6 +34,11 @@ def test_polar_plane_command_writes_figures(tmp_path):
     record = json.loads((out / "polar_plane.json").read_text())
     assert record["table"]["rings"] == 8 and record["orientation"]["theta_deg"] == pytest.approx(30)
     assert record["illuminance_lux"]["12.0"] > 1000.0
+    # It says what it wrote: the two figures and the record (docs/orientation-table.md).
+    files = (
+        f"{out / 'polar_plane.png'}, {out / 'illuminance_map.png'} and {out / 'polar_plane.json'}"
+    )
+    assert capsys.readouterr().out.strip().endswith(f"wrote {files}")
 
 
 def test_polar_plane_defaults_follow_the_hours(tmp_path):

@@ -256,8 +256,9 @@ def run(args: argparse.Namespace) -> int:
         },
         "figures": [plane_png.name, map_png.name],
     }
-    (out / "polar_plane.json").write_text(json.dumps(record, indent=2))
-    print(f"wrote {plane_png}, {map_png}")
+    record_json = out / "polar_plane.json"
+    record_json.write_text(json.dumps(record, indent=2))
+    print(f"wrote {plane_png}, {map_png} and {record_json}")
     return 0
 
 
