@@ -227,7 +227,7 @@ def test_light_command_lights_an_orchard(tmp_path, capsys):
         assert main(["light", "--orchard", bad, "-o", str(out)]) == 2
         assert "--orchard: " in capsys.readouterr().err
     assert main(["light", "--orchard", "2x2", "--spacing", "-1", "-o", str(out)]) == 2
-    assert "--spacing: " in capsys.readouterr().err
+    assert "--spacing: must be U or U,V in metres > 0 (within a row" in capsys.readouterr().err
     for lone in (["--spacing", "3"], ["--row-azimuth", "0"], ["--identical"]):
         assert main(["light", *lone, "-o", str(out)]) == 2
         assert "only with --orchard" in capsys.readouterr().err
@@ -349,6 +349,11 @@ sky = false
     lonely.write_text("[plant]\nspacing = 4.0\n")
     with pytest.raises(ParameterError, match="with orchard"):
         load_scene_file(lonely)
+    # Named as docs/scenes.md does: along the rows and across them, not x and y,
+    # which they are only for the default east-west rows.
+    bad_file.write_text("[plant]\norchard = [2, 2]\nrow_azimuth = 0\nspacing = [4, -1]\n")
+    with pytest.raises(ParameterError, match=r"\[u, v\] \[m\] \(within a row, between rows\)"):
+        load_scene_file(bad_file)
 
 
 def test_the_orchard_example_parses():

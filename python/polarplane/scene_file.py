@@ -461,7 +461,8 @@ def _plant(source: str, table: Any, base: Path) -> PlantSpec:
 
 
 def _orchard(f: _Fields) -> tuple[tuple[int, int] | None, tuple[float, float]]:
-    """``orchard = [rows, columns]`` and ``spacing = x`` or ``[x, y]`` [m] of ``[plant]``."""
+    """``orchard = [rows, columns]`` and ``spacing = u`` or ``[u, v]`` [m] (within a row,
+    between rows) of ``[plant]``."""
     from .plant import MAX_ORCHARD_TREES
 
     block = None
@@ -489,7 +490,11 @@ def _orchard(f: _Fields) -> tuple[tuple[int, int] | None, tuple[float, float]]:
             for x in vals
         )
         if not ok or block is None:
-            f.fail("spacing", v, "a distance > 0 or [x, y] [m], with orchard")
+            f.fail(
+                "spacing",
+                v,
+                "a distance > 0 or [u, v] [m] (within a row, between rows), with orchard",
+            )
         spacing = (float(vals[0]), float(vals[-1]))
     return block, spacing
 

@@ -369,7 +369,10 @@ def _orchard_size(args: argparse.Namespace) -> tuple[int, int, tuple[float, ...]
     except ValueError:
         spacing = ()
     if len(spacing) not in (1, 2) or not all(np.isfinite(x) and x > 0 for x in spacing):
-        raise ParameterError(f"--spacing: must be X or X,Y in metres > 0, got {args.spacing!r}")
+        raise ParameterError(
+            f"--spacing: must be U or U,V in metres > 0 (within a row, between rows), "
+            f"got {args.spacing!r}"
+        )
     if rows < 1 or columns < 1 or rows * columns > MAX_ORCHARD_TREES:
         raise ParameterError(
             f"--orchard: rows and columns >= 1, at most {MAX_ORCHARD_TREES} trees, "
