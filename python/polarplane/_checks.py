@@ -129,12 +129,13 @@ def check_hour_labels(name: str, hours: Any) -> list[str]:
     return list(labels)
 
 
-def parse_hours(text: str) -> list[float]:
+def parse_hours(text: str, name: str = "hours") -> list[float]:
     """Solar hours [h] from text: a range "6-19" (every whole hour, both ends
     included), a range with a step "6-19/0.5" [h], a list "7,12,18", or all
     of them "6-9,12,17.5"; sorted, repeats dropped (the text names a set of
     hours). A range whose end is not a whole number of steps from its start
-    ("6.5-9") is refused rather than cut short."""
+    ("6.5-9") is refused rather than cut short. Errors name ``name`` (the
+    option or field the text came from)."""
     hours: set[float] = set()
     for part in str(text).split(","):
         part = part.strip()
@@ -144,12 +145,12 @@ def parse_hours(text: str) -> list[float]:
             step = 1.0 if m.group(3) is None else float(m.group(3))
             if max(lo, hi) > 24.0:
                 raise ParameterError(
-                    f"hours: range {part!r} goes past 24 h (local apparent solar time)"
+                    f"{name}: range {part!r} goes past 24 h (local apparent solar time)"
                 )
             if hi < lo:
-                raise ParameterError(f"hours: range {part!r} goes backwards")
+                raise ParameterError(f"{name}: range {part!r} goes backwards")
             if not step > 0.0:
-                raise ParameterError(f"hours: range {part!r} needs a step > 0 h")
+                raise ParameterError(f"{name}: range {part!r} needs a step > 0 h")
             whole = round((hi - lo) / step)
             # The last step must land on the end (to 1e-4 h, 0.36 s): never cut short.
             if abs(lo + whole * step - hi) > 1e-4:
@@ -157,11 +158,13 @@ def parse_hours(text: str) -> list[float]:
                 fits = [f for f in (0.5, 0.25, 0.1) if f < step and _whole((hi - lo) / f)]
                 other = f", or {lo:g}-{hi:g}/{fits[0]:g}" if fits else ""
                 raise ParameterError(
-                    f"hours: range {part!r} does not end a whole number of {step:g} h steps "
+                    f"{name}: range {part!r} does not end a whole number of {step:g} h steps "
                     f"from {lo:g}; give {lo:g}-{last:g}{other}"
                 )
             if whole > 24 * 60:
-                raise ParameterError(f"hours: range {part!r} makes {whole + 1} hours; at most 1441")
+                raise ParameterError(
+                    f"{name}: range {part!r} makes {whole + 1} hours; at most 1441"
+                )
             # Evenly from the start to the end itself, so the end is exact.
             span = hi - lo
             hours.update(
@@ -171,13 +174,13 @@ def parse_hours(text: str) -> list[float]:
             hours.add(float(part))
         else:
             raise ParameterError(
-                f"hours: cannot read {part!r}; use a range like 6-19 (or 6-19/0.5), "
+                f"{name}: cannot read {part!r}; use a range like 6-19 (or 6-19/0.5), "
                 "or a list like 7,12,18"
             )
     out = sorted(hours)
     bad = [h for h in out if not 0.0 <= h <= 24.0]
     if bad:
-        raise ParameterError(f"hours: {bad} outside [0, 24] h (local apparent solar time)")
+        raise ParameterError(f"{name}: {bad} outside [0, 24] h (local apparent solar time)")
     return out
 
 

@@ -23,7 +23,7 @@ from ..errors import ParameterError
 from ..orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable
 from ..polar_plane import PolarPlane
 from . import command_line
-from .sky import add_hours_option, add_year_option
+from .sky import add_hours_option, add_year_option, parse_hours
 
 __all__ = ["PARAMETER_OPTIONS", "add_parser", "run"]
 
@@ -145,20 +145,6 @@ def _skies(args: argparse.Namespace, hours: list[float]) -> list:
     ]
 
 
-def _parse_hours(text: str, option: str = "hours") -> list[float]:
-    """``text`` as :func:`parse_hours` reads it; its errors name ``option``
-    (the library's ``hours`` parameter, as ``--hours`` or ``--map-hours``)."""
-    from .sky import parse_hours
-
-    try:
-        return parse_hours(text)
-    except ParameterError as err:
-        field, sep, rest = str(err).partition(":")
-        if not sep or field != "hours":
-            raise
-        raise ParameterError(f"{option}:{rest}") from None
-
-
 def _among(hour: float, hours: list[float]) -> bool:
     """Whether ``hour`` [h] is one of ``hours`` (to 1e-9 h)."""
     return any(abs(hour - x) < 1e-9 for x in hours)
@@ -177,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     site_from_options(args.lat, args.lon)
     check_day(args.day, year=check_year(args.year))
     check_turbidity(args.turbidity)
-    hours = _parse_hours(args.hours)
+    hours = parse_hours(args.hours)
     # The table's options too, before the skies of every hour are made.
     OrientationTable._albedo(args.albedo)
     OrientationTable._grid(args.stacks, args.slices)
@@ -197,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
         if not map_hours:
             map_hours = [hours[i] for i in sorted({0, len(hours) // 2, len(hours) - 1})]
     else:
-        map_hours = _parse_hours(args.map_hours, "map_hours")
+        map_hours = parse_hours(args.map_hours, "map_hours")
         for h in map_hours:
             if not _among(h, hours):
                 raise ParameterError(f"--map-hours: {h} is not one of --hours {hours}")
