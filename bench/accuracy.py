@@ -134,10 +134,8 @@ def coarse_tables() -> list[dict[str, float]]:
     (default) at the coarse ``COARSE_TABLES``, against an 18 x 72 table: the
     paper tree at level 3, a 16 x 32 plane, the study's hours (cheap: the
     table enters only through the open sky the complement interpolates)."""
-    sc = R.scene()
-    sc = pp.Scene(
-        site=sc.site, plant=sc.plant.level(3), day_of_year=R.DAY, solar_times=list(R.HOURS)
-    )
+    plant = pp.tree("paper", seed=1).level(3)
+    sc = pp.Scene(site=pp.Site(**R.SITE), plant=plant, day_of_year=R.DAY, solar_times=list(R.HOURS))
 
     def sky(stacks: int, slices: int) -> Array:
         with warnings.catch_warnings():
