@@ -693,7 +693,7 @@ NOTES = """## Reading the numbers
   canopies (a Boolean model of leaves, for which Beer's law is exact) the
   masks' gap fractions, the ground's sunlit share and sky illuminance, and
   the leaves' own sky view factors agree with Beer's law within the
-  canopies' sampling noise (docs/visibility.md, "A random canopy").
+  canopies' sampling noise (docs/gaps.md).
 """
 
 

@@ -10,7 +10,7 @@ count) with mean G(theta) LAI / cos(theta), where G(theta) is the mean of
 theta is therefore exp(-G(theta) LAI / cos(theta)), with G = 1/2 for
 normals spread evenly over the sphere, cos(theta) for horizontal leaves and
 (2 / pi) sin(theta) for vertical ones of random azimuth (Ross 1981;
-docs/visibility.md, "A random canopy"). Nothing here comes from the masks'
+docs/gaps.md). Nothing here comes from the masks'
 own code: the geometry is drawn in numpy and the reference is the formula.
 """
 
@@ -491,7 +491,7 @@ def test_clumping_index_under_a_patchy_canopy_and_a_random_one():
     sampled = 2.0 * ((binomial_log_gap(ga, SECTORS) + binomial_log_gap(gb, SECTORS)) / 2 * cos) @ w
     assert effective / 1.75 == pytest.approx(0.757, abs=1e-3)
     want = effective / sampled
-    assert want == pytest.approx(0.741, abs=5e-4)  # docs/visibility.md's figure
+    assert want == pytest.approx(0.741, abs=5e-4)  # docs/gaps.md's figure
     omega = gf.clumping_index(45.0)
     assert omega == pytest.approx(want, abs=0.02), (omega, want)
     assert gf.effective_lai(45.0, pooled=True) == pytest.approx(effective, rel=0.03)
@@ -502,7 +502,7 @@ def test_clumping_index_under_a_patchy_canopy_and_a_random_one():
     w70 = miller_weights(random.angle_deg, LAI_MAX_DEG)
     c70 = np.cos(np.radians(random.angle_deg))
     expected = (-np.log(g) * c70 @ w70) / (binomial_log_gap(g, SECTORS) * c70 @ w70)
-    assert expected == pytest.approx(0.984, abs=5e-4)  # docs/visibility.md's figure
+    assert expected == pytest.approx(0.984, abs=5e-4)  # docs/gaps.md's figure
     assert random.clumping_index(LAI_MAX_DEG) == pytest.approx(expected, abs=0.01)
     assert omega < random.clumping_index(LAI_MAX_DEG) - 0.2
 

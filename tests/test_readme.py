@@ -49,6 +49,16 @@ def test_the_lsystem_page_python_block_runs(tmp_path, monkeypatch):
     assert (tmp_path / "tree.obj").is_file()
 
 
+def test_the_gaps_page_python_block_runs(tmp_path, monkeypatch):
+    page = ROOT / "docs" / "gaps.md"
+    monkeypatch.chdir(tmp_path)  # it writes gaps.png
+    names: dict[str, object] = {}
+    exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
+    assert (tmp_path / "gaps.png").is_file()
+    gaps = names["gaps"]
+    assert gaps.gap.shape == (2, 64) and gaps.open.shape == (2, 64, 128)
+
+
 def _command_lines() -> list[tuple[str, str]]:
     """Every ``polarplane ...`` line of a code block (fenced or indented) of
     the README and the docs, without its comment."""

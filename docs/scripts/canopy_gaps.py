@@ -1,4 +1,4 @@
-"""Gap fraction of random canopies against Beer's law (docs/visibility.md).
+"""Gap fraction of random canopies against Beer's law (docs/gaps.md).
 
 The canopies of tests/test_canopy_gaps.py (a 12 x 12 x 1 m slab of 5 cm
 square leaves, LAI 1.5, centres uniform in it) for three leaf angle

@@ -5,7 +5,7 @@ read as a virtual hemispherical photograph or plant canopy analyser: for each
 ring of the polar plane (equal form factor, so rings are not equally wide in
 angle) the share of its sector-centre rays that leave the plant without
 meeting a leaf or a branch. Under a random canopy it follows Beer's
-law, which is how it is checked (docs/visibility.md, "A random canopy"),
+law, which is how it is checked (docs/gaps.md),
 and inverted it gives the effective leaf area index, as hemispherical
 photographs and the LAI-2000/2200 canopy analysers read it.
 """
@@ -198,7 +198,7 @@ class GapFraction:
         points' views count and clumping between them lowers it. The mean
         of the per-point values lies above it even under a random canopy:
         the log of a ring's sampled gap is biased up by about its variance /
-        (2 gap²) (1-3 % for the random canopies of docs/visibility.md).
+        (2 gap²) (1-3 % for the random canopies of docs/gaps.md).
 
         It is the effective LAI: clumping is not corrected for (see
         :meth:`clumping_index`), and branches
@@ -213,7 +213,7 @@ class GapFraction:
         caps restrict its view (to keep out the operator, a gap or, under a
         lone tree, the open sky past it): e.g. ``(270, 90)`` looks west over
         a quarter of the azimuths. Under a random canopy every cap reads the
-        same LAI, with the noise of fewer rays (docs/visibility.md).
+        same LAI, with the noise of fewer rays (docs/gaps.md).
 
         A ring with no open ray (of its m, or of the P m of all points when
         pooled; of those in the view cap) saturates: its gap is taken as half
@@ -313,7 +313,7 @@ class GapFraction:
         segment's gap is a sample of few rays, and the log of a sample is
         biased up by about its variance / (2 gap²), so even a random canopy
         reads Ω a little under 1 (0.979 under the random canopy of LAI 1.5 in
-        docs/visibility.md at 32 x 64, 0.984 expected of binomial sampling). ParameterError as for
+        docs/gaps.md at 32 x 64, 0.984 expected of binomial sampling). ParameterError as for
         :meth:`effective_lai`, or for ``segments`` not a whole number
         dividing the sectors read.
         """
