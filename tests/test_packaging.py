@@ -1,0 +1,65 @@
+"""The source distribution holds what a build from it needs, and no more.
+
+``pip install`` of the sdist (outside the project) builds the Rust core and
+installs the package; what it cannot find there, it cannot build or ship.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MATURIN = Path(sys.executable).parent / "maturin"
+
+
+def _sdist_members(out: Path) -> set[str]:
+    subprocess.run(
+        [str(MATURIN), "sdist", "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    (archive,) = out.glob("polarplane-*.tar.gz")
+    with tarfile.open(archive) as tar:
+        names = tar.getnames()
+    top = {n.split("/", 1)[0] for n in names}
+    assert len(top) == 1, top
+    return {n.split("/", 1)[1] for n in names if "/" in n}
+
+
+def test_sdist_holds_the_build_and_the_licence(tmp_path):
+    members = _sdist_members(tmp_path)
+    needed = {
+        "pyproject.toml",
+        "Cargo.toml",
+        "Cargo.lock",
+        "README.md",
+        "LICENSE",
+        "crates/polarplane-core/Cargo.toml",
+        "crates/polarplane-core/src/lib.rs",
+        "crates/polarplane-py/Cargo.toml",
+        "crates/polarplane-py/src/lib.rs",
+        "python/polarplane/__init__.py",
+        "python/polarplane/_core.pyi",
+        "python/polarplane/py.typed",
+        "python/polarplane/presets/paper.lsys",
+        "python/polarplane/scenes/demo.toml",
+        "python/polarplane/sky/data/cie1931_2deg_cmf.csv",
+    }
+    assert needed <= members, sorted(needed - members)
+    # Every file of the package the repository tracks is in it.
+    tracked = subprocess.run(
+        ["git", "ls-files", "python", "crates"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert set(tracked) <= members, sorted(set(tracked) - members)
+    unwanted = ("target/", "out/", ".venv/", "bench/", "__pycache__", ".so", ".pyc", ".npz")
+    stray = sorted(m for m in members if any(u in m for u in unwanted))
+    assert not stray, stray
