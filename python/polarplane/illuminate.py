@@ -1290,6 +1290,20 @@ def illuminate(
     Returns
     -------
     Illumination
+        Per leaf face (and ground vertex) and hour: sky, sun and
+        ground-reflected illuminance [lux], XYZ [lux], sky view factors and
+        sunlit fractions [-], and the seconds [s] of each stage.
+
+    Raises
+    ------
+    ParameterError
+        ``scene`` not a :class:`Scene`, an unknown ``method``, or a setting
+        of the wrong type or outside its range (the message names it), among
+        them a plane too fine for the table (rings x sectors past
+        :data:`MAX_TABLE_SAMPLES`) and ``params`` a method does not take.
+        A table coarser than 3 x 12 and the heuristics on several trees warn
+        (UserWarning) and go on; Ctrl-C stops the long stages with
+        KeyboardInterrupt.
     """
     _check_method(method)
     if not isinstance(scene, Scene):

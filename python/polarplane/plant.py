@@ -297,11 +297,15 @@ class Plant:
     def from_lsystem(cls, text: str, seed: int = 1, max_modules: int | None = None) -> Plant:
         """Derives the ``.lsys`` grammar ``text`` with ``seed`` and interprets it in 3D.
 
+        Lengths and radii in the grammar are metres [m] (docs/lsystem.md), so
+        the plant's arrays are too, z up, the turtle starting at the origin.
         ``max_modules`` overrides the grammar's limit on the derived string
         (default 5,000,000 modules; at most 1e9, as for the grammar's own
         ``max_modules``); a derivation that would exceed it raises
         LimitError. A grammar that does not parse raises LSystemSyntaxError
-        with line and column.
+        with line and column; ``text`` not a str, a ``seed`` that is not a
+        whole number in [0, 2^64), or a module with a negative leaf size or a
+        length, radius or position past 1e6 m raises ParameterError.
         """
         if not isinstance(text, str):
             raise ParameterError(
@@ -416,6 +420,14 @@ class Plant:
         ``up`` is the file's up axis, "z" or "y" (default: the one a .glb
         that polarplane wrote records, else "y" for .glb, as glTF
         prescribes, and "z" for the others). See :func:`polarplane.mesh_io.load_parts`.
+
+        Coordinates are read as metres [m], unscaled (glTF's unit; give an
+        .obj or .ply in another unit scaled first). A missing file, an
+        extension other than .obj, .ply, .glb or an ``up`` other than "z"
+        or "y" raises ParameterError; a file that cannot be read as a mesh,
+        has no faces, or holds a leaf that :meth:`from_leaves` refuses
+        (non-finite, zero area, not convex, warped) raises GeometryError
+        naming the file.
         """
         from .mesh_io import load_parts
 
@@ -463,6 +475,14 @@ class Plant:
         object with the record of each truncated cone beside it, which
         :meth:`load` reads back (.obj, .glb; .ply holds leaves only, and
         refuses a leafless plant). See :func:`polarplane.mesh_io.save_plant`.
+
+        Coordinates are written in metres [m], as the plant holds them
+        (rotated to y up where ``up="y"``, the default for .glb); missing
+        folders of ``path`` are created. An extension other than .obj, .ply,
+        .glb, an ``up`` other than "z" or "y", or ``branch_segments`` outside
+        [3, 1024] raises ParameterError; a plant with nothing
+        to write (no leaves and no branches, or no leaves for .ply) raises
+        GeometryError.
         """
         from .mesh_io import save_plant
 
@@ -769,8 +789,12 @@ def _crown_width(plant: Plant) -> float:
 def tree(name: str, seed: int = 1, level: int = 0) -> Plant:
     """The preset tree ``name`` (see :func:`presets`: "paper", "conifer",
     "shrub", "big") grown with ``seed``, at ``level`` of detail
-    (:meth:`Plant.level`; 0, the default, is the tree as grown); unknown
-    names raise ParameterError."""
+    (:meth:`Plant.level`; 0, the default, is the tree as grown).
+
+    The plant's arrays are in metres [m], z up, the trunk growing from the
+    origin (docs/lsystem.md gives each preset's size). An unknown ``name``,
+    a ``seed`` that is not a whole number in [0, 2^64) or a ``level`` outside
+    [0, 16] raises ParameterError."""
     level = _check_level(level)
     plant = Plant.from_lsystem(preset_text(name), seed=seed)
     plant.source = name

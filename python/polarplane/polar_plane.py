@@ -53,9 +53,18 @@ class PolarPlane:
     Parameters
     ----------
     rings:
-        Number of rings n, 1 to 4096.
+        Number of rings n [-], 1 to 4096.
     sectors:
-        Number of sectors per ring m, 1 to 4096; n * m at most 2**22.
+        Number of sectors per ring m [-], 1 to 4096; n * m at most 2**22.
+
+    Every cell's form factor is 1 / (n m) [-]; radii on the plane are at
+    unit height above the receiver, so dimensionless [-].
+
+    Raises
+    ------
+    ParameterError
+        ``rings`` or ``sectors`` not an integer (``2.5``, ``True``) or out of
+        range, or n * m above 2**22.
     """
 
     def __init__(self, rings: int = 32, sectors: int = 64) -> None:
@@ -130,7 +139,12 @@ class PolarPlane:
         Returns
         -------
         The number of sector centres inside the polygon's central projection
-        (after clipping what lies behind the tangent plane), times 1/(n m).
+        (after clipping what lies behind the tangent plane), times 1/(n m) [-].
+
+        Raises
+        ------
+        ParameterError
+            ``polygon`` not of shape (K, 3) with K >= 3, or not finite.
         """
         return self._core.form_factor(_as_polygon(polygon))
 
@@ -163,5 +177,16 @@ def polygon_form_factor(polygon: ArrayLike) -> float:
         (K, 3) vertices in the receiver's local frame (receiver at the origin,
         normal +z) [m, or any length unit: the form factor is scale-free],
         either order; a planar, simple polygon.
+
+    Returns
+    -------
+    The form factor F [-], in [0, 1] for a planar, simple polygon; 0 for one
+    wholly behind the tangent plane.
+
+    Raises
+    ------
+    ParameterError
+        ``polygon`` not of shape (K, 3) with K >= 3, or not finite. Planarity
+        and simplicity are not checked.
     """
     return _core.polygon_form_factor(_as_polygon(polygon))

@@ -167,6 +167,14 @@ class Scene:
     year : int
         Calendar year of ``day_of_year`` (the SPA's ephemeris and the year's
         length), in [1678, 2261]; default 2025.
+
+    Raises
+    ------
+    ParameterError
+        ``site``, ``plant`` or ``ground`` not of their classes, or a value of
+        the wrong type or outside its range (the message names it): among
+        them solar times that are not increasing or lie outside [0, 24] h,
+        and a ``sky_calibration`` that is not one of the forms above.
     """
 
     def __init__(

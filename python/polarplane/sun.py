@@ -77,6 +77,12 @@ class Site:
     elevation : float, default 0
         Height above mean sea level [m], in [-500, 9000]. Sets the default
         atmospheric pressure (pvlib ``atmosphere.alt2pres``).
+
+    Raises
+    ------
+    ParameterError
+        A value that is not a finite number (NaN, text, a boolean) or lies
+        outside its range; the message names it.
     """
 
     latitude: float
@@ -114,6 +120,13 @@ class Sun:
         The instants [UTC] of the positions, when known (used for the
         extraterrestrial irradiance of the calibration): timezone-aware, one
         per position (converted to UTC).
+
+    Raises
+    ------
+    ParameterError
+        A non-finite angle, a zenith outside [0, 180] deg, zenith and azimuth
+        of different shapes, or ``times_utc`` that is not a timezone-aware
+        ``DatetimeIndex`` of one instant per position.
     """
 
     zenith_deg: float | np.ndarray
@@ -157,7 +170,7 @@ class Sun:
 
     @property
     def direction(self) -> np.ndarray:
-        """Unit vector(s) towards the sun, x east, y north, z up: (3,) or (N,3)."""
+        """Unit vector(s) [-] towards the sun, x east, y north, z up: (3,) or (N,3)."""
         theta = np.radians(self.zenith_deg)
         phi = np.radians(self.azimuth_deg)
         s = np.sin(theta)
@@ -277,9 +290,10 @@ def sun_position(
         Calendar year (for the SPA's ephemeris and the length of the year),
         in [1678, 2261]; default 2025.
     pressure : float, optional
-        Atmospheric pressure [Pa] for refraction; default from the elevation.
+        Atmospheric pressure [Pa] for refraction, in [10000, 120000]; default
+        from the elevation.
     temperature : float
-        Air temperature [degC] for refraction, default 12.
+        Air temperature [degC] for refraction, in [-90, 60], default 12.
     delta_t : float, optional
         TT - UT1 [s], in [-8000, 8000] (the SPA's range); default: pvlib's
         estimate for the year.
@@ -288,7 +302,16 @@ def sun_position(
     -------
     Sun
         Scalar fields for scalar inputs, arrays of the broadcast shape (flattened)
-        otherwise.
+        otherwise: zenith and azimuth [deg].
+
+    Raises
+    ------
+    ParameterError
+        ``site`` not a :class:`Site`; a value that is not a number or lies
+        outside its range (a fractional or out-of-year ``day_of_year``, a
+        ``solar_time`` outside [0, 24] h, ``year``, ``pressure``,
+        ``temperature`` or ``delta_t`` out of range); ``day_of_year`` and
+        ``solar_time`` that do not broadcast.
 
     Notes
     -----

@@ -207,6 +207,12 @@ class PreethamSky(SkyModel):
 
     Absolute values are the model's own, as published (known to be 2-3x too
     bright in diffuse light); :func:`polarplane.sky.calibrate` rescales them.
+
+    Raises
+    ------
+    ParameterError
+        ``sun`` not a :class:`~polarplane.Sun` or holding more than one
+        position; ``turbidity`` not a number or outside [1.7, 10].
     """
 
     def __init__(self, sun: Sun, turbidity: float = 3.0) -> None:
@@ -281,14 +287,20 @@ class PreethamSky(SkyModel):
 
     def luminance(self, directions: object) -> np.ndarray:
         """Sky luminance [cd/m^2] in the given directions (..., 3) -> (...);
-        0 below the horizon and when the sun is down."""
+        0 below the horizon and when the sun is down.
+
+        ``directions`` [-] (x east, y north, z up) need not be unit vectors:
+        they are normalised. A last axis other than 3, a NaN or infinite
+        component, or a zero-length vector raises ParameterError."""
         return self._luminance_at(*self._angles(directions))
 
     def chromaticity(self, directions: object) -> np.ndarray:
-        """CIE 1931 (x, y) of the sky in the given directions (..., 3) -> (..., 2).
+        """CIE 1931 (x, y) [-] of the sky in the given directions (..., 3) -> (..., 2).
 
         Finite everywhere; below the horizon, where the luminance is 0, the
-        value is a placeholder (the model evaluated as if at the zenith)."""
+        value is a placeholder (the model evaluated as if at the zenith).
+        ``directions`` are taken as :meth:`luminance` takes them (normalised;
+        a wrong shape, NaN or a zero-length vector raises ParameterError)."""
         _, cos_t, gamma = self._angles(directions)
         return self._chromaticity_at(cos_t, gamma)
 
