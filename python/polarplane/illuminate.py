@@ -1122,7 +1122,7 @@ def _check_method(method: str) -> str:
     return method
 
 
-def _params(method: str, given: dict[str, float] | None) -> dict[str, float]:
+def _params(method: str, given: Mapping[str, float] | None) -> dict[str, float]:
     if given is not None and not isinstance(given, Mapping):
         raise ParameterError(
             f"params: must be a mapping of parameter names to numbers (or None), "
@@ -1183,7 +1183,7 @@ def illuminate(
     back_faces: bool = True,
     raycast_samples: tuple[int, int] = (128, 256),
     seed: int = 0,
-    params: dict[str, float] | None = None,
+    params: Mapping[str, float] | None = None,
     progress: Callable[[str], None] | None = None,
     reuse_masks: bool = True,
 ) -> Illumination:
