@@ -45,6 +45,7 @@ light.sky_illuminance, light.sun_illuminance, light.sky_view_factor
 
 # What the docstrings allow beside it.
 scene = pp.Scene(site, plant, solar_times=np.arange(6, 20))
+scene = pp.Scene(site, plant, leaf_reflectance=np.array([0.1, 0.2, 0.05]))  # (3,) float
 floor = {"floor": 0}  # a "mapping" of parameters: dict[str, int] is one
 light = pp.illuminate(scene, method="v1", params=floor)
 """

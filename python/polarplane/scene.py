@@ -187,7 +187,7 @@ class Scene:
         ground_albedo: float = 0.2,
         sky_calibration: Any = "clearsky",
         ground: Ground | None = None,
-        leaf_reflectance: Sequence[float] = LEAF_ALBEDO,
+        leaf_reflectance: ArrayLike = LEAF_ALBEDO,
         year: int = DEFAULT_YEAR,
     ) -> None:
         if not isinstance(site, Site):
