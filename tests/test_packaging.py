@@ -60,6 +60,7 @@ def test_sdist_holds_the_build_and_the_licence(tmp_path):
         check=True,
     ).stdout.split()
     assert set(tracked) <= members, sorted(set(tracked) - members)
-    unwanted = ("target/", "out/", ".venv/", "bench/", "__pycache__", ".so", ".pyc", ".npz")
-    stray = sorted(m for m in members if any(u in m for u in unwanted))
+    folders = {"target", "out", ".venv", "bench", "__pycache__", ".mypy_cache", ".pytest_cache"}
+    suffixes = (".so", ".pyd", ".pyc", ".npz")
+    stray = sorted(m for m in members if folders & set(m.split("/")[:-1]) or m.endswith(suffixes))
     assert not stray, stray
