@@ -27,6 +27,7 @@ UNITS_AND_ERRORS = """
     Site sun_position Sun PreethamSky PreethamSky.luminance PreethamSky.chromaticity
     PolarPlane PolarPlane.form_factor polygon_form_factor Plant.from_leaves tree
     Plant.from_lsystem Plant.save Plant.load Scene illuminate
+    orchard gap_fraction calibrate Ground render
 """.split()
 UNITS = """
     Sun.direction PreethamSky.sun_normal_illuminance PolarPlane.ring_radii

@@ -538,6 +538,10 @@ def gap_fraction(
     with a message, and, if it has a parameter named ``done``, about ten
     times a second with the message and the share of the points done in
     [0, 1]. Ctrl-C stops the rays within a few points.
+
+    Raises ParameterError for ``points`` not of shape (P, 3) with P >= 1
+    [m], normals not one direction or one per point, or zero or not
+    finite, and a plane outside the polar plane's bounds.
     """
     if not isinstance(plant, Plant):
         raise ParameterError(f"plant: must be a Plant, got {type(plant).__name__}")

@@ -61,6 +61,10 @@ class Ground:
         quad_normals: (Q, 3) unit normals of the quads (Newell's method).
         quad_areas: (Q,) areas [m^2].
         cells: cells per side.
+
+    Raises ParameterError for an extent or resolution that is not > 0 [m],
+    more than 4096 cells per side, a perturbation outside [0, half a cell)
+    or a height jitter < 0 [m], or a seed that is not a whole number >= 0.
     """
 
     def __init__(

@@ -689,6 +689,10 @@ def orchard(
     block's ``source`` (which the tables' metadata give as ``plant``) names
     its layout: ``"orchard of 3 x 3 paper, 5 m x 5 m apart, rows towards 90
     deg, each turned at random"``.
+
+    Raises ParameterError for an unknown preset, ``rows`` or ``columns``
+    not a whole number >= 1, a ``spacing`` not one or two distances > 0
+    [m], or a bad level or seed.
     """
     turn = flag("turn", turn)
     for name, v in (("rows", rows), ("columns", columns)):

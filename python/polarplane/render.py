@@ -652,6 +652,13 @@ def render(
     jitter:
         Random sample positions in their strata (False: strata centres; with
         spp = 1 the pixel centres, for tests).
+
+    Raises
+    ------
+    ParameterError
+        For ``spp`` outside [1, 4096], an ``output`` other than "xyz" or
+        "rgb", reflectances outside [0, 1] [-] or of the wrong shape, or
+        lights whose scenes' reflectances differ when none is given.
     """
     return render_hours(
         geometry,

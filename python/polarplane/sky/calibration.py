@@ -380,6 +380,13 @@ def calibrate(
         sun_scale = target_dni / model_dni (0 if the model sun is 0). A user
         target > 0 that a dark model sky or sun cannot meet (the sun below
         the horizon) gives a UserWarning: that light stays 0.
+
+    Raises
+    ------
+    ParameterError
+        For a ``sky`` or ``site`` of the wrong type, a ``mode`` other than
+        "clearsky", "none" or two targets [lux] in [0, 200000], a Linke
+        turbidity outside [1, 10] [-] or an ``n`` outside [4, 4096].
     """
     if not isinstance(sky, SkyModel):
         raise ParameterError(
