@@ -1,7 +1,7 @@
 # Type stubs of the compiled module polarplane._core (crates/polarplane-py).
 # Checked by tests/test_stubs.py against the module itself.
 
-from typing import final
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -113,11 +113,6 @@ def orientation_sky_hash(
 ) -> int: ...
 
 # --- plant ---
-# --- raycast ---
-from typing import (  # noqa: E402
-    Any,
-    final,
-)
 
 @final
 class PlantCore:
@@ -160,6 +155,7 @@ def lsystem_symbol_counts(
     text: str, seed: int, depth: int | None = None, max_modules: int | None = None
 ) -> dict[str, int]: ...
 
+# --- raycast ---
 RAY_RECEIVER_OFFSET: float
 MAX_HEMISPHERE_SAMPLES: int
 
