@@ -258,6 +258,8 @@ class Plant:
             along local +z from z = 0 to z = length.
         branch_bears_leaves: (B,) whether any leaf hangs on the branch.
         branch_tree: (B,) the tree of each branch, as ``leaf_tree``.
+        clusters: the leaf clusters (:class:`Clusters`: per cluster its
+            bounding box [m], leaf count and branch id).
         source: what made the plant (preset name, "lsystem", a file, "leaves";
             for :func:`orchard` the block's trees, spacing, rows and turns).
         seed: the L-system seed, or None.
