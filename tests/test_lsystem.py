@@ -101,6 +101,15 @@ def test_derivation_is_deterministic_per_seed():
     assert a != _core.lsystem_derive(text, 43)
 
 
+def test_symbol_counts_come_in_the_same_order_in_every_process():
+    # The counts were gathered in a Rust HashMap, whose iteration order is
+    # seeded per process: the dict's keys came in another order on every run.
+    text = pp.plant.preset_text("shrub")
+    counts = _core.lsystem_symbol_counts(text, 1)
+    assert len(counts) > 5
+    assert list(counts) == sorted(counts)
+
+
 @pytest.mark.parametrize(
     ("text", "line", "column", "words"),
     [

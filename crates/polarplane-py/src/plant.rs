@@ -3,7 +3,7 @@
 //! `PlantCore` holds a core `Plant`; `arrays()` copies it out as numpy arrays
 //! for `polarplane.plant.Plant`, which owns the public API.
 
-use std::collections::HashMap;
+use std::collections::BTreeMap;
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use polarplane_core::geometry::{DMat4, DVec3};
@@ -367,7 +367,9 @@ fn lsystem_derive(
     .py_err()
 }
 
-/// Counts of each module symbol in the derived string, cheaper than the text.
+/// Counts of each module symbol in the derived string, cheaper than the text,
+/// by symbol in byte order (a `BTreeMap`: the same dict order in every
+/// process, where a `HashMap`'s was seeded anew per process).
 #[pyfunction]
 #[pyo3(signature = (text, seed, depth=None, max_modules=None))]
 fn lsystem_symbol_counts(
@@ -376,11 +378,11 @@ fn lsystem_symbol_counts(
     seed: u64,
     depth: Option<usize>,
     max_modules: Option<usize>,
-) -> PyResult<HashMap<String, usize>> {
+) -> PyResult<BTreeMap<String, usize>> {
     py.detach(|| {
         let g = Grammar::parse(text)?;
         let s = derive::derive_interruptible(&g, seed, depth, max_modules, &interrupted)?;
-        let mut counts: HashMap<String, usize> = HashMap::new();
+        let mut counts: BTreeMap<String, usize> = BTreeMap::new();
         for &c in &s.symbols {
             *counts.entry((c as char).to_string()).or_default() += 1;
         }
