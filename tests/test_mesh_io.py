@@ -284,6 +284,12 @@ def test_a_saved_plant_loads_back_leaf_for_leaf(tmp_path, name, ext):
     assert np.array_equal(back.leaf_vertices, stored.astype(np.float64))
     assert np.array_equal(back.leaf_cluster, plant.leaf_cluster)
     assert np.array_equal(back.leaf_tree, plant.leaf_tree) and back.trees == plant.trees
+    if ext == ".obj":
+        # Exact coordinates, so the same leaf records to the bit (a level of
+        # detail or an orchard carried its leaves' normals, areas and centres
+        # turned or scaled, which the reloaded polygons gave again 1e-15 off).
+        for field in ("leaf_normals", "leaf_areas", "leaf_centers"):
+            assert np.array_equal(getattr(back, field), getattr(plant, field)), field
 
 
 @pytest.mark.parametrize("ext", [".ply", ".glb"])
@@ -399,6 +405,9 @@ def test_a_saved_plant_loads_back_with_its_wood(tmp_path, ext):
     if ext == ".obj":
         np.testing.assert_array_equal(lit[1].sky_view_factor, lit[0].sky_view_factor)
         np.testing.assert_array_equal(lit[1].ground_sky_view_factor, lit[0].ground_sky_view_factor)
+        # ... and the same light to the bit, sun and sky, front and back.
+        np.testing.assert_array_equal(lit[1].front_xyz, lit[0].front_xyz)
+        np.testing.assert_array_equal(lit[1].back_xyz, lit[0].back_xyz)
     else:
         np.testing.assert_allclose(lit[1].sky_view_factor, lit[0].sky_view_factor, atol=0.01)
     # ... and the wood does hide something there (the test could fail).

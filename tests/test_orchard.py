@@ -33,7 +33,12 @@ def test_placed_turns_then_moves_everything():
     assert np.allclose(q.leaf_centers, _turned(p.leaf_centers, 30.0) + move, atol=1e-12)
     assert np.allclose(q.leaf_normals, _turned(p.leaf_normals, 30.0), atol=1e-12)
     assert np.allclose(q.branch_tops(), _turned(p.branch_tops(), 30.0) + move, atol=1e-12)
-    assert np.array_equal(q.leaf_areas, p.leaf_areas)
+    # Each record is the moved polygon's own (as from_leaves and a reloaded
+    # .obj give it), so the area is kept to rounding, not carried over.
+    np.testing.assert_allclose(q.leaf_areas, p.leaf_areas, rtol=1e-12)
+    again = pp.Plant.from_leaves(q.leaf_vertices)
+    for field in ("leaf_normals", "leaf_areas", "leaf_centers"):
+        assert np.array_equal(getattr(again, field), getattr(q, field)), field
     assert q.trees == 1 and np.all(q.leaf_tree == 0)
     assert q.source == p.source
 

@@ -159,9 +159,18 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
     for (i, scale) in kept {
         let mut leaf = plant.leaves[i].clone();
         let c = leaf.center;
+        let first = out.leaf_vertices.len();
         out.leaf_vertices
             .extend(plant.leaf_polygon(i).iter().map(|&v| c + (v - c) * scale));
-        leaf.area *= scale * scale;
+        // The record of the scaled polygon itself, as `from_leaves` (and so a
+        // saved and reloaded plant) gives it; the scaled area and kept normal
+        // and centre differ from it in the last bits.
+        match super::leaf_from_polygon(i, &out.leaf_vertices[first..], None) {
+            Ok(scaled) => {
+                (leaf.center, leaf.normal, leaf.area) = (scaled.center, scaled.normal, scaled.area)
+            }
+            Err(_) => leaf.area *= scale * scale,
+        }
         if leaf.branch.is_some() {
             leaf.branch = nearest_alive(leaf.branch);
         }

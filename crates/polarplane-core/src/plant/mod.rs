@@ -667,14 +667,27 @@ impl Plant {
             }
             for (i, leaf) in plant.leaves.iter().enumerate() {
                 let v = plant.leaf_polygon(i);
+                let first = out.leaf_vertices.len();
                 for j in 0..k {
                     out.leaf_vertices
                         .push(place.transform_point3(v[j.min(v.len() - 1)]));
                 }
+                // The record of the moved polygon itself, as `from_leaves`
+                // (and so a saved and reloaded plant) gives it: the turned
+                // normal and moved centre differ from it in the last bits.
+                let moved = leaf_from_polygon(i, &out.leaf_vertices[first..], None);
+                let (center, normal, area) = match moved {
+                    Ok(m) => (m.center, m.normal, m.area),
+                    Err(_) => (
+                        place.transform_point3(leaf.center),
+                        turn * leaf.normal,
+                        leaf.area,
+                    ),
+                };
                 out.leaves.push(Leaf {
-                    center: place.transform_point3(leaf.center),
-                    normal: turn * leaf.normal,
-                    area: leaf.area,
+                    center,
+                    normal,
+                    area,
                     branch: leaf.branch.map(|b| b + ids),
                     cluster: leaf.cluster + clusters,
                     tree: leaf.tree + trees,
@@ -1011,10 +1024,14 @@ mod tests {
             assert!((q.center - want).length() < 1e-12);
             let n = DVec3::new(-p.normal.y, p.normal.x, p.normal.z);
             assert!((q.normal - n).length() < 1e-12);
-            assert_eq!(q.area, p.area);
-            // The recomputed normal of the moved polygon is the turned one.
-            let (area, _) = polygon_area_centroid(c.leaf_polygon(na + i));
-            assert!((area.normalize() - n).length() < 1e-9);
+            assert!((q.area - p.area).abs() < 1e-12 * p.area);
+            // The record is the moved polygon's own, to the bit (as a plant
+            // made from those polygons, or saved and loaded, has it).
+            let own = leaf_from_polygon(0, c.leaf_polygon(na + i), None).unwrap();
+            assert_eq!(
+                (q.center, q.normal, q.area),
+                (own.center, own.normal, own.area)
+            );
         }
         // The triangle padded to a quad by repeating its last vertex.
         let last = c.leaf_polygon(na + nb);
