@@ -22,3 +22,39 @@ def test_day_366_names_the_year():
     with pytest.raises(pp.errors.ParameterError, match="366 needs a leap year; year = 2025"):
         pp.Scene(pp.Site(45.0, 5.0), plant, 366, [12])
     assert pp.Scene(pp.Site(45.0, 5.0), plant, 366, [12], year=2024).day_of_year == 366
+
+
+def test_a_scenes_inputs_cannot_change_once_it_is_made():
+    # Its suns, skies and orientation tables are computed once and cached, so
+    # a changed input lit with the old ones while the tables' metadata named
+    # the new (turbidity), or mixed them (ground_albedo: the table's old, the
+    # ground's new); an array of hours the caller changed afterwards moved the
+    # scene's hours under its cached suns.
+    plant = pp.Plant.from_leaves(np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1.0]]]))
+    site = pp.Site(45.0, 5.0)
+    hours = np.array([9.0, 12.0])
+    pairs = [[10000.0, 50000.0], [20000.0, 80000.0]]
+    scene = pp.Scene(site, plant, 172, hours, sky_calibration=pairs)
+    hours[0], pairs[0][0] = 10.0, 0.0  # the caller's own arrays, copied
+    assert scene.solar_times.tolist() == [9.0, 12.0]
+    assert np.asarray(scene.sky_calibration).tolist() == [[10000.0, 50000.0], [20000.0, 80000.0]]
+    changes = {
+        "site": pp.Site(40.0, 5.0),
+        "plant": plant,
+        "day_of_year": 100,
+        "year": 2024,
+        "solar_times": [8.0, 9.0],
+        "turbidity": 6.0,
+        "ground_albedo": 0.5,
+        "sky_calibration": "none",
+        "ground": pp.Ground(extent=4.0),
+    }
+    for name, value in changes.items():
+        with pytest.raises(AttributeError, match=f"{name}: a Scene's inputs are fixed"):
+            setattr(scene, name, value)
+    light = pp.illuminate(scene, rings=8, sectors=16, stacks=3, slices=12, ground=False)
+    for shared in (light.hours, light.sun_direction, light.open_ground_illuminance):
+        with pytest.raises(ValueError, match="read-only"):
+            shared[0] = 0.0
+    assert light.to_dataframe().attrs["solar_times_h"] == [9.0, 12.0]
+    scene.leaf_reflectance = np.array([0.3, 0.1, 0.05])  # for rendering only: still free

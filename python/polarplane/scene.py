@@ -21,7 +21,7 @@ from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .ground import MAX_CELLS_PER_SIDE, Ground
 from .orientation import DEFAULT_SLICES, DEFAULT_STACKS, OrientationTable, horizontal_illuminance
-from .plant import Plant
+from .plant import Plant, _frozen
 from .render import LEAF_ALBEDO
 from .sky import CalibratedSky, PreethamSky, calibrate, clearsky_illuminance
 from .sky.calibration import MAX_TARGET_LUX, unmet_targets
@@ -35,17 +35,35 @@ DEFAULT_GROUND_RESOLUTION = 0.5
 #: How far below the ground (z = 0) a leaf vertex may lie before Scene warns [m].
 BELOW_GROUND_TOLERANCE = 1e-3
 
+#: A Scene's inputs, fixed once it is made: its suns, skies and tables are
+#: computed from them once and cached (``leaf_reflectance``, for rendering
+#: only, may still be set).
+FIXED_INPUTS = frozenset(
+    (
+        "site",
+        "plant",
+        "day_of_year",
+        "year",
+        "solar_times",
+        "turbidity",
+        "ground_albedo",
+        "sky_calibration",
+        "ground",
+    )
+)
+
 
 def _hours(solar_times: ArrayLike | str) -> NDArray[np.float64]:
     if isinstance(solar_times, str):  # "6-19", "6-19/0.5", "7,12,18", as the CLI takes
         try:
-            return np.asarray(parse_hours(solar_times), dtype=np.float64)
+            return _frozen(np.array(parse_hours(solar_times), dtype=np.float64))
         except ParameterError as err:
             raise ParameterError(f"solar_times: {str(err).removeprefix('hours: ')}") from None
     try:
         if any(isinstance(v, bool | np.bool_) for v in np.ravel(np.array(solar_times, object))):
             raise TypeError  # True is no hour (it would light 1:00)
-        t = np.atleast_1d(np.asarray(solar_times, dtype=np.float64))
+        # A copy: the caller's own array may change later, the scene's hours not.
+        t = np.atleast_1d(np.array(solar_times, dtype=np.float64))
     except (TypeError, ValueError):
         raise ParameterError(
             f"solar_times: must be a list of hours [h] or a text like '6-19', got {solar_times!r}"
@@ -55,7 +73,7 @@ def _hours(solar_times: ArrayLike | str) -> NDArray[np.float64]:
     if not np.all(np.isfinite(t)) or t.min() < 0.0 or t.max() > 24.0:
         raise ParameterError(f"solar_times: must lie in [0, 24] h, got {t.tolist()}")
     _check_increasing("solar_times", "hour", t)
-    return t
+    return _frozen(t)
 
 
 def _check_increasing(name: str, each: str, hours: NDArray[np.float64]) -> None:
@@ -168,6 +186,12 @@ class Scene:
         Calendar year of ``day_of_year`` (the SPA's ephemeris and the year's
         length), in [1678, 2261]; default 2025.
 
+    The inputs are fixed once the scene is made (:data:`FIXED_INPUTS`): its
+    suns, skies and orientation tables are computed once and cached, so
+    setting one raises AttributeError (make another Scene); ``solar_times``,
+    a given ``sky_calibration`` and the cached per-hour arrays are read-only
+    copies. ``leaf_reflectance`` (rendering only) may be set.
+
     Raises
     ------
     ParameterError
@@ -226,6 +250,9 @@ class Scene:
         self.solar_times = _hours(solar_times)
         self.sky_calibration = sky_calibration
         self._targets()  # checked now, used when the skies are made
+        if not (isinstance(sky_calibration, str) or sky_calibration is None):
+            # A read-only copy of the checked pairs: the caller's list may change.
+            self.sky_calibration = _frozen(np.array(sky_calibration, dtype=np.float64))
         self.leaf_reflectance = refl
         if ground is None:
             ground = default_ground(plant)
@@ -248,6 +275,15 @@ class Scene:
                     stacklevel=2,
                 )
         self._tables: dict[tuple[int, ...], OrientationTable] = {}
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # Set in __init__ only (``_tables``, its last, not yet there).
+        if name in FIXED_INPUTS and "_tables" in self.__dict__:
+            raise AttributeError(
+                f"{name}: a Scene's inputs are fixed once it is made (its suns, skies and "
+                "tables are cached from them); make another Scene with the new value"
+            )
+        super().__setattr__(name, value)
 
     @classmethod
     def at_times(cls, site: Site, plant: Plant, times: Any, **kwargs: Any) -> Scene:
@@ -302,8 +338,8 @@ class Scene:
 
     @cached_property
     def sun_directions(self) -> NDArray[np.float64]:
-        """(H, 3) unit vectors towards the sun (x east, y north, z up)."""
-        return np.array([np.asarray(s.direction, dtype=np.float64) for s in self.suns])
+        """(H, 3) unit vectors towards the sun (x east, y north, z up), read-only."""
+        return _frozen(np.array([np.asarray(s.direction, dtype=np.float64) for s in self.suns]))
 
     def _targets(self) -> list[Any]:
         """The calibration target of every hour, checked: "clearsky", "none" or
@@ -387,24 +423,28 @@ class Scene:
 
     @cached_property
     def sun_normal_xyz(self) -> NDArray[np.float64]:
-        """(H, 3) XYZ illuminance of the direct beam on a surface facing the sun [lux]."""
-        return np.array(
-            [
-                np.asarray(s.sun_normal_xyz, dtype=np.float64) if sd[2] > 0 else np.zeros(3)
-                for s, sd in zip(self.skies, self.sun_directions, strict=True)
-            ]
+        """(H, 3) XYZ illuminance of the direct beam on a surface facing the sun
+        [lux], read-only."""
+        return _frozen(
+            np.array(
+                [
+                    np.asarray(s.sun_normal_xyz, dtype=np.float64) if sd[2] > 0 else np.zeros(3)
+                    for s, sd in zip(self.skies, self.sun_directions, strict=True)
+                ]
+            )
         )
 
     @cached_property
     def open_ground_xyz(self) -> NDArray[np.float64]:
-        """(H, 3) XYZ illuminance on the open horizontal ground, sky plus sun [lux]."""
-        return np.array([horizontal_illuminance(s) for s in self.skies])
+        """(H, 3) XYZ illuminance on the open horizontal ground, sky plus sun
+        [lux], read-only."""
+        return _frozen(np.array([horizontal_illuminance(s) for s in self.skies]))
 
     @cached_property
     def diffuse_horizontal_xyz(self) -> NDArray[np.float64]:
-        """(H, 3) XYZ illuminance of the open sky on a horizontal surface [lux]."""
+        """(H, 3) XYZ illuminance of the open sky on a horizontal surface [lux], read-only."""
         beam = self.sun_normal_xyz * np.maximum(self.sun_directions[:, 2:3], 0.0)
-        return self.open_ground_xyz - beam
+        return _frozen(self.open_ground_xyz - beam)
 
     def table(
         self,
@@ -430,10 +470,11 @@ class Scene:
         return self._tables[key]
 
     def __repr__(self) -> str:
-        t = self.solar_times
+        t, cal = self.solar_times, self.sky_calibration
+        cal = cal.tolist() if isinstance(cal, np.ndarray) else cal
         return (
             f"Scene(site=({self.site.latitude:g}, {self.site.longitude:g}), "
             f"day_of_year={self.day_of_year}, solar_times={t.min():g}..{t.max():g} h "
             f"({self.hours}), leaves={len(self.plant)}, turbidity={self.turbidity:g}, "
-            f"ground_albedo={self.ground_albedo:g}, sky_calibration={self.sky_calibration!r})"
+            f"ground_albedo={self.ground_albedo:g}, sky_calibration={cal!r})"
         )
