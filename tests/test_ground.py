@@ -70,3 +70,25 @@ def test_quads_face_up_and_normals_are_unit():
 def test_bad_parameters_are_refused(kwargs, name):
     with pytest.raises(pp.ParameterError, match=name):
         pp.Ground(**kwargs)
+
+
+def test_a_grounds_inputs_cannot_change_once_it_is_made():
+    # Its mesh is made from them once: a new extent or seed set afterwards
+    # left the old vertices under it, and the light of the leaves read the
+    # ground's grid from the new extent and cells while its masks kept the
+    # old mesh (and the tables' metadata named the new values).
+    g = pp.Ground(extent=4.0, resolution=1.0, seed=2)
+    for name, value in [
+        ("extent", 8.0),
+        ("resolution", 0.5),
+        ("cells", 8),
+        ("perturbation", 0.0),
+        ("height_jitter", 0.1),
+        ("seed", 3),
+        ("vertices", np.zeros((25, 3))),
+        ("quads", g.quads[:1]),
+        ("normals", g.normals),
+    ]:
+        with pytest.raises(AttributeError, match=f"{name}: a Ground's inputs are fixed"):
+            setattr(g, name, value)
+    assert g.extent == 4.0 and g.cells == 4 and g.seed == 2

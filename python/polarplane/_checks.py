@@ -240,3 +240,25 @@ def writable(option: str, path: Path, folder: bool = False) -> Path:
                 )
             break
     return path
+
+
+class FixedInputs:
+    """A value whose inputs are fixed once it is made: what it computes from
+    them (a mesh, suns, skies, tables) is made or cached once, so setting one
+    of ``_fixed`` after ``__init__`` has called :meth:`_made` raises
+    AttributeError naming it; other attributes stay free."""
+
+    _fixed: frozenset[str] = frozenset()
+
+    def _made(self) -> None:
+        """Called at the end of ``__init__``: from now on the inputs are fixed."""
+        object.__setattr__(self, "_inputs_fixed", True)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        if name in self._fixed and self.__dict__.get("_inputs_fixed", False):
+            kind = type(self).__name__
+            raise AttributeError(
+                f"{name}: a {kind}'s inputs are fixed once it is made (what it computes from "
+                f"them is made once and kept); make another {kind} with the new value"
+            )
+        super().__setattr__(name, value)

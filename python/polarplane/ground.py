@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ._checks import number, whole
+from ._checks import FixedInputs, number, whole
 from .errors import ParameterError
 
 __all__ = ["Ground"]
@@ -37,7 +37,7 @@ def _positive(name: str, value: float, unit: str) -> float:
     return v
 
 
-class Ground:
+class Ground(FixedInputs):
     """A perturbed quad mesh on z = 0, centred on the origin.
 
     Args:
@@ -62,10 +62,31 @@ class Ground:
         quad_areas: (Q,) areas [m^2].
         cells: cells per side.
 
+    The mesh is made once from the inputs, which are fixed after: setting
+    any of the parameters or arrays above raises AttributeError (make
+    another Ground).
+
     Raises ParameterError for an extent or resolution that is not > 0 [m],
     more than 4096 cells per side, a perturbation outside [0, half a cell)
     or a height jitter < 0 [m], or a seed that is not a whole number >= 0.
     """
+
+    _fixed = frozenset(
+        (
+            "extent",
+            "resolution",
+            "perturbation",
+            "height_jitter",
+            "seed",
+            "cells",
+            "vertices",
+            "quads",
+            "triangles",
+            "normals",
+            "quad_normals",
+            "quad_areas",
+        )
+    )
 
     def __init__(
         self,
@@ -151,6 +172,7 @@ class Ground:
             self.quad_areas,
         ):
             a.flags.writeable = False
+        self._made()
 
     @property
     def area(self) -> float:

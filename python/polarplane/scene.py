@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._checks import days_in_year, number, parse_hours, whole
+from ._checks import FixedInputs, days_in_year, number, parse_hours, whole
 from .dome import DEFAULT_DOME_LEVEL
 from .errors import ParameterError
 from .ground import MAX_CELLS_PER_SIDE, Ground
@@ -146,7 +146,7 @@ def default_ground(
     return Ground(extent=extent, resolution=res, perturbation=perturbation, seed=1)
 
 
-class Scene:
+class Scene(FixedInputs):
     """A plant on a ground at a site, lit over a list of solar hours.
 
     Parameters
@@ -200,6 +200,8 @@ class Scene:
         them solar times that are not increasing or lie outside [0, 24] h,
         and a ``sky_calibration`` that is not one of the forms above.
     """
+
+    _fixed = FIXED_INPUTS
 
     def __init__(
         self,
@@ -275,15 +277,7 @@ class Scene:
                     stacklevel=2,
                 )
         self._tables: dict[tuple[int, ...], OrientationTable] = {}
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        # Set in __init__ only (``_tables``, its last, not yet there).
-        if name in FIXED_INPUTS and "_tables" in self.__dict__:
-            raise AttributeError(
-                f"{name}: a Scene's inputs are fixed once it is made (its suns, skies and "
-                "tables are cached from them); make another Scene with the new value"
-            )
-        super().__setattr__(name, value)
+        self._made()
 
     @classmethod
     def at_times(cls, site: Site, plant: Plant, times: Any, **kwargs: Any) -> Scene:
