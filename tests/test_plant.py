@@ -643,3 +643,18 @@ def test_a_grammar_saved_with_a_byte_order_mark_grows(tmp_path, capsys):
     p = pp.Plant.load(out)
     assert len(p) == 1 and len(p.branch_ids) == 1
     assert p.leaf_areas[0] == pytest.approx(0.04, rel=1e-12)
+
+
+def test_a_plants_geometry_cannot_be_replaced_once_it_is_made():
+    # Its occlusion masks and daylight coefficients are kept on it, keyed by
+    # the lighting settings, not by the geometry: new leaves set on it were
+    # lit through the masks of the old ones.
+    plant = pp.tree("paper", seed=1).level(4)
+    for name in ("leaf_vertices", "leaf_normals", "leaf_centers", "leaf_areas", "leaf_tree"):
+        with pytest.raises(AttributeError, match=f"{name}: a Plant's inputs are fixed"):
+            setattr(plant, name, getattr(plant, name).copy())
+    for name in ("branch_transforms", "branch_base_radii", "clusters", "_core"):
+        with pytest.raises(AttributeError, match=f"{name}: a Plant's inputs are fixed"):
+            setattr(plant, name, getattr(plant, name))
+    plant.source, plant.seed = "renamed", 7  # what made it, for the tables: free
+    assert (plant.source, plant.seed) == ("renamed", 7)

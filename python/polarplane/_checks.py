@@ -250,8 +250,11 @@ class FixedInputs:
 
     _fixed: frozenset[str] = frozenset()
 
-    def _made(self) -> None:
-        """Called at the end of ``__init__``: from now on the inputs are fixed."""
+    def _made(self, fixed: Any = None) -> None:
+        """Called at the end of ``__init__``: from now on the inputs (``_fixed``,
+        or the names ``fixed`` if given) are fixed."""
+        if fixed is not None:
+            object.__setattr__(self, "_fixed", frozenset(fixed))
         object.__setattr__(self, "_inputs_fixed", True)
 
     def __setattr__(self, name: str, value: Any) -> None:

@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
-from ._checks import flag, number, whole
+from ._checks import FixedInputs, flag, number, whole
 from .errors import GeometryError, ParameterError
 
 __all__ = [
@@ -234,7 +234,7 @@ def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | Non
     return [ids, parents, lengths, base_r, top_r, transforms, bears, trees]
 
 
-class Plant:
+class Plant(FixedInputs):
     """Branches and leaves of a plant, as numpy arrays in metres (z up).
 
     Make one with :meth:`from_lsystem`, :func:`tree`, :meth:`from_leaves` or
@@ -263,6 +263,12 @@ class Plant:
         source: what made the plant (preset name, "lsystem", a file, "leaves";
             for :func:`orchard` the block's trees, spacing, rows and turns).
         seed: the L-system seed, or None.
+
+    The geometry is fixed once made (the arrays above and :attr:`clusters`:
+    setting one raises AttributeError), as the occlusion masks and daylight
+    coefficients kept on the plant (``illuminate``'s ``reuse_masks``) are
+    those of its leaves and branches; ``source`` and ``seed``, which only
+    name what made it, may be set.
     """
 
     def __init__(self, core: _core.PlantCore, source: str = "", seed: int | None = None):
@@ -292,6 +298,7 @@ class Plant:
             sizes=_frozen(a["cluster_sizes"]),
             branch=_frozen(a["cluster_branch"]),
         )
+        self._made(set(self.__dict__) - {"source", "seed"})  # the geometry, all set above
 
     # --- making plants ---
 
