@@ -592,3 +592,17 @@ def test_pngs_carry_an_srgb_profile(tmp_path):
         assert np.array_equal(np.asarray(im), image)  # the values as given
         profile = ImageCms.ImageCmsProfile(BytesIO(im.info["icc_profile"]))
     assert "sRGB" in ImageCms.getProfileDescription(profile)
+
+
+def test_the_srgb_profile_is_the_same_bytes_every_time():
+    # LittleCMS stamps a new profile with the current second (the header's
+    # creation date, bytes 24-35), so every PNG written a second apart had
+    # other bytes for the same pixels and text.
+    import time
+
+    from polarplane.render import srgb_icc_profile
+
+    first = srgb_icc_profile.__wrapped__()
+    time.sleep(1.05)
+    again = srgb_icc_profile.__wrapped__()
+    assert first is not None and again == first

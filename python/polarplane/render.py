@@ -836,17 +836,29 @@ def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]
     return np.round(colour.linear_srgb_to_srgb(rgb) * 255.0).astype(np.uint8)
 
 
+#: The creation date and time (year, month, day, hour, minute, second) the
+#: sRGB profile's header holds (ICC.1, bytes 24 to 35): fixed, where LittleCMS
+#: stamps the current second, which gave the same image other bytes on every run.
+ICC_PROFILE_DATE = (2000, 1, 1, 0, 0, 0)
+
+
 @functools.cache
 def srgb_icc_profile() -> bytes | None:
     """The bytes of an sRGB ICC profile (LittleCMS's, through Pillow's
     ImageCms; 588 bytes) that the PNGs carry, so colour-managed viewers show
-    them as the sRGB they are; None where Pillow was built without it."""
+    them as the sRGB they are, dated :data:`ICC_PROFILE_DATE` so that they are
+    the same bytes on every run; None where Pillow was built without it."""
     try:
         from PIL import ImageCms
 
-        return bytes(ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes())
+        raw = bytearray(ImageCms.ImageCmsProfile(ImageCms.createProfile("sRGB")).tobytes())
     except (ImportError, OSError, ValueError):  # pragma: no cover - Pillow without LittleCMS
         return None
+    # The date is free to set while the profile carries no ID (bytes 84 to 99,
+    # an MD5 over the header's date among the rest; LittleCMS writes zeros).
+    if len(raw) >= 128 and not any(raw[84:100]):
+        raw[24:36] = b"".join(v.to_bytes(2, "big") for v in ICC_PROFILE_DATE)
+    return bytes(raw)
 
 
 def save_srgb_png(image: Any, path: str | Path, text: dict[str, str] | None = None) -> Path:
