@@ -197,8 +197,8 @@ class GapFraction:
         logs, times its ACF; see :meth:`clumping_index`), so the gaps between
         points' views count and clumping between them lowers it. The mean
         of the per-point values lies above it even under a random canopy:
-        the log of a ring's sampled gap is biased up by about its variance /
-        (2 gap²) (1-3 % for the random canopies of docs/gaps.md).
+        minus the log of a ring's sampled gap is biased up by about its
+        variance / (2 gap²) (1-3 % for the random canopies of docs/gaps.md).
 
         It is the effective LAI: clumping is not corrected for (see
         :meth:`clumping_index`), and branches
@@ -311,7 +311,7 @@ class GapFraction:
         warning, and so is a pooled gap below that: Ω is then an upper bound
         (1 for a ring shut everywhere); use fewer, longer segments. Each
         segment's gap is a sample of few rays, and the log of a sample is
-        biased up by about its variance / (2 gap²), so even a random canopy
+        biased down by about its variance / (2 gap²), so even a random canopy
         reads Ω a little under 1 (0.979 under the random canopy of LAI 1.5 in
         docs/gaps.md at 32 x 64, 0.984 expected of binomial sampling). ParameterError as for
         :meth:`effective_lai`, or for ``segments`` not a whole number
