@@ -658,3 +658,19 @@ def test_a_plants_geometry_cannot_be_replaced_once_it_is_made():
             setattr(plant, name, getattr(plant, name))
     plant.source, plant.seed = "renamed", 7  # what made it, for the tables: free
     assert (plant.source, plant.seed) == ("renamed", 7)
+
+
+def test_a_subclass_keeps_its_own_attributes_free():
+    # Only the geometry is fixed: the names were taken from what the
+    # instance held at the end of Plant.__init__, so an attribute a subclass
+    # set before calling it was fixed too.
+    class Tagged(pp.Plant):
+        def __init__(self, core, source="", seed=None):
+            self.tag = "untagged"
+            super().__init__(core, source, seed)
+
+    plant = Tagged.from_leaves(np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1.0]]]))
+    plant.tag = "mine"
+    assert plant.tag == "mine"
+    with pytest.raises(AttributeError, match="leaf_vertices: a Tagged's inputs are fixed"):
+        plant.leaf_vertices = plant.leaf_vertices

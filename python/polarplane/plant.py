@@ -272,6 +272,8 @@ class Plant(FixedInputs):
     """
 
     def __init__(self, core: _core.PlantCore, source: str = "", seed: int | None = None):
+        # What a subclass set before calling this is its own, not the geometry.
+        own = set(self.__dict__)
         self._core = core
         self.source = source
         self.seed = seed
@@ -298,7 +300,7 @@ class Plant(FixedInputs):
             sizes=_frozen(a["cluster_sizes"]),
             branch=_frozen(a["cluster_branch"]),
         )
-        self._made(set(self.__dict__) - {"source", "seed"})  # the geometry, all set above
+        self._made(set(self.__dict__) - own - {"source", "seed"})  # the geometry, set above
 
     # --- making plants ---
 
