@@ -92,3 +92,19 @@ def test_a_grounds_inputs_cannot_change_once_it_is_made():
         with pytest.raises(AttributeError, match=f"{name}: a Ground's inputs are fixed"):
             setattr(g, name, value)
     assert g.extent == 4.0 and g.cells == 4 and g.seed == 2
+
+
+def test_a_fixed_input_cannot_be_deleted_either():
+    # Setting one raised AttributeError, but del took it away, leaving a
+    # Ground, Scene or Plant without it (repr and lighting then failed).
+    g = pp.Ground(extent=4.0, resolution=1.0)
+    quad = np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1.0]]])
+    plant = pp.Plant.from_leaves(quad)
+    scene = pp.Scene(pp.Site(45.0, 5.0), plant, 172, [12.0], ground=g)
+    fixed_inputs = [(g, "extent"), (g, "vertices"), (scene, "turbidity"), (plant, "leaf_areas")]
+    for value, name in fixed_inputs:
+        fixed = f"{name}: a {type(value).__name__}'s inputs are fixed"
+        with pytest.raises(AttributeError, match=fixed):
+            delattr(value, name)
+    assert g.extent == 4.0 and scene.turbidity == 3.0 and len(plant.leaf_areas) == 1
+    del plant.source  # what made it stays free

@@ -245,8 +245,8 @@ def writable(option: str, path: Path, folder: bool = False) -> Path:
 class FixedInputs:
     """A value whose inputs are fixed once it is made: what it computes from
     them (a mesh, suns, skies, tables) is made or cached once, so setting one
-    of ``_fixed`` after ``__init__`` has called :meth:`_made` raises
-    AttributeError naming it; other attributes stay free."""
+    of ``_fixed`` after ``__init__`` has called :meth:`_made` (or deleting
+    one) raises AttributeError naming it; other attributes stay free."""
 
     _fixed: frozenset[str] = frozenset()
 
@@ -257,11 +257,18 @@ class FixedInputs:
             object.__setattr__(self, "_fixed", frozenset(fixed))
         object.__setattr__(self, "_inputs_fixed", True)
 
-    def __setattr__(self, name: str, value: Any) -> None:
+    def _check_free(self, name: str) -> None:
         if name in self._fixed and self.__dict__.get("_inputs_fixed", False):
             kind = type(self).__name__
             raise AttributeError(
                 f"{name}: a {kind}'s inputs are fixed once it is made (what it computes from "
                 f"them is made once and kept); make another {kind} with the new value"
             )
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        self._check_free(name)
         super().__setattr__(name, value)
+
+    def __delattr__(self, name: str) -> None:
+        self._check_free(name)
+        super().__delattr__(name)
