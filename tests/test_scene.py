@@ -58,3 +58,18 @@ def test_a_scenes_inputs_cannot_change_once_it_is_made():
             shared[0] = 0.0
     assert light.to_dataframe().attrs["solar_times_h"] == [9.0, 12.0]
     scene.leaf_reflectance = np.array([0.3, 0.1, 0.05])  # for rendering only: still free
+
+
+def test_the_leaf_reflectance_is_the_scenes_own_copy():
+    # Given as an array the caller changes later, the scene's leaf colour
+    # (what renders and the lit .glb use) stays the one it was made with.
+    refl = np.array([0.1, 0.2, 0.05])
+    scene = pp.Scene(
+        pp.Site(39.28583, -0.26917),
+        pp.tree("paper", seed=1).level(4),
+        175,
+        [12],
+        leaf_reflectance=refl,
+    )
+    refl[:] = 0.9
+    assert scene.leaf_reflectance.tolist() == [0.1, 0.2, 0.05]

@@ -230,7 +230,7 @@ class Scene(FixedInputs):
         self.turbidity = number("turbidity", turbidity, 1.7, 10.0, "[-]")
         self.ground_albedo = number("ground_albedo", ground_albedo, 0.0, 1.0, "[-]")
         try:
-            refl = np.asarray(leaf_reflectance, dtype=np.float64)
+            refl = np.array(leaf_reflectance, dtype=np.float64)  # a copy: the caller's may change
         except (TypeError, ValueError):
             refl = np.full(1, np.nan)
         if refl.shape != (3,) or not np.all((refl >= 0.0) & (refl <= 1.0)):
