@@ -598,11 +598,9 @@ def test_the_srgb_profile_is_the_same_bytes_every_time():
     # LittleCMS stamps a new profile with the current second (the header's
     # creation date, bytes 24-35), so every PNG written a second apart had
     # other bytes for the same pixels and text.
-    import time
+    from polarplane.render import ICC_PROFILE_DATE, srgb_icc_profile
 
-    from polarplane.render import srgb_icc_profile
-
-    first = srgb_icc_profile.__wrapped__()
-    time.sleep(1.05)
-    again = srgb_icc_profile.__wrapped__()
-    assert first is not None and again == first
+    profile = srgb_icc_profile.__wrapped__()
+    assert profile is not None
+    stamped = b"".join(v.to_bytes(2, "big") for v in ICC_PROFILE_DATE)
+    assert profile[24:36] == stamped and srgb_icc_profile.__wrapped__() == profile
