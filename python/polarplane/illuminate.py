@@ -134,8 +134,13 @@ def inside_branches(plant: Plant, points: Any) -> NDArray[np.bool_]:
     in the masks and rays (docs/visibility.md), deeper than 1e-5 of its size
     (a point on the bark is outside), where a ray leaving the point starts
     in the wood and its mask is all occluded."""
+    return _inside_prisms(branch_cones(plant), points)
+
+
+def _inside_prisms(cones: NDArray[np.float64], points: Any) -> NDArray[np.bool_]:
+    """(P,) whether each of ``points`` (P, 3) [m] lies inside the six-sided
+    prism of one of ``cones`` (B, 9), by the core's hierarchy of the prisms."""
     c = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
-    cones = branch_cones(plant)
     if not len(cones) or not len(c):
         return np.zeros(len(c), bool)
     wood = _core.OcclusionScene(np.zeros((0, 3, 3)), np.ascontiguousarray(cones), 0)
@@ -156,8 +161,7 @@ def inside_cones(cones: NDArray[np.float64], points: Any) -> NDArray[np.bool_]:
     # radius r), found by the core's hierarchy; each then against every cone.
     wide = np.array(cones, dtype=np.float64)
     wide[:, 7:9] *= 1.2
-    wood = _core.OcclusionScene(np.zeros((0, 3, 3)), np.ascontiguousarray(wide), 0)
-    near = np.flatnonzero(np.asarray(wood.inside(pts), dtype=np.bool_))
+    near = np.flatnonzero(_inside_prisms(wide, pts))
     base, axis, length = cones[:, :3], cones[:, 3:6], cones[:, 6]
     r0, r1 = cones[:, 7], cones[:, 8]
     for k in range(0, len(near), 32):
@@ -181,8 +185,8 @@ def leaves_inside_branches(plant: Plant) -> NDArray[np.bool_]:
     sees it fully occluded, or (between the prism and the cone, 3 of the
     conifer's) sees sky the rays do not, so its relative errors are
     meaningless; comparisons leave them out (docs/accuracy.md)."""
-    c = plant.leaf_centers
-    return inside_branches(plant, c) | inside_cones(branch_cones(plant), c)
+    c, cones = plant.leaf_centers, branch_cones(plant)
+    return _inside_prisms(cones, c) | inside_cones(cones, c)
 
 
 def relative_errors(
