@@ -319,9 +319,10 @@ def sun_position(
     ``UTC = AST - longitude/15 - E/60`` [h, E in min]. E itself depends on the
     instant, so the conversion iterates: start with E = 0, compute the UTC
     instant, take E from the SPA at that instant (pvlib returns it as
-    ``equation_of_time``), and repeat. E changes by less than 0.01 min per hour,
-    so the iteration converges to below a millisecond in three steps; it runs
-    until the instants move by less than 1 ms (at most 6 steps).
+    ``equation_of_time``), and repeat. E changes by at most 0.021 min per
+    hour (late December), so the iteration converges to below a millisecond in
+    three steps; it runs until the instants move by less than 1 ms (at most 6
+    steps).
     """
     import pandas as pd
 

@@ -172,8 +172,8 @@ def clearsky_illuminance(
     (:func:`perez_luminous_efficacy`) convert them to lux. Zero when the sun is down.
     A UserWarning says when the clear sky passes more light than the
     extraterrestrial (global horizontal above E0 cos Z, or direct normal above
-    E0): pvlib's model does so above about 4.2 to 4.6 km elevation (the
-    lower the clearer the air: 4.2 km at T_L = 1.7, 4.6 km at 10).
+    E0): pvlib's model does so above about 4.1 to 4.6 km elevation (the
+    lower the clearer the air: 4.1 km at T_L = 1.7, 4.6 km at 10).
 
     Parameters
     ----------
@@ -221,7 +221,7 @@ def clearsky_illuminance(
     dni = np.where(up, cs["dni"].to_numpy(dtype=float), 0.0)
     ghi = np.where(up, cs["ghi"].to_numpy(dtype=float), 0.0)
     # No clear sky passes more light than reaches the top of the atmosphere;
-    # Ineichen-Perez's altitude factors do above about 4.2 km (pvlib issue 285).
+    # Ineichen-Perez's altitude factors do above about 4.1 km (pvlib issue 285).
     if np.any((ghi > e0 * np.cos(np.radians(zen_up))) | (dni > e0)):
         warnings.warn(
             f"clearsky: pvlib's Ineichen-Perez clear sky at elevation {site.elevation:g} m "
