@@ -122,7 +122,7 @@ def test_ground_under_the_tree_is_darker_and_the_shadow_lies_away_from_the_sun(t
     assert open_ground == pytest.approx(rho * e_open / np.pi, rel=0.03)
     if hour == 12.0:
         # At noon the ground under the crown (within 2 m of the trunk, seen through the
-        # crown's gaps) is darker than open ground: measured 0.57 of it; without the
+        # crown's gaps) is darker than open ground: measured 0.59 of it; without the
         # sun's shadow rays it would be 0.97 (the sky's occlusion alone).
         assert np.nanmean(y[r < 2.0]) < 0.75 * open_ground
     # The shadow (ground darker than half the open ground) lies on the side away from the sun.
