@@ -49,6 +49,17 @@ def test_the_lsystem_page_python_block_runs(tmp_path, monkeypatch):
     assert (tmp_path / "tree.obj").is_file()
 
 
+def test_the_raycast_page_python_block_runs():
+    # Its comments say what comes out: the sky view factor under the unit square
+    # near 1 - 0.5541264 (analytic), the closest hit 1 m up on the leaf (kind 0).
+    page = ROOT / "docs" / "raycast.md"
+    names: dict[str, object] = {}
+    exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
+    svf, hits = names["svf"], names["hits"]
+    assert svf[0] == pytest.approx(1 - 0.5541264, abs=0.01)
+    assert hits.t[0] == pytest.approx(1.0) and hits.kind[0] == 0
+
+
 def test_the_gaps_page_python_block_runs(tmp_path, monkeypatch):
     page = ROOT / "docs" / "gaps.md"
     monkeypatch.chdir(tmp_path)  # it writes gaps.png
