@@ -211,7 +211,7 @@ def test_golden_image():
     0.04 (room for a few edge samples to flip with floating-point differences
     between machines). Measured sensitivity: leaf albedo +5 % puts 1.3 % of the
     pixels more than 2 off, ground sky illuminance +5 % 0.8 %, sky +5 % 33 %,
-    another jitter seed 3 % (mean 1.2).
+    another jitter seed (0, 1, 8, 11 for the 7 used) 3.0-3.2 % (mean 1.0-1.2).
     """
     got = _golden_render().astype(int)
     with Image.open(GOLDEN) as im:
@@ -389,16 +389,17 @@ def test_ground_colour_has_the_albedo_as_luminance_factor(albedo):
     """The images' ground reflects as much as the illumination's: its colour's luminance
     factor (IEC 61966-2-1: Y = 0.2126 R + 0.7152 G + 0.0722 B) is the albedo, the soil's
     hue up to where its red reaches 1, mixed towards white above (1: white). Clipping the
-    scaled soil colour instead gave 0.866 for 0.9 and 0.939 for 1."""
+    scaled soil colour instead gave 0.866 for 0.9 and 0.939 for 1; the Y of the inverted
+    four-decimal XYZ -> RGB matrix gave 0.99996 for 1 and was off by 2e-5 at 0.9."""
     from polarplane.render import GROUND_ALBEDO, ground_colour
 
     c = ground_colour(albedo)
     assert c.min() >= 0.0 and c.max() <= 1.0
-    assert float(c @ [0.2126, 0.7152, 0.0722]) == pytest.approx(albedo, abs=2e-4)
+    assert float(c @ [0.2126, 0.7152, 0.0722]) == pytest.approx(albedo, abs=1e-12)
     soil = np.asarray(GROUND_ALBEDO)
     if albedo <= 0.78:
         want = soil * (albedo / float(soil @ [0.2126, 0.7152, 0.0722]))
-        np.testing.assert_allclose(c, want, rtol=2e-4)
+        np.testing.assert_allclose(c, want, rtol=1e-12)
     if albedo == 1.0:
         np.testing.assert_allclose(c, [1.0, 1.0, 1.0])
 

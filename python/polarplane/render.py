@@ -98,6 +98,10 @@ PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3
 # XYZ -> linear sRGB as a right-multiplied matrix, and its inverse.
 _XYZ_TO_RGB_T = colour.xyz_to_linear_srgb(np.eye(3))
 _RGB_TO_XYZ_T = np.linalg.inv(_XYZ_TO_RGB_T)
+#: Luminance factor of each linear sRGB channel [-]: IEC 61966-2-1's Y row, whose
+#: sum (white) is 1. The inverse of the standard's four-decimal XYZ -> RGB matrix
+#: gives white 0.99996.
+_SRGB_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
 
 
 def _to_rgb(xyz: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -108,13 +112,14 @@ def ground_colour(albedo: float) -> NDArray[np.float64]:
     """The linear sRGB reflectance (3,) [-] of a ground of luminance factor ``albedo``
     (the illumination's ``Scene.ground_albedo``), in the colour of :data:`GROUND_ALBEDO`.
 
-    Its luminance factor (Y of the colour) is ``albedo`` exactly: GROUND_ALBEDO scaled,
+    Its luminance factor (IEC 61966-2-1's Y of the colour, 0.2126 R + 0.7152 G +
+    0.0722 B) is ``albedo`` to rounding: GROUND_ALBEDO scaled,
     and above the brightest soil of that colour (red at 1, luminance factor 0.79) mixed
     towards white, which ``albedo = 1`` reaches (fresh snow is white, not orange).
     """
     a = number("albedo", albedo, 0.0, 1.0, "[-]")
     base = np.asarray(GROUND_ALBEDO, dtype=np.float64)
-    y = _RGB_TO_XYZ_T[:, 1]  # luminance factor of each linear sRGB channel
+    y = _SRGB_LUMINANCE
     full = base / base.max()  # the brightest colour of that hue
     y_full = float(full @ y)
     if a <= y_full:
