@@ -674,9 +674,9 @@ NOTES = """## Reading the numbers
   behind a branch. Under a long horizontal cylinder of radius 0.1 m at 1 m
   (form factor r/h = 0.1 from a horizontal receiver), rays through the sector
   centres of a 256 x 512 plane hide 0.1002 and the masks 0.0906 (axis at 0
-  deg to the prism's frame), 0.0962 (15 deg), 0.0998 (30 deg); on the paper
+  deg to the prism's frame), 0.0963 (15 deg), 0.0998 (30 deg); on the paper
   tree (32 x 64, front faces, studied leaves) the masks leave 9501 of 6.69 M
-  sector centres open that rays against the cones find hidden (22 the other
+  sector centres open that rays against the cones find hidden (20 the other
   way), the leaves' open share 0.22 % larger on average (p95 0.91 %).
 - Relative errors are largest for leaves that see little sky: an error of a
   few hidden sectors is a large fraction of a small value. The by-view-factor
