@@ -70,6 +70,19 @@ def test_the_gaps_page_python_block_runs(tmp_path, monkeypatch):
     assert gaps.gap.shape == (2, 64) and gaps.open.shape == (2, 64, 128)
 
 
+def test_the_illumination_page_python_block_runs(tmp_path, monkeypatch):
+    page = ROOT / "docs" / "illumination.md"
+    monkeypatch.chdir(tmp_path)  # it writes leaves.parquet, leaves.csv and ground.csv
+    names: dict[str, object] = {}
+    exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
+    light, plant = names["light"], names["plant"]
+    assert light.sky_illuminance.shape == (len(plant), 14)
+    assert (tmp_path / "leaves.parquet").is_file() and (tmp_path / "leaves.csv").is_file()
+    # table="ground_daily": one row per ground vertex, with its share of open ground's DLI
+    header = (tmp_path / "ground.csv").read_text(encoding="utf-8").splitlines()[0]
+    assert "open_share" in header.split(",")
+
+
 def _command_lines() -> list[tuple[str, str]]:
     """Every ``polarplane ...`` line of a code block (fenced or indented) of
     the README and the docs, without its comment."""
