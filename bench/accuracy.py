@@ -497,12 +497,17 @@ def write_doc(out: dict[str, Any]) -> None:
             f"{pct(r['seed_diff_p95'])} | {pct(r['mean_of_seeds_sigma_mean'])} | "
             f"{pct(r['mean_of_seeds_sigma_p95'])} | {r['seconds_per_seed']:.0f} |"
         )
-    last = out["noise"][-1]
+    first, last = out["noise"][0], out["noise"][-1]
+    # How one seed's mean noise falls with the rays per leaf S, from the table.
+    fall = np.log(first["sigma_mean"] / last["sigma_mean"]) / np.log(
+        last["rays_per_leaf"] / first["rays_per_leaf"]
+    )
     L.append(
         f"\n**The reference's own noise: mean {pct(last['mean_of_seeds_sigma_mean'])}, "
         f"p95 {pct(last['mean_of_seeds_sigma_p95'])} per leaf-hour** (1 sigma, relative), both "
         "below the 0.5 % asked. Leaves with sky view factor < 0.1 dominate: their "
-        "one-seed noise is several times the others'. The noise falls as about S^-0.67 with "
+        "one-seed noise is several times the others'. One seed's mean noise falls as about "
+        f"S^-{fall:.2f} with "
         "S rays per leaf (stratification), faster than averaging seeds (S^-0.5), so a "
         "higher strata count is the cheaper way down; seeds are still needed to measure it. "
         "Seconds are for the front face, Y only (bench/reference.py), on the shared "
