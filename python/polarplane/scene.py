@@ -448,7 +448,16 @@ class Scene(FixedInputs):
         slices: int = DEFAULT_SLICES,
         dome_level: int = DEFAULT_DOME_LEVEL,
     ) -> OrientationTable:
-        """The orientation table of this scene's skies (built once per parameters)."""
+        """The orientation table of this scene's skies (built once per parameters).
+
+        ``rings`` x ``sectors`` default to the paper's 32 x 64 plane, as
+        :class:`PolarPlane`'s do; ``illuminate`` builds its table at its own
+        ``rings`` and ``sectors`` (64 x 128 by default), so ``scene.table(64, 128)``
+        is the one a default ``illuminate(scene)`` used. ``stacks`` x ``slices``
+        are the precomputed orientations (zenith bands x azimuths) and
+        ``dome_level`` the sky dome's subdivision level; the ranges and errors
+        are :meth:`OrientationTable.from_skies`'s.
+        """
         key = (rings, sectors, stacks, slices, dome_level)
         if key not in self._tables:
             self._tables[key] = OrientationTable.from_skies(
