@@ -21,7 +21,10 @@ ties are few and the rays really hit, so that it can fail.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
+import pandas as pd
 import pytest
 
 import polarplane as pp
@@ -411,3 +414,189 @@ def test_branches_false_ignores_the_branches_masks_of_a_preset_twig():
         want, tie = reference(points, normals, skip, polys, c)
         assert not ((got != want) & ~tie).any()
     assert (wood & ~bare).sum() > 0  # the branches really hide something
+
+
+# --- the light: ranges, monotonicity, order and position
+
+
+SITE = pp.Site(39.3, -0.27)
+FAST = {"rings": 16, "sectors": 32, "stacks": 3, "slices": 12, "dome_level": 2, "ground": False}
+
+
+def assert_finite_non_negative(light):
+    for name in ("sky_illuminance", "sun_illuminance", "ground_illuminance"):
+        for face in ("", "back_"):
+            a = np.asarray(getattr(light, face + name))
+            assert np.all(np.isfinite(a) & (a >= 0)), face + name
+
+
+def lit(polys, **kw):
+    scene = pp.Scene(
+        SITE, pp.Plant.from_leaves(polys), day_of_year=175, solar_times=[7.0, 12.0, 17.5]
+    )
+    return pp.illuminate(scene, "polar_plane", **{**FAST, **kw})
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_light_ranges_order_monotonicity_and_translation(seed):
+    rng = np.random.default_rng([seed, 99])
+    s = 10.0 ** rng.uniform(-2, 1)
+    n = int(rng.integers(4, 9))
+    polys = np.array(
+        [
+            quad(rng, (0, 0, 2 * s) + rng.uniform(-1, 1, 3) * s, s * rng.uniform(0.3, 0.9))
+            for _ in range(n)
+        ]
+    )
+    light = lit(polys)
+    assert_finite_non_negative(light)
+    svf = light.sky_view_factor
+    assert np.all((svf >= 0) & (svf <= 1))
+    # Never above the same leaf with nothing around it (occlusion=False: as
+    # the lone leaf, checked for one).
+    open_ = lit(polys, occlusion=False)
+    np.testing.assert_allclose(
+        lit(polys[:1]).sky_illuminance[0], open_.sky_illuminance[0], rtol=1e-12
+    )
+    assert np.all(light.sky_illuminance <= open_.sky_illuminance * (1 + 1e-12))
+    assert np.all(svf <= open_.sky_view_factor + 1e-15)
+    # Another leaf never brightens the others' sky.
+    more = lit(np.r_[polys, quad(rng, (0, 0, 2 * s), 0.7 * s, (0, 0, 1))[None]])
+    assert np.all(more.sky_illuminance[:n] <= light.sky_illuminance * (1 + 1e-12))
+    assert np.all(more.sky_view_factor[:n] <= svf + 1e-15)
+    assert np.all(more.sun_illuminance[:n] <= light.sun_illuminance * (1 + 1e-12) + 1e-9)
+    # The leaves' order does not matter.
+    perm = rng.permutation(n)
+    again = lit(polys[perm])
+    for name in ("sky_illuminance", "sun_illuminance", "sky_view_factor", "back_sky_illuminance"):
+        np.testing.assert_allclose(
+            getattr(again, name), getattr(light, name)[perm], rtol=1e-12, atol=1e-9
+        )
+    # Moving the plant (no ground mesh) changes only rounding.
+    moved = lit(polys + np.array([rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(0, 5)]))
+    for name in ("sky_illuminance", "sun_illuminance", "sky_view_factor"):
+        np.testing.assert_allclose(getattr(moved, name), getattr(light, name), rtol=1e-9, atol=1e-6)
+
+
+# --- the sun and the sky at the ends of their ranges
+
+
+def test_sun_positions_at_the_ends_of_the_ranges():
+    # Latitudes +-90, the polar circles, the date line; days 1, 365 and 366
+    # of a leap year; hours 0 and 24: finite positions in range, the sun on
+    # the meridian at 0, 12 and 24 h of apparent solar time, and at noon
+    # (away from the horizon's refraction) the zenith |latitude -
+    # declination| of the Astronomical Almanac's low-precision formula for
+    # the sun, independent of pvlib's SPA.
+    rng = np.random.default_rng(4)
+    lats = np.r_[-90, -66.56, 0, 66.56, 90, rng.uniform(-90, 90, 5)]
+    lons = np.r_[-180, 180, rng.uniform(-180, 180, 3)]
+    hours = [0.0, 6.0, 12.0, 18.0, 24.0]
+    for k, lat in enumerate(lats):
+        lon = lons[k % len(lons)]
+        for day, year in ((1, 2025), (365, 2025), (366, 2024), (int(rng.integers(2, 365)), 2025)):
+            sun = pp.sun_position(pp.Site(lat, lon), day, hours, year=year)
+            z, az = np.asarray(sun.zenith_deg), np.asarray(sun.azimuth_deg)
+            assert np.all(np.isfinite(z) & (z >= 0) & (z <= 180))
+            assert np.all(np.isfinite(az) & (az >= 0) & (az <= 360))
+            np.testing.assert_allclose(np.linalg.norm(sun.direction, axis=1), 1.0, rtol=1e-12)
+            if abs(lat) < 89.9:  # on the meridian: no east-west component (rad)
+                assert np.abs(sun.direction[[0, 2, 4], 0]).max() < 1e-4
+            # The Astronomical Almanac's low-precision sun (0.01 deg, 1950-2050).
+            n = (sun.times_utc[2] - pd.Timestamp("2000-01-01 12:00", tz="UTC")) / pd.Timedelta(
+                days=1
+            )
+            g = np.radians(357.528 + 0.9856003 * n)
+            ecl = np.radians(280.460 + 0.9856474 * n + 1.915 * np.sin(g) + 0.020 * np.sin(2 * g))
+            decl = np.degrees(np.arcsin(np.sin(np.radians(23.439 - 4e-7 * n)) * np.sin(ecl)))
+            if abs(lat - decl) < 70:  # refraction lifts it by at most 0.05 deg there
+                assert z[2] == pytest.approx(abs(lat - decl) - 0.025, abs=0.04), (lat, day)
+
+
+@pytest.mark.parametrize("turbidity", [1.7, 3.0, 10.0])
+def test_sky_is_finite_and_dark_below_the_horizon_at_every_sun(turbidity):
+    rng = np.random.default_rng(5)
+    d = unit(rng.normal(size=(400, 3)))
+    d = np.r_[d, [[0, 0, 1.0], [1, 0, 0], [0, -1, 0], [0, 0, -1]]]
+    for zen in (0.0, 1e-9, 45.0, 89.999, 90.0, 90.001, 120.0, 180.0):
+        sky = pp.PreethamSky(pp.Sun(zen, float(rng.uniform(0, 360))), turbidity=turbidity)
+        lum, e = sky.luminance(d), sky.sun_normal_illuminance
+        assert np.all(np.isfinite(lum) & (lum >= 0)) and np.isfinite(e) and e >= 0
+        assert np.all(lum[d[:, 2] < 0] == 0)
+        if zen >= 90:  # night: no sky, no sun (not NaN)
+            assert not lum.any() and e == 0
+        else:
+            xy = sky.chromaticity(d[d[:, 2] > 0])
+            assert np.all(np.isfinite(xy) & (xy > 0) & (xy < 1))
+
+
+@pytest.mark.parametrize(
+    ("lat", "day", "year"),
+    [(90.0, 80, 2025), (-90.0, 172, 2025), (66.56, 172, 2025), (0.0, 366, 2024)],
+)
+def test_scenes_at_polar_days_nights_and_the_horizon_light_finitely(lat, day, year):
+    # The polar equinox (the sun along the horizon all day), the polar night,
+    # midnight sun, a leap day: with the clear-sky calibration, finite and
+    # non-negative light, zero where the sun is down.
+    q = np.array([[[0, 0, 1.0], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1]]])
+    plant = pp.Plant.from_leaves(np.r_[q, q[:, ::-1] + (0.02, 0.03, 0.1)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the polar night's "sun below the horizon" warning
+        scene = pp.Scene(pp.Site(lat, 10.0), plant, day, [0.0, 6.0, 12.0, 24.0], year=year)
+        light = pp.illuminate(scene, "polar_plane", **{**FAST, "ground": True})
+    assert_finite_non_negative(light)
+    down = scene.sun_directions[:, 2] <= 0
+    assert not light.sun_illuminance[:, down].any()
+    np.testing.assert_array_equal(
+        light.sky_illuminance[:, down & (scene.sun_directions[:, 2] < -0.2)], 0
+    )
+
+
+# --- plants from random grammars
+
+
+GRAMMAR = (
+    "depth: {depth}\nangle: {angle}\nleaf: {length}, {width}\naxiom: A({l})\n"
+    "A(l) -> F(l) [&(rand({a0}, {a1})) L A(l*{r})] /({div}) [^(rand(0, {a1})) L A(l*{r})] "
+    "!({w}) A(l*{r2})\n"
+)
+
+
+def test_random_grammars_and_seeds_make_valid_deterministic_plants():
+    rng = np.random.default_rng(6)
+    texts = [pp.plant.preset_text(n) for n in ("paper", "shrub")]
+    texts += [
+        GRAMMAR.format(
+            depth=int(rng.integers(1, 6)),
+            angle=rng.uniform(0, 180),
+            length=rng.uniform(1e-4, 1),
+            width=rng.uniform(1e-4, 1),
+            l=10.0 ** rng.uniform(-3, 1),
+            a0=rng.uniform(-90, 0),
+            a1=rng.uniform(0, 180),
+            r=rng.uniform(0.1, 0.99),
+            r2=rng.uniform(0.1, 0.99),
+            div=rng.uniform(0, 360),
+            w=rng.uniform(0, 0.1),
+        )
+        for _ in range(12)
+    ]
+    for text in texts:
+        for seed in (0, 2**64 - 1, int(rng.integers(0, 2**63))):
+            a = pp.Plant.from_lsystem(text, seed=seed)
+            b = pp.Plant.from_lsystem(text, seed=seed)
+            np.testing.assert_array_equal(a.leaf_vertices, b.leaf_vertices)
+            np.testing.assert_array_equal(a.branch_transforms, b.branch_transforms)
+            v, n = a.leaf_vertices, a.leaf_normals
+            assert (
+                len(a) > 0 and np.all(np.isfinite(v)) and np.all(np.isfinite(a.branch_transforms))
+            )
+            np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0, rtol=1e-9)
+            twice = np.linalg.norm(np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1]), axis=1)
+            assert twice.min() > 0  # no degenerate leaf
+            np.testing.assert_allclose(
+                unit(np.cross(v[:, 2] - v[:, 0], v[:, 3] - v[:, 1])), n, atol=1e-9
+            )
+            flat = np.abs(np.einsum("lk,lvk->lv", n, v - v[:, :1])).max()
+            assert flat <= 1e-9 * (1 + np.abs(v).max())  # planar
+            assert np.all(a.branch_base_radii >= 0) and np.all(a.branch_lengths >= 0)
