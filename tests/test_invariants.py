@@ -600,3 +600,28 @@ def test_random_grammars_and_seeds_make_valid_deterministic_plants():
             flat = np.abs(np.einsum("lk,lvk->lv", n, v - v[:, :1])).max()
             assert flat <= 1e-9 * (1 + np.abs(v).max())  # planar
             assert np.all(a.branch_base_radii >= 0) and np.all(a.branch_lengths >= 0)
+
+
+def test_visibility_1_never_exceeds_one():
+    # V1 = floor + (1 - floor) exp(-k path), the path inside the crown towards
+    # the sun over its radius: 0 for a leaf outside its crown on the sun's
+    # side, so V1 = 1 there (to rounding), and never above 1 anywhere. The path's
+    # formula -r cos psi + sqrt(1 - r^2 sin^2 psi) rounded to -1e-14 at r = 1,
+    # and 7 % of such leaves got V1 up to 1 + 2.5e-12 (a sunlit fraction and
+    # a direct sun above the open leaf's).
+    rng = np.random.default_rng(8)
+    sun = unit(np.array([0.3, 0.5, 0.8]))
+    d = unit(rng.normal(size=(5000, 3)))
+    d[d @ sun < 0] *= -1  # the crown's sunward half
+    centre, radius = np.array([1.0, 2.0, 3.0]), 3.0
+    outside = np.ascontiguousarray(centre + d * radius * rng.uniform(1.0, 2.0, (5000, 1)))
+    everywhere = np.ascontiguousarray(
+        centre + unit(rng.normal(size=(5000, 3))) * rng.uniform(0, 6, (5000, 1))
+    )
+    one = np.zeros(5000, np.int64)
+    crowns = (centre[None], np.array([radius]))
+    v = _core.visibility_1(outside, one, *crowns, tuple(sun), 0.0, 80.0)
+    assert v.max() <= 1.0 and v.min() > 1.0 - 1e-10  # 1, to the path's rounding
+    for floor in rng.uniform(0, 1, 5):
+        v = _core.visibility_1(everywhere, one, *crowns, tuple(sun), floor, 86.5)
+        assert v.max() <= 1.0 and v.min() >= floor * (1 - 1e-15)

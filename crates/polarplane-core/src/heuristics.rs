@@ -127,7 +127,9 @@ pub fn visibility_1(
                     }
                 }
             }
-            params.floor + (1.0 - params.floor) * (-params.extinction * path).exp()
+            // At most 1, as a visibility: `floor + (1 - floor)` can round
+            // above it.
+            (params.floor + (1.0 - params.floor) * (-params.extinction * path).exp()).min(1.0)
         })
         .collect())
 }
@@ -146,7 +148,10 @@ fn own_path(c: DVec3, crown: Crown, sun: DVec3) -> f64 {
     } else {
         0.0
     };
-    -r * cos_psi + (1.0 - r * r * (1.0 - cos_psi * cos_psi)).max(0.0).sqrt()
+    // Never below 0: at r = 1 facing the sun the two terms cancel, and
+    // rounded to -1e-14 they made V1 = 1 + 2.5e-12 (7 % of the leaves outside
+    // a crown on its sunward side).
+    (-r * cos_psi + (1.0 - r * r * (1.0 - cos_psi * cos_psi)).max(0.0).sqrt()).max(0.0)
 }
 
 /// The length of the ray from `c` along `sun` (unit) inside the ball `crown`
