@@ -81,18 +81,86 @@ pub struct GroundGrid<'a> {
 }
 
 impl GroundGrid<'_> {
-    /// The four vertices and bilinear weights at ground point (x, y), if inside.
+    /// The grid coordinates `(u, v)` [cells] of the point where the ray from
+    /// `p` along `d` meets z = 0; NaN unless `d` points down.
+    #[inline(always)]
+    fn hit(&self, p: DVec3, d: DVec3) -> (f64, f64) {
+        if d.z < 0.0 {
+            let k = p.z / -d.z;
+            (
+                (p.x + k * d.x - self.origin[0]) / self.cell,
+                (p.y + k * d.y - self.origin[1]) / self.cell,
+            )
+        } else {
+            (f64::NAN, f64::NAN)
+        }
+    }
+
+    /// [`GroundGrid::hit`] of the sectors of one ring of the receiver at `p`
+    /// with frame `(t, b, n)`: their local directions' coordinates `l` and
+    /// world z `z` (as `to_world` gives them) in, grid coordinates `(u, v)`
+    /// out. The same operations as `hit(p, to_world(..))` sector by sector,
+    /// in lanes (every sector of the ring, the sky's too: cheaper than one
+    /// at a time).
+    fn hits(&self, ring: RingSectors<'_>, uv: [&mut [f64]; 2]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            unsafe { self.hits_avx2(ring, uv) };
+            return;
+        }
+        self.hits_any(ring, uv);
+    }
+
+    /// [`GroundGrid::hits`] compiled for AVX2 (no fused multiply-add: the
+    /// same arithmetic, four lanes at a time).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn hits_avx2(&self, ring: RingSectors<'_>, uv: [&mut [f64]; 2]) {
+        self.hits_any(ring, uv);
+    }
+
+    #[inline(always)]
+    fn hits_any(&self, (p, frame, l, z): RingSectors<'_>, uv: [&mut [f64]; 2]) {
+        let [t, b, n] = frame;
+        let [lx, ly, lz] = l;
+        let [u, v] = uv;
+        let len = z.len();
+        let (lx, ly, lz, u, v) = (
+            &lx[..len],
+            &ly[..len],
+            &lz[..len],
+            &mut u[..len],
+            &mut v[..len],
+        );
+        for j in 0..len {
+            // `to_world(l, t, b, n)`'s x and y; its z is `z[j]`.
+            let dx = t.x * lx[j] + b.x * ly[j] + n.x * lz[j];
+            let dy = t.y * lx[j] + b.y * ly[j] + n.y * lz[j];
+            let k = p.z / -z[j];
+            let down = z[j] < 0.0;
+            let gu = (p.x + k * dx - self.origin[0]) / self.cell;
+            let gv = (p.y + k * dy - self.origin[1]) / self.cell;
+            u[j] = if down { gu } else { f64::NAN };
+            v[j] = if down { gv } else { f64::NAN };
+        }
+    }
+
+    /// The four vertices and bilinear weights at grid coordinates `(u, v)`
+    /// [cells], if inside (not for a NaN).
     #[inline]
-    fn weights(&self, x: f64, y: f64) -> Option<[(usize, f64); 4]> {
-        let u = (x - self.origin[0]) / self.cell;
-        let v = (y - self.origin[1]) / self.cell;
+    fn weights(&self, u: f64, v: f64) -> Option<[(usize, f64); 4]> {
         let n = self.cells as f64;
         let inside = (0.0..n).contains(&u) && (0.0..n).contains(&v);
         if !inside {
             return None;
         }
-        let (i, j) = (u as usize, v as usize);
-        let (fu, fv) = (u - i as f64, v - j as f64);
+        // Through i32, whose conversions are one instruction each way (usize's
+        // are several): the same whole parts, as 0 <= u, v < cells, and a grid
+        // of 2^31 cells per side would need 2^62 luminances.
+        let (i, j) = (u as i32, v as i32);
+        let (fu, fv) = (u - f64::from(i), v - f64::from(j));
+        let (i, j) = (i as usize, j as usize);
         let row = self.cells + 1;
         let g = j * row + i;
         Some([
@@ -103,6 +171,10 @@ impl GroundGrid<'_> {
         ])
     }
 }
+
+/// One ring of a receiver's sectors for [`GroundGrid::hits`]: the receiver's
+/// point, its frame `[t, b, n]`, the sectors' local x, y, z and world z.
+type RingSectors<'a> = (DVec3, [DVec3; 3], [&'a [f64]; 3], &'a [f64]);
 
 /// The largest number of mask samples per sector along each axis.
 pub const MAX_MASK_SAMPLES: usize = 4;
@@ -208,6 +280,9 @@ struct Scratch {
     /// Coefficients per ground-grid vertex, and which are nonzero.
     cg: Vec<f64>,
     gtouched: Vec<usize>,
+    /// Grid coordinates where one ring's sectors meet the ground ([`GroundGrid::hits`]).
+    gu: Vec<f64>,
+    gv: Vec<f64>,
     /// The product of the coefficients with the hours' vertex values, `3 H`.
     acc: Vec<f64>,
     /// The interpolated open sky, `3 H` [lux].
@@ -232,6 +307,7 @@ impl Scratch {
         vertices: usize,
         stride: usize,
         sectors: usize,
+        ring_sectors: usize,
         words: usize,
         grid_vertices: usize,
     ) -> Self {
@@ -241,6 +317,8 @@ impl Scratch {
             seen: vec![false; vertices],
             cg: vec![0.0; grid_vertices],
             gtouched: Vec::new(),
+            gu: vec![0.0; ring_sectors],
+            gv: vec![0.0; ring_sectors],
             acc: vec![0.0; stride],
             open: vec![0.0; stride],
             z: vec![0.0; sectors],
@@ -295,20 +373,31 @@ impl Scratch {
     /// z = 0 inside it, else onto the open ground's coefficient.
     #[inline]
     fn add_ground(&mut self, over: Option<(GroundGrid<'_>, DVec3)>, d: DVec3, w: f64) {
-        if let Some((g, p)) = over {
-            if d.z < 0.0 {
-                let k = p.z / -d.z;
-                if let Some(ws) = g.weights(p.x + k * d.x, p.y + k * d.y) {
-                    for (gi, gw) in ws {
-                        if self.cg[gi] == 0.0 {
-                            self.gtouched.push(gi);
-                        }
-                        self.cg[gi] += w * gw;
+        match over {
+            Some((g, p)) => self.add_ground_at(&g, g.hit(p, d), w),
+            None => self.add_open_ground(w),
+        }
+    }
+
+    /// [`Scratch::add_ground`] of a ray that meets the ground at grid
+    /// coordinates `(u, v)` [cells] ([`GroundGrid::hit`]).
+    #[inline]
+    fn add_ground_at(&mut self, g: &GroundGrid<'_>, (u, v): (f64, f64), w: f64) {
+        match g.weights(u, v) {
+            Some(ws) => {
+                for (gi, gw) in ws {
+                    if self.cg[gi] == 0.0 {
+                        self.gtouched.push(gi);
                     }
-                    return;
+                    self.cg[gi] += w * gw;
                 }
             }
+            None => self.add_open_ground(w),
         }
+    }
+
+    #[inline]
+    fn add_open_ground(&mut self, w: f64) {
         let v = self.c.len() - 1;
         self.c[v] += w;
     }
@@ -460,18 +549,9 @@ impl Coefficients {
         for (e, g) in ground.iter_mut().zip(&day.ground_lum) {
             *e = g.map(|x| cg0 * x);
         }
-        let stride = 3 * ground.len();
         if let Some(lum) = day.grid_luminance {
-            for (&gi, &w) in self.grid.iter().zip(&self.grid_weights) {
-                let w = scale * w;
-                let gi = gi as usize;
-                let x = &lum[gi * stride..(gi + 1) * stride];
-                for (h, e) in ground.iter_mut().enumerate() {
-                    for k in 0..3 {
-                        e[k] += w * x[3 * h + k];
-                    }
-                }
-            }
+            let e = ground.as_flattened_mut();
+            add_rows(e, &self.grid, &self.grid_weights, lum, scale);
         }
     }
 
@@ -485,30 +565,61 @@ impl Coefficients {
 
 /// `acc = sum_i weights[i] * by_vertex[vertices[i]]` (rows of `acc.len()`).
 fn accumulate(acc: &mut [f64], vertices: &[u32], weights: &[f64], by_vertex: &[f64]) {
+    acc.fill(0.0);
+    add_rows(acc, vertices, weights, by_vertex, 1.0);
+}
+
+/// `acc += sum_i (scale weights[i]) * rows[vertices[i]]`, in the order of
+/// `vertices` (rows of `acc.len()`; a `scale` of 1 leaves the weights as
+/// they are, to the bit).
+fn add_rows(acc: &mut [f64], vertices: &[u32], weights: &[f64], rows: &[f64], scale: f64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2, checked just above.
-        unsafe { accumulate_avx2(acc, vertices, weights, by_vertex) };
+        unsafe { add_rows_avx2(acc, vertices, weights, rows, scale) };
         return;
     }
-    accumulate_any(acc, vertices, weights, by_vertex);
+    add_rows_any(acc, vertices, weights, rows, scale);
 }
 
-/// [`accumulate`] compiled for AVX2 (separate multiplies and adds, no fused
+/// [`add_rows`] compiled for AVX2 (separate multiplies and adds, no fused
 /// multiply-add: the same arithmetic, four lanes at a time).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn accumulate_avx2(acc: &mut [f64], vertices: &[u32], weights: &[f64], by_vertex: &[f64]) {
-    accumulate_any(acc, vertices, weights, by_vertex);
+unsafe fn add_rows_avx2(
+    acc: &mut [f64],
+    vertices: &[u32],
+    weights: &[f64],
+    rows: &[f64],
+    scale: f64,
+) {
+    add_rows_any(acc, vertices, weights, rows, scale);
 }
 
+/// Rows ahead of the one being added whose memory is prefetched: a ground
+/// grid's rows (a few thousand vertices of `3 H` values) outgrow the cache,
+/// and the vertices come in no order the hardware can guess.
+const PREFETCH_ROWS: usize = 4;
+
 #[inline(always)]
-fn accumulate_any(acc: &mut [f64], vertices: &[u32], weights: &[f64], by_vertex: &[f64]) {
+fn add_rows_any(acc: &mut [f64], vertices: &[u32], weights: &[f64], rows: &[f64], scale: f64) {
     let stride = acc.len();
-    acc.fill(0.0);
-    for (&i, &ci) in vertices.iter().zip(weights) {
+    for (k, (&i, &ci)) in vertices.iter().zip(weights).enumerate() {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(&ahead) = vertices.get(k + PREFETCH_ROWS) {
+            let row = &rows[ahead as usize * stride..(ahead as usize + 1) * stride];
+            for line in row.chunks(8) {
+                // SAFETY: a prefetch only hints the cache; the address is in `rows`.
+                unsafe {
+                    std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                        line.as_ptr().cast(),
+                    )
+                };
+            }
+        }
+        let ci = scale * ci;
         let i = i as usize;
-        let x = &by_vertex[i * stride..(i + 1) * stride];
+        let x = &rows[i * stride..(i + 1) * stride];
         for (a, b) in acc.iter_mut().zip(x) {
             *a += ci * b;
         }
@@ -599,6 +710,22 @@ fn own_receiver(
     let local = &inp.local;
     let over = over(inp, r);
     for k in 0..inp.rings {
+        let ring_start = k * sectors;
+        let ring = ring_start..ring_start + sectors;
+        // This ring's ground hits, all at once, if it has open ground sectors.
+        let grid = over.filter(|_| {
+            sc.bits[k * words..(k + 1) * words]
+                .iter()
+                .any(|w| w[2] != 0)
+        });
+        if let Some((g, p)) = grid {
+            let l = [
+                &inp.lx[ring.clone()],
+                &inp.ly[ring.clone()],
+                &inp.lz[ring.clone()],
+            ];
+            g.hits((p, [t, b, n], l, &sc.z[ring]), [&mut sc.gu, &mut sc.gv]);
+        }
         for wi in 0..words {
             let [os, cs, og, ps] = sc.bits[k * words + wi];
             let mut bits = if how == Sum::Open { os } else { cs };
@@ -621,13 +748,18 @@ fn own_receiver(
                 };
                 sc.queue_sky(to_world(local[s], t, b, n), w);
             }
-            if over.is_some() {
+            if let Some((g, _)) = grid {
                 let mut bits = og;
                 while bits != 0 {
-                    let s = base + bits.trailing_zeros() as usize;
+                    let j = wi * 64 + bits.trailing_zeros() as usize;
                     bits &= bits - 1;
-                    let w = if partial { sc.shares[s] } else { 1.0 };
-                    sc.add_ground(over, to_world(local[s], t, b, n), w);
+                    let w = if partial {
+                        sc.shares[ring_start + j]
+                    } else {
+                        1.0
+                    };
+                    let uv = (sc.gu[j], sc.gv[j]);
+                    sc.add_ground_at(&g, uv, w);
                 }
             }
         }
@@ -1098,6 +1230,7 @@ impl<'a> Inputs<'a> {
             self.table.dome().vertices().len(),
             3 * self.table.sky().hours(),
             self.rings * self.sectors,
+            self.sectors,
             self.rings * self.words,
             grid_vertices,
         )
@@ -1154,13 +1287,30 @@ mod tests {
             .collect();
         let vertices = [3u32, 17, 0, 49, 22, 8];
         let weights: Vec<f64> = (0..vertices.len()).map(|k| 0.3 + k as f64 * 1.7).collect();
-        let (mut a, mut b) = (vec![1.0; stride], vec![2.0; stride]);
+        let (mut a, mut b) = (vec![1.0; stride], vec![0.0; stride]);
         accumulate(&mut a, &vertices, &weights, &x);
-        accumulate_any(&mut b, &vertices, &weights, &x);
+        add_rows_any(&mut b, &vertices, &weights, &x, 1.0);
         assert!(a.iter().zip(&b).all(|(p, q)| p.to_bits() == q.to_bits()));
+        // The ground hits too, dispatched against the plain lanes.
+        let g = GroundGrid {
+            origin: [-2.0, -3.0],
+            cell: 0.3,
+            cells: 20,
+            luminance: &[],
+        };
+        let l: Vec<f64> = (0..8).map(|i| (i as f64 * 0.61).sin()).collect();
+        let z: Vec<f64> = (0..8).map(|i| (i as f64 * 0.37).cos() - 0.5).collect();
+        let frame = [DVec3::X, DVec3::Y, DVec3::Z];
+        let p = DVec3::new(0.3, -0.2, 1.7);
+        let (mut u, mut w) = (vec![0.0; 8], vec![0.0; 8]);
+        let (mut u0, mut w0) = (vec![0.0; 8], vec![0.0; 8]);
+        g.hits((p, frame, [&l, &l, &l], &z), [&mut u, &mut w]);
+        g.hits_any((p, frame, [&l, &l, &l], &z), [&mut u0, &mut w0]);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&u), bits(&w)), (bits(&u0), bits(&w0)));
         assert!(a.iter().any(|&p| p != 0.0));
         // And the gathering clears the scratch for the next receiver.
-        let mut sc = Scratch::new(v, stride, 8, 1, 0);
+        let mut sc = Scratch::new(v, stride, 8, 8, 1, 0);
         for (&i, &w) in vertices.iter().zip(&weights) {
             sc.touched.push(i);
             sc.seen[i as usize] = true;
@@ -1456,6 +1606,82 @@ mod tests {
             }
         }
         assert!(marked > 0);
+    }
+
+    /// The ground hits computed a ring at a time, in lanes, are the scalar
+    /// ray-plane formula's to the bit (`to_world`, then `k = p.z / -d.z`,
+    /// then the grid's coordinates), and NaN for the sectors not pointing
+    /// down; the bilinear weights take the whole part `floor(u)`.
+    #[test]
+    fn ring_ground_hits_are_the_scalar_formula() {
+        let g = GroundGrid {
+            origin: [-10.0, -10.0],
+            cell: 0.4,
+            cells: 50,
+            luminance: &[],
+        };
+        let plane = PolarPlane::new(16, 40).expect("plane");
+        let local = plane.sector_directions();
+        let l: Vec<Vec<f64>> = (0..3)
+            .map(|a| local.iter().map(|d| d.to_array()[a]).collect())
+            .collect();
+        let mut next = stream(7);
+        for _ in 0..50 {
+            let n = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.5).normalize();
+            let p = DVec3::new(12.0 * next() - 6.0, 12.0 * next() - 6.0, 3.0 * next());
+            let (t, b) = tangent_frame(n);
+            for ring in local.chunks(40).enumerate() {
+                let r = ring.0 * 40..ring.0 * 40 + 40;
+                let z: Vec<f64> = ring.1.iter().map(|&d| to_world(d, t, b, n).z).collect();
+                let (mut u, mut v) = (vec![0.0; 40], vec![0.0; 40]);
+                let lr = [&l[0][r.clone()], &l[1][r.clone()], &l[2][r.clone()]];
+                g.hits((p, [t, b, n], lr, &z), [&mut u, &mut v]);
+                for (j, &dl) in ring.1.iter().enumerate() {
+                    let d = to_world(dl, t, b, n);
+                    let want = if d.z < 0.0 {
+                        let k = p.z / -d.z;
+                        (
+                            ((p.x + k * d.x) - (-10.0)) / 0.4,
+                            ((p.y + k * d.y) - (-10.0)) / 0.4,
+                        )
+                    } else {
+                        (f64::NAN, f64::NAN)
+                    };
+                    assert_eq!(
+                        (u[j].to_bits(), v[j].to_bits()),
+                        (want.0.to_bits(), want.1.to_bits())
+                    );
+                    if let Some(ws) = g.weights(u[j], v[j]) {
+                        let (i, jj) = (u[j].floor(), v[j].floor());
+                        assert_eq!(ws[0].0, jj as usize * 51 + i as usize);
+                        assert_eq!(ws[3].1, (u[j] - i) * (v[j] - jj));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Rows added with a scale are the plain sum `acc += (scale w) row`,
+    /// row after row, to the bit, and a scale of 1 the weights themselves.
+    #[test]
+    fn added_rows_are_the_plain_sum() {
+        let mut next = stream(3);
+        let stride = 42;
+        let rows: Vec<f64> = (0..60 * stride).map(|_| 1e3 * next()).collect();
+        let vertices: Vec<u32> = (0..37).map(|_| (60.0 * next()) as u32).collect();
+        let weights: Vec<f64> = vertices.iter().map(|_| next()).collect();
+        for scale in [1.0, std::f64::consts::PI / 4096.0] {
+            let start: Vec<f64> = (0..stride).map(|_| next()).collect();
+            let mut want = start.clone();
+            for (&i, &w) in vertices.iter().zip(&weights) {
+                for (k, e) in want.iter_mut().enumerate() {
+                    *e += (scale * w) * rows[i as usize * stride + k];
+                }
+            }
+            let mut got = start;
+            add_rows(&mut got, &vertices, &weights, &rows, scale);
+            assert_eq!(got, want);
+        }
     }
 
     #[test]
