@@ -672,3 +672,18 @@ def test_gap_fraction_refuses_bad_input():
         pp.gap_fraction(plant, [0.0, 0.0, 0.0], rings=0)
     with pytest.raises(pp.ParameterError, match="plant"):
         pp.gap_fraction("paper", [0.0, 0.0, 0.0])
+
+
+def test_one_normal_as_a_row_is_every_point_s():
+    """A (1, 3) normal is one direction for every point, as a (3,) one is (a
+    reviewer's [(1, 0, 0)] for two points was refused): the same gaps as the
+    same normal given per point, and a (2, 3) array for three points is still
+    refused."""
+    plant = pp.tree("paper", seed=1).level(3)
+    pts = [[0.5, 0.0, 1.0], [-0.5, 0.3, 1.2]]
+    row = pp.gap_fraction(plant, pts, [(1.0, 0.0, 1.0)], rings=8, sectors=16)
+    each = pp.gap_fraction(plant, pts, [(1.0, 0.0, 1.0)] * 2, rings=8, sectors=16)
+    np.testing.assert_array_equal(row.gap, each.gap)
+    np.testing.assert_allclose(row.normals, [[2**-0.5, 0.0, 2**-0.5]] * 2, atol=1e-15)
+    with pytest.raises(pp.ParameterError, match="one per point"):
+        pp.gap_fraction(plant, [*pts, [0.0, 0.0, 1.0]], [(1, 0, 1)] * 2)

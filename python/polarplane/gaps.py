@@ -519,8 +519,8 @@ def gap_fraction(
 ) -> GapFraction:
     """The plant's gap fraction seen from ``points`` (P, 3) [m], ring by ring.
 
-    ``normals`` is one direction (default straight up, a camera looking at
-    the zenith) or one per point (P, 3), normalised here; each point sees
+    ``normals`` is one direction, (3,) or (1, 3) (default straight up, a
+    camera looking at the zenith), or one per point (P, 3), normalised here; each point sees
     the hemisphere on its normal's side, through the sector centres of a
     ``rings`` x ``sectors`` polar plane. The rays are exact (the
     ``polar_plane`` masks, equal to ray casting through the same centres);
@@ -557,11 +557,12 @@ def gap_fraction(
     if not np.isfinite(p).all():
         raise ParameterError(f"points: must be finite, got {p[~np.isfinite(p).all(axis=1)][0]}")
     n = np.asarray(normals, dtype=np.float64)
-    if n.shape == (3,):
-        n = np.broadcast_to(n, p.shape)
+    if n.shape in ((3,), (1, 3)):
+        n = np.broadcast_to(n.reshape(3), p.shape)
     if n.shape != p.shape:
         raise ParameterError(
-            f"normals: must be one direction (3,) or one per point {p.shape}, got {n.shape}"
+            f"normals: must be one direction (3,) or (1, 3), or one per point {p.shape}, "
+            f"got {n.shape}"
         )
     length = np.linalg.norm(n, axis=1)
     bad = ~np.isfinite(length) | (length < 1e-12)
