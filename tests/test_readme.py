@@ -5,6 +5,7 @@ import re
 import shlex
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from polarplane.cli import build_parser
@@ -81,6 +82,33 @@ def test_the_illumination_page_python_block_runs(tmp_path, monkeypatch):
     # table="ground_daily": one row per ground vertex, with its share of open ground's DLI
     header = (tmp_path / "ground.csv").read_text(encoding="utf-8").splitlines()[0]
     assert "open_share" in header.split(",")
+
+
+def test_the_render_page_python_block_runs(tmp_path, monkeypatch):
+    # As written it renders 14 frames of 1024 x 768 (about 40 s); here its
+    # camera is made 160 x 120, every call else as on the page.
+    import polarplane as pp
+
+    real_camera = pp.Camera
+
+    def small_camera(*args, **kwargs):
+        kwargs.update(width=160, height=120)
+        return real_camera(*args, **kwargs)
+
+    monkeypatch.setattr(pp, "Camera", small_camera)
+    page = ROOT / "docs" / "render.md"
+    monkeypatch.chdir(tmp_path)  # it writes hour_0.png .. hour_13.png
+    names: dict[str, object] = {}
+    exec(compile(_python_blocks(page)[0], str(page), "exec"), names)
+    written = sorted(tmp_path.glob("hour_*.png"))
+    assert len(written) == 14
+    from PIL import Image
+
+    with Image.open(tmp_path / "hour_6.png") as im:
+        assert im.size == (160, 120)
+        # noon, one exposure for the day: a lit frame, neither black nor white
+        pixels = np.asarray(im.convert("L"), dtype=float)
+    assert 40 < pixels.mean() < 230
 
 
 def _command_lines() -> list[tuple[str, str]]:
