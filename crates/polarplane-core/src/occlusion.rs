@@ -40,28 +40,10 @@ pub const MAX_CONE_SEGMENTS: usize = 1024;
 /// left to abort the process allocating them.
 pub const MAX_MASK_WORDS: usize = 1 << 30;
 
-/// Points closer to the tangent plane than this fraction of their polygon's
-/// farthest vertex from the receiver are clipped away: they project beyond
-/// any sector centre (the outermost centre is at radius `sqrt(2n - 1)`, about
-/// 8 for n = 32; a receiver farther than `NEAR_SURFACE` of a polygon's size
-/// from its plane sees such points at radius above about 5e3), and the clipped
-/// polygon's projection stays within radius 1e9, where the arcs keep their
-/// precision. Relative, so that the masks do not change when a scene is
-/// scaled: a height of 1e-9 m dropped what a polygon passing a few nm from a
-/// receiver hid, and a polygon 1e4 m wide across the tangent plane projected
-/// to radius 1e16 and hid sectors no ray meets.
-const CLIP_REL: f64 = 1e-9;
-
-/// The clip height [m] of a polygon in a receiver's local axes (see [`CLIP_REL`]).
-#[inline]
-fn clip_height(local: &[DVec3]) -> f64 {
-    CLIP_REL
-        * local
-            .iter()
-            .map(|v| v.length_squared())
-            .fold(0.0, f64::max)
-            .sqrt()
-}
+/// Points closer than this to the tangent plane [m] are clipped away: they
+/// project beyond any sector centre (the outermost centre is at radius
+/// `sqrt(2n - 1)`, about 8 for n = 32).
+const CLIP_Z: f64 = 1e-9;
 
 /// Sine of the half-angle below which an inner node's cone is always
 /// tested (see `MaskState::sphere_may_add`).
@@ -1198,8 +1180,7 @@ impl OcclusionScene {
             &self.hull_verts[self.hull_start[slot] as usize..self.hull_start[slot + 1] as usize];
         local.clear();
         local.extend(hull_verts.iter().map(|&v| frame.local(v)));
-        let clip = clip_height(local);
-        if local.iter().all(|v| v.z > clip) {
+        if local.iter().all(|v| v.z > CLIP_Z) {
             stats.exact += 1;
             stats.arcs += 1;
             plane.clear();
@@ -1210,7 +1191,7 @@ impl OcclusionScene {
             }
             return;
         }
-        if local.iter().all(|v| v.z <= clip) {
+        if local.iter().all(|v| v.z <= CLIP_Z) {
             return;
         }
         for f in hot.faces() {
@@ -1249,8 +1230,7 @@ impl OcclusionScene {
         // Behind the tangent plane, or a hair in front of it (so near the
         // receiver that only a polygon in whose plane it sits, a leaf just
         // above one looking up, can hide a sector centre).
-        let clip = clip_height(local);
-        let hair = local.iter().all(|v| v.z <= clip);
+        let hair = local.iter().all(|v| v.z <= CLIP_Z);
         if hair && local.iter().all(|v| v.z <= 0.0) {
             return;
         }
@@ -1276,10 +1256,10 @@ impl OcclusionScene {
         if hair {
             return;
         }
-        let poly: &[DVec3] = if local.iter().all(|v| v.z > clip) {
+        let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
             local
         } else {
-            clip_front(local, clip, clipped);
+            clip_front(local, clipped);
             clipped
         };
         if poly.len() < 3 {
@@ -1804,22 +1784,22 @@ impl Frame {
     }
 }
 
-/// Sutherland–Hodgman clip of a polygon (local frame) to `z > clip`.
-fn clip_front(poly: &[DVec3], clip: f64, out: &mut Vec<DVec3>) {
+/// Sutherland–Hodgman clip of a polygon (local frame) to `z > CLIP_Z`.
+fn clip_front(poly: &[DVec3], out: &mut Vec<DVec3>) {
     out.clear();
     let k = poly.len();
     for i in 0..k {
         let a = poly[i];
         let b = poly[(i + 1) % k];
-        let ina = a.z > clip;
-        let inb = b.z > clip;
+        let ina = a.z > CLIP_Z;
+        let inb = b.z > CLIP_Z;
         if ina {
             out.push(a);
         }
         if ina != inb {
-            let s = (clip - a.z) / (b.z - a.z);
+            let s = (CLIP_Z - a.z) / (b.z - a.z);
             let mut q = a + (b - a) * s;
-            q.z = clip * (1.0 + 1e-9);
+            q.z = CLIP_Z * (1.0 + 1e-9);
             out.push(q);
         }
     }
