@@ -272,28 +272,14 @@ def receivers(rng, polys, s, extra=4):
     return points, normals, np.r_[ids, ids, np.full(extra, NONE)].astype(np.uint32)
 
 
-#: A known limit, left standing: the core clips polygons at a fixed 1e-9 m in
-#: front of the receiver's tangent plane, so near_far's leaves passing a few
-#: nm from a receiver lose what they hide at 1e-3 m, and its 1e4 m occluders
-#: across the tangent plane hide sectors no ray meets at 1e3 m. A clip of 1e-9
-#: of the polygon's reach fixed both, but made a preset twig's prism face
-#: cover the whole ring 52 of the big tree's back receiver 62075 at 64 x 128
-#: (test_a_clipped_prism_face_covers_only_what_it_hides), so it was taken out.
-SCALE_LIMIT = pytest.mark.xfail(strict=True, reason="fixed 1e-9 m tangent-plane clip")
-
-
 @pytest.mark.parametrize(
     ("kind", "scale"),
-    [
-        pytest.param(k, s, marks=SCALE_LIMIT) if k == "near_far" and s != 1.0 else (k, s)
-        for k in sorted(SCENES)
-        for s in (1e-3, 1.0, 1e3)
-    ],
+    [(k, s) for k in sorted(SCENES) for s in (1e-6, 1e-3, 1.0, 1e3, 1e6)],
 )
 def test_masks_equal_brute_force_rays_on_random_scenes(kind, scale):
     compared = hits = seen = 0
     for seed in range(5):
-        rng = np.random.default_rng([seed, sorted(SCENES).index(kind), round(np.log10(scale)) + 3])
+        rng = np.random.default_rng([seed, sorted(SCENES).index(kind), round(np.log10(scale)) + 6])
         polys, cones = SCENES[kind](rng, scale)
         points, normals, skip = receivers(rng, polys, scale)
         got = core_masks(points, normals, skip, polys, cones)
@@ -323,23 +309,21 @@ def test_sector_directions_and_frame_are_this_files():
         np.testing.assert_allclose(got, want, atol=1e-15)
 
 
-@pytest.mark.parametrize(
-    "kind", [pytest.param(k, marks=SCALE_LIMIT) if k == "near_far" else k for k in sorted(SCENES)]
-)
+@pytest.mark.parametrize("kind", sorted(SCENES))
 def test_masks_do_not_change_when_the_scene_is_scaled(kind):
     # Scaling a scene by a power of two scales every coordinate exactly, so
     # the rays through the sector centres meet the same occluders: the masks
-    # must be the same bit for bit from 1e-3 to 1e3 times the size. The
-    # absolute clip height of 1e-9 m in the core breaks this (SCALE_LIMIT): near_far's
-    # leaves 1e-9 m from a receiver lost what they hid at small scales, and
-    # its occluders 1e4 m wide across the tangent plane hid sectors no ray
-    # meets at large ones.
+    # must be the same bit for bit from 1e-9 to 1e9 times the size. A clip
+    # height of 1e-9 m in the core broke this (near_far's leaves a few nm
+    # from a receiver lost what they hid at small scales, and its occluders
+    # 1e4 m wide across the tangent plane hid sectors no ray meets at large
+    # ones); the clip is now a pyramid through the receiver, with no length.
     for seed in range(4):
         rng = np.random.default_rng([seed, sorted(SCENES).index(kind), 7])
         polys, cones = SCENES[kind](rng, 1.0)
         points, normals, skip = receivers(rng, polys, 1.0)
         want = core_masks(points, normals, skip, polys, cones)
-        for k in (-10, -5, 5, 10):
+        for k in (-30, -10, -5, 5, 10, 30):
             f = 2.0**k
             scaled = cones.copy()
             scaled[:, [0, 1, 2, 6, 7, 8]] *= f
@@ -648,10 +632,11 @@ def test_visibility_1_never_exceeds_one():
 def test_a_clipped_prism_face_covers_only_what_it_hides():
     # The big tree's (seed 1) back face of leaf 62075 and the twig prism
     # (cone 12517) that crosses its tangent plane 0.24 m away, at 64 x 128:
-    # the prism hides 6 sector centres. With the tangent-plane clip at 1e-9 of
-    # the polygon's reach (tried, see SCALE_LIMIT) the clipped faces' far
-    # vertices projected to about 3e9 and their arcs covered all 128 sectors
-    # of ring 52.
+    # the prism hides 6 sector centres. With a tangent-plane clip at 1e-9 of
+    # the polygon's reach (tried once in place of the fixed 1e-9 m one) the
+    # clipped faces' far vertices projected to about 3e9 and their arcs
+    # covered all 128 sectors of ring 52; the pyramid clip keeps them within
+    # 1024 of the centre.
     point = np.array([-1.9676560240300174, 2.871512410795489, 6.719897673616866])
     normal = np.array([0.18155864694543908, 0.22687208990764235, 0.9568518759663274])
     own = np.array(

@@ -40,10 +40,18 @@ pub const MAX_CONE_SEGMENTS: usize = 1024;
 /// left to abort the process allocating them.
 pub const MAX_MASK_WORDS: usize = 1 << 30;
 
-/// Points closer than this to the tangent plane [m] are clipped away: they
-/// project beyond any sector centre (the outermost centre is at radius
-/// `sqrt(2n - 1)`, about 8 for n = 32).
-const CLIP_Z: f64 = 1e-9;
+/// Reach of the clip on the plane at unit height: a polygon is clipped to
+/// the pyramid `|x|, |y| <= CLIP_REACH z` about the receiver's normal
+/// before it is projected. The outermost sector centre lies at radius
+/// `sqrt(2n - 1)`, at most 90.5 (n = 4096), well inside it, so the clip
+/// hides no centre the polygon hides, and a vertex near or behind the
+/// tangent plane projects to at most `CLIP_REACH` on each axis, where the
+/// arcs keep their precision. Its four planes pass through the receiver,
+/// so the clip has no length in it: the masks are the same at every scale
+/// (a fixed clip height of 1e-9 m lost what a leaf passing a few nm from a
+/// receiver hides, and let a 1e4 m leaf across the tangent plane project
+/// out to 1e16, where its arcs hid sectors that no ray meets).
+const CLIP_REACH: f64 = 1024.0;
 
 /// Sine of the half-angle below which an inner node's cone is always
 /// tested (see `MaskState::sphere_may_add`).
@@ -1180,7 +1188,7 @@ impl OcclusionScene {
             &self.hull_verts[self.hull_start[slot] as usize..self.hull_start[slot + 1] as usize];
         local.clear();
         local.extend(hull_verts.iter().map(|&v| frame.local(v)));
-        if local.iter().all(|v| v.z > CLIP_Z) {
+        if local.iter().all(|&v| in_reach(v)) {
             stats.exact += 1;
             stats.arcs += 1;
             plane.clear();
@@ -1191,7 +1199,7 @@ impl OcclusionScene {
             }
             return;
         }
-        if local.iter().all(|v| v.z <= CLIP_Z) {
+        if local.iter().all(|v| v.z <= 0.0) {
             return;
         }
         for f in hot.faces() {
@@ -1218,6 +1226,7 @@ impl OcclusionScene {
         let Scratch {
             local,
             clipped,
+            spare,
             plane,
             crossings,
             edges,
@@ -1227,14 +1236,11 @@ impl OcclusionScene {
         stats.exact += 1;
         local.clear();
         local.extend(self.occluders.polygon(f).iter().map(|&v| frame.local(v)));
-        // Behind the tangent plane, or a hair in front of it (so near the
-        // receiver that only a polygon in whose plane it sits, a leaf just
-        // above one looking up, can hide a sector centre).
-        let hair = local.iter().all(|v| v.z <= CLIP_Z);
-        if hair && local.iter().all(|v| v.z <= 0.0) {
+        // Behind the tangent plane, or in it.
+        if local.iter().all(|v| v.z <= 0.0) {
             return;
         }
-        if let Some(w) = window.filter(|w| !hair && w.count() <= POINT_TEST_MAX) {
+        if let Some(w) = window.filter(|w| w.count() <= POINT_TEST_MAX) {
             state.test_candidates(&w, local);
             return;
         }
@@ -1253,13 +1259,10 @@ impl OcclusionScene {
             state.test_candidates(&w, local);
             return;
         }
-        if hair {
-            return;
-        }
-        let poly: &[DVec3] = if local.iter().all(|v| v.z > CLIP_Z) {
+        let poly: &[DVec3] = if local.iter().all(|&v| in_reach(v)) {
             local
         } else {
-            clip_front(local, clipped);
+            clip_to_reach(local, clipped, spare);
             clipped
         };
         if poly.len() < 3 {
@@ -1588,6 +1591,8 @@ struct Scratch {
     /// A solid's projected silhouette.
     hull: Vec<(f64, f64)>,
     clipped: Vec<DVec3>,
+    /// The clip's other buffer.
+    spare: Vec<DVec3>,
     plane: Vec<(f64, f64)>,
     crossings: Vec<(f64, bool)>,
     edges: Vec<Edge>,
@@ -1784,23 +1789,43 @@ impl Frame {
     }
 }
 
-/// Sutherland–Hodgman clip of a polygon (local frame) to `z > CLIP_Z`.
-fn clip_front(poly: &[DVec3], out: &mut Vec<DVec3>) {
+/// Whether local point `v` lies strictly inside the clip's pyramid
+/// (see [`CLIP_REACH`]).
+#[inline]
+fn in_reach(v: DVec3) -> bool {
+    v.x.abs().max(v.y.abs()) < CLIP_REACH * v.z
+}
+
+/// Sutherland–Hodgman clip of a polygon (local frame) to the pyramid
+/// `|x|, |y| <= CLIP_REACH z` (see [`CLIP_REACH`]), one side plane at a
+/// time, skipping the planes no vertex is outside; `spare` is scratch.
+/// Every plane passes through the receiver, so the clip is the same at
+/// every scale.
+fn clip_to_reach(poly: &[DVec3], out: &mut Vec<DVec3>, spare: &mut Vec<DVec3>) {
     out.clear();
-    let k = poly.len();
-    for i in 0..k {
-        let a = poly[i];
-        let b = poly[(i + 1) % k];
-        let ina = a.z > CLIP_Z;
-        let inb = b.z > CLIP_Z;
-        if ina {
-            out.push(a);
+    out.extend_from_slice(poly);
+    for (sx, sy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+        // Signed distance (times a constant) inside the side plane.
+        let inside = |v: DVec3| CLIP_REACH * v.z - (sx * v.x + sy * v.y);
+        if out.iter().all(|&v| inside(v) >= 0.0) {
+            continue;
         }
-        if ina != inb {
-            let s = (CLIP_Z - a.z) / (b.z - a.z);
-            let mut q = a + (b - a) * s;
-            q.z = CLIP_Z * (1.0 + 1e-9);
-            out.push(q);
+        std::mem::swap(out, spare);
+        out.clear();
+        let k = spare.len();
+        for i in 0..k {
+            let (a, b) = (spare[i], spare[(i + 1) % k]);
+            let (da, db) = (inside(a), inside(b));
+            if da >= 0.0 {
+                out.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                out.push(a + (b - a) * (da / (da - db)));
+            }
+        }
+        if out.len() < 3 {
+            out.clear();
+            return;
         }
     }
 }
@@ -2715,7 +2740,8 @@ mod tests {
         let k = poly.len();
         let nrm = (0..k).fold(DVec3::ZERO, |acc, i| acc + poly[i].cross(poly[(i + 1) % k]));
         let den = nrm.dot(d);
-        if den.abs() < 1e-15 {
+        // Edge-on (relative to the normal's length, so at any scale).
+        if den.abs() <= 1e-15 * nrm.length() {
             return false;
         }
         let s = nrm.dot(poly[0] - o) / den;
@@ -3180,6 +3206,42 @@ mod tests {
         let want = brute_mask(&layout, &occ, DVec3::ZERO, DVec3::Z);
         assert_eq!(mask, want);
         assert!(occluded_count(&mask) > 0);
+    }
+
+    #[test]
+    fn masks_are_the_same_at_every_scale() {
+        // A leaf tilted across the tangent plane, its lowest corner a few
+        // nm above the receiver at the 1e-5 m scale (what a clip height of
+        // 1e-9 m cut away) and 1e4 m wide at the 1e4 m one (what projected
+        // out to 1e16): scaled by powers of two, every coordinate scales
+        // exactly, so the rays through the sector centres meet the same
+        // points and the masks must be equal bit for bit, and equal to
+        // brute-force rays.
+        let layout = MaskLayout::new(16, 32).unwrap();
+        let (p0, u, v) = (
+            DVec3::new(-0.3, -0.5, 1.4e-4),
+            DVec3::new(1.2, 0.1, -0.2),
+            DVec3::new(0.1, 1.0, 0.7),
+        );
+        let quad = [p0, p0 + u, p0 + u + v, p0 + v];
+        let mask_at = |s: f64| {
+            let mut occ = Occluders::new();
+            occ.push_polygon(&quad.map(|v| v * s), 0).unwrap();
+            let scene = OcclusionScene::new(occ.clone());
+            let mut mask = vec![0u64; layout.mask_len()];
+            scene.mask_into(&layout, DVec3::ZERO, DVec3::Z, None, &mut mask);
+            assert_eq!(
+                mask,
+                brute_mask(&layout, &occ, DVec3::ZERO, DVec3::Z),
+                "scale {s}"
+            );
+            mask
+        };
+        let want = mask_at(1.0);
+        assert!(occluded_count(&want) > 16 * 32 / 4);
+        for k in [-30, -17, -10, 10, 13, 30] {
+            assert_eq!(mask_at(2f64.powi(k)), want, "scale 2^{k}");
+        }
     }
 
     #[test]
