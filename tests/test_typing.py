@@ -14,6 +14,8 @@ import sys
 import textwrap
 
 USER_SCRIPT = """
+import datetime
+
 import numpy as np
 
 import polarplane as pp
@@ -44,6 +46,17 @@ light = pp.illuminate(scene, method="polar_plane", rings=32, sectors=64)
 light.sky_illuminance, light.sun_illuminance, light.sky_view_factor
 
 # What the docstrings allow beside it.
+# One time gives floats, many give arrays (sun_position's Returns).
+zenith: float = sun.zenith_deg
+azimuth: float = sun.azimuth_deg
+suns = pp.sun_position(site, day_of_year=175, solar_time=[9.0, 12.0])
+zeniths: np.ndarray = suns.zenith_deg
+first: float = suns[0].zenith_deg
+noon = datetime.datetime(2025, 6, 24, 12, tzinfo=datetime.timezone.utc)
+at_noon: float = pp.sun_position_at(site, noon).zenith_deg
+def mean_zenith(s: pp.Sun) -> float:  # a bare Sun takes either
+    return float(np.mean(s.zenith_deg))
+mean_zenith(sun) + mean_zenith(suns)
 scene = pp.Scene(site, plant, solar_times=np.arange(6, 20))
 scene = pp.Scene(site, plant, leaf_reflectance=np.array([0.1, 0.2, 0.05]))  # (3,) float
 floor = {"floor": 0}  # a "mapping" of parameters: dict[str, int] is one

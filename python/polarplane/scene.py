@@ -326,7 +326,7 @@ class Scene(FixedInputs):
         return sun_position(self.site, self.day_of_year, self.solar_times, year=self.year)
 
     @cached_property
-    def suns(self) -> list[Sun]:
+    def suns(self) -> list[Sun[float]]:
         """The sun of each hour (pvlib SPA)."""
         return list(self._sun_hours)
 

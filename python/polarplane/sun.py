@@ -16,10 +16,10 @@ from __future__ import annotations
 import datetime as _dt
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Generic, cast, overload
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from ._checks import days_in_year, number, whole
 from .errors import ParameterError
@@ -30,6 +30,34 @@ from .errors import ParameterError
 # otherwise pay before doing anything.
 if TYPE_CHECKING:
     import pandas as pd
+    from typing_extensions import TypedDict, TypeVar, Unpack
+
+    # What a Sun's angles are: a float for one time, an array for many. The
+    # default (both) is what a bare ``Sun`` annotation means; type checkers
+    # read this branch, and typing_extensions comes with them.
+    _Angle = TypeVar(
+        "_Angle",
+        bound=float | NDArray[Any],
+        default=float | NDArray[Any],
+        covariant=True,
+    )
+
+    class _SpaOptions(TypedDict, total=False):
+        """The SPA's keyword options of :func:`sun_position_at`, for its overloads."""
+
+        pressure: float | None
+        temperature: float
+        delta_t: float | None
+
+    class _DayOptions(_SpaOptions, total=False):
+        """:func:`sun_position`'s keyword options, for its overloads."""
+
+        year: int
+
+else:
+    from typing import TypeVar
+
+    _Angle = TypeVar("_Angle", covariant=True)  # no default before Python 3.13
 
 __all__ = ["Site", "Sun", "apparent_solar_time", "sun_position", "sun_position_at"]
 
@@ -107,15 +135,21 @@ class Site:
 
 
 @dataclass(frozen=True)
-class Sun:
+class Sun(Generic[_Angle]):
     """The sun's position seen from a site at one or many times.
+
+    Generic in the type of its angles for type checkers: ``Sun[float]`` for
+    one time (:func:`sun_position` of scalar inputs, :func:`sun_position_at`
+    of one datetime, an item of a vectorised Sun), ``Sun[numpy.ndarray]`` for
+    many; a bare ``Sun`` annotation means either.
 
     Attributes
     ----------
     zenith_deg : float or ndarray
         Topocentric apparent zenith angle [deg] (refraction included).
     azimuth_deg : float or ndarray
-        Azimuth [deg] from north, clockwise (east = 90).
+        Azimuth [deg] from north, clockwise (east = 90); a float when the
+        zenith is one, an array of its shape otherwise.
     times_utc : pandas.DatetimeIndex or None
         The instants [UTC] of the positions, when known (used for the
         extraterrestrial irradiance of the calibration): timezone-aware, one
@@ -129,8 +163,8 @@ class Sun:
         ``DatetimeIndex`` of one instant per position.
     """
 
-    zenith_deg: float | np.ndarray
-    azimuth_deg: float | np.ndarray
+    zenith_deg: _Angle
+    azimuth_deg: _Angle
     times_utc: pd.DatetimeIndex | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -199,18 +233,18 @@ class Sun:
     def __len__(self) -> int:
         return int(np.size(self.zenith_deg)) if np.ndim(self.zenith_deg) else 1
 
-    def __getitem__(self, i: int) -> Sun:
+    def __getitem__(self, i: int) -> Sun[float]:
         """The position at one time (index ``i`` of a vectorised Sun)."""
         if np.ndim(self.zenith_deg) == 0:
             if i in (0, -1):
-                return self
+                return cast("Sun[float]", self)  # one time: its angles are numbers
             raise IndexError(i)
         times = None if self.times_utc is None else self.times_utc[[i]]
         return Sun(
             float(np.asarray(self.zenith_deg)[i]), float(np.asarray(self.azimuth_deg)[i]), times
         )
 
-    def __iter__(self) -> Iterator[Sun]:
+    def __iter__(self) -> Iterator[Sun[float]]:
         for i in range(len(self)):
             yield self[i]
 
@@ -264,6 +298,14 @@ def _as_sun(frame: pd.DataFrame, scalar: bool) -> Sun:
     return Sun(zen, az, times)
 
 
+@overload
+def sun_position(
+    site: Site, day_of_year: float, solar_time: float, **options: Unpack[_DayOptions]
+) -> Sun[float]: ...
+@overload
+def sun_position(
+    site: Site, day_of_year: ArrayLike, solar_time: ArrayLike, **options: Unpack[_DayOptions]
+) -> Sun[NDArray[np.float64]]: ...
 def sun_position(
     site: Site,
     day_of_year: ArrayLike,
@@ -301,8 +343,9 @@ def sun_position(
     Returns
     -------
     Sun
-        Scalar fields for scalar inputs, arrays of the broadcast shape (flattened)
-        otherwise: zenith and azimuth [deg].
+        Scalar fields for scalar inputs (``Sun[float]`` to a type checker, for
+        Python numbers), arrays of the broadcast shape (flattened) otherwise
+        (``Sun[numpy.ndarray]``): zenith and azimuth [deg].
 
     Raises
     ------
@@ -438,6 +481,14 @@ def apparent_solar_time(
     )
 
 
+@overload
+def sun_position_at(
+    site: Site, times: _dt.datetime, **options: Unpack[_SpaOptions]
+) -> Sun[float]: ...
+@overload
+def sun_position_at(
+    site: Site, times: pd.DatetimeIndex | Iterable[_dt.datetime], **options: Unpack[_SpaOptions]
+) -> Sun[NDArray[np.float64]]: ...
 def sun_position_at(
     site: Site,
     times: _dt.datetime | pd.Timestamp | pd.DatetimeIndex | Iterable[_dt.datetime],
