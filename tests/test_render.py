@@ -605,3 +605,22 @@ def test_the_srgb_profile_is_the_same_bytes_every_time():
     assert profile is not None
     stamped = b"".join(v.to_bytes(2, "big") for v in ICC_PROFILE_DATE)
     assert profile[24:36] == stamped and srgb_icc_profile.__wrapped__() == profile
+
+
+def test_a_camera_takes_lists_and_arrays_and_keeps_floats():
+    """Camera's points were annotated as tuples only, while it takes any 3 numbers;
+    one built from arrays kept them, so it could not be hashed nor compared with an
+    equal one (numpy's ambiguous truth value)."""
+    kw = {"fov_deg": 40.0, "width": 8, "height": 6}
+    tuples = pp.Camera(position=(0.0, -5.0, 1.0), target=(0.0, 0.0, 1.0), up=(0.0, 0.0, 1.0), **kw)
+    arrays = pp.Camera(
+        position=np.array([0, -5, 1]), target=[0.0, 0.0, 1.0], up=np.array([0.0, 0.0, 1.0]), **kw
+    )
+    assert arrays == tuples
+    assert hash(arrays) == hash(tuples)
+    assert arrays.position == (0.0, -5.0, 1.0)
+    assert all(type(x) is float for x in (*arrays.position, *arrays.target, *arrays.up))
+    # The centre ray points from the position to the target: +y.
+    np.testing.assert_allclose(arrays.directions([[4.0, 3.0]]), [[0.0, 1.0, 0.0]], atol=1e-12)
+    with pytest.raises(ParameterError, match=r"position: must be 3 finite numbers \[m\]"):
+        pp.Camera(position=[0.0, 1.0], target=(0.0, 0.0, 1.0))

@@ -57,6 +57,8 @@ at_noon: float = pp.sun_position_at(site, noon).zenith_deg
 def mean_zenith(s: pp.Sun) -> float:  # a bare Sun takes either
     return float(np.mean(s.zenith_deg))
 mean_zenith(sun) + mean_zenith(suns)
+# A camera's points as any 3 numbers (Camera's Parameters).
+camera = pp.Camera(position=np.array([4.0, -17.0, 4.5]), target=[0.0, 0.0, 3.2], up=(0, 0, 1))
 scene = pp.Scene(site, plant, solar_times=np.arange(6, 20))
 scene = pp.Scene(site, plant, leaf_reflectance=np.array([0.1, 0.2, 0.05]))  # (3,) float
 floor = {"floor": 0}  # a "mapping" of parameters: dict[str, int] is one

@@ -128,6 +128,11 @@ def ground_colour(albedo: float) -> NDArray[np.float64]:
     return np.clip(full + t * (1.0 - full), 0.0, 1.0)
 
 
+#: What a :class:`Camera` takes as a point or direction: three numbers, as a
+#: sequence or an array.
+Vector3 = Sequence[float] | NDArray[Any]
+
+
 def _vec(name: str, a: ArrayLike, unit: str) -> NDArray[np.float64]:
     v = np.asarray(a, dtype=np.float64)
     if v.shape != (3,) or not np.all(np.isfinite(v)):
@@ -191,6 +196,9 @@ class Camera:
         (3,) [m]: where the camera is and the point at the image centre.
     up:
         (3,) world direction that appears upwards in the image (default +z).
+
+        Each of the three is any 3 finite numbers: a tuple, a list or an array;
+        the camera keeps them as a tuple of floats (so cameras compare and hash).
     fov_deg:
         Vertical field of view [deg], in [0.001, 179].
     width, height:
@@ -203,9 +211,9 @@ class Camera:
     ``f`` towards the target, ``r = f x up`` and ``u = r x f`` (normalised).
     """
 
-    position: tuple[float, float, float]
-    target: tuple[float, float, float]
-    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    position: Vector3
+    target: Vector3
+    up: Vector3 = (0.0, 0.0, 1.0)
     fov_deg: float = 50.0
     width: int = 1024
     height: int = 768
@@ -223,6 +231,9 @@ class Camera:
                 f"and hour: {66 * mpx / 1e3:.1f} GB per hour here); render tiles or a smaller frame"
             )
         number("fov_deg", self.fov_deg, unit="deg")
+        for name, unit in (("position", "[m]"), ("target", "[m]"), ("up", "[-]")):
+            v = _vec(name, getattr(self, name), unit)
+            object.__setattr__(self, name, (float(v[0]), float(v[1]), float(v[2])))
         self.directions([[0.5, 0.5]])
 
     def _args(
