@@ -50,3 +50,47 @@ def test_docstring_names_units_and_errors(name, units, errors):
         assert UNIT.search(doc), f"{name}'s docstring names no unit ([deg], [m], [lux], [-], ...)"
     if errors:
         assert ERROR.search(doc), f"{name}'s docstring names no error it raises"
+
+
+# Illumination's fields and the unit help() must give each: the paper's
+# quantities (illuminance in lux, view factors and fractions dimensionless).
+ILLUMINATION_UNITS = {
+    "sky_illuminance": "lux",
+    "sun_illuminance": "lux",
+    "ground_illuminance": "lux",
+    "back_sky_illuminance": "lux",
+    "back_sun_illuminance": "lux",
+    "back_ground_illuminance": "lux",
+    "front_xyz": "lux",
+    "back_xyz": "lux",
+    "sky_view_factor": "-",
+    "back_sky_view_factor": "-",
+    "ground_sky_xyz": "lux",
+    "ground_sun_illuminance": "lux",
+    "ground_sky_view_factor": "-",
+    "sunlit_fraction": "-",
+    "back_sunlit_fraction": "-",
+    "seconds": "s",
+    # PAR, derived: photon flux density and daily light integral.
+    "par_umol(face)": "umol m^-2 s^-1",
+    'daily_integral(face, "par")': "mol m^-2 d^-1",
+}
+
+
+def test_help_of_illumination_gives_every_fields_unit():
+    """The fields' units were ``#:`` comments, which help() does not show."""
+    import dataclasses
+    import pydoc
+
+    text = pydoc.render_doc(pp.Illumination, renderer=pydoc.plaintext)
+    # The entries: "name : type [unit]" lines, a line naming several with commas
+    # (outside parentheses) giving each the same type and unit.
+    entries = {}
+    for head, rest in re.findall(r"^ \|  (\S.*?) : (.*)$", text, re.M):
+        for name in re.split(r", (?![^(]*\))", head):
+            entries.setdefault(name, rest)
+    fields = {f.name for f in dataclasses.fields(pp.Illumination)}
+    assert fields - {"scene", "method", "info"} <= set(ILLUMINATION_UNITS), "a field untested"
+    assert fields <= set(entries), f"help() omits {sorted(fields - set(entries))}"
+    for name, unit in ILLUMINATION_UNITS.items():
+        assert f"[{unit}]" in entries.get(name, ""), f"help() gives no [{unit}] for {name}"

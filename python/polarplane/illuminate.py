@@ -239,54 +239,86 @@ class Illumination:
     take ``face="upper"`` or ``"lower"`` to choose it per leaf. Hours are
     columns in the order of ``scene.solar_times`` (increasing):
     :meth:`hour_index` finds one.
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene lit.
+    method : str
+        The visibility method's name (one of :data:`METHODS`).
+    sky_illuminance : (L, H) array [lux]
+        Sky illuminance on the front face, occluded.
+    sun_illuminance : (L, H) array [lux]
+        Direct sun on the front face, with shadows.
+    ground_illuminance : (L, H) array [lux]
+        Light reflected by the ground onto the front face.
+    back_sky_illuminance, back_sun_illuminance, back_ground_illuminance : (L, H) arrays [lux]
+        The same three for the back face (0 when ``back_faces=False``).
+    front_xyz : (L, H, 3) array [lux]
+        Total CIE XYZ illuminance of the front face: sky, sun and ground.
+    back_xyz : (L, H, 3) array [lux]
+        Total CIE XYZ illuminance of the back face.
+    sky_view_factor : (L,) array [-]
+        Form factor from the front face to the sky no leaf or branch hides;
+        for the heuristics, the open form factor times V averaged over the
+        hours with the sun up (over all hours if it is never up), so for
+        ``v1`` and ``v3`` it depends on the daylight hours asked for.
+    back_sky_view_factor : (L,) array [-]
+        The same for the back face.
+    ground_sky_xyz : (G, H, 3) array [lux]
+        Sky CIE XYZ illuminance on the ground vertices, occluded by the plant.
+    ground_sun_illuminance : (G, H) array [lux]
+        Direct sun on the ground vertices, with the plant's shadow.
+    ground_sky_view_factor : (G,) array [-]
+        Sky view factor of the ground vertices.
+    sunlit_fraction : (L, H) array [-]
+        Share of the front face the direct sun reaches: from the shadow rays
+        (``sun_points``² per quad, so steps of 1/4 at the default 2), the
+        heuristic's factor for ``v1``-``v3``; 0 when the sun is down or
+        behind the face.
+    back_sunlit_fraction : (L, H) array [-]
+        The same for the back face.
+    seconds : dict of str to float [s]
+        Wall-clock seconds per stage: ``table``, ``bvh`` (``raycast`` only),
+        ``shadow_scene`` (the sun's projected shadows), ``occluders``,
+        ``ground``, ``masks``, ``light``, ``sun``, ``rays`` (``raycast``
+        only), the heuristic (``v1``, ``v2``, ``v3``); a stage not run is
+        absent.
+    info : dict of str
+        Method parameters and work counters.
+
+    PAR (photosynthetically active radiation) is not stored but derived from
+    the XYZ illuminances by the spectrum of each hour's sky and sun:
+
+    par_umol(face) : (L, H) array [umol m^-2 s^-1]
+        PAR photon flux density on a face (:meth:`par_umol`).
+    daily_integral(face, "par") : (L,) array [mol m^-2 d^-1]
+        The daily light integral (:meth:`daily_integral`; with ``"lux"``, the
+        light exposure [lux h]).
+    to_dataframe() columns
+        ``front_par_umol_m2_s``, ``back_par_umol_m2_s`` and
+        ``total_par_umol_m2_s`` [umol m^-2 s^-1]; :meth:`daily_dataframe`'s
+        ``*_dli_mol_m2_d`` [mol m^-2 d^-1].
     """
 
-    #: The scene lit.
     scene: Scene
-    #: The visibility method's name (one of :data:`METHODS`).
     method: str
-    #: (L, H) sky illuminance on the front face, occluded [lux].
     sky_illuminance: NDArray[np.float64]
-    #: (L, H) direct sun on the front face, with shadows [lux].
     sun_illuminance: NDArray[np.float64]
-    #: (L, H) light reflected by the ground onto the front face [lux].
     ground_illuminance: NDArray[np.float64]
-    #: (L, H) sky illuminance on the back face, occluded [lux].
     back_sky_illuminance: NDArray[np.float64]
-    #: (L, H) direct sun on the back face, with shadows [lux].
     back_sun_illuminance: NDArray[np.float64]
-    #: (L, H) light reflected by the ground onto the back face [lux].
     back_ground_illuminance: NDArray[np.float64]
-    #: (L, H, 3) total XYZ illuminance of the front face: sky, sun and ground [lux].
     front_xyz: NDArray[np.float64]
-    #: (L, H, 3) total XYZ illuminance of the back face [lux].
     back_xyz: NDArray[np.float64]
-    #: (L,) form factor from the front face to the sky no leaf or branch hides
-    #: [-]; for the heuristics, the open form factor times V averaged over the
-    #: hours with the sun up (over all hours if it is never up), so for ``v1``
-    #: and ``v3`` it depends on the daylight hours asked for.
     sky_view_factor: NDArray[np.float64]
-    #: (L,) the same for the back face [-].
     back_sky_view_factor: NDArray[np.float64]
-    #: (G, H, 3) sky XYZ illuminance on the ground vertices, occluded by the plant [lux].
     ground_sky_xyz: NDArray[np.float64]
-    #: (G, H) direct sun on the ground vertices, with the plant's shadow [lux].
     ground_sun_illuminance: NDArray[np.float64]
-    #: (G,) sky view factor of the ground vertices [-].
     ground_sky_view_factor: NDArray[np.float64]
-    #: (L, H) share of the front face the direct sun reaches [-]: from the
-    #: shadow rays (``sun_points``² per quad, so steps of 1/4 at the default
-    #: 2), the heuristic's factor for ``v1``-``v3``; 0 when the sun is down or
-    #: behind the face.
     sunlit_fraction: NDArray[np.float64]
-    #: (L, H) the same for the back face [-].
     back_sunlit_fraction: NDArray[np.float64]
-    #: Wall-clock seconds per stage [s]: ``table``, ``bvh`` (``raycast`` only),
-    #: ``shadow_scene`` (the sun's projected shadows), ``occluders``, ``ground``,
-    #: ``masks``, ``light``, ``sun``, ``rays`` (``raycast`` only), the heuristic
-    #: (``v1``, ``v2``, ``v3``); a stage not run is absent.
     seconds: dict[str, float] = field(default_factory=dict)
-    #: Method parameters and work counters.
     info: dict[str, Any] = field(default_factory=dict)
 
     def __repr__(self) -> str:
