@@ -9,13 +9,19 @@ from __future__ import annotations
 import subprocess
 import sys
 import tarfile
+from email.parser import Parser
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 MATURIN = Path(sys.executable).parent / "maturin"
 
 
-def _sdist_members(out: Path) -> set[str]:
+@pytest.fixture(scope="module")
+def sdist(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The sdist ``maturin sdist`` builds from the project (a few seconds)."""
+    out = tmp_path_factory.mktemp("sdist")
     subprocess.run(
         [str(MATURIN), "sdist", "--out", str(out)],
         cwd=ROOT,
@@ -24,6 +30,10 @@ def _sdist_members(out: Path) -> set[str]:
         check=True,
     )
     (archive,) = out.glob("polarplane-*.tar.gz")
+    return archive
+
+
+def _sdist_members(archive: Path) -> set[str]:
     with tarfile.open(archive) as tar:
         names = tar.getnames()
     top = {n.split("/", 1)[0] for n in names}
@@ -31,8 +41,8 @@ def _sdist_members(out: Path) -> set[str]:
     return {n.split("/", 1)[1] for n in names if "/" in n}
 
 
-def test_sdist_holds_the_build_and_the_licence(tmp_path):
-    members = _sdist_members(tmp_path)
+def test_sdist_holds_the_build_and_the_licence(sdist):
+    members = _sdist_members(sdist)
     needed = {
         "pyproject.toml",
         "Cargo.toml",
@@ -64,3 +74,22 @@ def test_sdist_holds_the_build_and_the_licence(tmp_path):
     suffixes = (".so", ".pyd", ".pyc", ".npz")
     stray = sorted(m for m in members if folders & set(m.split("/")[:-1]) or m.endswith(suffixes))
     assert not stray, stray
+
+
+def test_sdist_metadata_gives_the_licence_as_an_spdx_expression(sdist):
+    """PEP 639 (core metadata 2.4): the licence as an SPDX expression in
+    License-Expression, not the legacy free-text License field that
+    ``license = {text = ...}`` wrote; every License-File it names is in the sdist."""
+    with tarfile.open(sdist) as tar:
+        (info,) = (
+            m for m in tar.getmembers() if m.name.count("/") == 1 and m.name.endswith("/PKG-INFO")
+        )
+        fields = Parser().parsestr(tar.extractfile(info).read().decode())
+    assert fields["Metadata-Version"] == "2.4"
+    assert fields.get_all("License-Expression") == ["MIT"]
+    assert fields.get_all("License") is None
+    # The expression is the licence the text is.
+    assert (ROOT / "LICENSE").read_text(encoding="utf-8").startswith("MIT License")
+    files = fields.get_all("License-File")
+    assert files == ["LICENSE"]
+    assert set(files) <= _sdist_members(sdist)
