@@ -1,5 +1,6 @@
 """``polarplane gaps``: virtual hemispherical photographs, end to end."""
 
+import json
 import warnings
 
 import numpy as np
@@ -59,6 +60,10 @@ def test_gaps_parquet_says_what_made_it(tmp_path):
     assert attrs["branches"] is False and (attrs["rings"], attrs["sectors"]) == (16, 32)
     assert attrs["lai_max_angle_deg"] == 75.0 and attrs["view_cap_deg"] is None
     assert attrs["polarplane"] == pp.__version__
+    # The CSV's, beside it in gaps.csv.json, are the same.
+    csv = tmp_path / "gaps.csv"
+    assert main([*argv, "--at", "1,0,0.05", "--no-branches", "--no-photo", "-o", str(csv)]) == 0
+    assert json.loads((tmp_path / "gaps.csv.json").read_text()) == attrs
 
 
 def test_gaps_lai_max_angle_chooses_the_rings(tmp_path, capsys):

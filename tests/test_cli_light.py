@@ -1,5 +1,7 @@
 """``polarplane light`` end to end on a small tree."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -188,6 +190,10 @@ def test_light_writes_the_grounds_day(tmp_path, capsys):
     assert main(["light", *small, "--days", "80,172", "--ground-daily", str(season)]) == 0
     both = pd.read_parquet(season)
     assert sorted(both["day_of_year"].unique()) == [80, 172] and len(both) == 2 * len(table)
+    # A season's CSV keeps the same attrs as its Parquet, in <name>.json beside it.
+    assert main(["light", *small, "--days", "80,172", "--ground-daily", str(g)]) == 0
+    assert json.loads((tmp_path / "ground.csv.json").read_text()) == both.attrs
+    assert both.attrs["day_of_year"] == [80, 172]
     assert not (tmp_path / "daily.parquet").exists()
     capsys.readouterr()
     same = ["--ground-daily", str(g), "-o", str(g)]

@@ -781,6 +781,36 @@ def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):
     assert not (tmp_path / "no").exists()
 
 
+def test_the_csv_keeps_what_made_it_beside_it(tmp_path):
+    """The CSV carried no metadata while Parquet kept the table's attrs: now a
+    JSON file beside it, <name>.json, holds the same, and pandas.read_csv still
+    reads the CSV alone; the documented recipe reads both back."""
+    import json
+    from pathlib import Path
+
+    import pandas as pd
+
+    light = pp.illuminate(scene_of([quad((0.0, 0.0, 1.0), 0.01)]), rings=8, sectors=16)
+    parquet = pd.read_parquet(light.to_parquet(tmp_path / "l.parquet"))
+    for name, table in (("l.csv", "leaves"), ("d.csv.gz", "daily"), ("g.csv", "ground_daily")):
+        path = light.to_csv(tmp_path / name, table)
+        # docs/illumination.md's recipe
+        df = pd.read_csv(path)
+        df.attrs = json.loads(Path(f"{path}.json").read_text(encoding="utf-8"))
+        assert (tmp_path / f"{name}.json").is_file()
+        # What Parquet keeps, and the scene's own values.
+        assert df.attrs == pd.read_parquet(light.to_parquet(tmp_path / "x.parquet", table)).attrs
+        assert df.attrs["method"] == "polar_plane" and df.attrs["day_of_year"] == 175
+        assert df.attrs["latitude_deg"] == SITE.latitude
+        assert df.attrs["longitude_deg"] == SITE.longitude
+        assert df.attrs["solar_times_h"] == [7.0, 12.0, 18.0]
+        assert (df.attrs["rings"], df.attrs["sectors"]) == (8, 16)
+        # The CSV is the plain table: no comment or metadata rows.
+        want = light._table(table)()
+        assert list(df) == list(want) and len(df) == len(want)
+    np.testing.assert_allclose(pd.read_csv(tmp_path / "l.csv")["front_lux"], parquet["front_lux"])
+
+
 def _meets_trunk(p, d, radius, height):
     """Whether rays ``p + t d`` (t > 0) meet the solid vertical cylinder of
     ``radius`` round the z axis between z = 0 and ``height`` (analytic)."""

@@ -82,6 +82,14 @@ def test_the_illumination_page_python_block_runs(tmp_path, monkeypatch):
     # table="ground_daily": one row per ground vertex, with its share of open ground's DLI
     header = (tmp_path / "ground.csv").read_text(encoding="utf-8").splitlines()[0]
     assert "open_share" in header.split(",")
+    # "What the files keep": the CSV and its attrs read back as the Parquet file's.
+    import pandas as pd
+
+    (recipe,) = [b for b in _python_blocks(page) if "df.attrs = " in b]
+    exec(compile(recipe, str(page), "exec"), names)
+    df, parquet = names["df"], pd.read_parquet(tmp_path / "leaves.parquet")
+    assert df.attrs == parquet.attrs and df.attrs["method"] == "polar_plane"
+    assert list(df) == list(parquet) and len(df) == len(parquet)
 
 
 def test_the_render_page_python_block_runs(tmp_path, monkeypatch):

@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from ._checks import flag, number, whole
+from ._csv import write_csv
 from ._progress import counted, progress_calls
 from .colour import illuminance_to_par_umol
 from .dome import DEFAULT_DOME_LEVEL, MAX_DOME_LEVEL
@@ -856,13 +857,16 @@ class Illumination:
         hour) or :meth:`ground_daily_dataframe` (``"ground_daily"``, one row
         per ground vertex) as CSV (missing folders are created; ``.csv.gz``
         and other compressed names as pandas infers them); returns the path.
-        The columns only: the method, site, day and sky (``DataFrame.attrs``)
-        are kept by :meth:`to_parquet`. A Parquet name (``.parquet``, ``.pq``) is
-        refused: it would hold CSV text."""
+        What made it (the method, site, day and sky: ``DataFrame.attrs``, as
+        :meth:`to_parquet` keeps them) goes to a JSON file beside it,
+        ``<path>.json`` (``leaves.csv.json``), so the CSV stays the plain
+        table ``pandas.read_csv`` reads; read both back with ``df =
+        pandas.read_csv(path); df.attrs = json.loads(Path(f"{path}.json")
+        .read_text())``. A Parquet name (``.parquet``, ``.pq``) is refused: it
+        would hold CSV text."""
         make = self._table(table)
         p = _table_path(path, "CSV", "to_parquet", (".parquet", ".pq"))
-        make().to_csv(p, index=False)
-        return p
+        return write_csv(make(), p)
 
     def to_parquet(self, path: str | Path, table: str = "leaves") -> Path:
         """Writes the table ``table`` names (as in :meth:`to_csv`) as Parquet

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
+from ._csv import write_csv
 from .errors import ParameterError
 from .scene_file import PlantSpec, SceneSpec
 
@@ -969,7 +970,7 @@ def _save_gaps(
     )
     out.mkdir(parents=True, exist_ok=True)
     files["gaps_table"] = out / "gaps.csv"
-    gaps.to_dataframe().to_csv(files["gaps_table"], index=False)
+    write_csv(gaps.to_dataframe(), files["gaps_table"])  # and gaps.csv.json, its attrs
     files["gaps_photos"] = gaps.save_photos(out / "gaps.png", MAX_PHOTOS)
 
 

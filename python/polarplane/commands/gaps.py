@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._csv import write_csv
 from ..errors import ParameterError
 from ..gaps import (
     BANDS_DEG,
@@ -244,7 +245,7 @@ def run(args: argparse.Namespace) -> int:
     if kind == "parquet":
         df.to_parquet(args.output, index=False)
     else:
-        df.to_csv(args.output, index=False)
+        write_csv(df, args.output)  # and its attrs beside it, <output>.json
     bands_of = "zenith band" if up else "band of angle from the normal"
     through = "" if cap is None else f", view cap {cap[1]:g}° wide at azimuth {cap[0]:g}°"
     lai_note = (

@@ -66,6 +66,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import days_in_year, number, parse_days, writable
+from .._csv import write_csv
 from .._progress import progress_calls
 from ..errors import ParameterError
 from ..illuminate import (
@@ -741,7 +742,7 @@ def _season(
         if table_kind(path) == "parquet":
             table.to_parquet(path, index=False)
         else:
-            table.to_csv(path, index=False)
+            write_csv(table, path)  # and its attrs beside it, <path>.json
         wrote.append(str(path))
     seconds["export"] = time.perf_counter() - t_out
     summary = Table(
