@@ -268,3 +268,27 @@ def test_a_second_run_removes_what_only_the_first_wrote(tmp_path, capsys):
     (other / "run.json").write_text(json.dumps({"files": {"a": "frames/hour_0900.png"}}))
     assert main(["run", str(scene), "--quiet", "--out", str(other)]) == 0
     assert (other / "frames" / "hour_0900.png").is_file()
+
+
+def test_a_csv_tables_metadata_is_recorded_and_removed_with_it(tmp_path):
+    # Each CSV's attrs go to <name>.json beside it: run.json records that file,
+    # so a later run that writes no CSV removes it with the table.
+    scene = tmp_path / "scene.toml"
+    body = (
+        "[time]\nsolar_times = [11, 12]\n[plant]\nlevel = 4\n[ground]\nresolution = 2.0\n"
+        '[polar_plane]\nrings = 4\nsectors = 8\n[illumination]\nmethod = "v1"\n'
+        'compare = ["v1"]\nreference = "v1"\n[camera]\nwidth = 16\nheight = 16\nspp = 1\n'
+        "[output]\nstrip = []\nanimation = false\nframes = false\nplots = false\n"
+        "gltf = false\nsky = false\nreport = false\n"
+    )
+    out = tmp_path / "o"
+    scene.write_text(body + 'table = ["csv"]\n')
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    record = json.loads((out / "run.json").read_text())
+    listed = {*record["files"].values(), *record["other_files"]}
+    csvs = sorted(p.name for p in out.glob("*.csv"))
+    assert csvs and {f"{c}.json" for c in csvs} <= listed, (csvs, listed)
+    assert all((out / f"{c}.json").is_file() for c in csvs)
+    scene.write_text(body + "table = []\n")
+    assert main(["run", str(scene), "--quiet", "--out", str(out)]) == 0
+    assert not list(out.glob("*.csv")) and not list(out.glob("*.csv.json"))

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
-from ._csv import write_csv
+from ._csv import metadata_path, write_csv
 from .errors import ParameterError
 from .scene_file import PlantSpec, SceneSpec
 
@@ -1128,6 +1128,9 @@ def run_scene(
         other += _sky_job(spec, out, command, quiet, files)
         seconds["sky"] = time.perf_counter() - t0
 
+    # Each CSV's attrs went to a JSON file beside it: recorded (not shown), so
+    # a later run into the folder that writes no CSV removes them too.
+    other += [metadata_path(p) for p in files.values() if p.name.endswith((".csv", ".csv.gz"))]
     seconds["total"] = time.perf_counter() - t_start
     result = RunResult(
         spec=spec,
