@@ -674,3 +674,25 @@ def test_a_subclass_keeps_its_own_attributes_free():
     assert plant.tag == "mine"
     with pytest.raises(AttributeError, match="leaf_vertices: a Tagged's inputs are fixed"):
         plant.leaf_vertices = plant.leaf_vertices
+
+
+def test_a_geometry_name_a_subclass_set_first_is_fixed_too():
+    # The fixed names were what Plant.__init__ added to the instance, so one
+    # a subclass had set before calling it (a placeholder leaf_areas) was
+    # left out of them, and settable after: new areas over the old leaves.
+    class Prefilled(pp.Plant):
+        def __init__(self, core, source="", seed=None):
+            self.leaf_areas = None
+            self.clusters = None
+            self.tag = "untagged"
+            super().__init__(core, source, seed)
+
+    square = np.array([[[0, 0, 1], [0.1, 0, 1], [0.1, 0.1, 1], [0, 0.1, 1.0]]])
+    plant = Prefilled.from_leaves(square)
+    assert plant.leaf_areas.tolist() == [pytest.approx(0.01, rel=1e-12)]
+    for name in ("leaf_areas", "clusters"):
+        with pytest.raises(AttributeError, match=f"{name}: a Prefilled's inputs are fixed"):
+            setattr(plant, name, getattr(plant, name))
+        with pytest.raises(AttributeError, match=f"{name}: a Prefilled's inputs are fixed"):
+            delattr(plant, name)
+    plant.tag = "mine"  # its own attribute stays free

@@ -271,9 +271,16 @@ class Plant(FixedInputs):
     name what made it, may be set.
     """
 
+    #: The geometry, fixed once made: the core plant and the arrays made from
+    #: it. A subclass's own attributes (set before or after ``__init__``) stay
+    #: free; one of these names stays fixed even when a subclass set it first.
+    _fixed = frozenset(
+        "_core _trees clusters leaf_vertices leaf_normals leaf_centers leaf_areas leaf_branch "
+        "leaf_cluster leaf_tree branch_ids branch_parents branch_lengths branch_base_radii "
+        "branch_top_radii branch_transforms branch_bears_leaves branch_tree".split()
+    )
+
     def __init__(self, core: _core.PlantCore, source: str = "", seed: int | None = None):
-        # What a subclass set before calling this is its own, not the geometry.
-        own = set(self.__dict__)
         self._core = core
         self.source = source
         self.seed = seed
@@ -300,7 +307,7 @@ class Plant(FixedInputs):
             sizes=_frozen(a["cluster_sizes"]),
             branch=_frozen(a["cluster_branch"]),
         )
-        self._made(set(self.__dict__) - own - {"source", "seed"})  # the geometry, set above
+        self._made(self._fixed | Plant._fixed)  # a subclass's _fixed adds to the geometry
 
     # --- making plants ---
 
