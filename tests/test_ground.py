@@ -1,5 +1,8 @@
 """The ground: a perturbed quad mesh on z = 0 (paper §4)."""
 
+import copy
+import pickle
+
 import numpy as np
 import pytest
 
@@ -108,3 +111,21 @@ def test_a_fixed_input_cannot_be_deleted_either():
             delattr(value, name)
     assert g.extent == 4.0 and scene.turbidity == 3.0 and len(plant.leaf_areas) == 1
     del plant.source  # what made it stays free
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copied_ground_keeps_its_mesh_read_only(how):
+    # numpy's pickles and deep copies of a read-only array are writeable, so
+    # a copy's mesh could be edited under the masks and light kept for it.
+    ground = pp.Ground(extent=4.0, resolution=1.0, height_jitter=0.05, seed=2)
+    other = pickle.loads(pickle.dumps(ground)) if how == "pickle" else copy.deepcopy(ground)
+    names = ["vertices", "quads", "triangles", "normals", "quad_normals", "quad_areas"]
+    for name in names:
+        a = getattr(other, name)
+        assert a.tobytes() == getattr(ground, name).tobytes()
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(ground, name).flat[0] = 0
+        with pytest.raises(ValueError, match="read-only"):
+            a.flat[0] = 0
+    with pytest.raises(AttributeError, match="fixed"):
+        other.extent = 3.0

@@ -9,6 +9,7 @@ bad value never surfaces as a bare ``ValueError`` from ``float()``, or as an
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from pathlib import Path
@@ -250,6 +251,10 @@ class FixedInputs:
 
     _fixed: frozenset[str] = frozenset()
 
+    #: Attributes a pickle or copy leaves out: caches, made again when next
+    #: asked for (``functools.cached_property`` values are left out too).
+    _caches: frozenset[str] = frozenset()
+
     def _made(self, fixed: Any = None) -> None:
         """Called at the end of ``__init__``: from now on the inputs (``_fixed``,
         or the names ``fixed`` if given) are fixed."""
@@ -272,3 +277,36 @@ class FixedInputs:
     def __delattr__(self, name: str) -> None:
         self._check_free(name)
         super().__delattr__(name)
+
+    def _state_skips(self) -> frozenset[str]:
+        """The attributes :meth:`__getstate__` leaves out: the caches."""
+        cached = {
+            name
+            for cls in type(self).__mro__
+            for name, value in vars(cls).items()
+            if isinstance(value, functools.cached_property)
+        }
+        return self._caches | cached
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What pickling and ``copy`` keep: the attributes but the caches, and
+        which of them are read-only arrays (numpy's pickles and deep copies of
+        an array are writeable), made read-only again by :meth:`__setstate__`."""
+        skip = self._state_skips()
+        state = {k: v for k, v in self.__dict__.items() if k not in skip}
+        state[_READ_ONLY] = tuple(
+            k for k, v in state.items() if isinstance(v, np.ndarray) and not v.flags.writeable
+        )
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """The value of :meth:`__getstate__`'s ``state``, its arrays read-only
+        where the original's were."""
+        state = dict(state)
+        for name in state.pop(_READ_ONLY, ()):
+            state[name].flags.writeable = False
+        self.__dict__.update(state)
+
+
+#: The key of a pickled :class:`FixedInputs`'s state naming its read-only arrays.
+_READ_ONLY = "__read_only_arrays__"
