@@ -268,7 +268,9 @@ class Plant(FixedInputs):
     setting one raises AttributeError), as the occlusion masks and daylight
     coefficients kept on the plant (``illuminate``'s ``reuse_masks``) are
     those of its leaves and branches; ``source`` and ``seed``, which only
-    name what made it, may be set.
+    name what made it, may be set. A plant pickles and copies (``pickle``,
+    ``copy.deepcopy``; so a process pool can be sent one) bit for bit,
+    without the masks and coefficients kept on it (docs/lsystem.md).
     """
 
     #: The geometry, fixed once made: the core plant and the arrays made from
@@ -279,6 +281,10 @@ class Plant(FixedInputs):
         "leaf_cluster leaf_tree branch_ids branch_parents branch_lengths branch_base_radii "
         "branch_top_radii branch_transforms branch_bears_leaves branch_tree".split()
     )
+
+    #: What ``illuminate`` keeps on a plant (masks, daylight coefficients and
+    #: their lock), left out of a pickle or copy, which starts without them.
+    _caches = frozenset(("_mask_cache", "_mask_lock", "_light_unkept"))
 
     def __init__(self, core: _core.PlantCore, source: str = "", seed: int | None = None):
         self._core = core
@@ -308,6 +314,26 @@ class Plant(FixedInputs):
             branch=_frozen(a["cluster_branch"]),
         )
         self._made(self._fixed | Plant._fixed)  # a subclass's _fixed adds to the geometry
+
+    def _state_skips(self) -> frozenset[str]:
+        """Beside the caches, the geometry (made again from the core) and the
+        mark of a made plant (``__init__`` makes it again)."""
+        return super()._state_skips() | self._fixed | {"_fixed", "_inputs_fixed"}
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What pickling and ``copy`` keep: the core plant, whose pickle holds
+        every record bit for bit, ``source``, ``seed`` and a subclass's own
+        attributes; not the arrays made from the core, nor the caches
+        (:attr:`_caches`: a pickled or copied plant starts without them)."""
+        state = super().__getstate__()
+        state["_core"] = self._core
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """The plant of :meth:`__getstate__`'s ``state``: its arrays made anew
+        from the core, read-only and fixed as a new plant's."""
+        super().__setstate__({k: v for k, v in state.items() if k not in Plant._fixed})
+        Plant.__init__(self, state["_core"], state.get("source", ""), state.get("seed"))
 
     # --- making plants ---
 

@@ -202,6 +202,9 @@ class Scene(FixedInputs):
     """
 
     _fixed = FIXED_INPUTS
+    # The orientation tables, as the other caches made again when next asked
+    # for (a pickled or copied scene starts without them).
+    _caches = frozenset(("_tables",))
 
     def __init__(
         self,
@@ -471,6 +474,11 @@ class Scene(FixedInputs):
                 slices=slices,
             )
         return self._tables[key]
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """The scene of a pickle or copy, its tables not yet made."""
+        super().__setstate__(state)
+        self._tables = {}
 
     def __repr__(self) -> str:
         t, cal = self.solar_times, self.sky_calibration

@@ -9,7 +9,7 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyRead
 use polarplane_core::geometry::{DMat4, DVec3};
 use polarplane_core::plant::{derive, lod, usable_leaves, Branch, Grammar, Plant};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use crate::errors::PyResultExt;
 
@@ -244,6 +244,24 @@ impl PlantCore {
     fn level(&self, py: Python<'_>, k: usize) -> PyResult<Self> {
         let plant = py.detach(|| lod::level(&self.plant, k)).py_err()?;
         Ok(PlantCore { plant })
+    }
+
+    /// The plant that `__reduce__`'s bytes hold, record for record
+    /// (`Plant::from_bytes`).
+    #[staticmethod]
+    fn from_state(state: &[u8]) -> PyResult<Self> {
+        let plant = Plant::from_bytes(state).py_err()?;
+        Ok(PlantCore { plant })
+    }
+
+    /// Pickling (and `copy.deepcopy`): `from_state` and the plant's bytes,
+    /// which give back every record bit for bit.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let py = slf.py();
+        let bytes = PyBytes::new(py, &slf.get().plant.to_bytes());
+        Ok((slf.get_type().getattr("from_state")?, (bytes,)))
     }
 
     /// Every array of the plant, by name (see `polarplane.plant.Plant`).

@@ -15,6 +15,7 @@
 pub mod derive;
 pub mod grammar;
 pub mod lod;
+pub mod state;
 pub mod turtle;
 
 use crate::error::{Error, Result};
