@@ -309,3 +309,29 @@ def test_illuminance_through_refuses_a_mask_that_is_not_booleans(dome, mask):
         t.illuminance_through([0.0, 0.0, 1.0], mask)
     # Booleans, as a list or an array, are taken: all open gives pi L.
     assert t.illuminance_through([0.0, 0.0, 1.0], [False] * 32) == pytest.approx([5 * np.pi] * 2)
+
+
+def test_a_sky_with_minus_zero_is_the_sky_with_zero(dome, tmp_path):
+    # The sky hash fed each value's bit pattern, so -0.0 (a luminance of
+    # -0.0 * x, a ground of np.negative(0.0)) made another sky than 0.0: a
+    # table saved for one was refused as "a different sky" for the other.
+    plus, minus = _uniform(dome, 700.0), _uniform(dome, 700.0)
+    plus[:, ::7] = 0.0
+    minus[:, ::7] = -0.0
+    assert np.signbit(minus).any() and not np.signbit(plus).any()
+    grid = {"stacks": 2, "slices": 6}
+    key = pp.OrientationTable.key_for(dome, plus, [0.0, 3e4], 0.0, **grid)
+    assert pp.OrientationTable.key_for(dome, minus, [-0.0, 3e4], -0.0, **grid) == key
+    # One bit more is another sky still.
+    other = plus.copy()
+    other[0, 1, 0] = np.nextafter(700.0, 800.0)
+    assert pp.OrientationTable.key_for(dome, other, [0.0, 3e4], 0.0, **grid) != key
+    table = pp.OrientationTable(dome, minus, [-0.0, 3e4], -0.0, **grid)
+    assert table.key == key
+    table.save(tmp_path / "t.ppot")
+    back = pp.OrientationTable.load(tmp_path / "t.ppot", expect=key)
+    assert back.key == key
+    # NaN never reaches the hash: a sky with one is refused.
+    plus[1, 3, 2] = np.nan
+    with pytest.raises(pp.ParameterError, match="vertex_xyz: must be finite"):
+        pp.OrientationTable.key_for(dome, plus, [0.0, 3e4], 0.0, **grid)

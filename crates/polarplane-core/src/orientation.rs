@@ -433,7 +433,39 @@ impl HourlySky {
 }
 
 /// FNV-1a (64 bit) over the inputs' bit patterns: identifies a sky in a table file.
+/// -0.0 counts as 0.0 (the same sky: it lights every face alike) and every
+/// NaN as one pattern (a sky holding one is refused before it is hashed).
 pub fn sky_hash(level: usize, vertex_xyz: &[[f64; 3]], ground: &[[f64; 3]], albedo: f64) -> u64 {
+    fnv_sky(level, vertex_xyz, ground, albedo, |x| {
+        if x == 0.0 {
+            0
+        } else if x.is_nan() {
+            f64::NAN.to_bits()
+        } else {
+            x.to_bits()
+        }
+    })
+}
+
+/// The hash of files written while [`sky_hash`] fed each value's bits as
+/// they were (-0.0 apart from 0.0): loading accepts it for the same inputs.
+fn raw_sky_hash(sky: &HourlySky) -> u64 {
+    fnv_sky(
+        sky.level,
+        &sky.vertex_xyz,
+        &sky.ground_illuminance,
+        sky.albedo,
+        f64::to_bits,
+    )
+}
+
+fn fnv_sky(
+    level: usize,
+    vertex_xyz: &[[f64; 3]],
+    ground: &[[f64; 3]],
+    albedo: f64,
+    bits: impl Fn(f64) -> u64,
+) -> u64 {
     let mut h: u64 = 0xcbf29ce484222325;
     let mut feed = |x: u64| {
         for byte in x.to_le_bytes() {
@@ -446,10 +478,10 @@ pub fn sky_hash(level: usize, vertex_xyz: &[[f64; 3]], ground: &[[f64; 3]], albe
     feed(ground.len() as u64);
     for v in vertex_xyz.iter().chain(ground) {
         for c in v {
-            feed(c.to_bits());
+            feed(bits(*c));
         }
     }
-    feed(albedo.to_bits());
+    feed(bits(albedo));
     h
 }
 
@@ -1105,14 +1137,26 @@ impl OrientationTable {
         let header =
             std::str::from_utf8(&bytes[..end]).map_err(|_| bad("header is not text".into()))?;
         let key = TableKey::parse(header).map_err(bad)?;
-        if let Some(want) = expect {
+        let refuse_unless = |key: &TableKey, want: &TableKey| {
             let diff = key.differences(want);
-            if !diff.is_empty() {
-                return Err(bad(format!(
-                    "table does not match the requested one: {}",
-                    diff.join(", ")
-                )));
+            if diff.is_empty() {
+                return Ok(());
             }
+            Err(bad(format!(
+                "table does not match the requested one: {}",
+                diff.join(", ")
+            )))
+        };
+        if let Some(want) = expect {
+            // The sky hash is compared once the sky is read: an older file's
+            // header may carry its raw hash (see `raw_sky_hash`).
+            refuse_unless(
+                &key,
+                &TableKey {
+                    sky_hash: key.sky_hash,
+                    ..*want
+                },
+            )?;
         }
         let dome = SkyDome::new(key.dome_level)?;
         let plane = PolarPlane::new(key.rings, key.sectors)?;
@@ -1158,12 +1202,21 @@ impl OrientationTable {
         let vertex_xyz = triples(key.hours * v);
         let stored = triples(grid.len() * key.hours);
         let sky = HourlySky::new(&dome, vertex_xyz, ground, albedo)?;
-        if sky.hash() != key.sky_hash {
+        if sky.hash() != key.sky_hash && raw_sky_hash(&sky) != key.sky_hash {
             return Err(bad(format!(
                 "sky inputs hash to {:016x}, the header says {:016x}: the file is damaged",
                 sky.hash(),
                 key.sky_hash
             )));
+        }
+        if let Some(want) = expect {
+            refuse_unless(
+                &TableKey {
+                    sky_hash: sky.hash(),
+                    ..key
+                },
+                want,
+            )?;
         }
         if let Some(o) = stored.iter().position(|x| !x.iter().all(|c| c.is_finite())) {
             return Err(bad(format!(
@@ -1688,6 +1741,50 @@ mod tests {
                 .contains("rings 32 in the file, 8 requested"),
             "{err}"
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn minus_zero_hashes_as_zero_and_older_files_still_load() {
+        let dome = SkyDome::new(4).unwrap();
+        let v = dome.vertices().len();
+        let sky = |zero: f64| {
+            let mut values = vec![[700.0; 3]; 2 * v];
+            values[5] = [zero, 1.0, zero];
+            HourlySky::new(&dome, values, vec![[zero, 3e4, 0.0]; 2], zero.abs()).unwrap()
+        };
+        let (plus, minus) = (sky(0.0), sky(-0.0));
+        assert_eq!(minus.hash(), plus.hash());
+        assert_ne!(raw_sky_hash(&minus), raw_sky_hash(&plus));
+        let nan = |bits: u64| sky_hash(0, &[[f64::from_bits(bits); 3]], &[], 0.0);
+        assert_eq!(nan(0x7ff8_0000_0000_0001), nan(0xfff8_0000_0000_0000));
+        // A table saved with the raw hash in its header (before -0.0 hashed
+        // as 0.0) loads, and has the new key.
+        let build = |s: HourlySky| {
+            let plane = PolarPlane::new(8, 16).unwrap();
+            let grid = OrientationGrid::new(2, 6).unwrap();
+            OrientationTable::build(dome.clone(), plane, grid, s).unwrap()
+        };
+        let t = build(minus.clone());
+        let dir = std::env::temp_dir().join(format!("pp-zero-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.ppot");
+        t.save(&path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let (new, old) = (
+            format!("sky_hash={:016x}", minus.hash()),
+            format!("sky_hash={:016x}", raw_sky_hash(&minus)),
+        );
+        let at = bytes
+            .windows(new.len())
+            .position(|w| w == new.as_bytes())
+            .unwrap();
+        let mut older = bytes.clone();
+        older[at..at + new.len()].copy_from_slice(old.as_bytes());
+        std::fs::write(&path, &older).unwrap();
+        let want = build(plus).key();
+        let back = OrientationTable::load(&path, Some(&want)).unwrap();
+        assert_eq!(back.key(), want);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
