@@ -7,7 +7,9 @@
 //! Random numbers, for the choice between stochastic alternatives and for
 //! `rand()` in conditions and arguments, come from a ChaCha8 stream keyed by
 //! (seed, derivation step, module index): stream = step, word position =
-//! module index << 16. A module's draws therefore do not depend on any other
+//! module index << 16, for the module's first 32768 draws; a module drawing
+//! more goes on in other streams (see [`ModuleStream`]), never in another
+//! module's words. A module's draws therefore do not depend on any other
 //! module nor on the order of evaluation, and the same grammar and seed give
 //! the same string bit for bit.
 
@@ -72,20 +74,54 @@ impl ModuleString {
     }
 }
 
+/// The draws of one module in one ChaCha stream: its words run from
+/// `index << 16` for 2^16 32-bit words, 2^15 draws of 64 bits.
+const DRAWS_PER_RANGE: u64 = 1 << 15;
+
 /// The random stream of one module in one step, created only when drawn from.
+///
+/// Its first [`DRAWS_PER_RANGE`] draws are the words `index << 16` on of the
+/// step's stream; each further range of as many (range `r` >= 1) takes the
+/// same words of stream `step + (r << 32)`, which no step uses (a depth is
+/// at most 1000), so a module drawing more never reads another module's
+/// words and every draw within the first range is what it always was. (The
+/// ranges repeat after 2^32 of them, 2^47 draws of one module: days of
+/// drawing, past any grammar.)
 struct ModuleStream<'a> {
     base: &'a ChaCha8Rng,
     index: usize,
     rng: Option<ChaCha8Rng>,
+    /// Draws taken so far.
+    drawn: u64,
+}
+
+impl<'a> ModuleStream<'a> {
+    fn new(base: &'a ChaCha8Rng, index: usize) -> Self {
+        ModuleStream {
+            base,
+            index,
+            rng: None,
+            drawn: 0,
+        }
+    }
 }
 
 impl Uniform for ModuleStream<'_> {
     fn uniform(&mut self) -> f64 {
-        let rng = self.rng.get_or_insert_with(|| {
+        let range = self.drawn / DRAWS_PER_RANGE;
+        if self.drawn % DRAWS_PER_RANGE == 0 {
             let mut r = self.base.clone();
+            if range > 0 {
+                r.set_stream(self.base.get_stream().wrapping_add(range << 32));
+            }
             r.set_word_pos((self.index as u128) << 16);
-            r
-        });
+            self.rng = Some(r);
+        }
+        self.drawn += 1;
+        let rng = self
+            .rng
+            .as_mut()
+            .expect("positioned at the range's first draw");
         // 53 random bits into [0, 1).
         (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
@@ -243,11 +279,7 @@ pub fn derive_interruptible(
     // The axiom's own random numbers use step 0; derivation steps are 1, 2, ...
     let base = step_stream(seed, 0);
     let mut current = ModuleString::new();
-    let mut rng = ModuleStream {
-        base: &base,
-        index: 0,
-        rng: None,
-    };
+    let mut rng = ModuleStream::new(&base, 0);
     emit(
         &mut current,
         &grammar.axiom,
@@ -274,11 +306,7 @@ pub fn derive_interruptible(
             }
             let symbol = current.symbols[i];
             let params = current.params_of(i);
-            let mut rng = ModuleStream {
-                base: &base,
-                index: i,
-                rng: None,
-            };
+            let mut rng = ModuleStream::new(&base, i);
             let mut applied = false;
             for &pi in grammar.productions_for(symbol) {
                 let p = &grammar.productions[pi];
@@ -399,6 +427,38 @@ mod tests {
             "depth: 6\naxiom: A\nA -> (0.5) AB -> (0.5) BA\nB -> (0.3) F(rand(0, 1)) -> (0.7) B\n";
         assert_eq!(derive_text(g, 7), derive_text(g, 7));
         assert_ne!(derive_text(g, 7), derive_text(g, 8));
+    }
+
+    #[test]
+    fn a_module_drawing_past_its_word_range_does_not_repeat_the_next_modules_draws() {
+        // Module i's draws start at ChaCha word i << 16: 2^16 32-bit words,
+        // 32768 draws of 64 bits. A module drawing more read on into module
+        // i + 1's words, so its draws 32768, 32769, ... were module i + 1's
+        // first ones.
+        let n = 32768 + 8;
+        let text = format!(
+            "depth: 1\naxiom: A A\nA -> {}\n",
+            "B(rand(0, 1)) ".repeat(n)
+        );
+        let s = derive_text_params(&text, 5);
+        assert_eq!(s.len(), 2 * n);
+        let (first, second) = s.split_at(n);
+        let seen: std::collections::HashSet<u64> = first.iter().map(|x| x.to_bits()).collect();
+        assert_eq!(seen.len(), n, "module 0 repeats its own draws");
+        let repeated = second
+            .iter()
+            .filter(|x| seen.contains(&x.to_bits()))
+            .count();
+        assert_eq!(repeated, 0, "module 1 draws what module 0 drew");
+        // The draws past the range are uniform still: mean 1/2, sd 1/sqrt(12 n).
+        let past: Vec<f64> = [&first[32768..], &second[32768..]].concat();
+        let mean = past.iter().sum::<f64>() / past.len() as f64;
+        assert!((mean - 0.5).abs() < 4.0 / (12.0 * past.len() as f64).sqrt());
+    }
+
+    fn derive_text_params(text: &str, seed: u64) -> Vec<f64> {
+        let g = Grammar::parse(text).unwrap();
+        derive(&g, seed, None, None).unwrap().params
     }
 
     #[test]
