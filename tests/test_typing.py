@@ -49,6 +49,8 @@ light.sky_illuminance, light.sun_illuminance, light.sky_view_factor
 # One time gives floats, many give arrays (sun_position's Returns).
 zenith: float = sun.zenith_deg
 azimuth: float = sun.azimuth_deg
+elevation: float = sun.elevation_deg
+elevations: np.ndarray = pp.sun_position(site, day_of_year=175, solar_time=[9.0]).elevation_deg
 suns = pp.sun_position(site, day_of_year=175, solar_time=[9.0, 12.0])
 zeniths: np.ndarray = suns.zenith_deg
 first: float = suns[0].zenith_deg

@@ -211,9 +211,10 @@ class Sun(Generic[_Angle]):
         return np.stack([s * np.sin(phi), s * np.cos(phi), np.cos(theta)], axis=-1)
 
     @property
-    def elevation_deg(self) -> float | np.ndarray:
-        """Apparent elevation above the horizon [deg] (90 - zenith)."""
-        return 90.0 - self.zenith_deg
+    def elevation_deg(self) -> _Angle:
+        """Apparent elevation above the horizon [deg] (90 - zenith): a float
+        for one time, an array of the zenith's shape for many."""
+        return cast("_Angle", 90.0 - cast(Any, self.zenith_deg))
 
     @property
     def is_up(self) -> bool | np.ndarray:
