@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import polarplane as pp
+from polarplane import _core
 
 SQUARE_EXACT = 0.5541264  # coaxial square, half-width 1, unit height
 
@@ -162,3 +163,24 @@ def test_bad_polygon(polygon):
         pp.polygon_form_factor(polygon)
     with pytest.raises(pp.ParameterError, match="polygon"):
         pp.PolarPlane(4, 4).form_factor(polygon)
+
+
+@pytest.mark.parametrize(
+    "normal", [(np.nan, 0.0, 1.0), (np.inf, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 2.0)]
+)
+def test_tangent_frames_refuse_what_is_not_a_unit_normal(normal):
+    # The frame of (nan, 0, 1) came back NaN, of (inf, 0, 0) inf and NaN, and
+    # of (0, 0, 0) or (0, 0, 2) the frame of +z, not orthonormal to them.
+    normals = np.array([[0.0, 0.0, 1.0], normal])
+    with pytest.raises(pp.ParameterError, match=r"^normals: row 1 is .* a finite unit vector"):
+        _core.tangent_frames(normals)
+
+
+def test_tangent_frames_take_rounded_unit_normals():
+    # A normal rounded to float32 is still a unit normal: its frame is
+    # orthonormal and right-handed about it (t x b = n).
+    n = np.array([[1.0, 2.0, 3.0]], np.float32) / np.float32(np.sqrt(14.0))
+    n = n.astype(np.float64)
+    t, b = _core.tangent_frames(n)
+    np.testing.assert_allclose([t @ t.T, b @ b.T, t @ b.T], [[[1]], [[1]], [[0]]], atol=1e-6)
+    np.testing.assert_allclose(np.cross(t, b), n, atol=1e-6)

@@ -2,6 +2,7 @@
 
 use numpy::ndarray::Array1;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadwriteArray1};
+use polarplane_core::geometry::DVec3;
 use polarplane_core::polar_plane::{self, PolarPlane};
 use polarplane_core::Error;
 use pyo3::prelude::*;
@@ -95,14 +96,37 @@ fn polygon_form_factor(polygon: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
 /// Two (N, 3) arrays of directions.
 type TwoRows<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
+/// How far from 1 a normal's length may be in [`tangent_frames`] [-]: far
+/// past the rounding of a normalised float64 or float32 vector.
+const UNIT_TOL: f64 = 1e-6;
+
 /// The tangent frames `(t, b)` of unit normals (N, 3): the local +x and +y
 /// axes that sector angles are measured in (`geometry::tangent_frame`).
+/// A normal that is not a finite unit vector (NaN, infinite, zero or of
+/// another length, whose frame would be NaN or not orthonormal) is refused,
+/// naming its row.
 #[pyfunction]
 fn tangent_frames<'py>(
     py: Python<'py>,
     normals: PyReadonlyArray2<'_, f64>,
 ) -> PyResult<TwoRows<'py>> {
     let n = vec3_rows(&normals, "normals")?;
+    let unit = |v: &DVec3| v.is_finite() && (v.length() - 1.0).abs() <= UNIT_TOL;
+    if let Some(i) = n.iter().position(|v| !unit(v)) {
+        let v = n[i];
+        return Err(Error::parameter(
+            "normals",
+            format!(
+                "row {i} is ({}, {}, {}), of length {} [-]; a normal must be a finite unit \
+                 vector (length 1 within {UNIT_TOL:e})",
+                v.x,
+                v.y,
+                v.z,
+                v.length()
+            ),
+        ))
+        .py_err();
+    }
     let (t, b): (Vec<[f64; 3]>, Vec<[f64; 3]>) = n
         .iter()
         .map(|&v| {
