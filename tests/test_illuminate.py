@@ -767,6 +767,27 @@ def test_the_files_say_how_the_leaves_were_lit(tmp_path):
     assert runs["v2"].daily_dataframe().attrs["params"] == meta["v2"]["params"]
 
 
+def test_an_infinite_dispersion_is_kept_as_strict_json(tmp_path):
+    # dispersion=inf (the Poisson limit) was written into the Parquet file's
+    # metadata as the token Infinity, which JSON does not have: a strict
+    # parser (here one that refuses it) could not read the file's attrs.
+    import json
+
+    import pyarrow.parquet as pq
+
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    s = scene_of([quad((0.0, 0.0, 1.0), 0.1)], hours=(12.0,))
+    light = pp.illuminate(s, "v2", params={"dispersion": np.inf}, rings=8, sectors=16)
+    path = light.to_parquet(tmp_path / "inf.parquet")
+    raw = pq.read_schema(path).metadata[b"PANDAS_ATTRS"].decode()
+    params = json.loads(raw, parse_constant=refuse)["params"]
+    assert params["dispersion"] == "inf" and float(params["dispersion"]) == np.inf
+    assert params["edge_on"] == HEURISTIC_DEFAULTS["v2"]["edge_on"]  # finite: a number
+    json.dumps(light.to_dataframe().attrs, allow_nan=False)
+
+
 def test_the_daily_table_writes_as_the_leaves_one_does(tmp_path):
     import pandas as pd
 

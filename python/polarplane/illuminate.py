@@ -494,9 +494,10 @@ class Illumination:
         ``par_umol_m2_s`` [umol m^-2 s^-1]; both faces summed, ``total_lux``
         and ``total_par_umol_m2_s``. ``attrs`` hold what made it (method and
         its settings: plane, ``occlusion``, ``branches``, ``sun_points``,
-        ``sun_disc``, ``raycast``'s strata and seed, a heuristic's ``params``,
-        the table's grid and the ground mesh; site, year, day, solar times,
-        sky, ground albedo, plant, version), which
+        ``sun_disc``, ``raycast``'s strata and seed, a heuristic's ``params``
+        (numbers; an infinite dispersion as the text ``"inf"``, so the
+        metadata is strict JSON), the table's grid and the ground mesh; site,
+        year, day, solar times, sky, ground albedo, plant, version), which
         :meth:`to_parquet` keeps in the file. Lit with
         ``back_faces=False``, the ``back_`` and ``total_`` columns are NaN."""
         import pandas as pd
@@ -650,7 +651,13 @@ class Illumination:
         if "raycast_samples" in self.info:
             out["raycast_samples"] = [int(k) for k in self.info["raycast_samples"]]
         if self.info.get("params"):  # a heuristic's parameters
-            out["params"] = {k: float(v) for k, v in self.info["params"].items()}
+            # The dispersion's inf (the Poisson limit) as the text "inf", which
+            # float() reads back: JSON has no infinity, and the token Python's
+            # json writes for it, Infinity, strict parsers refuse.
+            out["params"] = {
+                k: float(v) if np.isfinite(v) else str(float(v))
+                for k, v in self.info["params"].items()
+            }
         g = sc.ground
         out["ground_mesh"] = {
             "extent_m": float(g.extent),
