@@ -399,6 +399,23 @@ def test_a_leafless_tree_still_counts():
     assert np.array_equal(steps.leaf_tree, three.leaf_tree) and steps.trees == 3
 
 
+def test_empty_plants_are_not_combined_into_trees():
+    # Two empty plants (no leaves, no branches) made a plant of trees == 1,
+    # one tree out of nothing; an empty plant last was not counted, first it
+    # was: (empty, t) made 2 trees, (t, empty) 1.
+    empty = pp.Plant.from_lsystem("axiom: A\n")
+    t = pp.tree("paper", seed=1).level(3)
+    assert len(empty) == 0 and len(empty.branch_ids) == 0
+    for parts, i in (([empty, empty], 0), ([t, empty], 1), ([empty, t], 0)):
+        with pytest.raises(ParameterError, match=rf"^plants: plant {i} of 2 has no leaves and no"):
+            pp.Plant.combine(parts)
+    with pytest.raises(ParameterError, match=r"^preset: tree \(0, 0\) \(seed 1\).*no leaves"):
+        pp.orchard(lambda seed: empty, 2, 2)
+    # Alone it is itself: moved, still empty, one plant.
+    moved = empty.placed((1.0, 2.0, 0.0), 30.0)
+    assert len(moved) == 0 and len(moved.branch_ids) == 0 and moved.trees == 1
+
+
 def test_rows_turn_to_their_azimuth():
     east = pp.orchard(rows=1, columns=3, spacing=(5.0, 7.0), level=3, turn=False)
     north = pp.orchard(rows=1, columns=3, spacing=(5.0, 7.0), level=3, turn=False, row_azimuth=0.0)

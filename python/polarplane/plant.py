@@ -544,8 +544,9 @@ class Plant(FixedInputs):
         those of ``plants[0]``, ...); leaves with fewer vertices than the
         largest are padded by repeating their last vertex. Levels of detail
         of the result thin each tree on its own. A branch moved past 1e6 m
-        from the origin (the limit every branch has) raises ParameterError.
-        See :func:`orchard`.
+        from the origin (the limit every branch has), or, of several plants,
+        one with no leaves and no branches (it would be a tree of nothing)
+        raises ParameterError. See :func:`orchard`.
         """
         parts = list(plants)
         if not parts or not all(isinstance(p, Plant) for p in parts):
@@ -736,7 +737,8 @@ def orchard(
 
     Raises ParameterError for an unknown preset, ``rows`` or ``columns``
     not a whole number >= 1, a ``spacing`` not one or two distances > 0
-    [m], or a bad level or seed.
+    [m], a bad level or seed, or (of several trees) a tree with no leaves
+    and no branches.
     """
     turn = flag("turn", turn)
     for name, v in (("rows", rows), ("columns", columns)):
@@ -786,6 +788,11 @@ def orchard(
                 raise ParameterError(
                     f"preset: {plant.source!r} holds {plant.trees} trees; an orchard places one "
                     "tree at each position (leaf_tree = row * columns + column)"
+                )
+            if n > 1 and len(plant) == 0 and len(plant.branch_ids) == 0:
+                raise ParameterError(
+                    f"preset: tree ({r}, {c}) (seed {s}), {plant.source!r}, has no leaves and "
+                    "no branches; an orchard of it would place trees with nothing in them"
                 )
             names.append(plant.source)
             plants.append(plant.level(level) if level else plant)

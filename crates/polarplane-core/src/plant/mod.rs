@@ -606,6 +606,22 @@ impl Plant {
         if parts.is_empty() {
             return Err(Error::parameter("plants", "needs at least one plant"));
         }
+        // An empty plant among others would be a tree of nothing: counted by
+        // `trees` when a plant follows it, not when it comes last, and all
+        // empty they made one tree of none. Alone it is itself (one tree).
+        if parts.len() > 1 {
+            let empty = |p: &Plant| p.leaves.is_empty() && p.branches.is_empty();
+            if let Some(i) = parts.iter().position(|(p, ..)| empty(p)) {
+                return Err(Error::parameter(
+                    "plants",
+                    format!(
+                        "plant {i} of {} has no leaves and no branches (an empty plant); \
+                         combined, it would be a tree with nothing in it: leave it out",
+                        parts.len()
+                    ),
+                ));
+            }
+        }
         for (i, &(_, offset, yaw)) in parts.iter().enumerate() {
             if !offset.is_finite() || !yaw.is_finite() {
                 return Err(Error::parameter(
