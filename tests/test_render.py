@@ -356,6 +356,42 @@ def test_cameras_under_the_ground_or_too_large_are_refused(tree):
         pp.Camera(position=(0.0, -15.0, 2.0), target=(0.0, 0.0, 3.0), width=16384, height=16384)
 
 
+def test_absurd_renders_are_refused_at_once_with_their_cost(tree, monkeypatch):
+    # 16384 x 2441 px (the 40 Mpx cap) at 4096 samples per pixel was
+    # accepted: 1.6e11 camera rays, 16 h at the measured 2.8 M rays/s. The
+    # core is replaced by one that fails, so a render that reaches it fails
+    # at once rather than run for hours.
+    import re
+
+    from polarplane import _core
+
+    def reached(*args):
+        raise AssertionError("the render reached the core")
+
+    _, _, geom = tree
+    n = geom.n_leaves
+    light = pp.RenderLight.from_sky(
+        _sky(12.0), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((geom.n_ground_vertices, 3))
+    )
+    where = {"position": (0.0, -15.0, 2.0), "target": (0.0, 0.0, 3.0)}
+    wide = pp.Camera(**where, width=16384, height=2441)
+    samples = re.escape(f"{16384 * 2441 * 4096:.3g}")
+    hours = 16384 * 2441 * 4096 / 2.8e6 / 3600.0  # 16.25 h
+    monkeypatch.setattr(_core, "render_frames", reached)
+    with pytest.raises(ParameterError, match=rf"{samples} camera samples .*about {hours:.0f} h"):
+        pp.render(geom, light, wide, spp=4096)
+    # Eight hours of 8192 x 4096 px frames: 17.7 GB at 66 bytes per pixel and hour.
+    big = pp.Camera(**where, width=8192, height=4096)
+    gb = 66 * 8192 * 4096 * 8 / 1e9
+    with pytest.raises(ParameterError, match=rf"^lights: 8 hours .* {gb:.1f} GB for 8 hour"):
+        pp.render_hours(geom, [light] * 8, big, spp=1)
+    # The largest a scene file may ask, in the report's batches of 6 hours,
+    # reaches the core.
+    scene_max = pp.Camera(**where, width=8192, height=4882)
+    with pytest.raises(AssertionError, match="reached the core"):
+        pp.render_hours(geom, [light] * 6, scene_max, spp=256)
+
+
 @pytest.mark.parametrize(
     ("position", "target", "east"),
     [((0.0, 0.0, 30.0), (0.0, 0.0, 0.0), 1.0), ((0.5, 0.5, 1.0), (0.5, 0.5, 9.0), -1.0)],

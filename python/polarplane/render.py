@@ -92,6 +92,23 @@ MAX_IMAGE_SIDE = 16384
 #: holds about 66 bytes per pixel and hour (measured), 2.6 GB at this cap.
 MAX_IMAGE_PIXELS = 40_000_000
 
+#: Camera samples (width x height x spp) one call may trace: about 1.7 h at
+#: :data:`RENDER_SAMPLES_PER_SECOND`. A scene file's largest camera (40 Mpx
+#: at 256 samples, 1.0e10) fits; 40 Mpx at 4096 samples, 16 h, does not.
+MAX_CAMERA_SAMPLES = 2**34
+#: Camera samples traced per second, measured (docs/render.md, Cost: the
+#: paper tree at 1024 x 768 and 4 samples per pixel); the time estimates of
+#: refused renders use it.
+RENDER_SAMPLES_PER_SECOND = 2.8e6
+#: Each further hour of :func:`render_hours` costs about this share of the
+#: first (docs/render.md, Cost: 14 hours in 6.5 s against 1.13 s for one).
+RENDER_HOUR_SHARE = 0.36
+#: Bytes rendering holds per pixel and hour (measured, as :class:`Camera` has it).
+RENDER_BYTES_PER_PIXEL_HOUR = 66
+#: The most memory the frames of one call may hold [bytes]: the report's
+#: batches of 6 hours at the 40 Mpx cap fit (15.8 GB).
+MAX_RENDER_BYTES = 16e9
+
 #: Kind codes of :attr:`Rendering.kind`.
 PIXEL_KINDS = {"sky": -1, "leaf": 0, "branch": 1, "ground": 2, "ground_plane": 3}
 
@@ -672,7 +689,11 @@ def render(
     Raises
     ------
     ParameterError
-        For ``spp`` outside [1, 4096], an ``output`` other than "xyz" or
+        For ``spp`` outside [1, 4096], width x height x spp past
+        :data:`MAX_CAMERA_SAMPLES` (2^34, about 1.7 h of tracing), frames
+        (:func:`render_hours`: one per hour) past :data:`MAX_RENDER_BYTES`
+        (16 GB at 66 bytes per pixel and hour), both refused before any work
+        with their estimated time and memory, an ``output`` other than "xyz" or
         "rgb", reflectances outside [0, 1] [-] or of the wrong shape, or
         lights whose scenes' reflectances differ when none is given.
     """
@@ -713,6 +734,40 @@ def _lights_albedo(given: ArrayLike | None, lights: Sequence[RenderLight], what:
     return one
 
 
+def _duration(seconds: float) -> str:
+    """``seconds`` as a rounded time for a message: "40 s", "25 min", "16 h"."""
+    if seconds < 120.0:
+        return f"{seconds:.0f} s"
+    if seconds < 7200.0:
+        return f"{seconds / 60.0:.0f} min"
+    return f"{seconds / 3600.0:.0f} h"
+
+
+def _check_render_size(camera: Camera, spp: int, hours: int) -> None:
+    """ParameterError before any work for a render past :data:`MAX_CAMERA_SAMPLES`
+    or :data:`MAX_RENDER_BYTES`, giving its estimated time and memory."""
+    w, h = int(camera.width), int(camera.height)
+    samples = w * h * spp
+    seconds = samples / RENDER_SAMPLES_PER_SECOND * (1.0 + RENDER_HOUR_SHARE * (hours - 1))
+    gb = RENDER_BYTES_PER_PIXEL_HOUR * w * h * hours / 1e9
+    cost = (
+        f"about {_duration(seconds)} at the {RENDER_SAMPLES_PER_SECOND / 1e6:.1f} M samples/s "
+        f"measured (docs/render.md), and {gb:.1f} GB for {hours} hour(s)' frames"
+    )
+    if samples > MAX_CAMERA_SAMPLES:
+        raise ParameterError(
+            f"width x height x spp: {w} x {h} x {spp} = {samples:.3g} camera samples is more "
+            f"than the {MAX_CAMERA_SAMPLES:.3g} one render may trace ({cost}); lower spp or "
+            "the image size, or render tiles"
+        )
+    if gb * 1e9 > MAX_RENDER_BYTES:
+        raise ParameterError(
+            f"lights: {hours} hours of {w} x {h} px frames would hold more than the "
+            f"{MAX_RENDER_BYTES / 1e9:.0f} GB one call may ({cost}); render the hours in "
+            "smaller batches"
+        )
+
+
 def render_hours(
     geometry: RenderGeometry,
     lights: Sequence[RenderLight],
@@ -742,6 +797,7 @@ def render_hours(
     seed = whole("seed", seed, 0, 2**64 - 1)
     if len(lights) == 0:
         raise ParameterError("lights: needs at least one RenderLight")
+    _check_render_size(camera, spp, len(lights))
     if ground_plane and float(camera.position[2]) <= 0.0:
         raise ParameterError(
             f"camera: position z = {float(camera.position[2]):g} m is not above the ground "
