@@ -171,6 +171,19 @@ def test_bad_sun():
         pp.Sun(np.array([10.0, 20.0]), 0.0)
 
 
+def test_an_azimuth_and_the_same_one_a_turn_away_make_the_same_sun():
+    # Sun(40, -10) pointed where Sun(40, 350) does but was another Sun (not
+    # equal, azimuth_deg -10 outside the documented compass range).
+    for given, compass in ((-10.0, 350.0), (370.0, 10.0), (-370.0, 350.0), (720.0, 0.0)):
+        sun = pp.Sun(40.0, given)
+        assert sun == pp.Sun(40.0, compass) and sun.azimuth_deg == compass
+        np.testing.assert_allclose(sun.direction, pp.Sun(40.0, compass).direction, atol=1e-15)
+    many = pp.Sun(np.array([30.0, 40.0, 50.0]), np.array([-10.0, 370.0, -1e-20]))
+    np.testing.assert_array_equal(many.azimuth_deg, [350.0, 10.0, 0.0])  # never 360
+    east = 90.0 + 1e-13  # inside [0, 360): kept bit for bit
+    assert pp.Sun(40.0, east).azimuth_deg == east
+
+
 def test_sun_times_must_be_aware_and_one_per_position():
     # Two positions with one instant were taken, and the clear sky of the
     # second came out NaN (pvlib aligned the day's extraterrestrial

@@ -148,8 +148,10 @@ class Sun(Generic[_Angle]):
     zenith_deg : float or ndarray
         Topocentric apparent zenith angle [deg] (refraction included).
     azimuth_deg : float or ndarray
-        Azimuth [deg] from north, clockwise (east = 90); a float when the
-        zenith is one, an array of its shape otherwise.
+        Azimuth [deg] from north, clockwise (east = 90), in [0, 360): a
+        given angle is wrapped into it, so -10 and 350 (or 370 and 10) make
+        the same, equal Sun; a float when the zenith is one, an array of its
+        shape otherwise.
     times_utc : pandas.DatetimeIndex or None
         The instants [UTC] of the positions, when known (used for the
         extraterrestrial irradiance of the calibration): timezone-aware, one
@@ -177,6 +179,11 @@ class Sun(Generic[_Angle]):
                 raise ParameterError(f"{name} must be finite [deg], got {value!r}")
         if np.shape(self.zenith_deg) != np.shape(self.azimuth_deg):
             raise ParameterError("zenith_deg and azimuth_deg must have the same shape")
+        # Wrapped into [0, 360) (values in it unchanged, bit for bit); a tiny
+        # negative angle's remainder rounds to 360 itself, which is 0.
+        az = np.mod(np.asarray(self.azimuth_deg, dtype=float), 360.0)
+        az = np.where(az >= 360.0, 0.0, az)
+        object.__setattr__(self, "azimuth_deg", az if np.ndim(az) else float(az))
         if np.any(np.asarray(self.zenith_deg) < 0) or np.any(np.asarray(self.zenith_deg) > 180):
             raise ParameterError(f"zenith_deg = {self.zenith_deg!r} is outside [0, 180] deg")
         if self.times_utc is not None:
