@@ -184,3 +184,76 @@ def test_tangent_frames_take_rounded_unit_normals():
     t, b = _core.tangent_frames(n)
     np.testing.assert_allclose([t @ t.T, b @ b.T, t @ b.T], [[[1]], [[1]], [[0]]], atol=1e-6)
     np.testing.assert_allclose(np.cross(t, b), n, atol=1e-6)
+
+
+def _cosine_rays(n, seed):
+    """n cosine-weighted unit directions about +z: the share of them that
+    hit a surface is its form factor from the origin."""
+    rng = np.random.default_rng(seed)
+    r, a = np.sqrt(rng.random(n)), 2 * np.pi * rng.random(n)
+    return np.stack([r * np.cos(a), r * np.sin(a), np.sqrt(1 - r**2)], axis=1)
+
+
+def _hits_triangle(d, a, b, c):
+    """Which rays from the origin along d (N, 3) cross triangle abc (Moller-Trumbore)."""
+    e1, e2 = b - a, c - a
+    p = np.cross(d, e2)
+    det = p @ e1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (p @ -a) / det  # origin - a = -a
+        q = np.cross(-a, e1)
+        v = (d @ q) / det
+        t = (q @ e2) / det
+    return (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 0)
+
+
+def test_a_polygon_that_is_not_flat_is_refused():
+    # A unit-height square of half-width 1 whose corners go up and down by
+    # 0.5 in turn (a saddle: its best-fit plane z = 1 by symmetry, its size
+    # sqrt(4) = 2, each vertex 25 % of it off) was taken silently: which
+    # surface's form factor that is, is a guess.
+    bent = _square()
+    bent[:, 2] += [0.5, -0.5, 0.5, -0.5]
+    want = r"^polygon: is not flat: vertex 0 lies 5\.000e-1 from its best-fit plane, more than 1 "
+    with pytest.raises(pp.ParameterError, match=want + r"% of its size \(2\.000e0"):
+        pp.polygon_form_factor(bent)
+    with pytest.raises(pp.ParameterError, match=want):
+        pp.PolarPlane(8, 16).form_factor(bent)
+    with pytest.raises(pp.ParameterError, match=want):
+        pp.PolarPlane(8, 16).cover(bent, np.zeros(8 * 16, bool))
+    # The same in any length unit.
+    with pytest.raises(pp.ParameterError, match=r"lies 5\.000e-201 from its best-fit plane"):
+        pp.polygon_form_factor(bent * 1e-200)
+
+
+def test_a_slightly_warped_polygon_gives_the_form_factor_of_the_surface_it_bounds():
+    # The saddle's corners 0.018 up and down: 0.9 % of the size 2 off the
+    # plane, under the 1 % limit. Lambert's value depends on the edges only,
+    # so both triangulations give it, and so do rays against one of them.
+    quad = _square()
+    quad[:, 2] += [0.018, -0.018, 0.018, -0.018]
+    a, b, c, d = quad
+    value = pp.polygon_form_factor(quad)
+    assert value == pytest.approx(
+        pp.polygon_form_factor([a, b, c]) + pp.polygon_form_factor([a, c, d]), abs=1e-12
+    )
+    assert value == pytest.approx(
+        pp.polygon_form_factor([a, b, d]) + pp.polygon_form_factor([b, c, d]), abs=1e-12
+    )
+    n = 400_000
+    rays = _cosine_rays(n, 3)
+    mc = (_hits_triangle(rays, a, b, c) | _hits_triangle(rays, a, c, d)).mean()
+    assert value == pytest.approx(mc, abs=4 * np.sqrt(mc * (1 - mc) / n))
+
+
+def test_flat_polygons_rounded_to_float32_are_taken():
+    # A 5 cm square 10 m away, turned at random and rounded to float32: its
+    # vertices lie up to 1e-6 m off its plane, far under 1 % of 5 cm.
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        sq = _square(0.0, 0.0, 0.0, 0.025) @ q.T + rng.uniform(-7.0, 7.0, 3) + (0.0, 0.0, 8.0)
+        rounded = sq.astype(np.float32).astype(np.float64)
+        assert pp.polygon_form_factor(rounded) == pytest.approx(
+            pp.polygon_form_factor(sq), rel=1e-4, abs=1e-12
+        )

@@ -144,7 +144,8 @@ class PolarPlane:
         Raises
         ------
         ParameterError
-            ``polygon`` not of shape (K, 3) with K >= 3, or not finite.
+            ``polygon`` not of shape (K, 3) with K >= 3, not finite, or not
+            flat (as :func:`polygon_form_factor`).
         """
         return self._core.form_factor(_as_polygon(polygon))
 
@@ -176,17 +177,26 @@ def polygon_form_factor(polygon: ArrayLike) -> float:
     polygon:
         (K, 3) vertices in the receiver's local frame (receiver at the origin,
         normal +z) [m, or any length unit: the form factor is scale-free],
-        either order; a planar, simple polygon.
+        either order; a flat, simple polygon. Flat means no vertex farther
+        from the best-fit plane (through the vertices' mean, normal to
+        their vector area A) than 1 % of the size ``sqrt(|A|)``, the
+        flatness a plant's given leaves must have; rounding stays far
+        below. A polygon warped less than that gives the form factor of the
+        surface its edges bound (Lambert's sum depends on the edges only:
+        either triangulation of a warped quad gives the same), as long as
+        the receiver sees none of it from behind.
 
     Returns
     -------
-    The form factor F [-], in [0, 1] for a planar, simple polygon; 0 for one
+    The form factor F [-], in [0, 1] for a flat, simple polygon; 0 for one
     wholly behind the tangent plane.
 
     Raises
     ------
     ParameterError
-        ``polygon`` not of shape (K, 3) with K >= 3, or not finite. Planarity
-        and simplicity are not checked.
+        ``polygon`` not of shape (K, 3) with K >= 3, not finite, or not
+        flat (naming the vertex, its distance from the plane and the
+        polygon's size, in the polygon's length unit). Simplicity is not
+        checked.
     """
     return _core.polygon_form_factor(_as_polygon(polygon))

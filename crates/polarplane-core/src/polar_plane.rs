@@ -26,6 +26,7 @@ use std::f64::consts::{PI, TAU};
 
 use crate::error::{Error, Result};
 use crate::geometry::DVec3;
+use crate::plant::MAX_LEAF_WARP;
 
 /// Largest ring and sector counts a plane may have.
 pub const MAX_RINGS: usize = 4096;
@@ -404,7 +405,18 @@ impl Edges<'_> {
     }
 }
 
-/// Refuses polygons with fewer than 3 vertices or a non-finite coordinate.
+/// Refuses polygons with fewer than 3 vertices, a non-finite coordinate, or
+/// a vertex farther from the polygon's best-fit plane than [`MAX_LEAF_WARP`]
+/// of its size (the flatness a plant's given leaves must have).
+///
+/// The plane is the one through the vertices' mean normal to their Newell
+/// vector area `A`; the size is `sqrt(|A|)`. Under the limit the form factor
+/// is that of the surface the polygon's edges bound, however it is filled in
+/// (Lambert's contour integral depends on the boundary only, Stokes), as
+/// long as the receiver sees no part of it from behind: either triangulation
+/// of a warped quad gives the same. Past it, which surface is meant becomes
+/// a guess, so it is refused. Rounding (float32 coordinates, a rotation)
+/// stays far below. A polygon of no area has no plane and is not checked.
 pub fn check_polygon(polygon: &[DVec3]) -> Result<()> {
     if polygon.len() < 3 {
         return Err(Error::parameter(
@@ -417,6 +429,42 @@ pub fn check_polygon(polygon: &[DVec3]) -> Result<()> {
             "polygon",
             format!("vertex {i} is not finite: {:?}", polygon[i].to_array()),
         ));
+    }
+    check_flat(polygon)
+}
+
+/// The flatness part of [`check_polygon`], in coordinates scaled by a power
+/// of two (exact) so that a polygon of any length unit is judged alike.
+fn check_flat(polygon: &[DVec3]) -> Result<()> {
+    let scale = polygon
+        .iter()
+        .map(|v| v.abs().max_element())
+        .fold(0.0, f64::max);
+    let unit = power_of_two_unit(scale);
+    let k = polygon.len();
+    let mean = polygon.iter().map(|&v| v * unit).sum::<DVec3>() / k as f64;
+    let at = |i: usize| polygon[i % k] * unit - mean;
+    let area = (0..k).map(|i| at(i).cross(at(i + 1))).sum::<DVec3>() * 0.5;
+    let size2 = area.length();
+    if size2 == 0.0 {
+        return Ok(());
+    }
+    let (normal, size) = (area / size2, size2.sqrt());
+    for i in 0..k {
+        let off = at(i).dot(normal).abs();
+        if off > MAX_LEAF_WARP * size {
+            return Err(Error::parameter(
+                "polygon",
+                format!(
+                    "is not flat: vertex {i} lies {:.3e} from its best-fit plane, more than {} % \
+                     of its size ({:.3e}; lengths in the polygon's unit); split it into flat \
+                     polygons (triangles)",
+                    off / unit,
+                    100.0 * MAX_LEAF_WARP,
+                    size / unit
+                ),
+            ));
+        }
     }
     Ok(())
 }
@@ -437,7 +485,7 @@ pub fn clip_to_front(polygon: &[DVec3]) -> Vec<DVec3> {
 
 /// `2^-e` with `e` the exponent of `scale` (> 0; clamped so that `2^-e` is
 /// finite), 1 for 0: multiplying by it is exact and brings `scale` into [1, 2).
-fn power_of_two_unit(scale: f64) -> f64 {
+pub(crate) fn power_of_two_unit(scale: f64) -> f64 {
     if scale > 0.0 {
         2f64.powi(-(scale.log2().floor().clamp(-1022.0, 1023.0) as i32))
     } else {
