@@ -157,6 +157,39 @@ def test_obj_face_references_and_line_numbers(tmp_path):
         pp.Plant.load(bad)
 
 
+def _double_ply(path, triangle):
+    """A binary .ply of one triangle (3, 3) with float64 coordinates."""
+    import struct
+
+    header = (
+        "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\n"
+        "property double y\nproperty double z\nelement face 1\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    )
+    body = np.asarray(triangle, "<f8").tobytes() + struct.pack("<Biii", 3, 0, 1, 2)
+    path.write_bytes(header.encode() + body)
+    return path
+
+
+@pytest.mark.parametrize("size", [1e300, 1e100, 1e-100])
+def test_a_float64_ply_face_of_any_size_is_judged_by_its_own_area(tmp_path, size):
+    # A 1e300 m triangle in a float64 .ply was refused as of "zero area" (its
+    # area and the threshold both overflowed, with RuntimeWarnings, which
+    # pytest makes errors); so was a 1e-100 m one, whose 5e-201 m^2 underflowed.
+    tri = [[0.0, 0.0, 0.0], [size, 0.0, 0.0], [0.0, size, 0.0]]
+    path = _double_ply(tmp_path / "big.ply", tri)
+    area = size * size / 2.0
+    if size == 1e100:  # 5e199 m^2: a float, and the leaf's area
+        assert pp.Plant.load(path).leaf_areas[0] == pytest.approx(area, rel=1e-14)
+        return
+    want = "too large to represent" if size > 1 else "zero area"
+    with pytest.raises(pp.GeometryError, match=want):
+        pp.Plant.load(path)
+    if size > 1:
+        with pytest.raises(pp.GeometryError, match=r"an area of 5\.000e599 m\^2"):
+            pp.Plant.load(path)
+
+
 def test_an_obj_of_leaves_in_map_coordinates_loads_back(tmp_path):
     # A leaf of 1 dm^2 at UTM-like coordinates (720 km east, 4350 km north):
     # .obj keeps its float64 coordinates exactly, but loading refused it as

@@ -2,6 +2,7 @@
 
 import hashlib
 import os
+import re
 import subprocess
 import sys
 
@@ -696,3 +697,30 @@ def test_a_geometry_name_a_subclass_set_first_is_fixed_too():
         with pytest.raises(AttributeError, match=f"{name}: a Prefilled's inputs are fixed"):
             delattr(plant, name)
     plant.tag = "mine"  # its own attribute stays free
+
+
+@pytest.mark.parametrize("size", [1e100, 1e30, 1e-5, 1e-100, 1e300, 1e-300])
+def test_a_leaf_of_any_size_gets_its_own_area_or_a_true_error(size):
+    # A right triangle with legs `size` [m]: area size^2 / 2. The cross
+    # products' squares overflowed for a 1e100 m one (refused as too large
+    # to represent, though 5e199 m^2 is a float) and underflowed for a
+    # 1e-100 m one (refused as of "zero area").
+    tri = np.array([[[0.0, 0.0, 0.0], [size, 0.0, 0.0], [0.0, size, 0.0]]]) + 0.0
+    area = size * size / 2.0
+    if 1e-12 < area < np.inf:
+        plant = pp.Plant.from_leaves(tri)
+        assert plant.leaf_areas[0] == pytest.approx(area, rel=1e-14)
+        np.testing.assert_array_equal(plant.leaf_normals[0], [0.0, 0.0, 1.0])
+        return
+    if area == np.inf:  # 1e300 m: 5e599 m^2, past every float
+        want = r"^leaf 0: has an area of 5\.000e599 m\^2, too large to represent"
+    elif area > 0:  # 1e-100 m: 5e-201 m^2, a float under the least leaf area
+        with pytest.raises(pp.GeometryError, match=r"^leaf 0: has nearly zero area") as err:
+            pp.Plant.from_leaves(tri)
+        named = re.search(r"nearly zero area: (\S+) m\^2, at most the 1e-12", str(err.value))
+        assert named and float(named[1]) == pytest.approx(area, rel=1e-14)
+        return
+    else:  # 1e-300 m: 5e-601 m^2, under every float, yet not zero
+        want = r"^leaf 0: has nearly zero area: 5\.000e-601 m\^2, too small to represent"
+    with pytest.raises(pp.GeometryError, match=want):
+        pp.Plant.from_leaves(tri)

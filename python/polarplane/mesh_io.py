@@ -673,7 +673,8 @@ def _join_quads(tri: NDArray[np.float64]) -> NDArray[np.float64] | list[NDArray[
                     out.extend([quads[k]] if ok[k] else [a[k], b[k]])
                 return out
     polys: list[NDArray[np.float64]] = []
-    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    d, _ = _scaled_edges(tri)
+    normals = np.cross(d[:, 1], d[:, 2])
     lengths = np.linalg.norm(normals, axis=1)
     unit = normals / np.maximum(lengths, 1e-300)[:, None]
     i = 0
@@ -717,6 +718,15 @@ def _pad_to(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
     return np.concatenate([a, np.repeat(a[:, -1:], k - a.shape[1], axis=1)], axis=1)
 
 
+def _scaled_edges(faces: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The edges from each face's first vertex (F, K, 3) divided by their
+    largest coordinate m, and m (F,) (0 for a face of one point, whose
+    edges stay 0): products of them neither overflow nor underflow."""
+    d = faces - faces[:, :1]
+    m = np.abs(d).max(axis=(1, 2), initial=0.0)
+    return d / np.where(m > 0.0, m, 1.0)[:, None, None], m
+
+
 def _check_faces(
     path: Path,
     parts: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]],
@@ -741,12 +751,17 @@ def _check_faces(
     bad = ~np.isfinite(faces).all(axis=(1, 2))
     if bad.any():
         raise GeometryError(f"{where(int(np.flatnonzero(bad)[0]))} has a non-finite coordinate")
-    # Vector area (Newell): half the sum of the fan's cross products.
-    d = faces - faces[:, :1]
+    # Vector area (Newell): half the sum of the fan's cross products, of the
+    # edges divided by their largest coordinate m (the area is m^2 times
+    # it), so that a face 1e300 m or 1e-100 m wide is judged by its own
+    # area, not one that overflowed (called zero) or underflowed.
+    d, m = _scaled_edges(faces)
     area = 0.5 * np.linalg.norm(np.cross(d[:, 1:-1], d[:, 2:]).sum(axis=1), axis=1)
     origins = np.concatenate([np.broadcast_to(o, (len(a), 3)) for _, a, o in parts])
     scale = np.abs(faces - origins[:, None, :]).max(axis=(1, 2), initial=1.0)
-    zero = area <= (1e-12 if exact else np.maximum(1e-12, 1e-14 * scale**2))
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        least = 1e-12 / m**2 if exact else np.maximum(1e-12 / m**2, 1e-14 * (scale / m) ** 2)
+    zero = (m == 0.0) | (area <= least)
     if zero.any():
         raise GeometryError(f"{where(int(np.flatnonzero(zero)[0]))} has zero area")
 

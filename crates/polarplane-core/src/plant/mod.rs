@@ -90,12 +90,32 @@ pub struct Cluster {
 
 /// Area vector (Newell's method; half the sum of cross products), area-weighted
 /// centroid of a polygon (fan from vertex 0).
+///
+/// The edges from vertex 0 are first multiplied by the power of two `s` that
+/// brings their largest coordinate into [1, 2), and the area divided by `s`
+/// twice at the end: exact, so where nothing underflowed or overflowed the
+/// result is the unscaled sum's bit for bit, and a polygon of any size gets
+/// its area while it is representable (a 1e100 m triangle's cross products
+/// squared overflowed, a 1e-100 m one's underflowed to "zero area").
 pub fn polygon_area_centroid(v: &[DVec3]) -> (DVec3, DVec3) {
+    let (area2, s, centroid) = scaled_area_centroid(v);
+    (area2 * 0.5 / s / s, centroid)
+}
+
+/// Twice the area vector of `v` in its edges scaled by `s` (the power of two
+/// of [`polygon_area_centroid`]), `s`, and the area-weighted centroid.
+fn scaled_area_centroid(v: &[DVec3]) -> (DVec3, f64, DVec3) {
+    let reach = v
+        .iter()
+        .map(|p| (*p - v[0]).abs().max_element())
+        .fold(0.0, f64::max);
+    let s = crate::polar_plane::power_of_two_unit(reach);
+    let edge = |i: usize| (v[i] - v[0]) * s;
     let mut area2 = DVec3::ZERO;
     let mut weighted = DVec3::ZERO;
     let mut total = 0.0;
     for i in 1..v.len().saturating_sub(1) {
-        let c = (v[i] - v[0]).cross(v[i + 1] - v[0]);
+        let c = edge(i).cross(edge(i + 1));
         area2 += c;
         let w = c.length();
         weighted += (v[0] + v[i] + v[i + 1]) * (w / 3.0);
@@ -106,7 +126,16 @@ pub fn polygon_area_centroid(v: &[DVec3]) -> (DVec3, DVec3) {
     } else {
         v.iter().copied().sum::<DVec3>() / v.len().max(1) as f64
     };
-    (area2 * 0.5, centroid)
+    (area2, s, centroid)
+}
+
+/// A polygon's area [m^2] as text ("5.000e-601"), also where it is too
+/// small or too large for a float: from its scaled area and the exponent.
+fn area_text(v: &[DVec3]) -> String {
+    let (area2, s, _) = scaled_area_centroid(v);
+    let log = (0.5 * area2.length()).log10() - 2.0 * s.log10();
+    let exponent = log.floor();
+    format!("{:.3}e{exponent}", 10f64.powf(log - exponent))
 }
 
 /// Smallest leaf area accepted [m^2] (below it a leaf counts as degenerate).
@@ -205,17 +234,27 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
             ),
         ));
     }
-    let (a, center) = polygon_area_centroid(v);
-    let area = a.length();
+    // The area from the scaled edges: the area vector's own length would
+    // overflow or underflow again (a 1e100 m leaf's 5e199 m^2 squared).
+    let (area2, s, center) = scaled_area_centroid(v);
+    let area = 0.5 * area2.length() / s / s;
     if area <= MIN_LEAF_AREA {
-        // A tiny leaf is named by its area, not called zero.
+        // A tiny leaf is named by its area, not called zero, even where the
+        // area is below the smallest float (a 1e-300 m triangle's 5e-601 m^2).
         let what = if area > 0.0 {
             format!(
                 "has nearly zero area: {area:e} m^2, at most the {MIN_LEAF_AREA:e} m^2 a leaf \
                  needs (are its coordinates in metres?)"
             )
-        } else {
+        } else if area2 == DVec3::ZERO {
+            // Zero itself (collinear or repeated vertices), not just too small.
             "has zero area".to_string()
+        } else {
+            format!(
+                "has nearly zero area: {} m^2, too small to represent and under the \
+                 {MIN_LEAF_AREA:e} m^2 a leaf needs (are its coordinates in metres?)",
+                area_text(v)
+            )
         };
         return Err(Error::geometry("leaf", index, what));
     }
@@ -223,12 +262,15 @@ pub fn leaf_from_polygon(index: usize, v: &[DVec3], branch: Option<usize>) -> Re
         return Err(Error::geometry(
             "leaf",
             index,
-            "has an area too large to represent (are its coordinates in metres?)",
+            format!(
+                "has an area of {} m^2, too large to represent (are its coordinates in metres?)",
+                area_text(v)
+            ),
         ));
     }
     Ok(Leaf {
         center,
-        normal: a / area,
+        normal: area2 / area2.length(),
         area,
         branch,
         cluster: 0,
