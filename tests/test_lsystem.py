@@ -226,3 +226,84 @@ def test_the_example_grammar_of_the_docs_grows_a_leafy_tree():
     assert plant.branch_lengths[0] == pytest.approx(1.0)
     assert plant.branch_base_radii[0] == pytest.approx(0.08)
     assert np.allclose(plant.branch_transforms[0, :3, 2], [0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "words"),
+    [
+        # More arguments than A's production takes: it never matched, silently.
+        (
+            "axiom: A(1, 2)\nA(x) -> F(x)\n",
+            1,
+            8,
+            "module 'A' is given 2 arguments, but its "
+            "productions take 1 (line 2): none would match it",
+        ),
+        # Fewer (none): the same.
+        (
+            "axiom: F A\nA(x) -> F(x)\n",
+            1,
+            10,
+            "module 'A' is given 0 arguments, but its productions take 1 (line 2)",
+        ),
+        # More than the turtle reads: F's second argument was dropped, silently.
+        (
+            "axiom: F(1, 2)\n",
+            1,
+            8,
+            "module 'F' is given 2 arguments, but the turtle reads at most 1",
+        ),
+        (
+            "axiom: F L(0.1, 0.05, 3)\n",
+            1,
+            10,
+            "module 'L' is given 3 arguments, but the turtle reads at most 2",
+        ),
+        (
+            "axiom: F [(2) F]\n",
+            1,
+            10,
+            "module '[' is given 1 argument, but the turtle reads at most 0",
+        ),
+        (
+            "axiom: F\nF(l) -> F(l, 1)\n",
+            2,
+            9,
+            "module 'F' is given 2 arguments, but its "
+            "productions take 1 (line 2) and the turtle reads at most 1",
+        ),
+    ],
+)
+def test_modules_given_arguments_nothing_reads_are_refused(text, line, column, words):
+    with pytest.raises(pp.LSystemSyntaxError) as info:
+        pp.Plant.from_lsystem(text)
+    message = str(info.value)
+    assert message.startswith(f"line {line}, column {column}: "), message
+    assert words in message, message
+
+
+def test_modules_given_arguments_something_reads_are_taken():
+    # A marker no production names, with any arguments; F without its
+    # length (the step) beside a production for F(l); a module matched as a
+    # context only; a production for A(x, y) that the turtle never sees.
+    for text in (
+        "axiom: B(1, 2, 3) F\n",
+        "depth: 1\naxiom: F F(2)\nF(l) -> F(l * 2)\n",
+        "depth: 1\naxiom: C(1) A\nC(x) < A -> F(x)\n",
+        "depth: 2\naxiom: A(1, 2)\nA(x, y) -> F(x) A(y, x)\n",
+    ):
+        pp.Plant.from_lsystem(text)
+    grown = pp.Plant.from_lsystem("depth: 1\naxiom: F F(2)\nF(l) -> F(l * 2)\n")
+    assert grown.branch_lengths.tolist() == [1.0, 4.0]  # F alone is not rewritten
+    # A production may still leave the turtle more than it reads: refused when drawn.
+    with pytest.raises(pp.ParameterError, match=r"^grammar: module 0: 'F' has 2 arguments after"):
+        pp.Plant.from_lsystem("depth: 1\naxiom: F(1, 2)\nF(a, b) -> F(a, b)\n")
+
+
+@pytest.mark.parametrize("name", pp.presets())
+def test_every_preset_grammar_passes_the_argument_checks(name):
+    from polarplane.plant import preset_text
+
+    grammar = preset_text(name)
+    assert _core.lsystem_derive(grammar, 1, depth=0)  # parses
+    assert len(pp.Plant.from_lsystem(grammar, seed=1)) > 0

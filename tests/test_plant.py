@@ -607,7 +607,13 @@ def test_a_leaf_of_no_length_or_width_draws_nothing():
     assert len(p) == 1 and len(p.branch_ids) == 2
     assert p.leaf_areas.tolist() == pytest.approx([0.0025], rel=1e-12)
     assert list(p.leaf_branch) == [1]
-    assert len(pp.Plant.from_lsystem("axiom: F L(0.1, 0) L(0, 0)\n")) == 0
+    # Written as the constant 0 with no production to grow it, an L could
+    # never draw: refused where it stands (it drew nothing, silently).
+    for text, column in (("axiom: F L(0.1, 0)\n", 10), ("axiom: F [L(0)]\n", 11)):
+        with pytest.raises(pp.LSystemSyntaxError, match=rf"^line 1, column {column}: this L has"):
+            pp.Plant.from_lsystem(text)
+    grows = pp.Plant.from_lsystem("depth: 1\naxiom: F L(0, 0.05)\nL(l, w) -> L(l + 0.1, w)\n")
+    assert grows.leaf_areas.tolist() == pytest.approx([0.0025], rel=1e-12)
 
 
 def test_tropism_brings_the_heading_nearer_its_direction_and_no_further():

@@ -414,8 +414,9 @@ mod tests {
             1,
         );
         assert_eq!(s, "F(0)F(1)F(2)B");
-        // A module with another number of parameters does not match.
-        assert_eq!(derive_text("depth: 1\naxiom: A A(1)\nA(t) -> B\n", 1), "AB");
+        // A production matches modules of its own number of parameters only.
+        let two = "depth: 1\naxiom: A A(1)\nA(t) -> B\nA -> C\n";
+        assert_eq!(derive_text(two, 1), "CB");
         // A condition that is NaN is false, as a comparison with NaN is.
         let nan = "depth: 1\naxiom: A(0)\nA(t) : t / t -> B\nA(t) : 1 -> C\n";
         assert_eq!(derive_text(nan, 1), "C");

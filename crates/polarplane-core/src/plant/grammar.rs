@@ -340,7 +340,31 @@ struct Parser<'a> {
     col: usize,
     constants: Vec<(String, f64)>,
     params: Vec<String>,
+    /// Every module written in the axiom and successors, for the argument
+    /// checks once all productions are known.
+    written: Vec<Written>,
     _text: &'a str,
+}
+
+/// A module as written: symbol, number of arguments, where, and (for `L`)
+/// whether its length or width is the constant 0.
+struct Written {
+    symbol: u8,
+    args: usize,
+    line: usize,
+    column: usize,
+    zero_leaf: bool,
+}
+
+/// The most arguments the turtle reads of `symbol` (None: a letter it does
+/// not draw, which may carry any): `L(l, w)`, one for `F f + - & ^ \ / !`.
+pub fn turtle_arguments(symbol: u8) -> Option<usize> {
+    match symbol {
+        b'L' => Some(2),
+        b'F' | b'f' | b'+' | b'-' | b'&' | b'^' | b'\\' | b'/' | b'!' => Some(1),
+        b'|' | b'$' | b'[' | b']' => Some(0),
+        _ => None,
+    }
 }
 
 type PResult<T> = Result<T>;
@@ -368,6 +392,7 @@ impl<'a> Parser<'a> {
             col: 1,
             constants: vec![("pi".into(), 180.0_f64.to_radians())],
             params: Vec::new(),
+            written: Vec::new(),
             _text: text,
         }
     }
@@ -661,6 +686,7 @@ impl<'a> Parser<'a> {
         let Some((axiom, axiom_line)) = axiom else {
             return Err(self.error_at(self.line, self.col, "the grammar has no 'axiom:'"));
         };
+        self.check_arguments(&productions)?;
         let mut by_symbol = vec![Vec::new(); 128];
         for (i, p) in productions.iter().enumerate() {
             by_symbol[p.predecessor as usize].push(i);
@@ -679,6 +705,70 @@ impl<'a> Parser<'a> {
             has_context,
             by_symbol,
         })
+    }
+
+    /// Refuses a module written with a number of arguments that neither a
+    /// production of its symbol (as predecessor or context) nor the turtle
+    /// takes: no production would match it, and the turtle would drop the
+    /// extra ones, both silently. Also an `L` of constant length or width 0
+    /// that no production rewrites: it could never draw a leaf.
+    fn check_arguments(&self, productions: &[Production]) -> PResult<()> {
+        for w in &self.written {
+            let symbol = w.symbol;
+            let mut taken: Vec<(usize, usize)> = Vec::new(); // (arguments, line)
+            for p in productions {
+                let sides = [Some((p.predecessor, p.arity)), p.left, p.right];
+                for (c, n) in sides.into_iter().flatten() {
+                    if c == symbol && !taken.iter().any(|t| t.0 == n) {
+                        taken.push((n, p.line));
+                    }
+                }
+            }
+            let name = symbol as char;
+            let plural = |n: usize| if n == 1 { "" } else { "s" };
+            let turtle = turtle_arguments(symbol);
+            let by_rule = taken.iter().any(|t| t.0 == w.args);
+            let by_turtle = turtle.is_some_and(|most| w.args <= most);
+            // A letter no production names and the turtle does not draw is a
+            // marker: any arguments.
+            let free = turtle.is_none() && taken.is_empty();
+            if !(by_rule || by_turtle || free) {
+                let rules = taken
+                    .iter()
+                    .map(|(n, line)| format!("{n} (line {line})"))
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                let what = match (turtle, rules.is_empty()) {
+                    (Some(most), true) => {
+                        format!("the turtle reads at most {most}: it would drop the rest")
+                    }
+                    (Some(most), false) => format!(
+                        "its productions take {rules} and the turtle reads at most {most}: no \
+                         production would match it and the turtle would drop the rest"
+                    ),
+                    (None, _) => format!("its productions take {rules}: none would match it"),
+                };
+                return Err(self.error_at(
+                    w.line,
+                    w.column,
+                    format!(
+                        "module '{name}' is given {} argument{}, but {what}",
+                        w.args,
+                        plural(w.args)
+                    ),
+                ));
+            }
+            if w.zero_leaf && taken.is_empty() {
+                return Err(self.error_at(
+                    w.line,
+                    w.column,
+                    "this L has a constant length or width of 0 m and no production rewrites \
+                     L, so it never draws a leaf; L(l, w) is a leaf of length l and width w \
+                     [m] (L alone takes the 'leaf' directive's size)",
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn positive(&mut self, line: usize, col: usize, what: &str, zero_ok: bool) -> PResult<f64> {
@@ -890,6 +980,7 @@ impl<'a> Parser<'a> {
                 }
                 _ => {}
             }
+            let (line, column) = (self.line, self.col);
             self.bump();
             let mut args = Vec::new();
             if self.peek() == Some('(') {
@@ -909,6 +1000,14 @@ impl<'a> Parser<'a> {
                     }
                 }
             }
+            let zero = |e: &Expr| matches!(e, Expr::Num(v) if *v == 0.0);
+            self.written.push(Written {
+                symbol: c as u8,
+                args: args.len(),
+                line,
+                column,
+                zero_leaf: c == 'L' && args.iter().take(2).any(zero),
+            });
             out.push(ModuleTemplate {
                 symbol: c as u8,
                 args,

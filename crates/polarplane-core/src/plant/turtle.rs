@@ -32,7 +32,7 @@
 //! cones into a continuous pipe.
 
 use super::derive::ModuleString;
-use super::grammar::TurtleSettings;
+use super::grammar::{turtle_arguments, TurtleSettings};
 use super::{leaf_from_polygon, Branch, Plant, MAX_BRANCH_EXTENT};
 use crate::error::{Error, Result};
 use crate::geometry::{DMat3, DMat4, DVec3};
@@ -82,6 +82,19 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
     };
     for i in 0..string.len() {
         let p = string.params_of(i);
+        // The parser refuses what no production takes; a production may
+        // still leave a turtle symbol more arguments than it reads.
+        if let Some(most) = turtle_arguments(string.symbols[i]).filter(|&m| p.len() > m) {
+            return Err(Error::parameter(
+                "grammar",
+                format!(
+                    "module {i}: '{}' has {} arguments after the derivation, but the turtle \
+                     reads at most {most}",
+                    string.symbols[i] as char,
+                    p.len()
+                ),
+            ));
+        }
         let angle = || p.first().map_or(default, |a| a.to_radians());
         match string.symbols[i] {
             b'F' => {
@@ -358,7 +371,11 @@ mod tests {
     #[test]
     fn a_leaf_of_no_length_or_width_draws_nothing() {
         // As F(0) draws no segment: a leaf still to grow (L(0.1 * t) at t = 0).
-        let p = plant("axiom: F L(0, 0.05) L(0.1, 0) L(0, 0) [ & L(0.4, 0.2) ]\n");
+        // (Written as the constant 0, with no production for L, the parser
+        // refuses it: it could never grow.)
+        let p = plant(
+            "depth: 1\naxiom: F A(0) [ & L(0.4, 0.2) ]\nA(t) -> L(t, 0.05) L(0.1, t) L(t, t)\n",
+        );
         assert_eq!(p.leaves.len(), 1);
         assert!((p.leaves[0].area - 0.04).abs() < 1e-12);
         assert_eq!(p.leaf_vertices.len(), 4);
