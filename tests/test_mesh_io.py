@@ -190,6 +190,23 @@ def test_a_float64_ply_face_of_any_size_is_judged_by_its_own_area(tmp_path, size
             pp.Plant.load(path)
 
 
+def test_an_ascii_ply_loads(tmp_path):
+    # trimesh reads an ASCII .ply's face properties as a dict of arrays, not
+    # the binary one's structured array: loading one (as other tools write
+    # them) raised AttributeError "'dict' object has no attribute 'dtype'".
+    path = tmp_path / "ascii.ply"
+    path.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\n"
+        "property double z\nelement face 2\nproperty list uchar int vertex_indices\n"
+        "property int cluster\nend_header\n0 0 1\n2 0 1\n0 3 1\n0 0 2\n3 0 1 2 7\n3 0 3 1 9\n"
+    )
+    plant = pp.Plant.load(path)
+    # A 2 x 3 right triangle (3 m^2) and a 2 x 1 one standing up (1 m^2),
+    # each its own cluster, in the file's order.
+    assert sorted(plant.leaf_areas.tolist()) == pytest.approx([1.0, 3.0], rel=1e-12)
+    assert len(set(plant.leaf_cluster.tolist())) == 2
+
+
 def test_an_obj_of_leaves_in_map_coordinates_loads_back(tmp_path):
     # A leaf of 1 dm^2 at UTM-like coordinates (720 km east, 4350 km north):
     # .obj keeps its float64 coordinates exactly, but loading refused it as

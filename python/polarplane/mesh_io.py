@@ -583,9 +583,15 @@ def _geometries(
         if not np.allclose(transform, np.eye(4)):
             v = v @ transform[:3, :3].T + transform[:3, 3]
         raw = geom.metadata.get("_ply_raw", {}).get("face", {}).get("data")
-        names = (raw.dtype.names or ()) if raw is not None else ()
+        # A structured array from binary .ply, a dict of arrays from ASCII .ply.
+        if isinstance(raw, dict):
+            names: tuple[str, ...] = tuple(raw)
+        else:
+            names = (raw.dtype.names or ()) if raw is not None else ()
         props = {
-            p: np.asarray(raw[p], dtype=np.int64) for p in ("cluster", "tree", LEAF) if p in names
+            p: np.asarray(raw[p], dtype=np.int64).reshape(-1)
+            for p in ("cluster", "tree", LEAF)
+            if p in names
         }
         record = geom.metadata.get(RECORD) if ext == ".glb" else None
         faces = np.asarray(geom.faces, dtype=np.int64)
