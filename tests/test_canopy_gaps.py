@@ -687,3 +687,16 @@ def test_one_normal_as_a_row_is_every_point_s():
     np.testing.assert_allclose(row.normals, [[2**-0.5, 0.0, 2**-0.5]] * 2, atol=1e-15)
     with pytest.raises(pp.ParameterError, match="one per point"):
         pp.gap_fraction(plant, [*pts, [0.0, 0.0, 1.0]], [(1, 0, 1)] * 2)
+
+
+def test_normals_of_any_length_look_the_same_way():
+    # A normal 1e-200 long was refused as zero (its squares underflowed) and
+    # one 1e200 long as not finite (they overflowed): each is a direction.
+    plant = pp.tree("paper").level(3)
+    points = [[0.3, 0.2, 1.0], [0.5, -0.4, 2.0]]
+    normals = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8]])
+    want = pp.gap_fraction(plant, points, normals, rings=8, sectors=16)
+    for scale in (1e-200, 1e200, 1e-13):
+        got = pp.gap_fraction(plant, points, normals * scale, rings=8, sectors=16)
+        np.testing.assert_array_equal(got.open, want.open)
+        np.testing.assert_allclose(got.normals, normals, atol=1e-15)

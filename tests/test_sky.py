@@ -371,3 +371,15 @@ def test_a_clear_sky_brighter_than_the_top_of_the_atmosphere_warns():
     # At 3000 m (and at sea level) it stays below: no warning.
     pp.clearsky_illuminance(pp.Site(29.65, 91.1, elevation=3000.0), sun, 3.0)
     pp.clearsky_illuminance(VALENCIA, sun, 1.7)
+
+
+def test_a_direction_of_any_length_is_that_direction():
+    # A direction 1e200 long overflowed when normalised (a RuntimeWarning and
+    # the sky's luminance 0), one 1e-200 long underflowed and was refused as
+    # of zero length: both are directions, the same as at length 1.
+    sky = pp.PreethamSky(pp.Sun(40.0, 180.0), 3.0)
+    unit = np.array([[0.6, 0.0, 0.8], [0.0, 0.0, 1.0], [-0.36, 0.48, 0.8]])
+    for scale in (1e200, 1e-200, 1e300, 1e-300):
+        np.testing.assert_allclose(sky.xyz(unit * scale), sky.xyz(unit), rtol=1e-13)
+    with pytest.raises(ParameterError, match="zero-length"):
+        sky.luminance([[0.0, 0.0, 0.0]])

@@ -59,6 +59,23 @@ def number(
     return v
 
 
+def unit_rows(v: Any) -> Any:
+    """Rows of ``v`` (..., 3), finite, scaled to unit length whatever their
+    length (0 rows stay 0, for the caller to refuse): ``v / |v|`` bit for bit
+    where ``|v|`` is in [1e-150, 1e150], else ``v`` is first divided by its
+    largest component, so that a row 1e-200 or 1e200 long keeps its
+    direction instead of its squares underflowing (a zero vector) or
+    overflowing (a direction of 0)."""
+    v = np.asarray(v, dtype=np.float64)
+    with np.errstate(over="ignore", under="ignore"):
+        norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    fast = (norm >= 1e-150) & (norm <= 1e150)
+    big = np.abs(v).max(axis=-1, keepdims=True)
+    scaled = v / np.where(big > 0.0, big, 1.0)
+    slow = np.linalg.norm(scaled, axis=-1, keepdims=True)
+    return np.where(fast, v / np.where(fast, norm, 1.0), scaled / np.where(slow > 0, slow, 1.0))
+
+
 def flag(name: str, value: Any) -> bool:
     """``value`` as a bool, refusing anything but ``True`` or ``False``
     (numpy's too): ``"no"``, ``0`` or ``None`` would read as a truth value."""

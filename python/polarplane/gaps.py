@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import _core
-from ._checks import flag, number, whole
+from ._checks import flag, number, unit_rows, whole
 from ._progress import counted, progress_calls
 from .errors import ParameterError
 from .illuminate import DEFAULT_RINGS, DEFAULT_SECTORS, branch_cones
@@ -564,12 +564,13 @@ def gap_fraction(
             f"normals: must be one direction (3,) or (1, 3), or one per point {p.shape}, "
             f"got {n.shape}"
         )
-    length = np.linalg.norm(n, axis=1)
-    bad = ~np.isfinite(length) | (length < 1e-12)
+    # Of any length: 1e-200 or 1e200 long normals keep their direction (the
+    # squares of the one underflowed, refused as zero; the other overflowed).
+    bad = ~np.isfinite(n).all(axis=1) | (n == 0.0).all(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
         raise ParameterError(f"normals: must be finite and not zero, got {n[i]} at point {i}")
-    n = np.ascontiguousarray(n / length[:, None])
+    n = np.ascontiguousarray(unit_rows(n))
     cones = branch_cones(plant) if branches else np.zeros((0, 9))
     polygons = np.ascontiguousarray(plant.leaf_vertices, dtype=np.float64)
     occ = _core.OcclusionScene(polygons, np.ascontiguousarray(cones), len(plant))

@@ -11,6 +11,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .. import colour
+from .._checks import unit_rows
 from ..errors import ParameterError
 from ..sun import Sun
 
@@ -18,17 +19,16 @@ __all__ = ["SkyModel", "as_directions"]
 
 
 def as_directions(directions: object, name: str = "directions") -> np.ndarray:
-    """Directions (..., 3) as unit vectors (x east, y north, z up); non-finite or
-    zero-length vectors raise ParameterError."""
+    """Directions (..., 3) of any length as unit vectors (x east, y north, z
+    up); non-finite or zero vectors raise ParameterError."""
     d = np.asarray(directions, dtype=float)
     if d.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have shape (..., 3), got {d.shape}")
     if not np.all(np.isfinite(d)):
         raise ParameterError(f"{name} must be finite (found NaN or inf)")
-    norm = np.linalg.norm(d, axis=-1, keepdims=True)
-    if np.any(norm == 0.0):
+    if np.any(np.all(d == 0.0, axis=-1)):
         raise ParameterError(f"{name} contains a zero-length vector")
-    return d / norm
+    return unit_rows(d)  # of any length: 1e-200 or 1e200 keeps its direction
 
 
 class SkyModel(ABC):
