@@ -59,6 +59,21 @@ def number(
     return v
 
 
+#: Row lengths whose squares neither underflow nor overflow: there ``v / |v|``
+#: is the unit row (see :func:`unit_rows`).
+_PLAIN_NORMS = (1e-150, 1e150)
+
+
+def row_norms(v: Any) -> tuple[Any, bool]:
+    """Lengths (..., 1) of the rows of ``v`` (..., 3) float64, and whether
+    all lie in the plain range (then every row is finite and not zero, and
+    ``v / norm`` is :func:`unit_rows` of it)."""
+    with np.errstate(over="ignore", under="ignore"):
+        norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    lo, hi = _PLAIN_NORMS
+    return norm, bool(np.all((norm >= lo) & (norm <= hi)))
+
+
 def unit_rows(v: Any) -> Any:
     """Rows of ``v`` (..., 3), finite, scaled to unit length whatever their
     length (0 rows stay 0, for the caller to refuse): ``v / |v|`` bit for bit
@@ -67,13 +82,19 @@ def unit_rows(v: Any) -> Any:
     direction instead of its squares underflowing (a zero vector) or
     overflowing (a direction of 0)."""
     v = np.asarray(v, dtype=np.float64)
-    with np.errstate(over="ignore", under="ignore"):
-        norm = np.linalg.norm(v, axis=-1, keepdims=True)
-    fast = (norm >= 1e-150) & (norm <= 1e150)
-    big = np.abs(v).max(axis=-1, keepdims=True)
-    scaled = v / np.where(big > 0.0, big, 1.0)
+    norm, plain = row_norms(v)
+    if plain:  # the usual case: one norm and one division
+        return v / norm
+    lo, hi = _PLAIN_NORMS
+    fast = (norm >= lo) & (norm <= hi)
+    out = v / np.where(fast, norm, 1.0)
+    far = ~fast[..., 0]
+    rows = v[far]
+    big = np.abs(rows).max(axis=-1, keepdims=True)
+    scaled = rows / np.where(big > 0.0, big, 1.0)
     slow = np.linalg.norm(scaled, axis=-1, keepdims=True)
-    return np.where(fast, v / np.where(fast, norm, 1.0), scaled / np.where(slow > 0, slow, 1.0))
+    out[far] = scaled / np.where(slow > 0.0, slow, 1.0)
+    return out
 
 
 def flag(name: str, value: Any) -> bool:

@@ -11,7 +11,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from .. import colour
-from .._checks import unit_rows
+from .._checks import row_norms, unit_rows
 from ..errors import ParameterError
 from ..sun import Sun
 
@@ -24,6 +24,9 @@ def as_directions(directions: object, name: str = "directions") -> np.ndarray:
     d = np.asarray(directions, dtype=float)
     if d.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have shape (..., 3), got {d.shape}")
+    norm, plain = row_norms(d)
+    if plain:  # finite and not zero, the usual case: one pass and a division
+        return d / norm
     if not np.all(np.isfinite(d)):
         raise ParameterError(f"{name} must be finite (found NaN or inf)")
     if np.any(np.all(d == 0.0, axis=-1)):
