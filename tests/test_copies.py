@@ -129,3 +129,48 @@ def test_a_copied_scene_keeps_its_arrays_read_only(how):
             a.flat[0] = 0
     with pytest.raises(AttributeError, match="fixed"):
         other.turbidity = 2.0
+
+
+def assert_same_table(a, b, what):
+    """Every value a table gives, bit for bit (its key too)."""
+    assert b.key == a.key, what
+    assert b.dome.level == a.dome.level and not b.dome.vertices.flags.writeable, what
+    normals = np.array([[0.3, -0.2, 0.9], [1.0, 0.0, 0.0], [0.1, 0.5, -0.8]])
+    for name, get in {
+        "illuminance_xyz": lambda t: t.illuminance_xyz,
+        "direct": lambda t: t.interpolate_plane(normals, xyz=True),
+        "neighbours": lambda t: t.interpolate_plane(normals, "neighbours", xyz=True),
+        **{f"sector {i}": (lambda t, i=i: t.sector_luminance(i)) for i in (0, 7, 24, 29)},
+    }.items():
+        want, got = get(a), get(b)
+        assert (got.shape, got.tobytes()) == (want.shape, want.tobytes()), (what, name)
+
+
+@pytest.mark.parametrize("how", ["pickle", "deepcopy"])
+def test_a_copied_orientation_table_gives_the_originals_values(how, tmp_path):
+    scene = pp.Scene(pp.Site(39.47, -0.38), pp.tree("paper", level=5), solar_times=[9.0, 13.0])
+    built = scene.table(8, 16, stacks=2, slices=6, dome_level=2)
+    built.save(tmp_path / "t.bin")
+    loaded = pp.OrientationTable.load(tmp_path / "t.bin", expect=built)
+    rng = np.random.default_rng(5)
+    vertices = built.dome.vertices.shape[0]
+    other = built.with_sky(rng.uniform(0, 9e3, (3, vertices, 3)), rng.uniform(0, 9e4, 3), 0.35)
+    assert other.hours == 3 and other.key["sky_hash"] != built.key["sky_hash"]
+    for what, table in {"built": built, "loaded": loaded, "with_sky": other}.items():
+        assert_same_table(table, COPIES[how](table), what)
+    dome = COPIES[how](pp.SkyDome(3))
+    assert dome.level == 3 and dome.triangles().tobytes() == pp.SkyDome(3).triangles().tobytes()
+    assert dome.vertices.tobytes() == pp.SkyDome(3).vertices.tobytes()
+
+
+def test_a_scene_pickled_after_its_table_was_built_lights_the_same():
+    scene = pp.Scene(pp.Site(39.47, -0.38), pp.tree("paper", level=5), solar_times=[9.0, 13.0])
+    table = scene.table(8, 16, stacks=3, slices=12, dome_level=2)
+    kw = {"rings": 8, "sectors": 16, "stacks": 3, "slices": 12, "dome_level": 2}
+    lit = pp.illuminate(scene, **kw)
+    other = pickle.loads(pickle.dumps(scene))
+    assert_same_table(table, other.table(8, 16, stacks=3, slices=12, dome_level=2), "scene")
+    again = pp.illuminate(other, **kw)
+    for f, v in vars(lit).items():
+        if isinstance(v, np.ndarray):
+            assert getattr(again, f).tobytes() == v.tobytes(), f

@@ -183,6 +183,12 @@ class SkyDome:
             )
         return self._core.interpolate(as_directions(directions), vals)
 
+    def __reduce__(self) -> tuple[type[SkyDome], tuple[int]]:
+        """Pickling and ``copy.deepcopy``: the dome of the same level, built
+        again (the same vertices and triangles bit for bit, its arrays
+        read-only as a new dome's)."""
+        return (type(self), (self.level,))
+
     def __repr__(self) -> str:
         return f"SkyDome(level={self.level})"
 

@@ -67,6 +67,12 @@ impl PySkyDome {
         self.inner.level()
     }
 
+    /// Pickling (and `copy.deepcopy`): the dome of the same level, built
+    /// again (a dome is made from its level alone, the same bit for bit).
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> (Bound<'py, PyAny>, (usize,)) {
+        (slf.get_type().into_any(), (slf.get().inner.level(),))
+    }
+
     fn vertices<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
         let rows: Vec<[f64; 3]> = self.inner.vertices().iter().map(|v| v.to_array()).collect();
         triples_to_array(py, &rows)

@@ -57,6 +57,19 @@ fn xyz3<'py>(
         .into_pyarray(py)
 }
 
+/// What `OrientationTable.__reduce__` gives its constructor: dome, rings,
+/// sectors, stacks, slices, vertex XYZ, ground illuminance and albedo.
+type ReducedTable<'py> = (
+    Bound<'py, PySkyDome>,
+    usize,
+    usize,
+    usize,
+    usize,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    f64,
+);
+
 /// The core's orientation table.
 #[pyclass(name = "OrientationTable", module = "polarplane._core", frozen)]
 pub struct PyOrientationTable {
@@ -102,6 +115,38 @@ impl PyOrientationTable {
             .detach(|| OrientationTable::from_geometry(geometry, sky))
             .py_err()?;
         Ok(PyOrientationTable { inner })
+    }
+
+    /// Pickling (and `copy.deepcopy`): the constructor and the table's
+    /// inputs (its dome, plane, grid and hourly sky, which the table keeps),
+    /// so the copy is built again as `load` builds a saved table: the same
+    /// samples and illuminances bit for bit.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ReducedTable<'py>)> {
+        let py = slf.py();
+        let t = &slf.get().inner;
+        let sky = t.sky();
+        let hours = sky.hours();
+        let values: Vec<[f64; 3]> = (0..hours)
+            .flat_map(|h| sky.vertex_xyz(h).iter().copied())
+            .collect();
+        let vertices = t.dome().vertices().len();
+        let dome = Bound::new(
+            py,
+            PySkyDome {
+                inner: t.dome().clone(),
+            },
+        )?;
+        let args = (
+            dome,
+            t.plane().rings(),
+            t.plane().sectors(),
+            t.grid().stacks(),
+            t.grid().slices(),
+            xyz3(py, values, hours, vertices),
+            triples_to_array(py, sky.ground_illuminance()),
+            sky.albedo(),
+        );
+        Ok((slf.get_type().into_any(), args))
     }
 
     #[getter]
