@@ -137,3 +137,27 @@ def test_a_lit_blocks_file_loads_back_with_its_clusters_trees_and_wood(tmp_path)
     for name in ("leaf_cluster", "leaf_tree", "leaf_branch", "branch_tree", "branch_transforms"):
         assert np.array_equal(getattr(back, name), getattr(block, name)), name
     assert len(back.clusters) == len(block.clusters)
+
+
+def _strict_doc(path) -> dict:
+    """The .glb's JSON chunk read by a strict parser: NaN, Infinity and
+    -Infinity (which Python's json writes and glTF's parsers refuse) raise."""
+
+    def refuse(token):
+        raise ValueError(f"not JSON: {token}")
+
+    raw = path.read_bytes()
+    text = raw[20 : 20 + struct.unpack("<I", raw[12:16])[0]].decode()
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_the_files_json_is_strict_and_a_non_finite_exposure_is_refused(scene, tmp_path):
+    light = pp.illuminate(scene, "polar_plane", rings=8, sectors=16)
+    meta = {"gain": float("inf"), "offset": [1.5, float("nan")], "depth": np.float64(-np.inf)}
+    path = save_lit_glb(tmp_path / "t.glb", light, 1e-4, metadata=meta)
+    extras = _strict_doc(path)["scenes"][0]["extras"]["polarplane"]
+    assert (extras["gain"], extras["offset"], extras["depth"]) == (None, [1.5, None], None)
+    assert extras["exposure_m2_per_cd"] == 1e-4
+    for exposure in (float("nan"), float("inf"), -1e-4):
+        with pytest.raises(pp.ParameterError, match=r"exposure: must be .* \[m\^2/cd\]"):
+            save_lit_glb(tmp_path / "u.glb", light, exposure)

@@ -59,6 +59,23 @@ def number(
     return v
 
 
+def json_finite(v: Any) -> Any:
+    """``v`` with NaN and infinities as None and numpy scalars as Python ones
+    (and paths as text): what ``json.dumps(..., allow_nan=False)`` writes as
+    strict JSON, a non-finite number as ``null``."""
+    if isinstance(v, dict):
+        return {str(k): json_finite(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [json_finite(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
 #: Row lengths whose squares neither underflow nor overflow: there ``v / |v|``
 #: is the unit row (see :func:`unit_rows`).
 _PLAIN_NORMS = (1e-150, 1e150)

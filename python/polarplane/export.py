@@ -38,7 +38,9 @@ ground), leaf for leaf in the plant's order, as the ``leaves`` mesh's
 for several trees ``leaf_tree``, and with branches ``leaf_branch``, its
 branch's id; see :mod:`polarplane.mesh_io`), and the branches from theirs.
 The scene's ``extras`` (key ``polarplane``) record the hours [h], exposure
-[m^2/cd], method and what made it.
+[m^2/cd], method and what made it (the caller's ``metadata``; a NaN or
+infinite number there is written as ``null``, so the file's JSON is strict).
+The exposure must be a finite number >= 0.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import colour
-from ._checks import check_hour_labels, hour_label
+from ._checks import check_hour_labels, hour_label, json_finite, number
 from .mesh_io import RECORD, branch_record, leaf_record
 from .render import BARK_ALBEDO, filmic, ground_colour, ground_outside_wood
 
@@ -108,6 +110,9 @@ def save_lit_glb(
     the ground's by default ``ground_colour(Scene.ground_albedo)`` (as the renders').
     See the module docstring for the file's layout.
     """
+    # A NaN or infinite exposure made NaN colours and a NaN or Infinity token
+    # in the file's JSON, which glTF's (strict) parsers refuse.
+    exposure = number("exposure", exposure, 0.0, unit="[m^2/cd]")
     scene = light.scene
     if leaf_albedo is None:
         leaf_albedo = np.asarray(scene.leaf_reflectance, dtype=np.float64)
@@ -182,14 +187,17 @@ def save_lit_glb(
             if h == brightest:
                 _colour(g, c)
         out.add_geometry(g, node_name="ground", geom_name="ground")
-    out.metadata["polarplane"] = {
-        "hours_h": [float(h) for h in hours],
-        "exposure_m2_per_cd": float(exposure),
-        "colour_attributes": [f"_COLOR_{hour_label(h)}" for h in hours],
-        "illuminance_attributes": [f"_LUX_{hour_label(h)}" for h in hours],
-        "COLOR_0_hour_h": float(hours[brightest]),
-        **(metadata or {}),
-    }
+    # Strict JSON: a caller's non-finite number in ``metadata`` as null.
+    out.metadata["polarplane"] = json_finite(
+        {
+            "hours_h": [float(h) for h in hours],
+            "exposure_m2_per_cd": float(exposure),
+            "colour_attributes": [f"_COLOR_{hour_label(h)}" for h in hours],
+            "illuminance_attributes": [f"_LUX_{hour_label(h)}" for h in hours],
+            "COLOR_0_hour_h": float(hours[brightest]),
+            **(metadata or {}),
+        }
+    )
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     single = {"leaves", "leaf_backs"} if backs else set()
@@ -235,7 +243,7 @@ def _materials(glb: bytes, single_sided: set[str]) -> bytes:
     for mesh in doc.get("meshes", []):
         for prim in mesh.get("primitives", []):
             prim["material"] = int(mesh.get("name") in single_sided)
-    text = json.dumps(doc, separators=(",", ":")).encode()
+    text = json.dumps(doc, separators=(",", ":"), allow_nan=False).encode()
     text += b" " * (-len(text) % 4)
     body = struct.pack("<II", len(text), 0x4E4F534A) + text + rest
     return struct.pack("<4sII", magic, version, 12 + len(body)) + body

@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import __version__
+from ._checks import json_finite
 from ._csv import metadata_path, write_csv
 from .errors import ParameterError
 from .scene_file import PlantSpec, SceneSpec
@@ -257,21 +258,6 @@ def method_errors(light: Any, reference: Any) -> dict[str, Any]:
         float(x) if mean_r[i] > 0 else None for i, x in enumerate(per_hour)
     ]
     return out
-
-
-def _finite(v: Any) -> Any:
-    """``v`` with NaN and infinities as None and numpy scalars as Python ones (for JSON)."""
-    if isinstance(v, dict):
-        return {str(k): _finite(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_finite(x) for x in v]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    if isinstance(v, Path):
-        return str(v)
-    return v
 
 
 # --- images ---------------------------------------------------------------------------------
@@ -1158,7 +1144,7 @@ def run_scene(
     }
     written = {p.resolve() for p in [*files.values(), *other]}
     result.removed = _remove_stale(out, previous, written)
-    files["run_json"].write_text(json.dumps(_finite(record), indent=2, allow_nan=False) + "\n")
+    files["run_json"].write_text(json.dumps(json_finite(record), indent=2, allow_nan=False) + "\n")
     if o.report:
         files["report"].write_text(_html(result, command), encoding="utf-8")
     return result
