@@ -525,6 +525,11 @@ def test_exposure_and_tone_map_take_what_they_say_and_refuse_the_rest():
     bad[3, 4, 1] = np.nan
     with pytest.raises(ParameterError, match="frame: must be finite"):
         pp.tone_map(bad, 0.01)
+    # white / Y overflowed to an exposure of inf (a subnormal Y, or a white
+    # near the float range), which tone_map and the images' metadata then met.
+    for frame, white in ((np.full((2, 2), 1e-310), 1.0), (np.full((2, 2), 1e-3), 1e308)):
+        with pytest.raises(ParameterError, match="overflows"):
+            pp.exposure_for(frame, white=white)
 
 
 def _linear(srgb: np.ndarray) -> np.ndarray:

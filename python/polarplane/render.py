@@ -871,6 +871,8 @@ def exposure_for(
     sRGB after :func:`filmic`): ``exposure = white / Y_p``. ``frame`` is a
     :class:`Rendering`, an (H, W) luminance array [cd/m^2] or, as
     :func:`tone_map` takes, an (H, W, 3) CIE XYZ array [cd/m^2] (its Y).
+    ParameterError when ``Y_p`` is not above 0, or ``white / Y_p`` is not a
+    finite number (a subnormal ``Y_p``).
     """
     if isinstance(frame, Rendering):
         lum = frame.luminance
@@ -888,7 +890,12 @@ def exposure_for(
     y = float(np.percentile(lum, percentile))
     if not (np.isfinite(y) and y > 0):
         raise ParameterError(f"frame: its {percentile} % luminance is {y} cd/m^2; need > 0")
-    return white / y
+    exposure = white / y
+    if not np.isfinite(exposure):  # a subnormal Y, or a white near the float range
+        raise ParameterError(
+            f"white / Y = {white} / {y} cd/m^2 overflows: the exposure must be a finite m^2/cd"
+        )
+    return exposure
 
 
 def tone_map(frame: Rendering | ArrayLike, exposure: float) -> NDArray[np.uint8]:
