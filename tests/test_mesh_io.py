@@ -475,8 +475,31 @@ def test_ply_holds_leaves_only(tmp_path):
     tree = pp.tree("shrub", seed=1)
     block = pp.Plant.combine([tree, bare, tree], offsets=[(-4, 0, 0), (0, 0, 0), (4, 0, 0)])
     back = pp.Plant.load(block.save(tmp_path / "b.ply"))
-    # The documented limit: the leafless tree is not in the file.
-    assert back.trees == 2 and len(back.branch_ids) == 0
+    # The leafless tree's wood is not in the file, but its place is: the
+    # third tree's leaves stay tree 2 (they were 1, of 2 trees, before).
+    assert back.trees == 3 and len(back.branch_ids) == 0
+    assert np.array_equal(back.leaf_tree, block.leaf_tree)
+    assert np.array_equal(np.unique(back.leaf_tree), [0, 2])
+
+
+@pytest.mark.parametrize("ext", [".obj", ".ply", ".glb"])
+def test_a_block_keeps_its_empty_trees_through_a_file(tmp_path, ext):
+    # Level 1 of bare | shrub | bare: BARE's branches are all thinner than
+    # twice its thinnest (0.1 and 0.1 * 0.8^2 m), so the first and last
+    # trees are left with nothing; the shrub keeps leaves (one per group at
+    # least). Its leaves are tree 1 of 3, by the order combined; a file
+    # gave them tree 0 of 1.
+    bare = pp.Plant.from_lsystem(BARE)
+    block = pp.Plant.combine(
+        [bare, pp.tree("shrub", seed=1), bare], offsets=[(-4, 0), (0, 0), (4, 0)]
+    )
+    thin = block.level(1)
+    assert len(thin) > 0 and (thin.branch_tree == 1).all() and thin.trees == 3
+    back = pp.Plant.load(thin.save(tmp_path / f"b{ext}"))
+    assert back.trees == 3
+    assert len(back) == len(thin) and (back.leaf_tree == 1).all()
+    if ext != ".ply":
+        assert_same_branches(back, thin)
 
 
 def test_another_tools_branches_object_is_warned_of(tmp_path):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import warnings
 
 import numpy as np
@@ -397,6 +398,32 @@ def test_a_leafless_tree_still_counts():
     # Combined in steps, the numbering is the same.
     steps = pp.Plant.combine([pp.Plant.combine([t, bare]), t])
     assert np.array_equal(steps.leaf_tree, three.leaf_tree) and steps.trees == 3
+
+
+def test_a_level_keeps_every_tree_even_one_left_empty():
+    # Two leafless one-branch trees (radius 1 mm and 1 m): each branch is its
+    # tree's thinnest, so any level drops it (thinner than 2^k times
+    # itself), and the block then holds nothing; it is still 2 trees.
+    def rod(radius):
+        one = {"base": [[0, 0, 0]], "top": [[0, 0, 1]], "base_radius": [radius]}
+        return pp.Plant.from_leaves(np.zeros((0, 4, 3)), branches=one)
+
+    block = pp.Plant.combine([rod(0.001), rod(1.0)], offsets=[(0, 0), (3, 0)])
+    assert block.trees == 2 and np.array_equal(block.branch_tree, [0, 1])
+    for k in (1, 12):
+        thin = block.level(k)
+        assert len(thin.branch_ids) == 0 and thin.trees == 2
+        assert pickle.loads(pickle.dumps(thin)).trees == 2
+    # A real block: each leaf a level keeps is one of the finest plant's,
+    # scaled about its centre (so found there) and in the same tree.
+    grove = pp.orchard("paper", rows=2, columns=2, spacing=5.0)
+    finest = grove.leaf_centers
+    for k in (1, 3, 6, 12):
+        thin = grove.level(k)
+        assert thin.trees == grove.trees == 4
+        nearest = np.array([np.argmin(((finest - c) ** 2).sum(axis=1)) for c in thin.leaf_centers])
+        assert np.allclose(finest[nearest], thin.leaf_centers, atol=1e-9)
+        assert np.array_equal(thin.leaf_tree, grove.leaf_tree[nearest])
 
 
 def test_empty_plants_are_not_combined_into_trees():

@@ -145,6 +145,7 @@ class PlantCore:
         transforms: NDArray[np.float64],
         bears_leaves: NDArray[np.bool_],
         branch_tree: NDArray[np.int64],
+        tree_count: int | None = None,
     ) -> PlantCore: ...
     @staticmethod
     def usable_leaves(vertices: NDArray[np.float64]) -> NDArray[np.bool_]: ...

@@ -47,9 +47,12 @@ file mixes polygon sizes, smaller ones are padded by repeating their last
 vertex (area and normal unchanged). Trees come from the names
 ``tree_<t>_cluster_<i>`` (when every leaf object is so named) or a .ply face
 property ``tree`` (:func:`load_leaves_and_trees`), and from the branch
-record; a .ply holds only trees with leaves, numbered again in the order
-they appear, so a tree without leaves is not in it and the trees after it
-count from one less. A file with no faces (and no branch record), a
+record. The files polarplane writes record the count of trees too
+(:data:`TREES`: an .obj line :data:`OBJ_TREES`, a .ply header comment
+:data:`PLY_TREES`, the .glb scene's ``extras``), with which the trees'
+indices are kept as they are, so a tree with no leaves (even no branches:
+a level of detail's) keeps its place and count; without it trees are
+numbered again in the order they appear. A file with no faces (and no branch record), a
 non-finite coordinate or a zero-area face raises GeometryError naming the
 file, the object and the face.
 
@@ -115,6 +118,27 @@ NOT_LEAVES = (BRANCHES, GROUND, LEAF_BACKS)
 RECORD = "polarplane"
 #: The .ply face property that polarplane writes: the index of the face's leaf.
 LEAF = "leaf"
+#: The number of trees of a block, written in a .glb scene's ``extras`` entry
+#: :data:`RECORD` and an .obj comment line :data:`OBJ_TREES`: with it the
+#: trees' indices in the names are read as they are, so a tree with no
+#: leaves and no branches (a level of detail's) keeps its place and count.
+TREES = "trees"
+#: The .obj comment line of :data:`TREES`.
+OBJ_TREES = "#@trees"
+#: A .ply header's comment of :data:`TREES`: ``comment polarplane_trees <n>``.
+PLY_TREES = "polarplane_trees"
+_PLY_TREES_LINE = re.compile(
+    rb"^comment[ \t]+" + PLY_TREES.encode() + rb"[ \t]+(\d{1,9})[ \t]*\r?$", re.M
+)
+
+
+def _ply_tree_count(path: Path) -> int | None:
+    """The :data:`PLY_TREES` count in a .ply's header, or None."""
+    with path.open("rb") as f:
+        head = f.read(1 << 16)
+    found = _PLY_TREES_LINE.search(head.split(b"end_header", 1)[0])
+    return int(found.group(1)) if found else None
+
 
 # Z-up (ours) to Y-up (x, z, -y), and back.
 _Z_TO_Y = np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
@@ -255,6 +279,12 @@ def save_plant(
             mesh.face_attributes["tree"] = np.repeat(plant.leaf_tree, counts).astype(np.int64)
         mesh.face_attributes[LEAF] = np.repeat(np.arange(len(counts)), counts).astype(np.int64)
         mesh.export(path)
+        if plant.trees > 1:
+            # The count in a header comment (trimesh writes none; readers skip them).
+            data = path.read_bytes()
+            head = data.index(b"\n") + 1  # after "ply"
+            comment = f"comment {PLY_TREES} {plant.trees}\n".encode()
+            path.write_bytes(data[:head] + comment + data[head:])
         return path
     from . import __version__
 
@@ -266,6 +296,8 @@ def save_plant(
         "seed": plant.seed,
         "up": "y" if rot is _Z_TO_Y else "z",
     }
+    if plant.trees > 1:
+        scene.metadata["polarplane"][TREES] = plant.trees
     order = np.argsort(plant.leaf_cluster, kind="stable")
     clusters = plant.leaf_cluster[order]
     starts, ends = _runs(clusters)
@@ -360,6 +392,8 @@ def _write_obj(plant: Plant, path: Path, rot: NDArray[np.float64], branch_segmen
     from . import __version__
 
     parts = [f"# polarplane {__version__}: plant {plant.source!r}, seed {plant.seed}\n"]
+    if plant.trees > 1:
+        parts.append(f"{OBJ_TREES} {plant.trees}\n")
     if len(plant.branch_ids):
         parts.append(
             f"# the branches' records (for polarplane): {OBJ_LEAF_BRANCH} the id of each "
@@ -402,6 +436,7 @@ _OBJECT = re.compile(r"^[og](?:[ \t]+(.*))?$", re.MULTILINE)
 _VERTEX = re.compile(r"^v[ \t]", re.MULTILINE)
 
 
+_OBJ_TREES_LINE = re.compile(rf"^{OBJ_TREES}[ \t]+(\d{{1,9}})[ \t]*$", re.MULTILINE)
 _OBJ_BRANCH_LINE = re.compile(rf"^{OBJ_BRANCH}[ \t]+(.*)$", re.MULTILINE)
 _OBJ_LEAF_BRANCH_LINE = re.compile(rf"^{OBJ_LEAF_BRANCH}(?:[ \t]+(.*))?$", re.MULTILINE)
 
@@ -438,11 +473,12 @@ def _obj_branch_record(text: str) -> tuple[dict[str, Any] | None, list[int] | No
 
 def _read_obj(
     path: Path,
-) -> tuple[NDArray[np.float64], list[tuple[str, Any]], bool, Any]:
+) -> tuple[NDArray[np.float64], list[tuple[str, Any]], bool, Any, int | None]:
     """Vertices and, per object but :data:`NOT_LEAVES`, (name, faces): faces as
     an (F, K) array of 0-based vertex indices, or a list of index arrays of
-    any lengths; whether it has a ``branches`` object, and its branch record
-    (:func:`_obj_branch_record`)."""
+    any lengths; whether it has a ``branches`` object, its branch record
+    (:func:`_obj_branch_record`) and its :data:`OBJ_TREES` count (None
+    without)."""
     try:
         text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as err:
@@ -522,7 +558,9 @@ def _read_obj(
         if len(faces):
             objects.append((name, faces))
     vertices = np.concatenate(blocks) if blocks else np.zeros((0, 3))
-    return vertices, objects, has_branches, _obj_branch_record(text)
+    trees = _OBJ_TREES_LINE.search(text)
+    count = int(trees.group(1)) if trees else None
+    return vertices, objects, has_branches, _obj_branch_record(text), count
 
 
 def _branches_not_read(path: Path, why: str = "it carries no branch record") -> None:
@@ -553,9 +591,9 @@ def _geometries(
     the node's origin in the world) per object of the file: the properties a
     .ply's ``cluster``, ``tree`` and :data:`LEAF` ones it has, the record a
     .glb mesh's ``extras`` entry :data:`RECORD` (None without); whether it
-    has a ``branches`` object, that object's record (None without), and the
-    up axis a polarplane .glb records in its scene's ``extras`` (None
-    without)."""
+    has a ``branches`` object, that object's record (None without), and
+    what a polarplane .glb records in its scene's ``extras`` (a dict: the up
+    axis, the trees; empty without)."""
     import trimesh
 
     try:
@@ -598,8 +636,7 @@ def _geometries(
         out.append((str(node), v, faces, props, record, np.asarray(transform[:3, 3], np.float64)))
     out.sort(key=lambda t: _natural_key(t[0]))
     made = scene.metadata.get(RECORD) if isinstance(scene.metadata, dict) else None
-    file_up = made.get("up") if isinstance(made, dict) else None
-    return out, has_branches, branches_record, file_up
+    return out, has_branches, branches_record, made if isinstance(made, dict) else {}
 
 
 def _record_labels(record: Any, key: str, n: int) -> NDArray[np.int64] | None:
@@ -805,6 +842,9 @@ class MeshParts(NamedTuple):
     branches: dict[str, Any] | None
     #: (L,) the id of each leaf's branch (-1: none), or None.
     leaf_branch: NDArray[np.int64] | None
+    #: The file's count of trees (:data:`TREES`), when it records one that
+    #: its tree labels fit: the labels are then the trees' indices, kept.
+    tree_count: int | None = None
 
 
 def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
@@ -822,8 +862,9 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
     parts: list[tuple[str, NDArray[np.float64], NDArray[np.int64], Any, Any, Any]] = []
     raw_branches: Any = None
     obj_leaf_branch: list[int] | None = None
+    tree_count: Any = None
     if ext == ".obj":
-        v, objects, has_branches, obj_record = _read_obj(path)
+        v, objects, has_branches, obj_record, tree_count = _read_obj(path)
         if isinstance(obj_record, str):
             if has_branches:
                 _branches_not_read(path, obj_record)
@@ -844,7 +885,10 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         # As parts, but for another tool's triangles, still to be joined in
         # pairs: (True, name, triangles, cluster, tree or None, None, None).
         read: list[tuple[bool, str, NDArray[np.float64], Any, Any, Any, Any]] = []
-        geometries, has_branches, raw_branches, file_up = _geometries(path, ext)
+        geometries, has_branches, raw_branches, made = _geometries(path, ext)
+        file_up, tree_count = made.get("up"), made.get(TREES)
+        if ext == ".ply":
+            tree_count = _ply_tree_count(path)
         if up is None and file_up in ("y", "z"):
             # The up axis the file says it was written with (save_plant's up=).
             rot = _Y_TO_Z if file_up == "y" else np.eye(3)
@@ -914,7 +958,8 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         if branches is None:
             raise GeometryError(f"{path}: the file has no faces (leaves)")
         none = np.zeros(0, dtype=np.int64)
-        return MeshParts(np.zeros((0, 3, 3)), none, None, branches, none)
+        count = _tree_count(tree_count, branches["tree"])
+        return MeshParts(np.zeros((0, 3, 3)), none, None, branches, none, count)
     k = max(a.shape[1] for _, a, *_ in parts)
     polygons = np.concatenate([_pad_to(a, k) for _, a, *_ in parts])
     labels = np.concatenate([c for _, _, c, *_ in parts])
@@ -948,4 +993,17 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         polygons, labels = polygons[order], labels[order]
         trees_read = None if trees_read is None else trees_read[order]
         leaf_branch = None if leaf_branch is None else leaf_branch[order]
-    return MeshParts(polygons, labels, trees_read, branches, leaf_branch)
+    count = None
+    if trees_read is not None:
+        wood = np.zeros(0, np.int64) if branches is None else branches["tree"]
+        count = _tree_count(tree_count, np.concatenate([trees_read, wood]))
+    return MeshParts(polygons, labels, trees_read, branches, leaf_branch, count)
+
+
+def _tree_count(count: Any, labels: NDArray[np.int64]) -> int | None:
+    """The :data:`TREES` count a file records, if it is a whole number that
+    its tree ``labels`` fit (0 <= label < count; else an edited file's, and
+    None: the labels are then numbered again in order)."""
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        return None
+    return count if len(labels) == 0 or 0 <= labels.min() <= labels.max() < count else None

@@ -153,7 +153,11 @@ BRANCH_FIELDS = (
 )
 
 
-def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | None) -> list[Any]:
+#: The core's eight branch arrays (:func:`_branch_fields`).
+_BranchArrays = tuple[Any, Any, Any, Any, Any, Any, Any, Any]
+
+
+def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | None) -> _BranchArrays:
     """The core's branch arrays (ids, parents, lengths, base and top radii,
     transforms, bears_leaves, trees) from :meth:`Plant.from_leaves`'s
     ``branches`` mapping (see there)."""
@@ -231,7 +235,7 @@ def _branch_fields(branches: Mapping[str, Any], bearers: NDArray[np.int64] | Non
         raise ParameterError(
             f"branches: every field needs one row per branch, got lengths {sorted(sizes | {b})}"
         )
-    return [ids, parents, lengths, base_r, top_r, transforms, bears, trees]
+    return (ids, parents, lengths, base_r, top_r, transforms, bears, trees)
 
 
 class Plant(FixedInputs):
@@ -407,6 +411,26 @@ class Plant(FixedInputs):
         its tree (or loops back), and a leaf whose branch is not one of them,
         raise an error naming it.
         """
+        return cls._from_parts(leaves, clusters, source, trees, branches, leaf_branch)
+
+    @classmethod
+    def _from_parts(
+        cls,
+        leaves: Any,
+        clusters: Any,
+        source: str,
+        trees: Any,
+        branches: Mapping[str, Any] | None,
+        leaf_branch: Any,
+        tree_count: int | None = None,
+    ) -> Plant:
+        """:meth:`from_leaves`; with ``tree_count`` (a file's, :meth:`load`),
+        the tree labels are the trees' indices 0 .. tree_count - 1, kept as
+        they are, and the plant counts that many trees, even ones with
+        nothing in them."""
+        if tree_count is not None and branches is None:
+            branches = {"base": np.zeros((0, 3)), "top": np.zeros((0, 3))}
+            branches |= {"base_radius": np.zeros(0), "tree": np.zeros(0, np.int64)}
         try:
             v = np.asarray(leaves, dtype=np.float64)
         except (TypeError, ValueError):
@@ -444,6 +468,7 @@ class Plant(FixedInputs):
                 tree_labels,
                 bearers,
                 *_branch_fields(branches, bearers),
+                tree_count,
             )
         return cls(core, source=source)
 
@@ -478,13 +503,14 @@ class Plant(FixedInputs):
         parts = load_parts(path, up=up)
         if parts.branches is not None:
             try:
-                return cls.from_leaves(
+                return cls._from_parts(
                     parts.leaves,
                     parts.clusters,
-                    source=str(path),
-                    trees=parts.trees,
-                    branches=parts.branches,
-                    leaf_branch=parts.leaf_branch,
+                    str(path),
+                    parts.trees,
+                    parts.branches,
+                    parts.leaf_branch,
+                    parts.tree_count,
                 )
             except (GeometryError, ParameterError) as err:
                 # An edited record (the leaves' own faults are raised below).
@@ -496,8 +522,8 @@ class Plant(FixedInputs):
                     stacklevel=2,
                 )
         try:
-            return cls.from_leaves(
-                parts.leaves, parts.clusters, source=str(path), trees=parts.trees
+            return cls._from_parts(
+                parts.leaves, parts.clusters, str(path), parts.trees, None, None, parts.tree_count
             )
         except GeometryError as err:
             raise GeometryError(
@@ -592,7 +618,9 @@ class Plant(FixedInputs):
 
     @property
     def trees(self) -> int:
-        """How many plants were combined into this one (1 for a plant on its own)."""
+        """How many plants were combined into this one (1 for a plant on its own);
+        a level of detail (:meth:`level`) and a saved and reloaded plant keep
+        it, even for a tree left with no leaves and no branches."""
         return self._trees
 
     # --- derived plants and quantities ---
@@ -601,7 +629,8 @@ class Plant(FixedInputs):
         """Level of detail ``k`` (0 = this plant): about 2^-k of the leaves per
         group, scaled to keep the total leaf area, and branches thinner than
         2^k times the thinnest (of nonzero radius) dropped (``docs/lsystem.md``,
-        levels of detail)."""
+        levels of detail). Each kept leaf keeps its tree (:attr:`leaf_tree`),
+        and the plant its :attr:`trees`, even where a tree is left empty."""
         k = _check_level(k)
         return Plant(self._core.level(k), source=f"{self.source} level {k}", seed=self.seed)
 

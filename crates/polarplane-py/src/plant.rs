@@ -96,9 +96,10 @@ impl PlantCore {
     /// polygons [m] (L may be 0), optional (L,) cluster and tree labels and
     /// branch id per leaf (-1: none), and the branch records as
     /// `arrays()` gives them (ids, parent ids with -1 for none, lengths and
-    /// radii [m], row-major (B, 4, 4) transforms, bears_leaves, tree labels).
+    /// radii [m], row-major (B, 4, 4) transforms, bears_leaves, tree labels);
+    /// with `tree_count`, the tree labels are the trees' indices, kept.
     #[staticmethod]
-    #[pyo3(signature = (vertices, clusters, trees, leaf_branch, ids, parents, lengths, base_radii, top_radii, transforms, bears_leaves, branch_tree))]
+    #[pyo3(signature = (vertices, clusters, trees, leaf_branch, ids, parents, lengths, base_radii, top_radii, transforms, bears_leaves, branch_tree, tree_count=None))]
     #[allow(clippy::too_many_arguments)]
     fn from_parts(
         vertices: PyReadonlyArray3<'_, f64>,
@@ -113,6 +114,7 @@ impl PlantCore {
         transforms: PyReadonlyArray3<'_, f64>,
         bears_leaves: PyReadonlyArray1<'_, bool>,
         branch_tree: PyReadonlyArray1<'_, i64>,
+        tree_count: Option<usize>,
     ) -> PyResult<Self> {
         let (v, k) = polygons(&vertices)?;
         let b = ids.len()?;
@@ -186,6 +188,7 @@ impl PlantCore {
             trees.as_deref(),
             bearers.as_deref(),
             branches,
+            tree_count,
         )
         .py_err()?;
         Ok(PlantCore { plant })

@@ -155,6 +155,7 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
         leaves: Vec::with_capacity(kept.len()),
         vertices_per_leaf: kpl,
         leaf_vertices: Vec::with_capacity(kept.len() * kpl),
+        tree_count: 0,
     };
     for (i, scale) in kept {
         let mut leaf = plant.leaves[i].clone();
@@ -176,11 +177,13 @@ pub fn level(plant: &Plant, k: usize) -> Result<Plant> {
         }
         out.leaves.push(leaf);
     }
+    // Every tree stays counted, even one left with nothing in it.
+    let trees = plant.trees();
     if plant.branches.is_empty() {
-        return Ok(out);
+        return Ok(out.keep_trees(trees));
     }
     out.cluster_by_branch();
-    Ok(out)
+    Ok(out.keep_trees(trees))
 }
 
 #[cfg(test)]
@@ -251,11 +254,55 @@ mod tests {
                 cone(10, Some(11), 1.0, 0.01),
                 cone(11, None, 0.0, 0.1),
             ],
+            None,
         )
         .unwrap();
         let q = level(&p, 1).unwrap();
         let ids: Vec<usize> = q.branches.iter().map(|b| b.id).collect();
         assert_eq!(ids, vec![11]);
         assert_eq!(q.leaves[0].branch, Some(11));
+    }
+
+    #[test]
+    fn a_level_keeps_the_trees_it_leaves_empty() {
+        // Two leafless one-branch trees: their only branches (radius 1 mm
+        // and 1 m) are each its tree's thinnest, so level 1 drops both.
+        let cone = |r: f64| super::super::Branch {
+            id: 0,
+            parent: None,
+            length: 1.0,
+            base_radius: r,
+            top_radius: r,
+            transform: crate::geometry::DMat4::IDENTITY,
+            bears_leaves: false,
+            tree: 0,
+        };
+        let tree = |r: f64| Plant::from_parts(Vec::new(), 4, None, None, None, vec![cone(r)], None);
+        let (thin, thick) = (tree(0.001).unwrap(), tree(1.0).unwrap());
+        let block = Plant::combine(&[
+            (&thin, crate::geometry::DVec3::ZERO, 0.0),
+            (&thick, crate::geometry::DVec3::X, 0.0),
+        ])
+        .unwrap();
+        for k in [1, 12] {
+            let q = level(&block, k).unwrap();
+            assert!(q.branches.is_empty(), "level {k}");
+            assert_eq!(q.trees(), 2, "level {k}");
+            // And through the bytes a pickle stores.
+            assert_eq!(Plant::from_bytes(&q.to_bytes()).unwrap().trees(), 2);
+        }
+        // Parts given with their count keep the indices: a leaf of tree 1
+        // stays there (renumbered, it became tree 0 of 1); 3 is refused.
+        let v = vec![
+            crate::geometry::DVec3::ZERO,
+            crate::geometry::DVec3::X,
+            crate::geometry::DVec3::Y,
+        ];
+        let kept =
+            Plant::from_parts(v.clone(), 3, None, Some(&[1]), None, vec![], Some(3)).unwrap();
+        assert_eq!((kept.leaves[0].tree, kept.trees()), (1, 3));
+        let again = Plant::from_parts(v.clone(), 3, None, Some(&[1]), None, vec![], None).unwrap();
+        assert_eq!((again.leaves[0].tree, again.trees()), (0, 1));
+        assert!(Plant::from_parts(v, 3, None, Some(&[3]), None, vec![], Some(3)).is_err());
     }
 }

@@ -74,6 +74,10 @@ pub struct Plant {
     pub vertices_per_leaf: usize,
     /// Leaf i's vertices are `leaf_vertices[i * k..(i + 1) * k]`.
     pub leaf_vertices: Vec<DVec3>,
+    /// The trees the plant holds when its last ones have no leaves and no
+    /// branches (a level of detail of a block), else 0: as many as its
+    /// leaves' and branches' tree indices say ([`Plant::keep_trees`]).
+    pub tree_count: usize,
 }
 
 /// A cluster of leaves (the paper stores a bounding box for each).
@@ -506,6 +510,7 @@ impl Plant {
             leaves,
             vertices_per_leaf,
             leaf_vertices: vertices,
+            tree_count: 0,
         })
     }
 
@@ -527,7 +532,10 @@ impl Plant {
     /// orthonormal and right-handed to 1e-6, bottom row 0 0 0 1), its id is
     /// met twice, its parent is not a branch of the same tree or its chain
     /// of parents loops; a leaf whose branch is not one of them, or is in
-    /// another tree than the leaf's label says, is refused too.
+    /// another tree than the leaf's label says, is refused too. With
+    /// `tree_count` n, the tree labels are the trees' indices 0..n as they
+    /// are (a tree with nothing in it keeps its place and its count, as a
+    /// saved level of detail of a block needs); a label outside is refused.
     pub fn from_parts(
         vertices: Vec<DVec3>,
         vertices_per_leaf: usize,
@@ -535,6 +543,7 @@ impl Plant {
         trees: Option<&[i64]>,
         leaf_branch: Option<&[i64]>,
         mut branches: Vec<Branch>,
+        tree_count: Option<usize>,
     ) -> Result<Plant> {
         let n = leaf_count(&vertices, vertices_per_leaf)?;
         if let Some(t) = trees {
@@ -573,7 +582,20 @@ impl Plant {
         }
         all.sort_unstable();
         all.dedup();
-        let dense = |label: i64| all.binary_search(&label).unwrap_or(0);
+        if let Some(count) = tree_count {
+            // Labels that are the trees' indices already: kept, empty trees too.
+            let top = i64::try_from(count).unwrap_or(i64::MAX);
+            if let Some(&bad) = all.iter().find(|&&t| !(0..top).contains(&t)) {
+                return Err(Error::parameter(
+                    "trees",
+                    format!("tree label {bad} is not one of the {count} trees 0..{count}"),
+                ));
+            }
+        }
+        let dense = |label: i64| match tree_count {
+            Some(_) => usize::try_from(label).unwrap_or(0),
+            None => all.binary_search(&label).unwrap_or(0),
+        };
         let mut tree_of = vec![0usize; n];
         for (i, t) in tree_of.iter_mut().enumerate() {
             let own = bearer.as_ref().and_then(|b| b[i]).map(|b| branches[b].tree);
@@ -611,7 +633,9 @@ impl Plant {
             leaves,
             vertices_per_leaf,
             leaf_vertices: vertices,
-        })
+            tree_count: 0,
+        }
+        .keep_trees(tree_count.unwrap_or(0)))
     }
 
     /// Derives `grammar` with `seed` and interprets the string with the turtle.
@@ -685,6 +709,7 @@ impl Plant {
             leaves: Vec::new(),
             vertices_per_leaf: k,
             leaf_vertices: Vec::new(),
+            tree_count: 0,
         };
         let (mut ids, mut clusters, mut trees) = (0usize, 0usize, 0usize);
         for (part, &(plant, offset, yaw)) in parts.iter().enumerate() {
@@ -761,15 +786,26 @@ impl Plant {
                 .unwrap_or(0);
             trees += plant.trees();
         }
-        Ok(out)
+        Ok(out.keep_trees(trees))
+    }
+
+    /// The plant counting `n` trees at least: those past its last leaf's and
+    /// branch's tree stay counted, with nothing in them ([`Plant::tree_count`]
+    /// is 0 when its indices count them all, so equal plants compare equal).
+    pub fn keep_trees(mut self, n: usize) -> Plant {
+        self.tree_count = 0;
+        self.tree_count = if n > self.trees() { n } else { 0 };
+        self
     }
 
     /// How many plants were combined into this one (1 for a plant on its
-    /// own, leafless or not).
+    /// own, leafless or not; a level of detail keeps them all).
     pub fn trees(&self) -> usize {
         let leaves = self.leaves.iter().map(|l| l.tree + 1);
         let branches = self.branches.iter().map(|b| b.tree + 1);
-        leaves.chain(branches).max().unwrap_or(1)
+        leaves
+            .chain(branches)
+            .fold(self.tree_count.max(1), usize::max)
     }
 
     /// The vertices of leaf `i`.
@@ -866,6 +902,7 @@ mod tests {
             leaves: Vec::new(),
             vertices_per_leaf: 4,
             leaf_vertices: Vec::new(),
+            tree_count: 0,
         };
         let one = Plant::combine(&[(&p, DVec3::ZERO, 0.0)]).unwrap();
         assert_eq!(one.branches[0].id, big);
@@ -1200,6 +1237,7 @@ mod tests {
                 Some(&trees),
                 Some(&bearers),
                 p.branches.clone(),
+                None,
             )
             .unwrap();
             assert_same_plant(&q, p);
@@ -1212,6 +1250,7 @@ mod tests {
                 None,
                 Some(&bearers),
                 p.branches.clone(),
+                None,
             )
             .unwrap();
             assert_same_plant(&q, p);
@@ -1227,8 +1266,16 @@ mod tests {
         for br in &mut branches {
             br.tree = relabel(br.tree);
         }
-        let q =
-            Plant::from_parts(v, 4, Some(&labels), Some(&far), Some(&bearers), branches).unwrap();
+        let q = Plant::from_parts(
+            v,
+            4,
+            Some(&labels),
+            Some(&far),
+            Some(&bearers),
+            branches,
+            None,
+        )
+        .unwrap();
         assert_same_plant(&q, &c);
     }
 
@@ -1244,7 +1291,7 @@ mod tests {
         let try_with = |edit: &Edit| {
             let (mut br, mut bl, mut tl) = (a.branches.clone(), bearers.clone(), trees.clone());
             edit(&mut br, &mut bl, &mut tl);
-            Plant::from_parts(v.clone(), 4, Some(&labels), Some(&tl), Some(&bl), br)
+            Plant::from_parts(v.clone(), 4, Some(&labels), Some(&tl), Some(&bl), br, None)
                 .unwrap_err()
                 .to_string()
         };
@@ -1303,15 +1350,22 @@ mod tests {
         }
         // One label per leaf.
         let short = &bearers[1..];
-        assert!(
-            Plant::from_parts(v.clone(), 4, None, None, Some(short), a.branches.clone()).is_err()
-        );
+        assert!(Plant::from_parts(
+            v.clone(),
+            4,
+            None,
+            None,
+            Some(short),
+            a.branches.clone(),
+            None
+        )
+        .is_err());
         // A loop that does not pass through the first branch walked.
         let mut br = a.branches.clone();
         let (x, y) = (br[child].id, br[child].parent.unwrap());
         let py = br.iter().position(|b| b.id == y).unwrap();
         br[py].parent = Some(x);
-        let msg = Plant::from_parts(v, 4, None, None, None, br)
+        let msg = Plant::from_parts(v, 4, None, None, None, br, None)
             .unwrap_err()
             .to_string();
         assert!(msg.contains("loops back"), "{msg}");

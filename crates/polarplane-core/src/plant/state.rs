@@ -7,8 +7,9 @@
 //! detail of a block whose first tree lost all its branches and has no
 //! leaves keeps its second tree's number 1, where `from_parts` makes it 0).
 //!
-//! Layout, little-endian: the magic `PPPLANT1`; the vertices per leaf and the
-//! counts of leaves, branches and vertices (u64); each vertex (3 f64); each
+//! Layout, little-endian: the magic `PPPLANT2`; the vertices per leaf and the
+//! counts of leaves, branches and vertices, and the plant's
+//! [`Plant::tree_count`] (u64; `PPPLANT1` states, without it, read as 0); each vertex (3 f64); each
 //! leaf (centre and normal, 3 f64 each, area f64, branch id u64 with
 //! `u64::MAX` for none, cluster and tree u64); each branch (id, parent as
 //! the leaf's branch, length, base and top radius, the transform's 16
@@ -18,7 +19,9 @@ use super::{Branch, Leaf, Plant};
 use crate::error::{Error, Result};
 use crate::geometry::{DMat4, DVec3};
 
-const MAGIC: &[u8; 8] = b"PPPLANT1";
+const MAGIC: &[u8; 8] = b"PPPLANT2";
+/// The layout before [`Plant::tree_count`] was stored.
+const MAGIC_1: &[u8; 8] = b"PPPLANT1";
 const NONE: u64 = u64::MAX;
 /// Bytes of a vertex, a leaf's and a branch's record.
 const VERTEX_BYTES: usize = 3 * 8;
@@ -96,6 +99,7 @@ impl Plant {
         put_u64(&mut out, self.leaves.len() as u64);
         put_u64(&mut out, self.branches.len() as u64);
         put_u64(&mut out, self.leaf_vertices.len() as u64);
+        put_u64(&mut out, self.tree_count as u64);
         for v in &self.leaf_vertices {
             put_f64s(&mut out, &v.to_array());
         }
@@ -122,13 +126,16 @@ impl Plant {
     /// write (another magic, counts that do not match, bytes left over)
     /// raise a parameter error naming `state`.
     pub fn from_bytes(bytes: &[u8]) -> Result<Plant> {
-        let Some(rest) = bytes.strip_prefix(MAGIC) else {
-            return Err(damaged("it does not start with the magic PPPLANT1"));
+        let (rest, counted) = match (bytes.strip_prefix(MAGIC), bytes.strip_prefix(MAGIC_1)) {
+            (Some(rest), _) => (rest, true),
+            (None, Some(rest)) => (rest, false),
+            (None, None) => return Err(damaged("it does not start with the magic PPPLANT2")),
         };
         let mut r = Reader { bytes: rest };
         let vertices_per_leaf = r.usize()?;
         let (leaves, branches) = (r.usize()?, r.usize()?);
         let vertices = r.usize()?;
+        let tree_count = if counted { r.usize()? } else { 0 };
         if leaves.checked_mul(vertices_per_leaf) != Some(vertices) {
             return Err(damaged(format!(
                 "{vertices} vertices for {leaves} leaves of {vertices_per_leaf}"
@@ -159,7 +166,9 @@ impl Plant {
             leaves,
             vertices_per_leaf,
             leaf_vertices,
-        })
+            tree_count: 0,
+        }
+        .keep_trees(tree_count))
     }
 }
 

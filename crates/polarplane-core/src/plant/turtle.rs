@@ -245,6 +245,7 @@ pub fn interpret(string: &ModuleString, settings: &TurtleSettings) -> Result<Pla
         leaves,
         vertices_per_leaf: 4,
         leaf_vertices,
+        tree_count: 0,
     };
     plant.cluster_by_branch();
     Ok(plant)
