@@ -241,6 +241,11 @@ mod tests {
                 .collect()
         };
         assert_eq!(bits(&back), bits(&p));
+        // A state of the layout before the tree count (PPPLANT1: no count
+        // after the vertices' count) reads as the same plant.
+        let new = p.to_bytes();
+        let old = [b"PPPLANT1".as_slice(), &new[8..40], &new[48..]].concat();
+        assert_eq!(Plant::from_bytes(&old).unwrap(), p);
     }
 
     #[test]
