@@ -561,3 +561,19 @@ def test_a_glb_loads_with_the_up_axis_it_was_written_with(tmp_path):
     # An explicit up still wins (here the wrong one: turned).
     turned = pp.Plant.load(tmp_path / "z.glb", up="y")
     assert not np.allclose(turned.leaf_vertices, plant.leaf_vertices, atol=1e-3)
+
+
+def test_a_file_claiming_a_billion_empty_trees_is_refused(tmp_path):
+    # The tree count an .obj records was read as it stood: an edited
+    # "#@trees 999999999" gave a plant of a billion trees, and per-tree arrays
+    # (Visibility_1's crowns) would be allocated for every one.
+    from polarplane.mesh_io import MAX_EMPTY_TREES, OBJ_TREES
+
+    path = pp.orchard("paper", 1, 2).level(3).save(tmp_path / "a.obj")
+    text = path.read_text()
+    assert f"{OBJ_TREES} 2" in text
+    path.write_text(text.replace(f"{OBJ_TREES} 2", f"{OBJ_TREES} {2 + MAX_EMPTY_TREES}"))
+    assert pp.Plant.load(path).trees == 2 + MAX_EMPTY_TREES  # a level's empty trees: kept
+    path.write_text(text.replace(f"{OBJ_TREES} 2", f"{OBJ_TREES} 999999999"))
+    with pytest.raises(pp.GeometryError, match="records 999999999 trees, 999999997 of them"):
+        pp.Plant.load(path)

@@ -958,7 +958,7 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
         if branches is None:
             raise GeometryError(f"{path}: the file has no faces (leaves)")
         none = np.zeros(0, dtype=np.int64)
-        count = _tree_count(tree_count, branches["tree"])
+        count = _tree_count(tree_count, branches["tree"], path)
         return MeshParts(np.zeros((0, 3, 3)), none, None, branches, none, count)
     k = max(a.shape[1] for _, a, *_ in parts)
     polygons = np.concatenate([_pad_to(a, k) for _, a, *_ in parts])
@@ -996,14 +996,28 @@ def load_parts(path: str | Path, up: str | None = None) -> MeshParts:
     count = None
     if trees_read is not None:
         wood = np.zeros(0, np.int64) if branches is None else branches["tree"]
-        count = _tree_count(tree_count, np.concatenate([trees_read, wood]))
+        count = _tree_count(tree_count, np.concatenate([trees_read, wood]), path)
     return MeshParts(polygons, labels, trees_read, branches, leaf_branch, count)
 
 
-def _tree_count(count: Any, labels: NDArray[np.int64]) -> int | None:
+#: Most trees a file's :data:`TREES` count may claim beyond those its
+#: records name: the empty trees after the last one with leaves or branches
+#: (a level of detail's). More is an edited file's, refused, since per-tree
+#: arrays (Visibility_1's crowns) would be allocated for every one.
+MAX_EMPTY_TREES = 65536
+
+
+def _tree_count(count: Any, labels: NDArray[np.int64], path: Path) -> int | None:
     """The :data:`TREES` count a file records, if it is a whole number that
     its tree ``labels`` fit (0 <= label < count; else an edited file's, and
-    None: the labels are then numbered again in order)."""
+    None: the labels are then numbered again in order). GeometryError if it
+    claims more than :data:`MAX_EMPTY_TREES` trees past its labels."""
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         return None
+    named = int(labels.max()) + 1 if len(labels) else 0
+    if count - named > MAX_EMPTY_TREES:
+        raise GeometryError(
+            f"{path}: records {count} trees, {count - named} of them with no leaf or "
+            f"branch in the file; at most {MAX_EMPTY_TREES} such are read"
+        )
     return count if len(labels) == 0 or 0 <= labels.min() <= labels.max() < count else None
