@@ -68,7 +68,7 @@ from __future__ import annotations
 import re
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -278,13 +278,12 @@ def save_plant(
         if plant.trees > 1:
             mesh.face_attributes["tree"] = np.repeat(plant.leaf_tree, counts).astype(np.int64)
         mesh.face_attributes[LEAF] = np.repeat(np.arange(len(counts)), counts).astype(np.int64)
-        mesh.export(path)
+        data = cast(bytes, mesh.export(file_type="ply"))  # binary .ply
         if plant.trees > 1:
             # The count in a header comment (trimesh writes none; readers skip them).
-            data = path.read_bytes()
             head = data.index(b"\n") + 1  # after "ply"
-            comment = f"comment {PLY_TREES} {plant.trees}\n".encode()
-            path.write_bytes(data[:head] + comment + data[head:])
+            data = data[:head] + f"comment {PLY_TREES} {plant.trees}\n".encode() + data[head:]
+        path.write_bytes(data)
         return path
     from . import __version__
 
