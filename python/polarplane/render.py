@@ -244,8 +244,10 @@ class Camera:
             mpx = w * h / 1e6
             raise ParameterError(
                 f"width x height: {self.width} x {self.height} = {mpx:.0f} Mpx is more than "
-                f"{MAX_IMAGE_PIXELS / 1e6:.0f} Mpx (rendering holds about 66 bytes per pixel "
-                f"and hour: {66 * mpx / 1e3:.1f} GB per hour here); render tiles or a smaller frame"
+                f"{MAX_IMAGE_PIXELS / 1e6:.0f} Mpx (rendering holds about "
+                f"{RENDER_BYTES_PER_PIXEL_HOUR} bytes per pixel and hour: "
+                f"{RENDER_BYTES_PER_PIXEL_HOUR * mpx / 1e3:.1f} GB per hour here); render tiles "
+                "or a smaller frame"
             )
         number("fov_deg", self.fov_deg, unit="deg")
         for name, unit in (("position", "[m]"), ("target", "[m]"), ("up", "[-]")):
@@ -256,10 +258,11 @@ class Camera:
     def _args(
         self,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float, int, int]:
+        # position, target and up were checked and made floats when built.
         return (
-            _vec("position", self.position, "[m]"),
-            _vec("target", self.target, "[m]"),
-            _vec("up", self.up, "[-]"),
+            np.array(self.position, dtype=np.float64),
+            np.array(self.target, dtype=np.float64),
+            np.array(self.up, dtype=np.float64),
             float(self.fov_deg),
             int(self.width),
             int(self.height),
