@@ -81,14 +81,14 @@ def json_finite(v: Any) -> Any:
 _PLAIN_NORMS = (1e-150, 1e150)
 
 
-def row_norms(v: Any) -> tuple[Any, bool]:
-    """Lengths (..., 1) of the rows of ``v`` (..., 3) float64, and whether
-    all lie in the plain range (then every row is finite and not zero, and
-    ``v / norm`` is :func:`unit_rows` of it)."""
+def row_norms(v: Any) -> tuple[Any, Any]:
+    """Lengths (..., 1) of the rows of ``v`` (..., 3) float64, and which lie
+    in the plain range (..., 1) (those rows are finite and not zero, and
+    ``v / norm`` is :func:`unit_rows` of them)."""
     with np.errstate(over="ignore", under="ignore"):
         norm = np.linalg.norm(v, axis=-1, keepdims=True)
     lo, hi = _PLAIN_NORMS
-    return norm, bool(np.all((norm >= lo) & (norm <= hi)))
+    return norm, (norm >= lo) & (norm <= hi)
 
 
 def unit_rows(v: Any) -> Any:
@@ -100,12 +100,10 @@ def unit_rows(v: Any) -> Any:
     overflowing (a direction of 0)."""
     v = np.asarray(v, dtype=np.float64)
     norm, plain = row_norms(v)
-    if plain:  # the usual case: one norm and one division
+    if plain.all():  # the usual case: one norm and one division
         return v / norm
-    lo, hi = _PLAIN_NORMS
-    fast = (norm >= lo) & (norm <= hi)
-    out = v / np.where(fast, norm, 1.0)
-    far = ~fast[..., 0]
+    out = v / np.where(plain, norm, 1.0)
+    far = ~plain[..., 0]
     rows = v[far]
     big = np.abs(rows).max(axis=-1, keepdims=True)
     scaled = rows / np.where(big > 0.0, big, 1.0)

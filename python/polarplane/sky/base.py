@@ -25,7 +25,7 @@ def as_directions(directions: object, name: str = "directions") -> np.ndarray:
     if d.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have shape (..., 3), got {d.shape}")
     norm, plain = row_norms(d)
-    if plain:  # finite and not zero, the usual case: one pass and a division
+    if plain.all():  # finite and not zero, the usual case: one pass and a division
         return d / norm
     if not np.all(np.isfinite(d)):
         raise ParameterError(f"{name} must be finite (found NaN or inf)")
